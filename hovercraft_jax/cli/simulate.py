@@ -1,0 +1,80 @@
+"""``hovercraft-mc simulate``: one vehicle's run, its CSV and the paper's single-run figures."""
+
+from __future__ import annotations
+
+import argparse
+import io
+from pathlib import Path
+
+from .common import float_triple, nonneg_float, positive_float
+
+COLUMNS = ("t", "x", "y", "theta", "vx", "vy", "omega", "x_ref", "y_ref", "theta_d", "Fs", "Fp")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="simulate one vehicle on a circle; write trajectory.csv and figures",
+        description="Simulate one vehicle tracking a circle under the paper's controller (MODEL.md). "
+        "Writes DIR/trajectory.csv (one row per control sample) and PNG figures like the paper's "
+        "Figs. 5-8 and 18.",
+    )
+    p.add_argument("--radius", type=positive_float, default=2.0, help="circle radius R [m] (default 2)")
+    p.add_argument("--speed", type=positive_float, default=0.5, help="reference speed v [m/s] (default 0.5)")
+    p.add_argument("--duration", type=positive_float, default=60.0, help="simulated time [s] (default 60)")
+    p.add_argument("--noise", type=nonneg_float, default=0.0,
+                   help="measurement-noise amplitude a on every state component (m, rad, m/s, rad/s; default 0)")
+    p.add_argument("--disturbance", type=nonneg_float, default=0.0,
+                   help="constant input disturbance level (planar norm and yaw bound, m/s^2, rad/s^2; default 0)")
+    p.add_argument("--start", type=float_triple, default=(0.0, 0.0, 0.0), metavar="X,Y,THETA",
+                   help="initial position [m] and heading [rad], at rest (default 0,0,0)")
+    p.add_argument("--velocity", choices=("state", "fd"), default="state",
+                   help="controller velocity: measured state, or finite differences of measured pose")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--x64", action="store_true", help="run in float64")
+    p.add_argument("--no-figures", action="store_true", help="write only the CSV")
+    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
+    p.set_defaults(run=run)
+
+
+def csv_text(cols: dict) -> str:
+    import numpy as np
+
+    data = np.column_stack([np.asarray(cols[c], dtype=float) for c in COLUMNS])
+    buf = io.StringIO()
+    np.savetxt(buf, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.9g")
+    return buf.getvalue()
+
+
+def run(args: argparse.Namespace) -> int:
+    from .common import enable_x64
+
+    enable_x64(args.x64)
+    from ..io import atomic_write_text
+    from ..params import RunSettings
+    from ..reference import Circle
+    from ..simulate import single_run
+
+    ref = Circle(radius=args.radius, speed=args.speed)
+    run_settings = RunSettings(duration=args.duration, velocity=args.velocity)
+    x, y, th = args.start
+    cols = single_run(reference=ref, X0=[x, y, th, 0.0, 0.0, 0.0], seed=args.seed, run=run_settings,
+                      noise=args.noise, disturbance=args.disturbance)
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out: {out} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "trajectory.csv", csv_text(cols))
+    written = [out / "trajectory.csv"]
+    if not args.no_figures:
+        from ..plots import single_run_figures
+
+        written += single_run_figures(cols, out, title=f"(R = {args.radius:g} m, v = {args.speed:g} m/s)")
+    import numpy as np
+
+    e = np.hypot(cols["x"] - cols["x_ref"], cols["y"] - cols["y_ref"])
+    half = cols["t"] >= cols["t"][-1] / 2
+    print(f"final error {e[-1]:.4f} m; max error over the second half {e[half].max():.4f} m")
+    for w in written:
+        print(f"wrote {w}")
+    return 0

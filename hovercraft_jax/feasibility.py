@@ -1,0 +1,79 @@
+"""Feasible and D-feasible margins of a reference (MODEL.md §2, eq. 10).
+
+Both margins are the smallest *relative* slack over a time grid of the horizon:
+positive means the condition holds with that fraction to spare, negative means it
+is violated somewhere.  Pure JAX, so they vmap over radius, speed or any
+trajectory parameter.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import jax
+import jax.numpy as jnp
+
+from .params import VehicleParams
+from .reference import flat_reference
+
+__all__ = [
+    "reference_inputs",
+    "d_feasibility_slack",
+    "feasibility_slack",
+    "d_feasibility_margin",
+    "feasibility_margin",
+    "fan_forces_needed",
+]
+
+
+def _grid(horizon: Any, n_points: int) -> jax.Array:
+    return jnp.linspace(0.0, 1.0, n_points) * horizon
+
+
+def reference_inputs(
+    traj: Callable[[Any], jax.Array], vehicle: VehicleParams, *, horizon: Any = 60.0, n_points: int = 601, family: Any = 1.0
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """``(t, u1r(t), u2r(t))`` on ``n_points`` times over ``[0, horizon]`` [s]."""
+    t = _grid(horizon, n_points)
+    fr = jax.vmap(lambda tt: flat_reference(traj, tt, vehicle, family))(t)
+    return t, fr.u1r, fr.u2r
+
+
+def d_feasibility_slack(u1r: Any, u2r: Any, vehicle: VehicleParams) -> jax.Array:
+    """Pointwise relative slack of (10): ``-F_rev/m < u1r < F_fwd/m``, ``|u2r| < min(F) l/J``."""
+    U1f, U1r = vehicle.U1_fwd, vehicle.U1_rev
+    U2 = jnp.minimum(vehicle.F_fwd, vehicle.F_rev) * vehicle.l / vehicle.J
+    return jnp.minimum(jnp.minimum((U1f - u1r) / U1f, (u1r + U1r) / U1r), (U2 - jnp.abs(u2r)) / U2)
+
+
+def fan_forces_needed(u1r: Any, u2r: Any, vehicle: VehicleParams) -> tuple[jax.Array, jax.Array]:
+    """Invert ``u1 = (Fs+Fp)/m``, ``u2 = (Fs-Fp) l/J`` for the fan forces [N]."""
+    a = vehicle.m * u1r
+    b = vehicle.J * u2r / vehicle.l
+    return (a + b) / 2, (a - b) / 2
+
+
+def feasibility_slack(u1r: Any, u2r: Any, vehicle: VehicleParams) -> jax.Array:
+    """Pointwise relative slack of feasibility: both fan forces in ``[-F_rev, F_fwd]``."""
+    Fs, Fp = fan_forces_needed(u1r, u2r, vehicle)
+
+    def slack(F: jax.Array) -> jax.Array:
+        return jnp.minimum((vehicle.F_fwd - F) / vehicle.F_fwd, (F + vehicle.F_rev) / vehicle.F_rev)
+
+    return jnp.minimum(slack(Fs), slack(Fp))
+
+
+def d_feasibility_margin(
+    traj: Callable[[Any], jax.Array], vehicle: VehicleParams, *, horizon: Any = 60.0, n_points: int = 601, family: Any = 1.0
+) -> jax.Array:
+    """Smallest relative slack of D-feasibility (10) over ``[0, horizon]``; > 0 means D-feasible."""
+    _, u1r, u2r = reference_inputs(traj, vehicle, horizon=horizon, n_points=n_points, family=family)
+    return jnp.min(d_feasibility_slack(u1r, u2r, vehicle))
+
+
+def feasibility_margin(
+    traj: Callable[[Any], jax.Array], vehicle: VehicleParams, *, horizon: Any = 60.0, n_points: int = 601, family: Any = 1.0
+) -> jax.Array:
+    """Smallest relative slack of feasibility over ``[0, horizon]``; > 0 means feasible."""
+    _, u1r, u2r = reference_inputs(traj, vehicle, horizon=horizon, n_points=n_points, family=family)
+    return jnp.min(feasibility_slack(u1r, u2r, vehicle))

@@ -1,0 +1,24 @@
+"""Key derivation: every random draw comes from ``jax.random.key(seed)`` through
+``fold_in`` with the cell index, the vehicle index and a fixed stream tag, so a
+vehicle's draws never depend on batch size, chunking or device count."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+
+__all__ = ["STREAMS", "vehicle_key", "stream"]
+
+#: Fixed tags of the independent random streams of one vehicle.
+STREAMS = {"noise": 0, "disturbance": 1, "init": 2, "gains": 3, "vehicle": 4, "fans": 5}
+
+
+def vehicle_key(seed: int, cell: Any, vehicle: Any) -> jax.Array:
+    """Key of vehicle ``vehicle`` of cell ``cell`` of a study seeded with ``seed``."""
+    return jax.random.fold_in(jax.random.fold_in(jax.random.key(seed), cell), vehicle)
+
+
+def stream(key: jax.Array, name: str) -> jax.Array:
+    """Independent sub-key ``name`` (one of :data:`STREAMS`) of a vehicle key."""
+    return jax.random.fold_in(key, STREAMS[name])

@@ -1,0 +1,228 @@
+"""Sampled-data closed loop (MODEL.md §5): one vehicle's step, scan, vmap, jit.
+
+At each control sample ``k`` (time ``t_k = k Ts``) the step
+
+1. measures ``X-hat = X + nu_k`` (noise drawn from ``fold_in(key, k)``),
+2. estimates the velocity (measured state, or finite differences),
+3. evaluates the flat reference (8)-(9) on the controller's *model* of the vehicle
+   and the cascade law (11)-(30), updating the hysteresis memory,
+4. picks the fans from Table 2 and integrates the true plant (1)-(6) over one
+   zero-order-hold period with ``substeps`` RK4 steps.
+
+The scan runs over the sample index (unbatched), with the vmap over vehicles inside,
+so everything that does not depend on a vehicle (the reference and its flat map)
+is computed once per sample for the whole batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from .controller import cascade_control, velocity_estimate
+from .disturbances import Disturbance, disturbance_fn, draw_noise
+from .model import integrate, normalised_inputs, table2
+from .params import Gains, RunSettings, VehicleParams
+from .reference import flat_reference
+
+__all__ = [
+    "Scenario",
+    "SimState",
+    "StepOutput",
+    "initial_state",
+    "step",
+    "rollout",
+    "simulate_batch",
+    "scenario_axes",
+]
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one vehicle's run depends on, except its key and initial state.
+
+    vehicle: the true plant; model: the controller's (nominal) vehicle model, used
+    for the flat map and (17); gains; reference: a trajectory pytree ``t -> p_r``;
+    run: sampling settings; noise: (6,) amplitudes of ``nu`` [m, m, rad, m/s, m/s, rad/s];
+    disturbance: this vehicle's disturbance realisation.
+    """
+
+    vehicle: VehicleParams
+    model: VehicleParams
+    gains: Gains
+    reference: Any
+    run: RunSettings
+    noise: Any
+    disturbance: Disturbance
+
+
+def scenario_axes(*, vehicle: Any = 0, model: Any = None, gains: Any = 0, reference: Any = None,
+                  run: Any = None, noise: Any = None, disturbance: Any = 0) -> Scenario:
+    """A ``vmap`` ``in_axes`` prefix for :class:`Scenario` (0 = per vehicle, None = shared)."""
+    return Scenario(vehicle=vehicle, model=model, gains=gains, reference=reference, run=run, noise=noise,
+                    disturbance=disturbance)
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class SimState:
+    """Carried per-vehicle state: true plant state X (6,), hysteresis memory of
+    (19) and (30) (``0`` before the first decision), and the previous measured pose
+    (3,) for finite-difference velocities."""
+
+    X: jax.Array
+    held1: jax.Array
+    held2: jax.Array
+    prev_pose: jax.Array
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class StepOutput:
+    """What one sample produces: the state and reference *at* ``t_k`` and the command
+    applied over ``[t_k, t_k + Ts)``."""
+
+    t: jax.Array
+    X: jax.Array
+    p_ref: jax.Array
+    theta_r: jax.Array
+    theta_d: jax.Array
+    theta_err: jax.Array
+    Fs: jax.Array
+    Fp: jax.Array
+    sign_u1: jax.Array
+    sign_u2: jax.Array
+
+
+def initial_state(X0: Any, dtype: Any = None) -> SimState:
+    """Start state from ``X0 = (x, y, theta, vx, vy, omega)``; no hysteresis decision yet."""
+    X0 = jnp.asarray(X0, dtype or jnp.result_type(float))
+    zero = jnp.zeros((), X0.dtype)
+    return SimState(X=X0, held1=zero, held2=zero, prev_pose=X0[:3])
+
+
+def step(key: jax.Array, state: SimState, k: Any, sc: Scenario) -> tuple[SimState, StepOutput]:
+    """One control sample of one vehicle (see module docstring). ``key`` is the
+    vehicle's noise key; ``k`` the sample index."""
+    dtype = state.X.dtype
+    Ts = jnp.asarray(sc.run.Ts, dtype)
+    t = jnp.asarray(k, dtype) * Ts
+    meas = state.X + draw_noise(jax.random.fold_in(key, k), sc.noise, dtype)  # X-hat = X + nu
+    prev = jnp.where(k == 0, meas[:3], state.prev_pose)
+    vel = velocity_estimate(meas, prev, Ts, sc.run.velocity)
+    ref = flat_reference(sc.reference, t, sc.model, sc.run.family)
+    out = cascade_control(meas[:3], vel, ref, sc.gains, sc.model, state.held1, state.held2)
+    Fs, Fp = table2(out.sign_u1, out.sign_u2, sc.vehicle)
+    u1, u2 = normalised_inputs(Fs, Fp, sc.vehicle)
+    X_next = integrate(state.X, u1, u2, disturbance_fn(sc.disturbance, t), sc.vehicle, t, Ts, sc.run.substeps)
+    new = SimState(X=X_next, held1=out.sig1, held2=out.sig2, prev_pose=meas[:3])
+    rec = StepOutput(t=t, X=state.X, p_ref=ref.p, theta_r=ref.theta_r, theta_d=out.theta_d,
+                     theta_err=out.theta_err, Fs=Fs, Fp=Fp, sign_u1=out.sign_u1, sign_u2=out.sign_u2)
+    return new, rec
+
+
+def rollout(keys: jax.Array, states: SimState, sc: Scenario, n_samples: int, axes: Scenario) -> tuple[SimState, StepOutput]:
+    """Scan ``n_samples`` samples of a batch of vehicles; returns the final states and the
+    stacked per-sample outputs (leading axes: sample, vehicle)."""
+    batched = jax.vmap(step, in_axes=(0, 0, None, axes))
+
+    def body(carry: SimState, k: jax.Array) -> tuple[SimState, StepOutput]:
+        return batched(keys, carry, k, sc)
+
+    return jax.lax.scan(body, states, jnp.arange(n_samples))
+
+
+@partial(jax.jit, static_argnames=("n_samples", "axes"))
+def _simulate_batch(keys: jax.Array, X0: jax.Array, sc: Scenario, n_samples: int, axes: Any) -> StepOutput:
+    states = jax.vmap(initial_state)(X0)
+    _, rec = rollout(keys, states, sc, n_samples, axes.tree)
+    return jax.tree.map(lambda a: jnp.swapaxes(a, 0, 1), rec)
+
+
+def simulate_batch(keys: jax.Array, X0: Any, sc: Scenario, *, n_samples: int | None = None,
+                   axes: Scenario | None = None) -> StepOutput:
+    """Full trajectories for a few vehicles (for plots and tests).
+
+    keys: (N,) typed keys or (N, 2) raw keys, one per vehicle; X0: (N, 6) initial
+    states; ``sc`` with per-vehicle fields batched as ``axes`` says (default: vehicle,
+    gains and disturbance batched on axis 0, the rest shared).  Returns a
+    :class:`StepOutput` with leading axes (vehicle, sample).
+    """
+    n = sc.run.n_samples() if n_samples is None else int(n_samples)
+    axes = scenario_axes() if axes is None else axes
+    X0 = jnp.asarray(X0, jnp.result_type(float))
+    return _simulate_batch(keys, X0, sc, n, _Hashable(axes))
+
+
+class _Hashable:
+    """Wrap an ``in_axes`` prefix so it can be a static jit argument."""
+
+    def __init__(self, tree: Any) -> None:
+        self.tree = tree
+        leaves, treedef = jax.tree.flatten(tree, is_leaf=lambda x: x is None)
+        self._key = (treedef, tuple(leaves))
+
+    def __hash__(self) -> int:
+        return hash(self._key)
+
+    def __eq__(self, other: Any) -> bool:
+        return isinstance(other, _Hashable) and self._key == other._key
+
+
+def _broadcast_tree(tree: Any, n: int) -> Any:
+    return jax.tree.map(lambda a: jnp.broadcast_to(jnp.asarray(a), (n,) + jnp.shape(a)), tree)
+
+
+def single_run(
+    *,
+    reference: Any,
+    X0: Any,
+    seed: int = 0,
+    vehicle: VehicleParams | None = None,
+    gains: Gains | None = None,
+    run: RunSettings | None = None,
+    noise: Any = 0.0,
+    disturbance: Any = 0.0,
+    disturbance_model: str = "constant",
+    model: VehicleParams | None = None,
+) -> dict[str, Any]:
+    """One vehicle's full run as NumPy columns (the ``simulate`` command's CSV).
+
+    noise: amplitude(s) of nu, scalar or (6,); disturbance: level(s), scalar or (3,),
+    drawn from ``seed`` with the given model.  Returns ``t, x, y, theta, vx, vy, omega,
+    x_ref, y_ref, theta_d, Fs, Fp`` and ``vx_ref, vy_ref, theta_r, theta_err``.
+    """
+    import numpy as np
+
+    from .disturbances import draw_disturbance
+    from .keys import stream, vehicle_key
+
+    vehicle = vehicle or VehicleParams()
+    gains = gains or Gains()
+    run = run or RunSettings()
+    model = model or vehicle
+    dtype = jnp.result_type(float)
+    key = vehicle_key(seed, 0, 0)
+    dist = draw_disturbance(stream(key, "disturbance"), disturbance, model=disturbance_model, dtype=dtype)
+    sc = Scenario(vehicle=_broadcast_tree(vehicle, 1), model=model, gains=_broadcast_tree(gains, 1),
+                  reference=reference, run=run, noise=jnp.broadcast_to(jnp.asarray(noise, dtype), (6,)),
+                  disturbance=_broadcast_tree(dist, 1))
+    keys = stream(key, "noise")[None]
+    out = simulate_batch(keys, jnp.asarray(X0, dtype)[None], sc)
+    X = np.asarray(out.X[0])
+    pr = np.asarray(out.p_ref[0])
+    t = np.asarray(out.t[0])
+    ts = jnp.asarray(t)
+    dref = np.asarray(jax.vmap(jax.jacfwd(reference))(ts))
+    return {
+        "t": t, "x": X[:, 0], "y": X[:, 1], "theta": X[:, 2], "vx": X[:, 3], "vy": X[:, 4], "omega": X[:, 5],
+        "x_ref": pr[:, 0], "y_ref": pr[:, 1], "theta_d": np.asarray(out.theta_d[0]),
+        "Fs": np.asarray(out.Fs[0]), "Fp": np.asarray(out.Fp[0]),
+        "vx_ref": dref[:, 0], "vy_ref": dref[:, 1], "theta_r": np.asarray(out.theta_r[0]),
+        "theta_err": np.asarray(out.theta_err[0]),
+    }

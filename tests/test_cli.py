@@ -1,0 +1,49 @@
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from hovercraft_jax.cli import main
+
+HEADER = "t,x,y,theta,vx,vy,omega,x_ref,y_ref,theta_d,Fs,Fp"
+
+
+def test_simulate_writes_exact_header_and_figures(tmp_path):
+    out = tmp_path / "demo"
+    assert main(["simulate", "--duration", "4", "--noise", "0.01", "--disturbance", "0.01", "--out", str(out)]) == 0
+    lines = (out / "trajectory.csv").read_text().splitlines()
+    assert lines[0] == HEADER
+    assert len(lines) == 1 + 100  # one row per control sample: 4 s / 0.04 s
+    rows = list(csv.DictReader(lines))
+    assert float(rows[0]["x"]) == 0.0 and float(rows[1]["t"]) == pytest.approx(0.04)
+    for name in ("path", "position", "velocities", "orientation", "fans"):
+        assert (out / f"{name}.png").stat().st_size > 1000
+
+
+def test_simulate_start_option(tmp_path):
+    out = tmp_path / "s"
+    assert main(["simulate", "--duration", "1", "--start", "1,2,0.5", "--no-figures", "--out", str(out)]) == 0
+    row = next(csv.DictReader((out / "trajectory.csv").read_text().splitlines()))
+    assert (float(row["x"]), float(row["y"]), float(row["theta"])) == (1.0, 2.0, 0.5)
+
+
+@pytest.mark.parametrize("argv", [["simulate", "--radius", "-1"], ["simulate", "--speed", "0"],
+                                  ["simulate", "--noise", "nan"], ["simulate", "--start", "1,2"]])
+def test_bad_arguments_exit_2_with_one_line(tmp_path, argv):
+    out = tmp_path / "bad"
+    proc = subprocess.run([sys.executable, "-m", "hovercraft_jax.cli", *argv, "--out", str(out)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()
+
+
+def test_feasibility_json(capsys):
+    assert main(["feasibility", "--radius", "0.8", "--speed", "0.5", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["d_feasible"] and 0 < res["d_feasibility_margin"] < 0.05
+    assert main(["feasibility", "--radius", "0.5", "--speed", "0.5", "--json"]) == 0
+    assert not json.loads(capsys.readouterr().out)["d_feasible"]
