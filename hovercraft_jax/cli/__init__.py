@@ -16,6 +16,7 @@ __all__ = ["main", "UsageError"]
 COMMANDS = {
     "simulate": ".simulate",
     "feasibility": ".feasibility",
+    "sweep": ".sweep",
 }
 
 

@@ -1,0 +1,288 @@
+"""The NumPy oracle (hovercraft_jax.oracle) against the JAX closed loop, in float64.
+
+1. one control sample on random states, memories, times, noise and per-vehicle
+   parameters agrees to 1e-12;
+2. whole runs agree sample by sample (up to the first hysteresis decision that flips
+   on a last-bit rounding difference, if any);
+3. the closed-form circle / Lissajous derivatives agree with the autodiff ones.
+"""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hovercraft_jax import (
+    Circle,
+    Gains,
+    Lissajous,
+    RunSettings,
+    Scenario,
+    SimState,
+    VehicleParams,
+    derivatives,
+    draw_disturbance,
+    flat_reference,
+    simulate_batch,
+    step,
+)
+from hovercraft_jax.controller import cascade_control, velocity_estimate
+from hovercraft_jax.oracle import (
+    OracleState,
+    circle_derivatives,
+    lissajous_derivatives,
+    noise_at,
+    noise_sequence,
+    np_flat_reference,
+    oracle_initial_state,
+    oracle_rollout,
+    oracle_step,
+)
+from hovercraft_jax.simulate import scenario_axes
+
+ATOL_STEP = 1e-12
+NAMES = ("m", "J", "l", "b_lin", "b_rot", "F_fwd", "F_rev")
+
+
+def random_vehicle(rng, n):
+    """Per-vehicle parameters within +-25 % of the defaults."""
+    base = VehicleParams()
+    return VehicleParams(**{k: getattr(base, k) * rng.uniform(0.75, 1.25, n) for k in NAMES})
+
+
+def random_gains(rng, n):
+    return Gains(lam=rng.uniform(0.3, 3.0, n), k=rng.uniform(0.3, 4.0, n), lam_theta=rng.uniform(2.0, 10.0, n),
+                 eps=rng.uniform(0.0, 0.1, n), eps_theta=rng.uniform(0.0, 0.1, n),
+                 theta_max=rng.uniform(0.3, math.pi / 2, n))
+
+
+def random_reference(rng, kind):
+    if kind == "circle":
+        return Circle(radius=rng.uniform(0.8, 3.0), speed=rng.uniform(0.2, 0.8), cx=rng.uniform(-1, 1),
+                      cy=rng.uniform(-1, 1), phase=rng.uniform(-3, 3))
+    return Lissajous(ax=rng.uniform(1.0, 3.0), ay=rng.uniform(0.5, 1.5), wx=rng.uniform(0.15, 0.3),
+                     wy=rng.uniform(0.3, 0.6), px=rng.uniform(-3, 3), py=rng.uniform(-3, 3),
+                     cx=rng.uniform(-1, 1), cy=rng.uniform(-1, 1))
+
+
+def _tree_np(tree):
+    return jax.tree.map(np.asarray, tree)
+
+
+_AXES = scenario_axes(vehicle=0, model=0, gains=0, noise=0, disturbance=0)
+
+
+@jax.jit
+def _jax_step(keys, state, ks, sc):
+    return jax.vmap(step, in_axes=(0, 0, 0, _AXES))(keys, state, ks, sc)
+
+
+@jax.jit
+def _jax_control(state, noise, ks, sc):
+    """The controller's internal signals (s1, s2, s_theta, dtheta_d) from the JAX modules."""
+
+    def one(st, nu, k, s):
+        Ts = jnp.asarray(s.run.Ts, jnp.float64)
+        t = jnp.asarray(k, jnp.float64) * Ts
+        meas = st.X + nu
+        prev = jnp.where(k == 0, meas[:3], st.prev_pose)
+        vel = velocity_estimate(meas, prev, Ts, s.run.velocity)
+        ref = flat_reference(s.reference, t, s.model, s.run.family)
+        return cascade_control(meas[:3], vel, ref, s.gains, s.model, st.held1, st.held2)
+
+    return jax.vmap(one, in_axes=(0, 0, 0, _AXES))(state, noise, ks, sc)
+
+
+CASES = [  # reference, velocity mode, disturbance model, family
+    ("circle", "state", "constant", 1.0),
+    ("circle", "fd", "sinusoid", 1.0),
+    ("lissajous", "state", "piecewise", 1.0),
+    ("lissajous", "fd", "none", 1.0),
+    ("circle", "state", "sinusoid", -1.0),
+]
+
+
+@pytest.mark.parametrize("kind,velocity,dist_model,family", CASES)
+def test_step_matches_jax(kind, velocity, dist_model, family):
+    """One sample on random X (theta over several turns), held signs in {-1, 0, 1},
+    times k Ts (k = 0 included), noise drawn per vehicle key, per-vehicle plant,
+    nominal model, gains, noise amplitudes and disturbances: X, memory, previous pose,
+    fans, signs, theta_d/theta_err/theta_r and the internal s1, s2, s_theta, dtheta_d
+    agree to 1e-12."""
+    rng = np.random.default_rng(CASES.index((kind, velocity, dist_model, family)))
+    n = 200
+    run = RunSettings(Ts=0.04, substeps=4, velocity=velocity, family=family)
+    for _ in range(2):  # new draws, same compiled functions
+        vehicle, model, gains = random_vehicle(rng, n), random_vehicle(rng, n), random_gains(rng, n)
+        reference = random_reference(rng, kind)
+        amp = rng.uniform(0.0, 0.1, (n, 6))
+        level = rng.uniform(0.0, 0.2, (n, 3))
+        dist = jax.vmap(lambda kk, lv: draw_disturbance(kk, lv, model=dist_model, hold=1.3))(
+            jax.random.split(jax.random.key(int(rng.integers(2**31))), n), jnp.asarray(level))
+        keys = jax.random.split(jax.random.key(int(rng.integers(2**31))), n)
+        X = np.column_stack([rng.uniform(-4, 4, (n, 2)), rng.uniform(-3 * np.pi, 3 * np.pi, n),
+                             rng.uniform(-1, 1, (n, 2)), rng.uniform(-3, 3, n)])
+        prev = X[:, :3] - run.Ts * X[:, 3:6] + rng.uniform(-0.02, 0.02, (n, 3))
+        held1 = rng.integers(-1, 2, n).astype(float)
+        held2 = rng.integers(-1, 2, n).astype(float)
+        ks = rng.integers(0, 4000, n)
+        ks[:10] = 0
+        sc = Scenario(vehicle=vehicle, model=model, gains=gains, reference=reference, run=run, noise=amp,
+                      disturbance=dist)
+        jstate = SimState(X=jnp.asarray(X), held1=jnp.asarray(held1), held2=jnp.asarray(held2),
+                          prev_pose=jnp.asarray(prev))
+        jnew, jrec = _tree_np(_jax_step(keys, jstate, jnp.asarray(ks), sc))
+
+        nu = noise_at(keys, amp, ks)
+        onew, orec = oracle_step(OracleState(X=X, held1=held1, held2=held2, prev_pose=prev), ks,
+                                 reference=reference, vehicle=vehicle, model=model, gains=gains, run=run,
+                                 noise=nu, disturbance=dist)
+        np.testing.assert_allclose(onew.X, jnew.X, rtol=0, atol=ATOL_STEP)
+        np.testing.assert_array_equal(onew.held1, jnew.held1)
+        np.testing.assert_array_equal(onew.held2, jnew.held2)
+        np.testing.assert_allclose(onew.prev_pose, jnew.prev_pose, rtol=0, atol=ATOL_STEP)
+        for name in ("Fs", "Fp", "sign_u1", "sign_u2"):
+            np.testing.assert_array_equal(orec[name], getattr(jrec, name), err_msg=name)
+        for name in ("t", "p_ref", "theta_r", "theta_d", "theta_err"):
+            np.testing.assert_allclose(orec[name], getattr(jrec, name), rtol=0, atol=ATOL_STEP, err_msg=name)
+        assert set(np.unique(held1)) == {-1.0, 0.0, 1.0}  # all three memories were exercised
+        assert len(np.unique(2 * orec["sign_u1"] + orec["sign_u2"])) == 4  # all four Table 2 rows
+
+        jout = _tree_np(_jax_control(jstate, jnp.asarray(nu), jnp.asarray(ks), sc))
+        for name in ("s1", "s2", "s_theta", "dtheta_d"):
+            np.testing.assert_allclose(orec[name], getattr(jout, name), rtol=0, atol=ATOL_STEP, err_msg=name)
+
+
+# ------------------------------------------------------------------------ whole runs
+
+
+def _jax_run(X0, *, reference, run, noise, level, dist_model, vehicle=None, model=None, gains=None, seed=0):
+    """A JAX batch run plus the exact inputs (noise sequence, disturbances) the oracle needs."""
+    n = X0.shape[0]
+    vehicle = vehicle or VehicleParams()
+    model = model or vehicle
+    gains = gains or Gains()
+    bcast = lambda tree: jax.tree.map(lambda a: jnp.broadcast_to(jnp.asarray(a, float), (n,)), tree)  # noqa: E731
+    dist = jax.vmap(lambda kk: draw_disturbance(kk, level, model=dist_model))(jax.random.split(jax.random.key(seed), n))
+    keys = jax.random.split(jax.random.key(seed + 1), n)
+    amp = jnp.broadcast_to(jnp.asarray(noise, float), (6,))
+    sc = Scenario(vehicle=bcast(vehicle), model=model, gains=bcast(gains), reference=reference, run=run, noise=amp,
+                  disturbance=dist)
+    out = _tree_np(simulate_batch(keys, X0, sc))
+    nu = noise_sequence(keys, amp, run.n_samples()) if np.any(np.asarray(noise) != 0) else None
+    return out, nu, dist
+
+
+def _agreement(jout, orac):
+    """Per vehicle: the first sample whose fan signs differ (n if none) and the largest
+    state / theta_d difference over the samples before it."""
+    sj = np.stack([jout.sign_u1, jout.sign_u2], -1)
+    so = np.stack([orac["sign_u1"], orac["sign_u2"]], -1)
+    diff = np.any(sj != so, axis=-1)
+    n = diff.shape[1]
+    first = np.where(diff.any(axis=1), diff.argmax(axis=1), n)
+    before = np.arange(n)[None, :] < first[:, None]
+    dX = np.where(before[..., None], np.abs(jout.X - orac["X"]), 0.0).max()
+    dth = np.where(before, np.abs(jout.theta_d - orac["theta_d"]), 0.0).max()
+    return first, dX, dth
+
+
+def _starts(rng, n):
+    X0 = np.zeros((n, 6))
+    X0[1:, 0:2] = rng.uniform(-3, 3, (n - 1, 2))
+    X0[1:, 2] = rng.uniform(-np.pi, np.pi, n - 1)
+    X0[1:, 3:5] = rng.uniform(-0.3, 0.3, (n - 1, 2))
+    return X0
+
+
+RUNS = {
+    # name: reference, run settings, noise amplitude, disturbance level, model, plant
+    "noise_free_circle": (Circle(2.0, 0.5), RunSettings(duration=40.0), 0.0, 0.0, "none", None),
+    "noisy_circle_constant": (Circle(2.0, 0.5), RunSettings(duration=40.0), 0.05, 0.05, "constant", None),
+    "fd_lissajous_sinusoid": (Lissajous(), RunSettings(duration=40.0, velocity="fd"),
+                              [0.005, 0.005, 0.02, 0.0, 0.0, 0.0], 0.05, "sinusoid", None),
+    "mismatch_circle_piecewise": (Circle(1.0, 0.5), RunSettings(duration=40.0), 0.02, 0.1, "piecewise",
+                                  VehicleParams(m=0.9, J=0.01, b_lin=0.5, F_fwd=0.38, F_rev=0.35)),
+}
+
+
+@pytest.mark.parametrize("name", list(RUNS))
+def test_whole_runs_agree(name):
+    """Eight vehicles (one from the origin at rest, seven from random starts) for
+    1000 samples (40 s); the noisy runs are fed the JAX noise sequence and disturbance
+    draws.  The comparison runs up to the first sample where a fan sign differs, with
+    1e-9 on the state and theta_d.
+
+    Measured (jax 0.10.2, x86-64 CPU): no decision ever flipped -- every vehicle
+    agreed over the whole run, state within 1e-13 (these four cases, and 4 x 512
+    vehicles x 80 s including k = 4 far starts, fd on an R = 0.8 m circle and a 0.3 rad/s
+    figure-eight: max state difference 4e-13).  A flip needs s1 or s_theta within
+    rounding (~1e-15) of +-eps at a sample, so the nominal run must agree over all of
+    it and the others over at least the first 30 s (750 samples).
+    """
+    reference, run, noise, level, dist_model, plant = RUNS[name]
+    rng = np.random.default_rng(7)
+    X0 = _starts(rng, 8)
+    model = VehicleParams()
+    vehicle = plant or model
+    jout, nu, dist = _jax_run(X0, reference=reference, run=run, noise=noise, level=level, dist_model=dist_model,
+                              vehicle=vehicle, model=model)
+    orac = oracle_rollout(X0, nu, reference=reference, run=run, vehicle=vehicle, model=model, disturbance=dist)
+    n = run.n_samples()
+    assert orac["X"].shape == jout.X.shape == (8, n, 6)
+    first, dX, dth = _agreement(jout, orac)
+    assert dX < 1e-9 and dth < 1e-9, (dX, dth)
+    required = n if name == "noise_free_circle" else 750
+    assert first.min() >= required, first
+    np.testing.assert_allclose(orac["t"], jout.t[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(orac["p_ref"], jout.p_ref, rtol=0, atol=1e-12)
+    if name == "noise_free_circle":  # the nominal run converges (MODEL.md §7), in the oracle too
+        e = np.hypot(*(orac["X"][0, :, :2] - orac["p_ref"][0]).T)
+        assert e[orac["t"] > 15.0].max() < 0.05
+
+
+def test_rollout_is_repeated_step():
+    """oracle_rollout and repeated oracle_step give the same samples (same code path)."""
+    rng = np.random.default_rng(3)
+    X0 = _starts(rng, 5)
+    run = RunSettings(duration=2.0, velocity="fd")
+    keys = jax.random.split(jax.random.key(5), 5)
+    nu = noise_sequence(keys, 0.01, run.n_samples())
+    dist = jax.vmap(lambda kk: draw_disturbance(kk, 0.05, model="sinusoid"))(keys)
+    ref = Lissajous()
+    roll = oracle_rollout(X0, nu, reference=ref, run=run, disturbance=dist)
+    st = oracle_initial_state(X0)
+    for k in range(run.n_samples()):
+        st, rec = oracle_step(st, k, reference=ref, run=run, noise=nu[k], disturbance=dist)
+        np.testing.assert_allclose(rec["X"], roll["X"][:, k], rtol=0, atol=1e-14)
+        np.testing.assert_array_equal(rec["Fs"], roll["Fs"][:, k])
+        np.testing.assert_allclose(rec["theta_d"], roll["theta_d"][:, k], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(st.X, roll["X_final"], rtol=0, atol=1e-14)
+
+
+# ---------------------------------------------------------------- reference derivatives
+
+
+@pytest.mark.parametrize("kind", ["circle", "lissajous"])
+def test_closed_form_derivatives_match_autodiff(kind):
+    """p .. p'''' in closed form vs nested jax.jvp to 1e-10 on 0..300 s, and the
+    flat map (8)-(9) built on them vs reference.flat_reference."""
+    rng = np.random.default_rng(11 if kind == "circle" else 12)
+    closed = circle_derivatives if kind == "circle" else lissajous_derivatives
+    t = np.linspace(0.0, 300.0, 1201)
+    vehicle = VehicleParams()
+    for _ in range(4):
+        ref = random_reference(rng, kind)
+        auto = jax.jit(jax.vmap(lambda tt, r: derivatives(r, tt), in_axes=(0, None)))(jnp.asarray(t), ref)
+        mine = closed(ref, t)
+        for order, (a, b) in enumerate(zip(mine, auto)):
+            assert a.shape == (t.size, 2)
+            np.testing.assert_allclose(a, np.asarray(b), rtol=0, atol=1e-10, err_msg=f"order {order}")
+        for family in (1.0, -1.0):
+            jfr = jax.vmap(lambda tt: flat_reference(ref, tt, vehicle, family))(jnp.asarray(t))
+            ofr = np_flat_reference(mine, vehicle.beta, vehicle.gamma, family)
+            for name in ("u1r", "theta_r", "dtheta_r", "ddtheta_r", "u2r"):
+                np.testing.assert_allclose(ofr[name], np.asarray(getattr(jfr, name)), rtol=0, atol=1e-10,
+                                           err_msg=name)

@@ -1,0 +1,118 @@
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from hovercraft_jax.cli import main
+from hovercraft_jax.montecarlo import SUMMARY_COLUMNS, settling_times, summarise_cell
+from hovercraft_jax.study import parse_study
+from hovercraft_jax.sweep import run_study
+
+STUDY = """
+[study]
+name = "t"
+seed = 3
+vehicles = 300
+chunk = 300
+duration = 6.0
+transient = 3.0
+
+[scenario]
+noise.level = 0.02
+disturbance.level = 0.02
+
+[sweep]
+"reference.radius" = [1.0, 2.0]
+"""
+
+
+def _study(**settings):
+    import tomllib
+
+    data = tomllib.loads(STUDY)
+    data["study"].update(settings)
+    return parse_study(data, "t.toml")
+
+
+def test_summary_is_bit_identical_for_chunk_sizes(tmp_path):
+    a = run_study(_study(chunk=300), tmp_path / "a", figures=False)
+    b = run_study(_study(chunk=128), tmp_path / "b", figures=False)
+    assert a.complete and b.complete
+    assert (tmp_path / "a" / "summary.csv").read_bytes() == (tmp_path / "b" / "summary.csv").read_bytes()
+    za, zb = np.load(tmp_path / "a" / "samples.npz"), np.load(tmp_path / "b" / "samples.npz")
+    for k in za.files:
+        assert np.array_equal(za[k], zb[k], equal_nan=True), k
+    meta = json.loads((tmp_path / "a" / "meta.json").read_text())
+    assert meta["compilations"] <= 1  # one compiled function serves both cells (0 if cached)
+    assert meta["complete"] and meta["cells_done"] == 2
+
+
+def test_resume_after_stop_gives_identical_files(tmp_path):
+    ref = run_study(_study(), tmp_path / "ref", figures=False)
+    calls = {"n": 0}
+
+    def stop_after_first_cell():
+        calls["n"] += 1
+        return calls["n"] >= 5  # polled after each of 3 chunks and after each cell: stop inside cell 1
+
+    part = run_study(_study(chunk=100), tmp_path / "r", stop=stop_after_first_cell, figures=False)
+    assert not part.complete
+    assert len((tmp_path / "r" / "summary.csv").read_text().splitlines()) == 2  # header + cell 0
+    done = run_study(_study(chunk=100), tmp_path / "r", resume=True, figures=False)
+    assert done.complete
+    assert (tmp_path / "r" / "summary.csv").read_bytes() == (tmp_path / "ref" / "summary.csv").read_bytes()
+    del ref
+
+
+def test_cli_sweep_two_cells_writes_exact_columns(tmp_path):
+    study = tmp_path / "s.toml"
+    study.write_text(STUDY.replace("vehicles = 300", "vehicles = 64").replace("chunk = 300", "chunk = 64"))
+    out = tmp_path / "out"
+    assert main(["sweep", str(study), "--out", str(out)]) == 0
+    header = (out / "summary.csv").read_text().splitlines()[0].split(",")
+    assert header == ["reference.radius", *SUMMARY_COLUMNS]
+    assert list(SUMMARY_COLUMNS) == ["vehicles", "diverged_frac", "ultimate_mean", "ultimate_p50", "ultimate_p90",
+                                     "ultimate_p99", "ultimate_max", "exceed_eps99", "settling_p50", "settling_p90",
+                                     "switch_rate", "d_margin"]
+    rows = (out / "summary.csv").read_text().splitlines()[1:]
+    assert len(rows) == 2
+    for name in ("samples.npz", "study.toml", "meta.json", "t_ultimate.png"):
+        assert (out / name).exists(), name
+    z = np.load(out / "samples.npz")
+    assert z["ult"].shape == (2, 64) and z["vehicle.m"].shape == (2, 64) and z["X0"].shape == (2, 64, 6)
+    # non-empty output folder without --resume/--force: exit 2
+    assert main(["sweep", str(study), "--out", str(out)]) == 2
+
+
+def test_summary_statistics_from_synthetic_metrics():
+    n = 200
+    ult = np.linspace(0.01, 0.2, n)
+    thr = np.geomspace(1e-3, 20.0, 88)
+    last = np.where(thr[None, :] < 3 * ult[:, None], 5.0, -1.0)  # exceeded until t = 5 s below 3 ult
+    res = {"ult": ult, "last_exceed": last, "diverged": np.zeros(n, bool), "switches": np.ones((n, 2), int) * 10}
+    row = summarise_cell(res, thresholds=thr, duration=80.0, transient=40.0, d_margin=0.2)
+    assert row["vehicles"] == n and row["diverged_frac"] == 0.0
+    assert row["ultimate_max"] == pytest.approx(0.2)
+    assert row["ultimate_p50"] == pytest.approx(np.median(ult))
+    assert row["exceed_eps99"] == pytest.approx(1 - 0.01 ** (1 / n))  # order-statistics guarantee
+    assert row["switch_rate"] == pytest.approx(20 / 40.0)
+    assert row["settling_p50"] == 5.0  # 1.5 ult < 3 ult: still exceeded at 5 s
+    # a diverged vehicle is counted, never averaged in
+    res["diverged"] = np.arange(n) == 0
+    res["ult"] = ult.copy()
+    res["ult"][0] = 1e9
+    row = summarise_cell(res, thresholds=thr, duration=80.0, transient=40.0, d_margin=0.2)
+    assert row["diverged_frac"] == pytest.approx(1 / n) and row["ultimate_max"] == pytest.approx(0.2)
+    assert row["exceed_eps99"] == pytest.approx(1 - 0.01 ** (1 / (n - 1)))
+
+
+def test_settling_time_reads_largest_threshold_below_target():
+    thr = np.asarray([0.1, 0.2, 0.4, 0.8])
+    res = {"ult": np.asarray([0.1, 0.3]), "last_exceed": np.asarray([[9.0, 4.0, 1.0, -1.0], [9.0, 8.0, 7.0, 2.0]])}
+    # 1.5 * 0.1 = 0.15 -> threshold 0.1 -> 9 s; 1.5 * 0.3 = 0.45 -> threshold 0.4 -> 7 s
+    np.testing.assert_array_equal(settling_times(res, thr), [9.0, 7.0])
