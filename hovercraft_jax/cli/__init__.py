@@ -1,23 +1,33 @@
-"""The ``hovercraft-mc`` command.  Each subcommand lives in its own module of this
-package with ``add_parser(subparsers)`` and ``run(args) -> int``."""
+"""The ``hovercraft-mc`` command.
+
+Each subcommand lives in its own module of this package and defines
+``add_parser(subparsers)`` (which sets ``run`` as the parser's default) and an
+integer ``ORDER`` for its place in ``--help``.  Modules are discovered, so adding a
+command means adding a module.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import pkgutil
 import sys
 from typing import Sequence
 
-from .common import UsageError, OneLineParser
+from .common import OneLineParser, UsageError
 
-__all__ = ["main", "UsageError"]
+__all__ = ["main", "UsageError", "build_parser"]
 
-#: subcommand name -> module (relative to this package), in --help order
-COMMANDS = {
-    "simulate": ".simulate",
-    "feasibility": ".feasibility",
-    "sweep": ".sweep",
-}
+
+def _command_modules() -> list[object]:
+    mods = []
+    for info in pkgutil.iter_modules(__path__):
+        if info.name.startswith("_") or info.name == "common":
+            continue
+        mod = importlib.import_module(f"{__name__}.{info.name}")
+        if hasattr(mod, "add_parser"):
+            mods.append(mod)
+    return sorted(mods, key=lambda m: (getattr(m, "ORDER", 100), m.__name__))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -28,8 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
-    for name, mod in COMMANDS.items():
-        importlib.import_module(mod, __name__).add_parser(sub)
+    for mod in _command_modules():
+        mod.add_parser(sub)  # type: ignore[attr-defined]
     return parser
 
 

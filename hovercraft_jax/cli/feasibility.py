@@ -7,6 +7,8 @@ import json
 
 from .common import positive_float
 
+ORDER = 20
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(

@@ -8,6 +8,8 @@ from pathlib import Path
 
 from .common import float_triple, nonneg_float, positive_float
 
+ORDER = 10
+
 COLUMNS = ("t", "x", "y", "theta", "vx", "vy", "omega", "x_ref", "y_ref", "theta_d", "Fs", "Fp")
 
 

@@ -11,6 +11,8 @@ from typing import Any
 
 from .common import UsageError, enable_x64
 
+ORDER = 30
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
