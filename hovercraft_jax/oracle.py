@@ -27,6 +27,7 @@ Vehicle parameters, gains and the run's ``family`` may be scalars or per-vehicle
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
@@ -336,18 +337,12 @@ class OracleDisturbance:
         return OracleDisturbance(model="held", samples=_piecewise_values(self, np.asarray(t_samples)))
 
 
-def _piecewise_values(d: OracleDisturbance, t_sample: Any, per_vehicle: bool = False) -> Array:
-    """``piecewise`` values (..., N, 3) for the periods starting at ``t_sample`` (scalar
-    or (n,); with ``per_vehicle`` one time (N,) per vehicle): the constant draw of MODEL.md §7 from ``fold_in(key, floor(t/hold + 1e-6))``.
-    Uses ``jax.random`` only to generate the two uniforms of each draw."""
+@functools.lru_cache(maxsize=None)
+def _piecewise_uniforms(n_sample_axes: int) -> Callable[..., Any]:
+    """Jitted ``(key data (N, 2), pieces (..., N)) -> (angle, yaw)`` uniforms of the
+    constant draw, vmapped over vehicles and ``n_sample_axes`` sample axes."""
     import jax
     import jax.numpy as jnp
-
-    _require_x64()
-    level = d.level
-    t = _f(t_sample) if per_vehicle else _f(t_sample)[..., None]  # (..., 1) against the (N,) vehicles
-    piece = np.floor(t / d.hold + 1e-6).astype(np.int32)
-    piece = np.broadcast_to(piece, t.shape[:-1] + level.shape[:1])
 
     def uniforms(kd: Any, pc: Any) -> tuple[Any, Any]:
         key = jax.random.fold_in(jax.random.wrap_key_data(kd), pc)
@@ -357,9 +352,24 @@ def _piecewise_values(d: OracleDisturbance, t_sample: Any, per_vehicle: bool = F
         return ang, yaw
 
     fn = jax.vmap(uniforms)  # over vehicles
-    for _ in range(piece.ndim - 1):  # over samples
+    for _ in range(n_sample_axes):  # over samples
         fn = jax.vmap(fn, in_axes=(None, 0))
-    ang, yaw = jax.jit(fn)(jnp.asarray(d.key), jnp.asarray(piece))
+    return jax.jit(fn)
+
+
+def _piecewise_values(d: OracleDisturbance, t_sample: Any, per_vehicle: bool = False) -> Array:
+    """``piecewise`` values (..., N, 3) for the periods starting at ``t_sample`` (scalar
+    or (n,); with ``per_vehicle`` one time (N,) per vehicle): the constant draw of
+    MODEL.md §7 from ``fold_in(key, floor(t/hold + 1e-6))``.  Uses ``jax.random`` only
+    to generate the two uniforms of each draw."""
+    import jax.numpy as jnp
+
+    _require_x64()
+    level = d.level
+    t = _f(t_sample) if per_vehicle else _f(t_sample)[..., None]  # (..., 1) against the (N,) vehicles
+    piece = np.floor(t / d.hold + 1e-6).astype(np.int32)
+    piece = np.broadcast_to(piece, t.shape[:-1] + level.shape[:1])
+    ang, yaw = _piecewise_uniforms(piece.ndim - 1)(jnp.asarray(d.key), jnp.asarray(piece))
     ang, yaw = np.asarray(ang, F64), np.asarray(yaw, F64)
     return np.stack([level[:, 0] * np.cos(ang), level[:, 1] * np.sin(ang), level[:, 2] * yaw], axis=-1)
 
@@ -581,37 +591,47 @@ def _require_x64() -> None:
         raise RuntimeError("the oracle's noise helpers need jax_enable_x64 (float64 draws, as the JAX runs it checks)")
 
 
-def noise_at(keys: Any, amplitude: Any, k: Any) -> Array:
-    """``nu`` (N, 6) that :func:`hovercraft_jax.simulate.step` draws at sample ``k``
-    (scalar or (N,)) for each vehicle key (``keys``: (N,) typed or (N, 2) raw):
-    ``draw_noise(fold_in(key, k), amplitude)``; amplitude scalar, (6,) or (N, 6)."""
+@functools.lru_cache(maxsize=None)
+def _noise_fns() -> tuple[Callable[..., Any], Callable[..., Any]]:
+    """Jitted ``(keys (N,), amp (N, 6), k (N,)) -> (N, 6)`` and
+    ``(keys (N,), amp (N, 6), ks (n,)) -> (n, N, 6)``, built once."""
     import jax
     import jax.numpy as jnp
 
     from .disturbances import draw_noise
 
+    def one(key: Any, a: Any, k: Any) -> Any:
+        return draw_noise(jax.random.fold_in(key, k), a, jnp.float64)  # as simulate.step draws it
+
+    at = jax.jit(jax.vmap(one))
+    seq = jax.jit(jax.vmap(jax.vmap(one, in_axes=(0, 0, None)), in_axes=(None, None, 0)))
+    return at, seq
+
+
+def _noise_args(keys: Any, amplitude: Any) -> tuple[Any, Any]:
+    import jax.numpy as jnp
+
     _require_x64()
     keys = jnp.asarray(keys)
-    n = keys.shape[0]
-    amp = jnp.broadcast_to(jnp.asarray(amplitude, jnp.float64), (n, 6))
-    kk = jnp.broadcast_to(jnp.asarray(k), (n,))
-    fn = jax.vmap(lambda key, a, ki: draw_noise(jax.random.fold_in(key, ki), a, jnp.float64))
-    return np.asarray(fn(keys, amp, kk), dtype=F64)
+    amp = jnp.broadcast_to(jnp.asarray(amplitude, jnp.float64), (keys.shape[0], 6))
+    return keys, amp
+
+
+def noise_at(keys: Any, amplitude: Any, k: Any) -> Array:
+    """``nu`` (N, 6) that :func:`hovercraft_jax.simulate.step` draws at sample ``k``
+    (scalar or (N,)) for each vehicle key (``keys``: (N,) typed or (N, 2) raw):
+    ``draw_noise(fold_in(key, k), amplitude)``; amplitude scalar, (6,) or (N, 6)."""
+    import jax.numpy as jnp
+
+    keys, amp = _noise_args(keys, amplitude)
+    kk = jnp.broadcast_to(jnp.asarray(k), (keys.shape[0],))
+    return np.asarray(_noise_fns()[0](keys, amp, kk), dtype=F64)
 
 
 def noise_sequence(keys: Any, amplitude: Any, n_samples: int) -> Array:
     """The whole noise sequence ``(n_samples, N, 6)`` of a JAX run with these vehicle
     keys (sample ``k`` from ``fold_in(key, k)``); generate it once, outside timing."""
-    import jax
     import jax.numpy as jnp
 
-    from .disturbances import draw_noise
-
-    _require_x64()
-    keys = jnp.asarray(keys)
-    n = keys.shape[0]
-    amp = jnp.broadcast_to(jnp.asarray(amplitude, jnp.float64), (n, 6))
-    per_vehicle = jax.vmap(lambda key, a, ki: draw_noise(jax.random.fold_in(key, ki), a, jnp.float64),
-                           in_axes=(0, 0, None))
-    seq = jax.jit(jax.vmap(per_vehicle, in_axes=(None, None, 0)))(keys, amp, jnp.arange(n_samples))
-    return np.asarray(seq, dtype=F64)
+    keys, amp = _noise_args(keys, amplitude)
+    return np.asarray(_noise_fns()[1](keys, amp, jnp.arange(n_samples)), dtype=F64)

@@ -251,8 +251,12 @@ def _summary(res: dict[str, np.ndarray], cfg: dict[str, Any], s: dict[str, Any],
 
 
 def _stack_samples(study: Study, results: dict[int, dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
-    keys = list(results[0])
+    keys = [k for k in results[0] if k != "trace"]
     arrays = {k: np.stack([results[i][k] for i in range(len(results))]) for k in keys}
+    bands = [i for i in study.figures["bands"] if "trace" in results[i]]
+    if bands:  # error traces only for the cells the band figure shows (they dominate the size)
+        arrays["trace"] = np.stack([results[i]["trace"] for i in bands])
+        arrays["trace_cells"] = np.asarray(bands)
     for name, vals in zip(study.axes, zip(*[[cv[a] for a in study.axes] for cv in study.cell_values()])):
         arrays[f"axis:{name}"] = np.asarray(vals)
     arrays["thresholds"] = np.asarray(DEFAULT_THRESHOLDS)

@@ -199,7 +199,9 @@ def _starts(rng, n):
 
 RUNS = {
     # name: reference, run settings, noise amplitude, disturbance level, model, plant
-    "noise_free_circle": (Circle(2.0, 0.5), RunSettings(duration=40.0), 0.0, 0.0, "none", None),
+    # (the noise-free run uses the "constant" model at level 0: exactly zero, and it shares
+    # the compiled simulation with the noisy run)
+    "noise_free_circle": (Circle(2.0, 0.5), RunSettings(duration=40.0), 0.0, 0.0, "constant", None),
     "noisy_circle_constant": (Circle(2.0, 0.5), RunSettings(duration=40.0), 0.05, 0.05, "constant", None),
     "fd_lissajous_sinusoid": (Lissajous(), RunSettings(duration=40.0, velocity="fd"),
                               [0.005, 0.005, 0.02, 0.0, 0.0, 0.0], 0.05, "sinusoid", None),
@@ -265,6 +267,16 @@ def test_rollout_is_repeated_step():
 # ---------------------------------------------------------------- reference derivatives
 
 
+@jax.jit
+def _jax_flat(t, ref, vehicle, family):
+    return jax.vmap(lambda tt: flat_reference(ref, tt, vehicle, family))(t)
+
+
+@jax.jit
+def _jax_derivatives(t, ref):
+    return jax.vmap(lambda tt: derivatives(ref, tt))(t)
+
+
 @pytest.mark.parametrize("kind", ["circle", "lissajous"])
 def test_closed_form_derivatives_match_autodiff(kind):
     """p .. p'''' in closed form vs nested jax.jvp to 1e-10 on 0..300 s, and the
@@ -275,13 +287,13 @@ def test_closed_form_derivatives_match_autodiff(kind):
     vehicle = VehicleParams()
     for _ in range(4):
         ref = random_reference(rng, kind)
-        auto = jax.jit(jax.vmap(lambda tt, r: derivatives(r, tt), in_axes=(0, None)))(jnp.asarray(t), ref)
+        auto = _jax_derivatives(jnp.asarray(t), ref)
         mine = closed(ref, t)
         for order, (a, b) in enumerate(zip(mine, auto)):
             assert a.shape == (t.size, 2)
             np.testing.assert_allclose(a, np.asarray(b), rtol=0, atol=1e-10, err_msg=f"order {order}")
         for family in (1.0, -1.0):
-            jfr = jax.vmap(lambda tt: flat_reference(ref, tt, vehicle, family))(jnp.asarray(t))
+            jfr = _jax_flat(jnp.asarray(t), ref, vehicle, family)
             ofr = np_flat_reference(mine, vehicle.beta, vehicle.gamma, family)
             for name in ("u1r", "theta_r", "dtheta_r", "ddtheta_r", "u2r"):
                 np.testing.assert_allclose(ofr[name], np.asarray(getattr(jfr, name)), rtol=0, atol=1e-10,
