@@ -5,6 +5,7 @@ State ``X = (x, y, theta, vx, vy, omega)`` in the inertial frame (m, rad, m/s, r
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import jax
@@ -12,21 +13,50 @@ import jax.numpy as jnp
 
 from .params import VehicleParams
 
-__all__ = ["table2", "normalised_inputs", "dynamics", "rk4_step", "integrate"]
+__all__ = ["Actuator", "fan_commands", "fan_forces", "table2", "normalised_inputs", "dynamics", "rk4_step",
+           "integrate", "integrate_inputs"]
 
 
-def table2(sign_u1: Any, sign_u2: Any, vehicle: VehicleParams) -> tuple[jax.Array, jax.Array]:
-    """Fan forces ``(Fs, Fp)`` [N] for the signs of u1 and u2 (MODEL.md Table 2).
+def fan_commands(sign_u1: Any, sign_u2: Any) -> tuple[jax.Array, jax.Array]:
+    """Fan states ``(cs, cp)`` in {-1, 0, +1} for the signs of u1 and u2 (MODEL.md Table 2).
 
     One fan at a time: (+,+) starboard forward, (+,-) port forward,
     (-,+) port reverse, (-,-) starboard reverse.
     """
     pos1 = sign_u1 > 0
     pos2 = sign_u2 > 0
-    zero = jnp.zeros_like(jnp.asarray(vehicle.F_fwd))
-    Fs = jnp.where(pos1, jnp.where(pos2, vehicle.F_fwd, zero), jnp.where(pos2, zero, -vehicle.F_rev))
-    Fp = jnp.where(pos1, jnp.where(pos2, zero, vehicle.F_fwd), jnp.where(pos2, -vehicle.F_rev, zero))
+    one = jnp.ones_like(jnp.asarray(sign_u1, jnp.result_type(float)))
+    zero = jnp.zeros_like(one)
+    cs = jnp.where(pos1, jnp.where(pos2, one, zero), jnp.where(pos2, zero, -one))
+    cp = jnp.where(pos1, jnp.where(pos2, zero, one), jnp.where(pos2, -one, zero))
+    return cs, cp
+
+
+def fan_forces(cs: Any, cp: Any, vehicle: VehicleParams) -> tuple[jax.Array, jax.Array]:
+    """Fan forces [N] for fan commands in [-1, 1]: ``c F_fwd`` forward, ``c F_rev`` reverse."""
+    Fs = jnp.where(cs > 0, cs * vehicle.F_fwd, cs * vehicle.F_rev)
+    Fp = jnp.where(cp > 0, cp * vehicle.F_fwd, cp * vehicle.F_rev)
     return Fs, Fp
+
+
+def table2(sign_u1: Any, sign_u2: Any, vehicle: VehicleParams) -> tuple[jax.Array, jax.Array]:
+    """Fan forces ``(Fs, Fp)`` [N] for the signs of u1 and u2 (MODEL.md Table 2)."""
+    return fan_forces(*fan_commands(sign_u1, sign_u2), vehicle)
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class Actuator:
+    """Fan non-idealities (paper Sec. 7.2): each fan's force follows its command
+    through a first-order lag of time constant ``tau`` [s] (when ``lag``), scaled by a
+    thrust-magnitude factor ``gain_s``/``gain_p``; ``delay`` whole samples of command
+    delay (static, 0 or 1).  The default is the ideal actuator of (1)-(6)."""
+
+    tau: Any = 0.0
+    gain_s: Any = 1.0
+    gain_p: Any = 1.0
+    lag: bool = field(default=False, metadata={"static": True})
+    delay: int = field(default=0, metadata={"static": True})
 
 
 def normalised_inputs(Fs: Any, Fp: Any, vehicle: VehicleParams) -> tuple[jax.Array, jax.Array]:
@@ -59,6 +89,28 @@ def rk4_step(f: Callable[[Any, jax.Array], jax.Array], t: Any, x: jax.Array, h: 
     return x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
+def integrate_inputs(
+    X: jax.Array,
+    u_fn: Callable[[Any], tuple[Any, Any]],
+    delta_fn: Callable[[Any], jax.Array],
+    vehicle: VehicleParams,
+    t0: Any,
+    Ts: Any,
+    substeps: int,
+) -> jax.Array:
+    """Advance ``X`` over one control period ``Ts`` with ``substeps`` RK4 steps, with
+    inputs ``u_fn(t) = (u1, u2)`` and disturbance ``delta_fn(t)`` evaluated at each stage."""
+    h = Ts / substeps
+
+    def f(t: Any, x: jax.Array) -> jax.Array:
+        u1, u2 = u_fn(t)
+        return dynamics(x, u1, u2, delta_fn(t), vehicle)
+
+    for i in range(substeps):  # substeps is static and small: unrolled
+        X = rk4_step(f, t0 + i * h, X, h)
+    return X
+
+
 def integrate(
     X: jax.Array,
     u1: Any,
@@ -69,15 +121,6 @@ def integrate(
     Ts: Any,
     substeps: int,
 ) -> jax.Array:
-    """Advance ``X`` over one zero-order-hold period ``Ts`` with ``substeps`` RK4 steps.
-
-    ``delta_fn(t)`` gives the disturbance at time ``t`` (evaluated at each RK4 stage).
-    """
-    h = Ts / substeps
-
-    def f(t: Any, x: jax.Array) -> jax.Array:
-        return dynamics(x, u1, u2, delta_fn(t), vehicle)
-
-    for i in range(substeps):  # substeps is static and small: unrolled
-        X = rk4_step(f, t0 + i * h, X, h)
-    return X
+    """Advance ``X`` over one zero-order-hold period ``Ts`` with ``substeps`` RK4 steps
+    and inputs held at ``(u1, u2)``; ``delta_fn(t)`` gives the disturbance at each stage."""
+    return integrate_inputs(X, lambda t: (u1, u2), delta_fn, vehicle, t0, Ts, substeps)

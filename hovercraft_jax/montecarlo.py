@@ -22,6 +22,7 @@ import numpy as np
 
 from .disturbances import Disturbance, draw_disturbance
 from .keys import stream, vehicle_key
+from .model import Actuator
 from .params import Gains, RunSettings, VehicleParams
 from .reference import flat_reference, wrap
 from .simulate import Scenario, SimState, initial_state, scenario_axes, step
@@ -35,6 +36,7 @@ __all__ = [
     "DEFAULT_THRESHOLDS",
     "DEFAULT_ANGLE_THRESHOLDS",
     "draw_vehicles",
+    "draw_actuators",
     "run_chunk",
     "run_cell",
     "trace_count",
@@ -64,7 +66,9 @@ class DrawSpec:
     uniform in a disk about p_r(0); init_heading [rad]: heading within +-this of
     theta_r(0); init_velocity [m/s]: per-component uniform spread about p_r'(0);
     gains (5,): relative spreads of :data:`GAIN_FIELDS`; vehicle (7,): of
-    :data:`VEHICLE_FIELDS`; rev_ratio: relative spread of F_rev/F_fwd on top.
+    :data:`VEHICLE_FIELDS`; rev_ratio: relative spread of F_rev/F_fwd on top;
+    fan_tau: relative spread of the fan time constant; fan_gain: per-fan thrust
+    magnitude error (each fan's force scaled by 1 + fan_gain u, u uniform in [-1, 1]).
     """
 
     noise: Any
@@ -78,6 +82,8 @@ class DrawSpec:
     gains: Any = (0.0,) * 5
     vehicle: Any = (0.0,) * 7
     rev_ratio: Any = 0.0
+    fan_tau: Any = 0.0
+    fan_gain: Any = 0.0
     dist_model: str = field(default="constant", metadata={"static": True})
     gains_log: bool = field(default=False, metadata={"static": True})
 
@@ -89,7 +95,8 @@ class Cell:
 
     transient [s]: start of the metric window (its end is the run's duration);
     cap [m]: an error beyond it counts as divergence; thresholds [m] and
-    angle_thresholds [rad]: grids of the last-exceedance times.
+    angle_thresholds [rad]: grids of the last-exceedance times; actuator: nominal
+    fan non-idealities (``None``: ideal fans).
     """
 
     vehicle: VehicleParams
@@ -101,6 +108,7 @@ class Cell:
     cap: Any = 50.0
     thresholds: Any = DEFAULT_THRESHOLDS
     angle_thresholds: Any = DEFAULT_ANGLE_THRESHOLDS
+    actuator: Actuator | None = None
 
 
 @jax.tree_util.register_dataclass
@@ -177,6 +185,31 @@ def draw_vehicles(keys: jax.Array, cell: Cell) -> tuple[VehicleParams, Gains, Di
     return jax.vmap(one)(keys)
 
 
+def draw_actuators(keys: jax.Array, cell: Cell) -> Actuator | None:
+    """Per-vehicle fan time constants and thrust-magnitude errors (``None`` if ideal)."""
+    if cell.actuator is None:
+        return None
+    dtype = jnp.result_type(float)
+    a, d = cell.actuator, cell.draws
+
+    def one(key: jax.Array) -> Actuator:
+        u = _uniform(stream(key, "fans"), (3,), dtype)
+        g = jnp.asarray(d.fan_gain, dtype)
+        return Actuator(tau=_spread(jnp.asarray(a.tau, dtype), jnp.asarray(d.fan_tau, dtype), u[0], False),
+                        gain_s=1 + g * u[1], gain_p=1 + g * u[2], lag=a.lag, delay=a.delay)
+
+    return jax.vmap(one)(keys)
+
+
+def _scenario(keys: jax.Array, cell: Cell) -> tuple[Scenario, jax.Array, jax.Array]:
+    """The batched Scenario, initial states and noise keys of vehicles ``keys``."""
+    dtype = jnp.result_type(float)
+    veh, gains, dist, X0 = draw_vehicles(keys, cell)
+    sc = Scenario(vehicle=veh, model=cell.vehicle, gains=gains, reference=cell.reference, run=cell.run,
+                  noise=jnp.asarray(cell.draws.noise, dtype), disturbance=dist, actuator=draw_actuators(keys, cell))
+    return sc, X0, jax.vmap(lambda k: stream(k, "noise"))(keys)
+
+
 def _init_metrics(n: int, n_thr: int, n_ang: int, dtype: Any) -> Metrics:
     z = jnp.zeros((n,), dtype)
     return Metrics(ult=z, sum_e=z, sum_e2=z, theta_max=z, last_exceed=jnp.full((n, n_thr), -1.0, dtype),
@@ -192,10 +225,8 @@ def run_chunk(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_sampl
     _TRACES["run_chunk"] += 1
     dtype = jnp.result_type(float)
     keys = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(idx)
-    veh, gains, dist, X0 = draw_vehicles(keys, cell)
-    noise_keys = jax.vmap(lambda k: stream(k, "noise"))(keys)
-    sc = Scenario(vehicle=veh, model=cell.vehicle, gains=gains, reference=cell.reference, run=cell.run,
-                  noise=jnp.asarray(cell.draws.noise, dtype), disturbance=dist)
+    sc, X0, noise_keys = _scenario(keys, cell)
+    veh, gains, dist = sc.vehicle, sc.gains, sc.disturbance
     axes = scenario_axes()
     vstep = jax.vmap(step, in_axes=(0, 0, None, axes))
     thr = jnp.asarray(cell.thresholds, dtype)
@@ -228,10 +259,9 @@ def run_chunk(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_sampl
             diverged=m.diverged | bad,
             t_diverged=jnp.where(newly, t, m.t_diverged),
         )
-        keep = (~m.diverged)[:, None]
-        state = SimState(X=jnp.where(keep, new.X, state.X), held1=jnp.where(keep[:, 0], new.held1, state.held1),
-                         held2=jnp.where(keep[:, 0], new.held2, state.held2),
-                         prev_pose=jnp.where(keep, new.prev_pose, state.prev_pose))
+        keep = ~m.diverged  # a diverged vehicle is frozen
+        state = jax.tree.map(lambda a, b: jnp.where(keep.reshape(keep.shape + (1,) * (a.ndim - 1)), a, b),
+                             new, state)
         rec = jnp.where(m.diverged, jnp.nan, e) if trace_every else None
         return (state, m), rec
 
@@ -264,6 +294,8 @@ def run_chunk(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_sampl
         out[f"vehicle.{name}"] = getattr(veh, name)
     for name in GAIN_FIELDS:
         out[f"gains.{name}"] = getattr(gains, name)
+    if sc.actuator is not None:
+        out["fan.tau"], out["fan.gain_s"], out["fan.gain_p"] = sc.actuator.tau, sc.actuator.gain_s, sc.actuator.gain_p
     if trace is not None:
         out["trace"] = trace
     return out
@@ -338,10 +370,7 @@ def simulate_vehicles(cell: Cell, *, seed: int, cell_index: int, idx: Any) -> An
     vehicle, sample) of vehicles ``idx`` of a cell, with exactly their Monte Carlo draws."""
     from .simulate import simulate_batch
 
-    dtype = jnp.result_type(float)
     idx = jnp.asarray(idx, jnp.int32)
     keys = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(idx)
-    veh, gains, dist, X0 = draw_vehicles(keys, cell)
-    sc = Scenario(vehicle=veh, model=cell.vehicle, gains=gains, reference=cell.reference, run=cell.run,
-                  noise=jnp.asarray(cell.draws.noise, dtype), disturbance=dist)
-    return simulate_batch(jax.vmap(lambda k: stream(k, "noise"))(keys), X0, sc)
+    sc, X0, noise_keys = _scenario(keys, cell)
+    return simulate_batch(noise_keys, X0, sc)

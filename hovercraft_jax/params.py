@@ -145,6 +145,7 @@ class Gains:
 
 
 VELOCITY_MODES = ("state", "fd")
+CONTROLLERS = ("paper",)
 
 
 @jax.tree_util.register_dataclass
@@ -155,7 +156,8 @@ class RunSettings:
     Ts: control (camera) period [s]; substeps: RK4 steps per period (static);
     duration: simulated time [s]; velocity: ``"state"`` (velocities from the measured
     state) or ``"fd"`` (finite differences of measured position and angle), static;
-    family: +1 forward, -1 backward reference family (8).
+    family: +1 forward, -1 backward reference family (8); controller: the control
+    law (static): ``"paper"`` is (19)/(30) with Table 2.
     """
 
     Ts: Any = 0.04
@@ -163,6 +165,7 @@ class RunSettings:
     substeps: int = _static(4)
     velocity: str = _static("state")
     family: Any = 1.0
+    controller: str = _static("paper")
 
     def __post_init__(self) -> None:
         check_range("run.Ts", self.Ts, low=0.0)
@@ -171,6 +174,8 @@ class RunSettings:
             raise ValueError(f"run.substeps: got {self.substeps!r}; must be an integer >= 1")
         if self.velocity not in VELOCITY_MODES:
             raise ValueError(f"run.velocity: got {self.velocity!r}; allowed: {', '.join(VELOCITY_MODES)}")
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"run.controller: got {self.controller!r}; allowed: {', '.join(CONTROLLERS)}")
         if _is_concrete(self.family) and float(np.asarray(self.family)) not in (1.0, -1.0):
             raise ValueError(f"run.family: got {self.family!r}; allowed: +1 (forward) or -1 (backward)")
 

@@ -25,7 +25,7 @@ import jax.numpy as jnp
 
 from .controller import cascade_control, velocity_estimate
 from .disturbances import Disturbance, disturbance_fn, draw_noise
-from .model import integrate, normalised_inputs, table2
+from .model import Actuator, fan_commands, fan_forces, integrate_inputs, normalised_inputs
 from .params import Gains, RunSettings, VehicleParams
 from .reference import flat_reference
 
@@ -49,7 +49,8 @@ class Scenario:
     vehicle: the true plant; model: the controller's (nominal) vehicle model, used
     for the flat map and (17); gains; reference: a trajectory pytree ``t -> p_r``;
     run: sampling settings; noise: (6,) amplitudes of ``nu`` [m, m, rad, m/s, m/s, rad/s];
-    disturbance: this vehicle's disturbance realisation.
+    disturbance: this vehicle's disturbance realisation; actuator: fan lag, thrust
+    error and command delay (``None``: ideal fans).
     """
 
     vehicle: VehicleParams
@@ -59,26 +60,30 @@ class Scenario:
     run: RunSettings
     noise: Any
     disturbance: Disturbance
+    actuator: Actuator | None = None
 
 
 def scenario_axes(*, vehicle: Any = 0, model: Any = None, gains: Any = 0, reference: Any = None,
-                  run: Any = None, noise: Any = None, disturbance: Any = 0) -> Scenario:
+                  run: Any = None, noise: Any = None, disturbance: Any = 0, actuator: Any = 0) -> Scenario:
     """A ``vmap`` ``in_axes`` prefix for :class:`Scenario` (0 = per vehicle, None = shared)."""
     return Scenario(vehicle=vehicle, model=model, gains=gains, reference=reference, run=run, noise=noise,
-                    disturbance=disturbance)
+                    disturbance=disturbance, actuator=actuator)
 
 
 @jax.tree_util.register_dataclass
 @dataclass(frozen=True)
 class SimState:
     """Carried per-vehicle state: true plant state X (6,), hysteresis memory of
-    (19) and (30) (``0`` before the first decision), and the previous measured pose
-    (3,) for finite-difference velocities."""
+    (19) and (30) (``0`` before the first decision), the previous measured pose
+    (3,) for finite-difference velocities, the fan command waiting out a command
+    delay (2,), and the fans' actual forces (2,) [N] (for the fan lag)."""
 
     X: jax.Array
     held1: jax.Array
     held2: jax.Array
     prev_pose: jax.Array
+    pending: jax.Array
+    force: jax.Array
 
 
 @jax.tree_util.register_dataclass
@@ -103,7 +108,8 @@ def initial_state(X0: Any, dtype: Any = None) -> SimState:
     """Start state from ``X0 = (x, y, theta, vx, vy, omega)``; no hysteresis decision yet."""
     X0 = jnp.asarray(X0, dtype or jnp.result_type(float))
     zero = jnp.zeros((), X0.dtype)
-    return SimState(X=X0, held1=zero, held2=zero, prev_pose=X0[:3])
+    return SimState(X=X0, held1=zero, held2=zero, prev_pose=X0[:3], pending=jnp.zeros((2,), X0.dtype),
+                    force=jnp.zeros((2,), X0.dtype))
 
 
 def step(key: jax.Array, state: SimState, k: Any, sc: Scenario) -> tuple[SimState, StepOutput]:
@@ -117,10 +123,38 @@ def step(key: jax.Array, state: SimState, k: Any, sc: Scenario) -> tuple[SimStat
     vel = velocity_estimate(meas, prev, Ts, sc.run.velocity)
     ref = flat_reference(sc.reference, t, sc.model, sc.run.family)
     out = cascade_control(meas[:3], vel, ref, sc.gains, sc.model, state.held1, state.held2)
-    Fs, Fp = table2(out.sign_u1, out.sign_u2, sc.vehicle)
-    u1, u2 = normalised_inputs(Fs, Fp, sc.vehicle)
-    X_next = integrate(state.X, u1, u2, disturbance_fn(sc.disturbance, t), sc.vehicle, t, Ts, sc.run.substeps)
-    new = SimState(X=X_next, held1=out.sig1, held2=out.sig2, prev_pose=meas[:3])
+    if sc.run.controller == "paper":
+        cmd = jnp.stack(fan_commands(out.sign_u1, out.sign_u2))  # Table 2
+    else:
+        from .controller import baseline_commands
+
+        cmd = jnp.stack(baseline_commands(out, ref, sc.gains, sc.model, sc.run.controller))
+    act = sc.actuator
+    applied = state.pending if (act is not None and act.delay) else cmd
+    Fs, Fp = fan_forces(applied[0], applied[1], sc.vehicle)
+    if act is not None:
+        Fs, Fp = Fs * act.gain_s, Fp * act.gain_p
+    F_cmd = jnp.stack([Fs, Fp])
+    dist_fn = disturbance_fn(sc.disturbance, t)
+    if act is not None and act.lag:
+        # each fan: F' = (F_cmd - F)/tau, solved exactly over the hold period
+        F0 = state.force
+        tau = jnp.asarray(act.tau, dtype)
+
+        def u_fn(tt: Any) -> tuple[jax.Array, jax.Array]:
+            F = F_cmd + (F0 - F_cmd) * jnp.exp(-(tt - t) / tau)
+            return normalised_inputs(F[0], F[1], sc.vehicle)
+
+        force = F_cmd + (F0 - F_cmd) * jnp.exp(-Ts / tau)
+    else:
+        u1, u2 = normalised_inputs(Fs, Fp, sc.vehicle)
+
+        def u_fn(tt: Any) -> tuple[jax.Array, jax.Array]:
+            return u1, u2
+
+        force = F_cmd
+    X_next = integrate_inputs(state.X, u_fn, dist_fn, sc.vehicle, t, Ts, sc.run.substeps)
+    new = SimState(X=X_next, held1=out.sig1, held2=out.sig2, prev_pose=meas[:3], pending=cmd, force=force)
     rec = StepOutput(t=t, X=state.X, p_ref=ref.p, theta_r=ref.theta_r, theta_d=out.theta_d,
                      theta_err=out.theta_err, Fs=Fs, Fp=Fp, sign_u1=out.sign_u1, sign_u2=out.sign_u2)
     return new, rec

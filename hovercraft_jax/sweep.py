@@ -22,7 +22,7 @@ import os
 import platform
 import subprocess
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
@@ -34,7 +34,7 @@ from .montecarlo import (DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, GAIN_FIEL
 from .study import Study, StudyError, load_study, parse_study, to_toml
 
 __all__ = ["build_cell", "reference_from", "run_study", "run_cell_config", "summary_csv", "Progress", "cell_margin",
-           "SweepResult", "load_output_study", "load_study", "parse_study"]
+           "SweepResult", "cell_health", "load_output_study", "load_study", "parse_study"]
 
 
 def reference_from(cfg: dict[str, Any]) -> Any:
@@ -54,8 +54,13 @@ def build_cell(cfg: dict[str, Any], settings: dict[str, Any]) -> Cell:
 
     vehicle = VehicleParams(**{n: float(cfg[f"vehicle.{n}"]) for n in VEHICLE_FIELDS})
     gains = Gains(**{n: float(cfg[f"gains.{n}"]) for n in (*GAIN_FIELDS, "theta_max")})
+    from .model import Actuator
+
     run = RunSettings(Ts=float(cfg["run.Ts"]), duration=float(settings["duration"]), substeps=int(cfg["run.substeps"]),
-                      velocity=cfg["run.velocity"], family=float(cfg["run.family"]))
+                      velocity=cfg["run.velocity"], family=float(cfg["run.family"]), controller=cfg["controller"])
+    ideal = cfg["actuator.tau"] == 0 and cfg["actuator.delay"] == 0 and cfg["spread.fan_gain"] == 0
+    actuator = None if ideal else Actuator(tau=float(cfg["actuator.tau"]), lag=cfg["actuator.tau"] > 0,
+                                           delay=int(cfg["actuator.delay"]))
     draws = DrawSpec(
         noise=np.asarray(cfg["noise.weights"], float) * cfg["noise.level"],
         dist_level=np.asarray(cfg["disturbance.weights"], float) * cfg["disturbance.level"],
@@ -64,12 +69,14 @@ def build_cell(cfg: dict[str, Any], settings: dict[str, Any]) -> Cell:
         init_heading=float(cfg["init.heading"]), init_velocity=float(cfg["init.velocity"]),
         gains=np.asarray([cfg[f"spread.{n}"] for n in GAIN_FIELDS], float),
         vehicle=np.asarray([cfg[f"spread.{n}"] for n in VEHICLE_FIELDS], float),
-        rev_ratio=float(cfg["spread.rev_ratio"]), dist_model=cfg["disturbance.model"],
+        rev_ratio=float(cfg["spread.rev_ratio"]), fan_tau=float(cfg["spread.fan_tau"]),
+        fan_gain=float(cfg["spread.fan_gain"]), dist_model=cfg["disturbance.model"],
         gains_log=cfg["spread.gains_distribution"] == "loguniform",
     )
     return Cell(vehicle=vehicle, gains=gains, reference=reference_from(cfg), run=run, draws=draws,
                 transient=float(settings["transient"]), cap=float(settings["cap"]),
-                thresholds=np.asarray(DEFAULT_THRESHOLDS), angle_thresholds=np.asarray(DEFAULT_ANGLE_THRESHOLDS))
+                thresholds=np.asarray(DEFAULT_THRESHOLDS), angle_thresholds=np.asarray(DEFAULT_ANGLE_THRESHOLDS),
+                actuator=actuator)
 
 
 def cell_margin(cfg: dict[str, Any], settings: dict[str, Any]) -> float:
@@ -127,6 +134,21 @@ class SweepResult:
     rows: dict[int, dict[str, float]]
     compilations: int
     wall_s: float
+    #: per finished cell: vehicles, diverged (non-finite state or ||e|| > cap), nonfinite_metrics
+    health: dict[int, dict[str, int]] = field(default_factory=dict)
+
+
+def cell_health(res: dict[str, np.ndarray]) -> dict[str, int]:
+    """Counts of one cell's vehicles: all, diverged (non-finite state or ||e|| > cap,
+    frozen from then on), and with a non-finite stored metric (should be 0)."""
+    div = np.asarray(res["diverged"], dtype=bool)
+    bad = np.zeros(div.shape, bool)
+    for k, v in res.items():
+        if k == "trace" or not np.issubdtype(np.asarray(v).dtype, np.floating):
+            continue  # the trace holds NaN after a divergence by design
+        a = np.asarray(v)
+        bad |= ~np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1)
+    return {"vehicles": int(div.size), "diverged": int(div.sum()), "nonfinite_metrics": int(bad.sum())}
 
 
 def _npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
@@ -162,13 +184,18 @@ def run_study(study: Study, out: str | Path, *, resume: bool = False, chunk: int
     import jax
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "cells").mkdir(exist_ok=True)
     resolved = to_toml(study)
     if resume and (out / "study.toml").exists():
         if (out / "study.toml").read_text() != resolved:
             raise StudyError(f"{out / 'study.toml'}: the folder holds a different study; --resume needs the same "
                              "study file and options")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "cells").mkdir(exist_ok=True)
+    for tmp in [*out.glob(".*.tmp"), *(out / "cells").glob(".*.tmp")]:  # left by a killed write
+        tmp.unlink(missing_ok=True)
+    if not resume:  # a fresh run never reuses another run's cells
+        for old in [*(out / "cells").glob("*.npz"), out / "summary.csv", out / "samples.npz", out / "meta.json"]:
+            old.unlink(missing_ok=True)
     atomic_write_text(out / "study.toml", resolved)
     s = study.settings
     cells = study.cells()
@@ -183,8 +210,14 @@ def run_study(study: Study, out: str | Path, *, resume: bool = False, chunk: int
         if path.exists():
             try:
                 results[i] = _load_cell(path)
-            except (OSError, ValueError, EOFError):
+            except (OSError, ValueError, EOFError, KeyError):
                 results.pop(i, None)  # unreadable: recompute
+                continue
+            want = np.dtype(jax.numpy.result_type(float))
+            got = results[i]["ult"].dtype if "ult" in results[i] else None
+            if got != want:
+                raise StudyError(f"{path}: holds {got} results but this run computes {want}; allowed is resuming "
+                                 "with the same precision (--x64 or not) as the run that wrote it")
     margins = [cell_margin(cfg, s) for cfg in cells]
     for i in results:
         rows[i] = _summary(results[i], cells[i], s, margins[i])
@@ -234,6 +267,7 @@ def run_study(study: Study, out: str | Path, *, resume: bool = False, chunk: int
         "chunk": chunk or s["chunk"],
         "complete": complete and len(results) == n_cells,
         "cpu_count": os.cpu_count(),
+        "health": {str(i): cell_health(results[i]) for i in sorted(results)},
     }
     atomic_write_text(out / "meta.json", json.dumps(meta, indent=2) + "\n")
     if meta["complete"]:
@@ -242,7 +276,8 @@ def run_study(study: Study, out: str | Path, *, resume: bool = False, chunk: int
             from .study_figures import study_figures
 
             study_figures(study, out, results, rows, margins)
-    return SweepResult(complete=bool(meta["complete"]), rows=rows, compilations=compilations, wall_s=wall)
+    return SweepResult(complete=bool(meta["complete"]), rows=rows, compilations=compilations, wall_s=wall,
+                       health={i: cell_health(results[i]) for i in sorted(results)})
 
 
 def _summary(res: dict[str, np.ndarray], cfg: dict[str, Any], s: dict[str, Any], margin: float) -> dict[str, float]:
