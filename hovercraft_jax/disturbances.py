@@ -14,6 +14,14 @@ A :class:`Disturbance` is one vehicle's *realisation* of the input disturbance
   be a multiple of Ts: the value is taken at each control sample and held).
 - ``sinusoid``: ``level_i sin(2 pi f_i t + phi_i)`` with ``f_i`` uniform in
   ``[f_min, f_max]`` Hz and ``phi_i`` uniform in ``[0, 2 pi)``.
+- ``parametric``: explicit parameters, not drawn (the worst-case search of
+  :mod:`hovercraft_jax.worstcase`): per component ``i`` the raw signal
+  ``r_i(t) = pieces_i[j(t)] + value_i + sum_m amp_im sin(2 pi freq_im t + phase_im)``
+  (``j(t) = floor(t_sample / hold)``, clipped to the last piece: K pieces of ``hold``
+  seconds, held over each control period), then ``delta_i = level_i clip(r_i, -1, 1)``;
+  with ``bound = "disk"`` the planar part is further scaled into the disk
+  ``||(dx/level_x, dy/level_y)|| <= 1`` (the set the ``constant`` model draws from the
+  edge of).  So ``|delta_i(t)| <= level_i`` at every t, whatever the parameters.
 """
 
 from __future__ import annotations
@@ -31,9 +39,12 @@ __all__ = [
     "draw_constant",
     "draw_disturbance",
     "disturbance_fn",
+    "parametric_disturbance",
 ]
 
 DISTURBANCE_MODELS = ("none", "constant", "piecewise", "sinusoid")
+#: models with explicit parameters (built by :func:`parametric_disturbance`, not drawn)
+PARAMETRIC_MODELS = ("parametric",)
 
 
 def draw_noise(key: jax.Array, amplitude: Any, dtype: Any) -> jax.Array:
@@ -58,7 +69,10 @@ class Disturbance:
     """One realisation of the disturbance (see module docstring).
 
     level (3,) [m/s^2, m/s^2, rad/s^2]; value (3,) constant value; freq (3,) [Hz];
-    phase (3,) [rad]; key: key data for ``piecewise``; hold [s].
+    phase (3,) [rad]; key: key data for ``piecewise``; hold [s].  ``parametric``
+    only: value (3,) the raw constant, freq/phase/amp (3, M) the sinusoids, pieces
+    (3, K) the raw piecewise values, hold the piece length [s], bound ``"box"`` or
+    ``"disk"`` (static).
     """
 
     level: Any
@@ -68,6 +82,9 @@ class Disturbance:
     key: Any
     hold: Any = 2.0
     model: str = field(default="constant", metadata={"static": True})
+    amp: Any = None
+    pieces: Any = None
+    bound: str = field(default="box", metadata={"static": True})
 
 
 def draw_disturbance(
@@ -113,6 +130,44 @@ def disturbance_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:
         key = jax.random.fold_in(jax.random.wrap_key_data(d.key), piece)
         value = draw_constant(key, d.level, d.value.dtype)
         return lambda t: value
+    if d.model == "parametric":
+        return _parametric_fn(d, t_sample)
     # sinusoid
     two_pi = jnp.asarray(2 * jnp.pi, d.value.dtype)
     return lambda t: d.level * jnp.sin(two_pi * d.freq * t + d.phase)
+
+
+def parametric_disturbance(level: Any, *, pieces: Any, value: Any, amp: Any, freq: Any, phase: Any, hold: Any,
+                           bound: str = "box", dtype: Any = None) -> Disturbance:
+    """A ``parametric`` disturbance (module docstring): level (3,); pieces (3, K);
+    value (3,); amp, freq [Hz], phase [rad] (3, M); hold: piece length [s];
+    bound ``"box"`` (per component) or ``"disk"`` (planar norm)."""
+    if bound not in ("box", "disk"):
+        raise ValueError(f"bound: got {bound!r}; allowed: box, disk")
+    dtype = dtype or jnp.result_type(float)
+    level = jnp.asarray(level, dtype)
+    if level.ndim == 0:
+        level = jnp.full((3,), level)
+    return Disturbance(level=level, value=jnp.asarray(value, dtype), freq=jnp.asarray(freq, dtype),
+                       phase=jnp.asarray(phase, dtype), key=jnp.zeros(jnp.shape(value)[:-1] + (2,), jnp.uint32),
+                       hold=jnp.asarray(hold, dtype), model="parametric", amp=jnp.asarray(amp, dtype),
+                       pieces=jnp.asarray(pieces, dtype), bound=bound)
+
+
+def _parametric_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:
+    dtype = d.value.dtype
+    n_pieces = d.pieces.shape[-1]
+    j = jnp.clip(jnp.floor(t_sample / d.hold + 1e-6).astype(jnp.int32), 0, n_pieces - 1)
+    base = d.pieces[:, j] + d.value  # held over the control period
+    two_pi = jnp.asarray(2 * jnp.pi, dtype)
+
+    def fn(t: Any) -> jax.Array:
+        raw = base + jnp.sum(d.amp * jnp.sin(two_pi * d.freq * t + d.phase), axis=-1)
+        u = jnp.clip(raw, -1.0, 1.0)
+        if d.bound == "disk":
+            r = jnp.sqrt(u[0] ** 2 + u[1] ** 2)
+            scale = 1.0 / jnp.maximum(r, 1.0)
+            u = jnp.stack([u[0] * scale, u[1] * scale, u[2]])
+        return d.level * u
+
+    return fn

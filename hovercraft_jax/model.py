@@ -89,6 +89,13 @@ def rk4_step(f: Callable[[Any, jax.Array], jax.Array], t: Any, x: jax.Array, h: 
     return x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
+def _materialise(values: Any) -> Any:
+    """Identity that XLA may not fuse across: the values are computed once and stored,
+    instead of being recomputed inside every consumer kernel (XLA:CPU's fusion copies
+    a shared elementwise chain into each consumer)."""
+    return jax.lax.optimization_barrier(values)
+
+
 def integrate_inputs(
     X: jax.Array,
     u_fn: Callable[[Any], tuple[Any, Any]],
@@ -99,16 +106,70 @@ def integrate_inputs(
     substeps: int,
 ) -> jax.Array:
     """Advance ``X`` over one control period ``Ts`` with ``substeps`` RK4 steps, with
-    inputs ``u_fn(t) = (u1, u2)`` and disturbance ``delta_fn(t)`` evaluated at each stage."""
+    inputs ``u_fn(t) = (u1, u2)`` and disturbance ``delta_fn(t)`` evaluated at each stage.
+
+    The result is ``substeps`` times :func:`rk4_step` of :func:`dynamics` (the same
+    floating-point operations in the same order; XLA's fused multiply-add contraction
+    may still round the last bit differently), but organised for speed: the yaw pair
+    (theta, omega) does not depend on the trigonometry, so it is integrated first
+    through every stage; cos and sin of all ``4 * substeps`` stage headings are then
+    taken in one array operation; the planar part (x, y, vx, vy) follows with those
+    values.  Written on components, so a batch (``vmap``) works on contiguous
+    per-component vectors and XLA cannot split the shared RK4 chain into one kernel
+    per state component that recomputes the sin/cos (see results/benchmarks.md).
+    """
     h = Ts / substeps
-
-    def f(t: Any, x: jax.Array) -> jax.Array:
-        u1, u2 = u_fn(t)
-        return dynamics(x, u1, u2, delta_fn(t), vehicle)
-
+    beta, gamma = vehicle.beta, vehicle.gamma
+    x, y, th, vx, vy, om = (X[i] for i in range(6))
+    times = []
     for i in range(substeps):  # substeps is static and small: unrolled
-        X = rk4_step(f, t0 + i * h, X, h)
-    return X
+        ti = t0 + i * h
+        times += [ti, ti + h / 2, ti + h / 2, ti + h]
+    inputs = [u_fn(tt) for tt in times]
+    deltas = [delta_fn(tt) for tt in times]
+    # pass 1: theta, omega (eqs. 3, 6) and the stage headings
+    stage_th = []
+    for i in range(substeps):
+        j = 4 * i
+        k_th, k_om = [], []
+        th_s, om_s = th, om
+        for q in range(4):
+            stage_th.append(th_s)
+            k_th.append(om_s)  # (3)
+            k_om.append(-gamma * om_s + inputs[j + q][1] + deltas[j + q][2])  # (6)
+            if q < 3:
+                step_h = h / 2 if q < 2 else h
+                th_s = th + step_h * k_th[-1]
+                om_s = om + step_h * k_om[-1]
+        th = th + (h / 6) * (k_th[0] + 2 * k_th[1] + 2 * k_th[2] + k_th[3])
+        om = om + (h / 6) * (k_om[0] + 2 * k_om[1] + 2 * k_om[2] + k_om[3])
+        th, om = _materialise((th, om))
+    angles = jnp.stack(stage_th)
+    cos_all, sin_all = jnp.cos(angles), jnp.sin(angles)
+    # pass 2: x, y, vx, vy (eqs. 1, 2, 4, 5) with the stage headings' cos and sin
+    for i in range(substeps):
+        j = 4 * i
+        kx, ky, kvx, kvy = [], [], [], []
+        x_s, y_s, vx_s, vy_s = x, y, vx, vy
+        for q in range(4):
+            u1 = inputs[j + q][0]
+            dl = deltas[j + q]
+            kx.append(vx_s)  # (1)
+            ky.append(vy_s)  # (2)
+            kvx.append(-beta * vx_s + u1 * cos_all[j + q] + dl[0])  # (4)
+            kvy.append(-beta * vy_s + u1 * sin_all[j + q] + dl[1])  # (5)
+            if q < 3:
+                step_h = h / 2 if q < 2 else h
+                x_s = x + step_h * kx[-1]
+                y_s = y + step_h * ky[-1]
+                vx_s = vx + step_h * kvx[-1]
+                vy_s = vy + step_h * kvy[-1]
+
+        def comb(a: Any, k: list) -> Any:
+            return a + (h / 6) * (k[0] + 2 * k[1] + 2 * k[2] + k[3])
+
+        x, y, vx, vy = _materialise((comb(x, kx), comb(y, ky), comb(vx, kvx), comb(vy, kvy)))
+    return jnp.stack([x, y, th, vx, vy, om])
 
 
 def integrate(

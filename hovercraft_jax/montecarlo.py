@@ -25,7 +25,7 @@ from .keys import stream, vehicle_key
 from .model import Actuator
 from .params import Gains, RunSettings, VehicleParams
 from .reference import flat_reference, wrap
-from .simulate import Scenario, SimState, initial_state, scenario_axes, step
+from .simulate import Scenario, SimState, StepOutput, initial_state, scenario_axes, step
 
 __all__ = [
     "DrawSpec",
@@ -39,6 +39,9 @@ __all__ = [
     "draw_actuators",
     "run_chunk",
     "run_cell",
+    "compile_chunk",
+    "vehicle_mesh",
+    "VEHICLE_AXIS",
     "trace_count",
     "simulate_vehicles",
     "summarise_cell",
@@ -137,6 +140,12 @@ class Metrics:
 
 _TRACES = {"run_chunk": 0}
 
+#: vmap axes of the carried state and of the per-sample output in :func:`run_chunk`:
+#: the vehicle axis last, so every component is one contiguous vector
+_STATE_AXES = SimState(X=1, held1=0, held2=0, prev_pose=1, pending=1, force=1)
+_OUT_AXES = StepOutput(t=None, X=1, p_ref=None, theta_r=None, theta_d=0, theta_err=0, Fs=0, Fp=0, sign_u1=0,
+                       sign_u2=0)
+
 
 def trace_count() -> int:
     """How many times the chunk function has been traced (= compiled) in this process."""
@@ -222,13 +231,22 @@ def run_chunk(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_sampl
               trace_every: int = 0) -> dict[str, Any]:
     """Run the vehicles with indices ``idx`` of cell ``cell_index``; return per-vehicle
     metrics, draws and (if ``trace_every`` > 0) ||e|| every ``trace_every`` samples."""
+    return _chunk(cell, seed, cell_index, idx, n_samples=n_samples, trace_every=trace_every)
+
+
+def _chunk(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int,
+           trace_every: int = 0) -> dict[str, Any]:
+    """The body of :func:`run_chunk` (traced once per compilation, on one device or,
+    under ``shard_map``, on each device's slice of ``idx``)."""
     _TRACES["run_chunk"] += 1
     dtype = jnp.result_type(float)
     keys = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(idx)
     sc, X0, noise_keys = _scenario(keys, cell)
     veh, gains, dist = sc.vehicle, sc.gains, sc.disturbance
     axes = scenario_axes()
-    vstep = jax.vmap(step, in_axes=(0, 0, None, axes))
+    # component-major layout: X (6, n), prev_pose (3, n), ... so each state component
+    # is a contiguous vector (see results/benchmarks.md, "layout")
+    vstep = jax.vmap(step, in_axes=(0, _STATE_AXES, None, axes), out_axes=(_STATE_AXES, _OUT_AXES))
     thr = jnp.asarray(cell.thresholds, dtype)
     athr = jnp.asarray(cell.angle_thresholds, dtype)
     n = idx.shape[0]
@@ -239,9 +257,9 @@ def run_chunk(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_sampl
         state, m = carry
         new, out = vstep(noise_keys, state, k, sc)
         t = k.astype(dtype) * jnp.asarray(cell.run.Ts, dtype)  # the same as out.t, unbatched
-        e = jnp.sqrt(jnp.sum((out.X[:, :2] - out.p_ref) ** 2, axis=-1))
-        th = jnp.abs(wrap(out.X[:, 2] - out.theta_d))
-        bad = ~jnp.all(jnp.isfinite(new.X), axis=-1) | ~jnp.isfinite(e) | (e > cap)
+        e = jnp.sqrt(jnp.sum((out.X[:2] - out.p_ref[:, None]) ** 2, axis=0))
+        th = jnp.abs(wrap(out.X[2] - out.theta_d))
+        bad = ~jnp.all(jnp.isfinite(new.X), axis=0) | ~jnp.isfinite(e) | (e > cap)
         alive = ~m.diverged
         live = alive & ~bad
         win = (t >= transient) & live
@@ -260,12 +278,11 @@ def run_chunk(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_sampl
             t_diverged=jnp.where(newly, t, m.t_diverged),
         )
         keep = ~m.diverged  # a diverged vehicle is frozen
-        state = jax.tree.map(lambda a, b: jnp.where(keep.reshape(keep.shape + (1,) * (a.ndim - 1)), a, b),
-                             new, state)
+        state = jax.tree.map(lambda a, b: jnp.where(keep, a, b), new, state)  # (n,) broadcasts on the last axis
         rec = jnp.where(m.diverged, jnp.nan, e) if trace_every else None
         return (state, m), rec
 
-    states = jax.vmap(lambda x: initial_state(x, dtype))(X0)
+    states = jax.vmap(lambda x: initial_state(x, dtype), out_axes=_STATE_AXES)(X0)
     carry = (states, _init_metrics(n, thr.shape[0], athr.shape[0], dtype))
     if trace_every:
         # outer scan over decimation blocks, inner over the samples of a block
@@ -301,25 +318,106 @@ def run_chunk(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_sampl
     return out
 
 
+VEHICLE_AXIS = "vehicles"
+
+
+def vehicle_mesh(devices: Any = None) -> jax.sharding.Mesh:
+    """1-D mesh over ``devices`` (default: every device of every process, ``jax.devices()``)
+    whose single axis :data:`VEHICLE_AXIS` splits the vehicles of a chunk."""
+    devs = list(jax.devices() if devices is None else devices)
+    return jax.sharding.Mesh(np.asarray(devs), (VEHICLE_AXIS,))
+
+
+@partial(jax.jit, static_argnames=("n_samples", "trace_every", "mesh"))
+def _run_chunk_sharded(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int,
+                       trace_every: int, mesh: jax.sharding.Mesh) -> dict[str, Any]:
+    """:func:`run_chunk` with the vehicle axis split over ``mesh``: each device runs the
+    same program on its own contiguous slice of ``idx`` (``shard_map``: no communication,
+    and every vehicle's numbers are those of a one-device run)."""
+    from jax.sharding import PartitionSpec as P
+
+    body = partial(_chunk, n_samples=n_samples, trace_every=trace_every)
+    return jax.shard_map(body, mesh=mesh, in_specs=(P(), P(), P(), P(VEHICLE_AXIS)), out_specs=P(VEHICLE_AXIS),
+                         check_vma=False)(cell, seed, cell_index, idx)
+
+
+def _fetch(tree: Any) -> Any:
+    """Host copy of a chunk's results (gathered from every process when the mesh spans
+    several, as after ``jax.distributed.initialize``)."""
+    leaves = jax.tree.leaves(tree)
+    if all(getattr(a, "is_fully_addressable", True) for a in leaves):
+        return jax.device_get(tree)
+    from jax.experimental import multihost_utils
+
+    return multihost_utils.process_allgather(tree, tiled=True)
+
+
+def _chunk_launcher(cell: Cell, *, seed: Any, cell_index: Any, chunk: int, trace_every: int,
+                    devices: Any) -> tuple[int, Any, Any]:
+    """(rounded chunk, ``launch(c)`` that queues chunk ``c``, ``lower()`` of the chunk
+    function) for the devices of :func:`run_cell`."""
+    n_samples = cell.run.n_samples()
+    devs = list(jax.devices() if devices is None else devices)
+    nd = len(devs)
+    chunk = -(-max(1, int(chunk)) // nd) * nd
+    if nd > 1:
+        from jax.sharding import NamedSharding, PartitionSpec as P
+
+        mesh = vehicle_mesh(devs)
+        sharding = NamedSharding(mesh, P(VEHICLE_AXIS))
+
+        def args(c: int) -> tuple[Any, ...]:
+            host = np.arange(c * chunk, (c + 1) * chunk, dtype=np.int32)
+            return (cell, seed, cell_index, jax.make_array_from_callback(host.shape, sharding, lambda i: host[i]))
+
+        fn = partial(_run_chunk_sharded, n_samples=n_samples, trace_every=trace_every, mesh=mesh)
+        lower = partial(_run_chunk_sharded.lower, n_samples=n_samples, trace_every=trace_every, mesh=mesh)
+    else:
+        def args(c: int) -> tuple[Any, ...]:
+            return (cell, seed, cell_index,
+                    jax.device_put(jnp.arange(c * chunk, (c + 1) * chunk, dtype=jnp.int32), devs[0]))
+
+        fn = partial(run_chunk, n_samples=n_samples, trace_every=trace_every)
+        lower = partial(run_chunk.lower, n_samples=n_samples, trace_every=trace_every)
+    return chunk, (lambda c: fn(*args(c))), (lambda: lower(*args(0)))
+
+
+def compile_chunk(cell: Cell, *, seed: int, cell_index: int, vehicles: int, chunk: int, trace_every: int = 0,
+                  devices: Any = None) -> Any:
+    """Lower and compile (ahead of time) the chunk function :func:`run_cell` would use
+    with these arguments; returns the compiled object (for timing the compilation)."""
+    chunk = max(1, min(int(chunk), int(vehicles)))
+    _, _, lower = _chunk_launcher(cell, seed=seed, cell_index=cell_index, chunk=chunk, trace_every=trace_every,
+                                  devices=devices)
+    return lower().compile()
+
+
 def run_cell(cell: Cell, *, seed: int, cell_index: int, vehicles: int, chunk: int, trace_every: int = 0,
-             stop: Any = None) -> dict[str, np.ndarray] | None:
+             stop: Any = None, devices: Any = None) -> dict[str, np.ndarray] | None:
     """Run all ``vehicles`` of one cell in chunks of ``chunk`` (the last one padded, so
     every chunk has the same shape and nothing is re-traced).  Returns NumPy arrays
-    with a leading vehicle axis, or ``None`` if ``stop()`` became true between chunks."""
-    n_samples = cell.run.n_samples()
+    with a leading vehicle axis, or ``None`` if ``stop()`` became true between chunks.
+
+    ``devices``: the devices a chunk is split over (default ``jax.devices()``: every
+    local device, and every process's after ``jax.distributed.initialize``); with more
+    than one, ``chunk`` is rounded up to a multiple of their number.  A vehicle's
+    results do not depend on the chunk size or the device count (bit for bit).
+    Chunks are dispatched asynchronously: chunk ``c + 1`` is queued before chunk ``c``
+    is copied to the host."""
     chunk = max(1, min(int(chunk), int(vehicles)))
+    chunk, launch, _ = _chunk_launcher(cell, seed=seed, cell_index=cell_index, chunk=chunk,
+                                       trace_every=trace_every, devices=devices)
     n_chunks = math.ceil(vehicles / chunk)
     parts: list[dict[str, Any]] = []
     pending = None
     for c in range(n_chunks):
-        idx = jnp.arange(c * chunk, (c + 1) * chunk, dtype=jnp.int32)
-        res = run_chunk(cell, seed, cell_index, idx, n_samples=n_samples, trace_every=trace_every)
+        res = launch(c)
         if pending is not None:  # fetch the previous chunk while this one runs
-            parts.append(jax.device_get(pending))
+            parts.append(_fetch(pending))
         pending = res
         if stop is not None and stop():
             return None
-    parts.append(jax.device_get(pending))
+    parts.append(_fetch(pending))
     return {k: np.concatenate([np.asarray(p[k]) for p in parts])[:vehicles] for k in parts[0]}
 
 

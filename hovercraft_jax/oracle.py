@@ -22,7 +22,10 @@ Differences of approach from the JAX package, on purpose:
   (precomputed before the loop in :func:`oracle_rollout`).
 
 Vehicle parameters, gains and the run's ``family`` may be scalars or per-vehicle
-``(N,)`` arrays (they broadcast); ``substeps`` and ``velocity`` are shared.
+``(N,)`` arrays (they broadcast); ``Ts``, ``substeps`` and ``velocity`` are shared.
+Scope: the paper's law (``run.controller == "paper"``) with ideal fans (a
+:class:`~hovercraft_jax.simulate.Scenario` with ``actuator=None``); no fan lag,
+thrust error or command delay.
 """
 
 from __future__ import annotations
@@ -312,7 +315,7 @@ class OracleDisturbance:
             comps = (v[..., 0], v[..., 1], v[..., 2])
             return lambda t: comps
         if self.model == "held":
-            v = self.samples[k]
+            v = self.samples[k] if np.ndim(k) == 0 else self.samples[np.asarray(k), np.arange(np.size(k))]
             comps = (v[..., 0], v[..., 1], v[..., 2])
             return lambda t: comps
         if self.model == "piecewise":
@@ -455,6 +458,9 @@ def _step_components(X: Sequence[Array], held1: Array, held2: Array, prev: Seque
 
 def _settings(run: RunSettings | None) -> tuple[Array, int, str, Array]:
     run = run if run is not None else RunSettings()
+    controller = getattr(run, "controller", "paper")
+    if controller != "paper":
+        raise NotImplementedError(f"run.controller: the oracle implements the paper's law only, got {controller!r}")
     return _f(run.Ts), int(run.substeps), str(run.velocity), _f(run.family)
 
 

@@ -145,7 +145,7 @@ class Gains:
 
 
 VELOCITY_MODES = ("state", "fd")
-CONTROLLERS = ("paper",)
+CONTROLLERS = ("paper", "nearest", "continuous")
 
 
 @jax.tree_util.register_dataclass

@@ -95,13 +95,15 @@ def single_run_figures(run: Mapping[str, np.ndarray], out: str | Path, title: st
 
 def ultimate_vs_axis(x: np.ndarray, series: Mapping[str, Mapping[str, np.ndarray]], out: str | Path, *,
                      xlabel: str, margin: Mapping[str, np.ndarray] | None = None, diverged: Mapping[str, np.ndarray]
-                     | None = None, log_x: bool = False, log_y: bool = False, title: str = "") -> Path:
+                     | None = None, log_x: bool = False, log_y: bool = False, title: str = "",
+                     breakdown: Mapping[str, float] | None = None) -> Path:
     """Ultimate-bound quantiles (p50 solid, p90 dashed, max dotted) against a swept value.
 
     ``series``: label -> {"p50", "p90", "max"} arrays over ``x`` (one family per
     value of the other axes); ``margin``: label -> D-feasibility margin, drawn on a
     second axis; ``diverged``: label -> diverged fraction, cells with any divergence
-    are marked with a red cross and annotated.
+    are marked with a red cross and annotated; ``breakdown``: label -> x value of the
+    breakdown, drawn as a vertical dotted line.
     """
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
     for j, (label, q) in enumerate(series.items()):
@@ -118,6 +120,10 @@ def ultimate_vs_axis(x: np.ndarray, series: Mapping[str, Mapping[str, np.ndarray
                 for xi, yi, di in zip(np.asarray(x)[hit], np.asarray(ymark)[hit], d[hit]):
                     ax.annotate(f"{100 * di:.0f}% div", (xi, yi), textcoords="offset points", xytext=(3, 5),
                                 fontsize=7, color="red")
+    for j, (label, xb) in enumerate((breakdown or {}).items()):
+        if np.isfinite(xb):
+            ax.axvline(xb, color=f"C{list(series).index(label)}", ls="-.", lw=1.0,
+                       label=f"breakdown {label}: {xb:g}".strip())
     if log_x:
         ax.set_xscale("log")
     if log_y:

@@ -128,7 +128,7 @@ def step(key: jax.Array, state: SimState, k: Any, sc: Scenario) -> tuple[SimStat
     else:
         from .controller import baseline_commands
 
-        cmd = jnp.stack(baseline_commands(out, ref, sc.gains, sc.model, sc.run.controller))
+        cmd = jnp.stack(baseline_commands(out, ref, sc.gains, sc.model, sc.run.controller, Ts=Ts))
     act = sc.actuator
     applied = state.pending if (act is not None and act.delay) else cmd
     Fs, Fp = fan_forces(applied[0], applied[1], sc.vehicle)

@@ -147,7 +147,7 @@ PARAMETERS: dict[str, tuple[Any, Callable[[Any], str | None]]] = {
     "actuator.delay": (0, _choice(0, 1)),
     "spread.fan_tau": (0.0, SPREAD),
     "spread.fan_gain": (0.0, SPREAD),
-    "controller": ("paper", _choice("paper")),
+    "controller": ("paper", _choice("paper", "nearest", "continuous")),
 }
 
 #: the [study] table: key -> (default, validator); None default = required
@@ -173,6 +173,7 @@ FIGURE_KEYS: dict[str, tuple[Any, Callable[[Any], str | None]]] = {
     "paths": ([], lambda v: None if isinstance(v, list) and all(isinstance(i, int) and i >= 0 for i in v)
               else "a list of cell indices"),
     "paths_vehicles": (3, _num(0, 100, integer=True)),
+    "breakdown": (False, lambda v: None if isinstance(v, bool) else "true or false"),
 }
 
 TOP_KEYS = ("study", "scenario", "sweep", "figures", "quick")
@@ -400,8 +401,12 @@ def _multiple(x: float, step: float) -> bool:
 
 def _check_cell(path: str, study: Study, i: int, cfg: dict[str, Any], settings: dict[str, Any]) -> None:
     Ts = cfg["run.Ts"]
-    cell = f" ({study.cell_label(i)})" if study.axes else ""
+    cell = f" in {study.cell_label(i)}" if study.axes else ""
     if not _multiple(settings["duration"], Ts):
+        if "run.Ts" in study.axes or "run.Ts" in study.scenario:
+            where = "sweep" if "run.Ts" in study.axes else "scenario"
+            raise StudyError(f"{path}: {where}.run.Ts = {Ts!r}{cell}: allowed is a number that divides "
+                             f"study.duration = {settings['duration']!r} into a whole number of samples")
         raise StudyError(f"{path}: study.duration = {settings['duration']!r}{cell}: allowed is a positive multiple "
                          f"of run.Ts = {Ts!r}")
     if settings["trace_dt"] and not _multiple(settings["trace_dt"], Ts):
@@ -416,8 +421,9 @@ def _check_cell(path: str, study: Study, i: int, cfg: dict[str, Any], settings: 
 
 
 def check_references(study: Study) -> list[float]:
-    """The smallest ``||f_r||`` [m/s^2] of each cell's reference on its sample grid
-    ``t_k = k Ts``, ``0 <= t_k <= duration``; raises :class:`StudyError` where it falls
+    """The smallest ``||f_r||`` [m/s^2] of each cell's reference on the horizon grid
+    (that of the D-feasibility margin: 20 points per second, 201 to 4001 points over
+    ``[0, duration]``); raises :class:`StudyError` where it falls
     below :data:`FR_TOL` (theta_r, eq. 8, is undefined there).  Uses JAX, so call it
     after the precision (x64) has been chosen."""
     import numpy as np
@@ -430,26 +436,27 @@ def check_references(study: Study) -> list[float]:
     cache: dict[tuple[Any, ...], tuple[float, float]] = {}
     out = []
     duration = float(study.settings["duration"])
+    # the grid of the D-feasibility margin (sweep.cell_margin), so the two share compiled ops
+    n_points = int(min(4001, max(201, duration / 0.05)))
     for i, cfg in enumerate(study.cells()):
-        n_samples = int(round(duration / cfg["run.Ts"]))
-        key = (tuple(cfg[k] for k in ref_keys), cfg["vehicle.m"], cfg["vehicle.b_lin"], cfg["run.family"], n_samples)
+        key = (tuple(cfg[k] for k in ref_keys), cfg["vehicle.m"], cfg["vehicle.b_lin"], cfg["run.family"])
         if key not in cache:
             vehicle = VehicleParams(m=float(cfg["vehicle.m"]), b_lin=float(cfg["vehicle.b_lin"]))
-            t, u1r, _ = reference_inputs(reference_from(cfg), vehicle, horizon=n_samples * float(cfg["run.Ts"]),
-                                         n_points=n_samples + 1, family=float(cfg["run.family"]))
+            t, u1r, _ = reference_inputs(reference_from(cfg), vehicle, horizon=duration, n_points=n_points,
+                                         family=float(cfg["run.family"]))
             norm = np.abs(np.asarray(u1r, dtype=float))
-            j = int(np.argmin(np.where(np.isfinite(norm), norm, -np.inf)))
+            j = int(np.argmin(np.where(np.isfinite(norm), norm, -np.inf)))  # a NaN counts as a zero
             cache[key] = (float(norm[j]), float(np.asarray(t)[j]))
         low, t_low = cache[key]
         out.append(low)
         if not (low >= FR_TOL):
             refs = ", ".join(f"{k} = {cfg[k]!r}" for k in ref_keys
                              if k in study.scenario or k in study.axes or k == "reference.kind")
-            cell = f" ({study.cell_label(i)})" if study.axes else ""
+            cell = f" in {study.cell_label(i)}" if study.axes else ""
             raise StudyError(f"{study.path}: reference{cell}: {refs}, vehicle.b_lin = {cfg['vehicle.b_lin']!r}: "
                              f"||f_r|| = ||p_r'' + beta p_r'|| falls to {low:.3g} m/s^2 at t = {t_low:.4g} s; "
-                             f"allowed is a reference with ||f_r|| >= {FR_TOL:g} m/s^2 at every sample of "
-                             "[0, duration] (theta_r is undefined where it vanishes)")
+                             f"allowed is a reference with ||f_r|| >= {FR_TOL:g} m/s^2 on the horizon grid "
+                             "of [0, duration] (theta_r is undefined where it vanishes)")
     return out
 
 

@@ -116,6 +116,17 @@ def _git_commit() -> str | None:
         return None
 
 
+def _git_dirty() -> bool | None:
+    """Whether the package's git checkout has uncommitted changes to tracked files."""
+    try:
+        here = Path(__file__).resolve().parent
+        out = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "."], cwd=here,
+                             capture_output=True, text=True, timeout=5)
+        return bool(out.stdout.strip()) if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 @dataclass
 class Progress:
     """What the sweep reports after each chunk (the CLI draws the bar)."""
@@ -257,6 +268,7 @@ def run_study(study: Study, out: str | Path, *, resume: bool = False, chunk: int
         "x64": bool(jax.config.read("jax_enable_x64")),
         "seed": s["seed"],
         "git_commit": _git_commit(),
+        "git_dirty": _git_dirty(),
         "wall_s": wall,
         "compilations": compilations,
         "cells": n_cells,

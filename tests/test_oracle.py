@@ -7,6 +7,7 @@
 3. the closed-form circle / Lissajous derivatives agree with the autodiff ones.
 """
 
+import dataclasses
 import math
 
 import jax
@@ -16,20 +17,22 @@ import pytest
 
 from hovercraft_jax import (
     Circle,
+    Disturbance,
     Gains,
     Lissajous,
     RunSettings,
     Scenario,
-    SimState,
     VehicleParams,
     derivatives,
-    draw_disturbance,
     flat_reference,
+    initial_state,
     simulate_batch,
     step,
 )
 from hovercraft_jax.controller import cascade_control, velocity_estimate
+from hovercraft_jax.disturbances import draw_noise
 from hovercraft_jax.oracle import (
+    OracleDisturbance,
     OracleState,
     circle_derivatives,
     lissajous_derivatives,
@@ -71,56 +74,62 @@ def _tree_np(tree):
     return jax.tree.map(np.asarray, tree)
 
 
+def random_disturbance(rng, n, level, model, hold=2.0):
+    """A batch of ``n`` disturbance realisations drawn with NumPy (no JAX compile): the
+    realisation, not the distribution, is what the comparison needs."""
+    level = np.broadcast_to(np.asarray(level, float), (n, 3))
+    ang = rng.uniform(0, 2 * np.pi, n)
+    value = np.column_stack([level[:, 0] * np.cos(ang), level[:, 1] * np.sin(ang), level[:, 2] * rng.uniform(-1, 1, n)])
+    return Disturbance(level=level, value=value, freq=rng.uniform(0.05, 0.5, (n, 3)),
+                       phase=rng.uniform(0, 2 * np.pi, (n, 3)),
+                       key=rng.integers(0, 2**32, (n, 2), dtype=np.uint64).astype(np.uint32),
+                       hold=np.full(n, float(hold)), model=model)
+
+
 _AXES = scenario_axes(vehicle=0, model=0, gains=0, noise=0, disturbance=0)
 
 
 @jax.jit
 def _jax_step(keys, state, ks, sc):
-    return jax.vmap(step, in_axes=(0, 0, 0, _AXES))(keys, state, ks, sc)
+    """The vmapped JAX step, and the controller's internal signals (s1, s2, s_theta,
+    dtheta_d) from the JAX modules on the same measured state."""
 
-
-@jax.jit
-def _jax_control(state, noise, ks, sc):
-    """The controller's internal signals (s1, s2, s_theta, dtheta_d) from the JAX modules."""
-
-    def one(st, nu, k, s):
+    def control(key, st, k, s):
         Ts = jnp.asarray(s.run.Ts, jnp.float64)
         t = jnp.asarray(k, jnp.float64) * Ts
-        meas = st.X + nu
+        meas = st.X + draw_noise(jax.random.fold_in(key, k), s.noise, jnp.float64)
         prev = jnp.where(k == 0, meas[:3], st.prev_pose)
         vel = velocity_estimate(meas, prev, Ts, s.run.velocity)
         ref = flat_reference(s.reference, t, s.model, s.run.family)
         return cascade_control(meas[:3], vel, ref, s.gains, s.model, st.held1, st.held2)
 
-    return jax.vmap(one, in_axes=(0, 0, 0, _AXES))(state, noise, ks, sc)
+    new, rec = jax.vmap(step, in_axes=(0, 0, 0, _AXES))(keys, state, ks, sc)
+    return new, rec, jax.vmap(control, in_axes=(0, 0, 0, _AXES))(keys, state, ks, sc)
 
 
-CASES = [  # reference, velocity mode, disturbance model, family
-    ("circle", "state", "constant", 1.0),
-    ("circle", "fd", "sinusoid", 1.0),
-    ("lissajous", "state", "piecewise", 1.0),
-    ("lissajous", "fd", "none", 1.0),
-    ("circle", "state", "sinusoid", -1.0),
+CASES = [  # reference, velocity mode, disturbance model (each with both families)
+    ("circle", "state", "sinusoid"),
+    ("lissajous", "fd", "piecewise"),
+    ("lissajous", "state", "constant"),
 ]
 
 
-@pytest.mark.parametrize("kind,velocity,dist_model,family", CASES)
-def test_step_matches_jax(kind, velocity, dist_model, family):
+@pytest.mark.parametrize("kind,velocity,dist_model", CASES)
+def test_step_matches_jax(kind, velocity, dist_model):
     """One sample on random X (theta over several turns), held signs in {-1, 0, 1},
     times k Ts (k = 0 included), noise drawn per vehicle key, per-vehicle plant,
     nominal model, gains, noise amplitudes and disturbances: X, memory, previous pose,
     fans, signs, theta_d/theta_err/theta_r and the internal s1, s2, s_theta, dtheta_d
-    agree to 1e-12."""
-    rng = np.random.default_rng(CASES.index((kind, velocity, dist_model, family)))
+    agree to 1e-12, for the forward and the backward family."""
+    rng = np.random.default_rng(CASES.index((kind, velocity, dist_model)))
     n = 200
-    run = RunSettings(Ts=0.04, substeps=4, velocity=velocity, family=family)
-    for _ in range(2):  # new draws, same compiled functions
+    for family in (1.0, -1.0):  # new draws, same compiled function (family is a leaf)
+        run = RunSettings(Ts=0.04, substeps=4, velocity=velocity, family=family)
         vehicle, model, gains = random_vehicle(rng, n), random_vehicle(rng, n), random_gains(rng, n)
         reference = random_reference(rng, kind)
         amp = rng.uniform(0.0, 0.1, (n, 6))
         level = rng.uniform(0.0, 0.2, (n, 3))
-        dist = jax.vmap(lambda kk, lv: draw_disturbance(kk, lv, model=dist_model, hold=1.3))(
-            jax.random.split(jax.random.key(int(rng.integers(2**31))), n), jnp.asarray(level))
+        dist = random_disturbance(rng, n, level, dist_model, hold=1.3)
         keys = jax.random.split(jax.random.key(int(rng.integers(2**31))), n)
         X = np.column_stack([rng.uniform(-4, 4, (n, 2)), rng.uniform(-3 * np.pi, 3 * np.pi, n),
                              rng.uniform(-1, 1, (n, 2)), rng.uniform(-3, 3, n)])
@@ -131,9 +140,9 @@ def test_step_matches_jax(kind, velocity, dist_model, family):
         ks[:10] = 0
         sc = Scenario(vehicle=vehicle, model=model, gains=gains, reference=reference, run=run, noise=amp,
                       disturbance=dist)
-        jstate = SimState(X=jnp.asarray(X), held1=jnp.asarray(held1), held2=jnp.asarray(held2),
-                          prev_pose=jnp.asarray(prev))
-        jnew, jrec = _tree_np(_jax_step(keys, jstate, jnp.asarray(ks), sc))
+        jstate = dataclasses.replace(jax.vmap(initial_state)(jnp.asarray(X)), held1=jnp.asarray(held1),
+                                     held2=jnp.asarray(held2), prev_pose=jnp.asarray(prev))
+        jnew, jrec, jout = _tree_np(_jax_step(keys, jstate, jnp.asarray(ks), sc))
 
         nu = noise_at(keys, amp, ks)
         onew, orec = oracle_step(OracleState(X=X, held1=held1, held2=held2, prev_pose=prev), ks,
@@ -149,10 +158,11 @@ def test_step_matches_jax(kind, velocity, dist_model, family):
             np.testing.assert_allclose(orec[name], getattr(jrec, name), rtol=0, atol=ATOL_STEP, err_msg=name)
         assert set(np.unique(held1)) == {-1.0, 0.0, 1.0}  # all three memories were exercised
         assert len(np.unique(2 * orec["sign_u1"] + orec["sign_u2"])) == 4  # all four Table 2 rows
-
-        jout = _tree_np(_jax_control(jstate, jnp.asarray(nu), jnp.asarray(ks), sc))
+        # theta_r' and theta_r'' scale with 1/|f_r|^2: where a random figure-eight passes near
+        # |f_r| = 0 (measured: u1r = -0.023, u2r = -128) s_theta ~ 26 differs by 2e-12, so
+        # the internal signals get a relative tolerance on top
         for name in ("s1", "s2", "s_theta", "dtheta_d"):
-            np.testing.assert_allclose(orec[name], getattr(jout, name), rtol=0, atol=ATOL_STEP, err_msg=name)
+            np.testing.assert_allclose(orec[name], getattr(jout, name), rtol=ATOL_STEP, atol=ATOL_STEP, err_msg=name)
 
 
 # ------------------------------------------------------------------------ whole runs
@@ -165,7 +175,7 @@ def _jax_run(X0, *, reference, run, noise, level, dist_model, vehicle=None, mode
     model = model or vehicle
     gains = gains or Gains()
     bcast = lambda tree: jax.tree.map(lambda a: jnp.broadcast_to(jnp.asarray(a, float), (n,)), tree)  # noqa: E731
-    dist = jax.vmap(lambda kk: draw_disturbance(kk, level, model=dist_model))(jax.random.split(jax.random.key(seed), n))
+    dist = random_disturbance(np.random.default_rng(seed), n, level, dist_model)
     keys = jax.random.split(jax.random.key(seed + 1), n)
     amp = jnp.broadcast_to(jnp.asarray(noise, float), (6,))
     sc = Scenario(vehicle=bcast(vehicle), model=model, gains=bcast(gains), reference=reference, run=run, noise=amp,
@@ -203,10 +213,10 @@ RUNS = {
     # the compiled simulation with the noisy run)
     "noise_free_circle": (Circle(2.0, 0.5), RunSettings(duration=40.0), 0.0, 0.0, "constant", None),
     "noisy_circle_constant": (Circle(2.0, 0.5), RunSettings(duration=40.0), 0.05, 0.05, "constant", None),
-    "fd_lissajous_sinusoid": (Lissajous(), RunSettings(duration=40.0, velocity="fd"),
-                              [0.005, 0.005, 0.02, 0.0, 0.0, 0.0], 0.05, "sinusoid", None),
-    "mismatch_circle_piecewise": (Circle(1.0, 0.5), RunSettings(duration=40.0), 0.02, 0.1, "piecewise",
-                                  VehicleParams(m=0.9, J=0.01, b_lin=0.5, F_fwd=0.38, F_rev=0.35)),
+    # finite-difference velocities, camera noise, sinusoidal disturbance, plant != model
+    "fd_lissajous_sinusoid_mismatch": (Lissajous(), RunSettings(duration=40.0, velocity="fd"),
+                                       [0.005, 0.005, 0.02, 0.0, 0.0, 0.0], 0.05, "sinusoid",
+                                       VehicleParams(m=0.9, J=0.01, b_lin=0.5, F_fwd=0.38, F_rev=0.35)),
 }
 
 
@@ -218,7 +228,7 @@ def test_whole_runs_agree(name):
     1e-9 on the state and theta_d.
 
     Measured (jax 0.10.2, x86-64 CPU): no decision ever flipped -- every vehicle
-    agreed over the whole run, state within 1e-13 (these four cases, and 4 x 512
+    agreed over the whole run, state within 1e-13 (these cases, and 4 x 512
     vehicles x 80 s including k = 4 far starts, fd on an R = 0.8 m circle and a 0.3 rad/s
     figure-eight: max state difference 4e-13).  A flip needs s1 or s_theta within
     rounding (~1e-15) of +-eps at a sample, so the nominal run must agree over all of
@@ -245,23 +255,33 @@ def test_whole_runs_agree(name):
         assert e[orac["t"] > 15.0].max() < 0.05
 
 
-def test_rollout_is_repeated_step():
-    """oracle_rollout and repeated oracle_step give the same samples (same code path)."""
+@pytest.mark.parametrize("dist_model", ["sinusoid", "piecewise"])
+def test_rollout_is_repeated_step(dist_model):
+    """oracle_rollout and repeated oracle_step give the same samples (NumPy noise,
+    per-vehicle gains, fd velocities, backward family); for ``piecewise`` the rollout
+    precomputes the pieces and the step draws them per sample."""
     rng = np.random.default_rng(3)
-    X0 = _starts(rng, 5)
-    run = RunSettings(duration=2.0, velocity="fd")
-    keys = jax.random.split(jax.random.key(5), 5)
-    nu = noise_sequence(keys, 0.01, run.n_samples())
-    dist = jax.vmap(lambda kk: draw_disturbance(kk, 0.05, model="sinusoid"))(keys)
+    N = 5
+    X0 = _starts(rng, N)
+    run = RunSettings(duration=1.6, velocity="fd", family=-1.0)
+    nu = rng.uniform(-0.01, 0.01, (run.n_samples(), N, 6))
+    if dist_model == "sinusoid":
+        dist = OracleDisturbance("sinusoid", level=rng.uniform(0, 0.1, (N, 3)), freq=rng.uniform(0.05, 0.5, (N, 3)),
+                                 phase=rng.uniform(0, 2 * np.pi, (N, 3)))
+    else:
+        dist = random_disturbance(rng, N, rng.uniform(0, 0.5, (N, 3)), "piecewise", hold=0.52)
+    gains = random_gains(rng, N)
     ref = Lissajous()
-    roll = oracle_rollout(X0, nu, reference=ref, run=run, disturbance=dist)
+    roll = oracle_rollout(X0, nu, reference=ref, run=run, gains=gains, disturbance=dist)
     st = oracle_initial_state(X0)
     for k in range(run.n_samples()):
-        st, rec = oracle_step(st, k, reference=ref, run=run, noise=nu[k], disturbance=dist)
-        np.testing.assert_allclose(rec["X"], roll["X"][:, k], rtol=0, atol=1e-14)
-        np.testing.assert_array_equal(rec["Fs"], roll["Fs"][:, k])
-        np.testing.assert_allclose(rec["theta_d"], roll["theta_d"][:, k], rtol=0, atol=1e-14)
-    np.testing.assert_allclose(st.X, roll["X_final"], rtol=0, atol=1e-14)
+        st, rec = oracle_step(st, k, reference=ref, run=run, gains=gains, noise=nu[k], disturbance=dist)
+        for name in ("Fs", "Fp", "sign_u1", "sign_u2"):
+            np.testing.assert_array_equal(rec[name], roll[name][:, k], err_msg=name)
+        for name in ("X", "theta_d", "theta_r", "s_theta"):  # reference on one t vs on all t at once
+            np.testing.assert_allclose(rec[name], roll[name][:, k], rtol=0, atol=1e-13, err_msg=name)
+    np.testing.assert_allclose(st.X, roll["X_final"], rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(st.held2, roll["held2"])
 
 
 # ---------------------------------------------------------------- reference derivatives

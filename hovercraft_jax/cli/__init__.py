@@ -4,12 +4,21 @@ Each subcommand lives in its own module of this package and defines
 ``add_parser(subparsers)`` (which sets ``run`` as the parser's default) and an
 integer ``ORDER`` for its place in ``--help``.  Modules are discovered, so adding a
 command means adding a module.
+
+Devices: XLA:CPU runs this elementwise work on one core per device, so on the CPU
+backend the command splits every Monte Carlo chunk over ``os.cpu_count()`` forced
+host devices (``XLA_FLAGS=--xla_force_host_platform_device_count=N``, set before
+JAX starts).  Results are bit-identical whatever the count.  Set
+``HOVERCRAFT_CPU_DEVICES=K`` to choose K, or put your own
+``--xla_force_host_platform_device_count`` in ``XLA_FLAGS`` (then it is left alone).
+On a GPU machine the GPUs are the devices and this setting does nothing.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 from typing import Sequence
@@ -43,8 +52,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+DEVICE_FLAG = "--xla_force_host_platform_device_count"
+
+
+def default_cpu_devices() -> None:
+    """Give the CPU backend one device per core (see the module docstring), unless the
+    user set the count or JAX has already started (then nothing changes)."""
+    flags = os.environ.get("XLA_FLAGS", "")
+    if DEVICE_FLAG in flags:
+        return
+    try:
+        from jax._src import xla_bridge
+
+        if xla_bridge.backends_are_initialized():
+            return
+    except (ImportError, AttributeError):  # pragma: no cover - private API moved
+        return
+    want = os.environ.get("HOVERCRAFT_CPU_DEVICES", "").strip()
+    n = int(want) if want.isdigit() and int(want) >= 1 else (os.cpu_count() or 1)
+    if n > 1:
+        os.environ["XLA_FLAGS"] = f"{flags} {DEVICE_FLAG}={n}".strip()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status (2 for bad input)."""
+    default_cpu_devices()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

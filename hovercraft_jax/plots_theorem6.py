@@ -1,0 +1,224 @@
+"""Figures of the Theorem 6 report (one PNG per claim, MODEL.md §6).
+
+Every function takes the plain data that :func:`hovercraft_jax.theorem6.evaluate`
+stores under ``report["plot"]`` (lists and dicts of floats) and a path, and returns
+the path written.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from .plots import plt, save
+
+__all__ = ["theorem6_figures", "fig_boundedness", "fig_level", "fig_floor", "fig_smallness", "fig_tradeoff",
+           "fig_dfeasibility", "fig_transient"]
+
+
+def _arr(x: Sequence[Any]) -> np.ndarray:
+    return np.array([np.nan if v is None else v for v in x], dtype=float)
+
+
+def fig_boundedness(d: Mapping[str, Any], path: str | Path) -> Path:
+    """Claim 1: window-max ‖e‖ (max and p99 over vehicles) per cell vs radius, by speed; D-feasible filled."""
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    sp, R, dm = _arr(d["speed"]), _arr(d["radius"]), _arr(d["d_margin"])
+    for j, v in enumerate(sorted(set(sp.tolist()))):
+        m = sp == v
+        f = m & (dm > 0)
+        ax.plot(R[m], _arr(d["max_ult"])[m], "-", color=f"C{j}", lw=0.8, alpha=0.6)
+        ax.plot(R[f], _arr(d["max_ult"])[f], "o", color=f"C{j}", label=f"v={v:g} m/s max (D-feasible)")
+        ax.plot(R[m & ~(dm > 0)], _arr(d["max_ult"])[m & ~(dm > 0)], "o", mfc="none", color=f"C{j}",
+                label=f"v={v:g} m/s max (not D-feasible)")
+    order = np.argsort(R, kind="stable")
+    ux, first = np.unique(R[order], return_index=True)
+    ax.plot(ux, _arr(d["escape"])[order][first], "k:", lw=1, label="escape level r0 + R")
+    ax.set_yscale("log")
+    ax.set_xlabel("radius R [m]")
+    ax.set_ylabel("max over vehicles of window-max ‖e‖ [m]")
+    ax.set_title("Claim 1: boundedness (level 0.05)")
+    ax.legend(fontsize=7, ncol=2)
+    return save(fig, path)
+
+
+def _level_x(levels: np.ndarray) -> tuple[np.ndarray, float]:
+    pos = levels[levels > 0]
+    zero_x = pos.min() / 3 if pos.size else 1e-4
+    return np.where(levels > 0, levels, zero_x), zero_x
+
+
+def fig_level(d: Mapping[str, Mapping[str, Any]], path: str | Path) -> Path:
+    """Claim 2: p90 with bootstrap CI and isotonic fit vs level, per family (level 0 drawn at the left edge)."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    names = {"both": "noise + disturbance", "noise": "noise alone", "dist": "disturbance alone"}
+    zero_x = None
+    for j, (mode, e) in enumerate(d.items()):
+        lv = _arr(e["levels"])
+        x, zero_x = _level_x(lv)
+        p, lo, hi = _arr(e["p90"]), _arr(e["ci_low"]), _arr(e["ci_high"])
+        ax.errorbar(x * (1 + 0.04 * (j - 1)), p, yerr=[p - lo, hi - p], fmt="o", ms=3, capsize=2, color=f"C{j}",
+                    label=f"{names.get(mode, mode)}: p90, 95 % CI")
+        ax.plot(x, _arr(e["isotonic"]), "-", color=f"C{j}", lw=1, alpha=0.7)
+        for pr in e.get("significant_decreases", []):
+            ax.axvspan(max(pr["low_level"], zero_x), pr["high_level"], color="red", alpha=0.05)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    if zero_x is not None:
+        ax.axvline(zero_x * 1.6, color="0.7", lw=0.8)
+        ax.annotate("level 0", (zero_x, ax.get_ylim()[0]), fontsize=7, xytext=(0, 3), textcoords="offset points")
+    ax.set_xlabel("level a (noise amplitude and/or disturbance)")
+    ax.set_ylabel("ultimate bound p90 [m]")
+    ax.set_title("Claim 2: bound vs level (lines: isotonic fit; red: significant decreases)")
+    ax.legend(fontsize=7)
+    return save(fig, path)
+
+
+def fig_floor(ev: Mapping[str, Any], path: str | Path) -> Path:
+    """Claim 3: noise-free floor vs ε per Ts, and the level sweep's approach to b(0)."""
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    eps = _arr(ev["eps"])
+    for j, (t, row, lo, hi) in enumerate(zip(ev["Ts"], ev["floor_p90"], ev["floor_ci_low"], ev["floor_ci_high"])):
+        p, lo_, hi_ = _arr(row), _arr(lo), _arr(hi)
+        axs[0].errorbar(eps, p, yerr=[p - lo_, hi_ - p], fmt="o-", ms=3, capsize=2, color=f"C{j}", label=f"Ts={t:g} s")
+    axs[0].set_xscale("log")
+    axs[0].set_yscale("log")
+    axs[0].set_xlabel("hysteresis half-width ε [m/s]")
+    axs[0].set_ylabel("noise-free ultimate bound p90 [m]")
+    axs[0].set_title("floor vs ε and Ts (level 0)")
+    axs[0].legend(fontsize=7)
+    lv = _arr(ev["levels"])
+    x, zero_x = _level_x(lv)
+    b = _arr(ev["b"])
+    ci = np.array([[np.nan if v is None else v for v in c] for c in ev["b_ci"]], dtype=float)
+    axs[1].errorbar(x, b, yerr=[b - ci[:, 0], ci[:, 1] - b], fmt="o-", ms=3, capsize=2, color="C0")
+    axs[1].axhline(b[0], color="k", ls=":", lw=1, label=f"b(0) = {b[0]:.3g} m")
+    axs[1].set_xscale("log")
+    axs[1].set_yscale("log")
+    axs[1].set_xlabel("level a (noise + disturbance; leftmost point: a = 0)")
+    axs[1].set_ylabel("p90 [m]")
+    axs[1].set_title("approach to the floor as a → 0 (default ε, Ts)")
+    axs[1].legend(fontsize=7)
+    fig.suptitle("Claim 3: vanishing floor")
+    return save(fig, path)
+
+
+def fig_smallness(per_radius: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
+    """Claim 4: p90 and lost fraction vs level per radius, with a* and U1 marked."""
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    for j, e in enumerate(per_radius):
+        lv = _arr(e["levels"])
+        axs[0].plot(lv, _arr(e["p90"]), "o-", ms=3, color=f"C{j}", label=e["label"])
+        axs[1].plot(lv, _arr(e["lost_frac"]), "o-", ms=3, color=f"C{j}", label=e["label"])
+        if e["a_star"] is not None:
+            for ax in axs:
+                ax.axvline(e["a_star"], color=f"C{j}", ls="--", lw=1)
+    U1 = per_radius[0]["U1"] if per_radius else 0.5
+    for ax in axs:
+        ax.axvline(U1, color="k", ls=":", lw=1)
+        ax.set_xlabel("level a (noise amplitude = disturbance)")
+    axs[0].annotate("U1", (U1, 0.02), xycoords=("data", "axes fraction"), fontsize=8)
+    axs[0].set_yscale("log")
+    axs[0].set_ylabel("p90 of window-max ‖e‖ [m]")
+    axs[1].set_ylabel("lost fraction")
+    axs[0].legend(fontsize=7)
+    axs[0].set_title("bound (dashed: a*)")
+    axs[1].set_title("lost (diverged or escaped)")
+    fig.suptitle("Claim 4: smallness condition")
+    return save(fig, path)
+
+
+def fig_tradeoff(ev: Mapping[str, Any], path: str | Path) -> Path:
+    """Claim 5: ROA vs k (per λ), bound vs k (per λ), convergence probability vs r0 (λ = 1)."""
+    K, L, R0 = _arr(ev["k"]), _arr(ev["lam"]), _arr(ev["r0"])
+    roa = np.array(ev["roa"], dtype=float)
+    b = np.array([[np.nan if v is None else v for v in r] for r in ev["bound_p90"]], dtype=float)
+    blo = np.array([[np.nan if v is None else v for v in r] for r in ev["bound_ci_low"]], dtype=float)
+    bhi = np.array([[np.nan if v is None else v for v in r] for r in ev["bound_ci_high"]], dtype=float)
+    cp = np.array(ev["conv_prob"], dtype=float)
+    fig, axs = plt.subplots(1, 3, figsize=(14, 4.2))
+    for j, lam in enumerate(L):
+        axs[0].plot(K, roa[:, j], "o-", color=f"C{j}", label=f"λ={lam:g}")
+        axs[1].errorbar(K, b[:, j], yerr=[b[:, j] - blo[:, j], bhi[:, j] - b[:, j]], fmt="o-", capsize=2,
+                        color=f"C{j}", label=f"λ={lam:g}")
+    axs[0].axhline(R0.max(), color="0.6", ls=":", lw=1)
+    axs[0].set_ylabel(f"ROA: largest r0 with ≥ {ev['roa_prob']:.0%} converged [m]")
+    axs[1].set_ylabel("bound p90, converged, smallest r0 [m]")
+    for ax in axs[:2]:
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("k [s/m]")
+        ax.legend(fontsize=7)
+    jl = int(np.argmin(np.abs(L - 1.0)))
+    for i, k in enumerate(K):
+        axs[2].plot(R0, cp[i, jl], "o-", color=f"C{i}", label=f"k={k:g}")
+    axs[2].axhline(ev["roa_prob"], color="k", ls=":", lw=1)
+    axs[2].set_xlabel("initial-offset radius r0 [m]")
+    axs[2].set_ylabel(f"P(converged), λ={L[jl]:g}")
+    axs[2].legend(fontsize=7)
+    fig.suptitle("Claim 5: Remark 7 trade-off (level 0.05, R = 2 m)")
+    return save(fig, path)
+
+
+def fig_dfeasibility(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
+    """Claim 6: p90 vs D-feasibility margin (colour: speed; open: not D-feasible; star: figure-eight)."""
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
+    speeds = sorted({c["speed"] for c in cells if c["speed"] is not None})
+    for j, v in enumerate(speeds):
+        cs = sorted([c for c in cells if c["speed"] == v], key=lambda c: c["d_margin"])
+        m = _arr([c["d_margin"] for c in cs])
+        p = _arr([c["p90"] for c in cs])
+        conv = _arr([c["conv"] for c in cs])
+        feas = m > 0
+        axs[0].plot(m, p, "-", color=f"C{j}", lw=0.8)
+        axs[0].plot(m[feas], p[feas], "o", color=f"C{j}", label=f"circles v={v:g} m/s")
+        axs[0].plot(m[~feas], p[~feas], "o", mfc="none", color=f"C{j}")
+        axs[1].plot(m, conv, "o-", color=f"C{j}", ms=3, label=f"v={v:g} m/s")
+    for c in cells:
+        if c["speed"] is None:
+            axs[0].plot([c["d_margin"]], [c["p90"]], "*", ms=10, color="k")
+            axs[0].annotate(c["label"].replace("figure-eight ", "8: "), (c["d_margin"], c["p90"]), fontsize=6)
+            axs[1].plot([c["d_margin"]], [c["conv"]], "*", ms=10, color="k")
+    for ax in axs:
+        ax.axvline(0, color="k", ls=":", lw=1)
+        ax.set_xlabel("D-feasibility margin (eq. 10; < 0: not D-feasible)")
+    axs[0].set_yscale("log")
+    axs[0].set_ylabel("ultimate bound p90 [m]")
+    axs[0].legend(fontsize=7)
+    axs[1].set_ylabel("P(converged)")
+    axs[1].legend(fontsize=7)
+    fig.suptitle("Claim 6: bound and convergence vs D-feasibility margin (open: not D-feasible; ★ figure-eight)")
+    return save(fig, path)
+
+
+def fig_transient(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
+    """Claim 7: empirical CDFs of position and orientation settling times per cell."""
+    n = max(1, len(cells))
+    fig, axs = plt.subplots(1, n, figsize=(3.6 * n, 3.6), squeeze=False)
+    for ax, c in zip(axs[0], cells):
+        for key, lab, col in (("t_pos", "position ‖e‖", "C0"), ("t_theta", "orientation θ̃", "C3")):
+            t = np.sort(np.asarray(c[key], float))
+            if t.size:
+                ax.step(t, np.arange(1, t.size + 1) / t.size, where="post", color=col, label=lab)
+        ax.set_title(c["label"], fontsize=9)
+        ax.set_xlabel("settling time [s]")
+        ax.set_ylim(0, 1.02)
+    axs[0][0].set_ylabel("fraction of vehicles settled")
+    axs[0][0].legend(fontsize=7)
+    fig.suptitle("Claim 7: settling to 1.1 × own ultimate bound")
+    return save(fig, path)
+
+
+def theorem6_figures(plot: Mapping[str, Any], out: str | Path, names: Mapping[int, str]) -> list[Path]:
+    """All seven figures from ``report["plot"]`` into ``out`` (file names from ``names``)."""
+    out = Path(out)
+    return [
+        fig_boundedness(plot["c1"], out / names[1]),
+        fig_level(plot["c2"], out / names[2]),
+        fig_floor(plot["c3"], out / names[3]),
+        fig_smallness(plot["c4"], out / names[4]),
+        fig_tradeoff(plot["c5"], out / names[5]),
+        fig_dfeasibility(plot["c6"], out / names[6]),
+        fig_transient(plot["c7"], out / names[7]),
+    ]

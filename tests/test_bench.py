@@ -1,0 +1,29 @@
+"""``hovercraft-mc bench --quick``: the report's structure (not its speed)."""
+
+import json
+
+from hovercraft_jax.cli import main
+
+
+def test_bench_quick_json_structure(tmp_path, capsys):
+    assert main(["bench", "--quick", "--json", "--out", str(tmp_path)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report) >= {"machine", "results"}
+    m = report["machine"]
+    for key in ("cpu_count", "backend", "devices", "device_count", "jax"):
+        assert key in m, key
+    assert m["cpu_count"] >= 1 and m["device_count"] == len(m["devices"]) >= 1
+    rows = report["results"]
+    assert {r["impl"] for r in rows} == {"jax-f32", "jax-f64", "numpy"}
+    for r in rows:
+        for key in ("impl", "vehicles", "horizon_s", "steps_per_s", "compile_s", "peak_rss_mb"):
+            assert key in r, key
+        assert r["steps_per_s"] > 0 and r["peak_rss_mb"] > 0 and r["compile_s"] >= 0
+        assert r["vehicles"] >= 1 and r["horizon_s"] > 0
+        if r["impl"] != "numpy":
+            assert r["compilations"] <= 1  # one compiled chunk function per child (0 if cached)
+            assert r["dtype"] == ("float64" if r["impl"] == "jax-f64" else "float32")
+    # the files hold the same report and the table
+    assert json.loads((tmp_path / "benchmarks.json").read_text())["results"] == rows
+    md = (tmp_path / "benchmarks.md").read_text()
+    assert "hovercraft-mc bench --quick" in md and "| jax-f32 |" in md and "| numpy |" in md

@@ -1,0 +1,52 @@
+"""The vehicle axis sharded over 2 forced host devices gives bit-identical results
+to one device, and a sweep compiles once for all its cells and chunks."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+CHILD = r"""
+import json, sys
+import numpy as np
+import jax
+from hovercraft_jax.bench import bench_cell
+from hovercraft_jax.montecarlo import run_cell, trace_count
+
+out = sys.argv[1]
+cell = bench_cell(3.0)
+t0 = trace_count()
+arrays = {}
+for c, vehicles in enumerate([100, 37]):  # padded last chunks, odd sizes, one chunk shape
+    res = run_cell(cell, seed=5, cell_index=c, vehicles=vehicles, chunk=32, trace_every=5)
+    arrays.update({f"{c}:{k}": v for k, v in res.items()})
+np.savez(out, **arrays)
+print(json.dumps({"devices": jax.device_count(), "compilations": trace_count() - t0}))
+"""
+
+
+def _run(tmp_path, n_devices, name):
+    env = dict(os.environ)
+    env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={n_devices}"
+    env.pop("HOVERCRAFT_CPU_DEVICES", None)
+    path = tmp_path / f"{name}.npz"
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(path)], capture_output=True, text=True, env=env,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    info = json.loads(proc.stdout.strip().splitlines()[-1])
+    with np.load(path) as z:
+        return info, {k: z[k] for k in z.files}
+
+
+def test_two_devices_bit_identical_to_one(tmp_path):
+    one_info, one = _run(tmp_path, 1, "one")
+    two_info, two = _run(tmp_path, 2, "two")
+    assert one_info["devices"] == 1 and two_info["devices"] == 2
+    # both cells and all their chunks (the last ones padded) reuse one compiled function
+    assert one_info["compilations"] == 1 and two_info["compilations"] == 1
+    assert one.keys() == two.keys()
+    for k in one:
+        assert one[k].dtype == two[k].dtype and np.array_equal(one[k], two[k], equal_nan=True), k
+    assert one["0:ult"].shape == (100,) and one["1:ult"].shape == (37,)
