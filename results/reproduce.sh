@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Regenerate every committed output under results/ (full size) with the installed
+# package: `bash results/reproduce.sh`.  About 30-40 minutes on a 2-core machine.
+# The benchmark (results/benchmarks.*) is separate: `hovercraft-mc bench`.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+run() { echo "+ $*" >&2; "$@"; }
+run hovercraft-mc sweep studies/radius.toml --out results/radius --force
+run hovercraft-mc sweep studies/noise.toml --out results/noise --force
+run hovercraft-mc sweep studies/baseline_radius.toml --out results/baseline_radius --force
+run hovercraft-mc sweep studies/baseline_level.toml --out results/baseline_level --force
+run hovercraft-mc sweep studies/experiment.toml --out results/experiment --force
+run hovercraft-mc sweep studies/experiment_ablation.toml --out results/experiment/ablation --force
+run python -m hovercraft_jax.plots_extra compare results/experiment/experiment_vs_ideal.png reference.radius \
+    results/radius=ideal results/experiment=experiment --log-y \
+    --title "Radius study: experiment's conditions vs ideal"
+run hovercraft-mc sweep studies/general.toml --out results/general --force
+run python -m hovercraft_jax.plots_extra general results/general
+run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase --force
+run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise --force
+run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise_box --bound box --force
+run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase/box --bound box --force
+run hovercraft-mc check-theorem6 --out results/theorem6 --force
+for d in results/radius results/noise; do run hovercraft-mc verify "$d"; done
