@@ -404,7 +404,11 @@ def run_cell(cell: Cell, *, seed: int, cell_index: int, vehicles: int, chunk: in
     results do not depend on the chunk size or the device count (bit for bit).
     Chunks are dispatched asynchronously: chunk ``c + 1`` is queued before chunk ``c``
     is copied to the host."""
-    chunk = max(1, min(int(chunk), int(vehicles)))
+    # at least 2 vehicles per device: XLA compiles a batch of one differently (the
+    # degenerate axis changes fusion and multiply-add contraction, so the last bits
+    # would differ from the same vehicle in a larger batch)
+    n_dev = len(devices) if devices is not None else jax.device_count()
+    chunk = max(2 * n_dev, min(int(chunk), int(vehicles)))
     chunk, launch, _ = _chunk_launcher(cell, seed=seed, cell_index=cell_index, chunk=chunk,
                                        trace_every=trace_every, devices=devices)
     n_chunks = math.ceil(vehicles / chunk)

@@ -190,6 +190,14 @@ def simulate_batch(keys: jax.Array, X0: Any, sc: Scenario, *, n_samples: int | N
     n = sc.run.n_samples() if n_samples is None else int(n_samples)
     axes = scenario_axes() if axes is None else axes
     X0 = jnp.asarray(X0, jnp.result_type(float))
+    if X0.shape[0] == 1:
+        # XLA compiles a batch of one differently (the degenerate axis changes fusion and
+        # multiply-add contraction); run it as a batch of two so a vehicle alone gives
+        # bit for bit what it gives in any batch
+        twice = lambda tree: jax.tree.map(lambda a: jnp.concatenate([a, a]), tree)  # noqa: E731
+        sc2 = jax.tree.map(lambda ax, sub: twice(sub) if ax == 0 else sub, axes, sc, is_leaf=lambda x: x is None)
+        out = _simulate_batch(twice(keys), twice(X0), sc2, n, _Hashable(axes))
+        return jax.tree.map(lambda a: a[:1], out)
     return _simulate_batch(keys, X0, sc, n, _Hashable(axes))
 
 

@@ -27,6 +27,7 @@ __all__ = [
     "d_feasible_circles",
     "lissajous_candidates",
     "near_start",
+    "near_cases",
     "noise_amplitudes",
     "constant_disturbances",
 ]
@@ -36,8 +37,9 @@ DEFAULT_GAINS = Gains()
 
 
 def unit(lo: float = -1.0, hi: float = 1.0) -> st.SearchStrategy[float]:
-    """Finite floats in ``[lo, hi]``."""
-    return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
+    """Finite floats in ``[lo, hi]``, no subnormals (XLA on CPU flushes them to zero, so
+    e.g. ``-1e-308 < 0`` is false inside jit: a platform artefact, not a property)."""
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False, allow_subnormal=False)
 
 
 def factor(spread: float) -> st.SearchStrategy[float]:

@@ -3,6 +3,7 @@
 * :class:`Case` is one vehicle of a closed-loop batch, written with plain Python
   numbers so that its ``repr`` can be pasted to rebuild the failing scenario::
 
+      import jax; jax.config.update("jax_enable_x64", True)  # as tests/conftest.py
       from hovercraft_jax import *
       from tests.properties.support import *
       keys, X0, sc = build_batch([Case(...)], RunSettings(...))
@@ -28,8 +29,9 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 import numpy as np
+from hypothesis import HealthCheck
 
-from hovercraft_jax import Circle, Gains, Lissajous, RunSettings, Scenario, VehicleParams  # noqa: F401
+from hovercraft_jax import Gains, RunSettings, Scenario, VehicleParams
 from hovercraft_jax.controller import cascade_control, velocity_estimate
 from hovercraft_jax.disturbances import Disturbance, draw_noise
 from hovercraft_jax.keys import stream, vehicle_key
@@ -37,6 +39,7 @@ from hovercraft_jax.reference import flat_reference
 from hovercraft_jax.simulate import scenario_axes
 
 __all__ = [
+    "BATCH_HEALTH",
     "Case",
     "Transformed",
     "FULL_AXES",
@@ -46,6 +49,10 @@ __all__ = [
     "reference_at",
     "stack_trees",
 ]
+
+#: health checks a batch-per-example test suppresses (its smallest example is a whole
+#: batch of cases, on purpose; the profile's own suppressions are kept)
+BATCH_HEALTH = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.large_base_example]
 
 #: every Scenario field but the run settings batched on axis 0 (one reference,
 #: vehicle, model, gains, noise amplitude and disturbance per vehicle)
