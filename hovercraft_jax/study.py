@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 __all__ = ["StudyError", "Study", "PARAMETERS", "STUDY_KEYS", "FR_TOL", "check_references", "load_study", "parse_study",
-           "to_toml"]
+           "read_toml", "to_toml"]
 
 
 class StudyError(ValueError):
@@ -460,8 +460,9 @@ def check_references(study: Study) -> list[float]:
     return out
 
 
-def load_study(path: str | Path, *, quick: bool = False, overrides: dict[str, Any] | None = None) -> Study:
-    """Read and validate a study file (TOML syntax errors carry their line number)."""
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file; every failure is one :class:`StudyError` line (syntax errors
+    carry their line number)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -474,10 +475,14 @@ def load_study(path: str | Path, *, quick: bool = False, overrides: dict[str, An
     except OSError as exc:
         raise StudyError(f"{path}: cannot read: {exc.strerror or exc}") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise StudyError(f"{path}: malformed TOML: {' '.join(str(exc).split())}") from None
-    return parse_study(data, str(path), quick=quick, overrides=overrides)
+
+
+def load_study(path: str | Path, *, quick: bool = False, overrides: dict[str, Any] | None = None) -> Study:
+    """Read and validate a study file."""
+    return parse_study(read_toml(path), str(path), quick=quick, overrides=overrides)
 
 
 # ----------------------------------------------------------------------------- writing

@@ -196,8 +196,11 @@ def run_study(study: Study, out: str | Path, *, resume: bool = False, chunk: int
 
     out = Path(out)
     resolved = to_toml(study)
+    def same_results(text: str) -> str:  # the chunk size does not change any number
+        return "\n".join(line for line in text.splitlines() if not line.startswith("chunk = "))
+
     if resume and (out / "study.toml").exists():
-        if (out / "study.toml").read_text() != resolved:
+        if same_results((out / "study.toml").read_text()) != same_results(resolved):
             raise StudyError(f"{out / 'study.toml'}: the folder holds a different study; --resume needs the same "
                              "study file and options")
     out.mkdir(parents=True, exist_ok=True)

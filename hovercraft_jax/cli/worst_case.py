@@ -9,7 +9,6 @@ import io
 import json
 import math
 import time
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -76,16 +75,9 @@ def read_worstcase_study(path: Path, *, quick: bool = False, overrides: dict[str
                          ) -> tuple[Any, dict[str, Any]]:
     """Parse a study file whose optional ``[worstcase]`` table (with an optional
     ``quick`` sub-table) holds the search options; returns (Study, options)."""
-    from ..study import StudyError, parse_study
+    from ..study import StudyError, parse_study, read_toml
 
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise StudyError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise StudyError(f"{path}: cannot read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise StudyError(f"{path}: malformed TOML: {' '.join(str(exc).split())}") from None
+    data = read_toml(path)
     table = data.pop("worstcase", {})
     if not isinstance(table, dict):
         raise StudyError(f"{path}: worstcase = {table!r}: allowed is a table ([worstcase])")
