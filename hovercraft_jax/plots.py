@@ -137,8 +137,9 @@ def ultimate_vs_axis(x: np.ndarray, series: Mapping[str, Mapping[str, np.ndarray
             ax2.plot(x, mg, "-", color="0.5", lw=1.0, alpha=0.8, label="D-feasibility margin" if j == 0 else None)
         ax2.axhline(0.0, color="0.5", lw=0.6, ls="-.")
         ax2.set_ylabel("D-feasibility margin (grey)")
-        ax2.legend(loc="upper center", fontsize=7)
-    ax.legend(loc="upper right", fontsize=7, ncol=max(1, len(series) // 2))
+        ax2.legend(loc="lower right", fontsize=7)
+    # outside the axes, so no curve is hidden
+    ax.legend(loc="upper left", bbox_to_anchor=(1.13 if margin is not None else 1.01, 1.0), fontsize=7)
     ax.set_title(title)
     return save(fig, out)
 
