@@ -121,6 +121,10 @@ def integrate_inputs(
     h = Ts / substeps
     beta, gamma = vehicle.beta, vehicle.gamma
     x, y, th, vx, vy, om = (X[i] for i in range(6))
+
+    def comb(a: Any, k: list) -> Any:  # the RK4 combination of the four stage slopes
+        return a + (h / 6) * (k[0] + 2 * k[1] + 2 * k[2] + k[3])
+
     times = []
     for i in range(substeps):  # substeps is static and small: unrolled
         ti = t0 + i * h
@@ -141,9 +145,7 @@ def integrate_inputs(
                 step_h = h / 2 if q < 2 else h
                 th_s = th + step_h * k_th[-1]
                 om_s = om + step_h * k_om[-1]
-        th = th + (h / 6) * (k_th[0] + 2 * k_th[1] + 2 * k_th[2] + k_th[3])
-        om = om + (h / 6) * (k_om[0] + 2 * k_om[1] + 2 * k_om[2] + k_om[3])
-        th, om = _materialise((th, om))
+        th, om = _materialise((comb(th, k_th), comb(om, k_om)))
     angles = jnp.stack(stage_th)
     cos_all, sin_all = jnp.cos(angles), jnp.sin(angles)
     # pass 2: x, y, vx, vy (eqs. 1, 2, 4, 5) with the stage headings' cos and sin
@@ -164,10 +166,6 @@ def integrate_inputs(
                 y_s = y + step_h * ky[-1]
                 vx_s = vx + step_h * kvx[-1]
                 vy_s = vy + step_h * kvy[-1]
-
-        def comb(a: Any, k: list) -> Any:
-            return a + (h / 6) * (k[0] + 2 * k[1] + 2 * k[2] + k[3])
-
         x, y, vx, vy = _materialise((comb(x, kx), comb(y, ky), comb(vx, kvx), comb(vy, kvy)))
     return jnp.stack([x, y, th, vx, vy, om])
 

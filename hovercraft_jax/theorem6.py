@@ -239,19 +239,18 @@ def rule_floor(levels: Sequence[float], level_samples: Sequence[np.ndarray], Ts:
             s = np.asarray(floor_samples[t][e], float)
             grid[t, e] = _bound_ci(s, rng)
             ns[t, e] = s.size
-    decreases = []
-    for t in range(T.size):
-        for e1 in range(E.size):
-            for e2 in range(e1 + 1, E.size):
-                if grid[t, e2, 2] < grid[t, e1, 1] and grid[t, e2, 0] < (1 - MATERIAL) * grid[t, e1, 0]:
-                    decreases.append({"axis": "eps", "Ts": float(T[t]), "from": float(E[e1]), "to": float(E[e2]),
-                                      "b_from": _f(grid[t, e1, 0]), "b_to": _f(grid[t, e2, 0])})
-    for e in range(E.size):
-        for t1 in range(T.size):
-            for t2 in range(t1 + 1, T.size):
-                if grid[t2, e, 2] < grid[t1, e, 1] and grid[t2, e, 0] < (1 - MATERIAL) * grid[t1, e, 0]:
-                    decreases.append({"axis": "Ts", "eps": float(E[e]), "from": float(T[t1]), "to": float(T[t2]),
-                                      "b_from": _f(grid[t1, e, 0]), "b_to": _f(grid[t2, e, 0])})
+    def drops(g: np.ndarray, along: np.ndarray, other: np.ndarray, along_name: str, other_name: str) -> list:
+        """Significant, material decreases of the floor along the second axis of ``g``."""
+        found = []
+        for o in range(g.shape[0]):
+            for a1 in range(g.shape[1]):
+                for a2 in range(a1 + 1, g.shape[1]):
+                    if g[o, a2, 2] < g[o, a1, 1] and g[o, a2, 0] < (1 - MATERIAL) * g[o, a1, 0]:
+                        found.append({"axis": along_name, other_name: float(other[o]), "from": float(along[a1]),
+                                      "to": float(along[a2]), "b_from": _f(g[o, a1, 0]), "b_to": _f(g[o, a2, 0])})
+        return found
+
+    decreases = drops(grid, E, T, "eps", "Ts") + drops(grid.transpose(1, 0, 2), T, E, "Ts", "eps")
     fl = grid[:, :, 0]
 
     def spread(a: np.ndarray) -> float:
