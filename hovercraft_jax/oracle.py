@@ -32,13 +32,14 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
-from .params import Gains, RunSettings, VehicleParams
-from .reference import Circle, Lissajous
+from .core.params import Gains, RunSettings, VehicleParams
+from .core.reference import Circle, Lissajous
 
 __all__ = [
     "Derivatives",
@@ -98,8 +99,9 @@ class _Vehicle:
 def _vehicle(v: VehicleParams | None) -> _Vehicle:
     v = v if v is not None else VehicleParams()
     m, J = _f(v.m), _f(v.J)
-    return _Vehicle(m=m, J=J, l=_f(v.l), F_fwd=_f(v.F_fwd), F_rev=_f(v.F_rev),
-                    beta=_f(v.b_lin) / m, gamma=_f(v.b_rot) / J)
+    return _Vehicle(
+        m=m, J=J, l=_f(v.l), F_fwd=_f(v.F_fwd), F_rev=_f(v.F_rev), beta=_f(v.b_lin) / m, gamma=_f(v.b_rot) / J
+    )
 
 
 @dataclass(frozen=True)
@@ -114,8 +116,14 @@ class _Gains:
 
 def _gains(g: Gains | None) -> _Gains:
     g = g if g is not None else Gains()
-    return _Gains(lam=_f(g.lam), k=_f(g.k), lam_theta=_f(g.lam_theta), eps=_f(g.eps),
-                  eps_theta=_f(g.eps_theta), theta_max=_f(g.theta_max))
+    return _Gains(
+        lam=_f(g.lam),
+        k=_f(g.k),
+        lam_theta=_f(g.lam_theta),
+        eps=_f(g.eps),
+        eps_theta=_f(g.eps_theta),
+        theta_max=_f(g.theta_max),
+    )
 
 
 # ------------------------------------------------------------ reference derivatives
@@ -188,8 +196,16 @@ def np_flat_reference(derivs: Sequence[Array], beta: Any, gamma: Any, family: An
     dnorm2 = 2 * (fx * gx + fy * gy)
     ddth = (dnum - dth * dnorm2) / norm2  # (9): d/dt theta_r'
     u2r = ddth + gamma * dth  # (9)
-    return {"p": (p[..., 0], p[..., 1]), "dp": (d1[..., 0], d1[..., 1]), "f": (fx, fy), "u1r": u1r,
-            "theta_r": theta_r, "dtheta_r": dth, "ddtheta_r": ddth, "u2r": u2r}
+    return {
+        "p": (p[..., 0], p[..., 1]),
+        "dp": (d1[..., 0], d1[..., 1]),
+        "f": (fx, fy),
+        "u1r": u1r,
+        "theta_r": theta_r,
+        "dtheta_r": dth,
+        "ddtheta_r": ddth,
+        "u2r": u2r,
+    }
 
 
 def _index_ref(ref: Mapping[str, Any], k: int) -> dict[str, Any]:
@@ -207,8 +223,15 @@ def np_hysteresis_sign(s: Array, eps: Any, held: Array) -> Array:
     return np.where(s > eps, 1.0, np.where(s < -eps, -1.0, inside))
 
 
-def _control(pose: Sequence[Array], vel: Sequence[Array], ref: Mapping[str, Any], g: _Gains, model: _Vehicle,
-             held1: Array, held2: Array) -> dict[str, Array]:
+def _control(
+    pose: Sequence[Array],
+    vel: Sequence[Array],
+    ref: Mapping[str, Any],
+    g: _Gains,
+    model: _Vehicle,
+    held1: Array,
+    held2: Array,
+) -> dict[str, Array]:
     """Cascade law (11)-(30) on the measured pose and velocity estimate."""
     x, y, th = pose
     vx, vy, om = vel
@@ -230,8 +253,18 @@ def _control(pose: Sequence[Array], vel: Sequence[Array], ref: Mapping[str, Any]
     theta_err = np_wrap(th - theta_d)  # (22)
     s_theta = (om - dtheta_d) + g.lam_theta * theta_err  # (27)
     sig2 = np_hysteresis_sign(s_theta, g.eps_theta, held2)  # (30)
-    return {"sig1": sig1, "sig2": sig2, "sign_u1": -sig1, "sign_u2": -sig2, "s1": s1, "s2": s2,
-            "s_theta": s_theta, "theta_d": theta_d, "dtheta_d": dtheta_d, "theta_err": theta_err}
+    return {
+        "sig1": sig1,
+        "sig2": sig2,
+        "sign_u1": -sig1,
+        "sign_u2": -sig2,
+        "s1": s1,
+        "s2": s2,
+        "s_theta": s_theta,
+        "theta_d": theta_d,
+        "dtheta_d": dtheta_d,
+        "theta_err": theta_err,
+    }
 
 
 # -------------------------------------------------------------- plant (1)-(6), Table 2
@@ -246,8 +279,9 @@ def np_table2(sign_u1: Array, sign_u2: Array, F_fwd: Any, F_rev: Any) -> tuple[A
     return Fs, Fp
 
 
-def np_dynamics(X: Sequence[Array], u1: Array, u2: Array, delta: Sequence[Array], beta: Any, gamma: Any
-                ) -> tuple[Array, ...]:
+def np_dynamics(
+    X: Sequence[Array], u1: Array, u2: Array, delta: Sequence[Array], beta: Any, gamma: Any
+) -> tuple[Array, ...]:
     """Right-hand side of (1)-(6) on the components ``X = (x, y, theta, vx, vy, omega)``."""
     _, _, th, vx, vy, om = X
     return (
@@ -263,8 +297,9 @@ def np_dynamics(X: Sequence[Array], u1: Array, u2: Array, delta: Sequence[Array]
 DeltaFn = Callable[[Any], Sequence[Array]]
 
 
-def np_integrate(X: Sequence[Array], u1: Array, u2: Array, delta_fn: DeltaFn, beta: Any, gamma: Any,
-                 t0: Any, Ts: Any, substeps: int) -> tuple[Array, ...]:
+def np_integrate(
+    X: Sequence[Array], u1: Array, u2: Array, delta_fn: DeltaFn, beta: Any, gamma: Any, t0: Any, Ts: Any, substeps: int
+) -> tuple[Array, ...]:
     """``substeps`` classical RK4 steps of ``Ts/substeps`` over one zero-order-hold period;
     ``delta_fn(t)`` is evaluated at every RK4 stage time."""
     h = Ts / substeps
@@ -332,7 +367,7 @@ class OracleDisturbance:
             return fn
         raise ValueError(f"disturbance.model: got {self.model!r}")
 
-    def precomputed(self, t_samples: Array) -> "OracleDisturbance":
+    def precomputed(self, t_samples: Array) -> OracleDisturbance:
         """A ``piecewise`` disturbance turned into ``held`` per-sample values at
         ``t_samples`` (n,) (random draws made once, before a timed loop)."""
         if self.model != "piecewise":
@@ -340,7 +375,7 @@ class OracleDisturbance:
         return OracleDisturbance(model="held", samples=_piecewise_values(self, np.asarray(t_samples)))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _piecewise_uniforms(n_sample_axes: int) -> Callable[..., Any]:
     """Jitted ``(key data (N, 2), pieces (..., N)) -> (angle, yaw)`` uniforms of the
     constant draw, vmapped over vehicles and ``n_sample_axes`` sample axes."""
@@ -389,7 +424,7 @@ def oracle_disturbance(d: Any, n_vehicles: int) -> OracleDisturbance:
         return OracleDisturbance("none")
     if isinstance(d, OracleDisturbance):
         return d
-    from .disturbances import Disturbance
+    from .core.disturbances import Disturbance
 
     if isinstance(d, Disturbance):
 
@@ -404,8 +439,9 @@ def oracle_disturbance(d: Any, n_vehicles: int) -> OracleDisturbance:
             return OracleDisturbance("sinusoid", level=b3(d.level), freq=b3(d.freq), phase=b3(d.phase))
         if d.model == "piecewise":
             key = np.broadcast_to(np.asarray(d.key), (n_vehicles,) + np.shape(d.key)[-1:])
-            return OracleDisturbance("piecewise", level=b3(d.level), key=key,
-                                     hold=np.broadcast_to(_f(d.hold), (n_vehicles,)))
+            return OracleDisturbance(
+                "piecewise", level=b3(d.level), key=key, hold=np.broadcast_to(_f(d.hold), (n_vehicles,))
+            )
         raise ValueError(f"disturbance.model: got {d.model!r}")
     a = _f(d)
     if a.ndim == 3:
@@ -434,10 +470,23 @@ def oracle_initial_state(X0: Any) -> OracleState:
     return OracleState(X=X0, held1=np.zeros(n), held2=np.zeros(n), prev_pose=X0[:, :3].copy())
 
 
-def _step_components(X: Sequence[Array], held1: Array, held2: Array, prev: Sequence[Array], k: Any, t: Any,
-                     ref: Mapping[str, Any], nu: Array | None, veh: _Vehicle, mdl: _Vehicle, g: _Gains,
-                     Ts: Any, substeps: int, velocity: str, dist: OracleDisturbance
-                     ) -> tuple[tuple[Array, ...], dict[str, Array], tuple[Array, ...], tuple[Array, Array]]:
+def _step_components(
+    X: Sequence[Array],
+    held1: Array,
+    held2: Array,
+    prev: Sequence[Array],
+    k: Any,
+    t: Any,
+    ref: Mapping[str, Any],
+    nu: Array | None,
+    veh: _Vehicle,
+    mdl: _Vehicle,
+    g: _Gains,
+    Ts: Any,
+    substeps: int,
+    velocity: str,
+    dist: OracleDisturbance,
+) -> tuple[tuple[Array, ...], dict[str, Array], tuple[Array, ...], tuple[Array, Array]]:
     """One control sample on component arrays; returns (X_next, control outputs,
     measured pose, (Fs, Fp))."""
     meas = tuple(X) if nu is None else tuple(X[i] + nu[..., i] for i in range(6))  # X-hat = X + nu
@@ -501,16 +550,31 @@ def oracle_step(
     nu = None if noise is None else _f(noise)
     comps = tuple(X[:, i] for i in range(6))
     prev = tuple(_f(state.prev_pose)[:, i] for i in range(3))
-    Xn, out, pose, (Fs, Fp) = _step_components(comps, _f(state.held1), _f(state.held2), prev, k, t, ref, nu,
-                                               veh, mdl, g, Ts, substeps, velocity, dist)
-    new = OracleState(X=np.stack([_bcast(c, n) for c in Xn], axis=-1), held1=out["sig1"], held2=out["sig2"],
-                      prev_pose=np.stack([_bcast(c, n) for c in pose], axis=-1))
-    rec = {"t": np.broadcast_to(t, (n,)).copy(), "X": X.copy(),
-           "p_ref": np.stack([_bcast(c, n) for c in ref["p"]], axis=-1),
-           "theta_r": _bcast(ref["theta_r"], n), "u1r": _bcast(ref["u1r"], n), "u2r": _bcast(ref["u2r"], n),
-           "Fs": _bcast(Fs, n), "Fp": _bcast(Fp, n)}
-    rec.update({name: _bcast(out[name], n) for name in
-                ("theta_d", "theta_err", "sign_u1", "sign_u2", "s1", "s2", "s_theta", "dtheta_d")})
+    Xn, out, pose, (Fs, Fp) = _step_components(
+        comps, _f(state.held1), _f(state.held2), prev, k, t, ref, nu, veh, mdl, g, Ts, substeps, velocity, dist
+    )
+    new = OracleState(
+        X=np.stack([_bcast(c, n) for c in Xn], axis=-1),
+        held1=out["sig1"],
+        held2=out["sig2"],
+        prev_pose=np.stack([_bcast(c, n) for c in pose], axis=-1),
+    )
+    rec = {
+        "t": np.broadcast_to(t, (n,)).copy(),
+        "X": X.copy(),
+        "p_ref": np.stack([_bcast(c, n) for c in ref["p"]], axis=-1),
+        "theta_r": _bcast(ref["theta_r"], n),
+        "u1r": _bcast(ref["u1r"], n),
+        "u2r": _bcast(ref["u2r"], n),
+        "Fs": _bcast(Fs, n),
+        "Fp": _bcast(Fp, n),
+    }
+    rec.update(
+        {
+            name: _bcast(out[name], n)
+            for name in ("theta_d", "theta_err", "sign_u1", "sign_u2", "s1", "s2", "s_theta", "dtheta_d")
+        }
+    )
     return new, rec
 
 
@@ -571,16 +635,33 @@ def oracle_rollout(
         for i in range(6):
             Xrec[k, :, i] = X[i]
         ref = _index_ref(ref_all, k)
-        X, out, prev, (Fs, Fp) = _step_components(X, held1, held2, prev, k, t_all[k], ref,
-                                                  None if nu_all is None else nu_all[k], veh, mdl, g, Ts,
-                                                  substeps, velocity, dist)
+        X, out, prev, (Fs, Fp) = _step_components(
+            X,
+            held1,
+            held2,
+            prev,
+            k,
+            t_all[k],
+            ref,
+            None if nu_all is None else nu_all[k],
+            veh,
+            mdl,
+            g,
+            Ts,
+            substeps,
+            velocity,
+            dist,
+        )
         held1, held2 = out["sig1"], out["sig2"]
         out["theta_r"], out["Fs"], out["Fp"] = ref["theta_r"], Fs, Fp
         for name in _RECORDED:
             rec[name][k] = out[name]
     p_ref = np.stack([np.broadcast_to(c, (n, N)) for c in ref_all["p"]], axis=-1)
-    result: dict[str, Array] = {"t": t_all, "X": np.ascontiguousarray(np.swapaxes(Xrec, 0, 1)),
-                                "p_ref": np.ascontiguousarray(np.swapaxes(p_ref, 0, 1))}
+    result: dict[str, Array] = {
+        "t": t_all,
+        "X": np.ascontiguousarray(np.swapaxes(Xrec, 0, 1)),
+        "p_ref": np.ascontiguousarray(np.swapaxes(p_ref, 0, 1)),
+    }
     result.update({name: np.ascontiguousarray(a.T) for name, a in rec.items()})
     result["X_final"] = np.stack([_bcast(c, N) for c in X], axis=-1)
     result["held1"], result["held2"] = _bcast(held1, N), _bcast(held2, N)
@@ -597,14 +678,14 @@ def _require_x64() -> None:
         raise RuntimeError("the oracle's noise helpers need jax_enable_x64 (float64 draws, as the JAX runs it checks)")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _noise_fns() -> tuple[Callable[..., Any], Callable[..., Any]]:
     """Jitted ``(keys (N,), amp (N, 6), k (N,)) -> (N, 6)`` and
     ``(keys (N,), amp (N, 6), ks (n,)) -> (n, N, 6)``, built once."""
     import jax
     import jax.numpy as jnp
 
-    from .disturbances import draw_noise
+    from .core.disturbances import draw_noise
 
     def one(key: Any, a: Any, k: Any) -> Any:
         return draw_noise(jax.random.fold_in(key, k), a, jnp.float64)  # as simulate.step draws it

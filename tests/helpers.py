@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hovercraft_jax import Gains, RunSettings, Scenario, VehicleParams, draw_disturbance, simulate_batch
-from hovercraft_jax.simulate import _broadcast_tree
+from hovercraft_jax.core.simulate import broadcast_tree
 
 
 def batch_run(X0, *, reference, gains=None, vehicle=None, run=None, noise=0.0, level=0.0, model="constant", seed=0):
@@ -17,9 +17,15 @@ def batch_run(X0, *, reference, gains=None, vehicle=None, run=None, noise=0.0, l
     run = run or RunSettings()
     keys = jax.random.split(jax.random.key(seed), n)
     dist = jax.vmap(lambda k: draw_disturbance(k, level, model=model))(keys)
-    sc = Scenario(vehicle=_broadcast_tree(vehicle, n), model=vehicle, gains=_broadcast_tree(gains, n),
-                  reference=reference, run=run, noise=jnp.broadcast_to(jnp.asarray(noise, float), (6,)),
-                  disturbance=dist)
+    sc = Scenario(
+        vehicle=broadcast_tree(vehicle, n),
+        model=vehicle,
+        gains=broadcast_tree(gains, n),
+        reference=reference,
+        run=run,
+        noise=jnp.broadcast_to(jnp.asarray(noise, float), (6,)),
+        disturbance=dist,
+    )
     return simulate_batch(jax.random.split(jax.random.key(seed + 1), n), X0, sc)
 
 

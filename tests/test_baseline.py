@@ -8,17 +8,24 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hovercraft_jax.controller import baseline_widths, ideal_commands, nearest_action
-from hovercraft_jax.params import CONTROLLERS, Gains, RunSettings, VehicleParams
-from hovercraft_jax.reference import Circle
-from hovercraft_jax.simulate import single_run
-from hovercraft_jax.study import PARAMETERS
+from hovercraft_jax.core.controller import baseline_widths, ideal_commands, nearest_action
+from hovercraft_jax.core.params import CONTROLLERS, Gains, RunSettings, VehicleParams
+from hovercraft_jax.core.reference import Circle
+from hovercraft_jax.core.simulate import single_run
+from hovercraft_jax.study.parse import PARAMETERS
 
 pos = st.floats(0.05, 5.0)
 
 
-@given(u1=st.floats(-5, 5), u2=st.floats(-50, 50), m=pos, J=st.floats(0.001, 0.1), l=st.floats(0.01, 0.3),
-       F_fwd=st.floats(0.05, 2.0), F_rev=st.floats(0.05, 2.0))
+@given(
+    u1=st.floats(-5, 5),
+    u2=st.floats(-50, 50),
+    m=pos,
+    J=st.floats(0.001, 0.1),
+    l=st.floats(0.01, 0.3),
+    F_fwd=st.floats(0.05, 2.0),
+    F_rev=st.floats(0.05, 2.0),
+)
 def test_nearest_is_an_admissible_action_and_the_nearest_of_the_nine(u1, u2, m, J, l, F_fwd, F_rev):
     veh = VehicleParams(m=m, J=J, l=l, F_fwd=F_fwd, F_rev=F_rev)
     cs, cp = (float(v) for v in nearest_action(jnp.float64(u1), jnp.float64(u2), veh))
@@ -59,7 +66,9 @@ def test_controllers_are_selectable_and_track():
     ref = Circle(radius=2.0, speed=0.5)
     out = {}
     for c in ("nearest", "continuous"):
-        cols = single_run(reference=ref, X0=[2.2, 0.1, 1.5, 0.0, 0.0, 0.0], run=RunSettings(controller=c, duration=30.0))
+        cols = single_run(
+            reference=ref, X0=[2.2, 0.1, 1.5, 0.0, 0.0, 0.0], run=RunSettings(controller=c, duration=30.0)
+        )
         out[c] = cols
         e = np.hypot(cols["x"] - cols["x_ref"], cols["y"] - cols["y_ref"])
         assert np.all(np.isfinite(e)) and e[-100:].max() < 0.05, c  # noise-free: converges

@@ -29,12 +29,20 @@ def test_simulate_start_option(tmp_path):
     assert (float(row["x"]), float(row["y"]), float(row["theta"])) == (1.0, 2.0, 0.5)
 
 
-@pytest.mark.parametrize("argv", [["simulate", "--radius", "-1"], ["simulate", "--speed", "0"],
-                                  ["simulate", "--noise", "nan"], ["simulate", "--start", "1,2"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--radius", "-1"],
+        ["simulate", "--speed", "0"],
+        ["simulate", "--noise", "nan"],
+        ["simulate", "--start", "1,2"],
+    ],
+)
 def test_bad_arguments_exit_2_with_one_line(tmp_path, argv):
     out = tmp_path / "bad"
-    proc = subprocess.run([sys.executable, "-m", "hovercraft_jax.cli", *argv, "--out", str(out)],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "hovercraft_jax.cli", *argv, "--out", str(out)], capture_output=True, text=True
+    )
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1
     assert "Traceback" not in proc.stderr

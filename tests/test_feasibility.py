@@ -18,7 +18,9 @@ def circle_d_margin(R, v, veh=VEH):
 
 @pytest.mark.parametrize("R,v", [(0.8, 0.5), (0.5, 0.5), (2.0, 0.5), (1.0, 0.3), (3.0, 0.45)])
 def test_circle_d_margin_matches_closed_form(R, v):
-    assert float(d_feasibility_margin(Circle(R, v), VEH, horizon=20.0)) == pytest.approx(circle_d_margin(R, v), abs=1e-9)
+    assert float(d_feasibility_margin(Circle(R, v), VEH, horizon=20.0)) == pytest.approx(
+        circle_d_margin(R, v), abs=1e-9
+    )
 
 
 def test_d_feasibility_edge_at_default():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hovercraft_jax import Gains, RunSettings, VehicleParams, dynamics, hysteresis_sign, rk4_step, table2
-from hovercraft_jax.model import integrate, normalised_inputs
+from hovercraft_jax.core.plant import integrate, normalised_inputs
 
 VEH = VehicleParams()
 
@@ -71,8 +71,15 @@ def test_rk4_global_error_is_fourth_order():
 
 @pytest.mark.parametrize(
     "cls,field,value",
-    [(VehicleParams, "m", 0.0), (VehicleParams, "J", -1.0), (VehicleParams, "m", float("nan")),
-     (RunSettings, "Ts", 0.0), (Gains, "theta_max", 2.0), (Gains, "theta_max", 0.0), (Gains, "lam", -1.0)],
+    [
+        (VehicleParams, "m", 0.0),
+        (VehicleParams, "J", -1.0),
+        (VehicleParams, "m", float("nan")),
+        (RunSettings, "Ts", 0.0),
+        (Gains, "theta_max", 2.0),
+        (Gains, "theta_max", 0.0),
+        (Gains, "lam", -1.0),
+    ],
 )
 def test_invalid_parameters_name_the_field(cls, field, value):
     with pytest.raises(ValueError, match=field):

@@ -29,8 +29,9 @@ from hovercraft_jax import (
     simulate_batch,
     step,
 )
-from hovercraft_jax.controller import cascade_control, velocity_estimate
-from hovercraft_jax.disturbances import draw_noise
+from hovercraft_jax.core.controller import cascade_control, velocity_estimate
+from hovercraft_jax.core.disturbances import draw_noise
+from hovercraft_jax.core.simulate import scenario_axes
 from hovercraft_jax.oracle import (
     OracleDisturbance,
     OracleState,
@@ -43,7 +44,6 @@ from hovercraft_jax.oracle import (
     oracle_rollout,
     oracle_step,
 )
-from hovercraft_jax.simulate import scenario_axes
 
 ATOL_STEP = 1e-12
 NAMES = ("m", "J", "l", "b_lin", "b_rot", "F_fwd", "F_rev")
@@ -56,18 +56,35 @@ def random_vehicle(rng, n):
 
 
 def random_gains(rng, n):
-    return Gains(lam=rng.uniform(0.3, 3.0, n), k=rng.uniform(0.3, 4.0, n), lam_theta=rng.uniform(2.0, 10.0, n),
-                 eps=rng.uniform(0.0, 0.1, n), eps_theta=rng.uniform(0.0, 0.1, n),
-                 theta_max=rng.uniform(0.3, math.pi / 2, n))
+    return Gains(
+        lam=rng.uniform(0.3, 3.0, n),
+        k=rng.uniform(0.3, 4.0, n),
+        lam_theta=rng.uniform(2.0, 10.0, n),
+        eps=rng.uniform(0.0, 0.1, n),
+        eps_theta=rng.uniform(0.0, 0.1, n),
+        theta_max=rng.uniform(0.3, math.pi / 2, n),
+    )
 
 
 def random_reference(rng, kind):
     if kind == "circle":
-        return Circle(radius=rng.uniform(0.8, 3.0), speed=rng.uniform(0.2, 0.8), cx=rng.uniform(-1, 1),
-                      cy=rng.uniform(-1, 1), phase=rng.uniform(-3, 3))
-    return Lissajous(ax=rng.uniform(1.0, 3.0), ay=rng.uniform(0.5, 1.5), wx=rng.uniform(0.15, 0.3),
-                     wy=rng.uniform(0.3, 0.6), px=rng.uniform(-3, 3), py=rng.uniform(-3, 3),
-                     cx=rng.uniform(-1, 1), cy=rng.uniform(-1, 1))
+        return Circle(
+            radius=rng.uniform(0.8, 3.0),
+            speed=rng.uniform(0.2, 0.8),
+            cx=rng.uniform(-1, 1),
+            cy=rng.uniform(-1, 1),
+            phase=rng.uniform(-3, 3),
+        )
+    return Lissajous(
+        ax=rng.uniform(1.0, 3.0),
+        ay=rng.uniform(0.5, 1.5),
+        wx=rng.uniform(0.15, 0.3),
+        wy=rng.uniform(0.3, 0.6),
+        px=rng.uniform(-3, 3),
+        py=rng.uniform(-3, 3),
+        cx=rng.uniform(-1, 1),
+        cy=rng.uniform(-1, 1),
+    )
 
 
 def _tree_np(tree):
@@ -80,10 +97,15 @@ def random_disturbance(rng, n, level, model, hold=2.0):
     level = np.broadcast_to(np.asarray(level, float), (n, 3))
     ang = rng.uniform(0, 2 * np.pi, n)
     value = np.column_stack([level[:, 0] * np.cos(ang), level[:, 1] * np.sin(ang), level[:, 2] * rng.uniform(-1, 1, n)])
-    return Disturbance(level=level, value=value, freq=rng.uniform(0.05, 0.5, (n, 3)),
-                       phase=rng.uniform(0, 2 * np.pi, (n, 3)),
-                       key=rng.integers(0, 2**32, (n, 2), dtype=np.uint64).astype(np.uint32),
-                       hold=np.full(n, float(hold)), model=model)
+    return Disturbance(
+        level=level,
+        value=value,
+        freq=rng.uniform(0.05, 0.5, (n, 3)),
+        phase=rng.uniform(0, 2 * np.pi, (n, 3)),
+        key=rng.integers(0, 2**32, (n, 2), dtype=np.uint64).astype(np.uint32),
+        hold=np.full(n, float(hold)),
+        model=model,
+    )
 
 
 _AXES = scenario_axes(vehicle=0, model=0, gains=0, noise=0, disturbance=0)
@@ -131,23 +153,42 @@ def test_step_matches_jax(kind, velocity, dist_model):
         level = rng.uniform(0.0, 0.2, (n, 3))
         dist = random_disturbance(rng, n, level, dist_model, hold=1.3)
         keys = jax.random.split(jax.random.key(int(rng.integers(2**31))), n)
-        X = np.column_stack([rng.uniform(-4, 4, (n, 2)), rng.uniform(-3 * np.pi, 3 * np.pi, n),
-                             rng.uniform(-1, 1, (n, 2)), rng.uniform(-3, 3, n)])
+        X = np.column_stack(
+            [
+                rng.uniform(-4, 4, (n, 2)),
+                rng.uniform(-3 * np.pi, 3 * np.pi, n),
+                rng.uniform(-1, 1, (n, 2)),
+                rng.uniform(-3, 3, n),
+            ]
+        )
         prev = X[:, :3] - run.Ts * X[:, 3:6] + rng.uniform(-0.02, 0.02, (n, 3))
         held1 = rng.integers(-1, 2, n).astype(float)
         held2 = rng.integers(-1, 2, n).astype(float)
         ks = rng.integers(0, 4000, n)
         ks[:10] = 0
-        sc = Scenario(vehicle=vehicle, model=model, gains=gains, reference=reference, run=run, noise=amp,
-                      disturbance=dist)
-        jstate = dataclasses.replace(jax.vmap(initial_state)(jnp.asarray(X)), held1=jnp.asarray(held1),
-                                     held2=jnp.asarray(held2), prev_pose=jnp.asarray(prev))
+        sc = Scenario(
+            vehicle=vehicle, model=model, gains=gains, reference=reference, run=run, noise=amp, disturbance=dist
+        )
+        jstate = dataclasses.replace(
+            jax.vmap(initial_state)(jnp.asarray(X)),
+            held1=jnp.asarray(held1),
+            held2=jnp.asarray(held2),
+            prev_pose=jnp.asarray(prev),
+        )
         jnew, jrec, jout = _tree_np(_jax_step(keys, jstate, jnp.asarray(ks), sc))
 
         nu = noise_at(keys, amp, ks)
-        onew, orec = oracle_step(OracleState(X=X, held1=held1, held2=held2, prev_pose=prev), ks,
-                                 reference=reference, vehicle=vehicle, model=model, gains=gains, run=run,
-                                 noise=nu, disturbance=dist)
+        onew, orec = oracle_step(
+            OracleState(X=X, held1=held1, held2=held2, prev_pose=prev),
+            ks,
+            reference=reference,
+            vehicle=vehicle,
+            model=model,
+            gains=gains,
+            run=run,
+            noise=nu,
+            disturbance=dist,
+        )
         np.testing.assert_allclose(onew.X, jnew.X, rtol=0, atol=ATOL_STEP)
         np.testing.assert_array_equal(onew.held1, jnew.held1)
         np.testing.assert_array_equal(onew.held2, jnew.held2)
@@ -178,8 +219,15 @@ def _jax_run(X0, *, reference, run, noise, level, dist_model, vehicle=None, mode
     dist = random_disturbance(np.random.default_rng(seed), n, level, dist_model)
     keys = jax.random.split(jax.random.key(seed + 1), n)
     amp = jnp.broadcast_to(jnp.asarray(noise, float), (6,))
-    sc = Scenario(vehicle=bcast(vehicle), model=model, gains=bcast(gains), reference=reference, run=run, noise=amp,
-                  disturbance=dist)
+    sc = Scenario(
+        vehicle=bcast(vehicle),
+        model=model,
+        gains=bcast(gains),
+        reference=reference,
+        run=run,
+        noise=amp,
+        disturbance=dist,
+    )
     out = _tree_np(simulate_batch(keys, X0, sc))
     nu = noise_sequence(keys, amp, run.n_samples()) if np.any(np.asarray(noise) != 0) else None
     return out, nu, dist
@@ -214,9 +262,14 @@ RUNS = {
     "noise_free_circle": (Circle(2.0, 0.5), RunSettings(duration=40.0), 0.0, 0.0, "constant", None),
     "noisy_circle_constant": (Circle(2.0, 0.5), RunSettings(duration=40.0), 0.05, 0.05, "constant", None),
     # finite-difference velocities, camera noise, sinusoidal disturbance, plant != model
-    "fd_lissajous_sinusoid_mismatch": (Lissajous(), RunSettings(duration=40.0, velocity="fd"),
-                                       [0.005, 0.005, 0.02, 0.0, 0.0, 0.0], 0.05, "sinusoid",
-                                       VehicleParams(m=0.9, J=0.01, b_lin=0.5, F_fwd=0.38, F_rev=0.35)),
+    "fd_lissajous_sinusoid_mismatch": (
+        Lissajous(),
+        RunSettings(duration=40.0, velocity="fd"),
+        [0.005, 0.005, 0.02, 0.0, 0.0, 0.0],
+        0.05,
+        "sinusoid",
+        VehicleParams(m=0.9, J=0.01, b_lin=0.5, F_fwd=0.38, F_rev=0.35),
+    ),
 }
 
 
@@ -239,8 +292,9 @@ def test_whole_runs_agree(name):
     X0 = _starts(rng, 8)
     model = VehicleParams()
     vehicle = plant or model
-    jout, nu, dist = _jax_run(X0, reference=reference, run=run, noise=noise, level=level, dist_model=dist_model,
-                              vehicle=vehicle, model=model)
+    jout, nu, dist = _jax_run(
+        X0, reference=reference, run=run, noise=noise, level=level, dist_model=dist_model, vehicle=vehicle, model=model
+    )
     orac = oracle_rollout(X0, nu, reference=reference, run=run, vehicle=vehicle, model=model, disturbance=dist)
     n = run.n_samples()
     assert orac["X"].shape == jout.X.shape == (8, n, 6)
@@ -266,8 +320,12 @@ def test_rollout_is_repeated_step(dist_model):
     run = RunSettings(duration=1.6, velocity="fd", family=-1.0)
     nu = rng.uniform(-0.01, 0.01, (run.n_samples(), N, 6))
     if dist_model == "sinusoid":
-        dist = OracleDisturbance("sinusoid", level=rng.uniform(0, 0.1, (N, 3)), freq=rng.uniform(0.05, 0.5, (N, 3)),
-                                 phase=rng.uniform(0, 2 * np.pi, (N, 3)))
+        dist = OracleDisturbance(
+            "sinusoid",
+            level=rng.uniform(0, 0.1, (N, 3)),
+            freq=rng.uniform(0.05, 0.5, (N, 3)),
+            phase=rng.uniform(0, 2 * np.pi, (N, 3)),
+        )
     else:
         dist = random_disturbance(rng, N, rng.uniform(0, 0.5, (N, 3)), "piecewise", hold=0.52)
     gains = random_gains(rng, N)
@@ -316,5 +374,4 @@ def test_closed_form_derivatives_match_autodiff(kind):
             jfr = _jax_flat(jnp.asarray(t), ref, vehicle, family)
             ofr = np_flat_reference(mine, vehicle.beta, vehicle.gamma, family)
             for name in ("u1r", "theta_r", "dtheta_r", "ddtheta_r", "u2r"):
-                np.testing.assert_allclose(ofr[name], np.asarray(getattr(jfr, name)), rtol=0, atol=1e-10,
-                                           err_msg=name)
+                np.testing.assert_allclose(ofr[name], np.asarray(getattr(jfr, name)), rtol=0, atol=1e-10, err_msg=name)

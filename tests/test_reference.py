@@ -62,9 +62,19 @@ def test_fourth_derivative_of_sine_is_sine():
     np.testing.assert_allclose(d4, [1.5 * 0.7**4 * np.sin(0.7 * t), 0.5 * 1.1**4 * np.sin(1.1 * t)], rtol=1e-12)
 
 
-@pytest.mark.parametrize("angle,expected", [(0.0, 0.0), (np.pi, np.pi), (-np.pi, np.pi), (3 * np.pi, np.pi),
-                                            (2 * np.pi, 0.0), (-0.5, -0.5), (7.0, 7.0 - 2 * np.pi),
-                                            (-7.0, -7.0 + 2 * np.pi)])
+@pytest.mark.parametrize(
+    "angle,expected",
+    [
+        (0.0, 0.0),
+        (np.pi, np.pi),
+        (-np.pi, np.pi),
+        (3 * np.pi, np.pi),
+        (2 * np.pi, 0.0),
+        (-0.5, -0.5),
+        (7.0, 7.0 - 2 * np.pi),
+        (-7.0, -7.0 + 2 * np.pi),
+    ],
+)
 def test_wrap_maps_into_half_open_interval(angle, expected):
     w = float(wrap(jnp.asarray(angle)))
     assert -np.pi < w <= np.pi

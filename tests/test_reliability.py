@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import hovercraft_jax.io as hio
+import hovercraft_jax.util.io as hio
 from hovercraft_jax.cli import main
 
 STUDY = """\
@@ -76,20 +76,35 @@ def env(tmp_path_factory):
     return _env(tmp_path_factory.mktemp("jax-cache"))
 
 
-SUBPROCESS_BAD = {"nan": ("nan-level", "scenario.noise.level"), "toml": ("malformed-toml", "line 3"),
-                  "unknown": ("unknown-scenario-key", "did you mean")}
+SUBPROCESS_BAD = {
+    "nan": ("nan-level", "scenario.noise.level"),
+    "toml": ("malformed-toml", "line 3"),
+    "unknown": ("unknown-scenario-key", "did you mean"),
+}
 
 
 @pytest.fixture(scope="module")
 def background(work, env):
     """Subprocesses started early so that they run while the in-process reference compiles:
     the uninterrupted float32 run, and a few bad inputs."""
-    procs = {"f32": subprocess.Popen(_cli("sweep", work / "study.toml", "--out", work / "f32", "--no-figures"),
-                                     env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)}
+    procs = {
+        "f32": subprocess.Popen(
+            _cli("sweep", work / "study.toml", "--out", work / "f32", "--no-figures"),
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+    }
     for name, (case, _) in SUBPROCESS_BAD.items():
         (work / f"{name}.toml").write_text(BAD_STUDIES[case][0])
-        procs[name] = subprocess.Popen(_cli("sweep", work / f"{name}.toml", "--out", work / f"out_{name}"),
-                                       env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        procs[name] = subprocess.Popen(
+            _cli("sweep", work / f"{name}.toml", "--out", work / f"out_{name}"),
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
     yield procs
     for p in procs.values():
         if p.poll() is None:
@@ -124,6 +139,7 @@ def _no_tmp(d):
 
 # ----------------------------------------------------------------------------- 1. validation
 
+
 def _edit(old, new):
     assert old in STUDY, old
     return STUDY.replace(old, new, 1)
@@ -152,21 +168,35 @@ BAD_STUDIES = {
     "float-substeps": (_add("scenario", "run.substeps = 2.5"), ["scenario.run.substeps", "2.5", "integer"]),
     "negative-duration": (_edit("duration = 12.0", "duration = -12.0"), ["study.duration", "-12.0", "> 0"]),
     "zero-vehicles": (_edit("vehicles = 800", "vehicles = 0"), ["study.vehicles", "= 0", "[1, "]),
-    "transient-ge-duration": (_edit("transient = 6.0", "transient = 12.0"), ["study.transient", "12.0", "< study.duration"]),
+    "transient-ge-duration": (
+        _edit("transient = 6.0", "transient = 12.0"),
+        ["study.transient", "12.0", "< study.duration"],
+    ),
     "empty-axis": (_edit("[1.0, 1.5, 2.0, 3.0, 4.0]", "[]"), ["sweep.reference.radius", "non-empty"]),
     "scalar-axis": (_edit("[1.0, 1.5, 2.0, 3.0, 4.0]", "2.0"), ["sweep.reference.radius", "list"]),
-    "non-monotone-axis": (_edit("[1.0, 1.5, 2.0, 3.0, 4.0]", "[1.0, 3.0, 2.0]"), ["sweep.reference.radius", "monotone"]),
+    "non-monotone-axis": (
+        _edit("[1.0, 1.5, 2.0, 3.0, 4.0]", "[1.0, 3.0, 2.0]"),
+        ["sweep.reference.radius", "monotone"],
+    ),
     "repeated-axis": (_edit("[1.0, 1.5, 2.0, 3.0, 4.0]", "[1.0, 1.0]"), ["sweep.reference.radius", "monotone"]),
     "nan-in-axis": (_edit("[1.0, 1.5, 2.0, 3.0, 4.0]", "[1.0, nan]"), ["sweep.reference.radius", "nan", "finite"]),
-    "negative-level-axis": (_edit('"reference.radius" = [1.0, 1.5, 2.0, 3.0, 4.0]', "level = [-0.1, 0.1]"),
-                            ["sweep.level", "-0.1", ">= 0"]),
+    "negative-level-axis": (
+        _edit('"reference.radius" = [1.0, 1.5, 2.0, 3.0, 4.0]', "level = [-0.1, 0.1]"),
+        ["sweep.level", "-0.1", ">= 0"],
+    ),
     "negative-noise": (_edit("noise.level = 0.02", "noise.level = -0.02"), ["scenario.noise.level", ">= 0"]),
-    "level-and-noise-level": (_edit('"reference.radius" = [1.0, 1.5, 2.0, 3.0, 4.0]', "level = [0.01, 0.1]"),
-                              ["scenario.noise.level", "sweep.level"]),
-    "zero-f_r": (_add("scenario", 'reference.kind = "lissajous"\nvehicle.b_lin = 0.0'),
-                 ["reference", "lissajous", "vehicle.b_lin = 0.0", "||f_r||", "t = 0 s"]),
-    "zip-lengths": (_edit("seed = 5", 'seed = 5\nsweep_mode = "zip"') + '"reference.speed" = [0.5, 0.6]\n',
-                    ["study.sweep_mode", "same length"]),
+    "level-and-noise-level": (
+        _edit('"reference.radius" = [1.0, 1.5, 2.0, 3.0, 4.0]', "level = [0.01, 0.1]"),
+        ["scenario.noise.level", "sweep.level"],
+    ),
+    "zero-f_r": (
+        _add("scenario", 'reference.kind = "lissajous"\nvehicle.b_lin = 0.0'),
+        ["reference", "lissajous", "vehicle.b_lin = 0.0", "||f_r||", "t = 0 s"],
+    ),
+    "zip-lengths": (
+        _edit("seed = 5", 'seed = 5\nsweep_mode = "zip"') + '"reference.speed" = [0.5, 0.6]\n',
+        ["study.sweep_mode", "same length"],
+    ),
     "figures-x-not-swept": (STUDY + '[figures]\nx = "reference.speed"\n', ["figures.x", "reference.speed"]),
     "figure-cell-out-of-range": (STUDY + "[figures]\npaths = [7]\n", ["figures.paths", "< 5"]),
     "name-with-slash": (_edit('name = "rel"', 'name = "../rel"'), ["study.name", "../rel"]),
@@ -217,9 +247,22 @@ def _cli_cases(work, ref):
     }
 
 
-CLI_CASES = ["vehicles-0", "chunk-negative", "seed-negative", "missing-study", "study-is-folder", "out-not-empty",
-             "out-is-file", "out-under-file", "resume-nothing", "resume-and-force", "resume-other-study",
-             "resume-other-precision", "verify-no-meta", "verify-cells-0"]
+CLI_CASES = [
+    "vehicles-0",
+    "chunk-negative",
+    "seed-negative",
+    "missing-study",
+    "study-is-folder",
+    "out-not-empty",
+    "out-is-file",
+    "out-under-file",
+    "resume-nothing",
+    "resume-and-force",
+    "resume-other-study",
+    "resume-other-precision",
+    "verify-no-meta",
+    "verify-cells-0",
+]
 
 
 @pytest.mark.parametrize("case", CLI_CASES)
@@ -268,7 +311,9 @@ def test_d_infeasible_reference_warns_with_margin_and_runs(tmp_path, capsys):
 def test_divergence_is_counted_per_cell_in_meta_and_reported(tmp_path, capsys):
     study = tmp_path / "cap.toml"
     # starts up to 0.5 m off: with cap = 0.3 m some vehicles count as diverged at once
-    study.write_text(_edit("[1.0, 1.5, 2.0, 3.0, 4.0]", "[2.0]").replace("transient = 6.0", "transient = 6.0\ncap = 0.3"))
+    study.write_text(
+        _edit("[1.0, 1.5, 2.0, 3.0, 4.0]", "[2.0]").replace("transient = 6.0", "transient = 6.0\ncap = 0.3")
+    )
     out = tmp_path / "o"
     assert main(["sweep", str(study), "--out", str(out), "--x64", "--no-figures"]) == 0
     health = json.loads((out / "meta.json").read_text())["health"]["0"]
@@ -281,6 +326,7 @@ def test_divergence_is_counted_per_cell_in_meta_and_reported(tmp_path, capsys):
 
 
 # ----------------------------------------------------------------------------- 2. never lose finished work
+
 
 def _wait_for(pred, proc, timeout=120.0):
     t0 = time.monotonic()
@@ -394,6 +440,7 @@ def test_force_discards_cells_of_an_earlier_run(work, ref, tmp_path):
 
 
 # ----------------------------------------------------------------------------- 3. reproducibility
+
 
 def test_verify_passes_on_a_fresh_run(ref, capsys):
     assert main(["verify", str(ref)]) == 0  # default: 2 cells, the first and the last

@@ -12,8 +12,8 @@ CHILD = r"""
 import json, sys
 import numpy as np
 import jax
-from hovercraft_jax.bench import bench_cell
-from hovercraft_jax.montecarlo import run_cell, trace_count
+from hovercraft_jax.analyses.bench import bench_cell
+from hovercraft_jax.mc import run_cell, trace_count
 
 out = sys.argv[1]
 cell = bench_cell(3.0)
@@ -32,8 +32,9 @@ def _run(tmp_path, n_devices, name):
     env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={n_devices}"
     env.pop("HOVERCRAFT_CPU_DEVICES", None)
     path = tmp_path / f"{name}.npz"
-    proc = subprocess.run([sys.executable, "-c", CHILD, str(path)], capture_output=True, text=True, env=env,
-                          timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-c", CHILD, str(path)], capture_output=True, text=True, env=env, timeout=600
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     info = json.loads(proc.stdout.strip().splitlines()[-1])
     with np.load(path) as z:

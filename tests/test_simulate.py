@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hovercraft_jax import Circle, Gains, RunSettings
-from hovercraft_jax.simulate import single_run
+from hovercraft_jax.core.simulate import single_run
 
 from .helpers import batch_run, position_error
 

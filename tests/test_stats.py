@@ -1,4 +1,4 @@
-"""Statistics of the Theorem 6 checker against known values (hovercraft_jax.stats)."""
+"""Statistics of the Theorem 6 checker against known values (hovercraft_jax.mc.stats)."""
 
 import math
 
@@ -6,8 +6,15 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from hovercraft_jax.stats import (bootstrap_quantile_ci, bootstrap_quantile_diff_ci, clopper_pearson_lower,
-                                  clopper_pearson_upper, isotonic_fit, rng_from_seed, spearman)
+from hovercraft_jax.mc.stats import (
+    bootstrap_quantile_ci,
+    bootstrap_quantile_diff_ci,
+    clopper_pearson_lower,
+    clopper_pearson_upper,
+    isotonic_fit,
+    rng_from_seed,
+    spearman,
+)
 
 
 @pytest.mark.parametrize("n", [1, 10, 100, 4603, 33000])

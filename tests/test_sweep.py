@@ -1,17 +1,12 @@
 import json
-import math
-import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
 
 from hovercraft_jax.cli import main
-from hovercraft_jax.montecarlo import SUMMARY_COLUMNS, settling_times, summarise_cell
-from hovercraft_jax.study import parse_study
-from hovercraft_jax.sweep import run_study
+from hovercraft_jax.mc import SUMMARY_COLUMNS, settling_times, summarise_cell
+from hovercraft_jax.study.parse import parse_study
+from hovercraft_jax.study.sweep import run_study
 
 STUDY = """
 [study]
@@ -76,9 +71,20 @@ def test_cli_sweep_two_cells_writes_exact_columns(tmp_path):
     assert main(["sweep", str(study), "--out", str(out)]) == 0
     header = (out / "summary.csv").read_text().splitlines()[0].split(",")
     assert header == ["reference.radius", *SUMMARY_COLUMNS]
-    assert list(SUMMARY_COLUMNS) == ["vehicles", "diverged_frac", "ultimate_mean", "ultimate_p50", "ultimate_p90",
-                                     "ultimate_p99", "ultimate_max", "exceed_eps99", "settling_p50", "settling_p90",
-                                     "switch_rate", "d_margin"]
+    assert list(SUMMARY_COLUMNS) == [
+        "vehicles",
+        "diverged_frac",
+        "ultimate_mean",
+        "ultimate_p50",
+        "ultimate_p90",
+        "ultimate_p99",
+        "ultimate_max",
+        "exceed_eps99",
+        "settling_p50",
+        "settling_p90",
+        "switch_rate",
+        "d_margin",
+    ]
     rows = (out / "summary.csv").read_text().splitlines()[1:]
     assert len(rows) == 2
     for name in ("samples.npz", "study.toml", "meta.json", "t_ultimate.png"):

@@ -7,11 +7,21 @@ import time
 import numpy as np
 import pytest
 
+from hovercraft_jax.analyses.theorem6.claims import (
+    VERDICTS,
+    breakdown_level,
+    combine,
+    region_of_attraction,
+    rule_boundedness,
+    rule_dfeasibility,
+    rule_floor,
+    rule_monotone,
+    rule_smallness,
+    rule_tradeoff,
+    rule_transient,
+)
 from hovercraft_jax.cli import main
-from hovercraft_jax.stats import rng_from_seed
-from hovercraft_jax.theorem6 import (VERDICTS, breakdown_level, combine, region_of_attraction, rule_boundedness,
-                                     rule_dfeasibility, rule_floor, rule_monotone, rule_smallness, rule_tradeoff,
-                                     rule_transient)
+from hovercraft_jax.mc.stats import rng_from_seed
 
 
 def _rng(i=0):
@@ -120,13 +130,25 @@ def test_tradeoff_rule():
 
 
 def _cell6(label, speed, radius, dm, p90, conv=1.0, seed=0):
-    return {"label": label, "speed": speed, "radius": radius, "d_margin": dm, "f_margin": 0.3,
-            "ult": _samples([p90], seed=seed)[0], "conv": conv, "lost": 0.0}
+    return {
+        "label": label,
+        "speed": speed,
+        "radius": radius,
+        "d_margin": dm,
+        "f_margin": 0.3,
+        "ult": _samples([p90], seed=seed)[0],
+        "conv": conv,
+        "lost": 0.0,
+    }
 
 
 def test_dfeasibility_rule():
-    edge_high = [_cell6("a", 0.5, 0.8, 0.02, 0.2, seed=1), _cell6("b", 0.5, 1.0, 0.1, 0.14, seed=2),
-                 _cell6("c", 0.5, 4.0, 0.24, 0.15, seed=3), _cell6("d", 0.5, 0.6, -0.1, 0.25, seed=4)]
+    edge_high = [
+        _cell6("a", 0.5, 0.8, 0.02, 0.2, seed=1),
+        _cell6("b", 0.5, 1.0, 0.1, 0.14, seed=2),
+        _cell6("c", 0.5, 4.0, 0.24, 0.15, seed=3),
+        _cell6("d", 0.5, 0.6, -0.1, 0.25, seed=4),
+    ]
     r = rule_dfeasibility(edge_high, rng=_rng(12))
     assert r["verdict"] == "supported" and r["evidence"]["converged_outside"] == ["d"]
     edge_low = [_cell6("a", 0.5, 0.8, 0.02, 0.1, seed=1), *edge_high[1:]]
@@ -134,8 +156,11 @@ def test_dfeasibility_rule():
     not_conservative = edge_high[:3] + [_cell6("d", 0.5, 0.6, -0.1, 0.25, conv=0.5, seed=4)]
     assert rule_dfeasibility(not_conservative, rng=_rng(14))["verdict"] == "inconclusive"
     # a speed whose D-feasible set keeps a wide margin is reported but not scored
-    wide = [_cell6("w1", 0.25, 0.3, 0.44, 0.13, seed=5), _cell6("w2", 0.25, 1.0, 0.6, 0.22, seed=6),
-            _cell6("w3", 0.25, 4.0, 0.62, 0.28, seed=7)]
+    wide = [
+        _cell6("w1", 0.25, 0.3, 0.44, 0.13, seed=5),
+        _cell6("w2", 0.25, 1.0, 0.6, 0.22, seed=6),
+        _cell6("w3", 0.25, 4.0, 0.62, 0.28, seed=7),
+    ]
     r = rule_dfeasibility(edge_high + wide, rng=_rng(15))
     assert r["verdict"] == "supported"
     slow = [p for p in r["evidence"]["per_speed"] if p["speed"] == 0.25][0]

@@ -8,10 +8,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hovercraft_jax import worstcase as wc
-from hovercraft_jax.disturbances import disturbance_fn
-from hovercraft_jax.study import parse_study
-from hovercraft_jax.sweep import build_cell
+from hovercraft_jax.analyses.worstcase import search as wc
+from hovercraft_jax.core.disturbances import disturbance_fn
+from hovercraft_jax.study.build import build_cell
+from hovercraft_jax.study.parse import parse_study
 
 STUDY = """
 [study]
@@ -36,7 +36,7 @@ init.heading = 0.0
 def _problem(duration=4.0, transient=2.0, noise=0.0):
     st = parse_study(tomllib.loads(STUDY.format(duration=duration, transient=transient, noise=noise)), "wc.toml")
     cell = build_cell(st.cells()[0], st.settings)
-    return wc.make_problem(cell, seed=st.settings["seed"], cell_index=0), st
+    return wc.make_problem(cell, seed=st.settings.seed, cell_index=0), st
 
 
 def _dense_deltas(space, z, level, duration, Ts=0.04, sub=7):
@@ -57,12 +57,21 @@ def test_search_never_proposes_beyond_the_bound():
         space = wc.SearchSpace(pieces=5, sinusoids=2, span=3.0, f_min=0.0, f_max=2.0, bound=bound)
         seen = []
         if bound == "disk":  # run the search itself (one compile); "box": its proposals' distribution
+
             def score(z):
                 return wc.evaluate(pb, space.decode(jnp.asarray(z), pb.level))[0]
 
             init = wc.constant_params(space, np.random.default_rng(0).uniform(-1, 1, (12, 3)))
-            wc.cem(score, space.dim, population=12, generations=3, sigma0=3.0, seed=1, init_population=init,
-                   callback=lambda g, z, s: seen.append(np.array(z)))
+            wc.cem(
+                score,
+                space.dim,
+                population=12,
+                generations=3,
+                sigma0=3.0,
+                seed=1,
+                init_population=init,
+                callback=lambda g, z, s: seen.append(np.array(z)),
+            )
             assert len(seen) == 4
         z_all = np.concatenate(seen + [np.random.default_rng(2).normal(0, 10, (40, space.dim))])
         d = _dense_deltas(space, z_all, level, 3.0)

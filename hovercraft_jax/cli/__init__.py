@@ -21,7 +21,7 @@ import importlib
 import os
 import pkgutil
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 from .common import OneLineParser, UsageError
 

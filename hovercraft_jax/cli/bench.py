@@ -23,19 +23,31 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the JSON report instead of the table")
     p.add_argument("--quick", action="store_true", help="tiny sizes and horizon (well under a minute; for CI)")
-    p.add_argument("--out", type=Path, default=None, metavar="DIR",
-                   help="folder for benchmarks.md / benchmarks.json (default: results/ for the full run; "
-                   "the quick run writes nothing unless given)")
-    p.add_argument("--devices", type=int, default=None, metavar="K",
-                   help="JAX devices of the JAX runs (CPU: forced host devices; default: this process's "
-                   "device count, one per core through the CLI's default)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="folder for benchmarks.md / benchmarks.json (default: results/ for the full run; "
+        "the quick run writes nothing unless given)",
+    )
+    p.add_argument(
+        "--devices",
+        type=int,
+        default=None,
+        metavar="K",
+        help="JAX devices of the JAX runs (CPU: forced host devices; default: this process's "
+        "device count, one per core through the CLI's default)",
+    )
     p.set_defaults(run=run)
 
 
 def _line(r: dict) -> str:
-    return (f"{r['impl']:8s} devices={r.get('devices', '-')!s:2s} N={r['vehicles']:6d} T={r['horizon_s']:5g}s "
-            f"{r['steps_per_s'] / 1e6:8.3f} M steps/s  compile {r['compile_s']:5.2f}s  "
-            f"peak {r['peak_rss_mb']:7.0f} MB")
+    return (
+        f"{r['impl']:8s} devices={r.get('devices', '-')!s:2s} N={r['vehicles']:6d} T={r['horizon_s']:5g}s "
+        f"{r['steps_per_s'] / 1e6:8.3f} M steps/s  compile {r['compile_s']:5.2f}s  "
+        f"peak {r['peak_rss_mb']:7.0f} MB"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,8 +55,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.devices is not None and args.devices < 1:
         raise UsageError(f"--devices = {args.devices}: allowed is an integer >= 1")
-    from ..bench import markdown_table, run_benchmark
-    from ..io import atomic_write_text
+    from ..analyses.bench import markdown_table, run_benchmark
+    from ..util.io import atomic_write_text
 
     def progress(r: dict) -> None:
         print(_line(r), file=sys.stderr, flush=True)
@@ -75,6 +87,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _machine_md(report: dict) -> str:
     m = report["machine"]
-    return (f"Machine: {m['cpu_count']} CPUs ({m['platform']}), JAX {m['jax']} backend `{m['backend']}` with "
-            f"{m['device_count']} device(s) {', '.join(m['devices'])}; NumPy {m['numpy']}; load average at the "
-            f"last JAX child {m['load_average']}; total {report['wall_s']:.0f} s.\n")
+    return (
+        f"Machine: {m['cpu_count']} CPUs ({m['platform']}), JAX {m['jax']} backend `{m['backend']}` with "
+        f"{m['device_count']} device(s) {', '.join(m['devices'])}; NumPy {m['numpy']}; load average at the "
+        f"last JAX child {m['load_average']}; total {report['wall_s']:.0f} s.\n"
+    )

@@ -24,17 +24,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..feasibility import d_feasibility_margin, feasibility_margin
-    from ..params import VehicleParams
-    from ..reference import Circle
+    from ..core.feasibility import d_feasibility_margin, feasibility_margin
+    from ..core.params import VehicleParams
+    from ..core.reference import Circle
 
     ref = Circle(radius=args.radius, speed=args.speed)
     veh = VehicleParams()
     horizon = 2 * 3.141592653589793 * args.radius / args.speed  # one lap
     dm = float(d_feasibility_margin(ref, veh, horizon=horizon))
     fm = float(feasibility_margin(ref, veh, horizon=horizon))
-    res = {"radius": args.radius, "speed": args.speed, "d_feasibility_margin": dm, "feasibility_margin": fm,
-           "d_feasible": dm > 0, "feasible": fm > 0}
+    res = {
+        "radius": args.radius,
+        "speed": args.speed,
+        "d_feasibility_margin": dm,
+        "feasibility_margin": fm,
+        "d_feasible": dm > 0,
+        "feasible": fm > 0,
+    }
     if args.json:
         print(json.dumps(res))
     else:

@@ -6,7 +6,7 @@ import argparse
 import io
 from pathlib import Path
 
-from .common import float_triple, nonneg_float, positive_float
+from .common import add_output_options, check_output_dir, enable_x64, float_triple, nonneg_float, positive_float
 
 ORDER = 10
 
@@ -24,18 +24,33 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--radius", type=positive_float, default=2.0, help="circle radius R [m] (default 2)")
     p.add_argument("--speed", type=positive_float, default=0.5, help="reference speed v [m/s] (default 0.5)")
     p.add_argument("--duration", type=positive_float, default=60.0, help="simulated time [s] (default 60)")
-    p.add_argument("--noise", type=nonneg_float, default=0.0,
-                   help="measurement-noise amplitude a on every state component (m, rad, m/s, rad/s; default 0)")
-    p.add_argument("--disturbance", type=nonneg_float, default=0.0,
-                   help="constant input disturbance level (planar norm and yaw bound, m/s^2, rad/s^2; default 0)")
-    p.add_argument("--start", type=float_triple, default=(0.0, 0.0, 0.0), metavar="X,Y,THETA",
-                   help="initial position [m] and heading [rad], at rest (default 0,0,0)")
-    p.add_argument("--velocity", choices=("state", "fd"), default="state",
-                   help="controller velocity: measured state, or finite differences of measured pose")
+    p.add_argument(
+        "--noise",
+        type=nonneg_float,
+        default=0.0,
+        help="measurement-noise amplitude a on every state component (m, rad, m/s, rad/s; default 0)",
+    )
+    p.add_argument(
+        "--disturbance",
+        type=nonneg_float,
+        default=0.0,
+        help="constant input disturbance level (planar norm and yaw bound, m/s^2, rad/s^2; default 0)",
+    )
+    p.add_argument(
+        "--start",
+        type=float_triple,
+        default=(0.0, 0.0, 0.0),
+        metavar="X,Y,THETA",
+        help="initial position [m] and heading [rad], at rest (default 0,0,0)",
+    )
+    p.add_argument(
+        "--velocity",
+        choices=("state", "fd"),
+        default="state",
+        help="controller velocity: measured state, or finite differences of measured pose",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--x64", action="store_true", help="run in float64")
-    p.add_argument("--no-figures", action="store_true", help="write only the CSV")
-    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
+    add_output_options(p)
     p.set_defaults(run=run)
 
 
@@ -49,27 +64,30 @@ def csv_text(cols: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .common import enable_x64
-
+    check_output_dir(args.out, force=args.force)
     enable_x64(args.x64)
-    from ..io import atomic_write_text
-    from ..params import RunSettings
-    from ..reference import Circle
-    from ..simulate import single_run
+    from ..core.params import RunSettings
+    from ..core.reference import Circle
+    from ..core.simulate import single_run
+    from ..util.io import atomic_write_text
 
     ref = Circle(radius=args.radius, speed=args.speed)
     run_settings = RunSettings(duration=args.duration, velocity=args.velocity)
     x, y, th = args.start
-    cols = single_run(reference=ref, X0=[x, y, th, 0.0, 0.0, 0.0], seed=args.seed, run=run_settings,
-                      noise=args.noise, disturbance=args.disturbance)
+    cols = single_run(
+        reference=ref,
+        X0=[x, y, th, 0.0, 0.0, 0.0],
+        seed=args.seed,
+        run=run_settings,
+        noise=args.noise,
+        disturbance=args.disturbance,
+    )
     out: Path = args.out
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out: {out} exists and is not a folder")
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "trajectory.csv", csv_text(cols))
     written = [out / "trajectory.csv"]
     if not args.no_figures:
-        from ..plots import single_run_figures
+        from ..figures.common import single_run_figures
 
         written += single_run_figures(cols, out, title=f"(R = {args.radius:g} m, v = {args.speed:g} m/s)")
     import numpy as np

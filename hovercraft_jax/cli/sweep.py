@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import signal
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from .common import UsageError, enable_x64
+from .common import UsageError, add_output_options, check_output_dir, enable_x64, positive_count
 
 ORDER = 30
 
@@ -25,15 +24,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "are kept in DIR/cells/; --resume continues an interrupted run.",
     )
     p.add_argument("study", type=Path, metavar="STUDY.toml", help="study file")
-    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     p.add_argument("--vehicles", type=int, default=None, metavar="N", help="vehicles per cell (overrides the study)")
     p.add_argument("--chunk", type=int, default=None, metavar="C", help="vehicles per compiled chunk")
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides the study)")
-    p.add_argument("--quick", action="store_true", help="apply the study's [quick] table (small, for CI)")
-    p.add_argument("--resume", action="store_true", help="continue an interrupted run in DIR")
-    p.add_argument("--force", action="store_true", help="write into a non-empty DIR, replacing its results")
-    p.add_argument("--no-figures", action="store_true", help="skip the figures")
-    p.add_argument("--x64", action="store_true", help="run in float64")
+    add_output_options(p, resume=True, quick="apply the study's [quick] table (small, for CI)")
     p.set_defaults(run=run)
 
 
@@ -58,34 +52,15 @@ def _bar(done: int, total: int, width: int = 24) -> str:
     return "[" + "#" * filled + "." * (width - filled) + "]"
 
 
-def check_out_dir(out: Path, *, resume: bool, force: bool) -> None:
-    """Refuse an unusable output folder before anything is computed (writes nothing)."""
-    if resume and force:
-        raise UsageError("--resume and --force: allowed is one of them (continue the run in DIR, or replace it)")
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out = {str(out)!r}: exists and is not a folder; allowed is a new or empty folder")
-    if out.exists() and any(out.iterdir()) and not (resume or force):
-        raise UsageError(f"--out = {str(out)!r}: the folder is not empty; allowed is a new or empty folder, "
-                         "or add --resume to continue the run in it or --force to replace its results")
-    if resume and not (out / "study.toml").exists():
-        raise UsageError(f"--out = {str(out)!r}: holds no study.toml, so there is nothing to --resume; allowed "
-                         "is the folder of an earlier run")
-    probe = out if out.exists() else next((p for p in out.absolute().parents if p.exists()), Path("."))
-    if not probe.is_dir():
-        raise UsageError(f"--out = {str(out)!r}: {str(probe)!r} is not a folder; allowed is a path inside a "
-                         "writable folder")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise UsageError(f"--out = {str(out)!r}: {str(probe)!r} is not writable; allowed is a path inside a "
-                         "writable folder")
-
-
 def check_resume(out: Path, study: Any, x64: bool) -> None:
     """``--resume`` only continues the same study at the same precision."""
-    from ..study import to_toml
+    from ..study.parse import to_toml
 
     if (out / "study.toml").read_text(encoding="utf-8") != to_toml(study):
-        raise UsageError(f"--resume: {out / 'study.toml'} holds a different study (or different --quick, "
-                         "--vehicles, --chunk, --seed); allowed is the same study file and options")
+        raise UsageError(
+            f"--resume: {out / 'study.toml'} holds a different study (or different --quick, "
+            "--vehicles, --chunk, --seed); allowed is the same study file and options"
+        )
     meta = out / "meta.json"
     if meta.exists():
         try:
@@ -93,36 +68,42 @@ def check_resume(out: Path, study: Any, x64: bool) -> None:
         except (OSError, ValueError):
             return
         if was != x64:
-            raise UsageError(f"--x64 = {x64}: {out} was run with x64 = {was}; allowed is the same precision as "
-                             f"the run being resumed ({'add' if was else 'drop'} --x64)")
+            raise UsageError(
+                f"--x64 = {x64}: {out} was run with x64 = {was}; allowed is the same precision as "
+                f"the run being resumed ({'add' if was else 'drop'} --x64)"
+            )
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..study import check_references, load_study
+    from ..study.build import check_references
+    from ..study.parse import load_study
 
-    for name in ("vehicles", "chunk"):
-        v = getattr(args, name)
-        if v is not None and v < 1:
-            raise UsageError(f"--{name} = {v}: allowed is an integer >= 1")
+    positive_count("vehicles", args.vehicles)
+    positive_count("chunk", args.chunk)
     if args.seed is not None and args.seed < 0:
         raise UsageError(f"--seed = {args.seed}: allowed is an integer >= 0")
-    study = load_study(args.study, quick=args.quick,
-                       overrides={"vehicles": args.vehicles, "chunk": args.chunk, "seed": args.seed})
-    check_out_dir(args.out, resume=args.resume, force=args.force)
+    study = load_study(
+        args.study, quick=args.quick, overrides={"vehicles": args.vehicles, "chunk": args.chunk, "seed": args.seed}
+    )
+    check_output_dir(args.out, resume=args.resume, force=args.force, resumable=True)
     if args.resume:
         check_resume(args.out, study, args.x64)
     enable_x64(args.x64)
     check_references(study)  # the first JAX arrays: after the precision is set
-    from ..io import DiskFullError
-    from ..sweep import cell_margin, run_study
+    from ..study.build import cell_margin
+    from ..study.sweep import run_study
+    from ..util.io import DiskFullError
 
     cells = study.cells()
     n_cells = len(cells)
     for i, cfg in enumerate(cells):
         m = cell_margin(cfg, study.settings)
         if m <= 0:
-            print(f"warning: {args.study}: {study.cell_label(i)}: the reference is not D-feasible "
-                  f"(margin {m:+.4f} <= 0); Theorem 6 does not cover it", file=sys.stderr)
+            print(
+                f"warning: {args.study}: {study.cell_label(i)}: the reference is not D-feasible "
+                f"(margin {m:+.4f} <= 0); Theorem 6 does not cover it",
+                file=sys.stderr,
+            )
     stopper = _Stopper()
     old = {s: signal.signal(s, stopper.handler) for s in (signal.SIGINT, signal.SIGTERM)}
     tty = sys.stderr.isatty()
@@ -131,20 +112,31 @@ def run(args: argparse.Namespace) -> int:
     def progress(p: Any) -> None:
         rate = p.vehicles_done / max(p.elapsed, 1e-9)
         eta = (p.vehicles_total - p.vehicles_done) / max(rate, 1e-9)
-        line = (f"{_bar(p.cells_done, p.cells_total)} cells {p.cells_done}/{p.cells_total} | "
-                f"{rate:,.0f} vehicles/s | ETA {eta:,.0f} s")
+        line = (
+            f"{_bar(p.cells_done, p.cells_total)} cells {p.cells_done}/{p.cells_total} | "
+            f"{rate:,.0f} vehicles/s | ETA {eta:,.0f} s"
+        )
         print(("\r" + line) if tty else line, end="" if tty else "\n", file=sys.stderr, flush=True)
 
     try:
-        res = run_study(study, args.out, resume=args.resume, chunk=args.chunk, progress=progress, stop=stopper,
-                        figures=not args.no_figures)
+        res = run_study(
+            study,
+            args.out,
+            resume=args.resume,
+            chunk=args.chunk,
+            progress=progress,
+            stop=stopper,
+            figures=not args.no_figures,
+        )
     except OSError as exc:
         if tty:
             print(file=sys.stderr)
         full = isinstance(exc, DiskFullError)
-        print(f"hovercraft-mc sweep: error: {exc if full else f'cannot write to {args.out}: {exc}'}; finished "
-              f"cells are kept in {args.out / 'cells'}; {'free some space and ' if full else ''}rerun with --resume",
-              file=sys.stderr)
+        print(
+            f"hovercraft-mc sweep: error: {exc if full else f'cannot write to {args.out}: {exc}'}; finished "
+            f"cells are kept in {args.out / 'cells'}; {'free some space and ' if full else ''}rerun with --resume",
+            file=sys.stderr,
+        )
         return 1
     finally:
         for s, h in old.items():
@@ -155,14 +147,18 @@ def run(args: argparse.Namespace) -> int:
     for i in sorted(res.health):
         h = res.health[i]
         if h["diverged"] or h["nonfinite_metrics"]:
-            print(f"warning: {study.cell_label(i)}: {h['diverged']}/{h['vehicles']} vehicles diverged (non-finite "
-                  f"state or ||e|| > cap = {study.settings['cap']:g} m); {h['nonfinite_metrics']} with non-finite "
-                  "metrics", file=sys.stderr)
+            print(
+                f"warning: {study.cell_label(i)}: {h['diverged']}/{h['vehicles']} vehicles diverged (non-finite "
+                f"state or ||e|| > cap = {study.settings.cap:g} m); {h['nonfinite_metrics']} with non-finite "
+                "metrics",
+                file=sys.stderr,
+            )
     if not res.complete:
-        print(f"interrupted: {len(res.rows)}/{n_cells} cells kept in {args.out}; rerun with --resume",
-              file=sys.stderr)
+        print(f"interrupted: {len(res.rows)}/{n_cells} cells kept in {args.out}; rerun with --resume", file=sys.stderr)
         return 130 if stopper.signum == signal.SIGINT else 143
     n_div = sum(h["diverged"] for h in res.health.values())
-    print(f"{n_cells} cells x {study.settings['vehicles']} vehicles in {wall:.1f} s, "
-          f"{res.compilations} compilation(s), {n_div} diverged vehicle(s); wrote {args.out / 'summary.csv'}")
+    print(
+        f"{n_cells} cells x {study.settings.vehicles} vehicles in {wall:.1f} s, "
+        f"{res.compilations} compilation(s), {n_div} diverged vehicle(s); wrote {args.out / 'summary.csv'}"
+    )
     return 0

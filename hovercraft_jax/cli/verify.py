@@ -23,8 +23,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--cells", type=int, default=None, metavar="K", help="how many cells to re-run (default 2)")
     g.add_argument("--all", action="store_true", help="re-run every finished cell")
-    p.add_argument("--chunk", type=int, default=None, metavar="C",
-                   help="vehicles per chunk (default: the run's; the results do not depend on it)")
+    p.add_argument(
+        "--chunk",
+        type=int,
+        default=None,
+        metavar="C",
+        help="vehicles per chunk (default: the run's; the results do not depend on it)",
+    )
     p.set_defaults(run=run)
 
 
@@ -35,11 +40,11 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--cells = {args.cells}: allowed is an integer >= 1 (or --all)")
     if args.chunk is not None and args.chunk < 1:
         raise UsageError(f"--chunk = {args.chunk}: allowed is an integer >= 1")
-    from ..verify import read_meta
+    from ..study.verify import read_meta
 
     meta = read_meta(args.out)  # before any JAX array: it decides the precision
     enable_x64(meta["x64"])
-    from ..verify import verify_output
+    from ..study.verify import verify_output
 
     def progress(c) -> None:  # noqa: ANN001
         if c.ok:
@@ -55,15 +60,20 @@ def run(args: argparse.Namespace) -> int:
     rep = verify_output(args.out, cells=None if args.all else args.cells, chunk=args.chunk, progress=progress)
     bad = [c for c in rep.checks if not c.ok]
     prec = "float64" if rep.x64 else "float32"
-    print(f"verify {args.out}: {len(rep.checks) - len(bad)}/{len(rep.checks)} re-run cells match exactly "
-          f"({rep.cells_stored}/{rep.cells_total} cells stored, {prec}, chunk {rep.chunk})"
-          + ("" if not bad else f"; MISMATCH in cell(s) {', '.join(str(c.cell) for c in bad)}"))
+    print(
+        f"verify {args.out}: {len(rep.checks) - len(bad)}/{len(rep.checks)} re-run cells match exactly "
+        f"({rep.cells_stored}/{rep.cells_total} cells stored, {prec}, chunk {rep.chunk})"
+        + ("" if not bad else f"; MISMATCH in cell(s) {', '.join(str(c.cell) for c in bad)}")
+    )
     if bad:
+
         def code(c: tuple) -> str:  # noqa: ANN001
             dirty = {True: " + uncommitted changes", False: "", None: " (uncommitted changes unknown)"}[c[1]]
             return f"{(c[0] or 'unknown')[:10]}{dirty}"
 
-        print(f"note: {args.out} was written by commit {code(rep.stored_code)}; this is commit "
-              f"{code(rep.current_code)}. Results are bit-reproducible only for the same code, precision and "
-              "platform; a code change that reorders floating-point operations shows up here.")
+        print(
+            f"note: {args.out} was written by commit {code(rep.stored_code)}; this is commit "
+            f"{code(rep.current_code)}. Results are bit-reproducible only for the same code, precision and "
+            "platform; a code change that reorders floating-point operations shows up here."
+        )
     return 1 if bad else 0

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .common import UsageError, enable_x64
+from .common import UsageError, add_output_options, check_output_dir, enable_x64
 
 ORDER = 70
 
@@ -51,11 +51,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "constant and M sinusoids per component, |delta_i(t)| <= level_i) that maximises the ultimate error, "
         "with one vehicle's plant, initial state and noise fixed, by the cross-entropy method; compare with "
         "the cell's random Monte Carlo. Search options come from the study's [worstcase] table (keys: "
-        + ", ".join(WORSTCASE_KEYS) + "); the options below override it. Writes DIR/worstcase.csv, "
+        + ", ".join(WORSTCASE_KEYS)
+        + "); the options below override it. Writes DIR/worstcase.csv, "
         "DIR/history.csv, DIR/worst_cellNNN.npz, DIR/study.toml, DIR/meta.json and figures.",
     )
     p.add_argument("study", type=Path, metavar="STUDY.toml", help="study file (studies/README.md)")
-    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     p.add_argument("--population", type=int, default=None, help="population per generation")
     p.add_argument("--generations", type=int, default=None, help="generations")
     p.add_argument("--pieces", type=int, default=None, help="piecewise-constant intervals K")
@@ -64,18 +64,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cells", type=str, default=None, metavar="I,J,...", help="cell indices (default: all)")
     p.add_argument("--vehicles", type=int, default=None, metavar="N", help="vehicles of the random Monte Carlo")
     p.add_argument("--seed", type=int, default=None, help="study seed (overrides the study)")
-    p.add_argument("--quick", action="store_true", help="apply the study's [quick] and [worstcase.quick] tables")
-    p.add_argument("--force", action="store_true", help="write into a non-empty DIR")
-    p.add_argument("--no-figures", action="store_true", help="skip the figures")
-    p.add_argument("--x64", action="store_true", help="run in float64")
+    add_output_options(p, quick="apply the study's [quick] and [worstcase.quick] tables")
     p.set_defaults(run=run)
 
 
-def read_worstcase_study(path: Path, *, quick: bool = False, overrides: dict[str, Any] | None = None
-                         ) -> tuple[Any, dict[str, Any]]:
+def read_worstcase_study(
+    path: Path, *, quick: bool = False, overrides: dict[str, Any] | None = None
+) -> tuple[Any, dict[str, Any]]:
     """Parse a study file whose optional ``[worstcase]`` table (with an optional
     ``quick`` sub-table) holds the search options; returns (Study, options)."""
-    from ..study import StudyError, parse_study, read_toml
+    from ..study.parse import StudyError, parse_study, read_toml
 
     data = read_toml(path)
     table = data.pop("worstcase", {})
@@ -110,10 +108,7 @@ def _csv(rows: list[dict[str, Any]]) -> str:
 def run(args: argparse.Namespace) -> int:
     enable_x64(args.x64)
     out: Path = args.out
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out = {str(out)!r}: exists and is not a folder")
-    if out.exists() and any(out.iterdir()) and not args.force:
-        raise UsageError(f"--out = {str(out)!r}: the folder is not empty; allowed is a new or empty folder, or --force")
+    check_output_dir(out, force=args.force)
     overrides = {"vehicles": args.vehicles, "seed": args.seed}
     study, opts = read_worstcase_study(args.study, quick=args.quick, overrides=overrides)
     for name in ("population", "generations", "pieces", "sinusoids", "bound"):
@@ -134,36 +129,46 @@ def run(args: argparse.Namespace) -> int:
     bad = [i for i in chosen if not 0 <= i < len(cells)]
     if bad:
         raise UsageError(f"cells = {bad}: allowed is cell indices < {len(cells)}")
-    if opts["vehicle"] >= max(1, study.settings["vehicles"]):
-        raise UsageError(f"worstcase.vehicle = {opts['vehicle']}: allowed is < study.vehicles = "
-                         f"{study.settings['vehicles']}")
-    from ..study import check_references
+    if opts["vehicle"] >= max(1, study.settings.vehicles):
+        raise UsageError(
+            f"worstcase.vehicle = {opts['vehicle']}: allowed is < study.vehicles = {study.settings.vehicles}"
+        )
+    from ..study.build import check_references
 
     check_references(study)
 
-    from ..io import atomic_write_text
-    from ..study import to_toml
-    from ..worstcase import run_worst_case
+    from ..analyses.worstcase.search import run_worst_case
+    from ..study.parse import to_toml
+    from ..util.io import atomic_write_text
 
     out.mkdir(parents=True, exist_ok=True)
-    resolved = to_toml(study) + "\n[worstcase]\n" + "".join(
-        f"{k} = {json.dumps(v)}\n" for k, v in opts.items() if v is not None)
+    resolved = (
+        to_toml(study)
+        + "\n[worstcase]\n"
+        + "".join(f"{k} = {json.dumps(v)}\n" for k, v in opts.items() if v is not None)
+    )
     atomic_write_text(out / "study.toml", resolved)
     t0 = time.perf_counter()
-    rows, history, written = run_worst_case(study, opts, chosen, out, figures=not args.no_figures,
-                                            log=lambda s: print(s, flush=True))
+    rows, history, written = run_worst_case(
+        study, opts, chosen, out, figures=not args.no_figures, log=lambda s: print(s, flush=True)
+    )
     atomic_write_text(out / "worstcase.csv", _csv(rows))
     atomic_write_text(out / "history.csv", _csv(history))
-    import jax
-    import numpy as np
+    from ..util.provenance import environment
 
-    meta = {"jax": jax.__version__, "numpy": np.__version__, "x64": bool(jax.config.read("jax_enable_x64")),
-            "device": str(jax.devices()[0]), "seed": study.settings["seed"], "wall_s": time.perf_counter() - t0,
-            "options": opts, "cells": chosen}
+    meta = {
+        **environment(),
+        "seed": study.settings.seed,
+        "wall_s": time.perf_counter() - t0,
+        "options": opts,
+        "cells": chosen,
+    }
     atomic_write_text(out / "meta.json", json.dumps(meta, indent=2) + "\n")
     for r in rows:
-        print(f"cell {r['cell']}: worst found {r['worst_found']:.4f} m, random MC max {r['mc_max']:.4f} m "
-              f"(ratio {r['ratio_mc_max']:.3f}), fixed-noise random max {r['fixed_random_max']:.4f} m")
+        print(
+            f"cell {r['cell']}: worst found {r['worst_found']:.4f} m, random MC max {r['mc_max']:.4f} m "
+            f"(ratio {r['ratio_mc_max']:.3f}), fixed-noise random max {r['fixed_random_max']:.4f} m"
+        )
     for w in [out / "worstcase.csv", out / "history.csv", *written]:
         print(f"wrote {w}")
     return 0

@@ -99,14 +99,21 @@ def _circle_vmax(R: float, veh: VehicleParams, margin: float) -> float:
 
 
 @st.composite
-def d_feasible_circles(draw: Any, veh: VehicleParams = DEFAULT_VEHICLE, margin: float = 0.1,
-                       radius: tuple[float, float] = (0.8, 4.0), min_speed: float = 0.1) -> Circle:
+def d_feasible_circles(
+    draw: Any,
+    veh: VehicleParams = DEFAULT_VEHICLE,
+    margin: float = 0.1,
+    radius: tuple[float, float] = (0.8, 4.0),
+    min_speed: float = 0.1,
+) -> Circle:
     """Circles with closed-form D-feasibility margin >= ``margin`` + 0.005, built directly
     (no rejection): draw the radius, then a speed below the largest one allowed."""
     R = draw(unit(*radius))
     vmax = _circle_vmax(R, veh, margin + 0.005)
     v = draw(unit(min(min_speed, vmax), vmax))
-    return Circle(radius=R, speed=v, cx=draw(unit(-3.0, 3.0)), cy=draw(unit(-3.0, 3.0)), phase=draw(unit(-math.pi, math.pi)))
+    return Circle(
+        radius=R, speed=v, cx=draw(unit(-3.0, 3.0)), cy=draw(unit(-3.0, 3.0)), phase=draw(unit(-math.pi, math.pi))
+    )
 
 
 @st.composite
@@ -137,8 +144,14 @@ def constant_disturbances(level: float) -> st.SearchStrategy[tuple]:
 
 
 @st.composite
-def near_start(draw: Any, reference: Any, model: VehicleParams = DEFAULT_VEHICLE, r: float = 0.5,
-               dth: float = 0.5, family: float = 1.0) -> tuple:
+def near_start(
+    draw: Any,
+    reference: Any,
+    model: VehicleParams = DEFAULT_VEHICLE,
+    r: float = 0.5,
+    dth: float = 0.5,
+    family: float = 1.0,
+) -> tuple:
     """An initial state within ``r`` [m] of ``p_r(0)`` and ``dth`` [rad] of ``theta_r(0)``
     (the flat reference's heading at t = 0), with velocities ``alpha`` times the
     reference's (``alpha`` in [0, 1]: from rest to on-speed)."""
@@ -157,8 +170,14 @@ def near_start(draw: Any, reference: Any, model: VehicleParams = DEFAULT_VEHICLE
 
 
 @st.composite
-def near_cases(draw: Any, reference: Any, *, gain_spread: float = 0.2, level: float = 0.02,
-               vehicle: VehicleParams = DEFAULT_VEHICLE) -> Case:
+def near_cases(
+    draw: Any,
+    reference: Any,
+    *,
+    gain_spread: float = 0.2,
+    level: float = 0.02,
+    vehicle: VehicleParams = DEFAULT_VEHICLE,
+) -> Case:
     """A closed-loop :class:`Case` on ``reference`` started near it, gains near the
     defaults, noise amplitudes and constant disturbance components up to ``level``."""
     return Case(

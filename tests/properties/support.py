@@ -32,11 +32,11 @@ import numpy as np
 from hypothesis import HealthCheck
 
 from hovercraft_jax import Gains, RunSettings, Scenario, VehicleParams
-from hovercraft_jax.controller import cascade_control, velocity_estimate
-from hovercraft_jax.disturbances import Disturbance, draw_noise
-from hovercraft_jax.keys import stream, vehicle_key
-from hovercraft_jax.reference import flat_reference
-from hovercraft_jax.simulate import scenario_axes
+from hovercraft_jax.core.controller import cascade_control, velocity_estimate
+from hovercraft_jax.core.disturbances import Disturbance, draw_noise
+from hovercraft_jax.core.keys import stream, vehicle_key
+from hovercraft_jax.core.reference import flat_reference
+from hovercraft_jax.core.simulate import scenario_axes
 
 __all__ = [
     "BATCH_HEALTH",
@@ -84,8 +84,15 @@ class Transformed:
 def constant_disturbance(value: Any) -> Disturbance:
     """A ``constant`` :class:`Disturbance` with the given value (3,) [m/s^2, m/s^2, rad/s^2]."""
     value = np.asarray(value, dtype=np.float64)
-    return Disturbance(level=np.abs(value), value=value, freq=np.zeros(3), phase=np.zeros(3),
-                       key=np.zeros(2, np.uint32), hold=np.float64(2.0), model="constant")
+    return Disturbance(
+        level=np.abs(value),
+        value=value,
+        freq=np.zeros(3),
+        phase=np.zeros(3),
+        key=np.zeros(2, np.uint32),
+        hold=np.float64(2.0),
+        model="constant",
+    )
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ small ultimate error.
 Scenario class (every hypothesis example is a batch of ``N`` such vehicles, 40 s each):
 
 * reference: a circle built D-feasible by construction (closed-form margin >= 0.105,
-  checked against :func:`~hovercraft_jax.feasibility.d_feasibility_margin` >= 0.1),
+  checked against :func:`~hovercraft_jax.core.feasibility.d_feasibility_margin` >= 0.1),
   or a small, slow Lissajous curve (ellipse or figure-eight) for which the package's
   margin over [0, 40] s is >= 0.1 (``assume``).  Both must also satisfy the
   *smallness condition* of Theorem 6 relative to the reference force:
@@ -30,7 +30,7 @@ from hypothesis import assume, given, note, settings
 from hypothesis import strategies as st
 
 from hovercraft_jax import RunSettings, VehicleParams, simulate_batch
-from hovercraft_jax.feasibility import d_feasibility_margin, reference_inputs
+from hovercraft_jax.core.feasibility import d_feasibility_margin, reference_inputs
 
 from .strategies import d_feasible_circles, lissajous_candidates, near_cases
 from .support import BATCH_HEALTH, FULL_AXES, Transformed, build_batch
@@ -107,10 +107,14 @@ def _check_batch(cases):
         ok = finite and e[i].max() < E_MAX and ult[i] < b
         if not ok:
             note(f"failing case (vehicle {i} of {len(cases)}): {c!r}")
-            note(f"run: {RUN!r}, n_samples={N_SAMPLES}; rebuild: keys, X0, sc = build_batch([case], RUN); "
-                 f"out = simulate_batch(keys, X0, sc, n_samples={N_SAMPLES}, axes=FULL_AXES)")
-            note(f"d-margin {margin[i]:.4f}, u1r in [{u1min[i]:.4f}, {u1max[i]:.4f}], finite {finite}, "
-                 f"max |e| {e[i].max():.4f} (limit {E_MAX}), ultimate |e| {ult[i]:.4f} (bound {b:.4f})")
+            note(
+                f"run: {RUN!r}, n_samples={N_SAMPLES}; rebuild: keys, X0, sc = build_batch([case], RUN); "
+                f"out = simulate_batch(keys, X0, sc, n_samples={N_SAMPLES}, axes=FULL_AXES)"
+            )
+            note(
+                f"d-margin {margin[i]:.4f}, u1r in [{u1min[i]:.4f}, {u1max[i]:.4f}], finite {finite}, "
+                f"max |e| {e[i].max():.4f} (limit {E_MAX}), ultimate |e| {ult[i]:.4f} (bound {b:.4f})"
+            )
         assert finite, "state diverged (non-finite)"
         assert e[i].max() < E_MAX, f"error {e[i].max():.3f} m exceeds {E_MAX} m"
         assert ult[i] < b, f"ultimate error {ult[i]:.4f} m above the bound {b:.4f} m"

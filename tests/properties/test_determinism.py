@@ -1,7 +1,7 @@
 """Property 6: determinism and batch independence.
 
 A vehicle's run is a function of its own key and parameters only.  Keys come from
-:func:`hovercraft_jax.keys.vehicle_key` ``(seed, cell, global index)`` with the
+:func:`hovercraft_jax.core.keys.vehicle_key` ``(seed, cell, global index)`` with the
 ``noise`` and ``disturbance`` streams (the disturbance is drawn from its stream with
 :func:`~hovercraft_jax.draw_disturbance`), exactly as a study derives them.  Then:
 
@@ -30,9 +30,17 @@ import jax.numpy as jnp
 import numpy as np
 from hypothesis import given, note, settings
 
-from hovercraft_jax import (Circle, Gains, RunSettings, Scenario, StepOutput, VehicleParams, draw_disturbance,
-                            simulate_batch)
-from hovercraft_jax.keys import stream, vehicle_key
+from hovercraft_jax import (
+    Circle,
+    Gains,
+    RunSettings,
+    Scenario,
+    StepOutput,
+    VehicleParams,
+    draw_disturbance,
+    simulate_batch,
+)
+from hovercraft_jax.core.keys import stream, vehicle_key
 
 from .strategies import unit
 from .support import BATCH_HEALTH, FULL_AXES, stack_trees
@@ -58,9 +66,13 @@ class KeyedVehicle:
 
 @st.composite
 def keyed_vehicles(draw) -> KeyedVehicle:
-    return KeyedVehicle(radius=draw(unit(0.8, 3.0)), speed=draw(unit(0.1, 0.6)),
-                        X0=(draw(unit(-3, 3)), draw(unit(-3, 3)), draw(unit(-math.pi, math.pi)), 0.0, 0.0, 0.0),
-                        noise=draw(unit(0.001, 0.05)), level=draw(unit(0.0, 0.1)))
+    return KeyedVehicle(
+        radius=draw(unit(0.8, 3.0)),
+        speed=draw(unit(0.1, 0.6)),
+        X0=(draw(unit(-3, 3)), draw(unit(-3, 3)), draw(unit(-math.pi, math.pi)), 0.0, 0.0, 0.0),
+        noise=draw(unit(0.001, 0.05)),
+        level=draw(unit(0.0, 0.1)),
+    )
 
 
 def build(vs: list[KeyedVehicle], indices: list[int], seed: int, cell: int):
@@ -111,8 +123,13 @@ def chunkings(draw, n: int = N) -> list[int]:
 
 
 @settings(max_examples=10, suppress_health_check=BATCH_HEALTH)
-@given(vs=st.lists(keyed_vehicles(), min_size=N, max_size=N), seed=st.integers(0, 2**31 - 1),
-       cell=st.integers(0, 1000), sizes=chunkings(), perm=st.permutations(range(N)))
+@given(
+    vs=st.lists(keyed_vehicles(), min_size=N, max_size=N),
+    seed=st.integers(0, 2**31 - 1),
+    cell=st.integers(0, 1000),
+    sizes=chunkings(),
+    perm=st.permutations(range(N)),
+)
 def test_same_keys_same_bits_in_any_batch(vs, seed, cell, sizes, perm):
     ctx = f"vehicles={vs!r}, seed={seed}, cell={cell}, chunk sizes={sizes}, permutation={perm}"
     everyone = list(range(N))
@@ -129,8 +146,11 @@ def test_same_keys_same_bits_in_any_batch(vs, seed, cell, sizes, perm):
 
 
 @settings(max_examples=5, suppress_health_check=BATCH_HEALTH)
-@given(vs=st.lists(keyed_vehicles(), min_size=2 * N, max_size=2 * N), seed=st.integers(0, 2**31 - 1),
-       slot=st.integers(0, N - 1))
+@given(
+    vs=st.lists(keyed_vehicles(), min_size=2 * N, max_size=2 * N),
+    seed=st.integers(0, 2**31 - 1),
+    slot=st.integers(0, N - 1),
+)
 def test_a_vehicle_among_strangers_runs_unchanged(vs, seed, slot):
     """Vehicle 0 in a batch with vehicles 1..N-1, and again at ``slot`` among N..2N-2."""
     ctx = f"vehicles={vs!r}, seed={seed}, slot={slot}"
@@ -142,13 +162,24 @@ def test_a_vehicle_among_strangers_runs_unchanged(vs, seed, slot):
 
 
 @settings(max_examples=10, suppress_health_check=BATCH_HEALTH)
-@given(template=keyed_vehicles(), seed=st.integers(0, 2**31 - 1), cell=st.integers(0, 1000),
-       who=st.integers(0, N - 1))
+@given(template=keyed_vehicles(), seed=st.integers(0, 2**31 - 1), cell=st.integers(0, 1000), who=st.integers(0, N - 1))
 def test_a_vehicle_alone_runs_as_in_the_batch(template, seed, cell, who):
     """Vehicle ``who`` run alone (batch of one) == its row of the batch of N.  The batch is
     the drawn ``template`` with starts spread round it (few drawn numbers: fast shrinking)."""
-    vs = [dataclasses.replace(template, X0=(template.X0[0] + 0.2 * math.cos(i), template.X0[1] + 0.2 * math.sin(i),
-                                            template.X0[2] + 0.3 * i, 0.0, 0.0, 0.0)) for i in range(N)]
+    vs = [
+        dataclasses.replace(
+            template,
+            X0=(
+                template.X0[0] + 0.2 * math.cos(i),
+                template.X0[1] + 0.2 * math.sin(i),
+                template.X0[2] + 0.3 * i,
+                0.0,
+                0.0,
+                0.0,
+            ),
+        )
+        for i in range(N)
+    ]
     ctx = f"vehicles={vs!r}, seed={seed}, cell={cell}, alone: vehicle {who}"
     full = run_of(vs, list(range(N)), seed, cell)
     assert_rows_equal(run_of(vs, [who], seed, cell), full, [0], [who], f"vehicle {who} alone", ctx)

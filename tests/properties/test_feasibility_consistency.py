@@ -2,7 +2,7 @@
 
 For random references (circles of any radius and speed, Lissajous curves), random
 vehicles (forward and reverse thrust independent) and either reference family, on the
-margins' own time grid (:func:`~hovercraft_jax.feasibility.reference_inputs`):
+margins' own time grid (:func:`~hovercraft_jax.core.feasibility.reference_inputs`):
 
 * a negative D-feasibility margin has some grid time with ``(u1r, u2r)`` outside the
   D-feasible box (10) ``-F_rev/m < u1r < F_fwd/m, |u2r| < min(F) l/J``; a positive one
@@ -27,7 +27,7 @@ import numpy as np
 from hypothesis import given, note, settings
 
 from hovercraft_jax import Circle, VehicleParams
-from hovercraft_jax.feasibility import d_feasibility_margin, feasibility_margin, reference_inputs
+from hovercraft_jax.core.feasibility import d_feasibility_margin, feasibility_margin, reference_inputs
 
 from .strategies import lissajous_candidates, unit, vehicles
 from .support import BATCH_HEALTH, stack_trees
@@ -83,7 +83,9 @@ def _check(refs, vehs, fams):
         if dm[i] < -TOL and not outside_box.any():
             problems.append(f"d-margin {dm[i]} < 0 but (u1r, u2r) stays inside the D-box on the grid")
         if dm[i] > TOL and outside_box.any():
-            problems.append(f"d-margin {dm[i]} > 0 but (u1r, u2r) leaves the D-box at t index {np.flatnonzero(outside_box)[:3]}")
+            problems.append(
+                f"d-margin {dm[i]} > 0 but (u1r, u2r) leaves the D-box at t index {np.flatnonzero(outside_box)[:3]}"
+            )
         if fm[i] < -TOL and not outside_fans.any():
             problems.append(f"feasibility margin {fm[i]} < 0 but every fan force is within [-F_rev, F_fwd]")
         if fm[i] > TOL and outside_fans.any():
@@ -104,16 +106,32 @@ families = st.lists(st.sampled_from([1.0, -1.0]), min_size=M, max_size=M)
 
 
 @settings(max_examples=20, suppress_health_check=BATCH_HEALTH)
-@given(st.lists(st.builds(Circle, radius=unit(0.2, 4.0), speed=unit(0.05, 1.5), cx=unit(-2, 2), cy=unit(-2, 2),
-                          phase=unit(-math.pi, math.pi)), min_size=M, max_size=M),
-       st.lists(vehicles(spread=0.5), min_size=M, max_size=M), families)
+@given(
+    st.lists(
+        st.builds(
+            Circle,
+            radius=unit(0.2, 4.0),
+            speed=unit(0.05, 1.5),
+            cx=unit(-2, 2),
+            cy=unit(-2, 2),
+            phase=unit(-math.pi, math.pi),
+        ),
+        min_size=M,
+        max_size=M,
+    ),
+    st.lists(vehicles(spread=0.5), min_size=M, max_size=M),
+    families,
+)
 def test_circle_margins_agree_with_the_reference_inputs(refs, vehs, fams):
     _check(refs, vehs, fams)
 
 
 @settings(max_examples=20, suppress_health_check=BATCH_HEALTH)
-@given(st.lists(lissajous_candidates(), min_size=M, max_size=M),
-       st.lists(vehicles(spread=0.5), min_size=M, max_size=M), families)
+@given(
+    st.lists(lissajous_candidates(), min_size=M, max_size=M),
+    st.lists(vehicles(spread=0.5), min_size=M, max_size=M),
+    families,
+)
 def test_lissajous_margins_agree_with_the_reference_inputs(refs, vehs, fams):
     _check(refs, vehs, fams)
 

@@ -44,7 +44,7 @@ import numpy as np
 from hypothesis import given, note, settings
 
 from hovercraft_jax import Circle, Gains, RunSettings, simulate_batch
-from hovercraft_jax.reference import wrap
+from hovercraft_jax.core.reference import wrap
 
 from .strategies import lissajous_candidates, unit, vehicles
 from .support import BATCH_HEALTH, FULL_AXES, Case, Transformed, build_batch, controller_trace
@@ -110,19 +110,42 @@ def original_cases(draw, reference) -> Case:
     """A run A: random plant, gains within ±50 %, start within 2 m of p_r(0) with any
     heading and velocity, constant disturbance up to 0.2, no noise."""
     d = Gains()
-    g = Gains(lam=d.lam * draw(unit(0.5, 1.5)), k=d.k * draw(unit(0.5, 1.5)),
-              lam_theta=d.lam_theta * draw(unit(0.5, 1.5)), eps=d.eps * draw(unit(0.5, 1.5)),
-              eps_theta=d.eps_theta * draw(unit(0.5, 1.5)), theta_max=draw(unit(0.3, math.pi / 2)))
+    g = Gains(
+        lam=d.lam * draw(unit(0.5, 1.5)),
+        k=d.k * draw(unit(0.5, 1.5)),
+        lam_theta=d.lam_theta * draw(unit(0.5, 1.5)),
+        eps=d.eps * draw(unit(0.5, 1.5)),
+        eps_theta=d.eps_theta * draw(unit(0.5, 1.5)),
+        theta_max=draw(unit(0.3, math.pi / 2)),
+    )
     p0 = np.asarray(reference(0.0))
-    X0 = (float(p0[0]) + draw(unit(-2, 2)), float(p0[1]) + draw(unit(-2, 2)), draw(unit(-math.pi, math.pi)),
-          draw(unit(-0.5, 0.5)), draw(unit(-0.5, 0.5)), draw(unit(-2, 2)))
-    return Case(reference=reference, X0=X0, vehicle=draw(vehicles(spread=0.3, thrust_spread=0.3)), gains=g,
-                disturbance=draw(st.tuples(*[unit(-0.2, 0.2)] * 3)), seed=0)
+    X0 = (
+        float(p0[0]) + draw(unit(-2, 2)),
+        float(p0[1]) + draw(unit(-2, 2)),
+        draw(unit(-math.pi, math.pi)),
+        draw(unit(-0.5, 0.5)),
+        draw(unit(-0.5, 0.5)),
+        draw(unit(-2, 2)),
+    )
+    return Case(
+        reference=reference,
+        X0=X0,
+        vehicle=draw(vehicles(spread=0.3, thrust_spread=0.3)),
+        gains=g,
+        disturbance=draw(st.tuples(*[unit(-0.2, 0.2)] * 3)),
+        seed=0,
+    )
 
 
 def image_case(c: Case, T: Transform, reference) -> Case:
-    return Case(reference=reference, X0=tuple(float(v) for v in T.state(np.asarray(c.X0))), vehicle=c.vehicle,
-                gains=c.gains, disturbance=T.disturbance(c.disturbance), seed=c.seed)
+    return Case(
+        reference=reference,
+        X0=tuple(float(v) for v in T.state(np.asarray(c.X0))),
+        vehicle=c.vehicle,
+        gains=c.gains,
+        disturbance=T.disturbance(c.disturbance),
+        seed=c.seed,
+    )
 
 
 def _events(co, u1r, gains_list) -> np.ndarray:
@@ -175,8 +198,10 @@ def check_pairs(A: list[Case], B: list[Case], Ts_: list[Transform], run: RunSett
         if msg:
             note(f"failing pair {i}: run A = {A[i]!r}")
             note(f"transform {T!r}; run B = {B[i]!r}")
-            note(f"run = {run!r}; rebuild: keys, X0, sc = build_batch([A, B], run); "
-                 f"out = simulate_batch(keys, X0, sc, n_samples={N_SAMPLES}, axes=FULL_AXES)")
+            note(
+                f"run = {run!r}; rebuild: keys, X0, sc = build_batch([A, B], run); "
+                f"out = simulate_batch(keys, X0, sc, n_samples={N_SAMPLES}, axes=FULL_AXES)"
+            )
             for m in msg:
                 note(m)
         assert not msg, msg
@@ -184,8 +209,7 @@ def check_pairs(A: list[Case], B: list[Case], Ts_: list[Transform], run: RunSett
 
 
 def runs() -> st.SearchStrategy[RunSettings]:
-    return st.builds(RunSettings, Ts=unit(0.02, 0.05), duration=st.just(40.0),
-                     family=st.sampled_from([1.0, -1.0]))
+    return st.builds(RunSettings, Ts=unit(0.02, 0.05), duration=st.just(40.0), family=st.sampled_from([1.0, -1.0]))
 
 
 def _e2_test(data, kind: str) -> None:
@@ -232,12 +256,25 @@ def test_circle_phase_shift_equals_rotation_about_the_centre(data):
     run = data.draw(runs(), label="run")
     A, B, Ts_ = [], [], []
     for _ in range(N_PAIRS):
-        ref_a = data.draw(st.builds(Circle, radius=unit(0.5, 4.0), speed=unit(0.1, 0.8), cx=unit(-3, 3),
-                                    cy=unit(-3, 3), phase=unit(-math.pi, math.pi)))
+        ref_a = data.draw(
+            st.builds(
+                Circle,
+                radius=unit(0.5, 4.0),
+                speed=unit(0.1, 0.8),
+                cx=unit(-3, 3),
+                cy=unit(-3, 3),
+                phase=unit(-math.pi, math.pi),
+            )
+        )
         alpha = data.draw(unit(-math.pi, math.pi))
         shift = (data.draw(unit(-3, 3)), data.draw(unit(-3, 3)))
-        ref_b = Circle(radius=ref_a.radius, speed=ref_a.speed, cx=ref_a.cx + shift[0], cy=ref_a.cy + shift[1],
-                       phase=ref_a.phase + alpha)
+        ref_b = Circle(
+            radius=ref_a.radius,
+            speed=ref_a.speed,
+            cx=ref_a.cx + shift[0],
+            cy=ref_a.cy + shift[1],
+            phase=ref_a.phase + alpha,
+        )
         T = Transform(angle=alpha, dx=shift[0], dy=shift[1], about=(ref_a.cx, ref_a.cy))
         c = data.draw(original_cases(ref_a))
         A.append(c), B.append(image_case(c, T, ref_b)), Ts_.append(T)

@@ -16,9 +16,9 @@ speed (``d||v||/dt <= -beta ||v|| + U1 + ||dbar_xy||``)
 ``||v(t)|| <= max(||v(0)||, (U1 + ||dbar_xy||) / beta)``, and from (6)
 ``|omega(t)| <= max(|omega(0)|, (U2 + dbar_theta) / gamma)``.
 
-The test integrates (1)-(6) with :func:`hovercraft_jax.model.integrate` (the
+The test integrates (1)-(6) with :func:`hovercraft_jax.core.plant.integrate` (the
 simulator's integrator) and, independently, with ``substeps`` calls of
-:func:`hovercraft_jax.model.rk4_step` on :func:`hovercraft_jax.model.dynamics`, inputs
+:func:`hovercraft_jax.core.plant.rk4_step` on :func:`hovercraft_jax.core.plant.dynamics`, inputs
 held over each period of ``Ts``, and checks every period end.  Tolerance: RK4 is not
 exact, but for these linear velocity equations with |omega h| <= 0.6 its error is
 orders of magnitude below ``RTOL = 1e-6`` of the bound.  The two integrations must also
@@ -45,7 +45,7 @@ import numpy as np
 from hypothesis import given, note, settings
 
 from hovercraft_jax import VehicleParams
-from hovercraft_jax.model import dynamics, integrate, normalised_inputs, rk4_step, table2
+from hovercraft_jax.core.plant import dynamics, integrate, normalised_inputs, rk4_step, table2
 
 from .strategies import unit, vehicles
 from .support import BATCH_HEALTH, stack_trees
@@ -101,8 +101,14 @@ def velocity_bounds(c: BoundCase) -> dict[str, float]:
 
 @st.composite
 def bound_cases(draw) -> BoundCase:
-    X0 = (draw(unit(-5, 5)), draw(unit(-5, 5)), draw(unit(-math.pi, math.pi)),
-          draw(unit(-3, 3)), draw(unit(-3, 3)), draw(unit(-20, 20)))
+    X0 = (
+        draw(unit(-5, 5)),
+        draw(unit(-5, 5)),
+        draw(unit(-math.pi, math.pi)),
+        draw(unit(-3, 3)),
+        draw(unit(-3, 3)),
+        draw(unit(-20, 20)),
+    )
     tri = lambda s: st.tuples(s, s, s)  # noqa: E731
     return BoundCase(
         vehicle=draw(vehicles(spread=0.5)),
@@ -166,9 +172,17 @@ _open_loop_batch = jax.jit(
 def _run(cases):
     arr = lambda name: np.asarray([getattr(c, name) for c in cases], np.float64)  # noqa: E731
     Xi, Xr = _open_loop_batch(
-        arr("X0"), stack_trees([c.vehicle for c in cases]), arr("Ts"),
-        np.asarray([c.actions == "nine" for c in cases]), np.asarray([c.hold for c in cases], np.int64),
-        np.asarray([c.seed for c in cases], np.int64), arr("dbar"), arr("a"), arr("b"), arr("f"), arr("phi"),
+        arr("X0"),
+        stack_trees([c.vehicle for c in cases]),
+        arr("Ts"),
+        np.asarray([c.actions == "nine" for c in cases]),
+        np.asarray([c.hold for c in cases], np.int64),
+        np.asarray([c.seed for c in cases], np.int64),
+        arr("dbar"),
+        arr("a"),
+        arr("b"),
+        arr("f"),
+        arr("phi"),
     )
     return np.asarray(Xi), np.asarray(Xr)
 
@@ -184,8 +198,10 @@ def test_velocities_stay_within_lemma1_bound(drawn):
         gap = np.abs(Xi[i] - Xr[i]) / (1.0 + np.abs(Xr[i]))
         if not gap.max() <= AGREE:
             note(f"failing case (run {i} of {len(cases)}): {c!r}")
-            note(f"integrate and rk4_step(dynamics) disagree: max relative gap {gap.max():.3e} per component "
-                 f"{gap.max(axis=0)}")
+            note(
+                f"integrate and rk4_step(dynamics) disagree: max relative gap {gap.max():.3e} per component "
+                f"{gap.max(axis=0)}"
+            )
         assert gap.max() <= AGREE, "model.integrate is not RK4 of model.dynamics"
         for name, X in (("integrate", Xi[i]), ("rk4_step", Xr[i])):
             got = {
@@ -197,6 +213,8 @@ def test_velocities_stay_within_lemma1_bound(drawn):
             bad = {k: (float(got[k]), bnd[k]) for k in bnd if not got[k] <= bnd[k] * (1 + RTOL)}
             if bad:
                 note(f"failing case (run {i} of {len(cases)}, integrator {name}): {c!r}")
-                note(f"(max reached, bound) per component: {bad}; rebuild: "
-                     f"test_velocity_bound._run([case] * {N}) (jit is compiled for {N} runs of {P} periods)")
+                note(
+                    f"(max reached, bound) per component: {bad}; rebuild: "
+                    f"test_velocity_bound._run([case] * {N}) (jit is compiled for {N} runs of {P} periods)"
+                )
             assert not bad, f"{name}: velocity bound exceeded: {bad}"

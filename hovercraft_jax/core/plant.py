@@ -5,16 +5,26 @@ State ``X = (x, y, theta, vx, vy, omega)`` in the inertial frame (m, rad, m/s, r
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 
 from .params import VehicleParams
 
-__all__ = ["Actuator", "fan_commands", "fan_forces", "table2", "normalised_inputs", "dynamics", "rk4_step",
-           "integrate", "integrate_inputs"]
+__all__ = [
+    "Actuator",
+    "fan_commands",
+    "fan_forces",
+    "table2",
+    "normalised_inputs",
+    "dynamics",
+    "rk4_step",
+    "integrate",
+    "integrate_inputs",
+]
 
 
 def fan_commands(sign_u1: Any, sign_u2: Any) -> tuple[jax.Array, jax.Array]:
@@ -152,7 +162,7 @@ def integrate_inputs(
     for i in range(substeps):
         j = 4 * i
         kx, ky, kvx, kvy = [], [], [], []
-        x_s, y_s, vx_s, vy_s = x, y, vx, vy
+        _x_s, _y_s, vx_s, vy_s = x, y, vx, vy
         for q in range(4):
             u1 = inputs[j + q][0]
             dl = deltas[j + q]
@@ -162,8 +172,8 @@ def integrate_inputs(
             kvy.append(-beta * vy_s + u1 * sin_all[j + q] + dl[1])  # (5)
             if q < 3:
                 step_h = h / 2 if q < 2 else h
-                x_s = x + step_h * kx[-1]
-                y_s = y + step_h * ky[-1]
+                x + step_h * kx[-1]
+                y + step_h * ky[-1]
                 vx_s = vx + step_h * kvx[-1]
                 vy_s = vy + step_h * kvy[-1]
         x, y, vx, vy = _materialise((comb(x, kx), comb(y, ky), comb(vx, kvx), comb(vy, kvy)))

@@ -9,13 +9,15 @@ pytrees, so their numbers are traced (no recompilation) and can be vmapped.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 
-from .params import VehicleParams, check_range
+from .checks import param, validate_fields
+from .params import POSITIVE, REAL, VehicleParams
 
 __all__ = [
     "Circle",
@@ -45,17 +47,14 @@ class Circle:
     radius [m], speed [m/s], center (cx, cy) [m], phase [rad].
     """
 
-    radius: Any = 2.0
-    speed: Any = 0.5
-    cx: Any = 0.0
-    cy: Any = 0.0
-    phase: Any = 0.0
+    radius: Any = param(2.0, POSITIVE, doc="circle radius [m]")
+    speed: Any = param(0.5, POSITIVE, doc="speed along the circle [m/s]")
+    cx: Any = param(0.0, REAL, doc="centre x [m]")
+    cy: Any = param(0.0, REAL, doc="centre y [m]")
+    phase: Any = param(0.0, REAL, doc="angle at t = 0 [rad]")
 
     def __post_init__(self) -> None:
-        check_range("reference.radius", self.radius, low=0.0)
-        check_range("reference.speed", self.speed, low=0.0)
-        for name in ("cx", "cy", "phase"):
-            check_range(f"reference.{name}", getattr(self, name))
+        validate_fields(self, "reference")
 
     def __call__(self, t: Any) -> jax.Array:
         a = self.speed / self.radius * t + self.phase
@@ -71,20 +70,17 @@ class Lissajous:
     Amplitudes in m, angular rates in rad/s, phases in rad.
     """
 
-    ax: Any = 2.0
-    ay: Any = 1.0
-    wx: Any = 0.25
-    wy: Any = 0.5
-    px: Any = 0.0
-    py: Any = 0.0
-    cx: Any = 0.0
-    cy: Any = 0.0
+    ax: Any = param(2.0, POSITIVE, doc="x amplitude [m]")
+    ay: Any = param(1.0, POSITIVE, doc="y amplitude [m]")
+    wx: Any = param(0.25, POSITIVE, doc="x angular rate [rad/s]")
+    wy: Any = param(0.5, POSITIVE, doc="y angular rate [rad/s]")
+    px: Any = param(0.0, REAL, doc="x phase [rad]")
+    py: Any = param(0.0, REAL, doc="y phase [rad]")
+    cx: Any = param(0.0, REAL, doc="centre x [m]")
+    cy: Any = param(0.0, REAL, doc="centre y [m]")
 
     def __post_init__(self) -> None:
-        for name in ("ax", "ay", "wx", "wy"):
-            check_range(f"reference.{name}", getattr(self, name), low=0.0)
-        for name in ("px", "py", "cx", "cy"):
-            check_range(f"reference.{name}", getattr(self, name))
+        validate_fields(self, "reference")
 
     def __call__(self, t: Any) -> jax.Array:
         return jnp.stack(

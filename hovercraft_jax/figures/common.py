@@ -3,8 +3,9 @@ writes one PNG, and returns the path."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import matplotlib
 
@@ -12,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .io import atomic_write_with  # noqa: E402
+from ..util.io import atomic_write_with  # noqa: E402
 
 __all__ = ["save", "single_run_figures"]
 
@@ -93,10 +94,19 @@ def single_run_figures(run: Mapping[str, np.ndarray], out: str | Path, title: st
     return paths
 
 
-def ultimate_vs_axis(x: np.ndarray, series: Mapping[str, Mapping[str, np.ndarray]], out: str | Path, *,
-                     xlabel: str, margin: Mapping[str, np.ndarray] | None = None, diverged: Mapping[str, np.ndarray]
-                     | None = None, log_x: bool = False, log_y: bool = False, title: str = "",
-                     breakdown: Mapping[str, float] | None = None) -> Path:
+def ultimate_vs_axis(
+    x: np.ndarray,
+    series: Mapping[str, Mapping[str, np.ndarray]],
+    out: str | Path,
+    *,
+    xlabel: str,
+    margin: Mapping[str, np.ndarray] | None = None,
+    diverged: Mapping[str, np.ndarray] | None = None,
+    log_x: bool = False,
+    log_y: bool = False,
+    title: str = "",
+    breakdown: Mapping[str, float] | None = None,
+) -> Path:
     """Ultimate-bound quantiles (p50 solid, p90 dashed, max dotted) against a swept value.
 
     ``series``: label -> {"p50", "p90", "max"} arrays over ``x`` (one family per
@@ -115,15 +125,24 @@ def ultimate_vs_axis(x: np.ndarray, series: Mapping[str, Mapping[str, np.ndarray
             d = np.asarray(diverged[label])
             hit = d > 0
             if np.any(hit):
-                ymark = np.where(np.isfinite(q["max"]), q["max"], np.nanmax(q["max"]) if np.any(np.isfinite(q["max"])) else 1.0)
+                ymark = np.where(
+                    np.isfinite(q["max"]), q["max"], np.nanmax(q["max"]) if np.any(np.isfinite(q["max"])) else 1.0
+                )
                 ax.plot(np.asarray(x)[hit], np.asarray(ymark)[hit], "x", color="red", ms=9, mew=2)
                 for xi, yi, di in zip(np.asarray(x)[hit], np.asarray(ymark)[hit], d[hit]):
-                    ax.annotate(f"{100 * di:.0f}% div", (xi, yi), textcoords="offset points", xytext=(3, 5),
-                                fontsize=7, color="red")
+                    ax.annotate(
+                        f"{100 * di:.0f}% div",
+                        (xi, yi),
+                        textcoords="offset points",
+                        xytext=(3, 5),
+                        fontsize=7,
+                        color="red",
+                    )
     for j, (label, xb) in enumerate((breakdown or {}).items()):
         if np.isfinite(xb):
-            ax.axvline(xb, color=f"C{list(series).index(label)}", ls="-.", lw=1.0,
-                       label=f"breakdown {label}: {xb:g}".strip())
+            ax.axvline(
+                xb, color=f"C{list(series).index(label)}", ls="-.", lw=1.0, label=f"breakdown {label}: {xb:g}".strip()
+            )
     if log_x:
         ax.set_xscale("log")
     if log_y:
@@ -144,8 +163,9 @@ def ultimate_vs_axis(x: np.ndarray, series: Mapping[str, Mapping[str, np.ndarray
     return save(fig, out)
 
 
-def error_bands(t: np.ndarray, traces: Mapping[str, np.ndarray], out: str | Path, *, title: str = "",
-                log_y: bool = True) -> Path:
+def error_bands(
+    t: np.ndarray, traces: Mapping[str, np.ndarray], out: str | Path, *, title: str = "", log_y: bool = True
+) -> Path:
     """Median and 90 % band (5th-95th percentile) of ||e(t)|| across vehicles (Fig. 10).
 
     ``traces``: label -> (vehicles, samples) array (NaN after a divergence)."""

@@ -21,24 +21,35 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
-from typing import Any, Callable
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .disturbances import Disturbance, parametric_disturbance
-from .keys import stream, vehicle_key
-from .model import Actuator
-from .montecarlo import Cell, draw_actuators, draw_vehicles
-from .params import Gains, VehicleParams
-from .reference import wrap
-from .simulate import Scenario, initial_state, scenario_axes, simulate_batch, step
+from ...core.disturbances import Disturbance, parametric_disturbance
+from ...core.keys import stream, vehicle_key
+from ...core.params import Gains, VehicleParams
+from ...core.plant import Actuator
+from ...core.reference import wrap
+from ...core.simulate import Scenario, initial_state, scenario_axes, simulate_batch, step
+from ...mc import Cell, draw_actuators, draw_vehicles
 
-__all__ = ["SearchSpace", "Problem", "make_problem", "evaluate", "cem", "CEMResult", "constant_params",
-           "worst_trace", "scan_constant", "run_worst_case"]
+__all__ = [
+    "SearchSpace",
+    "Problem",
+    "make_problem",
+    "evaluate",
+    "cem",
+    "CEMResult",
+    "constant_params",
+    "worst_trace",
+    "scan_constant",
+    "run_worst_case",
+]
 
 
 @dataclass(frozen=True)
@@ -79,25 +90,34 @@ class SearchSpace:
         P = z.shape[0]
         K, M = self.pieces, self.sinusoids
         o = 0
-        pieces = z[:, o:o + 3 * K].reshape(P, 3, K)
+        pieces = z[:, o : o + 3 * K].reshape(P, 3, K)
         o += 3 * K
-        value = z[:, o:o + 3]
+        value = z[:, o : o + 3]
         o += 3
-        amp = z[:, o:o + 3 * M].reshape(P, 3, M)
+        amp = z[:, o : o + 3 * M].reshape(P, 3, M)
         o += 3 * M
-        freq = self.f_min + (self.f_max - self.f_min) * jax.nn.sigmoid(z[:, o:o + 3 * M].reshape(P, 3, M))
+        freq = self.f_min + (self.f_max - self.f_min) * jax.nn.sigmoid(z[:, o : o + 3 * M].reshape(P, 3, M))
         o += 3 * M
-        phase = jnp.pi * z[:, o:o + 3 * M].reshape(P, 3, M)
+        phase = jnp.pi * z[:, o : o + 3 * M].reshape(P, 3, M)
         lv = jnp.broadcast_to(jnp.asarray(level, dtype), (P, 3))
-        return parametric_disturbance(lv, pieces=pieces, value=value, amp=amp, freq=freq, phase=phase,
-                                      hold=jnp.full((P,), self.span / K, dtype), bound=self.bound, dtype=dtype)
+        return parametric_disturbance(
+            lv,
+            pieces=pieces,
+            value=value,
+            amp=amp,
+            freq=freq,
+            phase=phase,
+            hold=jnp.full((P,), self.span / K, dtype),
+            bound=self.bound,
+            dtype=dtype,
+        )
 
 
 def constant_params(space: SearchSpace, unit: Any) -> np.ndarray:
     """Search vectors of constant disturbances ``level * unit`` (unit (P, 3), |unit_i| <= 1)."""
     unit = np.asarray(unit, float)
     z = np.zeros((unit.shape[0], space.dim))
-    z[:, 3 * space.pieces:3 * space.pieces + 3] = unit
+    z[:, 3 * space.pieces : 3 * space.pieces + 3] = unit
     return z
 
 
@@ -130,9 +150,16 @@ def make_problem(cell: Cell, *, seed: int, cell_index: int, vehicle: int = 0, no
     act = draw_actuators(key[None], cell)
     first = partial(jax.tree.map, lambda a: a[0])
     amp = jnp.asarray(cell.draws.noise, dtype)
-    return Problem(cell=cell, X0=X0[0], noise_key=jax.random.key_data(stream(key, "noise")), vehicle=first(veh),
-                   gains=first(gains), actuator=None if act is None else first(act),
-                   level=jnp.asarray(cell.draws.dist_level, dtype), noise=amp if noise else jnp.zeros_like(amp))
+    return Problem(
+        cell=cell,
+        X0=X0[0],
+        noise_key=jax.random.key_data(stream(key, "noise")),
+        vehicle=first(veh),
+        gains=first(gains),
+        actuator=None if act is None else first(act),
+        level=jnp.asarray(cell.draws.dist_level, dtype),
+        noise=amp if noise else jnp.zeros_like(amp),
+    )
 
 
 def _broadcast(tree: Any, n: int) -> Any:
@@ -141,9 +168,16 @@ def _broadcast(tree: Any, n: int) -> Any:
 
 def _scenario(pb: Problem, dist: Disturbance, n: int) -> Scenario:
     c = pb.cell
-    return Scenario(vehicle=_broadcast(pb.vehicle, n), model=c.vehicle, gains=_broadcast(pb.gains, n),
-                    reference=c.reference, run=c.run, noise=pb.noise, disturbance=dist,
-                    actuator=None if pb.actuator is None else _broadcast(pb.actuator, n))
+    return Scenario(
+        vehicle=_broadcast(pb.vehicle, n),
+        model=c.vehicle,
+        gains=_broadcast(pb.gains, n),
+        reference=c.reference,
+        run=c.run,
+        noise=pb.noise,
+        disturbance=dist,
+        actuator=None if pb.actuator is None else _broadcast(pb.actuator, n),
+    )
 
 
 @partial(jax.jit, static_argnames=("n_samples",))
@@ -192,10 +226,21 @@ class CEMResult:
     history: list[dict[str, float]]
 
 
-def cem(score: Callable[[np.ndarray], np.ndarray], dim: int, *, population: int = 128, generations: int = 20,
-        elite_frac: float = 0.1, sigma0: float = 1.0, smoothing: float = 0.7, sigma_min: float = 0.05,
-        seed: int = 0, mean0: Any = None, init_population: Any = None,
-        callback: Callable[[int, np.ndarray, np.ndarray], None] | None = None) -> CEMResult:
+def cem(
+    score: Callable[[np.ndarray], np.ndarray],
+    dim: int,
+    *,
+    population: int = 128,
+    generations: int = 20,
+    elite_frac: float = 0.1,
+    sigma0: float = 1.0,
+    smoothing: float = 0.7,
+    sigma_min: float = 0.05,
+    seed: int = 0,
+    mean0: Any = None,
+    init_population: Any = None,
+    callback: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+) -> CEMResult:
     """Cross-entropy maximisation of ``score`` (a batch (P, D) -> (P,) function).
 
     Each generation samples ``population`` vectors from a diagonal Gaussian (the best
@@ -223,8 +268,17 @@ def cem(score: Callable[[np.ndarray], np.ndarray], dim: int, *, population: int 
             callback(0, z, s)
         j = int(np.argmax(s))
         best, best_z = float(s[j]), z[j].copy()
-        history.append({"generation": 0, "best": best, "gen_max": float(s.max()), "gen_p50": float(np.median(s)),
-                        "gen_p99": float(np.quantile(s, 0.99)), "sigma": float(sigma.mean()), "evals": len(z)})
+        history.append(
+            {
+                "generation": 0,
+                "best": best,
+                "gen_max": float(s.max()),
+                "gen_p50": float(np.median(s)),
+                "gen_p99": float(np.quantile(s, 0.99)),
+                "sigma": float(sigma.mean()),
+                "evals": len(z),
+            }
+        )
         g0 = 1
     for g in range(g0, g0 + generations):
         z = mean + sigma * rng.standard_normal((population, dim))
@@ -239,13 +293,23 @@ def cem(score: Callable[[np.ndarray], np.ndarray], dim: int, *, population: int 
         elite = z[order[:n_elite]]
         mean = smoothing * elite.mean(axis=0) + (1 - smoothing) * mean
         sigma = np.maximum(smoothing * elite.std(axis=0) + (1 - smoothing) * sigma, sigma_min)
-        history.append({"generation": g, "best": best, "gen_max": float(s.max()), "gen_p50": float(np.median(s)),
-                        "gen_p99": float(np.quantile(s, 0.99)), "sigma": float(sigma.mean()),
-                        "evals": (history[-1]["evals"] if history else 0) + population})
+        history.append(
+            {
+                "generation": g,
+                "best": best,
+                "gen_max": float(s.max()),
+                "gen_p50": float(np.median(s)),
+                "gen_p99": float(np.quantile(s, 0.99)),
+                "sigma": float(sigma.mean()),
+                "evals": (history[-1]["evals"] if history else 0) + population,
+            }
+        )
     return CEMResult(best_z=best_z, best_score=best, history=history)
 
 
-def scan_constant(pb: Problem, space: SearchSpace, n_dir: int = 72, yaw: Any = (-1.0, 0.0, 1.0)) -> tuple[float, np.ndarray]:
+def scan_constant(
+    pb: Problem, space: SearchSpace, n_dir: int = 72, yaw: Any = (-1.0, 0.0, 1.0)
+) -> tuple[float, np.ndarray]:
     """Worst constant disturbance of the largest planar magnitude by a scan over the
     direction (``n_dir`` angles) and the yaw values ``yaw`` (fractions of the yaw level);
     returns (its ultimate error, its unit (3,))."""
@@ -262,7 +326,7 @@ def scan_constant(pb: Problem, space: SearchSpace, n_dir: int = 72, yaw: Any = (
 def worst_trace(pb: Problem, space: SearchSpace, z: Any) -> dict[str, np.ndarray]:
     """Full run of one search vector: ``t``, ``e`` = ||e(t)|| [m], ``delta`` (samples, 3)
     (the disturbance at each sample time), ``X`` (samples, 6), ``p_ref`` (samples, 2)."""
-    from .disturbances import disturbance_fn
+    from ...core.disturbances import disturbance_fn
 
     dtype = jnp.result_type(float)
     dist = space.decode(jnp.asarray(np.asarray(z)[None], dtype), pb.level)
@@ -275,8 +339,14 @@ def worst_trace(pb: Problem, space: SearchSpace, z: Any) -> dict[str, np.ndarray
     X = np.asarray(rec.X[0])
     pr = np.asarray(rec.p_ref[0])
     th = np.asarray(wrap(rec.X[0, :, 2] - rec.theta_d[0]))
-    return {"t": t, "e": np.hypot(X[:, 0] - pr[:, 0], X[:, 1] - pr[:, 1]), "delta": delta, "X": X, "p_ref": pr,
-            "theta_err": th}
+    return {
+        "t": t,
+        "e": np.hypot(X[:, 0] - pr[:, 0], X[:, 1] - pr[:, 1]),
+        "delta": delta,
+        "X": X,
+        "p_ref": pr,
+        "theta_err": th,
+    }
 
 
 def _quantiles(ult: np.ndarray) -> dict[str, float]:
@@ -284,8 +354,15 @@ def _quantiles(ult: np.ndarray) -> dict[str, float]:
     return {"p50": float(np.quantile(u, 0.5)), "p99": float(np.quantile(u, 0.99)), "max": float(u.max())}
 
 
-def run_worst_case(study: Any, opts: dict[str, Any], chosen: list[int], out: Any, *, figures: bool = True,
-                   log: Callable[[str], None] | None = None) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[Any]]:
+def run_worst_case(
+    study: Any,
+    opts: dict[str, Any],
+    chosen: list[int],
+    out: Any,
+    *,
+    figures: bool = True,
+    log: Callable[[str], None] | None = None,
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[Any]]:
     """The ``worst-case`` command's work (see :mod:`hovercraft_jax.cli.worst_case`) for the
     cells ``chosen`` of ``study``: per cell the random Monte Carlo (all the study's
     vehicles, :func:`hovercraft_jax.sweep.run_cell_config`), ``opts["random_fixed"]``
@@ -293,9 +370,10 @@ def run_worst_case(study: Any, opts: dict[str, Any], chosen: list[int], out: Any
     Writes ``worst_cellNNN.npz`` and the figures into ``out``; returns (rows, history, written)."""
     from pathlib import Path
 
-    from .io import atomic_write_bytes
-    from .montecarlo import draw_vehicles as _draw
-    from .sweep import build_cell, run_cell_config
+    from ...mc import draw_vehicles as _draw
+    from ...study.build import build_cell
+    from ...study.sweep import run_cell_config
+    from ...util.io import atomic_write_bytes
 
     out = Path(out)
     log = log or (lambda s: None)
@@ -310,17 +388,26 @@ def run_worst_case(study: Any, opts: dict[str, Any], chosen: list[int], out: Any
         t0 = time.perf_counter()
         mc = run_cell_config(study, i, cfg)
         mc_ok = ~np.asarray(mc["diverged"], bool)
-        mcq = _quantiles(np.asarray(mc["ult"])[mc_ok]) if mc_ok.any() else {"p50": math.nan, "p99": math.nan,
-                                                                             "max": math.nan}
-        pb = make_problem(cell, seed=s["seed"], cell_index=i, vehicle=int(opts["vehicle"]))
-        space = SearchSpace(pieces=int(opts["pieces"]), sinusoids=int(opts["sinusoids"]), span=float(s["duration"]),
-                            f_min=float(opts["f_min"]), f_max=float(opts["f_max"]), bound=opts["bound"])
+        mcq = (
+            _quantiles(np.asarray(mc["ult"])[mc_ok])
+            if mc_ok.any()
+            else {"p50": math.nan, "p99": math.nan, "max": math.nan}
+        )
+        pb = make_problem(cell, seed=s.seed, cell_index=i, vehicle=int(opts["vehicle"]))
+        space = SearchSpace(
+            pieces=int(opts["pieces"]),
+            sinusoids=int(opts["sinusoids"]),
+            span=float(s.duration),
+            f_min=float(opts["f_min"]),
+            f_max=float(opts["f_max"]),
+            bound=opts["bound"],
+        )
         level = np.asarray(pb.level, float)
         fixed = {"p50": math.nan, "p99": math.nan, "max": math.nan}
         n_fixed = int(opts["random_fixed"])
         z_fixed = None
         if n_fixed:
-            keys = jax.vmap(lambda j: vehicle_key(s["seed"], i, j))(jnp.arange(n_fixed))
+            keys = jax.vmap(lambda j: vehicle_key(s.seed, i, j))(jnp.arange(n_fixed))
             dval = np.asarray(_draw(keys, cell)[2].value, float)
             unit = np.where(level > 0, dval / np.where(level > 0, level, 1.0), 0.0)
             z_fixed = constant_params(space, unit)
@@ -330,46 +417,84 @@ def run_worst_case(study: Any, opts: dict[str, Any], chosen: list[int], out: Any
         def score(z: np.ndarray) -> np.ndarray:
             return evaluate(pb, space.decode(jnp.asarray(z, dtype), pb.level))[0]
 
-        res = cem(score, space.dim, population=int(opts["population"]), generations=int(opts["generations"]),
-                  elite_frac=float(opts["elite_frac"]), sigma0=float(opts["sigma0"]),
-                  seed=int(opts["search_seed"]) + 1000 * i,
-                  init_population=z_fixed if opts.get("seeded", True) and z_fixed is not None else None)
+        res = cem(
+            score,
+            space.dim,
+            population=int(opts["population"]),
+            generations=int(opts["generations"]),
+            elite_frac=float(opts["elite_frac"]),
+            sigma0=float(opts["sigma0"]),
+            seed=int(opts["search_seed"]) + 1000 * i,
+            init_population=z_fixed if opts.get("seeded", True) and z_fixed is not None else None,
+        )
         tr = worst_trace(pb, space, res.best_z)
-        own = np.asarray(_draw(vehicle_key(s["seed"], i, int(opts["vehicle"]))[None], cell)[2].value[0], float)
+        own = np.asarray(_draw(vehicle_key(s.seed, i, int(opts["vehicle"]))[None], cell)[2].value[0], float)
         own_unit = np.where(level > 0, own / np.where(level > 0, level, 1.0), 0.0)
         tr0 = worst_trace(pb, space, constant_params(space, own_unit[None])[0])  # its own Monte Carlo draw
         dist = space.decode(jnp.asarray(res.best_z[None], dtype), pb.level)
-        arrays = {"z": res.best_z, "t": tr["t"], "e": tr["e"], "delta": tr["delta"], "X": tr["X"], "p_ref": tr["p_ref"],
-                  "e_random_vehicle": tr0["e"], "delta_random_vehicle": tr0["delta"],
-                  "pieces": np.asarray(dist.pieces[0]), "value": np.asarray(dist.value[0]),
-                  "amp": np.asarray(dist.amp[0]), "freq": np.asarray(dist.freq[0]), "phase": np.asarray(dist.phase[0]),
-                  "level": level, "hold": np.asarray(dist.hold[0]), "bound": np.asarray(space.bound),
-                  "mc_ult": np.asarray(mc["ult"])}
+        arrays = {
+            "z": res.best_z,
+            "t": tr["t"],
+            "e": tr["e"],
+            "delta": tr["delta"],
+            "X": tr["X"],
+            "p_ref": tr["p_ref"],
+            "e_random_vehicle": tr0["e"],
+            "delta_random_vehicle": tr0["delta"],
+            "pieces": np.asarray(dist.pieces[0]),
+            "value": np.asarray(dist.value[0]),
+            "amp": np.asarray(dist.amp[0]),
+            "freq": np.asarray(dist.freq[0]),
+            "phase": np.asarray(dist.phase[0]),
+            "level": level,
+            "hold": np.asarray(dist.hold[0]),
+            "bound": np.asarray(space.bound),
+            "mc_ult": np.asarray(mc["ult"]),
+        }
         import io as _io
+
         buf = _io.BytesIO()
         np.savez_compressed(buf, **arrays)
         atomic_write_bytes(out / f"worst_cell{i:03d}.npz", buf.getvalue())
         written.append(out / f"worst_cell{i:03d}.npz")
-        transient = float(s["transient"])
+        transient = float(s.transient)
         win = tr["t"] >= transient
-        row = {"cell": i, **{k: v for k, v in values[i].items()},
-               "worst_found": float(res.best_score), "worst_trace_max": float(tr["e"][win].max()),
-               "mc_vehicles": int(mc_ok.size), "mc_diverged": int((~mc_ok).sum()),
-               "mc_p50": mcq["p50"], "mc_p99": mcq["p99"], "mc_max": mcq["max"],
-               "fixed_random_n": n_fixed, "fixed_random_p50": fixed["p50"], "fixed_random_p99": fixed["p99"],
-               "fixed_random_max": fixed["max"],
-               "ratio_mc_max": float(res.best_score / mcq["max"]) if mcq["max"] > 0 else math.nan,
-               "ratio_fixed_max": float(res.best_score / fixed["max"]) if fixed["max"] > 0 else math.nan,
-               "evals": int(opts["population"]) * int(opts["generations"]), "wall_s": time.perf_counter() - t0}
+        row = {
+            "cell": i,
+            **{k: v for k, v in values[i].items()},
+            "worst_found": float(res.best_score),
+            "worst_trace_max": float(tr["e"][win].max()),
+            "mc_vehicles": int(mc_ok.size),
+            "mc_diverged": int((~mc_ok).sum()),
+            "mc_p50": mcq["p50"],
+            "mc_p99": mcq["p99"],
+            "mc_max": mcq["max"],
+            "fixed_random_n": n_fixed,
+            "fixed_random_p50": fixed["p50"],
+            "fixed_random_p99": fixed["p99"],
+            "fixed_random_max": fixed["max"],
+            "ratio_mc_max": float(res.best_score / mcq["max"]) if mcq["max"] > 0 else math.nan,
+            "ratio_fixed_max": float(res.best_score / fixed["max"]) if fixed["max"] > 0 else math.nan,
+            "evals": int(opts["population"]) * int(opts["generations"]),
+            "wall_s": time.perf_counter() - t0,
+        }
         rows.append(row)
         for h in res.history:
             history.append({"cell": i, **h})
-        per_cell[i] = {"history": res.history, "mc": mcq, "fixed": fixed, "trace": tr, "trace0": tr0,
-                       "label": ", ".join(f"{k} = {v}" for k, v in values[i].items()) or f"cell {i}"}
-        log(f"cell {i}: worst {res.best_score:.4f} m vs MC max {mcq['max']:.4f} m, fixed-noise random max "
-            f"{fixed['max']:.4f} m ({row['wall_s']:.1f} s)")
+        per_cell[i] = {
+            "history": res.history,
+            "mc": mcq,
+            "fixed": fixed,
+            "trace": tr,
+            "trace0": tr0,
+            "label": ", ".join(f"{k} = {v}" for k, v in values[i].items()) or f"cell {i}",
+        }
+        log(
+            f"cell {i}: worst {res.best_score:.4f} m vs MC max {mcq['max']:.4f} m, fixed-noise random max "
+            f"{fixed['max']:.4f} m ({row['wall_s']:.1f} s)"
+        )
     if figures and per_cell:
-        from .plots_extra import worstcase_figures
+        from ...figures.worstcase import worstcase_figures
 
-        written += worstcase_figures(per_cell, out, name=s["name"], transient=float(s["transient"]))
+        written += worstcase_figures(per_cell, out, name=s.name, transient=float(s.transient))
     return rows, history, written

@@ -18,8 +18,18 @@ import jax.numpy as jnp
 from .params import Gains, VehicleParams
 from .reference import FlatReference, wrap
 
-__all__ = ["hysteresis_sign", "ControlOutput", "cascade_control", "velocity_estimate", "BASELINE_MODES",
-           "baseline_widths", "baseline_inputs", "nearest_action", "ideal_commands", "baseline_commands"]
+__all__ = [
+    "hysteresis_sign",
+    "ControlOutput",
+    "cascade_control",
+    "velocity_estimate",
+    "BASELINE_MODES",
+    "baseline_widths",
+    "baseline_inputs",
+    "nearest_action",
+    "ideal_commands",
+    "baseline_commands",
+]
 
 
 def hysteresis_sign(s: Any, eps: Any, held: Any) -> jax.Array:
@@ -91,7 +101,9 @@ def cascade_control(
     ks2 = gains.k * s2
     theta_d = ref.theta_r - sgn_u1r * jnp.clip(ks2, -gains.theta_max, gains.theta_max)  # (20)
     omega = vel[2]
-    ds2 = ref.u1r * jnp.sin(th - ref.theta_r) + (gains.lam - model.beta) * (-s * de[0] + c * de[1]) - omega * s1  # (17), delta = 0
+    ds2 = (
+        ref.u1r * jnp.sin(th - ref.theta_r) + (gains.lam - model.beta) * (-s * de[0] + c * de[1]) - omega * s1
+    )  # (17), delta = 0
     unsat = (jnp.abs(ks2) < gains.theta_max).astype(s1.dtype)
     dtheta_d = ref.dtheta_r - sgn_u1r * gains.k * ds2 * unsat  # (21)
     theta_err = wrap(th - theta_d)  # (22)
@@ -136,8 +148,9 @@ def baseline_widths(gains: Gains, model: VehicleParams, Ts: Any = 0.04) -> tuple
     return jnp.maximum(gains.eps, U1 * Ts), jnp.maximum(gains.eps_theta, U2 * Ts)
 
 
-def baseline_inputs(out: ControlOutput, ref: FlatReference, gains: Gains, model: VehicleParams,
-                    Ts: Any = 0.04) -> tuple[jax.Array, jax.Array]:
+def baseline_inputs(
+    out: ControlOutput, ref: FlatReference, gains: Gains, model: VehicleParams, Ts: Any = 0.04
+) -> tuple[jax.Array, jax.Array]:
     """The continuous counterpart of (19) and (30) [m/s^2, rad/s^2]:
 
     ``u1 = u1r cos(theta - theta_r) - U1 sat(s1/eps1)``,  ``u2 = u2r - U2 sat(s_theta/eps2)``,
@@ -195,8 +208,9 @@ def ideal_commands(u1: Any, u2: Any, model: VehicleParams) -> tuple[jax.Array, j
     return cs, cp
 
 
-def baseline_commands(out: ControlOutput, ref: FlatReference, gains: Gains, model: VehicleParams, mode: str,
-                      Ts: Any = 0.04) -> tuple[jax.Array, jax.Array]:
+def baseline_commands(
+    out: ControlOutput, ref: FlatReference, gains: Gains, model: VehicleParams, mode: str, Ts: Any = 0.04
+) -> tuple[jax.Array, jax.Array]:
     """Fan commands ``(cs, cp)`` in [-1, 1] of a baseline controller (see
     :func:`baseline_inputs` for the law, evaluated on the s1, s_theta, theta_d of the
     cascade (11)-(27) and on the flat reference ``ref``):

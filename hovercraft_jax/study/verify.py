@@ -14,14 +14,16 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
-from .montecarlo import SUMMARY_COLUMNS
-from .study import Study, StudyError, load_study
+from ..mc import SUMMARY_COLUMNS
+from ..util.provenance import git_commit, git_dirty
+from .parse import Study, StudyError, load_study
 
 __all__ = ["VerifyError", "CellCheck", "VerifyReport", "read_meta", "select_cells", "stored_rows", "verify_output"]
 
@@ -74,8 +76,9 @@ def read_meta(out: str | Path) -> dict[str, Any]:
     except (OSError, ValueError) as exc:
         raise VerifyError(f"{path}: unreadable ({exc}); allowed is the meta.json a sweep writes") from None
     if not isinstance(meta, dict) or not isinstance(meta.get("x64"), bool):
-        raise VerifyError(f"{path}: x64 = {meta.get('x64') if isinstance(meta, dict) else meta!r}: "
-                          "allowed is true or false")
+        raise VerifyError(
+            f"{path}: x64 = {meta.get('x64') if isinstance(meta, dict) else meta!r}: allowed is true or false"
+        )
     return meta
 
 
@@ -104,8 +107,10 @@ def stored_rows(study: Study, out: str | Path) -> dict[int, list[str]]:
     for line_no, fields in enumerate(rows[1:], start=2):
         i = by_values.get(tuple(fields[:n_axes]))
         if i is None or len(fields) != len(header):
-            raise VerifyError(f"{path}: line {line_no} = {','.join(fields)!r}: allowed is a row of a cell of "
-                              f"{Path(out) / 'study.toml'}")
+            raise VerifyError(
+                f"{path}: line {line_no} = {','.join(fields)!r}: allowed is a row of a cell of "
+                f"{Path(out) / 'study.toml'}"
+            )
         out_rows[i] = fields
     return out_rows
 
@@ -116,13 +121,18 @@ def select_cells(stored: list[int], k: int | None) -> list[int]:
     if k is None or k >= len(stored):
         return stored
     if k <= 1:
-        return stored[:max(k, 0)]
+        return stored[: max(k, 0)]
     picks = {round(j * (len(stored) - 1) / (k - 1)) for j in range(k)}
     return [stored[j] for j in sorted(picks)]
 
 
-def verify_output(out: str | Path, *, cells: int | None = 2, chunk: int | None = None,
-                  progress: Callable[[CellCheck], None] | None = None) -> VerifyReport:
+def verify_output(
+    out: str | Path,
+    *,
+    cells: int | None = 2,
+    chunk: int | None = None,
+    progress: Callable[[CellCheck], None] | None = None,
+) -> VerifyReport:
     """Re-run ``cells`` finished cells of the sweep in ``out`` (all if None) and compare.
 
     ``chunk`` overrides the stored chunk size (the results must not depend on it).
@@ -132,7 +142,8 @@ def verify_output(out: str | Path, *, cells: int | None = 2, chunk: int | None =
 
     import jax
 
-    from .sweep import _cell_path, _git_commit, _git_dirty, _load_cell, _summary, cell_margin, run_cell_config
+    from .build import cell_margin
+    from .sweep import _cell_path, _load_cell, _summary, run_cell_config
 
     out = Path(out)
     if not out.is_dir():
@@ -140,8 +151,10 @@ def verify_output(out: str | Path, *, cells: int | None = 2, chunk: int | None =
     meta = read_meta(out)
     x64 = bool(jax.config.read("jax_enable_x64"))
     if x64 != meta["x64"]:
-        raise VerifyError(f"{out / 'meta.json'}: x64 = {str(meta['x64']).lower()}, but JAX runs with x64 = "
-                          f"{str(x64).lower()}; allowed is verifying at the precision of the run")
+        raise VerifyError(
+            f"{out / 'meta.json'}: x64 = {str(meta['x64']).lower()}, but JAX runs with x64 = "
+            f"{str(x64).lower()}; allowed is verifying at the precision of the run"
+        )
     try:
         study = load_study(out / "study.toml")
     except StudyError as exc:
@@ -150,7 +163,7 @@ def verify_output(out: str | Path, *, cells: int | None = 2, chunk: int | None =
     if not rows:
         raise VerifyError(f"{out / 'summary.csv'}: holds no finished cell; nothing to verify")
     if chunk is None:
-        chunk = int(meta.get("chunk") or study.settings["chunk"])
+        chunk = int(meta.get("chunk") or study.settings.chunk)
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
         raise VerifyError(f"chunk = {chunk!r}: allowed is an integer >= 1")
     cfgs = study.cells()
@@ -173,13 +186,24 @@ def verify_output(out: str | Path, *, cells: int | None = 2, chunk: int | None =
                 raise VerifyError(f"{path}: unreadable ({exc})") from None
             keys = sorted(set(stored) | set(res))
             check.array_mismatches = [
-                k for k in keys
-                if k not in stored or k not in res or stored[k].dtype != np.asarray(res[k]).dtype
-                or not np.array_equal(stored[k], res[k], equal_nan=np.issubdtype(stored[k].dtype, np.inexact))]
+                k
+                for k in keys
+                if k not in stored
+                or k not in res
+                or stored[k].dtype != np.asarray(res[k]).dtype
+                or not np.array_equal(stored[k], res[k], equal_nan=np.issubdtype(stored[k].dtype, np.inexact))
+            ]
         check.wall_s = time.perf_counter() - t0
         checks.append(check)
         if progress is not None:
             progress(check)
-    return VerifyReport(out=out, x64=x64, chunk=chunk, cells_total=len(cfgs), cells_stored=len(rows), checks=checks,
-                        stored_code=(meta.get("git_commit"), meta.get("git_dirty")),
-                        current_code=(_git_commit(), _git_dirty()))
+    return VerifyReport(
+        out=out,
+        x64=x64,
+        chunk=chunk,
+        cells_total=len(cfgs),
+        cells_stored=len(rows),
+        checks=checks,
+        stored_code=(meta.get("git_commit"), meta.get("git_dirty")),
+        current_code=(git_commit(), git_dirty()),
+    )

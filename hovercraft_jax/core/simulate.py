@@ -25,8 +25,8 @@ import jax.numpy as jnp
 
 from .controller import cascade_control, velocity_estimate
 from .disturbances import Disturbance, disturbance_fn, draw_noise
-from .model import Actuator, fan_commands, fan_forces, integrate_inputs, normalised_inputs
 from .params import Gains, RunSettings, VehicleParams
+from .plant import Actuator, fan_commands, fan_forces, integrate_inputs, normalised_inputs
 from .reference import flat_reference
 
 __all__ = [
@@ -38,6 +38,8 @@ __all__ = [
     "rollout",
     "simulate_batch",
     "scenario_axes",
+    "broadcast_tree",
+    "single_run",
 ]
 
 
@@ -63,11 +65,28 @@ class Scenario:
     actuator: Actuator | None = None
 
 
-def scenario_axes(*, vehicle: Any = 0, model: Any = None, gains: Any = 0, reference: Any = None,
-                  run: Any = None, noise: Any = None, disturbance: Any = 0, actuator: Any = 0) -> Scenario:
+def scenario_axes(
+    *,
+    vehicle: Any = 0,
+    model: Any = None,
+    gains: Any = 0,
+    reference: Any = None,
+    run: Any = None,
+    noise: Any = None,
+    disturbance: Any = 0,
+    actuator: Any = 0,
+) -> Scenario:
     """A ``vmap`` ``in_axes`` prefix for :class:`Scenario` (0 = per vehicle, None = shared)."""
-    return Scenario(vehicle=vehicle, model=model, gains=gains, reference=reference, run=run, noise=noise,
-                    disturbance=disturbance, actuator=actuator)
+    return Scenario(
+        vehicle=vehicle,
+        model=model,
+        gains=gains,
+        reference=reference,
+        run=run,
+        noise=noise,
+        disturbance=disturbance,
+        actuator=actuator,
+    )
 
 
 @jax.tree_util.register_dataclass
@@ -108,8 +127,14 @@ def initial_state(X0: Any, dtype: Any = None) -> SimState:
     """Start state from ``X0 = (x, y, theta, vx, vy, omega)``; no hysteresis decision yet."""
     X0 = jnp.asarray(X0, dtype or jnp.result_type(float))
     zero = jnp.zeros((), X0.dtype)
-    return SimState(X=X0, held1=zero, held2=zero, prev_pose=X0[:3], pending=jnp.zeros((2,), X0.dtype),
-                    force=jnp.zeros((2,), X0.dtype))
+    return SimState(
+        X=X0,
+        held1=zero,
+        held2=zero,
+        prev_pose=X0[:3],
+        pending=jnp.zeros((2,), X0.dtype),
+        force=jnp.zeros((2,), X0.dtype),
+    )
 
 
 def step(key: jax.Array, state: SimState, k: Any, sc: Scenario) -> tuple[SimState, StepOutput]:
@@ -155,12 +180,24 @@ def step(key: jax.Array, state: SimState, k: Any, sc: Scenario) -> tuple[SimStat
         force = F_cmd
     X_next = integrate_inputs(state.X, u_fn, dist_fn, sc.vehicle, t, Ts, sc.run.substeps)
     new = SimState(X=X_next, held1=out.sig1, held2=out.sig2, prev_pose=meas[:3], pending=cmd, force=force)
-    rec = StepOutput(t=t, X=state.X, p_ref=ref.p, theta_r=ref.theta_r, theta_d=out.theta_d,
-                     theta_err=out.theta_err, Fs=Fs, Fp=Fp, sign_u1=out.sign_u1, sign_u2=out.sign_u2)
+    rec = StepOutput(
+        t=t,
+        X=state.X,
+        p_ref=ref.p,
+        theta_r=ref.theta_r,
+        theta_d=out.theta_d,
+        theta_err=out.theta_err,
+        Fs=Fs,
+        Fp=Fp,
+        sign_u1=out.sign_u1,
+        sign_u2=out.sign_u2,
+    )
     return new, rec
 
 
-def rollout(keys: jax.Array, states: SimState, sc: Scenario, n_samples: int, axes: Scenario) -> tuple[SimState, StepOutput]:
+def rollout(
+    keys: jax.Array, states: SimState, sc: Scenario, n_samples: int, axes: Scenario
+) -> tuple[SimState, StepOutput]:
     """Scan ``n_samples`` samples of a batch of vehicles; returns the final states and the
     stacked per-sample outputs (leading axes: sample, vehicle)."""
     batched = jax.vmap(step, in_axes=(0, 0, None, axes))
@@ -178,8 +215,9 @@ def _simulate_batch(keys: jax.Array, X0: jax.Array, sc: Scenario, n_samples: int
     return jax.tree.map(lambda a: jnp.swapaxes(a, 0, 1), rec)
 
 
-def simulate_batch(keys: jax.Array, X0: Any, sc: Scenario, *, n_samples: int | None = None,
-                   axes: Scenario | None = None) -> StepOutput:
+def simulate_batch(
+    keys: jax.Array, X0: Any, sc: Scenario, *, n_samples: int | None = None, axes: Scenario | None = None
+) -> StepOutput:
     """Full trajectories for a few vehicles (for plots and tests).
 
     keys: (N,) typed keys or (N, 2) raw keys, one per vehicle; X0: (N, 6) initial
@@ -216,7 +254,8 @@ class _Hashable:
         return isinstance(other, _Hashable) and self._key == other._key
 
 
-def _broadcast_tree(tree: Any, n: int) -> Any:
+def broadcast_tree(tree: Any, n: int) -> Any:
+    """Every leaf of ``tree`` repeated along a new leading axis of size ``n`` (a batch of copies)."""
     return jax.tree.map(lambda a: jnp.broadcast_to(jnp.asarray(a), (n,) + jnp.shape(a)), tree)
 
 
@@ -251,9 +290,15 @@ def single_run(
     dtype = jnp.result_type(float)
     key = vehicle_key(seed, 0, 0)
     dist = draw_disturbance(stream(key, "disturbance"), disturbance, model=disturbance_model, dtype=dtype)
-    sc = Scenario(vehicle=_broadcast_tree(vehicle, 1), model=model, gains=_broadcast_tree(gains, 1),
-                  reference=reference, run=run, noise=jnp.broadcast_to(jnp.asarray(noise, dtype), (6,)),
-                  disturbance=_broadcast_tree(dist, 1))
+    sc = Scenario(
+        vehicle=broadcast_tree(vehicle, 1),
+        model=model,
+        gains=broadcast_tree(gains, 1),
+        reference=reference,
+        run=run,
+        noise=jnp.broadcast_to(jnp.asarray(noise, dtype), (6,)),
+        disturbance=broadcast_tree(dist, 1),
+    )
     keys = stream(key, "noise")[None]
     out = simulate_batch(keys, jnp.asarray(X0, dtype)[None], sc)
     X = np.asarray(out.X[0])
@@ -262,9 +307,20 @@ def single_run(
     ts = jnp.asarray(t)
     dref = np.asarray(jax.vmap(jax.jacfwd(reference))(ts))
     return {
-        "t": t, "x": X[:, 0], "y": X[:, 1], "theta": X[:, 2], "vx": X[:, 3], "vy": X[:, 4], "omega": X[:, 5],
-        "x_ref": pr[:, 0], "y_ref": pr[:, 1], "theta_d": np.asarray(out.theta_d[0]),
-        "Fs": np.asarray(out.Fs[0]), "Fp": np.asarray(out.Fp[0]),
-        "vx_ref": dref[:, 0], "vy_ref": dref[:, 1], "theta_r": np.asarray(out.theta_r[0]),
+        "t": t,
+        "x": X[:, 0],
+        "y": X[:, 1],
+        "theta": X[:, 2],
+        "vx": X[:, 3],
+        "vy": X[:, 4],
+        "omega": X[:, 5],
+        "x_ref": pr[:, 0],
+        "y_ref": pr[:, 1],
+        "theta_d": np.asarray(out.theta_d[0]),
+        "Fs": np.asarray(out.Fs[0]),
+        "Fp": np.asarray(out.Fp[0]),
+        "vx_ref": dref[:, 0],
+        "vy_ref": dref[:, 1],
+        "theta_r": np.asarray(out.theta_r[0]),
         "theta_err": np.asarray(out.theta_err[0]),
     }

@@ -11,8 +11,8 @@ from __future__ import annotations
 import errno
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 __all__ = ["DiskFullError", "atomic_write_bytes", "atomic_write_text", "atomic_write_with"]
 

@@ -8,7 +8,8 @@ report is reproducible from the study seed.
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from scipy import stats as _sps
@@ -69,12 +70,13 @@ def _resampled_quantiles(data: np.ndarray, q: float, rng: np.random.Generator, n
     for start in range(0, n_boot, block):
         b = min(block, n_boot - start)
         idx = rng.integers(0, n, size=(b, n))
-        out[start:start + b] = np.quantile(data[idx], q, axis=1)
+        out[start : start + b] = np.quantile(data[idx], q, axis=1)
     return out
 
 
-def bootstrap_quantile_ci(data: Any, q: float, *, rng: np.random.Generator, n_boot: int = 2000,
-                          conf: float = 0.95) -> tuple[float, float, float]:
+def bootstrap_quantile_ci(
+    data: Any, q: float, *, rng: np.random.Generator, n_boot: int = 2000, conf: float = 0.95
+) -> tuple[float, float, float]:
     """Percentile-bootstrap confidence interval of the ``q`` quantile of ``data``.
 
     Returns ``(estimate, low, high)`` in the units of ``data`` (e.g. m for the
@@ -93,14 +95,16 @@ def bootstrap_quantile_ci(data: Any, q: float, *, rng: np.random.Generator, n_bo
     return est, float(lo), float(hi)
 
 
-def bootstrap_median_ci(data: Any, *, rng: np.random.Generator, n_boot: int = 2000,
-                        conf: float = 0.95) -> tuple[float, float, float]:
+def bootstrap_median_ci(
+    data: Any, *, rng: np.random.Generator, n_boot: int = 2000, conf: float = 0.95
+) -> tuple[float, float, float]:
     """Percentile-bootstrap CI of the median (shortcut for ``q = 0.5``)."""
     return bootstrap_quantile_ci(data, 0.5, rng=rng, n_boot=n_boot, conf=conf)
 
 
-def bootstrap_quantile_diff_ci(a: Any, b: Any, q: float, *, rng: np.random.Generator, n_boot: int = 2000,
-                               conf: float = 0.95) -> tuple[float, float, float]:
+def bootstrap_quantile_diff_ci(
+    a: Any, b: Any, q: float, *, rng: np.random.Generator, n_boot: int = 2000, conf: float = 0.95
+) -> tuple[float, float, float]:
     """Percentile-bootstrap CI of ``quantile(b, q) - quantile(a, q)`` for two independent samples."""
     xa = np.asarray(a, dtype=float).ravel()
     xb = np.asarray(b, dtype=float).ravel()

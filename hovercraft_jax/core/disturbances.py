@@ -26,8 +26,9 @@ A :class:`Disturbance` is one vehicle's *realisation* of the input disturbance
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -104,7 +105,9 @@ def draw_disturbance(
     level = jnp.broadcast_to(jnp.asarray(level, dtype), (3,))
     k_const, k_freq, k_phase, k_piece = jax.random.split(key, 4)
     value = draw_constant(k_const, level, dtype)
-    freq = jax.random.uniform(k_freq, (3,), dtype, 0.0, 1.0) * (jnp.asarray(f_max, dtype) - f_min) + jnp.asarray(f_min, dtype)
+    freq = jax.random.uniform(k_freq, (3,), dtype, 0.0, 1.0) * (jnp.asarray(f_max, dtype) - f_min) + jnp.asarray(
+        f_min, dtype
+    )
     phase = jax.random.uniform(k_phase, (3,), dtype, 0.0, 2 * jnp.pi)
     return Disturbance(
         level=level,
@@ -137,8 +140,18 @@ def disturbance_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:
     return lambda t: d.level * jnp.sin(two_pi * d.freq * t + d.phase)
 
 
-def parametric_disturbance(level: Any, *, pieces: Any, value: Any, amp: Any, freq: Any, phase: Any, hold: Any,
-                           bound: str = "box", dtype: Any = None) -> Disturbance:
+def parametric_disturbance(
+    level: Any,
+    *,
+    pieces: Any,
+    value: Any,
+    amp: Any,
+    freq: Any,
+    phase: Any,
+    hold: Any,
+    bound: str = "box",
+    dtype: Any = None,
+) -> Disturbance:
     """A ``parametric`` disturbance (module docstring): level (3,); pieces (3, K);
     value (3,); amp, freq [Hz], phase [rad] (3, M); hold: piece length [s];
     bound ``"box"`` (per component) or ``"disk"`` (planar norm)."""
@@ -148,10 +161,18 @@ def parametric_disturbance(level: Any, *, pieces: Any, value: Any, amp: Any, fre
     level = jnp.asarray(level, dtype)
     if level.ndim == 0:
         level = jnp.full((3,), level)
-    return Disturbance(level=level, value=jnp.asarray(value, dtype), freq=jnp.asarray(freq, dtype),
-                       phase=jnp.asarray(phase, dtype), key=jnp.zeros(jnp.shape(value)[:-1] + (2,), jnp.uint32),
-                       hold=jnp.asarray(hold, dtype), model="parametric", amp=jnp.asarray(amp, dtype),
-                       pieces=jnp.asarray(pieces, dtype), bound=bound)
+    return Disturbance(
+        level=level,
+        value=jnp.asarray(value, dtype),
+        freq=jnp.asarray(freq, dtype),
+        phase=jnp.asarray(phase, dtype),
+        key=jnp.zeros(jnp.shape(value)[:-1] + (2,), jnp.uint32),
+        hold=jnp.asarray(hold, dtype),
+        model="parametric",
+        amp=jnp.asarray(amp, dtype),
+        pieces=jnp.asarray(pieces, dtype),
+        bound=bound,
+    )
 
 
 def _parametric_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:

@@ -8,7 +8,8 @@ trajectory parameter.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -31,7 +32,12 @@ def _grid(horizon: Any, n_points: int) -> jax.Array:
 
 
 def reference_inputs(
-    traj: Callable[[Any], jax.Array], vehicle: VehicleParams, *, horizon: Any = 60.0, n_points: int = 601, family: Any = 1.0
+    traj: Callable[[Any], jax.Array],
+    vehicle: VehicleParams,
+    *,
+    horizon: Any = 60.0,
+    n_points: int = 601,
+    family: Any = 1.0,
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """``(t, u1r(t), u2r(t))`` on ``n_points`` times over ``[0, horizon]`` [s]."""
     t = _grid(horizon, n_points)
@@ -64,7 +70,12 @@ def feasibility_slack(u1r: Any, u2r: Any, vehicle: VehicleParams) -> jax.Array:
 
 
 def d_feasibility_margin(
-    traj: Callable[[Any], jax.Array], vehicle: VehicleParams, *, horizon: Any = 60.0, n_points: int = 601, family: Any = 1.0
+    traj: Callable[[Any], jax.Array],
+    vehicle: VehicleParams,
+    *,
+    horizon: Any = 60.0,
+    n_points: int = 601,
+    family: Any = 1.0,
 ) -> jax.Array:
     """Smallest relative slack of D-feasibility (10) over ``[0, horizon]``; > 0 means D-feasible."""
     _, u1r, u2r = reference_inputs(traj, vehicle, horizon=horizon, n_points=n_points, family=family)
@@ -72,7 +83,12 @@ def d_feasibility_margin(
 
 
 def feasibility_margin(
-    traj: Callable[[Any], jax.Array], vehicle: VehicleParams, *, horizon: Any = 60.0, n_points: int = 601, family: Any = 1.0
+    traj: Callable[[Any], jax.Array],
+    vehicle: VehicleParams,
+    *,
+    horizon: Any = 60.0,
+    n_points: int = 601,
+    family: Any = 1.0,
 ) -> jax.Array:
     """Smallest relative slack of feasibility over ``[0, horizon]``; > 0 means feasible."""
     _, u1r, u2r = reference_inputs(traj, vehicle, horizon=horizon, n_points=n_points, family=family)

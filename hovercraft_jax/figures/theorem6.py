@@ -7,15 +7,24 @@ the path written.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
-from .plots import plt, save
+from .common import plt, save
 
-__all__ = ["theorem6_figures", "fig_boundedness", "fig_level", "fig_floor", "fig_smallness", "fig_tradeoff",
-           "fig_dfeasibility", "fig_transient"]
+__all__ = [
+    "theorem6_figures",
+    "fig_boundedness",
+    "fig_level",
+    "fig_floor",
+    "fig_smallness",
+    "fig_tradeoff",
+    "fig_dfeasibility",
+    "fig_transient",
+]
 
 
 def _arr(x: Sequence[Any]) -> np.ndarray:
@@ -31,8 +40,14 @@ def fig_boundedness(d: Mapping[str, Any], path: str | Path) -> Path:
         f = m & (dm > 0)
         ax.plot(R[m], _arr(d["max_ult"])[m], "-", color=f"C{j}", lw=0.8, alpha=0.6)
         ax.plot(R[f], _arr(d["max_ult"])[f], "o", color=f"C{j}", label=f"v={v:g} m/s max (D-feasible)")
-        ax.plot(R[m & ~(dm > 0)], _arr(d["max_ult"])[m & ~(dm > 0)], "o", mfc="none", color=f"C{j}",
-                label=f"v={v:g} m/s max (not D-feasible)")
+        ax.plot(
+            R[m & ~(dm > 0)],
+            _arr(d["max_ult"])[m & ~(dm > 0)],
+            "o",
+            mfc="none",
+            color=f"C{j}",
+            label=f"v={v:g} m/s max (not D-feasible)",
+        )
     order = np.argsort(R, kind="stable")
     ux, first = np.unique(R[order], return_index=True)
     ax.plot(ux, _arr(d["escape"])[order][first], "k:", lw=1, label="escape level r0 + R")
@@ -59,8 +74,16 @@ def fig_level(d: Mapping[str, Mapping[str, Any]], path: str | Path) -> Path:
         lv = _arr(e["levels"])
         x, zero_x = _level_x(lv)
         p, lo, hi = _arr(e["p90"]), _arr(e["ci_low"]), _arr(e["ci_high"])
-        ax.errorbar(x * (1 + 0.04 * (j - 1)), p, yerr=[p - lo, hi - p], fmt="o", ms=3, capsize=2, color=f"C{j}",
-                    label=f"{names.get(mode, mode)}: p90, 95 % CI")
+        ax.errorbar(
+            x * (1 + 0.04 * (j - 1)),
+            p,
+            yerr=[p - lo, hi - p],
+            fmt="o",
+            ms=3,
+            capsize=2,
+            color=f"C{j}",
+            label=f"{names.get(mode, mode)}: p90, 95 % CI",
+        )
         ax.plot(x, _arr(e["isotonic"]), "-", color=f"C{j}", lw=1, alpha=0.7)
         for pr in e.get("significant_decreases", []):
             ax.axvspan(max(pr["low_level"], zero_x), pr["high_level"], color="red", alpha=0.05)
@@ -141,8 +164,15 @@ def fig_tradeoff(ev: Mapping[str, Any], path: str | Path) -> Path:
     fig, axs = plt.subplots(1, 3, figsize=(14, 4.2))
     for j, lam in enumerate(L):
         axs[0].plot(K, roa[:, j], "o-", color=f"C{j}", label=f"λ={lam:g}")
-        axs[1].errorbar(K, b[:, j], yerr=[b[:, j] - blo[:, j], bhi[:, j] - b[:, j]], fmt="o-", capsize=2,
-                        color=f"C{j}", label=f"λ={lam:g}")
+        axs[1].errorbar(
+            K,
+            b[:, j],
+            yerr=[b[:, j] - blo[:, j], bhi[:, j] - b[:, j]],
+            fmt="o-",
+            capsize=2,
+            color=f"C{j}",
+            label=f"λ={lam:g}",
+        )
     axs[0].axhline(R0.max(), color="0.6", ls=":", lw=1)
     axs[0].set_ylabel(f"ROA: largest r0 with ≥ {ev['roa_prob']:.0%} converged [m]")
     axs[1].set_ylabel("bound p90, converged, smallest r0 [m]")

@@ -35,10 +35,19 @@ import statistics
 import subprocess
 import sys
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
-__all__ = ["FULL", "QUICK", "configurations", "measure", "run_benchmark", "machine_info", "markdown_table",
-           "bench_cell"]
+__all__ = [
+    "FULL",
+    "QUICK",
+    "configurations",
+    "measure",
+    "run_benchmark",
+    "machine_info",
+    "markdown_table",
+    "bench_cell",
+]
 
 #: the study text of the benchmark scenario (the radius study's defaults at R = 2 m)
 SCENARIO = """
@@ -62,11 +71,25 @@ init.heading = 0.5
 """
 
 #: full benchmark: sizes, horizon, the horizon check, NumPy's step budget per run
-FULL = {"vehicles": (1024, 8192, 65536), "horizon_s": 20.0, "horizon_check": (8192, (20.0, 80.0)),
-        "numpy_max_steps": 8192 * 512, "reps": 3, "chunk": 16384, "one_device": (65536,)}
+FULL = {
+    "vehicles": (1024, 8192, 65536),
+    "horizon_s": 20.0,
+    "horizon_check": (8192, (20.0, 80.0)),
+    "numpy_max_steps": 8192 * 512,
+    "reps": 3,
+    "chunk": 16384,
+    "one_device": (65536,),
+}
 #: quick benchmark (CI): tiny sizes and horizon, no horizon check
-QUICK = {"vehicles": (256,), "horizon_s": 2.0, "horizon_check": None, "numpy_max_steps": 256 * 50, "reps": 3,
-         "chunk": 256, "one_device": ()}
+QUICK = {
+    "vehicles": (256,),
+    "horizon_s": 2.0,
+    "horizon_check": None,
+    "numpy_max_steps": 256 * 50,
+    "reps": 3,
+    "chunk": 256,
+    "one_device": (),
+}
 
 
 def bench_cell(horizon_s: float) -> Any:
@@ -74,8 +97,8 @@ def bench_cell(horizon_s: float) -> Any:
     (metric window: the second half).  Uses the current JAX precision."""
     import tomllib
 
-    from .study import parse_study
-    from .sweep import build_cell
+    from ..study.build import build_cell
+    from ..study.parse import parse_study
 
     data = tomllib.loads(SCENARIO)
     data["study"]["duration"] = float(horizon_s)
@@ -106,8 +129,16 @@ def configurations(spec: dict[str, Any], devices: int) -> list[dict[str, Any]]:
             c["devices"] = devices
     if devices > 1:  # the same engine on one device, to show what sharding buys
         for n in spec["one_device"]:
-            out.append({"impl": "jax-f32", "vehicles": n, "horizon_s": T, "reps": spec["reps"],
-                        "chunk": min(spec["chunk"], n), "devices": 1})
+            out.append(
+                {
+                    "impl": "jax-f32",
+                    "vehicles": n,
+                    "horizon_s": T,
+                    "reps": spec["reps"],
+                    "chunk": min(spec["chunk"], n),
+                    "devices": 1,
+                }
+            )
     return out
 
 
@@ -116,17 +147,26 @@ def machine_info() -> dict[str, Any]:
     import jax
     import numpy as np
 
-    from . import __version__
+    from ..util.provenance import package_version
 
     try:
         load = [round(x, 2) for x in os.getloadavg()]
     except OSError:  # pragma: no cover
         load = None
-    return {"cpu_count": os.cpu_count(), "platform": platform.platform(), "processor": platform.processor(),
-            "python": platform.python_version(), "jax": jax.__version__, "numpy": np.__version__,
-            "package": __version__, "backend": jax.default_backend(),
-            "devices": [str(d) for d in jax.devices()], "device_count": jax.device_count(),
-            "xla_flags": os.environ.get("XLA_FLAGS", ""), "load_average": load}
+    return {
+        "cpu_count": os.cpu_count(),
+        "platform": platform.platform(),
+        "processor": platform.processor(),
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "numpy": np.__version__,
+        "package": package_version(),
+        "backend": jax.default_backend(),
+        "devices": [str(d) for d in jax.devices()],
+        "device_count": jax.device_count(),
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
+        "load_average": load,
+    }
 
 
 def _peak_rss_mb() -> float:
@@ -154,7 +194,7 @@ def _measure_jax(cfg: dict[str, Any]) -> dict[str, Any]:
 
     if cfg["impl"] == "jax-f64":
         jax.config.update("jax_enable_x64", True)
-    from .montecarlo import compile_chunk, run_cell, trace_count
+    from ..mc import compile_chunk, run_cell, trace_count
 
     cell = bench_cell(cfg["horizon_s"])
     n = int(cfg["vehicles"])
@@ -171,12 +211,24 @@ def _measure_jax(cfg: dict[str, Any]) -> dict[str, Any]:
 
     first, med, walls, cpu, first_cpu = _timed(once, int(cfg["reps"]))  # the first call compiles (again)
     steps = n * n_samples
-    return {"vehicles": n, "horizon_s": cfg["horizon_s"], "samples_timed": n_samples, "steps_per_s": steps / med,
-            "wall_s": med, "wall_all_s": walls, "cpu_s": cpu, "cpu_us_per_step": cpu / steps * 1e6,
-            "compile_s": compile_s, "compile_cpu_s": compile_cpu, "first_call_s": first,
-            "compilations": trace_count() - traces0,
-            "chunk": int(cfg["chunk"]), "devices": len(devices), "dtype": "float64" if cfg["impl"] == "jax-f64"
-            else "float32", "backend": jax.default_backend()}
+    return {
+        "vehicles": n,
+        "horizon_s": cfg["horizon_s"],
+        "samples_timed": n_samples,
+        "steps_per_s": steps / med,
+        "wall_s": med,
+        "wall_all_s": walls,
+        "cpu_s": cpu,
+        "cpu_us_per_step": cpu / steps * 1e6,
+        "compile_s": compile_s,
+        "compile_cpu_s": compile_cpu,
+        "first_call_s": first,
+        "compilations": trace_count() - traces0,
+        "chunk": int(cfg["chunk"]),
+        "devices": len(devices),
+        "dtype": "float64" if cfg["impl"] == "jax-f64" else "float32",
+        "backend": jax.default_backend(),
+    }
 
 
 def _measure_numpy(cfg: dict[str, Any]) -> dict[str, Any]:
@@ -184,9 +236,9 @@ def _measure_numpy(cfg: dict[str, Any]) -> dict[str, Any]:
 
     import numpy as np
 
-    from .oracle import oracle_rollout
-    from .params import RunSettings
-    from .reference import Circle
+    from ..core.params import RunSettings
+    from ..core.reference import Circle
+    from ..oracle import oracle_rollout
 
     n = int(cfg["vehicles"])
     ns = int(cfg["samples"])
@@ -194,8 +246,16 @@ def _measure_numpy(cfg: dict[str, Any]) -> dict[str, Any]:
     # starts as the Monte Carlo draws them (disk of 0.5 m, heading +-0.5 rad about the reference)
     R, v = 2.0, 0.5
     r, a = 0.5 * np.sqrt(rng.uniform(size=n)), rng.uniform(0, 2 * math.pi, n)
-    X0 = np.column_stack([R + r * np.cos(a), r * np.sin(a), math.pi / 2 + rng.uniform(-0.5, 0.5, n),
-                          np.zeros(n), np.full(n, v), np.full(n, v / R)])
+    X0 = np.column_stack(
+        [
+            R + r * np.cos(a),
+            r * np.sin(a),
+            math.pi / 2 + rng.uniform(-0.5, 0.5, n),
+            np.zeros(n),
+            np.full(n, v),
+            np.full(n, v / R),
+        ]
+    )
     ang = rng.uniform(0, 2 * math.pi, n)
     dist = np.column_stack([0.05 * np.cos(ang), 0.05 * np.sin(ang), rng.uniform(-0.05, 0.05, n)])
     noise = rng.uniform(-0.05, 0.05, (ns, n, 6))  # the input sequence, made before timing
@@ -215,11 +275,20 @@ def _measure_numpy(cfg: dict[str, Any]) -> dict[str, Any]:
         cpus.append(time.process_time() - c0)
     med = statistics.median(walls)
     steps = n * ns
-    return {"vehicles": n, "horizon_s": cfg["horizon_s"], "samples_timed": ns, "steps_per_s": steps / med,
-            "wall_s": med, "wall_all_s": walls, "cpu_s": statistics.median(cpus),
-            "cpu_us_per_step": statistics.median(cpus) / steps * 1e6, "compile_s": 0.0, "compile_cpu_s": 0.0,
-            "first_call_s": warm,
-            "dtype": "float64"}
+    return {
+        "vehicles": n,
+        "horizon_s": cfg["horizon_s"],
+        "samples_timed": ns,
+        "steps_per_s": steps / med,
+        "wall_s": med,
+        "wall_all_s": walls,
+        "cpu_s": statistics.median(cpus),
+        "cpu_us_per_step": statistics.median(cpus) / steps * 1e6,
+        "compile_s": 0.0,
+        "compile_cpu_s": 0.0,
+        "first_call_s": warm,
+        "dtype": "float64",
+    }
 
 
 def measure(cfg: dict[str, Any]) -> dict[str, Any]:
@@ -239,16 +308,25 @@ def _child(cfg: dict[str, Any], timeout: float | None) -> dict[str, Any]:
         flag = "--xla_force_host_platform_device_count"
         flags = [f for f in env.get("XLA_FLAGS", "").split() if not f.startswith(flag)]
         env["XLA_FLAGS"] = " ".join(flags + [f"{flag}={int(cfg['devices'])}"])
-    proc = subprocess.run([sys.executable, "-m", "hovercraft_jax.bench", json.dumps(cfg)], capture_output=True,
-                          text=True, env=env, timeout=timeout)
+    proc = subprocess.run(
+        [sys.executable, "-m", "hovercraft_jax.bench", json.dumps(cfg)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=timeout,
+    )
     if proc.returncode != 0:
         raise RuntimeError(f"benchmark child {cfg} failed (exit {proc.returncode}): {proc.stderr.strip()[-2000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def run_benchmark(*, quick: bool = False, devices: int | None = None,
-                  progress: Callable[[dict[str, Any]], None] | None = None,
-                  timeout: float | None = None) -> dict[str, Any]:
+def run_benchmark(
+    *,
+    quick: bool = False,
+    devices: int | None = None,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+    timeout: float | None = None,
+) -> dict[str, Any]:
     """Run every configuration of :data:`QUICK` or :data:`FULL` in its own child process.
 
     devices: JAX devices of the JAX children (CPU: forced host devices; default: the
@@ -273,8 +351,13 @@ def run_benchmark(*, quick: bool = False, devices: int | None = None,
         machine = machine_info()
     machine = dict(machine)
     machine["parent_xla_flags"] = os.environ.get("XLA_FLAGS", "")
-    return {"machine": machine, "quick": quick, "wall_s": time.perf_counter() - t0,
-            "command": "hovercraft-mc bench" + (" --quick" if quick else ""), "results": results}
+    return {
+        "machine": machine,
+        "quick": quick,
+        "wall_s": time.perf_counter() - t0,
+        "command": "hovercraft-mc bench" + (" --quick" if quick else ""),
+        "results": results,
+    }
 
 
 def _fmt_rate(x: float) -> str:
@@ -286,19 +369,23 @@ def markdown_table(report: dict[str, Any]) -> str:
     rows = report["results"]
     numpy_rate = {r["vehicles"]: r["steps_per_s"] for r in rows if r["impl"] == "numpy"}
     numpy_cpu = {r["vehicles"]: r["cpu_us_per_step"] for r in rows if r["impl"] == "numpy"}
-    lines = ["| impl | devices | vehicles | horizon [s] | samples timed | steps/s (wall) | × NumPy (wall) | "
-             "CPU µs/step | × NumPy (CPU) | compile [s] wall / CPU | compilations | peak RSS [MB] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| impl | devices | vehicles | horizon [s] | samples timed | steps/s (wall) | × NumPy (wall) | "
+        "CPU µs/step | × NumPy (CPU) | compile [s] wall / CPU | compilations | peak RSS [MB] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     nan = float("nan")
     for r in rows:
         n = r["vehicles"]
         ratio = r["steps_per_s"] / numpy_rate[n] if n in numpy_rate else nan
         cratio = numpy_cpu[n] / r["cpu_us_per_step"] if n in numpy_cpu else nan
-        lines.append(f"| {r['impl']} | {r.get('devices', '-')} | {n} | {r['horizon_s']:g} | "
-                     f"{r['samples_timed']} | {_fmt_rate(r['steps_per_s'])} | {ratio:.2f} | "
-                     f"{r['cpu_us_per_step']:.3f} | {cratio:.2f} | "
-                     f"{r['compile_s']:.2f} / {r.get('compile_cpu_s', nan):.2f} | "
-                     f"{r.get('compilations', '-')} | {r['peak_rss_mb']:.0f} |")
+        lines.append(
+            f"| {r['impl']} | {r.get('devices', '-')} | {n} | {r['horizon_s']:g} | "
+            f"{r['samples_timed']} | {_fmt_rate(r['steps_per_s'])} | {ratio:.2f} | "
+            f"{r['cpu_us_per_step']:.3f} | {cratio:.2f} | "
+            f"{r['compile_s']:.2f} / {r.get('compile_cpu_s', nan):.2f} | "
+            f"{r.get('compilations', '-')} | {r['peak_rss_mb']:.0f} |"
+        )
     return "\n".join(lines) + "\n"
 
 

@@ -3,93 +3,22 @@ trajectory (matplotlib, Agg).  Every function writes PNGs and returns their path
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
-from .plots import plt, save
+from .common import plt, save
+from .worstcase import worstcase_replot
 
-__all__ = ["worstcase_figures", "worstcase_replot", "compare_studies", "general_figures", "feasible_regions", "reference_input_path", "bound_vs_axis_by_family"]
-
-
-def worstcase_figures(per_cell: Mapping[int, Mapping[str, Any]], out: str | Path, *, name: str,
-                      transient: float) -> list[Path]:
-    """``NAME_generations.png``: best-so-far ultimate error of the search against the
-    generation, with the population's median and max, beside the cell's random Monte
-    Carlo p50/p99/max and the fixed-noise random max; ``NAME_traces.png``: the worst
-    disturbance found and its ||e(t)||, against the fixed vehicle's own random draw."""
-    out = Path(out)
-    n = len(per_cell)
-    fig, axs = plt.subplots(1, n, figsize=(4.6 * n, 3.9), squeeze=False, sharey=False)
-    fig.subplots_adjust(wspace=0.35)
-    for ax, (i, d) in zip(axs[0], per_cell.items()):
-        h = d["history"]
-        g = np.asarray([r["generation"] for r in h])
-        ax.plot(g, [r["best"] for r in h], "C3-o", ms=3, label="worst found (best so far)")
-        ax.plot(g, [r["gen_max"] for r in h], "C3:", lw=0.8, label="population max")
-        ax.plot(g, [r["gen_p50"] for r in h], "C1-", lw=0.8, label="population p50")
-        for q, ls in (("p50", "-"), ("p99", "--"), ("max", "-.")):
-            ax.axhline(d["mc"][q], color="C0", ls=ls, lw=1.0, label=f"random MC {q}")
-        if np.isfinite(d["fixed"]["max"]):
-            ax.axhline(d["fixed"]["max"], color="C2", ls=":", lw=1.2, label="random const., fixed noise: max")
-        ax.set_xlabel("generation")
-        ax.set_ylabel("ultimate error [m]")
-        ax.set_title(d["label"], fontsize=9)
-        ax.grid(alpha=0.3)
-    axs[0][0].legend(fontsize=6.5, loc="lower right")
-    fig.suptitle(f"{name}: worst-case search (CEM) vs random sampling")
-    paths = [save(fig, out / f"{name}_generations.png")]
-
-    fig, axs = plt.subplots(2, n, figsize=(4.6 * n, 5.6), squeeze=False, sharex=True)
-    fig.subplots_adjust(wspace=0.35)
-    for j, (i, d) in enumerate(per_cell.items()):
-        tr, tr0 = d["trace"], d["trace0"]
-        for c, lab in enumerate(("dx", "dy", "dtheta")):
-            axs[0][j].plot(tr["t"], tr["delta"][:, c], lw=0.8, label=lab)
-        axs[0][j].set_title(f"worst disturbance, {d['label']}", fontsize=8)
-        axs[0][j].set_ylabel("delta [m/s², rad/s²]")
-        axs[1][j].plot(tr0["t"], tr0["e"], "C0", lw=0.7, label="own random draw")
-        axs[1][j].plot(tr["t"], tr["e"], "C3", lw=0.7, label="worst found")
-        axs[1][j].axvline(transient, color="0.5", lw=0.6, ls="--")
-        axs[1][j].set_yscale("log")
-        axs[1][j].set_ylabel("||e(t)|| [m]")
-        axs[1][j].set_xlabel("t [s]")
-    axs[0][0].legend(fontsize=7)
-    axs[1][0].legend(fontsize=7)
-    paths.append(save(fig, out / f"{name}_traces.png"))
-    return paths
-
-
-def worstcase_replot(folder: str | Path) -> list[Path]:
-    """Redraw the figures of a ``worst-case`` output folder from its worstcase.csv,
-    history.csv, worst_cellNNN.npz and study.toml."""
-    import csv
-    import tomllib
-
-    folder = Path(folder)
-    cfg = tomllib.loads((folder / "study.toml").read_text())
-    with open(folder / "worstcase.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    with open(folder / "history.csv", newline="") as f:
-        hist = list(csv.DictReader(f))
-    fixed_cols = {"cell", "worst_found", "worst_trace_max", "mc_vehicles", "mc_diverged", "mc_p50", "mc_p99", "mc_max",
-                  "fixed_random_n", "fixed_random_p50", "fixed_random_p99", "fixed_random_max", "ratio_mc_max",
-                  "ratio_fixed_max", "evals", "wall_s"}
-    per_cell = {}
-    for r in rows:
-        i = int(r["cell"])
-        with np.load(folder / f"worst_cell{i:03d}.npz") as z:
-            t, e, d, e0, d0 = z["t"], z["e"], z["delta"], z["e_random_vehicle"], z["delta_random_vehicle"]
-        per_cell[i] = {
-            "history": [{k: float(h[k]) for k in ("generation", "best", "gen_max", "gen_p50")} for h in hist
-                        if int(h["cell"]) == i],
-            "mc": {q: float(r[f"mc_{q}"]) for q in ("p50", "p99", "max")},
-            "fixed": {q: float(r[f"fixed_random_{q}"]) for q in ("p50", "p99", "max")},
-            "trace": {"t": t, "e": e, "delta": d}, "trace0": {"t": t, "e": e0, "delta": d0},
-            "label": ", ".join(f"{k} = {v}" for k, v in r.items() if k not in fixed_cols) or f"cell {i}",
-        }
-    return worstcase_figures(per_cell, folder, name=cfg["study"]["name"], transient=float(cfg["study"]["transient"]))
+__all__ = [
+    "compare_studies",
+    "general_figures",
+    "feasible_regions",
+    "reference_input_path",
+    "bound_vs_axis_by_family",
+]
 
 
 def feasible_regions(ax: Any, vehicle: Any) -> None:
@@ -114,8 +43,9 @@ def feasible_regions(ax: Any, vehicle: Any) -> None:
     ax.plot((Fs + Fp) / m, (Fs - Fp) * l / J, "ks", ms=4, label="the nine fan actions")
 
 
-def reference_input_path(paths: Mapping[str, tuple[np.ndarray, np.ndarray]], vehicle: Any, out: str | Path, *,
-                         title: str = "") -> Path:
+def reference_input_path(
+    paths: Mapping[str, tuple[np.ndarray, np.ndarray]], vehicle: Any, out: str | Path, *, title: str = ""
+) -> Path:
     """Fig. 3/11 style: the reference's (u1r(t), u2r(t)) over the feasible and D-feasible
     regions.  ``paths``: label -> (u1r, u2r)."""
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
@@ -134,8 +64,16 @@ def reference_input_path(paths: Mapping[str, tuple[np.ndarray, np.ndarray]], veh
     return save(fig, out)
 
 
-def bound_vs_axis_by_family(x: np.ndarray, series: Mapping[str, Mapping[str, np.ndarray]], out: str | Path, *,
-                            xlabel: str, title: str = "", log_y: bool = False, log_x: bool = False) -> Path:
+def bound_vs_axis_by_family(
+    x: np.ndarray,
+    series: Mapping[str, Mapping[str, np.ndarray]],
+    out: str | Path,
+    *,
+    xlabel: str,
+    title: str = "",
+    log_y: bool = False,
+    log_x: bool = False,
+) -> Path:
     """Ultimate bound p50 (solid, band p50-max shaded) against ``x`` for several families
     (a family's own ``"x"`` entry, if any, replaces ``x``)."""
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
@@ -165,8 +103,16 @@ def _summary_rows(folder: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-def compare_studies(folders: list[Path], labels: list[str], out: str | Path, *, x: str, title: str = "",
-                    where: Mapping[str, str] | None = None, log_y: bool = False) -> Path:
+def compare_studies(
+    folders: list[Path],
+    labels: list[str],
+    out: str | Path,
+    *,
+    x: str,
+    title: str = "",
+    where: Mapping[str, str] | None = None,
+    log_y: bool = False,
+) -> Path:
     """Ultimate bound against ``x`` of several sweep output folders (one family each), read
     from their summary.csv; ``where`` keeps only rows with these column values."""
     series = {}
@@ -188,11 +134,11 @@ def general_figures(out: str | Path, *, duration: float = 80.0) -> list[Path]:
     ``general_error.png`` (||e(t)|| of that run for the three controllers)."""
     import jax.numpy as jnp
 
-    from .feasibility import d_feasibility_margin, feasibility_margin, reference_inputs
-    from .params import RunSettings, VehicleParams
-    from .plots import single_run_figures
-    from .reference import Circle, Lissajous
-    from .simulate import single_run
+    from ..core.feasibility import d_feasibility_margin, feasibility_margin, reference_inputs
+    from ..core.params import RunSettings, VehicleParams
+    from ..core.reference import Circle, Lissajous
+    from ..core.simulate import single_run
+    from .common import single_run_figures
 
     out = Path(out)
     veh = VehicleParams()
@@ -206,8 +152,14 @@ def general_figures(out: str | Path, *, duration: float = 80.0) -> list[Path]:
     for R in (0.8, 2.0):
         _, c1, c2 = reference_inputs(Circle(radius=R, speed=0.5), veh, horizon=10.0, n_points=11)
         paths[f"circle R = {R:g} m, v = 0.5 m/s"] = (np.asarray(c1), np.asarray(c2))
-    written = [reference_input_path(paths, veh, out / "general_inputs.png",
-                                    title="Reference inputs over the feasible / D-feasible sets (Figs. 3, 11)")]
+    written = [
+        reference_input_path(
+            paths,
+            veh,
+            out / "general_inputs.png",
+            title="Reference inputs over the feasible / D-feasible sets (Figs. 3, 11)",
+        )
+    ]
     X0 = jnp.zeros(6)
     errs = {}
     for c in ("paper", "nearest", "continuous"):
@@ -217,8 +169,12 @@ def general_figures(out: str | Path, *, duration: float = 80.0) -> list[Path]:
             written += single_run_figures(cols, out / "tracking", title="(figure-eight, Fig. 12)")
     fig, ax = plt.subplots(figsize=(7, 3.8))
     for c, (t, e) in errs.items():
-        ax.semilogy(t, np.maximum(e, 1e-6), lw=0.9, label=f"{c}: max over t >= {duration / 2:g} s = "
-                    f"{e[t >= duration / 2].max():.3g} m")
+        ax.semilogy(
+            t,
+            np.maximum(e, 1e-6),
+            lw=0.9,
+            label=f"{c}: max over t >= {duration / 2:g} s = {e[t >= duration / 2].max():.3g} m",
+        )
     ax.set_xlabel("t [s]")
     ax.set_ylabel("||e(t)|| [m]")
     ax.grid(alpha=0.3)
@@ -229,11 +185,11 @@ def general_figures(out: str | Path, *, duration: float = 80.0) -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m hovercraft_jax.plots_extra general DIR`` or
-    ``python -m hovercraft_jax.plots_extra compare OUT.png X DIR=LABEL ... [--where COL=VAL]``."""
+    """``python -m hovercraft_jax.figures.general general DIR`` or
+    ``python -m hovercraft_jax.figures.general compare OUT.png X DIR=LABEL ... [--where COL=VAL]``."""
     import argparse
 
-    p = argparse.ArgumentParser(prog="python -m hovercraft_jax.plots_extra")
+    p = argparse.ArgumentParser(prog="python -m hovercraft_jax.figures.general")
     sub = p.add_subparsers(dest="what", required=True)
     g = sub.add_parser("general", help="Figs. 11-12 of the figure-eight into DIR")
     g.add_argument("out", type=Path)
@@ -256,8 +212,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     pairs = [f.split("=", 1) for f in a.folders]
     where = dict(w.split("=", 1) for w in a.where)
-    compare_studies([Path(d) for d, _ in pairs], [lab for _, lab in pairs], a.out, x=a.x, title=a.title, where=where,
-                    log_y=a.log_y)
+    compare_studies(
+        [Path(d) for d, _ in pairs], [lab for _, lab in pairs], a.out, x=a.x, title=a.title, where=where, log_y=a.log_y
+    )
     return 0
 
 

@@ -1,0 +1,47 @@
+"""Monte Carlo layer: arrays in, arrays out.
+
+``draws`` (cells and per-vehicle draws), ``metrics`` (streaming per-vehicle summaries),
+``engine`` (chunked, sharded runs), ``summary`` (cell summaries), ``stats`` (intervals and
+fits).  Imports only :mod:`hovercraft_jax.core`.
+"""
+
+from .draws import (
+    DEFAULT_ANGLE_THRESHOLDS,
+    DEFAULT_THRESHOLDS,
+    GAIN_FIELDS,
+    VEHICLE_FIELDS,
+    Cell,
+    DrawSpec,
+    cell_scenario,
+    draw_actuators,
+    draw_vehicles,
+)
+from .engine import VEHICLE_AXIS, compile_chunk, run_cell, run_chunk, simulate_vehicles, trace_count, vehicle_mesh
+from .metrics import Metrics, init_metrics, update_metrics
+from .summary import SUMMARY_COLUMNS, cell_health, settling_times, summarise_cell
+
+__all__ = [
+    "DEFAULT_ANGLE_THRESHOLDS",
+    "DEFAULT_THRESHOLDS",
+    "GAIN_FIELDS",
+    "VEHICLE_FIELDS",
+    "Cell",
+    "DrawSpec",
+    "cell_scenario",
+    "draw_actuators",
+    "draw_vehicles",
+    "VEHICLE_AXIS",
+    "compile_chunk",
+    "run_cell",
+    "run_chunk",
+    "simulate_vehicles",
+    "trace_count",
+    "vehicle_mesh",
+    "Metrics",
+    "init_metrics",
+    "update_metrics",
+    "SUMMARY_COLUMNS",
+    "cell_health",
+    "settling_times",
+    "summarise_cell",
+]

@@ -1,0 +1,192 @@
+"""Per-vehicle draws of a Monte Carlo cell (MODEL.md §7).
+
+A *cell* (:class:`Cell`) is one point of a sweep: nominal vehicle and gains, the
+reference, run settings, noise/disturbance levels and the spreads of the draws
+(:class:`DrawSpec`).  Vehicle ``i`` of cell ``c`` draws everything random from
+``vehicle_key(seed, c, i)`` (see :mod:`hovercraft_jax.core.keys`), so its draws do not
+depend on the chunk it runs in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..core.disturbances import Disturbance, draw_disturbance
+from ..core.keys import stream
+from ..core.params import Gains, RunSettings, VehicleParams
+from ..core.plant import Actuator
+from ..core.reference import flat_reference
+from ..core.simulate import Scenario
+
+__all__ = [
+    "DrawSpec",
+    "Cell",
+    "VEHICLE_FIELDS",
+    "GAIN_FIELDS",
+    "DEFAULT_THRESHOLDS",
+    "DEFAULT_ANGLE_THRESHOLDS",
+    "draw_vehicles",
+    "draw_actuators",
+    "cell_scenario",
+    "uniform_pm1",
+]
+
+VEHICLE_FIELDS = ("m", "J", "l", "b_lin", "b_rot", "F_fwd", "F_rev")
+#: gains that are drawn with a spread (theta_max is a structural limit, kept fixed)
+GAIN_FIELDS = ("lam", "k", "lam_theta", "eps", "eps_theta")
+
+#: error thresholds [m] for the last-exceedance times (log grid, ratio ~1.12)
+DEFAULT_THRESHOLDS = tuple(float(x) for x in np.geomspace(1e-3, 20.0, 88))
+#: orientation-error thresholds [rad]
+DEFAULT_ANGLE_THRESHOLDS = tuple(float(x) for x in np.geomspace(1e-3, 3.0, 36))
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class DrawSpec:
+    """How one cell's vehicles are drawn (all relative spreads are fractions).
+
+    noise (6,): amplitude of nu per component; dist_level (3,): disturbance level;
+    dist_hold [s], f_min/f_max [Hz]: disturbance model options; init_offset [m]: start
+    uniform in a disk about p_r(0); init_heading [rad]: heading within +-this of
+    theta_r(0); init_velocity [m/s]: per-component uniform spread about p_r'(0);
+    gains (5,): relative spreads of :data:`GAIN_FIELDS`; vehicle (7,): of
+    :data:`VEHICLE_FIELDS`; rev_ratio: relative spread of F_rev/F_fwd on top;
+    fan_tau: relative spread of the fan time constant; fan_gain: per-fan thrust
+    magnitude error (each fan's force scaled by 1 + fan_gain u, u uniform in [-1, 1]).
+    """
+
+    noise: Any
+    dist_level: Any
+    dist_hold: Any = 2.0
+    f_min: Any = 0.05
+    f_max: Any = 0.5
+    init_offset: Any = 0.5
+    init_heading: Any = 0.5
+    init_velocity: Any = 0.0
+    gains: Any = (0.0,) * 5
+    vehicle: Any = (0.0,) * 7
+    rev_ratio: Any = 0.0
+    fan_tau: Any = 0.0
+    fan_gain: Any = 0.0
+    dist_model: str = field(default="constant", metadata={"static": True})
+    gains_log: bool = field(default=False, metadata={"static": True})
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class Cell:
+    """Everything shared by the vehicles of one cell (all numbers traced).
+
+    transient [s]: start of the metric window (its end is the run's duration);
+    cap [m]: an error beyond it counts as divergence; thresholds [m] and
+    angle_thresholds [rad]: grids of the last-exceedance times; actuator: nominal
+    fan non-idealities (``None``: ideal fans).
+    """
+
+    vehicle: VehicleParams
+    gains: Gains
+    reference: Any
+    run: RunSettings
+    draws: DrawSpec
+    transient: Any = 40.0
+    cap: Any = 50.0
+    thresholds: Any = DEFAULT_THRESHOLDS
+    angle_thresholds: Any = DEFAULT_ANGLE_THRESHOLDS
+    actuator: Actuator | None = None
+
+
+def uniform_pm1(key: jax.Array, shape: tuple[int, ...], dtype: Any) -> jax.Array:
+    return jax.random.uniform(key, shape, dtype, -1.0, 1.0)
+
+
+def _spread(nominal: Any, spread: Any, u: jax.Array, log: bool) -> jax.Array:
+    if log:
+        return nominal * jnp.exp(jnp.log1p(spread) * u)
+    return nominal * (1 + spread * u)
+
+
+def draw_vehicles(keys: jax.Array, cell: Cell) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
+    """Draw vehicles, gains, disturbances and initial states for ``keys`` (one per vehicle)."""
+    dtype = jnp.result_type(float)
+    d = cell.draws
+    ref0 = flat_reference(cell.reference, jnp.zeros((), dtype), cell.vehicle, cell.run.family)
+
+    def one(key: jax.Array) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
+        kv = stream(key, "vehicle")
+        u = uniform_pm1(kv, (8,), dtype)
+        vs = jnp.asarray(d.vehicle, dtype)
+        vals = {
+            n: _spread(jnp.asarray(getattr(cell.vehicle, n), dtype), vs[i], u[i], False)
+            for i, n in enumerate(VEHICLE_FIELDS)
+        }
+        vals["F_rev"] = vals["F_rev"] * (1 + jnp.asarray(d.rev_ratio, dtype) * u[7])
+        veh = VehicleParams(**vals)
+        ug = uniform_pm1(stream(key, "gains"), (5,), dtype)
+        gs = jnp.asarray(d.gains, dtype)
+        gvals = {
+            n: _spread(jnp.asarray(getattr(cell.gains, n), dtype), gs[i], ug[i], d.gains_log)
+            for i, n in enumerate(GAIN_FIELDS)
+        }
+        gains = Gains(theta_max=jnp.asarray(cell.gains.theta_max, dtype), **gvals)
+        dist = draw_disturbance(
+            stream(key, "disturbance"),
+            d.dist_level,
+            model=d.dist_model,
+            hold=d.dist_hold,
+            f_min=d.f_min,
+            f_max=d.f_max,
+            dtype=dtype,
+        )
+        ui = jax.random.uniform(stream(key, "init"), (6,), dtype)
+        r = jnp.asarray(d.init_offset, dtype) * jnp.sqrt(ui[0])
+        a = 2 * jnp.pi * ui[1]
+        th = ref0.theta_r + jnp.asarray(d.init_heading, dtype) * (2 * ui[2] - 1)
+        v = ref0.dp + jnp.asarray(d.init_velocity, dtype) * (2 * ui[3:5] - 1)
+        X0 = jnp.stack([ref0.p[0] + r * jnp.cos(a), ref0.p[1] + r * jnp.sin(a), th, v[0], v[1], ref0.dtheta_r])
+        return veh, gains, dist, X0
+
+    return jax.vmap(one)(keys)
+
+
+def draw_actuators(keys: jax.Array, cell: Cell) -> Actuator | None:
+    """Per-vehicle fan time constants and thrust-magnitude errors (``None`` if ideal)."""
+    if cell.actuator is None:
+        return None
+    dtype = jnp.result_type(float)
+    a, d = cell.actuator, cell.draws
+
+    def one(key: jax.Array) -> Actuator:
+        u = uniform_pm1(stream(key, "fans"), (3,), dtype)
+        g = jnp.asarray(d.fan_gain, dtype)
+        return Actuator(
+            tau=_spread(jnp.asarray(a.tau, dtype), jnp.asarray(d.fan_tau, dtype), u[0], False),
+            gain_s=1 + g * u[1],
+            gain_p=1 + g * u[2],
+            lag=a.lag,
+            delay=a.delay,
+        )
+
+    return jax.vmap(one)(keys)
+
+
+def cell_scenario(keys: jax.Array, cell: Cell) -> tuple[Scenario, jax.Array, jax.Array]:
+    """The batched Scenario, initial states and noise keys of vehicles ``keys``."""
+    dtype = jnp.result_type(float)
+    veh, gains, dist, X0 = draw_vehicles(keys, cell)
+    sc = Scenario(
+        vehicle=veh,
+        model=cell.vehicle,
+        gains=gains,
+        reference=cell.reference,
+        run=cell.run,
+        noise=jnp.asarray(cell.draws.noise, dtype),
+        disturbance=dist,
+        actuator=draw_actuators(keys, cell),
+    )
+    return sc, X0, jax.vmap(lambda k: stream(k, "noise"))(keys)

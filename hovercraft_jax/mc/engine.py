@@ -1,0 +1,270 @@
+"""Monte Carlo engine: chunked, sharded runs of a cell's vehicles with streaming metrics.
+
+Vehicle ``i`` of cell ``c`` draws everything random from ``vehicle_key(seed, c, i)``
+(:mod:`hovercraft_jax.mc.draws`), so its result is the same whatever the chunk or
+device it runs on.  The scan carries only O(1) summaries per vehicle
+(:class:`~hovercraft_jax.mc.metrics.Metrics`); nothing grows with the horizon except
+the optional decimated error trace.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import partial
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.experimental import multihost_utils
+from jax.sharding import NamedSharding
+from jax.sharding import PartitionSpec as P
+
+from ..core.keys import vehicle_key
+from ..core.reference import wrap
+from ..core.simulate import SimState, StepOutput, initial_state, scenario_axes, simulate_batch, step
+from .draws import GAIN_FIELDS, VEHICLE_FIELDS, Cell, cell_scenario
+from .metrics import Metrics, init_metrics, update_metrics
+
+__all__ = ["run_chunk", "run_cell", "compile_chunk", "vehicle_mesh", "VEHICLE_AXIS", "trace_count", "simulate_vehicles"]
+
+_TRACES = {"run_chunk": 0}
+
+#: vmap axes of the carried state and of the per-sample output in :func:`run_chunk`:
+#: the vehicle axis last, so every component is one contiguous vector
+_STATE_AXES = SimState(X=1, held1=0, held2=0, prev_pose=1, pending=1, force=1)
+_OUT_AXES = StepOutput(t=None, X=1, p_ref=None, theta_r=None, theta_d=0, theta_err=0, Fs=0, Fp=0, sign_u1=0, sign_u2=0)
+
+
+def trace_count() -> int:
+    """How many times the chunk function has been traced (= compiled) in this process."""
+    return _TRACES["run_chunk"]
+
+
+@partial(jax.jit, static_argnames=("n_samples", "trace_every"))
+def run_chunk(
+    cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int, trace_every: int = 0
+) -> dict[str, Any]:
+    """Run the vehicles with indices ``idx`` of cell ``cell_index``; return per-vehicle
+    metrics, draws and (if ``trace_every`` > 0) ||e|| every ``trace_every`` samples."""
+    return _chunk(cell, seed, cell_index, idx, n_samples=n_samples, trace_every=trace_every)
+
+
+def _chunk(
+    cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int, trace_every: int = 0
+) -> dict[str, Any]:
+    """The body of :func:`run_chunk` (traced once per compilation, on one device or,
+    under ``shard_map``, on each device's slice of ``idx``)."""
+    _TRACES["run_chunk"] += 1
+    dtype = jnp.result_type(float)
+    keys = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(idx)
+    sc, X0, noise_keys = cell_scenario(keys, cell)
+    veh, gains, dist = sc.vehicle, sc.gains, sc.disturbance
+    axes = scenario_axes()
+    # component-major layout: X (6, n), prev_pose (3, n), ... so each state component
+    # is a contiguous vector (see results/benchmarks.md, "layout")
+    vstep = jax.vmap(step, in_axes=(0, _STATE_AXES, None, axes), out_axes=(_STATE_AXES, _OUT_AXES))
+    thr = jnp.asarray(cell.thresholds, dtype)
+    athr = jnp.asarray(cell.angle_thresholds, dtype)
+    n = idx.shape[0]
+    transient = jnp.asarray(cell.transient, dtype)
+    cap = jnp.asarray(cell.cap, dtype)
+
+    def body(carry: tuple[SimState, Metrics], k: jax.Array) -> tuple[tuple[SimState, Metrics], Any]:
+        state, m = carry
+        new, out = vstep(noise_keys, state, k, sc)
+        t = k.astype(dtype) * jnp.asarray(cell.run.Ts, dtype)  # the same as out.t, unbatched
+        e = jnp.sqrt(jnp.sum((out.X[:2] - out.p_ref[:, None]) ** 2, axis=0))
+        th = jnp.abs(wrap(out.X[2] - out.theta_d))
+        flip1 = (state.held1 != 0) & (new.held1 != state.held1)
+        flip2 = (state.held2 != 0) & (new.held2 != state.held2)
+        m = update_metrics(
+            m,
+            t=t,
+            e=e,
+            th=th,
+            state_ok=jnp.all(jnp.isfinite(new.X), axis=0),
+            flips=jnp.stack([flip1, flip2], axis=-1),
+            thresholds=thr,
+            angle_thresholds=athr,
+            transient=transient,
+            cap=cap,
+        )
+        keep = ~m.diverged  # a diverged vehicle is frozen
+        state = jax.tree.map(lambda a, b: jnp.where(keep, a, b), new, state)  # (n,) broadcasts on the last axis
+        rec = jnp.where(m.diverged, jnp.nan, e) if trace_every else None
+        return (state, m), rec
+
+    states = jax.vmap(lambda x: initial_state(x, dtype), out_axes=_STATE_AXES)(X0)
+    carry = (states, init_metrics(n, thr.shape[0], athr.shape[0], dtype))
+    if trace_every:
+        # outer scan over decimation blocks, inner over the samples of a block
+        n_blocks = n_samples // trace_every
+
+        def block(c: Any, b: jax.Array) -> tuple[Any, jax.Array]:
+            c, recs = jax.lax.scan(body, c, b * trace_every + jnp.arange(trace_every))
+            return c, recs[0]
+
+        carry, trace = jax.lax.scan(block, carry, jnp.arange(n_blocks))
+        rest = n_samples - n_blocks * trace_every
+        if rest:
+            carry, _ = jax.lax.scan(body, carry, n_blocks * trace_every + jnp.arange(rest))
+        trace = trace.T
+    else:
+        carry, _ = jax.lax.scan(body, carry, jnp.arange(n_samples))
+        trace = None
+    _, m = carry
+    out = {
+        "ult": m.ult,
+        "sum_e": m.sum_e,
+        "sum_e2": m.sum_e2,
+        "theta_max": m.theta_max,
+        "last_exceed": m.last_exceed,
+        "last_exceed_theta": m.last_exceed_theta,
+        "switches": m.switches,
+        "diverged": m.diverged,
+        "t_diverged": m.t_diverged,
+        "X0": X0,
+        "disturbance": dist.value,
+        "dist_freq": dist.freq,
+        "dist_phase": dist.phase,
+    }
+    for name in VEHICLE_FIELDS:
+        out[f"vehicle.{name}"] = getattr(veh, name)
+    for name in GAIN_FIELDS:
+        out[f"gains.{name}"] = getattr(gains, name)
+    if sc.actuator is not None:
+        out["fan.tau"], out["fan.gain_s"], out["fan.gain_p"] = sc.actuator.tau, sc.actuator.gain_s, sc.actuator.gain_p
+    if trace is not None:
+        out["trace"] = trace
+    return out
+
+
+VEHICLE_AXIS = "vehicles"
+
+
+def vehicle_mesh(devices: Any = None) -> jax.sharding.Mesh:
+    """1-D mesh over ``devices`` (default: every device of every process, ``jax.devices()``)
+    whose single axis :data:`VEHICLE_AXIS` splits the vehicles of a chunk."""
+    devs = list(jax.devices() if devices is None else devices)
+    return jax.sharding.Mesh(np.asarray(devs), (VEHICLE_AXIS,))
+
+
+@partial(jax.jit, static_argnames=("n_samples", "trace_every", "mesh"))
+def _run_chunk_sharded(
+    cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int, trace_every: int, mesh: jax.sharding.Mesh
+) -> dict[str, Any]:
+    """:func:`run_chunk` with the vehicle axis split over ``mesh``: each device runs the
+    same program on its own contiguous slice of ``idx`` (``shard_map``: no communication,
+    and every vehicle's numbers are those of a one-device run)."""
+    body = partial(_chunk, n_samples=n_samples, trace_every=trace_every)
+    return jax.shard_map(
+        body, mesh=mesh, in_specs=(P(), P(), P(), P(VEHICLE_AXIS)), out_specs=P(VEHICLE_AXIS), check_vma=False
+    )(cell, seed, cell_index, idx)
+
+
+def _fetch(tree: Any) -> Any:
+    """Host copy of a chunk's results (gathered from every process when the mesh spans
+    several, as after ``jax.distributed.initialize``)."""
+    leaves = jax.tree.leaves(tree)
+    if all(getattr(a, "is_fully_addressable", True) for a in leaves):
+        return jax.device_get(tree)
+    return multihost_utils.process_allgather(tree, tiled=True)
+
+
+def _chunk_launcher(
+    cell: Cell, *, seed: Any, cell_index: Any, chunk: int, trace_every: int, devices: Any
+) -> tuple[int, Any, Any]:
+    """(rounded chunk, ``launch(c)`` that queues chunk ``c``, ``lower()`` of the chunk
+    function) for the devices of :func:`run_cell`."""
+    n_samples = cell.run.n_samples()
+    devs = list(jax.devices() if devices is None else devices)
+    nd = len(devs)
+    chunk = -(-max(1, int(chunk)) // nd) * nd
+    if nd > 1:
+        mesh = vehicle_mesh(devs)
+        sharding = NamedSharding(mesh, P(VEHICLE_AXIS))
+
+        def args(c: int) -> tuple[Any, ...]:
+            host = np.arange(c * chunk, (c + 1) * chunk, dtype=np.int32)
+            return (cell, seed, cell_index, jax.make_array_from_callback(host.shape, sharding, lambda i: host[i]))
+
+        fn = partial(_run_chunk_sharded, n_samples=n_samples, trace_every=trace_every, mesh=mesh)
+        lower = partial(_run_chunk_sharded.lower, n_samples=n_samples, trace_every=trace_every, mesh=mesh)
+    else:
+
+        def args(c: int) -> tuple[Any, ...]:
+            return (
+                cell,
+                seed,
+                cell_index,
+                jax.device_put(jnp.arange(c * chunk, (c + 1) * chunk, dtype=jnp.int32), devs[0]),
+            )
+
+        fn = partial(run_chunk, n_samples=n_samples, trace_every=trace_every)
+        lower = partial(run_chunk.lower, n_samples=n_samples, trace_every=trace_every)
+    return chunk, (lambda c: fn(*args(c))), (lambda: lower(*args(0)))
+
+
+def compile_chunk(
+    cell: Cell, *, seed: int, cell_index: int, vehicles: int, chunk: int, trace_every: int = 0, devices: Any = None
+) -> Any:
+    """Lower and compile (ahead of time) the chunk function :func:`run_cell` would use
+    with these arguments; returns the compiled object (for timing the compilation)."""
+    chunk = max(1, min(int(chunk), int(vehicles)))
+    _, _, lower = _chunk_launcher(
+        cell, seed=seed, cell_index=cell_index, chunk=chunk, trace_every=trace_every, devices=devices
+    )
+    return lower().compile()
+
+
+def run_cell(
+    cell: Cell,
+    *,
+    seed: int,
+    cell_index: int,
+    vehicles: int,
+    chunk: int,
+    trace_every: int = 0,
+    stop: Any = None,
+    devices: Any = None,
+) -> dict[str, np.ndarray] | None:
+    """Run all ``vehicles`` of one cell in chunks of ``chunk`` (the last one padded, so
+    every chunk has the same shape and nothing is re-traced).  Returns NumPy arrays
+    with a leading vehicle axis, or ``None`` if ``stop()`` became true between chunks.
+
+    ``devices``: the devices a chunk is split over (default ``jax.devices()``: every
+    local device, and every process's after ``jax.distributed.initialize``); with more
+    than one, ``chunk`` is rounded up to a multiple of their number.  A vehicle's
+    results do not depend on the chunk size or the device count (bit for bit).
+    Chunks are dispatched asynchronously: chunk ``c + 1`` is queued before chunk ``c``
+    is copied to the host."""
+    # at least 2 vehicles per device: XLA compiles a batch of one differently (the
+    # degenerate axis changes fusion and multiply-add contraction, so the last bits
+    # would differ from the same vehicle in a larger batch)
+    n_dev = len(devices) if devices is not None else jax.device_count()
+    chunk = max(2 * n_dev, min(int(chunk), int(vehicles)))
+    chunk, launch, _ = _chunk_launcher(
+        cell, seed=seed, cell_index=cell_index, chunk=chunk, trace_every=trace_every, devices=devices
+    )
+    n_chunks = math.ceil(vehicles / chunk)
+    parts: list[dict[str, Any]] = []
+    pending = None
+    for c in range(n_chunks):
+        res = launch(c)
+        if pending is not None:  # fetch the previous chunk while this one runs
+            parts.append(_fetch(pending))
+        pending = res
+        if stop is not None and stop():
+            return None
+    parts.append(_fetch(pending))
+    return {k: np.concatenate([np.asarray(p[k]) for p in parts])[:vehicles] for k in parts[0]}
+
+
+def simulate_vehicles(cell: Cell, *, seed: int, cell_index: int, idx: Any) -> Any:
+    """Full trajectories (a :class:`~hovercraft_jax.simulate.StepOutput`, leading axes
+    vehicle, sample) of vehicles ``idx`` of a cell, with exactly their Monte Carlo draws."""
+    idx = jnp.asarray(idx, jnp.int32)
+    keys = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(idx)
+    sc, X0, noise_keys = cell_scenario(keys, cell)
+    return simulate_batch(noise_keys, X0, sc)

@@ -1,0 +1,97 @@
+"""Cell summaries: the summary.csv metrics of one cell from its per-vehicle results."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["SUMMARY_COLUMNS", "settling_times", "summarise_cell", "cell_health"]
+
+
+SUMMARY_COLUMNS = (
+    "vehicles",
+    "diverged_frac",
+    "ultimate_mean",
+    "ultimate_p50",
+    "ultimate_p90",
+    "ultimate_p99",
+    "ultimate_max",
+    "exceed_eps99",
+    "settling_p50",
+    "settling_p90",
+    "switch_rate",
+    "d_margin",
+)
+
+
+def settling_times(res: dict[str, np.ndarray], thresholds: Any, factor: float = 1.5) -> np.ndarray:
+    """Per-vehicle settling time [s]: the last time ||e|| exceeded ``factor`` x the vehicle's
+    own ultimate bound, read off the threshold grid at the largest threshold <= that
+    level (so the value is an upper bound, to the grid's resolution).  0 if never."""
+    thr = np.asarray(thresholds, dtype=float)
+    target = factor * np.asarray(res["ult"], dtype=float)
+    j = np.clip(np.searchsorted(thr, target, side="right") - 1, 0, thr.size - 1)
+    last = np.take_along_axis(np.asarray(res["last_exceed"], dtype=float), j[:, None], axis=1)[:, 0]
+    return np.maximum(last, 0.0)
+
+
+def summarise_cell(
+    res: dict[str, np.ndarray], *, thresholds: Any, duration: float, transient: float, d_margin: float
+) -> dict[str, float]:
+    """The summary.csv metrics of one cell from its per-vehicle results (float64)."""
+    div = np.asarray(res["diverged"], dtype=bool)
+    n = div.size
+    ok = ~div
+    n_ok = int(ok.sum())
+    ult = np.asarray(res["ult"], dtype=float)[ok]
+    window = duration - transient
+    nan = float("nan")
+    if n_ok:
+        q = np.quantile(ult, [0.5, 0.9, 0.99])
+        settle = settling_times(
+            {k: np.asarray(v)[ok] for k, v in res.items() if k in ("ult", "last_exceed")}, thresholds
+        )
+        s50, s90 = np.quantile(settle, [0.5, 0.9])
+        sw = np.asarray(res["switches"], dtype=float)[ok].sum(axis=1) / window
+        row = {
+            "ultimate_mean": float(ult.mean()),
+            "ultimate_p50": float(q[0]),
+            "ultimate_p90": float(q[1]),
+            "ultimate_p99": float(q[2]),
+            "ultimate_max": float(ult.max()),
+            "exceed_eps99": float(1 - 0.01 ** (1 / n_ok)),
+            "settling_p50": float(s50),
+            "settling_p90": float(s90),
+            "switch_rate": float(sw.mean()),
+        }
+    else:
+        row = {
+            k: nan
+            for k in (
+                "ultimate_mean",
+                "ultimate_p50",
+                "ultimate_p90",
+                "ultimate_p99",
+                "ultimate_max",
+                "exceed_eps99",
+                "settling_p50",
+                "settling_p90",
+                "switch_rate",
+            )
+        }
+    row.update({"vehicles": n, "diverged_frac": float(div.mean()) if n else nan, "d_margin": float(d_margin)})
+    return {k: row[k] for k in SUMMARY_COLUMNS}
+
+
+def cell_health(res: dict[str, np.ndarray]) -> dict[str, int]:
+    """Counts of one cell's vehicles: all, diverged (non-finite state or ||e|| > cap,
+    frozen from then on), and with a non-finite stored metric (should be 0)."""
+    div = np.asarray(res["diverged"], dtype=bool)
+    bad = np.zeros(div.shape, bool)
+    for k, v in res.items():
+        if k == "trace" or not np.issubdtype(np.asarray(v).dtype, np.floating):
+            continue  # the trace holds NaN after a divergence by design
+        a = np.asarray(v)
+        bad |= ~np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1)
+    return {"vehicles": int(div.size), "diverged": int(div.sum()), "nonfinite_metrics": int(bad.sum())}

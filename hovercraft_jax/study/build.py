@@ -1,0 +1,180 @@
+"""Building cells: a typed cell config -> the reference pytree, the Monte Carlo
+:class:`~hovercraft_jax.mc.Cell`, and the checks of the reference on the horizon grid."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..core.feasibility import d_feasibility_margin, feasibility_margin, reference_inputs
+from ..core.params import Gains, RunSettings, VehicleParams
+from ..core.plant import Actuator
+from ..core.reference import Circle, Lissajous
+from ..mc import DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, GAIN_FIELDS, VEHICLE_FIELDS, Cell, DrawSpec
+from .parse import Study
+from .schema import PARAMETERS, CellConfig, StudyError, StudySettings
+
+__all__ = [
+    "FR_TOL",
+    "horizon_points",
+    "reference_from",
+    "vehicle_of",
+    "build_cell",
+    "cell_margin",
+    "cell_feasibility_margin",
+    "check_references",
+]
+
+#: smallest ||f_r|| [m/s^2] accepted on the horizon grid (theta_r is undefined where it vanishes)
+FR_TOL = 1e-6
+
+
+def horizon_points(duration: float) -> int:
+    """Points of the horizon grid over ``[0, duration]`` [s] on which the feasibility margins
+    and the reference check are evaluated: 20 per second, 201 to 4001."""
+    return int(min(4001, max(201, duration / 0.05)))
+
+
+def vehicle_of(cfg: CellConfig) -> VehicleParams:
+    """The cell's nominal vehicle with float values."""
+    return VehicleParams(**{n: float(getattr(cfg.vehicle, n)) for n in VEHICLE_FIELDS})
+
+
+def reference_from(cfg: CellConfig) -> Any:
+    """The reference pytree of a resolved cell config."""
+    if cfg.reference.kind == "circle":
+        return Circle(
+            radius=cfg.reference.radius,
+            speed=cfg.reference.speed,
+            cx=cfg.reference.cx,
+            cy=cfg.reference.cy,
+            phase=cfg.reference.phase,
+        )
+    return Lissajous(
+        ax=cfg.reference.ax,
+        ay=cfg.reference.ay,
+        wx=cfg.reference.wx,
+        wy=cfg.reference.wy,
+        px=cfg.reference.px,
+        py=cfg.reference.py,
+        cx=cfg.reference.cx,
+        cy=cfg.reference.cy,
+    )
+
+
+def build_cell(cfg: CellConfig, settings: StudySettings) -> Cell:
+    """The :class:`Cell` pytree of one resolved cell config."""
+    vehicle = VehicleParams(**{n: float(getattr(cfg.vehicle, n)) for n in VEHICLE_FIELDS})
+    gains = Gains(**{n: float(getattr(cfg.gains, n)) for n in (*GAIN_FIELDS, "theta_max")})
+    run = RunSettings(
+        Ts=float(cfg.run.Ts),
+        duration=float(settings.duration),
+        substeps=int(cfg.run.substeps),
+        velocity=cfg.run.velocity,
+        family=float(cfg.run.family),
+        controller=cfg.controller,
+    )
+    ideal = cfg.actuator.tau == 0 and cfg.actuator.delay == 0 and cfg.spread.fan_gain == 0
+    actuator = (
+        None
+        if ideal
+        else Actuator(tau=float(cfg.actuator.tau), lag=cfg.actuator.tau > 0, delay=int(cfg.actuator.delay))
+    )
+    draws = DrawSpec(
+        noise=np.asarray(cfg.noise.weights, float) * cfg.noise.level,
+        dist_level=np.asarray(cfg.disturbance.weights, float) * cfg.disturbance.level,
+        dist_hold=float(cfg.disturbance.hold),
+        f_min=float(cfg.disturbance.f_min),
+        f_max=float(cfg.disturbance.f_max),
+        init_offset=float(cfg.init.offset),
+        init_heading=float(cfg.init.heading),
+        init_velocity=float(cfg.init.velocity),
+        gains=np.asarray([getattr(cfg.spread, n) for n in GAIN_FIELDS], float),
+        vehicle=np.asarray([getattr(cfg.spread, n) for n in VEHICLE_FIELDS], float),
+        rev_ratio=float(cfg.spread.rev_ratio),
+        fan_tau=float(cfg.spread.fan_tau),
+        fan_gain=float(cfg.spread.fan_gain),
+        dist_model=cfg.disturbance.model,
+        gains_log=cfg.spread.gains_distribution == "loguniform",
+    )
+    return Cell(
+        vehicle=vehicle,
+        gains=gains,
+        reference=reference_from(cfg),
+        run=run,
+        draws=draws,
+        transient=float(settings.transient),
+        cap=float(settings.cap),
+        thresholds=np.asarray(DEFAULT_THRESHOLDS),
+        angle_thresholds=np.asarray(DEFAULT_ANGLE_THRESHOLDS),
+        actuator=actuator,
+    )
+
+
+def cell_margin(cfg: CellConfig, settings: StudySettings) -> float:
+    """D-feasibility margin of the cell's nominal reference over the run's duration."""
+    vehicle = vehicle_of(cfg)
+    n_points = horizon_points(settings.duration)
+    return float(
+        d_feasibility_margin(
+            reference_from(cfg),
+            vehicle,
+            horizon=float(settings.duration),
+            n_points=n_points,
+            family=float(cfg.run.family),
+        )
+    )
+
+
+def check_references(study: Study) -> list[float]:
+    """The smallest ``||f_r||`` [m/s^2] of each cell's reference on the horizon grid
+    (that of the D-feasibility margin: 20 points per second, 201 to 4001 points over
+    ``[0, duration]``); raises :class:`StudyError` where it falls
+    below :data:`FR_TOL` (theta_r, eq. 8, is undefined there).  Uses JAX, so call it
+    after the precision (x64) has been chosen."""
+    ref_keys = sorted(k for k in PARAMETERS if k.startswith("reference."))
+    cache: dict[tuple[Any, ...], tuple[float, float]] = {}
+    out = []
+    duration = float(study.settings.duration)
+    # the grid of the D-feasibility margin (sweep.cell_margin), so the two share compiled ops
+    n_points = horizon_points(duration)
+    for i, cfg in enumerate(study.cells()):
+        key = (tuple(cfg.get(k) for k in ref_keys), cfg.vehicle.m, cfg.vehicle.b_lin, cfg.run.family)
+        if key not in cache:
+            vehicle = VehicleParams(m=float(cfg.vehicle.m), b_lin=float(cfg.vehicle.b_lin))
+            t, u1r, _ = reference_inputs(
+                reference_from(cfg), vehicle, horizon=duration, n_points=n_points, family=float(cfg.run.family)
+            )
+            norm = np.abs(np.asarray(u1r, dtype=float))
+            j = int(np.argmin(np.where(np.isfinite(norm), norm, -np.inf)))  # a NaN counts as a zero
+            cache[key] = (float(norm[j]), float(np.asarray(t)[j]))
+        low, t_low = cache[key]
+        out.append(low)
+        if not (low >= FR_TOL):
+            refs = ", ".join(
+                f"{k} = {cfg.get(k)!r}"
+                for k in ref_keys
+                if k in study.scenario or k in study.axes or k == "reference.kind"
+            )
+            cell = f" in {study.cell_label(i)}" if study.axes else ""
+            raise StudyError(
+                f"{study.path}: reference{cell}: {refs}, vehicle.b_lin = {cfg.vehicle.b_lin!r}: "
+                f"||f_r|| = ||p_r'' + beta p_r'|| falls to {low:.3g} m/s^2 at t = {t_low:.4g} s; "
+                f"allowed is a reference with ||f_r|| >= {FR_TOL:g} m/s^2 on the horizon grid "
+                "of [0, duration] (theta_r is undefined where it vanishes)"
+            )
+    return out
+
+
+def cell_feasibility_margin(cfg: CellConfig, settings: StudySettings) -> float:
+    """Feasibility margin (fan forces within [-F_rev, F_fwd]) of the cell's nominal reference."""
+    return float(
+        feasibility_margin(
+            reference_from(cfg),
+            vehicle_of(cfg),
+            horizon=float(settings.duration),
+            n_points=horizon_points(settings.duration),
+            family=float(cfg.run.family),
+        )
+    )

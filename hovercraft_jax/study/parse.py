@@ -1,0 +1,324 @@
+"""Study files: schema, validation and resolution into cells (studies/README.md).
+
+A study is a TOML file with tables ``[study]`` (seed, vehicles, duration, ...),
+``[scenario]`` (base values of any parameter by dotted name), ``[sweep]`` (axes:
+dotted name -> list of values), optional ``[figures]`` and ``[quick]``.  Every
+problem is reported as a :class:`StudyError` naming the file, the dotted key, the
+bad value and what is allowed, before anything is computed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import itertools
+import math
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .schema import FIGURE_KEYS, PARAMETERS, STUDY_KEYS, TOP_KEYS, CellConfig, FigureSettings, StudyError, StudySettings
+
+__all__ = ["Study", "load_study", "parse_study", "read_toml", "to_toml"]
+
+
+# ----------------------------------------------------------------------------- parsing
+
+
+def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, name + "."))
+        else:
+            out[name] = v
+    return out
+
+
+def _show(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _unknown(path: str, table: str, key: str, value: Any, known: list[str]) -> StudyError:
+    full = f"{table}.{key}" if table else key
+    close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+    if close:
+        hint = f"did you mean {(table + '.' + close[0]) if table else close[0]!r}?"
+    else:
+        shown = sorted(known)
+        hint = "allowed keys: " + ", ".join(shown[:10]) + (", ..." if len(shown) > 10 else "")
+    return StudyError(f"{path}: {full} = {_show(value)}: unknown key; {hint}")
+
+
+def _check(path: str, key: str, value: Any, validator: Callable[[Any], str | None]) -> None:
+    msg = validator(value)
+    if msg is not None:
+        finite = isinstance(value, float) and not math.isfinite(value)
+        raise StudyError(f"{path}: {key} = {_show(value)}: {'must be finite; ' if finite else ''}allowed is {msg}")
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study: settings, base scenario (the dotted values the file sets), axes."""
+
+    path: str
+    settings: StudySettings
+    scenario: dict[str, Any]
+    axes: dict[str, list[Any]]
+    figures: FigureSettings
+    quick: dict[str, Any]
+
+    def cell_values(self) -> list[dict[str, Any]]:
+        """The swept values of each cell (dotted name -> value), in sweep order."""
+        names = list(self.axes)
+        if not names:
+            return [{}]
+        if self.settings.sweep_mode == "zip":
+            combos = list(zip(*self.axes.values()))
+        else:
+            combos = list(itertools.product(*self.axes.values()))
+        return [dict(zip(names, combo)) for combo in combos]
+
+    def cells(self) -> list[CellConfig]:
+        """The resolved config of each cell, in sweep order."""
+        return [CellConfig.from_values({**self.scenario, **values}) for values in self.cell_values()]
+
+    def cell_label(self, i: int) -> str:
+        """``cell i (name = value, ...)`` for messages."""
+        vals = self.cell_values()[i]
+        inner = ", ".join(f"{k} = {v!r}" for k, v in vals.items())
+        return f"cell {i}" + (f" ({inner})" if inner else "")
+
+
+#: option names for values given on the command line
+_CLI_NAMES = {"vehicles": "--vehicles", "chunk": "--chunk", "seed": "--seed"}
+
+
+def parse_study(
+    data: dict[str, Any], path: str = "<study>", *, quick: bool = False, overrides: dict[str, Any] | None = None
+) -> Study:
+    """Validate a parsed TOML document (see module docstring); ``quick`` applies the
+    ``[quick]`` table; ``overrides`` (e.g. from the CLI) replace ``[study]`` values.
+    The ``[quick]`` table is validated even when it is not applied."""
+    study = _parse(data, path, quick=quick, overrides=overrides)
+    if not quick and "quick" in data:
+        _parse(data, path, quick=True, overrides=overrides)
+    return study
+
+
+def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str, Any] | None) -> Study:
+    for k, v in data.items():
+        if k not in TOP_KEYS:
+            if k in STUDY_KEYS:
+                raise StudyError(
+                    f"{path}: {k} = {_show(v)}: unknown top-level key; did you mean 'study.{k}' (put it under [study])?"
+                )
+            if k in PARAMETERS or k.split(".")[0] in {n.split(".")[0] for n in PARAMETERS}:
+                raise StudyError(
+                    f"{path}: {k} = {_show(v)}: unknown top-level key; did you mean 'scenario.{k}' "
+                    "(put it under [scenario])?"
+                )
+            raise _unknown(path, "", k, v, list(TOP_KEYS))
+    for k in TOP_KEYS:
+        if k in data and not isinstance(data[k], dict):
+            raise StudyError(f"{path}: {k} = {_show(data[k])}: allowed is a table ([{k}])")
+    sv = {k: v[0] for k, v in STUDY_KEYS.items()}
+    quick_table = dict(data.get("quick", {}))
+    layers = [("study", data.get("study", {}))]
+    if quick:
+        layers.append(("quick", {k: v for k, v in quick_table.items() if k != "sweep"}))
+    for table, layer in layers:
+        for k, v in layer.items():
+            if k not in STUDY_KEYS:
+                raise _unknown(path, table, k, v, list(STUDY_KEYS))
+            _check(path, f"{table}.{k}", v, STUDY_KEYS[k][1])
+            sv[k] = v
+    for k, v in (overrides or {}).items():
+        if v is not None:
+            _check(path, f"study.{k} (from {_CLI_NAMES.get(k, k)})", v, STUDY_KEYS[k][1])
+            sv[k] = v
+    settings = StudySettings(**sv)
+    where = "quick" if quick and "transient" in quick_table else "study"
+    if settings.transient >= settings.duration:
+        raise StudyError(
+            f"{path}: {where}.transient = {settings.transient!r}: allowed is a number "
+            f"< study.duration = {settings.duration!r}"
+        )
+
+    scenario = _flatten(data.get("scenario", {}))
+    for k, v in scenario.items():
+        if k not in PARAMETERS:
+            raise _unknown(path, "scenario", k, v, list(PARAMETERS))
+        _check(path, f"scenario.{k}", v, PARAMETERS[k][1])
+
+    if quick and "sweep" in quick_table:
+        sweep_name, sweep_table = "quick.sweep", quick_table["sweep"]
+        if not isinstance(sweep_table, dict):
+            raise StudyError(f"{path}: quick.sweep = {_show(sweep_table)}: allowed is a table of axes")
+    else:
+        sweep_name, sweep_table = "sweep", data.get("sweep", {})
+    axes = {}
+    for k, values in _flatten(sweep_table).items():
+        if k not in PARAMETERS:
+            raise _unknown(path, sweep_name, k, values, list(PARAMETERS))
+        key = f"{sweep_name}.{k}"
+        if not isinstance(values, list) or not values:
+            raise StudyError(
+                f"{path}: {key} = {_show(values)}: allowed is a non-empty list of values, each "
+                f"{getattr(PARAMETERS[k][1], 'allowed', 'valid')}"
+            )
+        for v in values:
+            msg = PARAMETERS[k][1](v)
+            if msg is not None:
+                finite = isinstance(v, float) and not math.isfinite(v)
+                raise StudyError(
+                    f"{path}: {key} = {_show(values)}: element {_show(v)}"
+                    f"{' is not finite' if finite else ''}; allowed is a list of values, each {msg}"
+                )
+        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+        if numeric and len(values) > 1:
+            d = [b - a for a, b in zip(values, values[1:])]
+            if not (all(x > 0 for x in d) or all(x < 0 for x in d)):
+                raise StudyError(
+                    f"{path}: {key} = {_show(values)}: allowed is a strictly monotone list "
+                    "(increasing or decreasing, no repeats)"
+                )
+        elif len({repr(v) for v in values}) < len(values):
+            raise StudyError(f"{path}: {key} = {_show(values)}: allowed is a list without repeated values")
+        axes[k] = list(values)
+    level_at = "sweep" if "level" in axes else "scenario" if "level" in scenario else None
+    for other in ("noise.level", "disturbance.level"):
+        where_other = sweep_name if other in axes else "scenario" if other in scenario else None
+        if level_at and where_other:
+            value = axes[other] if other in axes else scenario[other]
+            raise StudyError(
+                f"{path}: {where_other}.{other} = {_show(value)}: would be overridden by "
+                f"{level_at}.level (which sets noise.level and disturbance.level); allowed is "
+                "either 'level' or the separate levels, not both"
+            )
+    if settings.sweep_mode == "zip" and len({len(v) for v in axes.values()}) > 1:
+        lengths = {k: len(v) for k, v in axes.items()}
+        raise StudyError(
+            f"{path}: study.sweep_mode = 'zip': axis lengths {lengths}; allowed is every "
+            f"[{sweep_name}] axis of the same length (or sweep_mode = 'grid')"
+        )
+
+    fv = {k: v[0] for k, v in FIGURE_KEYS.items()}
+    for k, v in data.get("figures", {}).items():
+        if k not in FIGURE_KEYS:
+            raise _unknown(path, "figures", k, v, list(FIGURE_KEYS))
+        _check(path, f"figures.{k}", v, FIGURE_KEYS[k][1])
+        fv[k] = v
+    figures = FigureSettings(**fv)
+    if figures.x is not None and figures.x not in axes:
+        raise StudyError(f"{path}: figures.x = {figures.x!r}: allowed is one of the swept names {list(axes)}")
+
+    study = Study(path=path, settings=settings, scenario=scenario, axes=axes, figures=figures, quick=quick_table)
+    cells = study.cells()
+    n = len(cells)
+    for k in ("bands", "paths"):
+        bad = [i for i in getattr(figures, k) if i >= n]
+        if bad:
+            raise StudyError(
+                f"{path}: figures.{k} = {getattr(figures, k)!r}: allowed is a list of cell indices < {n} "
+                f"(the study has {n} cell{'s' if n != 1 else ''})"
+            )
+    for i, cfg in enumerate(cells):
+        _check_cell(path, study, i, cfg, settings)
+    return study
+
+
+def _multiple(x: float, step: float) -> bool:
+    m = x / step
+    return round(m) >= 1 and abs(m - round(m)) <= 1e-6 * max(1.0, m)
+
+
+def _check_cell(path: str, study: Study, i: int, cfg: CellConfig, settings: StudySettings) -> None:
+    Ts = cfg.run.Ts
+    cell = f" in {study.cell_label(i)}" if study.axes else ""
+    if not _multiple(settings.duration, Ts):
+        if "run.Ts" in study.axes or "run.Ts" in study.scenario:
+            where = "sweep" if "run.Ts" in study.axes else "scenario"
+            raise StudyError(
+                f"{path}: {where}.run.Ts = {Ts!r}{cell}: allowed is a number that divides "
+                f"study.duration = {settings.duration!r} into a whole number of samples"
+            )
+        raise StudyError(
+            f"{path}: study.duration = {settings.duration!r}{cell}: allowed is a positive multiple of run.Ts = {Ts!r}"
+        )
+    if settings.trace_dt and not _multiple(settings.trace_dt, Ts):
+        raise StudyError(
+            f"{path}: study.trace_dt = {settings.trace_dt!r}{cell}: allowed is 0 or a positive "
+            f"multiple of run.Ts = {Ts!r}"
+        )
+    if cfg.disturbance.model == "piecewise" and not _multiple(cfg.disturbance.hold, Ts):
+        raise StudyError(
+            f"{path}: disturbance.hold = {cfg.disturbance.hold!r}{cell}: allowed is a positive "
+            f"multiple of run.Ts = {Ts!r}"
+        )
+    if cfg.disturbance.f_max < cfg.disturbance.f_min:
+        raise StudyError(
+            f"{path}: disturbance.f_max = {cfg.disturbance.f_max!r}{cell}: allowed is a number "
+            f">= disturbance.f_min = {cfg.disturbance.f_min!r}"
+        )
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file; every failure is one :class:`StudyError` line (syntax errors
+    carry their line number)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise StudyError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise StudyError(f"{path}: is a folder; allowed is a study file (TOML)") from None
+    except UnicodeDecodeError as exc:
+        raise StudyError(f"{path}: cannot read: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except OSError as exc:
+        raise StudyError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError(f"{path}: malformed TOML: {' '.join(str(exc).split())}") from None
+
+
+def load_study(path: str | Path, *, quick: bool = False, overrides: dict[str, Any] | None = None) -> Study:
+    """Read and validate a study file."""
+    return parse_study(read_toml(path), str(path), quick=quick, overrides=overrides)
+
+
+# ----------------------------------------------------------------------------- writing
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def _items(settings: Any) -> list[tuple[str, Any]]:
+    return [(f.name, getattr(settings, f.name)) for f in dataclasses.fields(settings)]
+
+
+def to_toml(study: Study) -> str:
+    """The resolved study (every setting explicit, quick overrides applied) as TOML."""
+    lines = ["# resolved study written by hovercraft-mc sweep", "[study]"]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in _items(study.settings)]
+    lines += ["", "[scenario]"]
+    lines += [f'"{k}" = {_toml_value(v)}' for k, v in sorted(study.scenario.items())]
+    lines += ["", "[sweep]"]
+    lines += [f'"{k}" = {_toml_value(v)}' for k, v in study.axes.items()]
+    lines += ["", "[figures]"]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in _items(study.figures) if v is not None]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,303 @@
+"""The study schema: every key of a study file, its default and its validator, in one place.
+
+Defaults and validators are read from the dataclasses that use the values: the core
+parameter pytrees (:class:`~hovercraft_jax.core.params.VehicleParams`,
+:class:`~hovercraft_jax.core.params.Gains`, :class:`~hovercraft_jax.core.params.RunSettings`,
+:class:`~hovercraft_jax.core.reference.Circle`, :class:`~hovercraft_jax.core.reference.Lissajous`),
+the Monte Carlo draw spec (:class:`~hovercraft_jax.mc.draws.DrawSpec`) and the study-level
+sections below.  A resolved cell is a typed :class:`CellConfig`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from ..core.checks import Choice, Interval, Predicate, Vector, field_check, param
+from ..core.disturbances import DISTURBANCE_MODELS
+from ..core.params import NONNEGATIVE, POSITIVE, Gains, RunSettings, VehicleParams
+from ..core.reference import Circle, Lissajous
+from ..mc.draws import GAIN_FIELDS, VEHICLE_FIELDS, DrawSpec
+
+__all__ = [
+    "StudyError",
+    "SPREAD",
+    "ReferenceSpec",
+    "RunSpec",
+    "NoiseSpec",
+    "DisturbanceSpec",
+    "InitSpec",
+    "SpreadSpec",
+    "ActuatorSpec",
+    "CellConfig",
+    "StudySettings",
+    "FigureSettings",
+    "PARAMETERS",
+    "STUDY_KEYS",
+    "FIGURE_KEYS",
+    "TOP_KEYS",
+    "SECTIONS",
+    "defaults_of",
+]
+
+
+class StudyError(ValueError):
+    """A study file or value is wrong (one line: file, key, value, what is allowed)."""
+
+
+SPREAD = Interval(0.0, 1.0, low_open=False, high_open=True)
+
+
+def _default(cls: Any, name: str) -> Any:
+    return {f.name: f for f in dataclasses.fields(cls)}[name].default
+
+
+def _same(cls: Any, name: str, doc: str = "") -> Any:
+    """A field with the default and validator of ``cls.name``."""
+    f = {f.name: f for f in dataclasses.fields(cls)}[name]
+    return param(f.default, f.metadata["check"], doc=doc or f.metadata.get("doc", ""))
+
+
+@dataclass(frozen=True)
+class ReferenceSpec:
+    """``reference.*``: the kind and the numbers of both reference families."""
+
+    kind: str = param("circle", Choice(("circle", "lissajous")), doc="reference family")
+    radius: Any = _same(Circle, "radius")
+    speed: Any = _same(Circle, "speed")
+    cx: Any = _same(Circle, "cx")
+    cy: Any = _same(Circle, "cy")
+    phase: Any = _same(Circle, "phase")
+    ax: Any = _same(Lissajous, "ax")
+    ay: Any = _same(Lissajous, "ay")
+    wx: Any = _same(Lissajous, "wx")
+    wy: Any = _same(Lissajous, "wy")
+    px: Any = _same(Lissajous, "px")
+    py: Any = _same(Lissajous, "py")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """``run.*``: the sampled-data settings a study can set (duration is ``study.duration``)."""
+
+    Ts: Any = _same(RunSettings, "Ts")
+    substeps: int = _same(RunSettings, "substeps")
+    velocity: str = _same(RunSettings, "velocity")
+    family: Any = param(1, Choice((1, -1)), doc="reference family: 1 forward, -1 backward (8)")
+
+
+@dataclass(frozen=True)
+class NoiseSpec:
+    """``noise.*``: amplitude per component = level x weight (x, y, theta, vx, vy, omega)."""
+
+    level: Any = param(0.0, NONNEGATIVE, doc="noise level")
+    weights: Any = param((1.0,) * 6, Vector(6, NONNEGATIVE), doc="per-component weights")
+
+
+@dataclass(frozen=True)
+class DisturbanceSpec:
+    """``disturbance.*``: level per component = level x weight (dx, dy, dtheta) and the model."""
+
+    level: Any = param(0.0, NONNEGATIVE, doc="disturbance level")
+    weights: Any = param((1.0,) * 3, Vector(3, NONNEGATIVE), doc="per-component weights")
+    model: str = param("constant", Choice(DISTURBANCE_MODELS), doc="disturbance model")
+    hold: Any = param(_default(DrawSpec, "dist_hold"), POSITIVE, doc="piecewise hold [s]")
+    f_min: Any = param(_default(DrawSpec, "f_min"), NONNEGATIVE, doc="sinusoid lowest frequency [Hz]")
+    f_max: Any = param(_default(DrawSpec, "f_max"), NONNEGATIVE, doc="sinusoid highest frequency [Hz]")
+
+
+@dataclass(frozen=True)
+class InitSpec:
+    """``init.*``: the start distribution about the reference at t = 0."""
+
+    offset: Any = param(_default(DrawSpec, "init_offset"), NONNEGATIVE, doc="start disk radius [m]")
+    heading: Any = param(_default(DrawSpec, "init_heading"), NONNEGATIVE, doc="heading spread [rad]")
+    velocity: Any = param(_default(DrawSpec, "init_velocity"), NONNEGATIVE, doc="velocity spread [m/s]")
+
+
+def _spread(doc: str) -> Any:
+    return param(None, SPREAD, doc=doc)
+
+
+@dataclass(frozen=True)
+class SpreadSpec:
+    """``spread.*``: relative spreads of the drawn gains, vehicle and fans; a per-parameter
+    spread left at None takes ``gains`` or ``vehicle`` (resolved in :class:`CellConfig`)."""
+
+    gains: Any = param(0.0, SPREAD, doc="relative spread of every gain")
+    gains_distribution: str = param("uniform", Choice(("uniform", "loguniform")), doc="gain spread law")
+    vehicle: Any = param(0.0, SPREAD, doc="relative spread of every vehicle parameter")
+    rev_ratio: Any = param(0.0, SPREAD, doc="extra relative spread of F_rev/F_fwd")
+    lam: Any = _spread("spread of gains.lam")
+    k: Any = _spread("spread of gains.k")
+    lam_theta: Any = _spread("spread of gains.lam_theta")
+    eps: Any = _spread("spread of gains.eps")
+    eps_theta: Any = _spread("spread of gains.eps_theta")
+    m: Any = _spread("spread of vehicle.m")
+    J: Any = _spread("spread of vehicle.J")
+    l: Any = _spread("spread of vehicle.l")  # noqa: E741
+    b_lin: Any = _spread("spread of vehicle.b_lin")
+    b_rot: Any = _spread("spread of vehicle.b_rot")
+    F_fwd: Any = _spread("spread of vehicle.F_fwd")
+    F_rev: Any = _spread("spread of vehicle.F_rev")
+    fan_tau: Any = param(0.0, SPREAD, doc="relative spread of the fan time constant")
+    fan_gain: Any = param(0.0, SPREAD, doc="per-fan thrust magnitude error")
+
+    def resolved(self) -> SpreadSpec:
+        """Every per-parameter spread filled from ``gains`` / ``vehicle``."""
+        fill = {n: self.gains for n in GAIN_FIELDS if getattr(self, n) is None}
+        fill.update({n: self.vehicle for n in VEHICLE_FIELDS if getattr(self, n) is None})
+        return dataclasses.replace(self, **fill)
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    """``actuator.*``: nominal fan lag time constant [s] and command delay [samples]."""
+
+    tau: Any = param(0.0, NONNEGATIVE, doc="fan time constant [s]")
+    delay: int = param(0, Choice((0, 1)), doc="command delay [samples]")
+
+
+#: the sections of a cell config: prefix -> dataclass
+SECTIONS: dict[str, Any] = {
+    "reference": ReferenceSpec,
+    "vehicle": VehicleParams,
+    "gains": Gains,
+    "run": RunSpec,
+    "noise": NoiseSpec,
+    "disturbance": DisturbanceSpec,
+    "init": InitSpec,
+    "spread": SpreadSpec,
+    "actuator": ActuatorSpec,
+}
+_CONTROLLER_CHECK = field_check(RunSettings, "controller")
+_LEVEL_CHECK = NONNEGATIVE
+
+
+def _parameters() -> dict[str, tuple[Any, Any]]:
+    out: dict[str, tuple[Any, Any]] = {}
+    for prefix, cls in SECTIONS.items():
+        for f in dataclasses.fields(cls):
+            default = list(f.default) if isinstance(f.default, tuple) else f.default
+            out[f"{prefix}.{f.name}"] = (default, f.metadata["check"])
+    out["level"] = (None, _LEVEL_CHECK)
+    out["controller"] = (_default(RunSettings, "controller"), _CONTROLLER_CHECK)
+    return out
+
+
+#: every scenario parameter: dotted name -> (default, validator), read from the dataclasses
+PARAMETERS: dict[str, tuple[Any, Any]] = _parameters()
+
+
+@dataclass(frozen=True)
+class CellConfig:
+    """One resolved cell of a study: every scenario value, typed, by section."""
+
+    reference: ReferenceSpec
+    vehicle: VehicleParams
+    gains: Gains
+    run: RunSpec
+    noise: NoiseSpec
+    disturbance: DisturbanceSpec
+    init: InitSpec
+    spread: SpreadSpec
+    actuator: ActuatorSpec
+    controller: str = _default(RunSettings, "controller")
+    level: Any = None
+
+    @classmethod
+    def from_values(cls, values: dict[str, Any]) -> CellConfig:
+        """Resolve dotted-name values over the defaults; ``level`` sets noise and
+        disturbance levels together; unset per-parameter spreads take the group spread."""
+        values = dict(values)
+        level = values.pop("level", None)
+        if level is not None:
+            values["noise.level"] = values["disturbance.level"] = level
+        controller = values.pop("controller", _default(RunSettings, "controller"))
+        sections: dict[str, dict[str, Any]] = {p: {} for p in SECTIONS}
+        for name, v in values.items():
+            prefix, key = name.split(".", 1)
+            sections[prefix][key] = tuple(v) if isinstance(v, list) else v
+        built = {p: SECTIONS[p](**kw) for p, kw in sections.items()}
+        built["spread"] = built["spread"].resolved()
+        return cls(**built, controller=controller, level=level)
+
+    def get(self, name: str) -> Any:
+        """The value of dotted name ``name`` (``level`` reads ``noise.level``); lists as lists."""
+        if name == "controller":
+            return self.controller
+        if name == "level":
+            return self.noise.level
+        prefix, key = name.split(".", 1)
+        v = getattr(getattr(self, prefix), key)
+        return list(v) if isinstance(v, tuple) else v
+
+
+def defaults_of(cls: Any) -> dict[str, Any]:
+    """Field name -> default of a settings dataclass."""
+    return {f.name: f.default for f in dataclasses.fields(cls)}
+
+
+_NAME_OK = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
+
+
+def _is_str(v: Any) -> bool:
+    return isinstance(v, str)
+
+
+def _cells(v: Any) -> bool:
+    return isinstance(v, list) and all(isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in v)
+
+
+BOOL = Predicate(lambda v: isinstance(v, bool), "true or false")
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    """The ``[study]`` table."""
+
+    name: str = param(
+        "study",
+        Predicate(
+            lambda v: isinstance(v, str) and v and set(v) <= _NAME_OK and not v.startswith("."),
+            "a non-empty file-name prefix of letters, digits, '_', '-', '.'",
+        ),
+        doc="prefix of the figure files",
+    )
+    description: str = param("", Predicate(_is_str, "a string"), doc="free text")
+    seed: int = param(0, Interval(-1, 2**31 - 1, integer=True), doc="study seed")
+    vehicles: int = param(1000, Interval(0, 10**9, integer=True), doc="vehicles per cell")
+    chunk: int = param(1024, Interval(0, 10**7, integer=True), doc="vehicles per compiled chunk")
+    duration: Any = _same(RunSettings, "duration", doc="simulated time [s]")
+    transient: Any = param(40.0, NONNEGATIVE, doc="start of the metric window [s]")
+    trace_dt: Any = param(0.0, NONNEGATIVE, doc="error-trace period [s] (0: none)")
+    cap: Any = param(50.0, POSITIVE, doc="error [m] beyond which a vehicle counts as diverged")
+    sweep_mode: str = param("grid", Choice(("grid", "zip")), doc="grid or zip")
+
+
+@dataclass(frozen=True)
+class FigureSettings:
+    """The ``[figures]`` table."""
+
+    x: Any = param(None, Predicate(_is_str, "a swept dotted name"), doc="swept name on the x axis")
+    log_x: bool = param(False, BOOL, doc="log x axis")
+    log_y: bool = param(False, BOOL, doc="log y axis")
+    bands: Any = param((), Predicate(_cells, "a list of cell indices"), doc="cells of the band figure")
+    paths: Any = param((), Predicate(_cells, "a list of cell indices"), doc="cells of the sample-path figure")
+    paths_vehicles: int = param(3, Interval(0, 100, integer=True), doc="vehicles per path cell")
+    breakdown: bool = param(False, BOOL, doc="mark the breakdown level")
+
+
+def _keys(cls: Any) -> dict[str, tuple[Any, Any]]:
+    return {
+        f.name: (list(f.default) if isinstance(f.default, tuple) else f.default, f.metadata["check"])
+        for f in dataclasses.fields(cls)
+    }
+
+
+#: the [study] table: key -> (default, validator)
+STUDY_KEYS = _keys(StudySettings)
+#: the [figures] table: key -> (default, validator)
+FIGURE_KEYS = _keys(FigureSettings)
+TOP_KEYS = ("study", "scenario", "sweep", "figures", "quick")

@@ -1,0 +1,179 @@
+"""The layout stays true: imports point one way, no cycles, small modules, few lazy imports.
+
+Read from the source with ``ast`` (nothing is imported), counting imports inside functions.
+Layers, lowest first: ``util`` < ``core`` < ``mc`` < ``study`` < ``analyses``; ``figures``
+sees only ``util`` (data in, PNG out); ``cli`` and the package's ``__init__`` may import
+anything; ``oracle`` imports nothing from the package (its independence is its purpose).
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PKG = ROOT / "hovercraft_jax"
+
+#: what each layer may import from the package (besides itself)
+ALLOWED = {
+    "util": set(),
+    "core": {"util"},
+    "mc": {"util", "core"},
+    "study": {"util", "core", "mc"},
+    "analyses": {"util", "core", "mc", "study", "oracle"},
+    "figures": {"util"},
+    "cli": {"util", "core", "mc", "study", "analyses", "figures", "oracle", "__init__"},
+    "oracle": set(),
+    "__init__": {"util", "core", "mc", "study", "analyses"},
+}
+MAX_LINES = 600
+MAX_LOCAL_IMPORTS = 15
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _modules() -> dict[str, Path]:
+    return {_module_name(p): p for p in sorted(PKG.rglob("*.py"))}
+
+
+def _imports(path: Path) -> list[tuple[str, bool, int]]:
+    """(absolute target module, inside a function, line) of every package import in ``path``."""
+    mod = _module_name(path)
+    package = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out: list[tuple[str, bool, int]] = []
+
+    def visit(node: ast.AST, in_func: bool) -> None:
+        for child in ast.iter_child_nodes(node):
+            inner = in_func or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
+            if isinstance(child, ast.ImportFrom):
+                if child.level:
+                    base = package.split(".")
+                    base = base[: len(base) - (child.level - 1)]
+                    target = ".".join(base + ([child.module] if child.module else []))
+                else:
+                    target = child.module or ""
+                if target.split(".")[0] == "hovercraft_jax":
+                    if child.module is None or target == "hovercraft_jax" or child.level and not child.module:
+                        # `from . import x`: each name may be a submodule
+                        for alias in child.names:
+                            sub = f"{target}.{alias.name}"
+                            out.append((sub if sub in MODULES else target, in_func, child.lineno))
+                    else:
+                        out.append((target, in_func, child.lineno))
+                else:
+                    out.append(("<external>", in_func, child.lineno))
+            elif isinstance(child, ast.Import):
+                for alias in child.names:
+                    name = alias.name if alias.name.split(".")[0] == "hovercraft_jax" else "<external>"
+                    out.append((name, in_func, child.lineno))
+            visit(child, inner)
+
+    visit(tree, False)
+    return out
+
+
+MODULES = _modules()
+
+
+def _layer(mod: str) -> str:
+    parts = mod.split(".")
+    return "__init__" if len(parts) == 1 else parts[1]
+
+
+def _resolve(target: str) -> str:
+    """The module a dotted import target names (an attribute import resolves to its module)."""
+    while target and target not in MODULES:
+        target = target.rpartition(".")[0]
+    return target
+
+
+def test_layers_point_one_way() -> None:
+    bad = []
+    for mod, path in MODULES.items():
+        layer = _layer(mod)
+        for target, _, line in _imports(path):
+            if target == "<external>":
+                continue
+            t = _layer(_resolve(target))
+            if t != layer and t not in ALLOWED[layer]:
+                bad.append(f"{path.relative_to(ROOT)}:{line}: {layer} imports {target} ({t})")
+    assert not bad, "imports against the layer order:\n" + "\n".join(bad)
+
+
+def test_no_import_cycle() -> None:
+    graph = {m: sorted({_resolve(t) for t, _, _ in _imports(p) if t != "<external>"} - {m}) for m, p in MODULES.items()}
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def dfs(m: str) -> list[str] | None:
+        state[m] = 1
+        stack.append(m)
+        for n in graph.get(m, []):
+            if state.get(n) == 1:
+                return stack[stack.index(n) :] + [n]
+            if n not in state:
+                found = dfs(n)
+                if found:
+                    return found
+        state[m] = 2
+        stack.pop()
+        return None
+
+    for m in graph:
+        if m not in state:
+            cycle = dfs(m)
+            assert cycle is None, "import cycle: " + " -> ".join(cycle)
+
+
+def test_few_function_local_imports() -> None:
+    local = [f"{p.relative_to(ROOT)}:{line}" for m, p in MODULES.items() for _, inner, line in _imports(p) if inner]
+    assert len(local) <= MAX_LOCAL_IMPORTS, f"{len(local)} imports inside functions:\n" + "\n".join(local)
+
+
+def test_modules_are_small() -> None:
+    big = {
+        str(p.relative_to(ROOT)): n
+        for m, p in MODULES.items()
+        if m != "hovercraft_jax.oracle" and (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES
+    }
+    assert not big, f"modules over {MAX_LINES} lines: {big}"
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "tests").rglob("*.py")), ids=lambda p: str(p.relative_to(ROOT)))
+def test_tests_import_no_private_name(path: Path) -> None:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    bad = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("hovercraft_jax"):
+            bad += [a.name for a in node.names if a.name.startswith("_")]
+            bad += [p for p in (node.module or "").split(".") if p.startswith("_")]
+        if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+            base = node.value
+            while isinstance(base, ast.Attribute):
+                base = base.value
+            if isinstance(base, ast.Name) and base.id in _package_aliases(tree):
+                bad.append(node.attr)
+    assert not bad, f"{path.name} uses private names of the package: {sorted(set(bad))}"
+
+
+def _package_aliases(tree: ast.AST) -> set[str]:
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("hovercraft_jax"):
+            names |= {a.asname or a.name for a in node.names}
+        elif isinstance(node, ast.Import):
+            names |= {a.asname or a.name for a in node.names if a.name.startswith("hovercraft_jax")}
+    return names
+
+
+def test_oracle_is_independent() -> None:
+    deps = [t for t, _, _ in _imports(MODULES["hovercraft_jax.oracle"]) if t != "<external>"]
+    assert deps == [], f"oracle.py imports the package: {deps}"
