@@ -1,13 +1,40 @@
 """hovercraft-jax: JAX-vectorised Monte Carlo robustness analyser for the discrete-input
-cascade tracking law of Chaos et al. (2013).  See MODEL.md for the equations."""
+cascade tracking law of Chaos et al. (2013).  See MODEL.md for the equations.
 
-from .core.controller import ControlOutput, cascade_control, hysteresis_sign
-from .core.disturbances import Disturbance, draw_disturbance
-from .core.feasibility import d_feasibility_margin, feasibility_margin
-from .core.params import Gains, RunSettings, VehicleParams
-from .core.plant import dynamics, rk4_step, table2
-from .core.reference import Circle, FlatReference, Lissajous, derivatives, flat_reference, wrap
-from .core.simulate import Scenario, SimState, StepOutput, initial_state, rollout, simulate_batch, step
+The user API of the core layer is re-exported here; the layers themselves are
+:mod:`hovercraft_jax.core` (pure JAX), :mod:`hovercraft_jax.mc` (Monte Carlo engine),
+:mod:`hovercraft_jax.study`, :mod:`hovercraft_jax.analyses`, :mod:`hovercraft_jax.figures`,
+:mod:`hovercraft_jax.cli` and :mod:`hovercraft_jax.util`.
+"""
+
+from .core import (
+    Circle,
+    ControlOutput,
+    Disturbance,
+    FlatReference,
+    Gains,
+    Lissajous,
+    RunSettings,
+    Scenario,
+    SimState,
+    StepOutput,
+    VehicleParams,
+    cascade_control,
+    d_feasibility_margin,
+    derivatives,
+    draw_disturbance,
+    dynamics,
+    feasibility_margin,
+    flat_reference,
+    hysteresis_sign,
+    initial_state,
+    rk4_step,
+    rollout,
+    simulate_batch,
+    step,
+    table2,
+    wrap,
+)
 from .util.provenance import package_version
 
 __version__ = package_version()

@@ -12,7 +12,7 @@ Differences of approach from the JAX package, on purpose:
 - the reference derivatives ``(p, p', p'', p''', p'''')`` come from a caller-supplied
   function ``t -> tuple`` instead of autodiff; :func:`circle_derivatives` and
   :func:`lissajous_derivatives` give them in closed form (the independent check of
-  the nested ``jax.jvp`` in :mod:`hovercraft_jax.reference`);
+  the nested ``jax.jvp`` in :mod:`hovercraft_jax.core.reference`);
 - theta_r'' of (9) is the closed-form quotient rule, not a jvp;
 - measurement noise is an *input* (``(n_samples, N, 6)``), never drawn here.
   :func:`noise_sequence` / :func:`noise_at` produce exactly the sequence the JAX
@@ -24,8 +24,14 @@ Differences of approach from the JAX package, on purpose:
 Vehicle parameters, gains and the run's ``family`` may be scalars or per-vehicle
 ``(N,)`` arrays (they broadcast); ``Ts``, ``substeps`` and ``velocity`` are shared.
 Scope: the paper's law (``run.controller == "paper"``) with ideal fans (a
-:class:`~hovercraft_jax.simulate.Scenario` with ``actuator=None``); no fan lag,
+:class:`~hovercraft_jax.core.simulate.Scenario` with ``actuator=None``); no fan lag,
 thrust error or command delay.
+
+The module imports nothing from the package: parameter objects are read by their
+field names (any object with ``m, J, l, ...``; ``None`` or a missing field takes the
+MODEL.md §7 default of :data:`VEHICLE_DEFAULTS`, :data:`GAINS_DEFAULTS`,
+:data:`RUN_DEFAULTS`), a reference is recognised by its fields (``radius, speed``: a
+circle; ``ax, ay, wx, wy``: a Lissajous curve), a disturbance by ``model``/``level``/...
 """
 
 from __future__ import annotations
@@ -36,12 +42,14 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
-from .core.params import Gains, RunSettings, VehicleParams
-from .core.reference import Circle, Lissajous
-
 __all__ = [
+    "VEHICLE_DEFAULTS",
+    "GAINS_DEFAULTS",
+    "RUN_DEFAULTS",
     "Derivatives",
     "OracleDisturbance",
     "OracleState",
@@ -67,6 +75,35 @@ Array = np.ndarray
 #: ``t -> (p, p', p'', p''', p'''')``, each of shape ``t.shape + (2,)`` (last axis: x, y).
 Derivatives = Callable[[Any], Sequence[Array]]
 
+#: MODEL.md §7 nominal vehicle [kg, kg m^2, m, kg/s, kg m^2/s, N, N]
+VEHICLE_DEFAULTS: Mapping[str, float] = {
+    "m": 0.80,
+    "J": 0.0090,
+    "l": 0.075,
+    "b_lin": 0.60,
+    "b_rot": 0.0045,
+    "F_fwd": 0.40,
+    "F_rev": 0.40,
+}
+#: MODEL.md §7 nominal gains [1/s, s/m, 1/s, m/s, rad/s, rad]
+GAINS_DEFAULTS: Mapping[str, float] = {
+    "lam": 1.0,
+    "k": 1.0,
+    "lam_theta": 6.0,
+    "eps": 0.05,
+    "eps_theta": 0.05,
+    "theta_max": math.pi / 2,
+}
+#: MODEL.md §7 run settings: Ts [s], duration [s], RK4 substeps, velocity mode, family, law
+RUN_DEFAULTS: Mapping[str, Any] = {
+    "Ts": 0.04,
+    "duration": 80.0,
+    "substeps": 4,
+    "velocity": "state",
+    "family": 1.0,
+    "controller": "paper",
+}
+
 
 # --------------------------------------------------------------------------- helpers
 
@@ -74,6 +111,12 @@ Derivatives = Callable[[Any], Sequence[Array]]
 def _f(a: Any) -> Array:
     """``a`` as a float64 NumPy array (accepts Python, NumPy and JAX numbers)."""
     return np.asarray(a, dtype=F64)
+
+
+def _field(obj: Any, name: str, defaults: Mapping[str, Any]) -> Any:
+    """Field ``name`` of a parameter object, its default where the object or field is None/missing."""
+    value = getattr(obj, name, None) if obj is not None else None
+    return defaults[name] if value is None else value
 
 
 def np_wrap(angle: Any) -> Array:
@@ -85,7 +128,7 @@ def np_wrap(angle: Any) -> Array:
 
 @dataclass(frozen=True)
 class _Vehicle:
-    """NumPy view of :class:`VehicleParams`; every field scalar or ``(N,)``."""
+    """NumPy view of a vehicle's parameters; every field scalar or ``(N,)``."""
 
     m: Array
     J: Array
@@ -96,12 +139,11 @@ class _Vehicle:
     gamma: Array  # b_rot / J
 
 
-def _vehicle(v: VehicleParams | None) -> _Vehicle:
-    v = v if v is not None else VehicleParams()
-    m, J = _f(v.m), _f(v.J)
-    return _Vehicle(
-        m=m, J=J, l=_f(v.l), F_fwd=_f(v.F_fwd), F_rev=_f(v.F_rev), beta=_f(v.b_lin) / m, gamma=_f(v.b_rot) / J
-    )
+def _vehicle(v: Any) -> _Vehicle:
+    """Read a vehicle (e.g. ``VehicleParams``; None: the defaults) by its field names."""
+    f = {name: _f(_field(v, name, VEHICLE_DEFAULTS)) for name in VEHICLE_DEFAULTS}
+    m, J = f["m"], f["J"]
+    return _Vehicle(m=m, J=J, l=f["l"], F_fwd=f["F_fwd"], F_rev=f["F_rev"], beta=f["b_lin"] / m, gamma=f["b_rot"] / J)
 
 
 @dataclass(frozen=True)
@@ -114,22 +156,15 @@ class _Gains:
     theta_max: Array
 
 
-def _gains(g: Gains | None) -> _Gains:
-    g = g if g is not None else Gains()
-    return _Gains(
-        lam=_f(g.lam),
-        k=_f(g.k),
-        lam_theta=_f(g.lam_theta),
-        eps=_f(g.eps),
-        eps_theta=_f(g.eps_theta),
-        theta_max=_f(g.theta_max),
-    )
+def _gains(g: Any) -> _Gains:
+    """Read gains (e.g. ``Gains``; None: the defaults) by their field names."""
+    return _Gains(**{name: _f(_field(g, name, GAINS_DEFAULTS)) for name in GAINS_DEFAULTS})
 
 
 # ------------------------------------------------------------ reference derivatives
 
 
-def circle_derivatives(ref: Circle, t: Any) -> tuple[Array, ...]:
+def circle_derivatives(ref: Any, t: Any) -> tuple[Array, ...]:
     """Closed-form ``(p, p', p'', p''', p'''')`` of ``c + R (cos a, sin a)``,
     ``a = w t + phase``, ``w = v/R``; each of shape ``t.shape + (2,)`` [m, m/s, ...]."""
     t = _f(t)
@@ -144,7 +179,7 @@ def circle_derivatives(ref: Circle, t: Any) -> tuple[Array, ...]:
     return p, d1, d2, d3, d4
 
 
-def lissajous_derivatives(ref: Lissajous, t: Any) -> tuple[Array, ...]:
+def lissajous_derivatives(ref: Any, t: Any) -> tuple[Array, ...]:
     """Closed-form ``(p, p', p'', p''', p'''')`` of ``x = cx + ax sin(wx t + px)``,
     ``y = cy + ay sin(wy t + py)``; each of shape ``t.shape + (2,)``."""
     t = _f(t)
@@ -160,11 +195,13 @@ def lissajous_derivatives(ref: Lissajous, t: Any) -> tuple[Array, ...]:
 
 
 def reference_derivatives(reference: Any) -> Derivatives:
-    """The closed-form derivative function of a :class:`Circle` or :class:`Lissajous`;
-    a callable is returned unchanged (it must follow :data:`Derivatives`)."""
-    if isinstance(reference, Circle):
+    """The closed-form derivative function of a circle (an object with fields ``radius,
+    speed, cx, cy, phase``, e.g. ``Circle``) or a Lissajous curve (``ax, ay, wx, wy, px,
+    py, cx, cy``, e.g. ``Lissajous``); another callable is returned unchanged (it must
+    follow :data:`Derivatives`)."""
+    if all(hasattr(reference, name) for name in ("radius", "speed")):
         return lambda t: circle_derivatives(reference, t)
-    if isinstance(reference, Lissajous):
+    if all(hasattr(reference, name) for name in ("ax", "ay", "wx", "wy")):
         return lambda t: lissajous_derivatives(reference, t)
     if callable(reference):
         return reference
@@ -307,13 +344,15 @@ def np_integrate(
     for i in range(substeps):
         t = t0 + i * h
         k1 = np_dynamics(X, u1, u2, delta_fn(t), beta, gamma)
-        x2 = tuple(a + (h / 2) * b for a, b in zip(X, k1))
+        x2 = tuple(a + (h / 2) * b for a, b in zip(X, k1, strict=True))
         k2 = np_dynamics(x2, u1, u2, delta_fn(t + h / 2), beta, gamma)
-        x3 = tuple(a + (h / 2) * b for a, b in zip(X, k2))
+        x3 = tuple(a + (h / 2) * b for a, b in zip(X, k2, strict=True))
         k3 = np_dynamics(x3, u1, u2, delta_fn(t + h / 2), beta, gamma)
-        x4 = tuple(a + h * b for a, b in zip(X, k3))
+        x4 = tuple(a + h * b for a, b in zip(X, k3, strict=True))
         k4 = np_dynamics(x4, u1, u2, delta_fn(t + h), beta, gamma)
-        X = tuple(a + (h / 6) * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(X, k1, k2, k3, k4))
+        X = tuple(
+            a + (h / 6) * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(X, k1, k2, k3, k4, strict=True)
+        )
     return X
 
 
@@ -322,7 +361,7 @@ def np_integrate(
 
 @dataclass(frozen=True)
 class OracleDisturbance:
-    """NumPy form of a batch of disturbance realisations (see :mod:`.disturbances`).
+    """NumPy form of a batch of disturbance realisations (see :mod:`hovercraft_jax.core.disturbances`).
 
     model: ``none`` | ``constant`` | ``sinusoid`` | ``piecewise`` | ``held``;
     value (N, 3) constant value; level, freq [Hz], phase [rad]: (N, 3) for ``sinusoid``
@@ -379,8 +418,6 @@ class OracleDisturbance:
 def _piecewise_uniforms(n_sample_axes: int) -> Callable[..., Any]:
     """Jitted ``(key data (N, 2), pieces (..., N)) -> (angle, yaw)`` uniforms of the
     constant draw, vmapped over vehicles and ``n_sample_axes`` sample axes."""
-    import jax
-    import jax.numpy as jnp
 
     def uniforms(kd: Any, pc: Any) -> tuple[Any, Any]:
         key = jax.random.fold_in(jax.random.wrap_key_data(kd), pc)
@@ -400,8 +437,6 @@ def _piecewise_values(d: OracleDisturbance, t_sample: Any, per_vehicle: bool = F
     or (n,); with ``per_vehicle`` one time (N,) per vehicle): the constant draw of
     MODEL.md §7 from ``fold_in(key, floor(t/hold + 1e-6))``.  Uses ``jax.random`` only
     to generate the two uniforms of each draw."""
-    import jax.numpy as jnp
-
     _require_x64()
     level = d.level
     t = _f(t_sample) if per_vehicle else _f(t_sample)[..., None]  # (..., 1) against the (N,) vehicles
@@ -412,21 +447,24 @@ def _piecewise_values(d: OracleDisturbance, t_sample: Any, per_vehicle: bool = F
     return np.stack([level[:, 0] * np.cos(ang), level[:, 1] * np.sin(ang), level[:, 2] * yaw], axis=-1)
 
 
+#: the fields by which :func:`oracle_disturbance` recognises a JAX ``Disturbance``
+_DISTURBANCE_FIELDS = ("model", "level", "value", "freq", "phase", "key", "hold")
+
+
 def oracle_disturbance(d: Any, n_vehicles: int) -> OracleDisturbance:
     """Normalise a disturbance argument for ``n_vehicles`` vehicles.
 
     ``None`` -> zero; an array ``(N, 3)`` or ``(3,)`` -> constant value; ``(n, N, 3)``
     -> per-sample held values; a (batched, leading axis N) JAX
-    :class:`~hovercraft_jax.disturbances.Disturbance` -> its model and fields;
+    :class:`~hovercraft_jax.core.disturbances.Disturbance` (recognised by its fields
+    ``model, level, value, freq, phase, key, hold``) -> its model and fields;
     an :class:`OracleDisturbance` -> unchanged.
     """
     if d is None:
         return OracleDisturbance("none")
     if isinstance(d, OracleDisturbance):
         return d
-    from .core.disturbances import Disturbance
-
-    if isinstance(d, Disturbance):
+    if all(hasattr(d, name) for name in _DISTURBANCE_FIELDS):
 
         def b3(a: Any) -> Array:
             return np.broadcast_to(_f(a), (n_vehicles, 3))
@@ -505,12 +543,22 @@ def _step_components(
     return X_next, out, meas[0:3], (Fs, Fp)
 
 
-def _settings(run: RunSettings | None) -> tuple[Array, int, str, Array]:
-    run = run if run is not None else RunSettings()
-    controller = getattr(run, "controller", "paper")
+def _settings(run: Any) -> tuple[Array, int, str, Array]:
+    """``(Ts, substeps, velocity, family)`` of run settings (e.g. ``RunSettings``; None: the defaults)."""
+    controller = _field(run, "controller", RUN_DEFAULTS)
     if controller != "paper":
         raise NotImplementedError(f"run.controller: the oracle implements the paper's law only, got {controller!r}")
-    return _f(run.Ts), int(run.substeps), str(run.velocity), _f(run.family)
+    return (
+        _f(_field(run, "Ts", RUN_DEFAULTS)),
+        int(_field(run, "substeps", RUN_DEFAULTS)),
+        str(_field(run, "velocity", RUN_DEFAULTS)),
+        _f(_field(run, "family", RUN_DEFAULTS)),
+    )
+
+
+def _n_samples(run: Any) -> int:
+    """Control samples in the run's duration: ``round(duration / Ts)``."""
+    return int(round(float(_field(run, "duration", RUN_DEFAULTS)) / float(_field(run, "Ts", RUN_DEFAULTS))))
 
 
 def _bcast(a: Any, n: int) -> Array:
@@ -522,10 +570,10 @@ def oracle_step(
     k: Any,
     *,
     reference: Any,
-    vehicle: VehicleParams | None = None,
-    model: VehicleParams | None = None,
-    gains: Gains | None = None,
-    run: RunSettings | None = None,
+    vehicle: Any = None,
+    model: Any = None,
+    gains: Any = None,
+    run: Any = None,
     noise: Any = None,
     disturbance: Any = None,
 ) -> tuple[OracleState, dict[str, Array]]:
@@ -536,7 +584,7 @@ def oracle_step(
     sample's ``nu`` (N, 6) or None; disturbance: see :func:`oracle_disturbance`.
     Returns the new state and the sample's outputs (``t, X, p_ref, theta_r, theta_d,
     theta_err, Fs, Fp, sign_u1, sign_u2, s1, s2, s_theta, dtheta_d, u1r, u2r``), as
-    :class:`~hovercraft_jax.simulate.StepOutput` does.
+    :class:`~hovercraft_jax.core.simulate.StepOutput` does.
     """
     X = _f(state.X)
     n = X.shape[0]
@@ -588,10 +636,10 @@ def oracle_rollout(
     *,
     reference: Any,
     n_samples: int | None = None,
-    vehicle: VehicleParams | None = None,
-    model: VehicleParams | None = None,
-    gains: Gains | None = None,
-    run: RunSettings | None = None,
+    vehicle: Any = None,
+    model: Any = None,
+    gains: Any = None,
+    run: Any = None,
     disturbance: Any = None,
 ) -> dict[str, Array]:
     """Closed-loop run of ``N`` vehicles from ``X0`` (N, 6) over ``n_samples`` samples
@@ -603,7 +651,7 @@ def oracle_rollout(
     loop (it depends on no vehicle state).
 
     Returns arrays with leading axes (vehicle, sample), as
-    :func:`~hovercraft_jax.simulate.simulate_batch`: ``t`` (n,), ``X`` (N, n, 6) (state
+    :func:`~hovercraft_jax.core.simulate.simulate_batch`: ``t`` (n,), ``X`` (N, n, 6) (state
     *at* t_k), ``p_ref`` (N, n, 2), and (N, n) ``theta_r, theta_d, theta_err, Fs, Fp,
     sign_u1, sign_u2, s1, s2, s_theta, dtheta_d``; plus the final state ``X_final``
     (N, 6), ``held1``, ``held2`` (N,).
@@ -613,8 +661,7 @@ def oracle_rollout(
     veh = _vehicle(vehicle)
     mdl = _vehicle(model) if model is not None else veh
     g = _gains(gains)
-    run = run if run is not None else RunSettings()
-    n = run.n_samples() if n_samples is None else int(n_samples)
+    n = _n_samples(run) if n_samples is None else int(n_samples)
     Ts, substeps, velocity, family = _settings(run)
     nu_all = None if noise is None else _f(noise)
     if nu_all is not None and nu_all.shape[:2] != (n, N):
@@ -672,8 +719,6 @@ def oracle_rollout(
 
 
 def _require_x64() -> None:
-    import jax
-
     if not jax.config.jax_enable_x64:
         raise RuntimeError("the oracle's noise helpers need jax_enable_x64 (float64 draws, as the JAX runs it checks)")
 
@@ -681,14 +726,14 @@ def _require_x64() -> None:
 @functools.cache
 def _noise_fns() -> tuple[Callable[..., Any], Callable[..., Any]]:
     """Jitted ``(keys (N,), amp (N, 6), k (N,)) -> (N, 6)`` and
-    ``(keys (N,), amp (N, 6), ks (n,)) -> (n, N, 6)``, built once."""
-    import jax
-    import jax.numpy as jnp
-
-    from .core.disturbances import draw_noise
+    ``(keys (N,), amp (N, 6), ks (n,)) -> (n, N, 6)``, built once: ``nu = a U(-1, 1)^6``
+    from ``fold_in(key, k)``, the draw of ``core.disturbances.draw_noise`` that
+    ``core.simulate.step`` makes."""
 
     def one(key: Any, a: Any, k: Any) -> Any:
-        return draw_noise(jax.random.fold_in(key, k), a, jnp.float64)  # as simulate.step draws it
+        return jnp.asarray(a, jnp.float64) * jax.random.uniform(
+            jax.random.fold_in(key, k), (6,), jnp.float64, -1.0, 1.0
+        )
 
     at = jax.jit(jax.vmap(one))
     seq = jax.jit(jax.vmap(jax.vmap(one, in_axes=(0, 0, None)), in_axes=(None, None, 0)))
@@ -696,8 +741,6 @@ def _noise_fns() -> tuple[Callable[..., Any], Callable[..., Any]]:
 
 
 def _noise_args(keys: Any, amplitude: Any) -> tuple[Any, Any]:
-    import jax.numpy as jnp
-
     _require_x64()
     keys = jnp.asarray(keys)
     amp = jnp.broadcast_to(jnp.asarray(amplitude, jnp.float64), (keys.shape[0], 6))
@@ -705,11 +748,9 @@ def _noise_args(keys: Any, amplitude: Any) -> tuple[Any, Any]:
 
 
 def noise_at(keys: Any, amplitude: Any, k: Any) -> Array:
-    """``nu`` (N, 6) that :func:`hovercraft_jax.simulate.step` draws at sample ``k``
+    """``nu`` (N, 6) that :func:`hovercraft_jax.core.simulate.step` draws at sample ``k``
     (scalar or (N,)) for each vehicle key (``keys``: (N,) typed or (N, 2) raw):
     ``draw_noise(fold_in(key, k), amplitude)``; amplitude scalar, (6,) or (N, 6)."""
-    import jax.numpy as jnp
-
     keys, amp = _noise_args(keys, amplitude)
     kk = jnp.broadcast_to(jnp.asarray(k), (keys.shape[0],))
     return np.asarray(_noise_fns()[0](keys, amp, kk), dtype=F64)
@@ -718,7 +759,5 @@ def noise_at(keys: Any, amplitude: Any, k: Any) -> Array:
 def noise_sequence(keys: Any, amplitude: Any, n_samples: int) -> Array:
     """The whole noise sequence ``(n_samples, N, 6)`` of a JAX run with these vehicle
     keys (sample ``k`` from ``fold_in(key, k)``); generate it once, outside timing."""
-    import jax.numpy as jnp
-
     keys, amp = _noise_args(keys, amplitude)
     return np.asarray(_noise_fns()[1](keys, amp, jnp.arange(n_samples)), dtype=F64)

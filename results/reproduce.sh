@@ -11,11 +11,11 @@ run hovercraft-mc sweep studies/baseline_radius.toml --out results/baseline_radi
 run hovercraft-mc sweep studies/baseline_level.toml --out results/baseline_level --force
 run hovercraft-mc sweep studies/experiment.toml --out results/experiment --force
 run hovercraft-mc sweep studies/experiment_ablation.toml --out results/experiment/ablation --force
-run python -m hovercraft_jax.figures.general compare results/experiment/experiment_vs_ideal.png reference.radius \
+run hovercraft-mc plot compare results/experiment/experiment_vs_ideal.png reference.radius \
     results/radius=ideal results/experiment=experiment --log-y \
     --title "Radius study: experiment's conditions vs ideal"
 run hovercraft-mc sweep studies/general.toml --out results/general --force
-run python -m hovercraft_jax.figures.general general results/general
+run hovercraft-mc plot general results/general
 run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase --force
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise --force
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise_box --bound box --force

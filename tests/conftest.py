@@ -1,4 +1,4 @@
-"""Test configuration: float64 and strict dtype promotion for every test (as
+"""Test configuration: float64 strict dtype promotion and rank promotion that raises, for every test (as
 diffrax/equinox do), and the hypothesis profiles (``ci`` default, ``thorough``)."""
 
 import os
@@ -7,6 +7,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_dtype_promotion", "strict")
+jax.config.update("jax_numpy_rank_promotion", "raise")
 
 from hypothesis import HealthCheck, settings  # noqa: E402
 

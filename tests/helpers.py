@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hovercraft_jax import Gains, RunSettings, Scenario, VehicleParams, draw_disturbance, simulate_batch
-from hovercraft_jax.core.simulate import broadcast_tree
+from hovercraft_jax.core import broadcast_tree
 
 
 def batch_run(X0, *, reference, gains=None, vehicle=None, run=None, noise=0.0, level=0.0, model="constant", seed=0):

@@ -33,6 +33,9 @@ from hovercraft_jax.core.controller import cascade_control, velocity_estimate
 from hovercraft_jax.core.disturbances import draw_noise
 from hovercraft_jax.core.simulate import scenario_axes
 from hovercraft_jax.oracle import (
+    GAINS_DEFAULTS,
+    RUN_DEFAULTS,
+    VEHICLE_DEFAULTS,
     OracleDisturbance,
     OracleState,
     circle_derivatives,
@@ -367,7 +370,7 @@ def test_closed_form_derivatives_match_autodiff(kind):
         ref = random_reference(rng, kind)
         auto = _jax_derivatives(jnp.asarray(t), ref)
         mine = closed(ref, t)
-        for order, (a, b) in enumerate(zip(mine, auto)):
+        for order, (a, b) in enumerate(zip(mine, auto, strict=True)):
             assert a.shape == (t.size, 2)
             np.testing.assert_allclose(a, np.asarray(b), rtol=0, atol=1e-10, err_msg=f"order {order}")
         for family in (1.0, -1.0):
@@ -375,3 +378,34 @@ def test_closed_form_derivatives_match_autodiff(kind):
             ofr = np_flat_reference(mine, vehicle.beta, vehicle.gamma, family)
             for name in ("u1r", "theta_r", "dtheta_r", "ddtheta_r", "u2r"):
                 np.testing.assert_allclose(ofr[name], np.asarray(getattr(jfr, name)), rtol=0, atol=1e-10, err_msg=name)
+
+
+def test_oracle_defaults_are_the_package_defaults():
+    """The oracle reads parameter objects by field name and falls back on its own copy
+    of the MODEL.md §7 defaults: they must be the dataclasses' defaults."""
+    for obj, defaults in (
+        (VehicleParams(), VEHICLE_DEFAULTS),
+        (Gains(), GAINS_DEFAULTS),
+        (RunSettings(), RUN_DEFAULTS),
+    ):
+        assert {name: getattr(obj, name) for name in defaults} == dict(defaults), type(obj).__name__
+
+
+def test_oracle_noise_is_the_draw_of_the_jax_step():
+    """noise_at / noise_sequence draw with jax.random directly: bit for bit draw_noise."""
+    keys = jax.random.split(jax.random.key(7), 5)
+    amp = np.linspace(0.01, 0.06, 6)
+    seq = noise_sequence(keys, amp, 4)
+    for k in range(4):
+        want = np.stack([np.asarray(draw_noise(jax.random.fold_in(key, k), amp, jnp.float64)) for key in keys])
+        np.testing.assert_array_equal(seq[k], want)
+        np.testing.assert_array_equal(noise_at(keys, amp, k), want)
+
+
+def test_oracle_takes_none_for_the_defaults():
+    X0 = np.array([[2.1, 0.1, 1.4, 0.0, 0.0, 0.0]])
+    ref = Circle(2.0, 0.5)
+    a = oracle_rollout(X0, reference=ref, n_samples=50)
+    b = oracle_rollout(X0, reference=ref, n_samples=50, vehicle=VehicleParams(), gains=Gains(), run=RunSettings())
+    for name in a:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)

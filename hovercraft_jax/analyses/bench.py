@@ -3,10 +3,10 @@
 Scenario: the default radius-study cell (circle R = 2 m at v = 0.5 m/s, noise and
 constant disturbance of amplitude 0.05 on every component, starts within 0.5 m and
 0.5 rad of the reference), run through the real Monte Carlo path
-(:func:`hovercraft_jax.montecarlo.run_cell`, streaming metrics, no error trace).
+(:func:`hovercraft_jax.mc.run_cell`, streaming metrics, no error trace).
 
 Every configuration is measured in its own child process (``python -m
-hovercraft_jax.bench CONFIG-JSON``), so that the float32/float64 switch of JAX (a
+hovercraft_jax.analyses.bench CONFIG-JSON``), so that the float32/float64 switch of JAX (a
 global flag) and the device count (``XLA_FLAGS``, read once when JAX starts) can
 differ between configurations and each one's peak resident memory
 (``getrusage(RUSAGE_SELF).ru_maxrss``) is its own.  :func:`run_benchmark` starts the
@@ -16,7 +16,7 @@ A *step* is one vehicle-control-step: one vehicle through one control sample (no
 draw, flat reference, cascade law, Table 2, ``substeps`` RK4 steps, metrics).
 
 Timing: for JAX, ``compile_s`` is an ahead-of-time lower + compile of the chunk
-function (:func:`~hovercraft_jax.montecarlo.compile_chunk`); then one warm-up call
+function (:func:`~hovercraft_jax.mc.compile_chunk`); then one warm-up call
 (which compiles for the jit cache), then ``reps`` timed calls; the rate is computed
 from the median wall time.  CPU time (all threads of the process) is recorded beside
 it: on a shared machine the wall time depends on the other jobs, the CPU time much
@@ -28,6 +28,7 @@ fewer samples (``samples_timed``), which is fine for a rate.
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import resource
@@ -35,10 +36,24 @@ import statistics
 import subprocess
 import sys
 import time
+import tomllib
 from collections.abc import Callable
 from typing import Any
 
+import jax
+import numpy as np
+
+from ..core.params import RunSettings
+from ..core.reference import Circle
+from ..mc import Cell, compile_chunk, run_cell, trace_count
+from ..oracle import oracle_rollout
+from ..study.build import build_cell
+from ..study.parse import parse_study
+from ..util.provenance import package_version
+
 __all__ = [
+    "CHILD_MODULE",
+    "SCENARIO",
     "FULL",
     "QUICK",
     "configurations",
@@ -48,6 +63,9 @@ __all__ = [
     "markdown_table",
     "bench_cell",
 ]
+
+#: the module each child runs (``python -m CHILD_MODULE CONFIG-JSON``)
+CHILD_MODULE = "hovercraft_jax.analyses.bench"
 
 #: the study text of the benchmark scenario (the radius study's defaults at R = 2 m)
 SCENARIO = """
@@ -92,14 +110,9 @@ QUICK = {
 }
 
 
-def bench_cell(horizon_s: float) -> Any:
-    """The benchmark's :class:`~hovercraft_jax.montecarlo.Cell` for a horizon [s]
+def bench_cell(horizon_s: float) -> Cell:
+    """The benchmark's :class:`~hovercraft_jax.mc.Cell` for a horizon [s]
     (metric window: the second half).  Uses the current JAX precision."""
-    import tomllib
-
-    from ..study.build import build_cell
-    from ..study.parse import parse_study
-
     data = tomllib.loads(SCENARIO)
     data["study"]["duration"] = float(horizon_s)
     data["study"]["transient"] = float(horizon_s) / 2
@@ -144,11 +157,6 @@ def configurations(spec: dict[str, Any], devices: int) -> list[dict[str, Any]]:
 
 def machine_info() -> dict[str, Any]:
     """This machine and the JAX set-up of the calling process."""
-    import jax
-    import numpy as np
-
-    from ..util.provenance import package_version
-
     try:
         load = [round(x, 2) for x in os.getloadavg()]
     except OSError:  # pragma: no cover
@@ -190,12 +198,8 @@ def _timed(fn: Callable[[], Any], reps: int) -> tuple[float, float, list[float],
 
 
 def _measure_jax(cfg: dict[str, Any]) -> dict[str, Any]:
-    import jax
-
     if cfg["impl"] == "jax-f64":
         jax.config.update("jax_enable_x64", True)
-    from ..mc import compile_chunk, run_cell, trace_count
-
     cell = bench_cell(cfg["horizon_s"])
     n = int(cfg["vehicles"])
     n_samples = cell.run.n_samples()
@@ -232,14 +236,6 @@ def _measure_jax(cfg: dict[str, Any]) -> dict[str, Any]:
 
 
 def _measure_numpy(cfg: dict[str, Any]) -> dict[str, Any]:
-    import math
-
-    import numpy as np
-
-    from ..core.params import RunSettings
-    from ..core.reference import Circle
-    from ..oracle import oracle_rollout
-
     n = int(cfg["vehicles"])
     ns = int(cfg["samples"])
     rng = np.random.default_rng(0)
@@ -309,7 +305,7 @@ def _child(cfg: dict[str, Any], timeout: float | None) -> dict[str, Any]:
         flags = [f for f in env.get("XLA_FLAGS", "").split() if not f.startswith(flag)]
         env["XLA_FLAGS"] = " ".join(flags + [f"{flag}={int(cfg['devices'])}"])
     proc = subprocess.run(
-        [sys.executable, "-m", "hovercraft_jax.bench", json.dumps(cfg)],
+        [sys.executable, "-m", CHILD_MODULE, json.dumps(cfg)],
         capture_output=True,
         text=True,
         env=env,
@@ -332,8 +328,6 @@ def run_benchmark(
     devices: JAX devices of the JAX children (CPU: forced host devices; default: the
     calling process's ``jax.device_count()``).  Returns ``{"machine": ..., "results": [...]}``.
     """
-    import jax
-
     spec = QUICK if quick else FULL
     nd = int(devices or jax.device_count())
     results = []

@@ -7,6 +7,9 @@ import json
 import sys
 from pathlib import Path
 
+from ..util.io import atomic_write_text
+from .common import UsageError
+
 ORDER = 60
 
 
@@ -51,12 +54,9 @@ def _line(r: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .common import UsageError
-
     if args.devices is not None and args.devices < 1:
         raise UsageError(f"--devices = {args.devices}: allowed is an integer >= 1")
-    from ..analyses.bench import markdown_table, run_benchmark
-    from ..util.io import atomic_write_text
+    from ..analyses.bench import markdown_table, run_benchmark  # the engine, only when running
 
     def progress(r: dict) -> None:
         print(_line(r), file=sys.stderr, flush=True)

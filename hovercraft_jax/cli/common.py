@@ -69,7 +69,7 @@ def float_triple(text: str) -> tuple[float, float, float]:
 def enable_x64(on: bool) -> None:
     """Switch JAX to float64 (must run before any array is made)."""
     if on:
-        import jax
+        import jax  # lazy: set before any array is made, only when asked
 
         jax.config.update("jax_enable_x64", True)
 

@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 
+from ..core.feasibility import d_feasibility_margin, feasibility_margin
+from ..core.params import VehicleParams
+from ..core.reference import Circle
 from .common import positive_float
 
 ORDER = 20
@@ -24,10 +27,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..core.feasibility import d_feasibility_margin, feasibility_margin
-    from ..core.params import VehicleParams
-    from ..core.reference import Circle
-
     ref = Circle(radius=args.radius, speed=args.speed)
     veh = VehicleParams()
     horizon = 2 * 3.141592653589793 * args.radius / args.speed  # one lap

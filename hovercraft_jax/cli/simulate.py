@@ -6,6 +6,12 @@ import argparse
 import io
 from pathlib import Path
 
+import numpy as np
+
+from ..core.params import RunSettings
+from ..core.reference import Circle
+from ..core.simulate import single_run
+from ..util.io import atomic_write_text
 from .common import add_output_options, check_output_dir, enable_x64, float_triple, nonneg_float, positive_float
 
 ORDER = 10
@@ -55,8 +61,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def csv_text(cols: dict) -> str:
-    import numpy as np
-
+    """The trajectory CSV (header ``COLUMNS``, one row per control sample, 9 significant digits)."""
     data = np.column_stack([np.asarray(cols[c], dtype=float) for c in COLUMNS])
     buf = io.StringIO()
     np.savetxt(buf, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.9g")
@@ -66,11 +71,6 @@ def csv_text(cols: dict) -> str:
 def run(args: argparse.Namespace) -> int:
     check_output_dir(args.out, force=args.force)
     enable_x64(args.x64)
-    from ..core.params import RunSettings
-    from ..core.reference import Circle
-    from ..core.simulate import single_run
-    from ..util.io import atomic_write_text
-
     ref = Circle(radius=args.radius, speed=args.speed)
     run_settings = RunSettings(duration=args.duration, velocity=args.velocity)
     x, y, th = args.start
@@ -87,11 +87,9 @@ def run(args: argparse.Namespace) -> int:
     atomic_write_text(out / "trajectory.csv", csv_text(cols))
     written = [out / "trajectory.csv"]
     if not args.no_figures:
-        from ..figures.common import single_run_figures
+        from ..figures.runs import single_run_figures  # matplotlib: only when drawing
 
         written += single_run_figures(cols, out, title=f"(R = {args.radius:g} m, v = {args.speed:g} m/s)")
-    import numpy as np
-
     e = np.hypot(cols["x"] - cols["x_ref"], cols["y"] - cols["y_ref"])
     half = cols["t"] >= cols["t"][-1] / 2
     print(f"final error {e[-1]:.4f} m; max error over the second half {e[half].max():.4f} m")

@@ -3,13 +3,25 @@
 from __future__ import annotations
 
 import argparse
-import json
 import signal
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
+from ..study import (
+    Progress,
+    Study,
+    cell_margin,
+    check_references,
+    figure_data,
+    load_study,
+    read_study_text,
+    run_study,
+    same_study,
+    stored_x64,
+)
+from ..util.io import DiskFullError
 from .common import UsageError, add_output_options, check_output_dir, enable_x64, positive_count
 
 ORDER = 30
@@ -52,21 +64,16 @@ def _bar(done: int, total: int, width: int = 24) -> str:
     return "[" + "#" * filled + "." * (width - filled) + "]"
 
 
-def check_resume(out: Path, study: Any, x64: bool) -> None:
-    """``--resume`` only continues the same study at the same precision."""
-    from ..study.parse import to_toml
-
-    if (out / "study.toml").read_text(encoding="utf-8") != to_toml(study):
+def check_resume(out: Path, study: Study, x64: bool) -> None:
+    """``--resume`` only continues the same study (the chunk size may differ) at the same precision."""
+    stored = read_study_text(out)
+    if stored is not None and not same_study(stored, study):
         raise UsageError(
             f"--resume: {out / 'study.toml'} holds a different study (or different --quick, "
-            "--vehicles, --chunk, --seed); allowed is the same study file and options"
+            "--vehicles, --seed); allowed is the same study file and options"
         )
-    meta = out / "meta.json"
-    if meta.exists():
-        try:
-            was = bool(json.loads(meta.read_text(encoding="utf-8")).get("x64", False))
-        except (OSError, ValueError):
-            return
+    was = stored_x64(out)
+    if was is not None:
         if was != x64:
             raise UsageError(
                 f"--x64 = {x64}: {out} was run with x64 = {was}; allowed is the same precision as "
@@ -75,9 +82,6 @@ def check_resume(out: Path, study: Any, x64: bool) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..study.build import check_references
-    from ..study.parse import load_study
-
     positive_count("vehicles", args.vehicles)
     positive_count("chunk", args.chunk)
     if args.seed is not None and args.seed < 0:
@@ -90,10 +94,6 @@ def run(args: argparse.Namespace) -> int:
         check_resume(args.out, study, args.x64)
     enable_x64(args.x64)
     check_references(study)  # the first JAX arrays: after the precision is set
-    from ..study.build import cell_margin
-    from ..study.sweep import run_study
-    from ..util.io import DiskFullError
-
     cells = study.cells()
     n_cells = len(cells)
     for i, cfg in enumerate(cells):
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     tty = sys.stderr.isatty()
     t_start = time.perf_counter()
 
-    def progress(p: Any) -> None:
+    def progress(p: Progress) -> None:
         rate = p.vehicles_done / max(p.elapsed, 1e-9)
         eta = (p.vehicles_total - p.vehicles_done) / max(rate, 1e-9)
         line = (
@@ -126,8 +126,11 @@ def run(args: argparse.Namespace) -> int:
             chunk=args.chunk,
             progress=progress,
             stop=stopper,
-            figures=not args.no_figures,
         )
+        if res.complete and not args.no_figures:
+            from ..figures.sweep import study_figures  # the one lazy import: matplotlib is slow to load
+
+            study_figures(figure_data(study, args.out, res.rows), args.out)
     except OSError as exc:
         if tty:
             print(file=sys.stderr)
@@ -146,17 +149,17 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t_start
     for i in sorted(res.health):
         h = res.health[i]
-        if h["diverged"] or h["nonfinite_metrics"]:
+        if h.diverged or h.nonfinite_metrics:
             print(
-                f"warning: {study.cell_label(i)}: {h['diverged']}/{h['vehicles']} vehicles diverged (non-finite "
-                f"state or ||e|| > cap = {study.settings.cap:g} m); {h['nonfinite_metrics']} with non-finite "
+                f"warning: {study.cell_label(i)}: {h.diverged}/{h.vehicles} vehicles diverged (non-finite "
+                f"state or ||e|| > cap = {study.settings.cap:g} m); {h.nonfinite_metrics} with non-finite "
                 "metrics",
                 file=sys.stderr,
             )
     if not res.complete:
         print(f"interrupted: {len(res.rows)}/{n_cells} cells kept in {args.out}; rerun with --resume", file=sys.stderr)
         return 130 if stopper.signum == signal.SIGINT else 143
-    n_div = sum(h["diverged"] for h in res.health.values())
+    n_div = sum(h.diverged for h in res.health.values())
     print(
         f"{n_cells} cells x {study.settings.vehicles} vehicles in {wall:.1f} s, "
         f"{res.compilations} compilation(s), {n_div} diverged vehicle(s); wrote {args.out / 'summary.csv'}"

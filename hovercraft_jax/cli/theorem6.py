@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..analyses.theorem6 import CLAIMS, check_theorem6
 from .common import add_output_options, check_output_dir, enable_x64, positive_count
 
 ORDER = 40
@@ -35,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     check_output_dir(out, force=args.force or args.reuse, keep=(".gitignore",))
     enable_x64(args.x64)
-    from ..analyses.theorem6.claims import check_theorem6
+    from ..figures.theorem6 import theorem6_figures  # the one lazy import: matplotlib is slow to load
 
     t0 = time.perf_counter()
     report = check_theorem6(
@@ -45,7 +46,8 @@ def run(args: argparse.Namespace) -> int:
         log=lambda m: print(m, file=sys.stderr, flush=True),
         reuse=args.reuse,
     )
-    for num, c in report["claims"].items():
-        print(f"claim {num} ({c['title']}): {c['verdict']} -- {c['key']}")
+    theorem6_figures(report.plot, out, {c.number: c.figure for c in CLAIMS})
+    for r in report.results:
+        print(f"claim {r.claim.number} ({r.claim.title}): {r.verdict.verdict} -- {r.outcome.key}")
     print(f"wrote {out / 'theorem6.md'} and {out / 'theorem6.json'} in {time.perf_counter() - t0:.1f} s")
     return 0

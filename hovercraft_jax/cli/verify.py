@@ -40,13 +40,12 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--cells = {args.cells}: allowed is an integer >= 1 (or --all)")
     if args.chunk is not None and args.chunk < 1:
         raise UsageError(f"--chunk = {args.chunk}: allowed is an integer >= 1")
-    from ..study.verify import read_meta
+    from .. import study  # the one lazy import: the study layer loads JAX
 
-    meta = read_meta(args.out)  # before any JAX array: it decides the precision
+    meta = study.read_meta(args.out)  # before any JAX array: it decides the precision
     enable_x64(meta["x64"])
-    from ..study.verify import verify_output
 
-    def progress(c) -> None:  # noqa: ANN001
+    def progress(c: study.CellCheck) -> None:
         if c.ok:
             extra = "" if c.array_mismatches is None else ", cell file arrays identical"
             print(f"{c.label}: OK, every summary.csv column identical{extra} ({c.wall_s:.1f} s)")
@@ -57,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         if c.array_mismatches:
             print(f"  cells/{c.cell:05d}.npz arrays differ: {', '.join(c.array_mismatches)}")
 
-    rep = verify_output(args.out, cells=None if args.all else args.cells, chunk=args.chunk, progress=progress)
+    rep = study.verify_output(args.out, cells=None if args.all else args.cells, chunk=args.chunk, progress=progress)
     bad = [c for c in rep.checks if not c.ok]
     prec = "float64" if rep.x64 else "float32"
     print(
@@ -67,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     )
     if bad:
 
-        def code(c: tuple) -> str:  # noqa: ANN001
+        def code(c: tuple[str | None, bool | None]) -> str:
             dirty = {True: " + uncommitted changes", False: "", None: " (uncommitted changes unknown)"}[c[1]]
             return f"{(c[0] or 'unknown')[:10]}{dirty}"
 

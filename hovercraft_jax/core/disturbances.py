@@ -15,7 +15,7 @@ A :class:`Disturbance` is one vehicle's *realisation* of the input disturbance
 - ``sinusoid``: ``level_i sin(2 pi f_i t + phi_i)`` with ``f_i`` uniform in
   ``[f_min, f_max]`` Hz and ``phi_i`` uniform in ``[0, 2 pi)``.
 - ``parametric``: explicit parameters, not drawn (the worst-case search of
-  :mod:`hovercraft_jax.worstcase`): per component ``i`` the raw signal
+  :mod:`hovercraft_jax.analyses.worstcase`): per component ``i`` the raw signal
   ``r_i(t) = pieces_i[j(t)] + value_i + sum_m amp_im sin(2 pi freq_im t + phase_im)``
   (``j(t) = floor(t_sample / hold)``, clipped to the last piece: K pieces of ``hold``
   seconds, held over each control period), then ``delta_i = level_i clip(r_i, -1, 1)``;

@@ -47,8 +47,7 @@ def reference_inputs(
 
 def d_feasibility_slack(u1r: Any, u2r: Any, vehicle: VehicleParams) -> jax.Array:
     """Pointwise relative slack of (10): ``-F_rev/m < u1r < F_fwd/m``, ``|u2r| < min(F) l/J``."""
-    U1f, U1r = vehicle.U1_fwd, vehicle.U1_rev
-    U2 = jnp.minimum(vehicle.F_fwd, vehicle.F_rev) * vehicle.l / vehicle.J
+    U1f, U1r, U2 = vehicle.U1_fwd, vehicle.U1_rev, vehicle.U2
     return jnp.minimum(jnp.minimum((U1f - u1r) / U1f, (u1r + U1r) / U1r), (U2 - jnp.abs(u2r)) / U2)
 
 

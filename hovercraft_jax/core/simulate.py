@@ -22,9 +22,12 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
+from .baselines import baseline_commands
 from .controller import cascade_control, velocity_estimate
-from .disturbances import Disturbance, disturbance_fn, draw_noise
+from .disturbances import Disturbance, disturbance_fn, draw_disturbance, draw_noise
+from .keys import stream, vehicle_key
 from .params import Gains, RunSettings, VehicleParams
 from .plant import Actuator, fan_commands, fan_forces, integrate_inputs, normalised_inputs
 from .reference import flat_reference
@@ -151,8 +154,6 @@ def step(key: jax.Array, state: SimState, k: Any, sc: Scenario) -> tuple[SimStat
     if sc.run.controller == "paper":
         cmd = jnp.stack(fan_commands(out.sign_u1, out.sign_u2))  # Table 2
     else:
-        from .controller import baseline_commands
-
         cmd = jnp.stack(baseline_commands(out, ref, sc.gains, sc.model, sc.run.controller, Ts=Ts))
     act = sc.actuator
     applied = state.pending if (act is not None and act.delay) else cmd
@@ -278,11 +279,6 @@ def single_run(
     drawn from ``seed`` with the given model.  Returns ``t, x, y, theta, vx, vy, omega,
     x_ref, y_ref, theta_d, Fs, Fp`` and ``vx_ref, vy_ref, theta_r, theta_err``.
     """
-    import numpy as np
-
-    from .disturbances import draw_disturbance
-    from .keys import stream, vehicle_key
-
     vehicle = vehicle or VehicleParams()
     gains = gains or Gains()
     run = run or RunSettings()

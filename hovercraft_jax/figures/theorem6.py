@@ -1,8 +1,8 @@
 """Figures of the Theorem 6 report (one PNG per claim, MODEL.md §6).
 
-Every function takes the plain data that :func:`hovercraft_jax.theorem6.evaluate`
-stores under ``report["plot"]`` (lists and dicts of floats) and a path, and returns
-the path written.
+Every function takes the plain data of one claim's figure (lists and dicts of floats,
+what :attr:`hovercraft_jax.analyses.theorem6.Theorem6Report.plot` holds for it) and a
+path, and returns the path written.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import numpy as np
 from .common import plt, save
 
 __all__ = [
+    "FIGURES",
     "theorem6_figures",
     "fig_boundedness",
     "fig_level",
@@ -103,7 +104,9 @@ def fig_floor(ev: Mapping[str, Any], path: str | Path) -> Path:
     """Claim 3: noise-free floor vs ε per Ts, and the level sweep's approach to b(0)."""
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
     eps = _arr(ev["eps"])
-    for j, (t, row, lo, hi) in enumerate(zip(ev["Ts"], ev["floor_p90"], ev["floor_ci_low"], ev["floor_ci_high"])):
+    for j, (t, row, lo, hi) in enumerate(
+        zip(ev["Ts"], ev["floor_p90"], ev["floor_ci_low"], ev["floor_ci_high"], strict=True)
+    ):
         p, lo_, hi_ = _arr(row), _arr(lo), _arr(hi)
         axs[0].errorbar(eps, p, yerr=[p - lo_, hi_ - p], fmt="o-", ms=3, capsize=2, color=f"C{j}", label=f"Ts={t:g} s")
     axs[0].set_xscale("log")
@@ -226,7 +229,7 @@ def fig_transient(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
     """Claim 7: empirical CDFs of position and orientation settling times per cell."""
     n = max(1, len(cells))
     fig, axs = plt.subplots(1, n, figsize=(3.6 * n, 3.6), squeeze=False)
-    for ax, c in zip(axs[0], cells):
+    for ax, c in zip(axs[0], cells, strict=False):
         for key, lab, col in (("t_pos", "position ‖e‖", "C0"), ("t_theta", "orientation θ̃", "C3")):
             t = np.sort(np.asarray(c[key], float))
             if t.size:
@@ -240,15 +243,20 @@ def fig_transient(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
     return save(fig, path)
 
 
-def theorem6_figures(plot: Mapping[str, Any], out: str | Path, names: Mapping[int, str]) -> list[Path]:
-    """All seven figures from ``report["plot"]`` into ``out`` (file names from ``names``)."""
+#: the figure function of each claim, by claim number
+FIGURES = {
+    1: fig_boundedness,
+    2: fig_level,
+    3: fig_floor,
+    4: fig_smallness,
+    5: fig_tradeoff,
+    6: fig_dfeasibility,
+    7: fig_transient,
+}
+
+
+def theorem6_figures(plot: Mapping[int, Any], out: str | Path, names: Mapping[int, str]) -> list[Path]:
+    """The figure of every claim in ``plot`` (its data by claim number) into ``out``, file names
+    from ``names`` (by claim number)."""
     out = Path(out)
-    return [
-        fig_boundedness(plot["c1"], out / names[1]),
-        fig_level(plot["c2"], out / names[2]),
-        fig_floor(plot["c3"], out / names[3]),
-        fig_smallness(plot["c4"], out / names[4]),
-        fig_tradeoff(plot["c5"], out / names[5]),
-        fig_dfeasibility(plot["c6"], out / names[6]),
-        fig_transient(plot["c7"], out / names[7]),
-    ]
+    return [FIGURES[num](data, out / names[num]) for num, data in plot.items()]

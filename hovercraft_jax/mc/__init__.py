@@ -18,7 +18,7 @@ from .draws import (
 )
 from .engine import VEHICLE_AXIS, compile_chunk, run_cell, run_chunk, simulate_vehicles, trace_count, vehicle_mesh
 from .metrics import Metrics, init_metrics, update_metrics
-from .summary import SUMMARY_COLUMNS, cell_health, settling_times, summarise_cell
+from .summary import SUMMARY_COLUMNS, CellHealth, CellSummary, cell_health, settling_times, summarise_cell
 
 __all__ = [
     "DEFAULT_ANGLE_THRESHOLDS",
@@ -42,6 +42,8 @@ __all__ = [
     "update_metrics",
     "SUMMARY_COLUMNS",
     "cell_health",
+    "CellHealth",
+    "CellSummary",
     "settling_times",
     "summarise_cell",
 ]

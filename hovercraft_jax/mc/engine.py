@@ -262,7 +262,7 @@ def run_cell(
 
 
 def simulate_vehicles(cell: Cell, *, seed: int, cell_index: int, idx: Any) -> Any:
-    """Full trajectories (a :class:`~hovercraft_jax.simulate.StepOutput`, leading axes
+    """Full trajectories (a :class:`~hovercraft_jax.core.simulate.StepOutput`, leading axes
     vehicle, sample) of vehicles ``idx`` of a cell, with exactly their Monte Carlo draws."""
     idx = jnp.asarray(idx, jnp.int32)
     keys = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(idx)

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["SUMMARY_COLUMNS", "settling_times", "summarise_cell", "cell_health"]
+__all__ = ["SUMMARY_COLUMNS", "CellSummary", "CellHealth", "settling_times", "summarise_cell", "cell_health"]
 
 
 SUMMARY_COLUMNS = (
@@ -25,6 +28,49 @@ SUMMARY_COLUMNS = (
 )
 
 
+@dataclass(frozen=True)
+class CellSummary:
+    """One ``summary.csv`` row of a cell (the columns of :data:`SUMMARY_COLUMNS`):
+    vehicles, diverged fraction, ultimate-bound statistics [m], exceedance bound, settling
+    times [s], switching rate [1/s] and the D-feasibility margin of the nominal reference."""
+
+    vehicles: int
+    diverged_frac: float
+    ultimate_mean: float
+    ultimate_p50: float
+    ultimate_p90: float
+    ultimate_p99: float
+    ultimate_max: float
+    exceed_eps99: float
+    settling_p50: float
+    settling_p90: float
+    switch_rate: float
+    d_margin: float
+
+    @classmethod
+    def from_mapping(cls, row: Mapping[str, Any]) -> CellSummary:
+        """From a column -> value mapping (values kept as they are)."""
+        return cls(**{c: row[c] for c in SUMMARY_COLUMNS})
+
+    def values(self) -> tuple[Any, ...]:
+        """The values in :data:`SUMMARY_COLUMNS` order."""
+        return tuple(getattr(self, c) for c in SUMMARY_COLUMNS)
+
+
+@dataclass(frozen=True)
+class CellHealth:
+    """Counts of one cell's vehicles: all, diverged (non-finite state or ``||e|| > cap``), and
+    with a non-finite stored metric (should be 0)."""
+
+    vehicles: int
+    diverged: int
+    nonfinite_metrics: int
+
+    def as_dict(self) -> dict[str, int]:
+        """JSON-ready, in field order (as ``meta.json`` stores it)."""
+        return dataclasses.asdict(self)
+
+
 def settling_times(res: dict[str, np.ndarray], thresholds: Any, factor: float = 1.5) -> np.ndarray:
     """Per-vehicle settling time [s]: the last time ||e|| exceeded ``factor`` x the vehicle's
     own ultimate bound, read off the threshold grid at the largest threshold <= that
@@ -38,7 +84,7 @@ def settling_times(res: dict[str, np.ndarray], thresholds: Any, factor: float = 
 
 def summarise_cell(
     res: dict[str, np.ndarray], *, thresholds: Any, duration: float, transient: float, d_margin: float
-) -> dict[str, float]:
+) -> CellSummary:
     """The summary.csv metrics of one cell from its per-vehicle results (float64)."""
     div = np.asarray(res["diverged"], dtype=bool)
     n = div.size
@@ -81,10 +127,10 @@ def summarise_cell(
             )
         }
     row.update({"vehicles": n, "diverged_frac": float(div.mean()) if n else nan, "d_margin": float(d_margin)})
-    return {k: row[k] for k in SUMMARY_COLUMNS}
+    return CellSummary.from_mapping(row)
 
 
-def cell_health(res: dict[str, np.ndarray]) -> dict[str, int]:
+def cell_health(res: dict[str, np.ndarray]) -> CellHealth:
     """Counts of one cell's vehicles: all, diverged (non-finite state or ||e|| > cap,
     frozen from then on), and with a non-finite stored metric (should be 0)."""
     div = np.asarray(res["diverged"], dtype=bool)
@@ -94,4 +140,4 @@ def cell_health(res: dict[str, np.ndarray]) -> dict[str, int]:
             continue  # the trace holds NaN after a divergence by design
         a = np.asarray(v)
         bad |= ~np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1)
-    return {"vehicles": int(div.size), "diverged": int(div.sum()), "nonfinite_metrics": int(bad.sum())}
+    return CellHealth(vehicles=int(div.size), diverged=int(div.sum()), nonfinite_metrics=int(bad.sum()))

@@ -1,1 +1,70 @@
-"""study."""
+"""Study layer: study files -> typed cells -> Monte Carlo sweeps and their run folders.
+
+``schema`` (the keys, defaults and validators; typed :class:`CellConfig`), ``parse``
+(:class:`Study`, reading and writing study files), ``build`` (cells for the Monte Carlo
+layer), ``store`` (the only code that reads or writes a run folder), ``sweep`` (running,
+resuming, figure data) and ``verify`` (re-running stored cells).  Imports only
+:mod:`hovercraft_jax.util`, :mod:`hovercraft_jax.core` and :mod:`hovercraft_jax.mc`.
+"""
+
+from .build import build_cell, cell_feasibility_margin, cell_margin, check_references, reference_from
+from .parse import Study, load_study, parse_study, read_toml, to_toml
+from .schema import CellConfig, FigureSettings, StudyError, StudySettings
+from .store import (
+    CellHealth,
+    CellSummary,
+    RunFolderError,
+    load_stored_study,
+    read_meta,
+    read_study_text,
+    same_study,
+    stored_x64,
+)
+from .sweep import (
+    Progress,
+    SweepFigureData,
+    SweepResult,
+    UltimateSeries,
+    cell_summary,
+    figure_data,
+    run_cell_config,
+    run_study,
+)
+from .verify import CellCheck, VerifyReport, select_cells, verify_output
+
+__all__ = [
+    "StudyError",
+    "Study",
+    "CellConfig",
+    "StudySettings",
+    "FigureSettings",
+    "load_study",
+    "parse_study",
+    "read_toml",
+    "to_toml",
+    "build_cell",
+    "cell_margin",
+    "cell_feasibility_margin",
+    "check_references",
+    "reference_from",
+    "RunFolderError",
+    "CellSummary",
+    "CellHealth",
+    "same_study",
+    "stored_x64",
+    "read_meta",
+    "read_study_text",
+    "load_stored_study",
+    "Progress",
+    "SweepResult",
+    "SweepFigureData",
+    "UltimateSeries",
+    "cell_summary",
+    "run_cell_config",
+    "run_study",
+    "figure_data",
+    "CellCheck",
+    "VerifyReport",
+    "select_cells",
+    "verify_output",
+]

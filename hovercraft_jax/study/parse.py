@@ -78,10 +78,10 @@ class Study:
         if not names:
             return [{}]
         if self.settings.sweep_mode == "zip":
-            combos = list(zip(*self.axes.values()))
+            combos = list(zip(*self.axes.values(), strict=False))  # lengths checked by parse_study
         else:
             combos = list(itertools.product(*self.axes.values()))
-        return [dict(zip(names, combo)) for combo in combos]
+        return [dict(zip(names, combo, strict=True)) for combo in combos]
 
     def cells(self) -> list[CellConfig]:
         """The resolved config of each cell, in sweep order."""
@@ -181,7 +181,7 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
                 )
         numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
         if numeric and len(values) > 1:
-            d = [b - a for a, b in zip(values, values[1:])]
+            d = [b - a for a, b in zip(values, values[1:], strict=False)]
             if not (all(x > 0 for x in d) or all(x < 0 for x in d)):
                 raise StudyError(
                     f"{path}: {key} = {_show(values)}: allowed is a strictly monotone list "

@@ -1,81 +1,56 @@
 """Sweeps: run every cell of a study, persist each finished cell, resume, write results.
 
-Output folder layout::
-
-    DIR/study.toml     the resolved study (what `verify` and `--resume` rebuild from)
-    DIR/cells/NNNNN.npz per-vehicle results of each finished cell (atomic)
-    DIR/summary.csv    one row per finished cell: swept values + SUMMARY_COLUMNS
-    DIR/samples.npz    all cells' per-vehicle metrics and draws (written at the end)
-    DIR/meta.json      versions, device, seed, git commit, wall time, compilations
-    DIR/*.png          the study's figures
-
-Each file is replaced atomically, so an interrupted run leaves every file valid and
-``--resume`` recomputes only the cells without a cell file.
+The run folder (``study.toml``, ``cells/``, ``summary.csv``, ``samples.npz``, ``meta.json``)
+is read and written by :mod:`.store` only.  Each file is replaced atomically, so an
+interrupted run leaves every file valid and ``resume`` recomputes only the cells without
+a cell file.  Figures are not drawn here: :func:`figure_data` computes what they show
+(the bound series, the error traces, the sample paths) and the caller draws it.
 """
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import jax.numpy as jnp
 import numpy as np
 
 from ..mc import (
     DEFAULT_ANGLE_THRESHOLDS,
     DEFAULT_THRESHOLDS,
-    SUMMARY_COLUMNS,
+    CellHealth,
+    CellSummary,
     cell_health,
     run_cell,
+    simulate_vehicles,
     summarise_cell,
     trace_count,
 )
-from ..util.io import atomic_write_bytes, atomic_write_text
 from ..util.provenance import environment
+from . import store
 from .build import build_cell, cell_margin
-from .parse import Study, StudyError, load_study, parse_study, to_toml
+from .parse import Study
+from .schema import CellConfig, StudyError, StudySettings
 
 __all__ = [
-    "build_cell",
-    "reference_from",
-    "run_study",
-    "run_cell_config",
-    "summary_csv",
     "Progress",
-    "cell_margin",
     "SweepResult",
-    "cell_health",
-    "load_output_study",
-    "load_study",
-    "parse_study",
+    "UltimateSeries",
+    "SweepFigureData",
+    "cell_summary",
+    "run_cell_config",
+    "run_study",
+    "figure_data",
 ]
 
 
-def _fmt(v: Any) -> str:
-    if isinstance(v, float):
-        return repr(v)
-    return str(v)
-
-
-def summary_csv(study: Study, rows: dict[int, dict[str, float]]) -> str:
-    """summary.csv text: swept values (dotted names) then :data:`SUMMARY_COLUMNS`, finished cells only."""
-    values = study.cell_values()
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow([*study.axes, *SUMMARY_COLUMNS])
-    for i in sorted(rows):
-        w.writerow([_fmt(values[i][a]) for a in study.axes] + [_fmt(rows[i][c]) for c in SUMMARY_COLUMNS])
-    return buf.getvalue()
-
-
-@dataclass
+@dataclass(frozen=True)
 class Progress:
-    """What the sweep reports after each chunk (the CLI draws the bar)."""
+    """What the sweep reports after each finished cell (the CLI draws the bar): cells and
+    vehicles done and in all, seconds since the start, and the cell just finished."""
 
     cells_done: int
     cells_total: int
@@ -85,41 +60,63 @@ class Progress:
     cell: int
 
 
-@dataclass
+@dataclass(frozen=True)
 class SweepResult:
+    """The outcome of :func:`run_study`: whether every cell is finished, each finished cell's
+    summary and health, the compilations of this run and its wall time [s]."""
+
     complete: bool
-    rows: dict[int, dict[str, float]]
+    rows: dict[int, CellSummary]
     compilations: int
     wall_s: float
-    #: per finished cell: vehicles, diverged (non-finite state or ||e|| > cap), nonfinite_metrics
-    health: dict[int, dict[str, int]] = field(default_factory=dict)
+    health: dict[int, CellHealth]
 
 
-def _npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    return buf.getvalue()
-
-
-def _cell_path(out: Path, i: int) -> Path:
-    return out / "cells" / f"{i:05d}.npz"
-
-
-def _load_cell(path: Path) -> dict[str, np.ndarray]:
-    with np.load(path) as z:
-        return {k: z[k] for k in z.files}
+def cell_summary(res: dict[str, np.ndarray], settings: StudySettings, margin: float) -> CellSummary:
+    """The ``summary.csv`` row of one cell from its per-vehicle results (``margin``: the
+    D-feasibility margin of its nominal reference, from :func:`~.build.cell_margin`)."""
+    return summarise_cell(
+        res,
+        thresholds=DEFAULT_THRESHOLDS,
+        duration=float(settings.duration),
+        transient=float(settings.transient),
+        d_margin=margin,
+    )
 
 
 def run_cell_config(
-    study: Study, i: int, cfg: dict[str, Any], *, chunk: int | None = None, stop: Callable[[], bool] | None = None
+    study: Study, i: int, cfg: CellConfig, *, chunk: int | None = None, stop: Callable[[], bool] | None = None
 ) -> dict[str, np.ndarray] | None:
-    """Run cell ``i`` of ``study`` (config ``cfg``) and return its per-vehicle results."""
+    """Run cell ``i`` of ``study`` (config ``cfg``) and return its per-vehicle results
+    (``None`` if ``stop()`` turned true between chunks); ``chunk`` overrides the study's."""
     s = study.settings
     cell = build_cell(cfg, s)
     trace_every = int(round(s.trace_dt / cfg.run.Ts)) if s.trace_dt else 0
     return run_cell(
         cell, seed=s.seed, cell_index=i, vehicles=s.vehicles, chunk=chunk or s.chunk, trace_every=trace_every, stop=stop
     )
+
+
+def _load_finished(out: Path, n_cells: int) -> dict[int, dict[str, np.ndarray]]:
+    """The readable cell files among the ``n_cells`` of ``out`` (an unreadable one is
+    recomputed); refuses files of another precision."""
+    want = np.dtype(jnp.result_type(float))
+    results: dict[int, dict[str, np.ndarray]] = {}
+    for i in range(n_cells):
+        path = store.cell_path(out, i)
+        if not path.exists():
+            continue
+        try:
+            results[i] = store.load_cell(out, i)
+        except (OSError, ValueError, EOFError, KeyError):
+            continue  # unreadable: recompute
+        got = results[i]["ult"].dtype if "ult" in results[i] else None
+        if got != want:
+            raise StudyError(
+                f"{path}: holds {got} results but this run computes {want}; allowed is resuming "
+                "with the same precision (--x64 or not) as the run that wrote it"
+            )
+    return results
 
 
 def run_study(
@@ -130,58 +127,31 @@ def run_study(
     chunk: int | None = None,
     progress: Callable[[Progress], None] | None = None,
     stop: Callable[[], bool] | None = None,
-    figures: bool = True,
 ) -> SweepResult:
     """Run (or resume) ``study`` into folder ``out``.  ``stop()`` is polled between
-    chunks; when it turns true the current cell is abandoned and every file stays valid."""
-    import jax
-
+    chunks; when it turns true the current cell is abandoned and every file stays valid.
+    ``resume`` needs the folder's ``study.toml`` to be the same study (:func:`.store.same_study`).
+    Draws no figure (see :func:`figure_data`)."""
     out = Path(out)
-    resolved = to_toml(study)
-
-    def same_results(text: str) -> str:  # the chunk size does not change any number
-        return "\n".join(line for line in text.splitlines() if not line.startswith("chunk = "))
-
-    if resume and (out / "study.toml").exists():
-        if same_results((out / "study.toml").read_text()) != same_results(resolved):
-            raise StudyError(
-                f"{out / 'study.toml'}: the folder holds a different study; --resume needs the same "
-                "study file and options"
-            )
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "cells").mkdir(exist_ok=True)
-    for tmp in [*out.glob(".*.tmp"), *(out / "cells").glob(".*.tmp")]:  # left by a killed write
-        tmp.unlink(missing_ok=True)
-    if not resume:  # a fresh run never reuses another run's cells
-        for old in [*(out / "cells").glob("*.npz"), out / "summary.csv", out / "samples.npz", out / "meta.json"]:
-            old.unlink(missing_ok=True)
-    atomic_write_text(out / "study.toml", resolved)
+    stored = store.read_study_text(out) if resume else None
+    if stored is not None and not store.same_study(stored, study):
+        raise StudyError(
+            f"{out / store.STUDY_FILE}: the folder holds a different study; --resume needs the same "
+            "study file and options"
+        )
+    store.prepare_folder(out, resume=resume)
+    store.write_study(out, study)
     s = study.settings
     cells = study.cells()
     n_cells = len(cells)
     t0 = time.perf_counter()
     compiles0 = trace_count()
-    rows: dict[int, dict[str, float]] = {}
-    results: dict[int, dict[str, np.ndarray]] = {}
+    rows: dict[int, CellSummary] = {}
     cell_times: dict[int, float] = {}
-    for i, cfg in enumerate(cells):
-        path = _cell_path(out, i)
-        if path.exists():
-            try:
-                results[i] = _load_cell(path)
-            except (OSError, ValueError, EOFError, KeyError):
-                results.pop(i, None)  # unreadable: recompute
-                continue
-            want = np.dtype(jax.numpy.result_type(float))
-            got = results[i]["ult"].dtype if "ult" in results[i] else None
-            if got != want:
-                raise StudyError(
-                    f"{path}: holds {got} results but this run computes {want}; allowed is resuming "
-                    "with the same precision (--x64 or not) as the run that wrote it"
-                )
+    results = _load_finished(out, n_cells)
     margins = [cell_margin(cfg, s) for cfg in cells]
     for i in results:
-        rows[i] = _summary(results[i], cells[i], s, margins[i])
+        rows[i] = cell_summary(results[i], s, margins[i])
     done_vehicles = len(results) * s.vehicles
     total_vehicles = n_cells * s.vehicles
     complete = True
@@ -194,19 +164,20 @@ def run_study(
             complete = False
             break
         cell_times[i] = time.perf_counter() - tc
-        atomic_write_bytes(_cell_path(out, i), _npz_bytes(res))
+        store.write_cell(out, i, res)
         results[i] = res
-        rows[i] = _summary(res, cfg, s, margins[i])
-        atomic_write_text(out / "summary.csv", summary_csv(study, rows))
+        rows[i] = cell_summary(res, s, margins[i])
+        store.write_summary(out, study, rows)
         done_vehicles += s.vehicles
         if progress:
             progress(Progress(len(results), n_cells, done_vehicles, total_vehicles, time.perf_counter() - t0, i))
         if stop is not None and stop():
             complete = len(results) == n_cells
             break
-    atomic_write_text(out / "summary.csv", summary_csv(study, rows))
+    store.write_summary(out, study, rows)
     wall = time.perf_counter() - t0
     compilations = trace_count() - compiles0
+    health = {i: cell_health(results[i]) for i in sorted(results)}
     meta = {
         **environment(),
         "seed": s.seed,
@@ -219,27 +190,13 @@ def run_study(
         "vehicles": s.vehicles,
         "chunk": chunk or s.chunk,
         "complete": complete and len(results) == n_cells,
-        "health": {str(i): cell_health(results[i]) for i in sorted(results)},
+        "health": {str(i): h.as_dict() for i, h in health.items()},
     }
-    atomic_write_text(out / "meta.json", json.dumps(meta, indent=2) + "\n")
+    store.write_meta(out, meta)
     if meta["complete"]:
-        atomic_write_bytes(out / "samples.npz", _npz_bytes(_stack_samples(study, results)))
-        if figures:
-            from ..figures.sweep import study_figures
-
-            study_figures(study, out, results, rows, margins)
+        store.write_samples(out, _stack_samples(study, results))
     return SweepResult(
-        complete=bool(meta["complete"]),
-        rows=rows,
-        compilations=compilations,
-        wall_s=wall,
-        health={i: cell_health(results[i]) for i in sorted(results)},
-    )
-
-
-def _summary(res: dict[str, np.ndarray], cfg: dict[str, Any], s: dict[str, Any], margin: float) -> dict[str, float]:
-    return summarise_cell(
-        res, thresholds=DEFAULT_THRESHOLDS, duration=float(s.duration), transient=float(s.transient), d_margin=margin
+        complete=bool(meta["complete"]), rows=rows, compilations=compilations, wall_s=wall, health=health
     )
 
 
@@ -250,13 +207,116 @@ def _stack_samples(study: Study, results: dict[int, dict[str, np.ndarray]]) -> d
     if bands:  # error traces only for the cells the band figure shows (they dominate the size)
         arrays["trace"] = np.stack([results[i]["trace"] for i in bands])
         arrays["trace_cells"] = np.asarray(bands)
-    for name, vals in zip(study.axes, zip(*[[cv[a] for a in study.axes] for cv in study.cell_values()])):
+    columns = zip(*[[cv[a] for a in study.axes] for cv in study.cell_values()], strict=True)
+    for name, vals in zip(study.axes, columns, strict=True):
         arrays[f"axis:{name}"] = np.asarray(vals)
     arrays["thresholds"] = np.asarray(DEFAULT_THRESHOLDS)
     arrays["angle_thresholds"] = np.asarray(DEFAULT_ANGLE_THRESHOLDS)
     return arrays
 
 
-def load_output_study(out: str | Path) -> Study:
-    """The study stored in an output folder's ``study.toml``."""
-    return load_study(Path(out) / "study.toml")
+# ----------------------------------------------------------------------------- figure data
+
+
+@dataclass(frozen=True)
+class UltimateSeries:
+    """The ultimate-bound figure's data: one series per group of cells that differ only in the
+    x axis (label: the other swept values).  ``x``: the swept values of the last group;
+    ``xs``: each group's; ``series``: label -> ``{"p50", "p90", "max"}`` ultimate bound [m];
+    ``margin``: label -> D-feasibility margins (None: not shown); ``diverged``: label ->
+    diverged fractions; ``breakdown``: mark each series' breakdown level."""
+
+    x: np.ndarray
+    xlabel: str
+    xs: dict[str, np.ndarray]
+    series: dict[str, dict[str, np.ndarray]]
+    margin: dict[str, np.ndarray] | None
+    diverged: dict[str, np.ndarray]
+    log_x: bool
+    log_y: bool
+    breakdown: bool
+
+
+@dataclass(frozen=True)
+class SweepFigureData:
+    """Everything a sweep's figures show (drawn by :func:`hovercraft_jax.figures.sweep.study_figures`).
+
+    ``name``: the study's name (the files' prefix); ``vehicles``: per cell; ``ultimate``: the
+    bound-vs-swept-value figure (None without a numeric axis); ``trace_t`` [s] and ``traces``
+    (label -> ``||e(t)||`` [m], vehicles x samples) for the band figure (empty: none);
+    ``paths``: label -> (X (vehicles, samples, 2) [m], p_ref (samples, 2) [m]) for the
+    sample-path figure (empty: none)."""
+
+    name: str
+    vehicles: int
+    ultimate: UltimateSeries | None
+    trace_t: np.ndarray | None
+    traces: dict[str, np.ndarray]
+    paths: dict[str, tuple[np.ndarray, np.ndarray]]
+
+
+def _label(values: dict[str, Any], skip: str) -> str:
+    return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in values.items() if k != skip)
+
+
+def _ultimate_series(study: Study, rows: dict[int, CellSummary]) -> UltimateSeries | None:
+    values = study.cell_values()
+    numeric = [a for a in study.axes if all(isinstance(v, (int, float)) for v in study.axes[a])]
+    x_axis = study.figures.x or (numeric[0] if numeric else None)
+    if x_axis is None:
+        return None
+    groups: dict[str, list[int]] = {}
+    for i, v in enumerate(values):
+        groups.setdefault(_label(v, x_axis), []).append(i)
+    series, margin, diverged, xs_of = {}, {}, {}, {}
+    xs = None
+    for label, idx in groups.items():
+        idx = sorted(idx, key=lambda i: values[i][x_axis])
+        xs = np.asarray([values[i][x_axis] for i in idx], float)
+        xs_of[label] = xs
+        series[label] = {q: np.asarray([getattr(rows[i], f"ultimate_{q}") for i in idx]) for q in ("p50", "p90", "max")}
+        margin[label] = np.asarray([rows[i].d_margin for i in idx])
+        diverged[label] = np.asarray([rows[i].diverged_frac for i in idx])
+    show_margin = x_axis.startswith("reference.") or x_axis.startswith("vehicle.")
+    return UltimateSeries(
+        x=xs,
+        xlabel=x_axis,
+        xs=xs_of,
+        series=series,
+        margin=margin if show_margin else None,
+        diverged=diverged,
+        log_x=study.figures.log_x,
+        log_y=study.figures.log_y,
+        breakdown=bool(study.figures.breakdown),
+    )
+
+
+def figure_data(study: Study, out: str | Path, rows: dict[int, CellSummary]) -> SweepFigureData:
+    """The data of the figures of a finished sweep in ``out`` (``rows``: every cell's summary,
+    e.g. :attr:`SweepResult.rows`).  The error traces come from the cell files; the sample
+    paths are simulated here (:func:`~hovercraft_jax.mc.simulate_vehicles`, the first
+    ``figures.paths_vehicles`` vehicles with exactly their Monte Carlo draws)."""
+    values = study.cell_values()
+    traces: dict[str, np.ndarray] = {}
+    for i in study.figures.bands:
+        cell = store.load_cell(out, i)
+        if "trace" in cell:
+            traces[_label(values[i], "") or f"cell {i}"] = cell["trace"]
+    trace_t = np.arange(next(iter(traces.values())).shape[1]) * study.settings.trace_dt if traces else None
+    paths: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    if study.figures.paths and study.figures.paths_vehicles:
+        cells = study.cells()
+        for i in study.figures.paths:
+            cell = build_cell(cells[i], study.settings)
+            rec = simulate_vehicles(
+                cell, seed=study.settings.seed, cell_index=i, idx=np.arange(study.figures.paths_vehicles)
+            )
+            paths[_label(values[i], "") or f"cell {i}"] = (np.asarray(rec.X[..., :2]), np.asarray(rec.p_ref[0]))
+    return SweepFigureData(
+        name=study.settings.name,
+        vehicles=study.settings.vehicles,
+        ultimate=_ultimate_series(study, rows),
+        trace_t=trace_t,
+        traces=traces,
+        paths=paths,
+    )

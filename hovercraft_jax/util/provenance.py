@@ -13,6 +13,9 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import jax
+import numpy as np
+
 __all__ = ["package_version", "git_commit", "git_dirty", "environment"]
 
 _HERE = Path(__file__).resolve().parent
@@ -47,9 +50,6 @@ def git_dirty() -> bool | None:
 
 def environment() -> dict[str, Any]:
     """Versions, devices, precision and code state of this process (JSON-ready)."""
-    import jax
-    import numpy as np
-
     return {
         "package": package_version(),
         "jax": jax.__version__,

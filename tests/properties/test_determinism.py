@@ -78,7 +78,7 @@ def keyed_vehicles(draw) -> KeyedVehicle:
 def build(vs: list[KeyedVehicle], indices: list[int], seed: int, cell: int):
     """``(keys, X0, scenario)`` of the vehicles ``indices`` (global indices into ``vs``)."""
     vks = [vehicle_key(seed, cell, i) for i in indices]
-    dists = [draw_disturbance(stream(k, "disturbance"), vs[i].level) for k, i in zip(vks, indices)]
+    dists = [draw_disturbance(stream(k, "disturbance"), vs[i].level) for k, i in zip(vks, indices, strict=True)]
     sc = Scenario(
         vehicle=stack_trees([VehicleParams()] * len(indices)),
         model=stack_trees([VehicleParams()] * len(indices)),
@@ -103,7 +103,7 @@ def assert_rows_equal(got: dict, want: dict, rows_got, rows_want, what: str, ctx
     for f in FIELDS:
         a, b = got[f][list(rows_got)], want[f][list(rows_want)]
         if not np.array_equal(a, b):
-            bad = [int(r) for r, x, y in zip(rows_want, a, b) if not np.array_equal(x, y)]
+            bad = [int(r) for r, x, y in zip(rows_want, a, b, strict=True) if not np.array_equal(x, y)]
             note(ctx)
             note(f"{what}: field {f} differs for global vehicles {bad}; max |diff| {np.nanmax(np.abs(a - b))}")
             raise AssertionError(f"{what}: {f} not bit-identical for vehicles {bad}")

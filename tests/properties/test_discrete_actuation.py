@@ -198,7 +198,7 @@ _hysteresis = jax.jit(hysteresis_sign)
     st.lists(st.tuples(unit(-2.0, 2.0), unit(0.0, 1.0), st.sampled_from([-1.0, 0.0, 1.0])), min_size=40, max_size=40)
 )
 def test_hysteresis_sign_matches_the_definition(rows):
-    s, eps, held = (np.asarray(col, np.float64) for col in zip(*rows))
+    s, eps, held = (np.asarray(col, np.float64) for col in zip(*rows, strict=True))
     got = np.asarray(_hysteresis(s, eps, held))
     inside_plain = np.where(s >= 0, 1.0, -1.0)
     want = np.where(s > eps, 1.0, np.where(s < -eps, -1.0, np.where(held == 0, inside_plain, held)))

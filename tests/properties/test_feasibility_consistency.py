@@ -62,7 +62,7 @@ def _fans(u1r, u2r, v: VehicleParams):
 
 def _check(refs, vehs, fams):
     u1r, u2r, dm, fm = (np.asarray(a) for a in _margins(stack_trees(refs), stack_trees(vehs), np.asarray(fams)))
-    for i, (r, v, fam) in enumerate(zip(refs, vehs, fams)):
+    for i, (r, v, fam) in enumerate(zip(refs, vehs, fams, strict=True)):
         ctx = f"reference={r!r}, vehicle={v!r}, family={fam}, horizon={HORIZON}, n_points={N_POINTS}"
         a, b = u1r[i], u2r[i]
         if not (np.isfinite(a).all() and np.isfinite(b).all()):

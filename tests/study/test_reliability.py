@@ -20,8 +20,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import hovercraft_jax.cli.common as cli_common
 import hovercraft_jax.util.io as hio
 from hovercraft_jax.cli import main
+from hovercraft_jax.study import store
 
 STUDY = """\
 [study]
@@ -278,10 +280,8 @@ def test_bad_command_line_exits_2_and_changes_nothing(work, ref, capsys, case):
 
 
 def test_unwritable_out_folder_exits_2(work, tmp_path, capsys, monkeypatch):
-    import hovercraft_jax.cli.sweep as cli_sweep
-
     # as root every folder passes os.access, so simulate a read-only parent
-    monkeypatch.setattr(cli_sweep.os, "access", lambda path, mode: Path(path) != tmp_path)
+    monkeypatch.setattr(cli_common.os, "access", lambda path, mode: Path(path) != tmp_path)
     out = tmp_path / "new"
     assert main(["sweep", str(work / "study.toml"), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
@@ -390,16 +390,20 @@ def test_sigterm_and_sigkill_then_resume_gives_identical_summary(work, f32_ref, 
 
 def test_full_disk_fails_cleanly_and_resume_completes(work, ref, monkeypatch, capsys):
     out = work / "full"
-    real = hio._write_file
+    real = store.atomic_write_bytes
 
-    def write(tmp, data):
-        if Path(tmp).name.startswith(".00002.npz."):
+    def write_bytes(path, data):
+        if Path(path).name != "00002.npz":
+            return real(path, data)
+
+        def partial_then_full(tmp):
             with open(tmp, "wb") as fh:
                 fh.write(data[: len(data) // 2])  # a partial write, then the disk is full
             raise OSError(errno.ENOSPC, "No space left on device")
-        real(tmp, data)
 
-    monkeypatch.setattr(hio, "_write_file", write)
+        hio.atomic_write_with(path, partial_then_full)
+
+    monkeypatch.setattr(store, "atomic_write_bytes", write_bytes)
     argv = ["sweep", str(work / "study.toml"), "--out", str(out), "--x64", "--no-figures"]
     assert main(argv) == 1
     err = capsys.readouterr().err.strip().splitlines()
@@ -410,21 +414,20 @@ def test_full_disk_fails_cleanly_and_resume_completes(work, ref, monkeypatch, ca
         with np.load(out / "cells" / name) as a, np.load(ref / "cells" / name) as b:
             assert all(np.array_equal(a[k], b[k]) for k in b.files)
     assert (out / "summary.csv").read_text().splitlines() == (ref / "summary.csv").read_text().splitlines()[:3]
-    monkeypatch.setattr(hio, "_write_file", real)
+    monkeypatch.setattr(store, "atomic_write_bytes", real)
     assert main([*argv, "--resume"]) == 0
     assert (out / "summary.csv").read_bytes() == (ref / "summary.csv").read_bytes()
 
 
-def test_atomic_write_keeps_previous_version_on_full_disk(tmp_path, monkeypatch):
+def test_atomic_write_keeps_previous_version_on_full_disk(tmp_path):
     target = tmp_path / "f.txt"
     hio.atomic_write_text(target, "old")
 
-    def full(tmp, data):
+    def full(tmp):
         raise OSError(errno.EDQUOT, "Disk quota exceeded")
 
-    monkeypatch.setattr(hio, "_write_file", full)
     with pytest.raises(hio.DiskFullError, match="disk quota exceeded"):
-        hio.atomic_write_text(target, "new")
+        hio.atomic_write_with(target, full)
     assert target.read_text() == "old" and os.listdir(tmp_path) == ["f.txt"]
 
 
@@ -469,7 +472,7 @@ def test_float32_agrees_with_float64(f32_ref, ref):
     f32 = list(csv.DictReader((f32_ref / "summary.csv").read_text().splitlines()))
     f64 = list(csv.DictReader((ref / "summary.csv").read_text().splitlines()))
     assert len(f32) == len(f64) == N_CELLS
-    for a, b in zip(f32, f64):
+    for a, b in zip(f32, f64, strict=True):
         assert a["reference.radius"] == b["reference.radius"] and a["diverged_frac"] == b["diverged_frac"] == "0.0"
         for col in ("ultimate_p50", "ultimate_p90"):
             assert abs(float(a[col]) / float(b[col]) - 1) < F32_F64_REL_TOL[col], (col, a[col], b[col])

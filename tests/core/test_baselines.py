@@ -1,4 +1,4 @@
-"""Baseline controllers (issue #7): nearest-action rounding and ideal thrust."""
+"""Baseline controllers (core.baselines, issue #7): nearest-action rounding and ideal thrust."""
 
 import itertools
 
@@ -8,11 +8,18 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hovercraft_jax.core.controller import baseline_widths, ideal_commands, nearest_action
-from hovercraft_jax.core.params import CONTROLLERS, Gains, RunSettings, VehicleParams
-from hovercraft_jax.core.reference import Circle
-from hovercraft_jax.core.simulate import single_run
-from hovercraft_jax.study.parse import PARAMETERS
+from hovercraft_jax.core import (
+    BASELINE_MODES,
+    CONTROLLERS,
+    Circle,
+    Gains,
+    RunSettings,
+    VehicleParams,
+    baseline_widths,
+    ideal_commands,
+    nearest_action,
+    single_run,
+)
 
 pos = st.floats(0.05, 5.0)
 
@@ -62,7 +69,10 @@ def test_widths_keep_the_sampled_layer_stable():
 
 def test_controllers_are_selectable_and_track():
     assert set(CONTROLLERS) == {"paper", "nearest", "continuous"}
-    assert PARAMETERS["controller"][1]("nearest") is None and PARAMETERS["controller"][1]("bang") is not None
+    assert set(BASELINE_MODES) == set(CONTROLLERS) - {"paper"}
+    assert RunSettings(controller="nearest").controller == "nearest"
+    with pytest.raises(ValueError, match="controller"):
+        RunSettings(controller="bang")
     ref = Circle(radius=2.0, speed=0.5)
     out = {}
     for c in ("nearest", "continuous"):

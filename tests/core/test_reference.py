@@ -43,7 +43,10 @@ def test_lissajous_flat_map_against_finite_differences():
     mid, lo, hi = fr(jnp.asarray(ts)), fr(jnp.asarray(ts - h)), fr(jnp.asarray(ts + h))
     # derivatives of p by central differences of p itself
     d = [np.asarray(x) for x in jax.vmap(lambda t: jnp.stack(derivatives(ref, t, 4)))(jnp.asarray(ts)).swapaxes(0, 1)]
-    p = lambda t: np.asarray(jax.vmap(ref)(jnp.asarray(t)))
+
+    def p(t):
+        return np.asarray(jax.vmap(ref)(jnp.asarray(t)))
+
     np.testing.assert_allclose(d[1], (p(ts + h) - p(ts - h)) / (2 * h), atol=1e-7)
     np.testing.assert_allclose(d[2], (p(ts + h) - 2 * p(ts) + p(ts - h)) / h**2, atol=1e-5)
     # theta_r, its derivatives and u1r = ||p'' + beta p'||

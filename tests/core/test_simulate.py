@@ -6,7 +6,7 @@ import pytest
 from hovercraft_jax import Circle, Gains, RunSettings
 from hovercraft_jax.core.simulate import single_run
 
-from .helpers import batch_run, position_error
+from ..helpers import batch_run, position_error
 
 
 @pytest.fixture(scope="module")

@@ -1,5 +1,6 @@
+"""``hovercraft-mc simulate``: the trajectory CSV, the figures and one-line argument errors."""
+
 import csv
-import json
 import subprocess
 import sys
 
@@ -47,11 +48,3 @@ def test_bad_arguments_exit_2_with_one_line(tmp_path, argv):
     assert len(proc.stderr.strip().splitlines()) == 1
     assert "Traceback" not in proc.stderr
     assert not out.exists()
-
-
-def test_feasibility_json(capsys):
-    assert main(["feasibility", "--radius", "0.8", "--speed", "0.5", "--json"]) == 0
-    res = json.loads(capsys.readouterr().out)
-    assert res["d_feasible"] and 0 < res["d_feasibility_margin"] < 0.05
-    assert main(["feasibility", "--radius", "0.5", "--speed", "0.5", "--json"]) == 0
-    assert not json.loads(capsys.readouterr().out)["d_feasible"]

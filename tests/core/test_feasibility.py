@@ -33,7 +33,7 @@ def test_margins_vectorise_over_radius_and_speed():
     R = jnp.asarray([0.6, 0.8, 1.0, 2.0])
     v = jnp.asarray([0.5, 0.5, 0.4, 0.6])
     dm = jax.vmap(lambda r, s: d_feasibility_margin(Circle(r, s), VEH, horizon=10.0, n_points=11))(R, v)
-    np.testing.assert_allclose(dm, [circle_d_margin(float(r), float(s)) for r, s in zip(R, v)], atol=1e-9)
+    np.testing.assert_allclose(dm, [circle_d_margin(float(r), float(s)) for r, s in zip(R, v, strict=True)], atol=1e-9)
 
 
 def test_circle_feasibility_margin_closed_form():

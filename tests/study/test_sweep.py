@@ -1,12 +1,13 @@
 import json
+import tomllib
 
 import numpy as np
 import pytest
 
 from hovercraft_jax.cli import main
 from hovercraft_jax.mc import SUMMARY_COLUMNS, settling_times, summarise_cell
-from hovercraft_jax.study.parse import parse_study
-from hovercraft_jax.study.sweep import run_study
+from hovercraft_jax.study import CellSummary, parse_study, run_study, same_study, to_toml
+from hovercraft_jax.study.store import read_summary, summary_csv
 
 STUDY = """
 [study]
@@ -27,16 +28,14 @@ disturbance.level = 0.02
 
 
 def _study(**settings):
-    import tomllib
-
     data = tomllib.loads(STUDY)
     data["study"].update(settings)
     return parse_study(data, "t.toml")
 
 
 def test_summary_is_bit_identical_for_chunk_sizes(tmp_path):
-    a = run_study(_study(chunk=300), tmp_path / "a", figures=False)
-    b = run_study(_study(chunk=128), tmp_path / "b", figures=False)
+    a = run_study(_study(chunk=300), tmp_path / "a")
+    b = run_study(_study(chunk=128), tmp_path / "b")
     assert a.complete and b.complete
     assert (tmp_path / "a" / "summary.csv").read_bytes() == (tmp_path / "b" / "summary.csv").read_bytes()
     za, zb = np.load(tmp_path / "a" / "samples.npz"), np.load(tmp_path / "b" / "samples.npz")
@@ -48,17 +47,17 @@ def test_summary_is_bit_identical_for_chunk_sizes(tmp_path):
 
 
 def test_resume_after_stop_gives_identical_files(tmp_path):
-    ref = run_study(_study(), tmp_path / "ref", figures=False)
+    ref = run_study(_study(), tmp_path / "ref")
     calls = {"n": 0}
 
     def stop_after_first_cell():
         calls["n"] += 1
         return calls["n"] >= 5  # polled after each of 3 chunks and after each cell: stop inside cell 1
 
-    part = run_study(_study(chunk=100), tmp_path / "r", stop=stop_after_first_cell, figures=False)
+    part = run_study(_study(chunk=100), tmp_path / "r", stop=stop_after_first_cell)
     assert not part.complete
     assert len((tmp_path / "r" / "summary.csv").read_text().splitlines()) == 2  # header + cell 0
-    done = run_study(_study(chunk=100), tmp_path / "r", resume=True, figures=False)
+    done = run_study(_study(chunk=100), tmp_path / "r", resume=True)
     assert done.complete
     assert (tmp_path / "r" / "summary.csv").read_bytes() == (tmp_path / "ref" / "summary.csv").read_bytes()
     del ref
@@ -93,6 +92,27 @@ def test_cli_sweep_two_cells_writes_exact_columns(tmp_path):
     assert z["ult"].shape == (2, 64) and z["vehicle.m"].shape == (2, 64) and z["X0"].shape == (2, 64, 6)
     # non-empty output folder without --resume/--force: exit 2
     assert main(["sweep", str(study), "--out", str(out)]) == 2
+    # --resume with another chunk size is the same study (the chunk changes no number; tests run in float64)
+    before = (out / "summary.csv").read_bytes()
+    assert main(["sweep", str(study), "--out", str(out), "--resume", "--chunk", "32", "--x64"]) == 0
+    assert (out / "summary.csv").read_bytes() == before
+    # ... but another seed is not
+    assert main(["sweep", str(study), "--out", str(out), "--resume", "--seed", "4", "--x64"]) == 2
+
+
+def test_same_study_ignores_only_the_chunk():
+    a = _study(chunk=300)
+    assert same_study(to_toml(a), _study(chunk=7))
+    assert not same_study(to_toml(a), _study(seed=4))
+    assert not same_study(to_toml(a), _study(vehicles=299))
+
+
+def test_summary_csv_round_trip(tmp_path):
+    study = _study()
+    row = CellSummary.from_mapping({c: (3 if c == "vehicles" else 0.1 + k) for k, c in enumerate(SUMMARY_COLUMNS)})
+    assert row.d_margin == 0.1 + SUMMARY_COLUMNS.index("d_margin") and row.values()[0] == 3
+    (tmp_path / "summary.csv").write_text(summary_csv(study, {1: row}))
+    assert read_summary(tmp_path, study) == {1: ["2.0", "3", *(repr(0.1 + k) for k in range(1, len(SUMMARY_COLUMNS)))]}
 
 
 def test_summary_statistics_from_synthetic_metrics():
@@ -102,19 +122,19 @@ def test_summary_statistics_from_synthetic_metrics():
     last = np.where(thr[None, :] < 3 * ult[:, None], 5.0, -1.0)  # exceeded until t = 5 s below 3 ult
     res = {"ult": ult, "last_exceed": last, "diverged": np.zeros(n, bool), "switches": np.ones((n, 2), int) * 10}
     row = summarise_cell(res, thresholds=thr, duration=80.0, transient=40.0, d_margin=0.2)
-    assert row["vehicles"] == n and row["diverged_frac"] == 0.0
-    assert row["ultimate_max"] == pytest.approx(0.2)
-    assert row["ultimate_p50"] == pytest.approx(np.median(ult))
-    assert row["exceed_eps99"] == pytest.approx(1 - 0.01 ** (1 / n))  # order-statistics guarantee
-    assert row["switch_rate"] == pytest.approx(20 / 40.0)
-    assert row["settling_p50"] == 5.0  # 1.5 ult < 3 ult: still exceeded at 5 s
+    assert row.vehicles == n and row.diverged_frac == 0.0
+    assert row.ultimate_max == pytest.approx(0.2)
+    assert row.ultimate_p50 == pytest.approx(np.median(ult))
+    assert row.exceed_eps99 == pytest.approx(1 - 0.01 ** (1 / n))  # order-statistics guarantee
+    assert row.switch_rate == pytest.approx(20 / 40.0)
+    assert row.settling_p50 == 5.0  # 1.5 ult < 3 ult: still exceeded at 5 s
     # a diverged vehicle is counted, never averaged in
     res["diverged"] = np.arange(n) == 0
     res["ult"] = ult.copy()
     res["ult"][0] = 1e9
     row = summarise_cell(res, thresholds=thr, duration=80.0, transient=40.0, d_margin=0.2)
-    assert row["diverged_frac"] == pytest.approx(1 / n) and row["ultimate_max"] == pytest.approx(0.2)
-    assert row["exceed_eps99"] == pytest.approx(1 - 0.01 ** (1 / (n - 1)))
+    assert row.diverged_frac == pytest.approx(1 / n) and row.ultimate_max == pytest.approx(0.2)
+    assert row.exceed_eps99 == pytest.approx(1 - 0.01 ** (1 / (n - 1)))
 
 
 def test_settling_time_reads_largest_threshold_below_target():

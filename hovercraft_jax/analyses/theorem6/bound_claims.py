@@ -1,0 +1,355 @@
+"""Theorem 6 claims 1-4, about the ultimate bound: boundedness, monotone in the level,
+vanishing floor, smallness condition.  One :class:`~.claim.Claim` each (evaluation,
+note, Markdown evidence, figure name), collected by :mod:`.claims`."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ...core.params import VehicleParams
+from ...mc.stats import clopper_pearson_lower, rng_from_seed
+from .claim import Claim, ClaimOutcome
+from .data import SweepData
+from .definitions import BREAK_JUMP, BREAK_LOST, CP_CONF, MATERIAL, Q_BOUND
+from .rules import Verdict, combine, json_float, rule_boundedness, rule_floor, rule_monotone, rule_smallness
+from .text import ci_text, fmt, range_text, ratio_text, table
+
+__all__ = ["BOUNDEDNESS", "LEVEL", "FLOOR", "SMALLNESS"]
+
+# ---------------------------------------------------------------------------- claim 1
+
+
+def _evaluate_boundedness(data: Mapping[str, SweepData]) -> ClaimOutcome:
+    rs = data["radius_speed"]
+    feas = [i for i in range(len(rs.cfgs)) if rs.d_margin[i] > 0]
+    lost = [int(rs.lost(i).sum()) for i in feas]
+    n = [int(rs.ult(i).size) for i in feas]
+    per_cell = [
+        {
+            "radius": rs.cfgs[i].reference.radius,
+            "speed": rs.cfgs[i].reference.speed,
+            "d_margin": json_float(rs.d_margin[i]),
+            "lost": lost[k],
+            "n": n[k],
+            "max_ult": json_float(rs.ult(i).max()),
+            "escape_level": rs.escape_level(i),
+        }
+        for k, i in enumerate(feas)
+    ]
+    lower_cp = json_float(clopper_pearson_lower(sum(lost), max(sum(n), 1), CP_CONF)) if sum(n) else None
+    r1 = rule_boundedness(lost, n).with_evidence(per_cell=per_cell, lower_cp=lower_cp)
+    cells = range(len(rs.cfgs))
+    plot = {
+        "speed": [rs.cfgs[i].reference.speed for i in cells],
+        "radius": [rs.cfgs[i].reference.radius for i in cells],
+        "d_margin": rs.d_margin.tolist(),
+        "max_ult": [float(rs.ult(i).max()) for i in cells],
+        "p99": [float(np.quantile(rs.ult(i), 0.99)) for i in cells],
+        "escape": [rs.escape_level(i) for i in cells],
+        "lost": [int(rs.lost(i).sum()) for i in cells],
+    }
+    return ClaimOutcome(
+        verdict=r1,
+        method="Pool every D-feasible cell (margin > 0) of the radius × speed sweep at level 0.05; count lost "
+        "vehicles (diverged, or window-max ‖e‖ ≥ init.offset + radius); one-sided 99 % "
+        "Clopper–Pearson upper bound on the lost fraction.",
+        conditions=rs.conditions() | {"d_feasible_cells": len(feas)},
+        key=f"{sum(lost)} lost of {sum(n)} runs; 99 % upper bound {r1.evidence['cp_upper']:.2e}",
+        plot=plot,
+    )
+
+
+def _note_boundedness(ev: dict[str, Any]) -> str:
+    return (
+        f"Tested at the paper's level 0.05 with starts within 0.5 m and default gains only; the bound "
+        f"{fmt(ev['cp_upper'])} is on the lost fraction of these conditions, not of all gains or starts "
+        "(claim 5 shows far starts with large gains getting stuck)."
+    )
+
+
+def _md_boundedness(ev: dict[str, Any]) -> list[str]:
+    return [
+        f"{ev['lost']} lost of {ev['runs']} runs in {ev['cells']} D-feasible cells; observed fraction "
+        f"{fmt(ev['fraction'])}; one-sided {ev['cp_conf']:.0%} Clopper–Pearson upper bound "
+        f"**{ev['cp_upper']:.3g}** (tolerance {ev['tolerance']:g}).",
+        "",
+        *table(
+            ["v [m/s]", "R [m]", "D-margin", "lost / n", "max ‖e‖ window [m]", "escape level [m]"],
+            [
+                [c["speed"], c["radius"], c["d_margin"], f"{c['lost']} / {c['n']}", c["max_ult"], c["escape_level"]]
+                for c in ev["per_cell"]
+            ],
+        ),
+    ]
+
+
+BOUNDEDNESS = Claim(
+    number=1,
+    title="Boundedness",
+    statement="Every run on a D-feasible reference with bounded initial error and small noise and "
+    "disturbance stays bounded: no vehicle diverges or escapes (MODEL.md §6.1, eq. 39).",
+    evaluate=_evaluate_boundedness,
+    note=_note_boundedness,
+    evidence_md=_md_boundedness,
+    figure="theorem6_c1_boundedness.png",
+)
+
+# ---------------------------------------------------------------------------- claim 2
+
+_FAMILIES = {"both": "noise + disturbance", "noise": "noise alone", "dist": "disturbance alone"}
+
+
+def _evaluate_level(data: Mapping[str, SweepData]) -> ClaimOutcome:
+    subs: dict[str, Verdict] = {}
+    for mode, key in (("both", "level"), ("noise", "noise.level"), ("dist", "disturbance.level")):
+        d = data[f"level_{mode}"]
+        axis = "noise.level" if key == "level" else key
+        lv = [float(c.get(axis)) for c in d.cfgs]
+        samples = [d.kept_ult(i) for i in range(len(d.cfgs))]
+        r = rule_monotone(lv, samples, rng=rng_from_seed(d.seed, 2))
+        subs[mode] = r.with_evidence(lost=[int(d.lost(i).sum()) for i in range(len(d.cfgs))])
+    verdict = Verdict(
+        combine([s.verdict for s in subs.values()]),
+        "per family (noise + disturbance, noise alone, disturbance alone): "
+        + subs["both"].rule
+        + "; overall: violated if any family is, supported if all are",
+        {m: s.evidence | {"verdict": s.verdict} for m, s in subs.items()},
+    )
+    nd = sum(len(s.evidence["significant_decreases"]) for s in subs.values())
+    both = subs["both"].evidence
+    return ClaimOutcome(
+        verdict=verdict,
+        method="Per level, p90 of the window-max ‖e‖ over the non-lost vehicles with a percentile-bootstrap "
+        "95 % CI (2000 resamples); isotonic (non-decreasing) fit with scipy.optimize.isotonic_regression; "
+        "every level pair tested for a significant decrease.",
+        conditions={m: data[f"level_{m}"].conditions() for m in subs},
+        key=f"{nd} significant decrease(s); b({both['levels'][-1]:g})/b({both['levels'][0]:g}) = "
+        f"{ratio_text(both['p90'])} (noise + disturbance)",
+        plot={m: s.evidence for m, s in subs.items()},
+    )
+
+
+def _note_level(ev: dict[str, Any]) -> str:
+    return (
+        "b is the p90 of the measured window-max error, an estimate of the tightest bound for these draws, not "
+        f"the theorem's γK; 'supported' means no level pair shows a significant and material (> {100 * MATERIAL:g} %) "
+        "decrease."
+    )
+
+
+def _md_level(ev: dict[str, Any]) -> list[str]:
+    L: list[str] = []
+    for mode, e in ev.items():
+        L.append(
+            f"*{_FAMILIES[mode]}* "
+            f"— sub-verdict **{e['verdict']}**, max |p90 − isotonic| = {fmt(e['max_isotonic_residual'])} m, "
+            f"significant decreases: {len(e['significant_decreases'])}"
+        )
+        L.append("")
+        L += table(
+            ["level", "n", "p90 [m]", "95 % CI", "isotonic [m]", "lost"],
+            [
+                [a, n, p, ci_text(lo, hi), iso, lo_]
+                for a, n, p, lo, hi, iso, lo_ in zip(
+                    e["levels"], e["n"], e["p90"], e["ci_low"], e["ci_high"], e["isotonic"], e["lost"], strict=True
+                )
+            ],
+        )
+        for p in e["significant_decreases"][:10]:
+            L.append(
+                f"- decrease: level {p['low_level']:g} → {p['high_level']:g}: p90 {fmt(p['b_low'])} → "
+                f"{fmt(p['b_high'])} m (CIs {ci_text(*p['ci_low'])} vs {ci_text(*p['ci_high'])})"
+            )
+        L.append("")
+    return L
+
+
+LEVEL = Claim(
+    number=2,
+    title="Ultimate bound non-decreasing in the level",
+    statement="After the transient ‖e‖ stays below a bound "
+    "b(δ̄, ν̄, ε) that is non-decreasing in the noise/disturbance level (eq. 39: γK(ε + δ̄ + ν̄), "
+    "γK of class K), for noise and disturbance together and for each alone (MODEL.md §6.2).",
+    evaluate=_evaluate_level,
+    note=_note_level,
+    evidence_md=_md_level,
+    figure="theorem6_c2_level.png",
+)
+
+# ---------------------------------------------------------------------------- claim 3
+
+
+def _evaluate_floor(data: Mapping[str, SweepData]) -> ClaimOutcome:
+    lb = data["level_both"]
+    fl = data["floor"]
+    Ts = list(fl.study.axes["run.Ts"])
+    eps = list(fl.study.axes["gains.eps"])
+    fs = [[fl.kept_ult(fl.cells_where({"run.Ts": t, "gains.eps": e})[0]) for e in eps] for t in Ts]
+    lv = [float(c.noise.level) for c in lb.cfgs]
+    r3 = rule_floor(lv, [lb.kept_ult(i) for i in range(len(lb.cfgs))], Ts, eps, fs, rng=rng_from_seed(fl.seed, 3))
+    ev = r3.evidence
+    return ClaimOutcome(
+        verdict=r3,
+        method="b(a) of the noise + disturbance level sweep at the smallest levels against b(0); the noise-free "
+        "bound (p90, bootstrap CI) on a grid of ε (hysteresis half-width of eq. 19, εθ fixed) × Ts "
+        "(control period); log-log least-squares slopes of the floor in ε and Ts.",
+        conditions={"level_sweep": lb.conditions(), "floor_grid": fl.conditions()},
+        key=f"b(0) = {ev['b0']:.3g} m (b({ev['levels'][1]:g}) = {fmt(ev['b_smallest_positive'])}, "
+        f"b({ev['nominal_level']:g}) = {ev['b_nominal']:.3g} m); noise-free floor {range_text(ev['floor_p90'])} m "
+        f"over ε × Ts (max ratio along ε {fmt(ev['max_ratio_along_eps'])}, along Ts "
+        f"{fmt(ev['max_ratio_along_Ts'])}; {len(ev['significant_decreases'])} non-monotone step(s))",
+        plot=ev,
+    )
+
+
+def _note_floor(ev: dict[str, Any]) -> str:
+    steps = "; ".join(
+        f"{d['axis']} {d['from']:g}→{d['to']:g} at "
+        + (f"Ts={d['Ts']:g}" if d["axis"] == "eps" else f"ε={d['eps']:g}")
+        + f": {fmt(d['b_from'])}→{fmt(d['b_to'])} m"
+        for d in ev["significant_decreases"]
+    )
+    slopes = (
+        f"Log-log slopes of the floor: ε {fmt(ev['loglog_slopes']['p_eps'])}, Ts {fmt(ev['loglog_slopes']['p_Ts'])}."
+    )
+    if not steps:
+        return slopes
+    return (
+        f"The floor is not a monotone function of ε alone ({steps}); eq. (39) only bounds it from above by γK(ε), "
+        "so these steps are reported, not scored. " + slopes
+    )
+
+
+def _md_floor(ev: dict[str, Any]) -> list[str]:
+    L = [
+        f"Level sweep: b(0) = {fmt(ev['b0'])} m, b at the smallest positive level "
+        f"{ev['levels'][1]:g} = {fmt(ev['b_smallest_positive'])} m, b({ev['nominal_level']:g}) = "
+        f"{fmt(ev['b_nominal'])} m → vanishing criterion {'met' if ev['vanishing'] else 'not met'}.",
+        "",
+        "Noise-free floor p90 [m] (rows Ts [s], columns ε [m/s]):",
+        "",
+    ]
+    L += table(
+        ["Ts \\ ε", *[f"{e:g}" for e in ev["eps"]]],
+        [
+            [f"{t:g}", *[f"{fmt(v)} {ci_text(lo, hi)}" for v, lo, hi in zip(row, rl, rh, strict=True)]]
+            for t, row, rl, rh in zip(ev["Ts"], ev["floor_p90"], ev["floor_ci_low"], ev["floor_ci_high"], strict=True)
+        ],
+    )
+    L += [
+        "",
+        f"Floor max/min over the grid {fmt(ev['floor_ratio_max_min'])} (largest ratio along ε at fixed Ts "
+        f"{fmt(ev['max_ratio_along_eps'])}, along Ts at fixed ε {fmt(ev['max_ratio_along_Ts'])}); "
+        f"log-log least-squares slopes: ∂log b/∂log ε = {fmt(ev['loglog_slopes']['p_eps'])}, "
+        f"∂log b/∂log Ts = {fmt(ev['loglog_slopes']['p_Ts'])}.",
+        "",
+        f"Non-monotone steps (floor significantly lower, by > {100 * MATERIAL:g} %, at the larger ε or Ts; reported, "
+        "not scored):",
+        "",
+    ]
+    for d in ev["significant_decreases"] or []:
+        fixed = f"Ts = {d['Ts']:g} s" if d["axis"] == "eps" else f"ε = {d['eps']:g} m/s"
+        L.append(f"- {d['axis']} {d['from']:g} → {d['to']:g} at {fixed}: {fmt(d['b_from'])} → {fmt(d['b_to'])} m")
+    if not ev["significant_decreases"]:
+        L.append("- none")
+    return L
+
+
+FLOOR = Claim(
+    number=3,
+    title="Vanishing floor",
+    statement="As the noise and disturbance vanish the bound tends to a small floor set by the "
+    "hysteresis width ε and the sampling period Ts, the residual error of the discrete actuation "
+    "(MODEL.md §6.2; γK(ε) in eq. 39).",
+    evaluate=_evaluate_floor,
+    note=_note_floor,
+    evidence_md=_md_floor,
+    figure="theorem6_c3_floor.png",
+)
+
+# ---------------------------------------------------------------------------- claim 4
+
+
+def _evaluate_smallness(data: Mapping[str, SweepData]) -> ClaimOutcome:
+    U1 = float(VehicleParams().U1_fwd)
+    sm = data["smallness"]
+    radii = list(sm.study.axes["reference.radius"])
+    levels = list(sm.study.axes["level"])
+    subs: list[Verdict] = []
+    for R in radii:
+        idx = [sm.cells_where({"reference.radius": R, "noise.level": a})[0] for a in levels]
+        p90 = [
+            float(np.quantile(sm.ult(i)[~sm.diverged(i)], Q_BOUND)) if (~sm.diverged(i)).any() else float("inf")
+            for i in idx
+        ]
+        lf = [float(sm.lost(i).mean()) for i in idx]
+        r = rule_smallness(levels, p90, lf, U1=U1, label=f"R = {R:g} m")
+        subs.append(r.with_evidence(diverged_frac=[float(sm.diverged(i).mean()) for i in idx]))
+    verdict = Verdict(
+        combine([s.verdict for s in subs]),
+        subs[0].rule + "; per radius, combined: violated if any, supported if all",
+        {"per_radius": [s.evidence | {"verdict": s.verdict} for s in subs], "U1": U1},
+    )
+    return ClaimOutcome(
+        verdict=verdict,
+        method="Common level a of noise and constant disturbance from 0.05 to beyond U1 = F/m; per level "
+        "the p90 of the window-max ‖e‖ (non-diverged vehicles) and the lost fraction; breakdown level a* "
+        "by the stated rule, per radius.",
+        conditions=sm.conditions(),
+        key="; ".join(
+            f"R={R:g}: a*={fmt(s.evidence['a_star'])} "
+            f"({fmt(s.evidence['a_star_over_U1'])} U1, {s.evidence.get('trigger', '-')})"
+            for R, s in zip(radii, subs, strict=True)
+        ),
+        plot=[s.evidence for s in subs],
+    )
+
+
+def _note_smallness(ev: dict[str, Any]) -> str:
+    per = ev["per_radius"]
+    trig = sorted({e.get("trigger", "none") for e in per})
+    max_div = max(max(e["diverged_frac"]) for e in per)
+    max_jump = max((x for e in per for x in e["jump_per_doubling"] if x is not None), default=float("nan"))
+    return (
+        f"Breakdown triggered by: {', '.join(trig)}. a* lies in [last good level, a*] of the grid. Largest "
+        f"diverged fraction (‖e‖ > cap) at any level: {fmt(max_div)}; largest p90 jump per doubling of the "
+        f"level: {fmt(max_jump)}"
+        + (
+            " — so the breakdown is escape (error beyond start disk + radius), the bound grows without a cliff, "
+            "and a* depends on that definition."
+            if max_div < BREAK_LOST and not max_jump >= BREAK_JUMP
+            else "."
+        )
+    )
+
+
+def _md_smallness(ev: dict[str, Any]) -> list[str]:
+    L: list[str] = []
+    for e in ev["per_radius"]:
+        L.append(
+            f"*{e['label']}* — a* = {fmt(e['a_star'])} (a*/U1 = {fmt(e['a_star_over_U1'])}; last good level "
+            f"{fmt(e['last_good_level'])}; triggered by: {e.get('trigger', 'n/a')}; p90(a*)/p90(first level) = "
+            f"{fmt(e.get('p90_ratio_a_star_over_first'))}), sub-verdict **{e['verdict']}**"
+        )
+        L.append("")
+        L += table(
+            ["level", "p90 [m]", "lost fraction", "p90(a)/p90(a/2)"],
+            list(zip(e["levels"], e["p90"], e["lost_frac"], e["jump_per_doubling"], strict=True)),
+        )
+        L.append("")
+    return L
+
+
+SMALLNESS = Claim(
+    number=4,
+    title="Smallness condition",
+    statement="The result holds only for noise and disturbance small relative to the thrust "
+    "authority U1 = F/m; past some level a* the bound breaks down (MODEL.md §6.3).",
+    evaluate=_evaluate_smallness,
+    note=_note_smallness,
+    evidence_md=_md_smallness,
+    figure="theorem6_c4_smallness.png",
+)

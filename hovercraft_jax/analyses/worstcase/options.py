@@ -1,0 +1,109 @@
+"""The ``[worstcase]`` table of a study file (with an optional ``[worstcase.quick]``
+sub-table): the search options, each with its default and validator."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ...core.checks import Interval, field_check, param
+from ...core.params import POSITIVE
+from ...study.parse import Study, parse_study, read_toml
+from ...study.schema import BOOL, FigureSettings, StudyError, defaults_of
+from .space import SearchSpace, frequency_error
+
+__all__ = ["WorstCaseOptions", "WORSTCASE_KEYS", "option_error", "read_worstcase_study"]
+
+_COUNT = Interval(0, low_open=False, integer=True)
+#: the rule of a list of cell indices (the one of ``[figures]``'s cell lists)
+_CELLS = field_check(FigureSettings, "bands")
+_SPACE = defaults_of(SearchSpace)
+
+
+def _space(name: str, doc: str) -> Any:
+    """A field with the default and validator of ``SearchSpace.name``."""
+    return param(_SPACE[name], field_check(SearchSpace, name), doc=doc)
+
+
+@dataclass(frozen=True)
+class WorstCaseOptions:
+    """The search options (the ``[worstcase]`` table; see studies/README.md)."""
+
+    population: int = param(128, Interval(2, low_open=False, integer=True), doc="population per generation")
+    generations: int = param(25, Interval(1, low_open=False, integer=True), doc="generations")
+    pieces: int = _space("pieces", "piecewise-constant intervals K")
+    sinusoids: int = _space("sinusoids", "sinusoids M per component")
+    f_min: float = _space("f_min", "lowest sinusoid frequency [Hz]")
+    f_max: float = _space("f_max", "highest sinusoid frequency [Hz]")
+    bound: str = _space("bound", "'box' (|delta_i| <= level_i) or 'disk' (planar norm)")
+    elite_frac: float = param(0.1, Interval(0.0, 1.0, high_open=True), doc="elite fraction")
+    sigma0: float = param(1.0, POSITIVE, doc="initial search std")
+    search_seed: int = param(0, _COUNT, doc="seed of the search")
+    vehicle: int = param(0, _COUNT, doc="the vehicle whose draws are fixed")
+    cells: tuple[int, ...] | None = param(None, _CELLS, doc="cell indices (None: all)")
+    random_fixed: int = param(1000, _COUNT, doc="random constant draws with the fixed noise")
+    seeded: bool = param(True, BOOL, doc="generation 0 = the random constant draws")
+
+    def space(self, span: float) -> SearchSpace:
+        """The search space of these options over ``span`` seconds (the run's duration)."""
+        return SearchSpace(
+            pieces=int(self.pieces),
+            sinusoids=int(self.sinusoids),
+            span=float(span),
+            f_min=float(self.f_min),
+            f_max=float(self.f_max),
+            bound=self.bound,
+        )
+
+    def as_dict(self) -> dict[str, Any]:
+        """Key -> value in table order (JSON-ready)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def toml(self) -> str:
+        """The resolved ``[worstcase]`` table (the keys that are set)."""
+        return "\n[worstcase]\n" + "".join(
+            f"{k} = {json.dumps(v)}\n" for k, v in self.as_dict().items() if v is not None
+        )
+
+
+#: the keys of the [worstcase] table, in order
+WORSTCASE_KEYS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(WorstCaseOptions))
+
+
+def option_error(name: str, value: Any) -> str | None:
+    """What is allowed for option ``name`` unless ``value`` is (``None``: it is allowed)."""
+    return field_check(WorstCaseOptions, name)(value)
+
+
+def read_worstcase_study(
+    path: Path, *, quick: bool = False, overrides: dict[str, Any] | None = None
+) -> tuple[Study, WorstCaseOptions]:
+    """Parse a study file whose optional ``[worstcase]`` table (with an optional ``quick``
+    sub-table, applied with ``quick``) holds the search options; returns (Study, options).
+    Raises :class:`StudyError` (``FILE: worstcase.key = value: allowed is ...``)."""
+    data = read_toml(path)
+    table = data.pop("worstcase", {})
+    if not isinstance(table, dict):
+        raise StudyError(f"{path}: worstcase = {table!r}: allowed is a table ([worstcase])")
+    quick_table = table.pop("quick", {})
+    if not isinstance(quick_table, dict):
+        raise StudyError(f"{path}: worstcase.quick: allowed is a table")
+    values: dict[str, Any] = {}
+    for name, layer in (("worstcase", table), ("worstcase.quick", quick_table)):
+        for k, v in layer.items():
+            if k not in WORSTCASE_KEYS:
+                raise StudyError(f"{path}: {name}.{k} = {v!r}: unknown key; allowed keys: {', '.join(WORSTCASE_KEYS)}")
+            msg = option_error(k, v)
+            if msg is not None:
+                raise StudyError(f"{path}: {name}.{k} = {v!r}: allowed is {msg}")
+            if name == "worstcase" or quick:
+                values[k] = tuple(v) if isinstance(v, list) else v
+    opts = WorstCaseOptions(**values)
+    msg = frequency_error(opts.f_min, opts.f_max)
+    if msg is not None:
+        raise StudyError(f"{path}: worstcase.f_max = {opts.f_max!r}: allowed is {msg}")
+    study = parse_study(data, str(path), quick=quick, overrides=overrides)
+    return study, opts

@@ -1,0 +1,187 @@
+"""The fixed part of a worst-case search and its objective.
+
+What is fixed (:func:`make_problem`): the cell's nominal reference, run settings and
+noise amplitude, and one vehicle's draws from the cell's Monte Carlo (default vehicle
+0: its plant, gains, fan errors, initial state and noise realisation, exactly as
+:func:`hovercraft_jax.mc.draw_vehicles` draws them).  Only the disturbance is searched.
+The objective (:func:`evaluate`) is one vmapped batch of closed-loop runs, each carrying
+only the streaming metrics of :func:`hovercraft_jax.mc.update_metrics` (the Monte Carlo's).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ...core.disturbances import Disturbance, disturbance_fn
+from ...core.keys import stream, vehicle_key
+from ...core.params import Gains, VehicleParams
+from ...core.plant import Actuator
+from ...core.reference import wrap
+from ...core.simulate import (
+    Scenario,
+    broadcast_tree,
+    initial_state,
+    scenario_axes,
+    simulate_batch,
+    step,
+)
+from ...mc import Cell, draw_actuators, draw_vehicles, init_metrics, update_metrics
+from .space import SearchSpace, constant_params
+
+__all__ = ["Problem", "Trace", "make_problem", "evaluate", "scan_constant", "worst_trace"]
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class Problem:
+    """One cell and one vehicle's fixed draws (see module docstring).
+
+    cell; X0 (6,); noise_key: raw key data of the vehicle's noise stream; vehicle,
+    gains: its plant and gains; actuator: its fans (``None``: ideal); level (3,): the
+    cell's disturbance level; noise (6,): noise amplitudes (zeros: noise-free).
+    """
+
+    cell: Cell
+    X0: Any
+    noise_key: Any
+    vehicle: VehicleParams
+    gains: Gains
+    actuator: Actuator | None
+    level: Any
+    noise: Any
+
+
+def make_problem(cell: Cell, *, seed: int, cell_index: int, vehicle: int = 0, noise: bool = True) -> Problem:
+    """The problem of vehicle ``vehicle`` of cell ``cell_index`` (its Monte Carlo draws);
+    ``noise=False`` sets the measurement noise to zero."""
+    dtype = jnp.result_type(float)
+    key = vehicle_key(seed, cell_index, vehicle)
+    veh, gains, _, X0 = draw_vehicles(key[None], cell)
+    act = draw_actuators(key[None], cell)
+    first = partial(jax.tree.map, lambda a: a[0])
+    amp = jnp.asarray(cell.draws.noise, dtype)
+    return Problem(
+        cell=cell,
+        X0=X0[0],
+        noise_key=jax.random.key_data(stream(key, "noise")),
+        vehicle=first(veh),
+        gains=first(gains),
+        actuator=None if act is None else first(act),
+        level=jnp.asarray(cell.draws.dist_level, dtype),
+        noise=amp if noise else jnp.zeros_like(amp),
+    )
+
+
+def _scenario(pb: Problem, dist: Disturbance, n: int) -> Scenario:
+    c = pb.cell
+    return Scenario(
+        vehicle=broadcast_tree(pb.vehicle, n),
+        model=c.vehicle,
+        gains=broadcast_tree(pb.gains, n),
+        reference=c.reference,
+        run=c.run,
+        noise=pb.noise,
+        disturbance=dist,
+        actuator=None if pb.actuator is None else broadcast_tree(pb.actuator, n),
+    )
+
+
+@partial(jax.jit, static_argnames=("n_samples",))
+def _evaluate(pb: Problem, dist: Disturbance, n_samples: int) -> tuple[jax.Array, jax.Array]:
+    dtype = jnp.result_type(float)
+    n = dist.level.shape[0]
+    sc = _scenario(pb, dist, n)
+    key = jax.random.wrap_key_data(pb.noise_key)
+    vstep = jax.vmap(step, in_axes=(None, 0, None, scenario_axes()))
+    Ts = jnp.asarray(pb.cell.run.Ts, dtype)
+    transient = jnp.asarray(pb.cell.transient, dtype)
+    cap = jnp.asarray(pb.cell.cap, dtype)
+    states = jax.vmap(lambda _: initial_state(pb.X0, dtype))(jnp.arange(n))
+    # only ult and diverged are read: no exceedance grids, no orientation error or switches
+    no_thresholds = jnp.zeros((0,), dtype)
+    no_th = jnp.zeros((n,), dtype)
+    no_flips = jnp.zeros((n, 2), jnp.bool_)
+
+    def body(carry: Any, k: jax.Array) -> tuple[Any, None]:
+        state, m = carry
+        new, out = vstep(key, state, k, sc)
+        t = k.astype(dtype) * Ts
+        e = jnp.sqrt(jnp.sum((out.X[:, :2] - out.p_ref) ** 2, axis=-1))
+        m = update_metrics(
+            m,
+            t=t,
+            e=e,
+            th=no_th,
+            state_ok=jnp.all(jnp.isfinite(new.X), axis=-1),
+            flips=no_flips,
+            thresholds=no_thresholds,
+            angle_thresholds=no_thresholds,
+            transient=transient,
+            cap=cap,
+        )
+        keep = ~m.diverged  # a diverged run is frozen
+        state = jax.tree.map(lambda a, b: jnp.where(keep.reshape(keep.shape + (1,) * (a.ndim - 1)), a, b), new, state)
+        return (state, m), None
+
+    init = (states, init_metrics(n, 0, 0, dtype))
+    (_, m), _ = jax.lax.scan(body, init, jnp.arange(n_samples))
+    return jnp.where(m.diverged, cap, m.ult), m.diverged
+
+
+def evaluate(pb: Problem, dist: Disturbance) -> tuple[np.ndarray, np.ndarray]:
+    """Ultimate error (max ||e|| over ``[transient, duration)``) [m] and divergence flag of
+    each member of a batch of disturbances; a diverged run scores the cell's cap."""
+    ult, div = _evaluate(pb, dist, pb.cell.run.n_samples())
+    return np.asarray(ult), np.asarray(div)
+
+
+def scan_constant(
+    pb: Problem, space: SearchSpace, n_dir: int = 72, yaw: Any = (-1.0, 0.0, 1.0)
+) -> tuple[float, np.ndarray]:
+    """Worst constant disturbance of the largest planar magnitude by a scan over the
+    direction (``n_dir`` angles) and the yaw values ``yaw`` (fractions of the yaw level);
+    returns (its ultimate error [m], its unit (3,))."""
+    ang = np.arange(n_dir) * 2 * np.pi / n_dir
+    units = np.asarray([[np.cos(a), np.sin(a), w] for w in yaw for a in ang])
+    if space.bound == "box":  # the box's largest push in a direction reaches its edge
+        units[:, :2] = units[:, :2] / np.max(np.abs(units[:, :2]), axis=1, keepdims=True)
+    dtype = jnp.result_type(float)
+    ult, _ = evaluate(pb, space.decode(jnp.asarray(constant_params(space, units), dtype), pb.level))
+    j = int(np.argmax(ult))
+    return float(ult[j]), units[j]
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Full run of one search vector at the sample times ``t`` (samples,) [s]: ``e`` =
+    ||e(t)|| [m], ``delta`` (samples, 3) the disturbance [m/s², m/s², rad/s²], ``X``
+    (samples, 6) the state, ``p_ref`` (samples, 2) [m], ``theta_err`` wrap(theta - theta_d) [rad]."""
+
+    t: np.ndarray
+    e: np.ndarray
+    delta: np.ndarray
+    X: np.ndarray
+    p_ref: np.ndarray
+    theta_err: np.ndarray
+
+
+def worst_trace(pb: Problem, space: SearchSpace, z: Any) -> Trace:
+    """The full run of search vector ``z`` (D,) (see :class:`Trace`)."""
+    dtype = jnp.result_type(float)
+    dist = space.decode(jnp.asarray(np.asarray(z)[None], dtype), pb.level)
+    sc = _scenario(pb, dist, 1)
+    key = jax.random.wrap_key_data(pb.noise_key)
+    rec = simulate_batch(key[None], jnp.asarray(pb.X0, dtype)[None], sc)
+    t = np.asarray(rec.t[0])
+    one = jax.tree.map(lambda a: a[0], dist)
+    delta = np.asarray(jax.vmap(lambda tt: disturbance_fn(one, tt)(tt))(jnp.asarray(t, dtype)))
+    X = np.asarray(rec.X[0])
+    pr = np.asarray(rec.p_ref[0])
+    th = np.asarray(wrap(rec.X[0, :, 2] - rec.theta_d[0]))
+    return Trace(t=t, e=np.hypot(X[:, 0] - pr[:, 0], X[:, 1] - pr[:, 1]), delta=delta, X=X, p_ref=pr, theta_err=th)

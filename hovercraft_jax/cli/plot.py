@@ -1,0 +1,98 @@
+"""``hovercraft-mc plot``: figures that are not part of one run: the general trajectory's,
+the comparison of several sweeps, and a worst-case folder's redrawn."""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+from ..analyses.general import compare_series, general_data, summary_rows
+from .common import UsageError, positive_float
+
+ORDER = 70
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "plot",
+        help="draw the general-trajectory figures, compare sweeps, redraw a worst-case folder",
+        description="Figures outside one run. 'general DIR': Figs. 3/11 and 12 of the figure-eight "
+        "(DIR/general_inputs.png, DIR/general_error.png, DIR/tracking/*.png). 'compare OUT.png X DIR=LABEL ...': "
+        "the ultimate bound against column X of several sweep folders' summary.csv. 'worstcase DIR': redraw a "
+        "worst-case output folder's figures from its files.",
+    )
+    what = p.add_subparsers(dest="what", metavar="WHAT", parser_class=type(p))
+    what.required = True
+    g = what.add_parser("general", help="Figs. 3/11 and 12 of the figure-eight into DIR")
+    g.add_argument("out", type=Path, metavar="DIR", help="folder for the figures (made if missing; files replaced)")
+    g.add_argument("--duration", type=positive_float, default=80.0, help="simulated time of each run [s] (default 80)")
+    g.set_defaults(run=run_general)
+    c = what.add_parser("compare", help="ultimate bound vs X of several sweep folders")
+    c.add_argument("out", type=Path, metavar="OUT.png", help="the figure to write")
+    c.add_argument("x", metavar="X", help="the summary.csv column on the horizontal axis")
+    c.add_argument("folders", nargs="+", metavar="DIR=LABEL", help="a sweep output folder and its legend label")
+    c.add_argument("--where", action="append", default=[], metavar="COL=VAL", help="keep only rows with COL = VAL")
+    c.add_argument("--title", default="", help="figure title")
+    c.add_argument("--log-y", action="store_true", help="logarithmic bound axis")
+    c.set_defaults(run=run_compare)
+    w = what.add_parser("worstcase", help="redraw a worst-case output folder's figures")
+    w.add_argument("folder", type=Path, metavar="DIR", help="a worst-case output folder")
+    w.set_defaults(run=run_worstcase)
+
+
+def _pair(text: str, what: str) -> tuple[str, str]:
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise UsageError(f"{text!r}: allowed is {what}")
+    return key, value
+
+
+def _shallow(obj: Any) -> dict[str, Any]:
+    """A dataclass's fields as a dict (values not copied)."""
+    return {f.name: getattr(obj, f.name) for f in fields(obj)}
+
+
+def _figures() -> Any:
+    from ..figures import compare, general, worstcase  # matplotlib: only when drawing
+
+    return compare, general, worstcase
+
+
+def run_general(args: argparse.Namespace) -> int:
+    args.out.mkdir(parents=True, exist_ok=True)
+    data = general_data(duration=args.duration)
+    kwargs = _shallow(data) | {"regions": _shallow(data.regions)}
+    for path in _figures()[1].general_figures(args.out, **kwargs):
+        print(f"wrote {path}")
+    return 0
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    pairs = [_pair(f, "DIR=LABEL") for f in args.folders]
+    where = dict(_pair(w, "COL=VAL") for w in args.where)
+    for folder, _ in pairs:
+        if not (Path(folder) / "summary.csv").is_file():
+            raise UsageError(f"{folder!r}: holds no summary.csv; allowed is a sweep output folder")
+        rows = summary_rows(folder)
+        if rows and args.x not in rows[0]:
+            raise UsageError(f"X = {args.x!r}: not a column of {folder}/summary.csv; allowed: {', '.join(rows[0])}")
+    series = compare_series([Path(d) for d, _ in pairs], [lab for _, lab in pairs], x=args.x, where=where)
+    path = _figures()[0].compare_figure(
+        {label: _shallow(s) for label, s in series.items()},
+        args.out,
+        xlabel=args.x,
+        title=args.title,
+        log_y=args.log_y,
+    )
+    print(f"wrote {path}")
+    return 0
+
+
+def run_worstcase(args: argparse.Namespace) -> int:
+    if not (args.folder / "worstcase.csv").is_file():
+        raise UsageError(f"{str(args.folder)!r}: holds no worstcase.csv; allowed is a worst-case output folder")
+    for path in _figures()[2].worstcase_replot(args.folder):
+        print(f"wrote {path}")
+    return 0

@@ -1,0 +1,157 @@
+"""Worst-case search (issue #7): admissibility of every proposal, the search finds the
+known worst constant push of a noise-free scenario, the objective's divergence scoring,
+and the ``[worstcase]`` options."""
+
+import dataclasses
+import re
+import tomllib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hovercraft_jax.analyses import worstcase as wc
+from hovercraft_jax.core.disturbances import disturbance_fn
+from hovercraft_jax.study.build import build_cell
+from hovercraft_jax.study.parse import parse_study
+from hovercraft_jax.study.schema import StudyError
+
+STUDY = """
+[study]
+name = "wc"
+seed = 5
+vehicles = 8
+duration = {duration}
+transient = {transient}
+
+[scenario]
+reference.kind = "circle"
+reference.radius = 1.0
+reference.speed = 0.5
+noise.level = {noise}
+disturbance.level = 0.05
+disturbance.weights = [1.0, 1.0, 0.6]
+init.offset = 0.0
+init.heading = 0.0
+"""
+
+
+def _problem(duration=4.0, transient=2.0, noise=0.0):
+    st = parse_study(tomllib.loads(STUDY.format(duration=duration, transient=transient, noise=noise)), "wc.toml")
+    cell = build_cell(st.cells()[0], st.settings)
+    return wc.make_problem(cell, seed=st.settings.seed, cell_index=0), st
+
+
+def _score(pb, space):
+    return lambda z: wc.evaluate(pb, space.decode(jnp.asarray(z), pb.level))[0]
+
+
+def _dense_deltas(space, z, level, duration, Ts=0.04, sub=7):
+    dist = space.decode(jnp.asarray(z), level)
+    ts = jnp.arange(int(round(duration / Ts)) + 1, dtype=jnp.float64) * Ts
+    frac = jnp.linspace(0.0, 1.0, sub)
+
+    def member(d):
+        return jax.vmap(lambda t0: jax.vmap(lambda f: disturbance_fn(d, t0)(t0 + f * Ts))(frac))(ts)
+
+    return np.asarray(jax.vmap(member)(dist))  # (P, samples, sub, 3)
+
+
+def test_search_never_proposes_beyond_the_bound():
+    pb, _ = _problem(duration=3.0, transient=1.0, noise=0.01)
+    level = np.asarray(pb.level)
+    for bound in ("box", "disk"):
+        space = wc.SearchSpace(pieces=5, sinusoids=2, span=3.0, f_min=0.0, f_max=2.0, bound=bound)
+        seen = []
+        if bound == "disk":  # run the search itself (one compile); "box": its proposals' distribution
+            init = wc.constant_params(space, np.random.default_rng(0).uniform(-1, 1, (12, 3)))
+            wc.cem(
+                _score(pb, space),
+                space.dim,
+                population=12,
+                generations=3,
+                sigma0=3.0,
+                seed=1,
+                init_population=init,
+                callback=lambda g, z, s, out=seen: out.append(np.array(z)),
+            )
+            assert len(seen) == 4
+        z_all = np.concatenate(seen + [np.random.default_rng(2).normal(0, 10, (40, space.dim))])
+        d = _dense_deltas(space, z_all, level, 3.0)
+        assert np.all(np.abs(d) <= level * (1 + 1e-12) + 1e-15), bound
+        if bound == "disk":
+            assert np.all(np.hypot(d[..., 0], d[..., 1]) <= level[0] * (1 + 1e-12))
+        assert np.max(np.abs(d[..., 0])) > 0.9 * level[0]  # the bound is reached, not just respected
+
+
+def test_objective_is_the_trace_maximum_and_a_diverged_run_scores_the_cap():
+    pb, _ = _problem(duration=3.0, transient=1.0, noise=0.01)
+    space = wc.SearchSpace(pieces=5, sinusoids=2, span=3.0, f_min=0.0, f_max=2.0, bound="disk")
+    z = np.random.default_rng(4).normal(0, 1, (12, space.dim))  # the batch size of the test above: no new compile
+    dist = space.decode(jnp.asarray(z), pb.level)
+    ult, div = wc.evaluate(pb, dist)
+    assert not div.any()
+    tr = wc.worst_trace(pb, space, z[3])
+    assert ult[3] == pytest.approx(tr.e[tr.t >= 1.0].max(), rel=1e-9)
+    cap = 0.5 * float(ult.min())
+    low = dataclasses.replace(pb, cell=dataclasses.replace(pb.cell, cap=jnp.asarray(cap)))
+    ult_c, div_c = wc.evaluate(low, dist)
+    assert div_c.all() and np.all(ult_c == cap)
+
+
+def test_search_finds_the_worst_constant_push():
+    # noise-free, exact start on the reference: the worst constant disturbance of full
+    # planar magnitude is found by a fine scan over its direction (and the yaw sign)
+    pb, _ = _problem(duration=10.0, transient=5.0, noise=0.0)
+    space = wc.SearchSpace(pieces=4, sinusoids=1, span=10.0, f_min=0.0, f_max=0.5, bound="disk")
+    known, unit = wc.scan_constant(pb, space, n_dir=32)  # 96 pushes, one batch
+    assert known > 0.0 and np.hypot(unit[0], unit[1]) == pytest.approx(1.0)
+    res = wc.cem(_score(pb, space), space.dim, population=96, generations=8, sigma0=1.0, seed=3)  # not seeded
+    assert res.best_score >= 0.9 * known
+    assert res.history[-1].best == res.best_score
+    assert all(a.best <= b.best for a, b in zip(res.history, res.history[1:], strict=False))
+    assert [h.evals for h in res.history] == [96 * (g + 1) for g in range(8)]
+
+
+def _write(tmp_path, table):
+    path = tmp_path / "wc.toml"
+    path.write_text(STUDY.format(duration=4.0, transient=2.0, noise=0.0) + table)
+    return path
+
+
+def test_options_defaults_layers_and_the_resolved_table(tmp_path):
+    path = _write(tmp_path, "[worstcase]\npopulation = 20\ncells = [0]\n[worstcase.quick]\npopulation = 4\n")
+    _, opts = wc.read_worstcase_study(path)
+    assert opts == wc.WorstCaseOptions(population=20, cells=(0,))
+    assert opts.space(4.0) == wc.SearchSpace(span=4.0)  # the defaults of the table are those of the space
+    _, quick = wc.read_worstcase_study(path, quick=True)
+    assert quick.population == 4
+    assert list(opts.as_dict()) == list(wc.WORSTCASE_KEYS)
+    assert opts.toml().startswith("\n[worstcase]\npopulation = 20\n") and "cells = [0]\n" in opts.toml()
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        ("population = 1", "wc.toml: worstcase.population = 1: allowed is an integer >= 2"),
+        ("elite_frac = 1.0", "worstcase.elite_frac = 1.0: allowed is a number in (0, 1)"),
+        ("bound = 'ball'", "worstcase.bound = 'ball': allowed is one of 'box', 'disk'"),
+        ("seeded = 1", "worstcase.seeded = 1: allowed is true or false"),
+        ("cells = [-1]", "worstcase.cells = [-1]: allowed is a list of cell indices"),
+        ("popul = 3", "worstcase.popul = 3: unknown key; allowed keys: population, generations"),
+        ("f_min = 0.4\nf_max = 0.2", "worstcase.f_max = 0.2: allowed is a number >= f_min = 0.4"),
+        ("[worstcase.quick]\nsigma0 = 0", "worstcase.quick.sigma0 = 0: allowed is a finite number > 0"),
+    ],
+)
+def test_options_are_refused_with_one_line(tmp_path, table, message):
+    with pytest.raises(StudyError, match=re.escape(message)):
+        wc.read_worstcase_study(_write(tmp_path, "[worstcase]\n" + table + "\n"))
+
+
+def test_search_space_checks_its_fields():
+    with pytest.raises(ValueError, match="SearchSpace.pieces = 0: allowed is an integer >= 1"):
+        wc.SearchSpace(pieces=0)
+    with pytest.raises(ValueError, match="SearchSpace.f_max = 0.1: allowed is a number >= f_min = 0.2"):
+        wc.SearchSpace(f_min=0.2, f_max=0.1)
+    assert wc.option_error("bound", "disk") is None and wc.option_error("population", 2.5) is not None
