@@ -77,8 +77,7 @@ def d_feasibility_margin(
     family: Any = 1.0,
 ) -> jax.Array:
     """Smallest relative slack of D-feasibility (10) over ``[0, horizon]``; > 0 means D-feasible."""
-    _, u1r, u2r = reference_inputs(traj, vehicle, horizon=horizon, n_points=n_points, family=family)
-    return jnp.min(d_feasibility_slack(u1r, u2r, vehicle))
+    return _smallest(d_feasibility_slack, traj, vehicle, horizon, n_points, family)
 
 
 def feasibility_margin(
@@ -90,5 +89,17 @@ def feasibility_margin(
     family: Any = 1.0,
 ) -> jax.Array:
     """Smallest relative slack of feasibility over ``[0, horizon]``; > 0 means feasible."""
+    return _smallest(feasibility_slack, traj, vehicle, horizon, n_points, family)
+
+
+def _smallest(
+    slack: Callable[..., jax.Array],
+    traj: Callable[[Any], jax.Array],
+    vehicle: VehicleParams,
+    horizon: Any,
+    n_points: int,
+    family: Any,
+) -> jax.Array:
+    """The smallest pointwise ``slack`` of the reference inputs on the horizon grid."""
     _, u1r, u2r = reference_inputs(traj, vehicle, horizon=horizon, n_points=n_points, family=family)
-    return jnp.min(feasibility_slack(u1r, u2r, vehicle))
+    return jnp.min(slack(u1r, u2r, vehicle))

@@ -112,20 +112,7 @@ def summarise_cell(
             "switch_rate": float(sw.mean()),
         }
     else:
-        row = {
-            k: nan
-            for k in (
-                "ultimate_mean",
-                "ultimate_p50",
-                "ultimate_p90",
-                "ultimate_p99",
-                "ultimate_max",
-                "exceed_eps99",
-                "settling_p50",
-                "settling_p90",
-                "switch_rate",
-            )
-        }
+        row = {k: nan for k in SUMMARY_COLUMNS[2:-1]}  # the statistics of the non-diverged vehicles
     row.update({"vehicles": n, "diverged_frac": float(div.mean()) if n else nan, "d_margin": float(d_margin)})
     return CellSummary.from_mapping(row)
 
