@@ -1,5 +1,5 @@
 """hovercraft-jax: JAX-vectorised Monte Carlo robustness analyser for the discrete-input
-cascade tracking law of Chaos et al. (2013).  See MODEL.md for the equations.
+cascade tracking law of Chaos et al. (2013).  See docs/model.md for the equations.
 
 The user API of the core layer is re-exported here; the layers themselves are
 :mod:`hovercraft_jax.core` (pure JAX), :mod:`hovercraft_jax.mc` (Monte Carlo engine),
@@ -31,6 +31,7 @@ from .core import (
     rk4_step,
     rollout,
     simulate_batch,
+    single_run,
     step,
     table2,
     wrap,
@@ -63,6 +64,7 @@ __all__ = [
     "rk4_step",
     "rollout",
     "simulate_batch",
+    "single_run",
     "step",
     "table2",
     "wrap",
