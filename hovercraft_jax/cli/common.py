@@ -1,13 +1,18 @@
 """Shared CLI helpers: one-line errors with exit status 2, option parsers, the shared option
-groups (``--out/--force/--resume/--quick/--no-figures/--x64``) and the one output-folder check."""
+groups (``--out/--force/--resume/--quick/--no-figures/--x64/--dry-run``), the one output-folder
+check (with a write probe), the signal handling of long runs and the text of an estimate."""
 
 from __future__ import annotations
 
 import argparse
 import math
 import os
+import shutil
+import signal
 import sys
+import threading
 from pathlib import Path
+from types import TracebackType
 from typing import Any, NoReturn
 
 __all__ = [
@@ -21,7 +26,16 @@ __all__ = [
     "check_output_dir",
     "positive_count",
     "eprint",
+    "add_dry_run",
+    "probe_write",
+    "StopOnSignal",
+    "estimate_lines",
+    "human_bytes",
+    "human_seconds",
 ]
+
+#: names that may be in an output folder without making it "not empty" (the lock file)
+ALWAYS_KEEP = (".lock",)
 
 
 class UsageError(Exception):
@@ -74,8 +88,8 @@ def enable_x64(on: bool) -> None:
         jax.config.update("jax_enable_x64", True)
 
 
-def eprint(*args: Any) -> None:
-    print(*args, file=sys.stderr)
+def eprint(*args: Any, end: str = "\n", flush: bool = False) -> None:
+    print(*args, file=sys.stderr, end=end, flush=flush)
 
 
 def add_output_options(
@@ -101,6 +115,16 @@ def add_output_options(
         p.add_argument("--x64", action="store_true", help="run in float64")
 
 
+def add_dry_run(p: argparse.ArgumentParser) -> None:
+    """``--dry-run``: validate, time a short probe, print the estimate, write nothing."""
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="validate, then print cells, vehicles, simulated vehicle-seconds and the estimated wall time, "
+        "peak memory and disk (from a short timed probe); writes nothing",
+    )
+
+
 def check_output_dir(
     out: Path, *, force: bool, resume: bool = False, resumable: bool = False, keep: tuple[str, ...] = ()
 ) -> None:
@@ -112,6 +136,7 @@ def check_output_dir(
         raise UsageError("--resume and --force: allowed is one of them (continue the run in DIR, or replace it)")
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out = {str(out)!r}: exists and is not a folder; allowed is a new or empty folder")
+    keep = (*keep, *ALWAYS_KEEP)
     if out.exists() and any(p.name not in keep for p in out.iterdir()) and not (resume or force):
         more = "add --resume to continue the run in it or " if resumable else ""
         raise UsageError(
@@ -123,15 +148,138 @@ def check_output_dir(
             f"--out = {str(out)!r}: holds no study.toml, so there is nothing to --resume; allowed "
             "is the folder of an earlier run"
         )
-    probe = out if out.exists() else next((p for p in out.absolute().parents if p.exists()), Path("."))
-    if not probe.is_dir():
+    probe_write(out)
+
+
+def probe_write(out: Path) -> None:
+    """Create ``out`` (and missing parents), write, fsync and remove a file in it, then remove
+    the folders it created: a folder that cannot be written fails here, at once, with one line,
+    and leaves nothing behind."""
+    created: Path | None = None
+    for parent in [out, *out.absolute().parents]:
+        if parent.exists():
+            break
+        created = parent
+    probe = out / f".probe-{os.getpid()}"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        try:
+            os.write(fd, b"probe\n")
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    except OSError as exc:
         raise UsageError(
-            f"--out = {str(out)!r}: {str(probe)!r} is not a folder; allowed is a path inside a writable folder"
-        )
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise UsageError(
-            f"--out = {str(out)!r}: {str(probe)!r} is not writable; allowed is a path inside a writable folder"
-        )
+            f"--out = {str(out)!r}: cannot write there ({exc.strerror or exc}); allowed is a path inside a "
+            "writable folder"
+        ) from None
+    finally:
+        try:
+            probe.unlink(missing_ok=True)
+        except OSError:
+            pass
+        if created is not None:
+            shutil.rmtree(created, ignore_errors=True)
+
+
+class StopOnSignal:
+    """SIGINT/SIGTERM during a long run: the first asks the run to stop between chunks (calling
+    the object says whether it was asked); a second stops the process at once (within
+    milliseconds, even while the main thread waits on XLA) with exit status 130 (SIGINT) or 143
+    (SIGTERM).  Every file is written atomically, so the files left are valid; the run folder's
+    lock is released by the OS.  A context manager (restores the previous handlers)."""
+
+    def __init__(self, message: str) -> None:
+        self.message = message
+        self.signum: int | None = None
+        self._count = 0
+        self._old: dict[int, Any] = {}
+        self._wakeup_old = -1
+        self._fds: tuple[int, int] | None = None
+
+    def __call__(self) -> bool:
+        return self.signum is not None
+
+    @property
+    def status(self) -> int:
+        """The exit status of a stopped run: 130 (SIGINT) or 143 (SIGTERM)."""
+        return 128 + int(self.signum or signal.SIGINT)
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        if self.signum is None:
+            self.signum = signum
+            print(f"\n{self.message}", file=sys.stderr, flush=True)
+
+    def _watch(self, fd: int) -> None:
+        """Read the signal numbers the C-level handler writes (no need for the main thread)."""
+        while True:
+            try:
+                data = os.read(fd, 16)
+            except OSError:
+                return
+            if not data:
+                return
+            for signum in data:
+                if signum not in (signal.SIGINT, signal.SIGTERM):
+                    continue
+                self._count += 1
+                if self._count >= 2:
+                    try:
+                        os.write(2, b"\nsecond signal: stopped at once; finished cells are kept (use --resume)\n")
+                    finally:
+                        os._exit(128 + signum)
+
+    def __enter__(self) -> StopOnSignal:
+        for s in (signal.SIGINT, signal.SIGTERM):
+            self._old[s] = signal.signal(s, self._handler)
+        r, w = os.pipe()
+        os.set_blocking(w, False)
+        self._fds = (r, w)
+        self._wakeup_old = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+        threading.Thread(target=self._watch, args=(r,), daemon=True, name="second-signal").start()
+        return self
+
+    def __exit__(self, tp: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+        signal.set_wakeup_fd(self._wakeup_old)
+        for s, h in self._old.items():
+            signal.signal(s, h)
+        if self._fds is not None:
+            os.close(self._fds[1])  # the watcher reads EOF and ends
+            self._fds = None
+
+
+def human_bytes(n: float) -> str:
+    """``n`` bytes as text (``12.3 MB``)."""
+    for unit in ("B", "kB", "MB", "GB", "TB"):
+        if abs(n) < 1000 or unit == "TB":
+            return f"{n:,.0f} {unit}" if unit == "B" else f"{n:,.1f} {unit}"
+        n /= 1000
+    return f"{n:.1f} TB"  # pragma: no cover
+
+
+def human_seconds(t: float) -> str:
+    """``t`` seconds as text (``42 s``, ``3.5 min``, ``2.1 h``, ``4.0 days``)."""
+    if t < 120:
+        return f"{t:.1f} s" if t < 10 else f"{t:.0f} s"
+    if t < 7200:
+        return f"{t / 60:.1f} min"
+    if t < 3 * 86400:
+        return f"{t / 3600:.1f} h"
+    return f"{t / 86400:.1f} days"
+
+
+def estimate_lines(est: Any, *, what: str = "") -> list[str]:
+    """The text of an :class:`~hovercraft_jax.study.estimate.Estimate` (two lines)."""
+    r = est.rates
+    return [
+        f"{what}{est.cells} cells x {est.vehicles:,} vehicles, {est.vehicle_seconds:,.0f} simulated vehicle-seconds "
+        f"({est.vehicle_samples:,} vehicle-samples)",
+        f"estimate: wall ~ {human_seconds(est.wall_s)} ({est.compilations} compilation(s) ~ "
+        f"{human_seconds(est.compile_s)} + {1 / max(r.s_per_vehicle_sample, 1e-30):,.0f} vehicle-samples/s), "
+        f"peak memory ~ {human_bytes(est.peak_memory_bytes)}, disk ~ {human_bytes(est.disk_bytes)} "
+        f"(from {r.basis}; figures not included)",
+    ]
 
 
 def positive_count(name: str, value: int | None) -> None:

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 from ..study import (
     Progress,
@@ -16,13 +14,23 @@ from ..study import (
     check_references,
     figure_data,
     load_study,
-    read_study_text,
     run_study,
-    same_study,
-    stored_x64,
 )
+from ..study.estimate import extrapolate, probe
+from ..study.store import FolderLock, check_resumable, missing_figures, record_figures
 from ..util.io import DiskFullError
-from .common import UsageError, add_output_options, check_output_dir, enable_x64, positive_count
+from .common import (
+    StopOnSignal,
+    UsageError,
+    add_dry_run,
+    add_output_options,
+    check_output_dir,
+    enable_x64,
+    eprint,
+    estimate_lines,
+    human_seconds,
+    positive_count,
+)
 
 ORDER = 30
 
@@ -40,23 +48,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--chunk", type=int, default=None, metavar="C", help="vehicles per compiled chunk")
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides the study)")
     add_output_options(p, resume=True, quick="apply the study's [quick] table (small, for CI)")
+    add_dry_run(p)
     p.set_defaults(run=run)
-
-
-class _Stopper:
-    """SIGINT/SIGTERM: finish the running chunk, abandon the cell, leave files valid."""
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-
-    def __call__(self) -> bool:
-        return self.signum is not None
-
-    def handler(self, signum: int, frame: Any) -> None:
-        if self.signum is not None:  # second signal: stop now
-            raise KeyboardInterrupt
-        self.signum = signum
-        print("\nstopping after the current chunk (finished cells are kept; use --resume) ...", file=sys.stderr)
 
 
 def _bar(done: int, total: int, width: int = 24) -> str:
@@ -64,21 +57,58 @@ def _bar(done: int, total: int, width: int = 24) -> str:
     return "[" + "#" * filled + "." * (width - filled) + "]"
 
 
-def check_resume(out: Path, study: Study, x64: bool) -> None:
-    """``--resume`` only continues the same study (the chunk size may differ) at the same precision."""
-    stored = read_study_text(out)
-    if stored is not None and not same_study(stored, study):
-        raise UsageError(
-            f"--resume: {out / 'study.toml'} holds a different study (or different --quick, "
-            "--vehicles, --seed); allowed is the same study file and options"
-        )
-    was = stored_x64(out)
-    if was is not None:
-        if was != x64:
-            raise UsageError(
-                f"--x64 = {x64}: {out} was run with x64 = {was}; allowed is the same precision as "
-                f"the run being resumed ({'add' if was else 'drop'} --x64)"
+def warn_d_infeasible(path: Path, study: Study) -> None:
+    """One warning line per cell whose nominal reference is not D-feasible."""
+    for i, cfg in enumerate(study.cells()):
+        m = cell_margin(cfg, study.settings)
+        if m <= 0:
+            eprint(
+                f"warning: {path}: {study.cell_label(i)}: the reference is not D-feasible "
+                f"(margin {m:+.4f} <= 0); Theorem 6 does not cover it"
             )
+
+
+class _Bar:
+    """The progress line: per chunk, vehicles/s and ETA from the steady-state chunks only,
+    the compile time apart; the run's estimate once."""
+
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self.open = False
+        self._cells: int | None = None
+
+    def line(self, text: str) -> None:
+        if self.tty:
+            eprint("\r\033[K" + text, end="", flush=True)
+            self.open = True
+        else:
+            eprint(text, flush=True)
+
+    def note(self, text: str) -> None:
+        self.end()
+        eprint(text, flush=True)
+
+    def end(self) -> None:
+        if self.open:
+            eprint()
+            self.open = False
+
+    def __call__(self, p: Progress) -> None:
+        if p.estimate is not None:
+            self.note("\n".join(estimate_lines(p.estimate, what="to compute: ")))
+        comp = f"compiled in {p.compile_s:.1f} s" if p.compile_s else ""
+        if p.compiling:
+            if self.tty or p.vehicles_done == 0:
+                self.line(f"{_bar(p.cells_done, p.cells_total)} cells {p.cells_done}/{p.cells_total} | compiling ...")
+            return
+        speed = f"{p.rate:,.0f} vehicles/s | ETA {human_seconds(p.eta or 0.0)}" if p.rate else "measuring speed"
+        text = (
+            f"{_bar(p.vehicles_done, p.vehicles_total)} cells {p.cells_done}/{p.cells_total}, vehicles "
+            f"{p.vehicles_done:,}/{p.vehicles_total:,} | {speed}" + (f" | {comp}" if comp else "")
+        )
+        if self.tty or p.cells_done != self._cells:
+            self.line(text)  # not a terminal: one line per finished cell
+        self._cells = p.cells_done
 
 
 def run(args: argparse.Namespace) -> int:
@@ -91,77 +121,75 @@ def run(args: argparse.Namespace) -> int:
     )
     check_output_dir(args.out, resume=args.resume, force=args.force, resumable=True)
     if args.resume:
-        check_resume(args.out, study, args.x64)
+        check_resumable(args.out, study, args.x64)
     enable_x64(args.x64)
     check_references(study)  # the first JAX arrays: after the precision is set
-    cells = study.cells()
-    n_cells = len(cells)
-    for i, cfg in enumerate(cells):
-        m = cell_margin(cfg, study.settings)
-        if m <= 0:
-            print(
-                f"warning: {args.study}: {study.cell_label(i)}: the reference is not D-feasible "
-                f"(margin {m:+.4f} <= 0); Theorem 6 does not cover it",
-                file=sys.stderr,
-            )
-    stopper = _Stopper()
-    old = {s: signal.signal(s, stopper.handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    tty = sys.stderr.isatty()
+    warn_d_infeasible(args.study, study)
+    if args.dry_run:
+        est = extrapolate(study, probe(study, chunk=args.chunk), chunk=args.chunk)
+        print("\n".join(estimate_lines(est, what=f"{args.study}: ")))
+        print(f"dry run: nothing written to {args.out}")
+        return 0
+    n_cells = len(study.cells())
+    figures = not args.no_figures
+    bar = _Bar()
     t_start = time.perf_counter()
-
-    def progress(p: Progress) -> None:
-        rate = p.vehicles_done / max(p.elapsed, 1e-9)
-        eta = (p.vehicles_total - p.vehicles_done) / max(rate, 1e-9)
-        line = (
-            f"{_bar(p.cells_done, p.cells_total)} cells {p.cells_done}/{p.cells_total} | "
-            f"{rate:,.0f} vehicles/s | ETA {eta:,.0f} s"
-        )
-        print(("\r" + line) if tty else line, end="" if tty else "\n", file=sys.stderr, flush=True)
-
+    stopper = StopOnSignal("stopping after the current chunk (finished cells are kept; use --resume) ...")
     try:
-        res = run_study(
-            study,
-            args.out,
-            resume=args.resume,
-            chunk=args.chunk,
-            progress=progress,
-            stop=stopper,
-        )
-        if res.complete and not args.no_figures:
-            from ..figures.sweep import study_figures  # the one lazy import: matplotlib is slow to load
+        with FolderLock(args.out), stopper:
+            res = run_study(
+                study,
+                args.out,
+                resume=args.resume,
+                chunk=args.chunk,
+                progress=bar,
+                stop=stopper,
+                log=bar.note,
+                figures=figures,
+            )
+            bar.end()
+            drew: list[str] = []
+            missing: list[str] | None = []
+            if res.complete and figures and not stopper():
+                missing = missing_figures(args.out)
+                if missing is None or missing:
+                    record_figures(args.out, None)  # an interrupted figure stage is redone by --resume
+                    from ..figures.sweep import study_figures  # the one lazy import: matplotlib is slow to load
 
-            study_figures(figure_data(study, args.out, res.rows), args.out)
+                    paths = study_figures(figure_data(study, args.out, res.rows), args.out)
+                    drew = [q.name for q in paths]
+                    record_figures(args.out, drew)
     except OSError as exc:
-        if tty:
-            print(file=sys.stderr)
+        bar.end()
         full = isinstance(exc, DiskFullError)
-        print(
+        eprint(
             f"hovercraft-mc sweep: error: {exc if full else f'cannot write to {args.out}: {exc}'}; finished "
-            f"cells are kept in {args.out / 'cells'}; {'free some space and ' if full else ''}rerun with --resume",
-            file=sys.stderr,
+            f"cells are kept in {args.out / 'cells'}; {'free some space and ' if full else ''}rerun with --resume"
         )
         return 1
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-    if tty:
-        print(file=sys.stderr)
     wall = time.perf_counter() - t_start
     for i in sorted(res.health):
         h = res.health[i]
         if h.diverged or h.nonfinite_metrics:
-            print(
+            eprint(
                 f"warning: {study.cell_label(i)}: {h.diverged}/{h.vehicles} vehicles diverged (non-finite "
                 f"state or ||e|| > cap = {study.settings.cap:g} m); {h.nonfinite_metrics} with non-finite "
-                "metrics",
-                file=sys.stderr,
+                "metrics"
             )
-    if not res.complete:
-        print(f"interrupted: {len(res.rows)}/{n_cells} cells kept in {args.out}; rerun with --resume", file=sys.stderr)
-        return 130 if stopper.signum == signal.SIGINT else 143
+    if not res.complete or (stopper() and figures and missing_figures(args.out) != []):
+        eprint(f"interrupted: {len(res.rows)}/{n_cells} cells kept in {args.out}; rerun with --resume")
+        return stopper.status
     n_div = sum(h.diverged for h in res.health.values())
+    if missing is None:
+        figs = f"; drew {len(drew)} figure(s)"
+    elif missing:
+        figs = f"; redrew {', '.join(missing)} (all {len(drew)} figures drawn again)"
+    else:
+        figs = ""
+    reused = f", {len(res.reused)} reused" if args.resume else ""
     print(
-        f"{n_cells} cells x {study.settings.vehicles} vehicles in {wall:.1f} s, "
-        f"{res.compilations} compilation(s), {n_div} diverged vehicle(s); wrote {args.out / 'summary.csv'}"
+        f"{n_cells} cells x {study.settings.vehicles} vehicles: {len(res.computed)} cells computed{reused} in "
+        f"{wall:.1f} s ({res.compilations} compilation(s)), {n_div} diverged vehicle(s){figs}; wrote "
+        f"{args.out / 'summary.csv'}"
     )
-    return 0
+    return stopper.status if stopper() else 0

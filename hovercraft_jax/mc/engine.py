@@ -228,6 +228,7 @@ def run_cell(
     trace_every: int = 0,
     stop: Any = None,
     devices: Any = None,
+    on_chunk: Any = None,
 ) -> dict[str, np.ndarray] | None:
     """Run all ``vehicles`` of one cell in chunks of ``chunk`` (the last one padded, so
     every chunk has the same shape and nothing is re-traced).  Returns NumPy arrays
@@ -238,7 +239,11 @@ def run_cell(
     than one, ``chunk`` is rounded up to a multiple of their number.  A vehicle's
     results do not depend on the chunk size or the device count (bit for bit).
     Chunks are dispatched asynchronously: chunk ``c + 1`` is queued before chunk ``c``
-    is copied to the host."""
+    is copied to the host.
+
+    ``on_chunk(done, total, size)``, if given, is called with ``done = 0`` once chunk 0 is
+    queued (the chunk function is compiled by then) and after each chunk reaches the host
+    (``done`` chunks of ``total``, ``size`` vehicles per chunk); it changes no number."""
     # at least 2 vehicles per device: XLA compiles a batch of one differently (the
     # degenerate axis changes fusion and multiply-add contraction, so the last bits
     # would differ from the same vehicle in a larger batch)
@@ -252,12 +257,18 @@ def run_cell(
     pending = None
     for c in range(n_chunks):
         res = launch(c)
+        if on_chunk is not None and c == 0:
+            on_chunk(0, n_chunks, chunk)
         if pending is not None:  # fetch the previous chunk while this one runs
             parts.append(_fetch(pending))
+            if on_chunk is not None:
+                on_chunk(len(parts), n_chunks, chunk)
         pending = res
         if stop is not None and stop():
             return None
     parts.append(_fetch(pending))
+    if on_chunk is not None:
+        on_chunk(len(parts), n_chunks, chunk)
     return {k: np.concatenate([np.asarray(p[k]) for p in parts])[:vehicles] for k in parts[0]}
 
 

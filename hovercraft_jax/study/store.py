@@ -4,6 +4,9 @@ Layout::
 
     DIR/study.toml       the resolved study (what ``verify`` and ``--resume`` rebuild from)
     DIR/cells/NNNNN.npz  per-vehicle results of each finished cell
+    DIR/cells/index.json the SHA-256 and size of every finished cell file (rewritten atomically
+                         as each cell finishes): ``--resume`` and ``verify`` check each cell against it
+    DIR/.lock            the advisory lock (``fcntl.flock``) of the process writing DIR, with its pid
     DIR/summary.csv      one row per finished cell: swept values + SUMMARY_COLUMNS
     DIR/samples.npz      all cells' per-vehicle metrics and draws (written at the end)
     DIR/meta.json        versions, device, seed, git commit, wall time, compilations
@@ -13,15 +16,23 @@ Every file is replaced atomically, so an interrupted run leaves every file valid
 Also here: the typed per-cell records (:class:`~hovercraft_jax.mc.CellSummary`,
 :class:`~hovercraft_jax.mc.CellHealth`) re-exported, the text of a value in ``summary.csv``
 (:func:`fmt_value`), and the one comparison of a stored study with a study
-(:func:`same_study`: the chunk size never counts).
+(:func:`same_study`: the chunk size never counts).  A writer holds :class:`FolderLock` (released by
+the OS when the process dies); :func:`check_cell` says whether a cell file is missing, truncated,
+altered or intact.
 """
 
 from __future__ import annotations
 
 import csv
+import errno
+import fcntl
+import hashlib
 import io
 import json
+import os
+import shutil
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +48,19 @@ __all__ = [
     "SAMPLES_FILE",
     "META_FILE",
     "CELLS_DIR",
+    "INDEX_FILE",
+    "LOCK_FILE",
     "RunFolderError",
+    "FolderLock",
+    "CellStatus",
+    "check_cell",
+    "read_cell_index",
+    "record_cell",
+    "write_cell_index",
+    "discard_cell",
+    "check_resumable",
+    "record_figures",
+    "missing_figures",
     "CellSummary",
     "CellHealth",
     "fmt_value",
@@ -66,6 +89,8 @@ SUMMARY_FILE = "summary.csv"
 SAMPLES_FILE = "samples.npz"
 META_FILE = "meta.json"
 CELLS_DIR = "cells"
+INDEX_FILE = "index.json"
+LOCK_FILE = ".lock"
 
 
 class RunFolderError(ValueError):
@@ -84,12 +109,83 @@ def fmt_value(v: Any) -> str:
 
 def same_study(stored_text: str, study: Study) -> bool:
     """Whether a stored ``study.toml`` text describes ``study``: the resolved text equal line by line,
-    ignoring the ``chunk = `` line (the chunk size changes no number)."""
+    ignoring the ``chunk = `` line (the chunk size changes no number; the device count is not stored)."""
 
     def results_lines(text: str) -> list[str]:
         return [line for line in text.splitlines() if not line.startswith("chunk = ")]
 
     return results_lines(stored_text) == results_lines(to_toml(study))
+
+
+def check_resumable(out: str | Path, study: Study, x64: bool) -> None:
+    """Refuse (:class:`RunFolderError`) to resume ``study`` at precision ``x64`` in ``out`` unless the
+    folder's ``study.toml`` is the same study (:func:`same_study`) and its ``meta.json`` (if readable)
+    the same precision."""
+    out = Path(out)
+    stored = read_study_text(out)
+    if stored is not None and not same_study(stored, study):
+        raise RunFolderError(
+            f"--resume: {out / STUDY_FILE} holds a different study (or different --quick, --vehicles, "
+            "--seed); allowed is the same study file and options (--chunk may differ)"
+        )
+    was = stored_x64(out)
+    if was is not None and was != x64:
+        raise RunFolderError(
+            f"--x64 = {x64}: {out} was run with x64 = {was}; allowed is the same precision as the run "
+            f"being resumed ({'add' if was else 'drop'} --x64)"
+        )
+
+
+# ----------------------------------------------------------------------------- the lock
+
+
+class FolderLock:
+    """The advisory write lock of a run folder: ``fcntl.flock`` on ``DIR/.lock``, which holds the
+    writer's pid.  The OS releases it when the process ends, however it ends (a SIGKILLed run
+    never blocks its resume).  Re-entrant within a process; a second process gets
+    :class:`RunFolderError` ``DIR is in use by process N``.  Use as a context manager."""
+
+    _held: dict[Path, list[Any]] = {}  # resolved folder -> [fd, depth]
+
+    def __init__(self, out: str | Path) -> None:
+        self.out = Path(out)
+
+    def __enter__(self) -> FolderLock:
+        key = self.out.absolute()
+        if key in self._held:
+            self._held[key][1] += 1
+            return self
+        self.out.mkdir(parents=True, exist_ok=True)
+        path = self.out / LOCK_FILE
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            os.close(fd)
+            if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise
+            try:
+                pid = path.read_text(encoding="utf-8").strip() or "?"
+            except (OSError, ValueError):
+                pid = "?"
+            raise RunFolderError(
+                f"--out = {str(self.out)!r}: {self.out} is in use by process {pid}; allowed is a folder "
+                "no other run is writing (wait for it, or stop it and --resume)"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self._held[key] = [fd, 1]
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        key = self.out.absolute()
+        entry = self._held.get(key)
+        if entry is None:
+            return
+        entry[1] -= 1
+        if entry[1] == 0:
+            del self._held[key]
+            os.close(entry[0])  # releases the flock
 
 
 # ----------------------------------------------------------------------------- cell files
@@ -111,14 +207,117 @@ def cell_path(out: str | Path, i: int) -> Path:
     return Path(out) / CELLS_DIR / f"{i:05d}.npz"
 
 
+def _rel(out: str | Path, i: int) -> str:
+    return f"{CELLS_DIR}/{i:05d}.npz"
+
+
 def load_cell(out: str | Path, i: int) -> dict[str, np.ndarray]:
     """The per-vehicle arrays of cell ``i``'s file (raises what :func:`numpy.load` raises)."""
     return _load_npz(cell_path(out, i))
 
 
-def write_cell(out: str | Path, i: int, arrays: Mapping[str, np.ndarray]) -> None:
-    """Write cell ``i``'s per-vehicle arrays (compressed, atomically)."""
-    atomic_write_bytes(cell_path(out, i), _npz_bytes(arrays))
+def read_cell_index(out: str | Path) -> dict[str, dict[str, Any]]:
+    """``DIR/cells/index.json``: cell file name -> ``{"sha256", "bytes"}`` (empty when the file is
+    missing or unreadable: every cell file then counts as unrecorded)."""
+    try:
+        index = json.loads((Path(out) / CELLS_DIR / INDEX_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    if not isinstance(index, dict):
+        return {}
+    return {
+        k: v
+        for k, v in index.items()
+        if isinstance(v, dict) and isinstance(v.get("sha256"), str) and isinstance(v.get("bytes"), int)
+    }
+
+
+def write_cell_index(out: str | Path, index: Mapping[str, Any]) -> None:
+    """Rewrite ``DIR/cells/index.json`` (atomically) with ``index``."""
+    atomic_write_text(Path(out) / CELLS_DIR / INDEX_FILE, json.dumps(dict(sorted(index.items())), indent=1) + "\n")
+
+
+def record_cell(out: str | Path, i: int, data: bytes | None, index: dict[str, dict[str, Any]]) -> None:
+    """Record cell ``i``'s file bytes in ``index`` (None: forget it) and rewrite ``cells/index.json``."""
+    name = f"{i:05d}.npz"
+    if data is None:
+        index.pop(name, None)
+    else:
+        index[name] = {"sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data)}
+    write_cell_index(out, index)
+
+
+def write_cell(
+    out: str | Path, i: int, arrays: Mapping[str, np.ndarray], index: dict[str, dict[str, Any]] | None = None
+) -> None:
+    """Write cell ``i``'s per-vehicle arrays (compressed, atomically), then its checksum into
+    ``cells/index.json`` (``index``: the index as held by the caller, updated in place; None: read it)."""
+    data = _npz_bytes(arrays)
+    atomic_write_bytes(cell_path(out, i), data)
+    record_cell(out, i, data, read_cell_index(out) if index is None else index)
+
+
+@dataclass(frozen=True)
+class CellStatus:
+    """What :func:`check_cell` found for one cell: ``state`` is ``"ok"``, ``"absent"`` (no file and
+    none recorded: not computed yet), ``"missing"`` (recorded in the index, no file), ``"truncated"``,
+    ``"altered"`` (checksum differs), ``"unreadable"`` or ``"unrecorded"`` (a file with no checksum,
+    e.g. written by a run killed before it recorded it); ``problem``: one line saying which;
+    ``arrays``: the cell's data when ``state == "ok"``."""
+
+    cell: int
+    state: str
+    problem: str = ""
+    arrays: dict[str, np.ndarray] | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.state == "ok"
+
+
+def check_cell(out: str | Path, i: int, index: Mapping[str, Mapping[str, Any]]) -> CellStatus:
+    """Check cell ``i``'s file against ``index`` (:func:`read_cell_index`) and load it if intact."""
+    path = cell_path(out, i)
+    rel = _rel(out, i)
+    rec = index.get(path.name)
+    if not path.exists() and not path.is_symlink():
+        if rec is None:
+            return CellStatus(i, "absent")
+        return CellStatus(i, "missing", f"{rel}: missing (recorded in {CELLS_DIR}/{INDEX_FILE})")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        return CellStatus(i, "unreadable", f"{rel}: unreadable ({exc.strerror or exc})")
+    if rec is None:
+        why = f"{rel}: no checksum in {CELLS_DIR}/{INDEX_FILE} (written by an interrupted run?)"
+        return CellStatus(i, "unrecorded", why)
+    if hashlib.sha256(data).hexdigest() != rec["sha256"]:
+        if len(data) < rec["bytes"]:
+            return CellStatus(i, "truncated", f"{rel}: truncated ({len(data)} of {rec['bytes']} bytes)")
+        return CellStatus(i, "altered", f"{rel}: altered (SHA-256 differs from {CELLS_DIR}/{INDEX_FILE})")
+    try:
+        with np.load(io.BytesIO(data)) as z:
+            arrays = {k: z[k] for k in z.files}
+    except Exception as exc:  # noqa: BLE001 - any content of a file: numpy raises many types
+        return CellStatus(i, "unreadable", f"{rel}: unreadable ({type(exc).__name__})")
+    return CellStatus(i, "ok", arrays=arrays)
+
+
+def discard_cell(out: str | Path, i: int) -> None:
+    """Remove cell ``i``'s file (or whatever occupies its name) before it is recomputed."""
+    path = cell_path(out, i)
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path)
+    else:
+        path.unlink(missing_ok=True)
+
+
+def _refuse_folders(out: Path, names: list[Path]) -> None:
+    for path in names:
+        if path.is_dir() and not path.is_symlink():
+            raise RunFolderError(
+                f"{path}: is a folder; allowed is the file a sweep writes there (move it away, or --force)"
+            )
 
 
 def prepare_folder(out: str | Path, *, resume: bool) -> None:
@@ -126,11 +325,24 @@ def prepare_folder(out: str | Path, *, resume: bool) -> None:
     ``resume`` remove an earlier run's cells and results (a fresh run never reuses them)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / CELLS_DIR).mkdir(exist_ok=True)
-    for tmp in [*out.glob(".*.tmp"), *(out / CELLS_DIR).glob(".*.tmp")]:
-        tmp.unlink(missing_ok=True)
-    if not resume:
-        for old in [*(out / CELLS_DIR).glob("*.npz"), out / SUMMARY_FILE, out / SAMPLES_FILE, out / META_FILE]:
+    cells = out / CELLS_DIR
+    if cells.exists() and not cells.is_dir():
+        if not resume:
+            cells.unlink()
+        else:
+            raise RunFolderError(f"{cells}: is not a folder; allowed is the cells/ folder a sweep writes")
+    cells.mkdir(exist_ok=True)
+    for tmp in [*out.glob(".*.tmp"), *cells.glob(".*.tmp")]:
+        if tmp.is_file():
+            tmp.unlink(missing_ok=True)
+    own = [out / STUDY_FILE, out / SUMMARY_FILE, out / SAMPLES_FILE, out / META_FILE, cells / INDEX_FILE]
+    if resume:
+        _refuse_folders(out, own)
+        return
+    for old in [*cells.glob("*.npz"), *own[1:]]:
+        if old.is_dir() and not old.is_symlink():
+            shutil.rmtree(old)
+        else:
             old.unlink(missing_ok=True)
 
 
@@ -169,9 +381,11 @@ def read_summary(out: str | Path, study: Study) -> dict[int, list[str]]:
     path = Path(out) / SUMMARY_FILE
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
+        rows = list(csv.reader(lines))
     except FileNotFoundError:
         raise RunFolderError(f"{path}: no such file; allowed is the output folder of a sweep") from None
-    rows = list(csv.reader(lines))
+    except (OSError, ValueError, csv.Error) as exc:
+        raise RunFolderError(f"{path}: unreadable ({exc}); allowed is the summary.csv a sweep writes") from None
     header = summary_header(study)
     if not rows or rows[0] != header:
         raise RunFolderError(f"{path}: header = {rows[0] if rows else []!r}: allowed is {header!r}")
@@ -214,7 +428,7 @@ def read_meta(out: str | Path) -> dict[str, Any]:
         meta = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise RunFolderError(f"{path}: no such file; allowed is the output folder of a sweep") from None
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:
         raise RunFolderError(f"{path}: unreadable ({exc}); allowed is the meta.json a sweep writes") from None
     if not isinstance(meta, dict) or not isinstance(meta.get("x64"), bool):
         raise RunFolderError(
@@ -231,7 +445,7 @@ def stored_x64(out: str | Path) -> bool | None:
         return None
     try:
         meta = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return None
     return bool(meta.get("x64", False)) if isinstance(meta, dict) else None
 
@@ -244,9 +458,41 @@ def write_study(out: str | Path, study: Study) -> None:
 def read_study_text(out: str | Path) -> str | None:
     """The text of ``DIR/study.toml`` (None if there is none)."""
     path = Path(out) / STUDY_FILE
-    return path.read_text(encoding="utf-8") if path.exists() else None
+    if not path.exists():
+        return None
+    try:
+        return path.read_text(encoding="utf-8")
+    except (OSError, ValueError) as exc:
+        raise RunFolderError(f"{path}: unreadable ({exc}); allowed is the study.toml a sweep writes") from None
 
 
 def load_stored_study(out: str | Path) -> Study:
-    """The study stored in ``DIR/study.toml`` (raises :class:`~.schema.StudyError` when invalid)."""
-    return load_study(Path(out) / STUDY_FILE)
+    """The study stored in ``DIR/study.toml`` (raises :class:`~.schema.StudyError` when invalid,
+    :class:`RunFolderError` when unreadable)."""
+    path = Path(out) / STUDY_FILE
+    if path.is_dir():
+        raise RunFolderError(f"{path}: is a folder; allowed is the study.toml a sweep writes")
+    return load_study(path)
+
+
+def record_figures(out: str | Path, names: list[str] | None) -> None:
+    """Record in ``meta.json`` the figures of the finished sweep: ``None`` while they are being
+    drawn (``complete`` false: an interrupted figure stage is redone by ``--resume``), then the
+    names of the files written (``complete`` true)."""
+    meta = read_meta(out)
+    meta["figures"] = names
+    meta["complete"] = bool(meta.get("cells_complete", meta.get("complete"))) and names is not None
+    write_meta(out, meta)
+
+
+def missing_figures(out: str | Path) -> list[str] | None:
+    """The figures ``meta.json`` records that are not in ``DIR`` (None: the figure stage never
+    finished, so every figure is due; [] when all are there or none were asked for)."""
+    try:
+        meta = read_meta(out)
+    except RunFolderError:
+        return None
+    names = meta.get("figures", [])
+    if names is None or not isinstance(names, list):
+        return None
+    return [n for n in names if isinstance(n, str) and not (Path(out) / n).is_file()]

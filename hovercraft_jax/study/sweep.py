@@ -32,6 +32,7 @@ from ..mc import (
 from ..util.provenance import environment
 from . import store
 from .build import build_cell, cell_margin
+from .estimate import Estimate, extrapolate, rates_from_run
 from .parse import Study
 from .schema import CellConfig, StudyError, StudySettings
 
@@ -49,8 +50,12 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Progress:
-    """What the sweep reports after each finished cell (the CLI draws the bar): cells and
-    vehicles done and in all, seconds since the start, and the cell just finished."""
+    """What the sweep reports after each chunk (the CLI draws the bar): cells and vehicles done
+    and in all (``vehicles_done`` counts the finished chunks of the running cell), seconds since
+    the start, the running cell; ``compile_s``: seconds spent compiling so far; ``rate``: vehicles
+    per second over the steady-state chunks only (None until one has finished) and ``eta`` [s]
+    from it; ``compiling``: the chunk function is being compiled now; ``estimate``: the run's
+    :class:`~.estimate.Estimate`, reported once, after the first steady-state chunk."""
 
     cells_done: int
     cells_total: int
@@ -58,18 +63,26 @@ class Progress:
     vehicles_total: int
     elapsed: float
     cell: int
+    compile_s: float = 0.0
+    rate: float | None = None
+    eta: float | None = None
+    compiling: bool = False
+    estimate: Estimate | None = None
 
 
 @dataclass(frozen=True)
 class SweepResult:
     """The outcome of :func:`run_study`: whether every cell is finished, each finished cell's
-    summary and health, the compilations of this run and its wall time [s]."""
+    summary and health, the compilations of this run and its wall time [s], the cells computed
+    by this run and those reused from the folder."""
 
     complete: bool
     rows: dict[int, CellSummary]
     compilations: int
     wall_s: float
     health: dict[int, CellHealth]
+    computed: tuple[int, ...] = ()
+    reused: tuple[int, ...] = ()
 
 
 def cell_summary(res: dict[str, np.ndarray], settings: StudySettings, margin: float) -> CellSummary:
@@ -85,38 +98,115 @@ def cell_summary(res: dict[str, np.ndarray], settings: StudySettings, margin: fl
 
 
 def run_cell_config(
-    study: Study, i: int, cfg: CellConfig, *, chunk: int | None = None, stop: Callable[[], bool] | None = None
+    study: Study,
+    i: int,
+    cfg: CellConfig,
+    *,
+    chunk: int | None = None,
+    stop: Callable[[], bool] | None = None,
+    on_chunk: Callable[[int, int, int], None] | None = None,
 ) -> dict[str, np.ndarray] | None:
     """Run cell ``i`` of ``study`` (config ``cfg``) and return its per-vehicle results
-    (``None`` if ``stop()`` turned true between chunks); ``chunk`` overrides the study's."""
+    (``None`` if ``stop()`` turned true between chunks); ``chunk`` overrides the study's;
+    ``on_chunk``: see :func:`~hovercraft_jax.mc.run_cell`."""
     s = study.settings
     cell = build_cell(cfg, s)
     trace_every = int(round(s.trace_dt / cfg.run.Ts)) if s.trace_dt else 0
     return run_cell(
-        cell, seed=s.seed, cell_index=i, vehicles=s.vehicles, chunk=chunk or s.chunk, trace_every=trace_every, stop=stop
+        cell,
+        seed=s.seed,
+        cell_index=i,
+        vehicles=s.vehicles,
+        chunk=chunk or s.chunk,
+        trace_every=trace_every,
+        stop=stop,
+        on_chunk=on_chunk,
     )
 
 
-def _load_finished(out: Path, n_cells: int) -> dict[int, dict[str, np.ndarray]]:
-    """The readable cell files among the ``n_cells`` of ``out`` (an unreadable one is
-    recomputed); refuses files of another precision."""
+def _load_finished(out: Path, n_cells: int, log: Callable[[str], None] | None) -> dict[int, dict[str, np.ndarray]]:
+    """The intact cell files among the ``n_cells`` of ``out`` (checked against
+    ``cells/index.json``; a missing, truncated, altered or unrecorded one is reported through
+    ``log`` in one line, removed and recomputed); refuses files of another precision."""
     want = np.dtype(jnp.result_type(float))
+    index = store.read_cell_index(out)
     results: dict[int, dict[str, np.ndarray]] = {}
     for i in range(n_cells):
-        path = store.cell_path(out, i)
-        if not path.exists():
+        st = store.check_cell(out, i, index)
+        if st.state == "absent":
             continue
-        try:
-            results[i] = store.load_cell(out, i)
-        except (OSError, ValueError, EOFError, KeyError):
-            continue  # unreadable: recompute
-        got = results[i]["ult"].dtype if "ult" in results[i] else None
+        if not st.ok or st.arrays is None:
+            if log is not None:
+                log(f"{out / store.CELLS_DIR}: {st.problem}; recomputing cell {i}")
+            store.discard_cell(out, i)
+            continue
+        got = st.arrays["ult"].dtype if "ult" in st.arrays else None
         if got != want:
             raise StudyError(
-                f"{path}: holds {got} results but this run computes {want}; allowed is resuming "
-                "with the same precision (--x64 or not) as the run that wrote it"
+                f"{store.cell_path(out, i)}: holds {got} results but this run computes {want}; allowed is "
+                "resuming with the same precision (--x64 or not) as the run that wrote it"
             )
+        results[i] = st.arrays
+    # the index keeps only the cells kept (a recomputed cell is recorded again when written)
+    kept = {k: v for k, v in index.items() if k in {store.cell_path(out, i).name for i in results}}
+    if kept != index:
+        store.write_cell_index(out, kept)
     return results
+
+
+class _Clock:
+    """Chunk timing of a sweep: compile time apart, the steady-state rate (vehicles/s) from the
+    chunks that compiled nothing, and the run's estimate once (after its first steady chunk)."""
+
+    def __init__(self, study: Study, out: Path, todo: list[int], done_vehicles: int, chunk: int | None) -> None:
+        self.study, self.out, self.todo, self.chunk = study, out, todo, chunk
+        self.t0 = time.perf_counter()
+        self.compile_s = 0.0
+        self.steady_s = 0.0
+        self.steady_vehicles = 0
+        self.steady_samples = 0
+        self.done_vehicles = done_vehicles
+        self.estimated = False
+        self.cell_start = self.t0
+        self.last = self.t0
+        self.traces = trace_count()
+
+    def start_cell(self) -> None:
+        self.cell_start = self.last = time.perf_counter()
+        self.traces = trace_count()
+
+    def chunk_done(self, done: int, size: int, n_samples: int) -> float:
+        """Record a chunk event (``done = 0``: chunk 0 queued, i.e. compiled); returns its time."""
+        now = time.perf_counter()
+        if done == 0:
+            if trace_count() != self.traces:  # this cell compiled the chunk function
+                self.compile_s += now - self.cell_start
+                self.traces = trace_count()
+                self.last = now
+            return now
+        dt = now - self.last
+        self.last = now
+        self.steady_s += dt
+        self.steady_vehicles += size
+        self.steady_samples += size * n_samples
+        return now
+
+    @property
+    def rate(self) -> float | None:
+        return self.steady_vehicles / self.steady_s if self.steady_vehicles and self.steady_s > 0 else None
+
+    def estimate(self, arrays: dict[str, np.ndarray] | None) -> Estimate | None:
+        if self.estimated or arrays is None or not self.steady_samples:
+            return None
+        self.estimated = True
+        rates = rates_from_run(
+            arrays,
+            steady_s=self.steady_s,
+            vehicle_samples=self.steady_samples,
+            compile_s=self.compile_s,
+            basis="the run's first chunks",
+        )
+        return extrapolate(self.study, rates, chunk=self.chunk, cells=self.todo)
 
 
 def run_study(
@@ -127,20 +217,50 @@ def run_study(
     chunk: int | None = None,
     progress: Callable[[Progress], None] | None = None,
     stop: Callable[[], bool] | None = None,
+    log: Callable[[str], None] | None = None,
+    figures: bool = False,
 ) -> SweepResult:
-    """Run (or resume) ``study`` into folder ``out``.  ``stop()`` is polled between
-    chunks; when it turns true the current cell is abandoned and every file stays valid.
-    ``resume`` needs the folder's ``study.toml`` to be the same study (:func:`.store.same_study`).
-    Draws no figure (see :func:`figure_data`)."""
+    """Run (or resume) ``study`` into folder ``out``, holding its :class:`~.store.FolderLock`.
+    ``stop()`` is polled between chunks; when it turns true the current cell is abandoned and
+    every file stays valid.  ``resume`` needs the folder's ``study.toml`` to be the same study
+    (:func:`.store.same_study`); it reuses the cell files whose checksum matches
+    ``cells/index.json`` and recomputes the others (``log`` gets one line for each damaged one).
+    ``progress`` is called after each chunk.  Draws no figure (see :func:`figure_data`); with
+    ``figures`` the caller will, so ``meta.json`` says ``complete: false`` until
+    :func:`.store.record_figures` records them."""
     out = Path(out)
-    stored = store.read_study_text(out) if resume else None
-    if stored is not None and not store.same_study(stored, study):
-        raise StudyError(
-            f"{out / store.STUDY_FILE}: the folder holds a different study; --resume needs the same "
-            "study file and options"
-        )
-    store.prepare_folder(out, resume=resume)
-    store.write_study(out, study)
+    with store.FolderLock(out):
+        stored = store.read_study_text(out) if resume else None
+        if stored is not None and not store.same_study(stored, study):
+            raise StudyError(
+                f"{out / store.STUDY_FILE}: the folder holds a different study; --resume needs the same "
+                "study file and options"
+            )
+        old_figures = _old_figures(out) if resume else None
+        store.prepare_folder(out, resume=resume)
+        store.write_study(out, study)
+        return _run(study, out, chunk=chunk, progress=progress, stop=stop, log=log, figures=figures, old=old_figures)
+
+
+def _old_figures(out: Path) -> list[str] | None:
+    try:
+        names = store.read_meta(out).get("figures")
+    except store.RunFolderError:
+        return None
+    return names if isinstance(names, list) else None
+
+
+def _run(
+    study: Study,
+    out: Path,
+    *,
+    chunk: int | None,
+    progress: Callable[[Progress], None] | None,
+    stop: Callable[[], bool] | None,
+    log: Callable[[str], None] | None,
+    figures: bool,
+    old: list[str] | None,
+) -> SweepResult:
     s = study.settings
     cells = study.cells()
     n_cells = len(cells)
@@ -148,29 +268,73 @@ def run_study(
     compiles0 = trace_count()
     rows: dict[int, CellSummary] = {}
     cell_times: dict[int, float] = {}
-    results = _load_finished(out, n_cells)
+    results = _load_finished(out, n_cells, log)
+    reused = tuple(sorted(results))
+    index = store.read_cell_index(out)
     margins = [cell_margin(cfg, s) for cfg in cells]
     for i in results:
         rows[i] = cell_summary(results[i], s, margins[i])
-    done_vehicles = len(results) * s.vehicles
     total_vehicles = n_cells * s.vehicles
+    todo = [i for i in range(n_cells) if i not in results]
+    clock = _Clock(study, out, todo, len(results) * s.vehicles, chunk)
     complete = True
     for i, cfg in enumerate(cells):
         if i in results:
             continue
+        n_samples = int(round(float(s.duration) / float(cfg.run.Ts)))
+        clock.start_cell()
+
+        def on_chunk(done: int, total: int, size: int, i: int = i, n_samples: int = n_samples) -> None:
+            now = clock.chunk_done(done, size, n_samples)
+            if progress is None:
+                return
+            vdone = clock.done_vehicles + min(done * size, s.vehicles)
+            rate = clock.rate
+            eta = (total_vehicles - vdone) / rate if rate else None
+            progress(
+                Progress(
+                    len(results),
+                    n_cells,
+                    vdone,
+                    total_vehicles,
+                    now - t0,
+                    i,
+                    compile_s=clock.compile_s,
+                    rate=rate,
+                    eta=eta,
+                )
+            )
+
+        if progress is not None and clock.steady_vehicles == 0:
+            progress(Progress(len(results), n_cells, clock.done_vehicles, total_vehicles, 0.0, i, compiling=True))
         tc = time.perf_counter()
-        res = run_cell_config(study, i, cfg, chunk=chunk, stop=stop)
+        res = run_cell_config(study, i, cfg, chunk=chunk, stop=stop, on_chunk=on_chunk)
         if res is None:
             complete = False
             break
         cell_times[i] = time.perf_counter() - tc
-        store.write_cell(out, i, res)
+        store.write_cell(out, i, res, index)
         results[i] = res
         rows[i] = cell_summary(res, s, margins[i])
         store.write_summary(out, study, rows)
-        done_vehicles += s.vehicles
-        if progress:
-            progress(Progress(len(results), n_cells, done_vehicles, total_vehicles, time.perf_counter() - t0, i))
+        clock.done_vehicles += s.vehicles
+        est = clock.estimate(res)
+        if progress is not None:
+            rate = clock.rate
+            progress(
+                Progress(
+                    len(results),
+                    n_cells,
+                    clock.done_vehicles,
+                    total_vehicles,
+                    time.perf_counter() - t0,
+                    i,
+                    compile_s=clock.compile_s,
+                    rate=rate,
+                    eta=(total_vehicles - clock.done_vehicles) / rate if rate else None,
+                    estimate=est,
+                )
+            )
         if stop is not None and stop():
             complete = len(results) == n_cells
             break
@@ -178,25 +342,39 @@ def run_study(
     wall = time.perf_counter() - t0
     compilations = trace_count() - compiles0
     health = {i: cell_health(results[i]) for i in sorted(results)}
+    cells_complete = complete and len(results) == n_cells
+    # figures: those of an earlier run stay recorded when no cell changed; otherwise they are due
+    fig_names = old if (old is not None and not cell_times) else None
     meta = {
         **environment(),
         "seed": s.seed,
         "wall_s": wall,
+        "compile_s": clock.compile_s,
         "compilations": compilations,
         "cells": n_cells,
         "cells_done": len(results),
         "cells_computed_this_run": sorted(cell_times),
+        "cells_reused": list(reused),
         "cell_wall_s": {str(k): v for k, v in cell_times.items()},
         "vehicles": s.vehicles,
         "chunk": chunk or s.chunk,
-        "complete": complete and len(results) == n_cells,
+        "cells_complete": cells_complete,
+        "outputs": [store.SUMMARY_FILE, *([store.SAMPLES_FILE] if cells_complete else [])],
+        "figures": fig_names if figures else None,
+        "complete": cells_complete and (not figures or fig_names is not None),
         "health": {str(i): h.as_dict() for i, h in health.items()},
     }
-    store.write_meta(out, meta)
-    if meta["complete"]:
+    if cells_complete:
         store.write_samples(out, _stack_samples(study, results))
+    store.write_meta(out, meta)
     return SweepResult(
-        complete=bool(meta["complete"]), rows=rows, compilations=compilations, wall_s=wall, health=health
+        complete=cells_complete,
+        rows=rows,
+        compilations=compilations,
+        wall_s=wall,
+        health=health,
+        computed=tuple(sorted(cell_times)),
+        reused=reused,
     )
 
 
