@@ -23,6 +23,7 @@ import pkgutil
 import sys
 from collections.abc import Sequence
 
+from ..util.provenance import package_version
 from .common import OneLineParser, UsageError
 
 __all__ = ["main", "UsageError", "build_parser"]
@@ -44,6 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="hovercraft-mc",
         description="Monte Carlo robustness analyser for the discrete-input RC-hovercraft "
         "tracking law of Chaos et al. (2013).",
+    )
+    parser.add_argument(
+        "--version", action="version", version=f"hovercraft-mc {package_version()}", help="print the version and exit"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True

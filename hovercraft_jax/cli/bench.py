@@ -22,7 +22,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "constant disturbance 0.05) for N = 1024, 8192, 65536 vehicles over 20 s (500 samples x 4 RK4 "
         "substeps), plus N = 8192 over 80 s; each configuration runs in its own child process (median of 3 "
         "after a warm-up; compile time apart; peak RSS of that child). Prints vehicle-control-steps per "
-        "second, the JAX/NumPy ratios and the machine, and writes OUT/benchmarks.md and OUT/benchmarks.json.",
+        "second, the JAX/NumPy ratios and the machine; with --out DIR it also writes DIR/benchmarks.md and "
+        "DIR/benchmarks.json (the committed ones: --out results).",
     )
     p.add_argument("--json", action="store_true", help="print the JSON report instead of the table")
     p.add_argument("--quick", action="store_true", help="tiny sizes and horizon (well under a minute; for CI)")
@@ -31,8 +32,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         type=Path,
         default=None,
         metavar="DIR",
-        help="folder for benchmarks.md / benchmarks.json (default: results/ for the full run; "
-        "the quick run writes nothing unless given)",
+        help="write benchmarks.md / benchmarks.json into DIR (default: write nothing, only print)",
     )
     p.add_argument(
         "--devices",
@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         print(_line(r), file=sys.stderr, flush=True)
 
     report = run_benchmark(quick=args.quick, devices=args.devices, progress=None if args.json else progress)
-    out = args.out if args.out is not None else (None if args.quick else Path("results"))
+    out = args.out
     text = markdown_table(report)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)

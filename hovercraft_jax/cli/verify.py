@@ -16,8 +16,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="re-run a sample of a sweep's cells and check summary.csv matches exactly",
         description="Re-run K finished cells of the sweep in DIR (spread evenly, first and last included) from "
         "DIR/study.toml at the precision and chunk size in DIR/meta.json, and check that their summary.csv "
-        "rows and cells/NNNNN.npz arrays match the stored ones exactly. Exit 0 if all match, 1 on a "
-        "mismatch, 2 if DIR cannot be verified.",
+        "rows and cells/NNNNN.npz arrays match the stored ones exactly; check every cell file against its "
+        "SHA-256 in cells/index.json. Exit 0 if all match, 1 on a mismatch or a damaged cell file, 2 if DIR "
+        "cannot be verified.",
     )
     p.add_argument("out", type=Path, metavar="DIR", help="output folder of a sweep")
     g = p.add_mutually_exclusive_group()
@@ -57,12 +58,15 @@ def run(args: argparse.Namespace) -> int:
             print(f"  cells/{c.cell:05d}.npz arrays differ: {', '.join(c.array_mismatches)}")
 
     rep = study.verify_output(args.out, cells=None if args.all else args.cells, chunk=args.chunk, progress=progress)
+    for line in rep.damaged:
+        print(f"DAMAGED {line}")
     bad = [c for c in rep.checks if not c.ok]
     prec = "float64" if rep.x64 else "float32"
     print(
         f"verify {args.out}: {len(rep.checks) - len(bad)}/{len(rep.checks)} re-run cells match exactly "
         f"({rep.cells_stored}/{rep.cells_total} cells stored, {prec}, chunk {rep.chunk})"
         + ("" if not bad else f"; MISMATCH in cell(s) {', '.join(str(c.cell) for c in bad)}")
+        + ("" if not rep.damaged else f"; {len(rep.damaged)} damaged cell file(s) (sweep --resume recomputes them)")
     )
     if bad:
 
@@ -75,4 +79,4 @@ def run(args: argparse.Namespace) -> int:
             f"{code(rep.current_code)}. Results are bit-reproducible only for the same code, precision and "
             "platform; a code change that reorders floating-point operations shows up here."
         )
-    return 1 if bad else 0
+    return 1 if bad or rep.damaged else 0

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -20,11 +21,14 @@ from ..analyses.worstcase import (
     run_worst_case,
     write_tables,
 )
+from ..analyses.worstcase.options import has_worstcase_table
+from ..analyses.worstcase.run import SEARCH_COMPILATIONS, search_work
 from ..study.build import check_references
+from ..study.estimate import extrapolate, probe
 from ..study.parse import to_toml
 from ..util.io import atomic_write_text
 from ..util.provenance import environment
-from .common import UsageError, add_output_options, check_output_dir, enable_x64
+from .common import UsageError, add_dry_run, add_output_options, check_output_dir, enable_x64, eprint, estimate_lines
 
 ORDER = 70
 
@@ -51,7 +55,31 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vehicles", type=int, default=None, metavar="N", help="vehicles of the random Monte Carlo")
     p.add_argument("--seed", type=int, default=None, help="study seed (overrides the study)")
     add_output_options(p, quick="apply the study's [quick] and [worstcase.quick] tables")
+    add_dry_run(p)
     p.set_defaults(run=run)
+
+
+class _GenerationBar:
+    """One progress line per generation of each cell's search (redrawn in place on a terminal)."""
+
+    def __init__(self, n_cells: int) -> None:
+        self.tty = sys.stderr.isatty()
+        self.n_cells = n_cells
+        self.seen: list[int] = []
+
+    def __call__(self, cell: int, g: int, generations: int, best: float) -> None:
+        if cell not in self.seen:
+            self.seen.append(cell)
+        width = 20
+        filled = int(width * g / max(generations, 1))
+        line = (
+            f"cell {cell} ({len(self.seen)}/{self.n_cells}) [{'#' * filled}{'.' * (width - filled)}] generation "
+            f"{g}/{generations} | worst so far {best:.4f} m"
+        )
+        if self.tty:
+            eprint("\r\033[K" + line, end="\n" if g >= generations else "", flush=True)
+        else:
+            eprint(line, flush=True)
 
 
 def _figures(results: list[CellResult], out: Path, *, name: str, transient: float) -> list[Path]:
@@ -106,11 +134,27 @@ def run(args: argparse.Namespace) -> int:
     if opts.vehicle >= max(1, study.settings.vehicles):
         raise UsageError(f"worstcase.vehicle = {opts.vehicle}: allowed is < study.vehicles = {study.settings.vehicles}")
     check_references(study)
+    if not has_worstcase_table(args.study):
+        defaults = ", ".join(f"{k}={v}" for k, v in opts.as_dict().items() if v is not None)
+        eprint(f"note: {args.study}: no [worstcase] table: using the defaults {defaults} (with the options given here)")
+    est = extrapolate(
+        study,
+        probe(study),
+        cells=chosen,
+        extra_vehicle_samples=search_work(study, opts, chosen),
+        extra_compilations=SEARCH_COMPILATIONS,
+    )
+    print("\n".join(estimate_lines(est, what=f"{args.study}: ")), flush=True)
+    if args.dry_run:
+        print(f"dry run: nothing written to {out}")
+        return 0
 
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "study.toml", to_toml(study) + opts.toml())
     t0 = time.perf_counter()
-    results = run_worst_case(study, opts, chosen, out=out, log=lambda s: print(s, flush=True))
+    results = run_worst_case(
+        study, opts, chosen, out=out, log=lambda s: print(s, flush=True), progress=_GenerationBar(len(chosen))
+    )
     written = [npz_path(out, r.cell) for r in results]
     if not args.no_figures and results:
         written += _figures(results, out, name=study.settings.name, transient=float(study.settings.transient))

@@ -170,11 +170,13 @@ def extrapolate(
     chunk: int | None = None,
     devices: int | None = None,
     extra_vehicle_samples: int = 0,
+    extra_compilations: int = 0,
     cells: Sequence[int] | None = None,
 ) -> Estimate:
     """The estimate of running ``cells`` (default: all) of ``study`` at ``rates`` over ``devices``
     (default: every device; the chunk is rounded as :func:`~hovercraft_jax.mc.run_cell` does);
-    ``extra_vehicle_samples``: further work at the same rate (e.g. a worst-case search)."""
+    ``extra_vehicle_samples``: further work at the same rate, ``extra_compilations`` further
+    functions compiled once each (e.g. a worst-case search's)."""
     s = study.settings
     cfgs = study.cells()
     idx = range(len(cfgs)) if cells is None else list(cells)
@@ -193,7 +195,8 @@ def extrapolate(
     samples += int(extra_vehicle_samples)
     n_cells = len(idx)
     compute = samples * rates.s_per_vehicle_sample
-    wall = len(shapes) * rates.compile_s + compute
+    compilations = len(shapes) + int(extra_compilations)
+    wall = compilations * rates.compile_s + compute
     per_cell = s.vehicles * rates.bytes_per_vehicle
     traces = s.vehicles * rates.trace_bytes_per_point * trace_points
     trace_per_cell = trace_points / max(n_cells, 1)
@@ -209,8 +212,8 @@ def extrapolate(
         vehicles=int(s.vehicles),
         vehicle_seconds=vseconds,
         vehicle_samples=samples,
-        compilations=len(shapes),
-        compile_s=len(shapes) * rates.compile_s,
+        compilations=compilations,
+        compile_s=compilations * rates.compile_s,
         wall_s=wall,
         peak_memory_bytes=memory,
         disk_bytes=disk,

@@ -4,10 +4,11 @@ Results are bit-reproducible: vehicle ``i`` of cell ``c`` draws everything from
 ``vehicle_key(seed, c, i)``, whatever its chunk, so re-running a cell from
 ``DIR/study.toml`` at the precision recorded in ``DIR/meta.json`` must give the
 same ``summary.csv`` row, digit for digit (every float is written with ``repr``),
-and the same arrays as ``DIR/cells/NNNNN.npz``.  :func:`verify_output` does that
-for a deterministic sample of the finished cells (or all of them) and reports every
-mismatch per column.  JAX's precision must already match ``meta["x64"]`` (the
-``verify`` command switches it before any array exists).
+and the same arrays as ``DIR/cells/NNNNN.npz``.  :func:`verify_output` does that for a
+deterministic sample of the finished cells (or all of them) and reports every mismatch
+per column; it also checks every stored cell file against its SHA-256 in
+``DIR/cells/index.json`` (missing, truncated, altered: reported).  JAX's precision must
+already match ``meta["x64"]`` (the ``verify`` command switches it before any array exists).
 """
 
 from __future__ import annotations
@@ -61,10 +62,12 @@ class VerifyReport:
     checks: tuple[CellCheck, ...]
     stored_code: tuple[str | None, bool | None] = (None, None)
     current_code: tuple[str | None, bool | None] = (None, None)
+    damaged: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
-        return all(c.ok for c in self.checks)
+        """Every re-run cell matches and no cell file is damaged (``damaged``: one line each)."""
+        return all(c.ok for c in self.checks) and not self.damaged
 
 
 def select_cells(stored: list[int], k: int | None) -> list[int]:
@@ -126,20 +129,17 @@ def verify_output(
     cfgs = study.cells()
     checks = []
     columns = store.summary_header(study)
+    index = store.read_cell_index(out)
+    status = {i: store.check_cell(out, i, index) for i in sorted(rows)}
+    damaged = tuple(st.problem for st in status.values() if st.state not in ("ok", "absent"))
     for i in select_cells(list(rows), cells):
         t0 = time.perf_counter()
         cfg = cfgs[i]
         res = run_cell_config(study, i, cfg, chunk=chunk)
         assert res is not None
         fresh = store.summary_fields(study, i, cell_summary(res, study.settings, cell_margin(cfg, study.settings)))
-        array_mismatches = None
-        path = store.cell_path(out, i)
-        if path.exists():
-            try:
-                stored = store.load_cell(out, i)
-            except (OSError, ValueError, EOFError) as exc:
-                raise RunFolderError(f"{path}: unreadable ({exc})") from None
-            array_mismatches = _array_mismatches(stored, res)
+        st = status[i]
+        array_mismatches = _array_mismatches(st.arrays, res) if st.ok and st.arrays is not None else None
         check = CellCheck(
             cell=i,
             label=study.cell_label(i),
@@ -159,4 +159,5 @@ def verify_output(
         checks=tuple(checks),
         stored_code=(meta.get("git_commit"), meta.get("git_dirty")),
         current_code=(git_commit(), git_dirty()),
+        damaged=damaged,
     )

@@ -15,7 +15,7 @@ from ...study.parse import Study, parse_study, read_toml
 from ...study.schema import BOOL, FigureSettings, StudyError, defaults_of
 from .space import SearchSpace, frequency_error
 
-__all__ = ["WorstCaseOptions", "WORSTCASE_KEYS", "option_error", "read_worstcase_study"]
+__all__ = ["WorstCaseOptions", "WORSTCASE_KEYS", "option_error", "read_worstcase_study", "has_worstcase_table"]
 
 _COUNT = Interval(0, low_open=False, integer=True)
 #: the rule of a list of cell indices (the one of ``[figures]``'s cell lists)
@@ -107,3 +107,9 @@ def read_worstcase_study(
         raise StudyError(f"{path}: worstcase.f_max = {opts.f_max!r}: allowed is {msg}")
     study = parse_study(data, str(path), quick=quick, overrides=overrides)
     return study, opts
+
+
+def has_worstcase_table(path: Path) -> bool:
+    """Whether the study file at ``path`` has a ``[worstcase]`` table (without one, the search
+    runs on the defaults of :class:`WorstCaseOptions`, which the command states)."""
+    return "worstcase" in read_toml(path)

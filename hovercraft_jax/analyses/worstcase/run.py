@@ -36,6 +36,8 @@ __all__ = [
     "CellResult",
     "search_cell",
     "run_worst_case",
+    "search_work",
+    "SEARCH_COMPILATIONS",
     "npz_path",
     "write_cell",
     "write_tables",
@@ -160,10 +162,14 @@ def _score(pb: Problem, space: SearchSpace) -> Callable[[np.ndarray], np.ndarray
     return score
 
 
-def search_cell(study: Study, opts: WorstCaseOptions, i: int) -> CellResult:
+def search_cell(
+    study: Study, opts: WorstCaseOptions, i: int, *, progress: Callable[[int, int, float], None] | None = None
+) -> CellResult:
     """Cell ``i`` of ``study``: the random Monte Carlo (all the study's vehicles,
     :func:`hovercraft_jax.study.sweep.run_cell_config`), ``opts.random_fixed`` random
-    constant draws with the fixed vehicle's noise and start, and the CEM search."""
+    constant draws with the fixed vehicle's noise and start, and the CEM search.
+    ``progress(generation, generations, best)`` is called after each generation (0: the
+    random constant draws, when they seed the search)."""
     dtype = jnp.result_type(float)
     s = study.settings
     cfg = study.cells()[i]
@@ -194,6 +200,7 @@ def search_cell(study: Study, opts: WorstCaseOptions, i: int) -> CellResult:
         sigma0=float(opts.sigma0),
         seed=int(opts.search_seed) + 1000 * i,
         init_population=z_fixed if opts.seeded and z_fixed is not None else None,
+        callback=None if progress is None else _progress_callback(progress, int(opts.generations)),
     )
     tr = worst_trace(pb, space, res.best_z)
     own = np.asarray(draw_vehicles(vehicle_key(s.seed, i, int(opts.vehicle))[None], cell)[2].value[0], float)
@@ -224,6 +231,18 @@ def search_cell(study: Study, opts: WorstCaseOptions, i: int) -> CellResult:
     )
 
 
+def _progress_callback(
+    progress: Callable[[int, int, float], None], generations: int
+) -> Callable[[int, np.ndarray, np.ndarray], None]:
+    best = [-math.inf]
+
+    def callback(g: int, z: np.ndarray, scores: np.ndarray) -> None:
+        best[0] = max(best[0], float(np.max(scores)))
+        progress(g, generations, best[0])
+
+    return callback
+
+
 def run_worst_case(
     study: Study,
     opts: WorstCaseOptions,
@@ -231,13 +250,15 @@ def run_worst_case(
     *,
     out: Path | None = None,
     log: Callable[[str], None] | None = None,
+    progress: Callable[[int, int, int, float], None] | None = None,
 ) -> list[CellResult]:
     """The ``worst-case`` command's work: :func:`search_cell` for each of the cells ``chosen``
     of ``study``.  With ``out``, each cell's ``worst_cellNNN.npz`` is written as it is done;
-    ``log`` gets one line per cell."""
+    ``log`` gets one line per cell; ``progress(cell, generation, generations, best)`` one call
+    per generation."""
     results = []
     for i in chosen:
-        r = search_cell(study, opts, i)
+        r = search_cell(study, opts, i, progress=None if progress is None else partial(progress, i))
         if out is not None:
             write_cell(out, r)
         results.append(r)
@@ -247,6 +268,20 @@ def run_worst_case(
                 f"{r.fixed.max:.4f} m ({r.wall_s:.1f} s)"
             )
     return results
+
+
+#: functions a cell's search compiles besides the Monte Carlo chunk (the objective at the
+#: random-draw and the population batch sizes, the traces)
+SEARCH_COMPILATIONS = 3
+
+
+def search_work(study: Study, opts: WorstCaseOptions, chosen: Sequence[int]) -> int:
+    """The vehicle-samples of the searches of cells ``chosen`` beyond their random Monte Carlo:
+    the random constant draws, every generation's population and the two traces."""
+    s = study.settings
+    cfgs = study.cells()
+    per_run = int(opts.random_fixed) + int(opts.population) * int(opts.generations) + 2
+    return sum(per_run * int(round(float(s.duration) / float(cfgs[i].run.Ts))) for i in chosen)
 
 
 def npz_path(out: Path, i: int) -> Path:
