@@ -128,7 +128,8 @@ def add_dry_run(p: argparse.ArgumentParser) -> None:
 def check_output_dir(
     out: Path, *, force: bool, resume: bool = False, resumable: bool = False, keep: tuple[str, ...] = ()
 ) -> None:
-    """Refuse an unusable output folder before anything is computed (writes nothing).
+    """Refuse an unusable output folder before anything is computed: the checks, then
+    :func:`probe_write` (which leaves nothing behind).
 
     ``resumable``: the command has ``--resume`` (the message offers it); ``keep``: names that
     may be in DIR without making it "not empty" (e.g. a ``.gitignore``)."""
@@ -147,6 +148,15 @@ def check_output_dir(
         raise UsageError(
             f"--out = {str(out)!r}: holds no study.toml, so there is nothing to --resume; allowed "
             "is the folder of an earlier run"
+        )
+    probe = out if out.exists() else next((p for p in out.absolute().parents if p.exists()), Path("."))
+    if not probe.is_dir():
+        raise UsageError(
+            f"--out = {str(out)!r}: {str(probe)!r} is not a folder; allowed is a path inside a writable folder"
+        )
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise UsageError(
+            f"--out = {str(out)!r}: {str(probe)!r} is not writable; allowed is a path inside a writable folder"
         )
     probe_write(out)
 

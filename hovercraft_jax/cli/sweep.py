@@ -123,20 +123,25 @@ def run(args: argparse.Namespace) -> int:
     if args.resume:
         check_resumable(args.out, study, args.x64)
     enable_x64(args.x64)
-    check_references(study)  # the first JAX arrays: after the precision is set
-    warn_d_infeasible(args.study, study)
-    if args.dry_run:
-        est = extrapolate(study, probe(study, chunk=args.chunk), chunk=args.chunk)
-        print("\n".join(estimate_lines(est, what=f"{args.study}: ")))
-        print(f"dry run: nothing written to {args.out}")
-        return 0
+    with StopOnSignal("stopping after the current chunk (finished cells are kept; use --resume) ...") as stopper:
+        check_references(study)  # the first JAX arrays: after the precision is set
+        warn_d_infeasible(args.study, study)
+        if args.dry_run:
+            est = extrapolate(study, probe(study, chunk=args.chunk), chunk=args.chunk)
+            print("\n".join(estimate_lines(est, what=f"{args.study}: ")))
+            print(f"dry run: nothing written to {args.out}")
+            return 0
+        return _sweep(args, study, stopper)
+
+
+def _sweep(args: argparse.Namespace, study: Study, stopper: StopOnSignal) -> int:
+    """The run itself (holding the folder's lock), its figure stage and its report."""
     n_cells = len(study.cells())
     figures = not args.no_figures
     bar = _Bar()
     t_start = time.perf_counter()
-    stopper = StopOnSignal("stopping after the current chunk (finished cells are kept; use --resume) ...")
     try:
-        with FolderLock(args.out), stopper:
+        with FolderLock(args.out):
             res = run_study(
                 study,
                 args.out,

@@ -8,7 +8,10 @@ import time
 from pathlib import Path
 
 from ..analyses.theorem6 import CLAIMS, check_theorem6
-from .common import add_output_options, check_output_dir, enable_x64, positive_count
+from ..analyses.theorem6.data import load_sub_studies
+from ..study.build import check_references
+from ..study.estimate import combine, extrapolate, probe
+from .common import add_dry_run, add_output_options, check_output_dir, enable_x64, estimate_lines, positive_count
 
 ORDER = 40
 
@@ -28,7 +31,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="keep finished sub-sweeps in DIR/sweeps whose study.toml matches (implies --force)",
     )
+    add_dry_run(p)
     p.set_defaults(run=run)
+
+
+def _estimate_lines(quick: bool, vehicles: int | None) -> list[str]:
+    """The estimate of the sub-sweeps: one probe of the largest sub-study, its rates for all."""
+    studies = load_sub_studies(quick=quick, vehicles=vehicles)
+    for study in studies.values():
+        check_references(study)
+    work = {n: len(st.cells()) * st.settings.vehicles * st.settings.duration for n, st in studies.items()}
+    biggest = max(work, key=work.__getitem__)
+    rates = probe(studies[biggest])
+    est = combine([extrapolate(st, rates) for st in studies.values()])
+    return estimate_lines(est, what=f"{len(studies)} sub-studies: ")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -36,6 +52,11 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     check_output_dir(out, force=args.force or args.reuse, keep=(".gitignore",))
     enable_x64(args.x64)
+    lines = "\n".join(_estimate_lines(args.quick, args.vehicles))
+    if args.dry_run:
+        print(f"{lines}\ndry run: nothing written to {out}")
+        return 0
+    print(lines, file=sys.stderr, flush=True)
     from ..figures.theorem6 import theorem6_figures  # the one lazy import: matplotlib is slow to load
 
     t0 = time.perf_counter()

@@ -137,7 +137,7 @@ def _load_finished(out: Path, n_cells: int, log: Callable[[str], None] | None) -
             continue
         if not st.ok or st.arrays is None:
             if log is not None:
-                log(f"{out / store.CELLS_DIR}: {st.problem}; recomputing cell {i}")
+                log(f"{out}/{st.problem}; recomputing cell {i}")
             store.discard_cell(out, i)
             continue
         got = st.arrays["ult"].dtype if "ult" in st.arrays else None

@@ -28,7 +28,7 @@ from .definitions import (
     lost_mask,
 )
 
-__all__ = ["SweepData", "run_sweeps", "default_studies_dir", "FIXED_KEYS"]
+__all__ = ["SweepData", "run_sweeps", "load_sub_studies", "default_studies_dir", "FIXED_KEYS"]
 
 #: parameters reported under a claim's conditions when the sub-study does not sweep them
 FIXED_KEYS = (
@@ -160,6 +160,18 @@ def default_studies_dir() -> Path:
     return Path(__file__).resolve().parents[3] / "studies" / "theorem6"
 
 
+def load_sub_studies(
+    *,
+    quick: bool = False,
+    vehicles: int | None = None,
+    studies_dir: str | Path | None = None,
+    names: Sequence[str] = STUDY_NAMES,
+) -> dict[str, Study]:
+    """The sub-studies :func:`run_sweeps` runs, by name (parsed and validated, nothing run)."""
+    sdir = Path(studies_dir) if studies_dir is not None else default_studies_dir()
+    return {name: load_study(sdir / f"{name}.toml", quick=quick, overrides={"vehicles": vehicles}) for name in names}
+
+
 def run_sweeps(
     out: str | Path,
     *,
@@ -175,11 +187,10 @@ def run_sweeps(
     and load its per-vehicle results; the ``cells/`` folders are deleted afterwards
     (``samples.npz`` holds the same data) unless ``keep_cells``.  ``reuse``: keep a
     finished sub-sweep whose ``study.toml`` matches the study exactly."""
-    sdir = Path(studies_dir) if studies_dir is not None else default_studies_dir()
     out = Path(out)
     data: dict[str, SweepData] = {}
-    for name in names:
-        study = load_study(sdir / f"{name}.toml", quick=quick, overrides={"vehicles": vehicles})
+    studies = load_sub_studies(quick=quick, vehicles=vehicles, studies_dir=studies_dir, names=names)
+    for name, study in studies.items():
         folder = out / "sweeps" / name
         cfgs = study.cells()
         t0 = time.perf_counter()
