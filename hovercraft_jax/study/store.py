@@ -7,6 +7,7 @@ Layout::
     DIR/cells/index.json the SHA-256 and size of every finished cell file (rewritten atomically
                          as each cell finishes): ``--resume`` and ``verify`` check each cell against it
     DIR/.lock            the advisory lock (``fcntl.flock``) of the process writing DIR, with its pid
+                         (removed when the writer ends normally)
     DIR/summary.csv      one row per finished cell: swept values + SUMMARY_COLUMNS
     DIR/samples.npz      all cells' per-vehicle metrics and draws (written at the end)
     DIR/meta.json        versions, device, seed, git commit, wall time, compilations
@@ -157,21 +158,28 @@ class FolderLock:
             return self
         self.out.mkdir(parents=True, exist_ok=True)
         path = self.out / LOCK_FILE
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as exc:
-            os.close(fd)
-            if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                raise
+        while True:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
             try:
-                pid = path.read_text(encoding="utf-8").strip() or "?"
-            except (OSError, ValueError):
-                pid = "?"
-            raise RunFolderError(
-                f"--out = {str(self.out)!r}: {self.out} is in use by process {pid}; allowed is a folder "
-                "no other run is writing (wait for it, or stop it and --resume)"
-            ) from None
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                os.close(fd)
+                if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                    raise
+                try:
+                    pid = path.read_text(encoding="utf-8").strip() or "?"
+                except (OSError, ValueError):
+                    pid = "?"
+                raise RunFolderError(
+                    f"--out = {str(self.out)!r}: {self.out} is in use by process {pid}; allowed is a folder "
+                    "no other run is writing (wait for it, or stop it and --resume)"
+                ) from None
+            try:  # the file may have been removed by its last holder meanwhile: lock the one in place
+                if os.stat(path).st_ino == os.fstat(fd).st_ino:
+                    break
+            except FileNotFoundError:
+                pass
+            os.close(fd)
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
         self._held[key] = [fd, 1]
@@ -185,6 +193,10 @@ class FolderLock:
         entry[1] -= 1
         if entry[1] == 0:
             del self._held[key]
+            try:
+                (self.out / LOCK_FILE).unlink()  # while still holding it; a killed run leaves it (harmless)
+            except OSError:
+                pass
             os.close(entry[0])  # releases the flock
 
 

@@ -168,6 +168,7 @@ def test_second_writer_is_refused_until_the_first_dies(ref, tmp_path, capsys):
 def test_lock_is_reentrant_in_one_process_and_records_the_pid(tmp_path):
     with store.FolderLock(tmp_path / "d"), store.FolderLock(tmp_path / "d"):
         assert (tmp_path / "d" / ".lock").read_text().strip() == str(os.getpid())
+    assert os.listdir(tmp_path / "d") == []  # released and removed
 
 
 def test_resume_with_another_chunk_gives_identical_files(ref, tmp_path, capsys):
