@@ -2,6 +2,7 @@
 
 import json
 
+import hovercraft_jax.analyses.bench as bench
 from hovercraft_jax.cli import main
 
 
@@ -27,3 +28,23 @@ def test_bench_quick_json_structure(tmp_path, capsys):
     assert json.loads((tmp_path / "benchmarks.json").read_text())["results"] == rows
     md = (tmp_path / "benchmarks.md").read_text()
     assert "hovercraft-mc bench --quick" in md and "| jax-f32 |" in md and "| numpy |" in md
+
+
+def test_bench_writes_nothing_without_out(tmp_path, capsys, monkeypatch):
+    machine = {
+        "cpu_count": 1,
+        "platform": "p",
+        "jax": "j",
+        "backend": "cpu",
+        "device_count": 1,
+        "devices": ["d"],
+        "numpy": "n",
+        "load_average": 0,
+    }
+    monkeypatch.setattr(bench, "run_benchmark", lambda **kw: {"machine": machine, "results": [], "wall_s": 0.0})
+    monkeypatch.setattr(bench, "markdown_table", lambda report: "table\n")
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "results").mkdir()
+    assert main(["bench"]) == 0
+    assert "table" in capsys.readouterr().out
+    assert list(tmp_path.rglob("*")) == [tmp_path / "results"]

@@ -1,7 +1,6 @@
 """Controlling long runs (#16): a second SIGINT stops at once, the output folder is probed before
 any compile, ``--dry-run`` estimates (within a factor 3 of the real wall time), per-chunk
-progress with the compile time apart, ``worst-case`` states its defaults, ``--version``,
-``bench`` writes only with ``--out``."""
+progress with the compile time apart, ``worst-case`` states its defaults, ``--version``."""
 
 import os
 import re
@@ -13,7 +12,6 @@ import time
 import jax
 import pytest
 
-import hovercraft_jax.analyses.bench as bench
 import hovercraft_jax.cli.common as cli_common
 from hovercraft_jax.cli import main
 from hovercraft_jax.study import load_stored_study, parse_study, read_toml, run_study
@@ -151,23 +149,3 @@ def test_version(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["--version"])
     assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"hovercraft-mc {package_version()}"
-
-
-def test_bench_writes_nothing_without_out(tmp_path, capsys, monkeypatch):
-    machine = {
-        "cpu_count": 1,
-        "platform": "p",
-        "jax": "j",
-        "backend": "cpu",
-        "device_count": 1,
-        "devices": ["d"],
-        "numpy": "n",
-        "load_average": 0,
-    }
-    monkeypatch.setattr(bench, "run_benchmark", lambda **kw: {"machine": machine, "results": [], "wall_s": 0.0})
-    monkeypatch.setattr(bench, "markdown_table", lambda report: "table\n")
-    monkeypatch.chdir(tmp_path)
-    (tmp_path / "results").mkdir()
-    assert main(["bench"]) == 0
-    assert "table" in capsys.readouterr().out
-    assert list(tmp_path.rglob("*")) == [tmp_path / "results"]
