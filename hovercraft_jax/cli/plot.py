@@ -55,8 +55,9 @@ def _shallow(obj: Any) -> dict[str, Any]:
 
 
 def _figures() -> Any:
-    from ..figures import compare, general, worstcase  # matplotlib: only when drawing
+    from ..figures import common, compare, general, worstcase  # matplotlib: only when drawing
 
+    common.use_agg()
     return compare, general, worstcase
 
 

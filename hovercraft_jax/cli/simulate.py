@@ -8,11 +8,21 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.params import RunSettings
+from ..core.params import RunSettings, VehicleParams, is_multiple
 from ..core.reference import Circle
 from ..core.simulate import single_run
+from ..study.build import d_feasibility_warning, reference_margin
 from ..util.io import atomic_write_text
-from .common import add_output_options, check_output_dir, enable_x64, float_triple, nonneg_float, positive_float
+from .common import (
+    UsageError,
+    add_output_options,
+    check_output_dir,
+    enable_x64,
+    eprint,
+    float_triple,
+    nonneg_float,
+    positive_float,
+)
 
 ORDER = 10
 
@@ -29,7 +39,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--radius", type=positive_float, default=2.0, help="circle radius R [m] (default 2)")
     p.add_argument("--speed", type=positive_float, default=0.5, help="reference speed v [m/s] (default 0.5)")
-    p.add_argument("--duration", type=positive_float, default=60.0, help="simulated time [s] (default 60)")
+    p.add_argument(
+        "--duration",
+        type=positive_float,
+        default=60.0,
+        help=f"simulated time [s], a multiple of the control period Ts = {RunSettings().Ts:g} s (default 60)",
+    )
     p.add_argument(
         "--noise",
         type=nonneg_float,
@@ -61,18 +76,30 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def csv_text(cols: dict) -> str:
-    """The trajectory CSV (header ``COLUMNS``, one row per control sample, 9 significant digits)."""
-    data = np.column_stack([np.asarray(cols[c], dtype=float) for c in COLUMNS])
+    """The trajectory CSV (header ``COLUMNS``, one row per control sample): each value as the
+    shortest text that reads back to it in its own dtype (``0.04``, not ``0.0399999991``)."""
+    columns = [[str(v) for v in np.asarray(cols[c])] for c in COLUMNS]
     buf = io.StringIO()
-    np.savetxt(buf, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.9g")
+    buf.write(",".join(COLUMNS) + "\n")
+    for row in zip(*columns, strict=True):
+        buf.write(",".join(row) + "\n")
     return buf.getvalue()
 
 
 def run(args: argparse.Namespace) -> int:
+    Ts = RunSettings().Ts
+    if not is_multiple(args.duration, Ts):  # the rule of RunSettings and of the study check
+        raise UsageError(f"--duration = {args.duration!r}: allowed is a positive multiple of run.Ts = {Ts!r} s")
+    run_settings = RunSettings(duration=args.duration, velocity=args.velocity)
     check_output_dir(args.out, force=args.force)
     enable_x64(args.x64)
     ref = Circle(radius=args.radius, speed=args.speed)
-    run_settings = RunSettings(duration=args.duration, velocity=args.velocity)
+    warning = d_feasibility_warning(
+        f"--radius {args.radius:g} --speed {args.speed:g}",
+        reference_margin(ref, VehicleParams(), duration=args.duration, family=run_settings.family),
+    )
+    if warning:
+        eprint(warning)
     x, y, th = args.start
     cols = single_run(
         reference=ref,
@@ -87,9 +114,10 @@ def run(args: argparse.Namespace) -> int:
     atomic_write_text(out / "trajectory.csv", csv_text(cols))
     written = [out / "trajectory.csv"]
     if not args.no_figures:
-        from ..figures.runs import single_run_figures  # matplotlib: only when drawing
+        from ..figures import common, runs  # matplotlib: only when drawing
 
-        written += single_run_figures(cols, out, title=f"(R = {args.radius:g} m, v = {args.speed:g} m/s)")
+        common.use_agg()
+        written += runs.single_run_figures(cols, out, title=f"(R = {args.radius:g} m, v = {args.speed:g} m/s)")
     e = np.hypot(cols["x"] - cols["x_ref"], cols["y"] - cols["y_ref"])
     half = cols["t"] >= cols["t"][-1] / 2
     print(f"final error {e[-1]:.4f} m; max error over the second half {e[half].max():.4f} m")

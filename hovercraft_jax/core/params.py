@@ -6,7 +6,8 @@ shapes or code paths (RK4 substeps, velocity-estimation mode, disturbance model)
 are static metadata.
 
 Validation runs in ``__post_init__`` on concrete values (Python or NumPy numbers
-and arrays) and is skipped for tracers, so the dataclasses can be rebuilt inside
+and arrays; ``RunSettings`` also asks for a duration that is a whole multiple of ``Ts``,
+:func:`is_multiple`, the rule the study check uses) and is skipped for tracers, so the dataclasses can be rebuilt inside
 ``jit``/``vmap``.
 """
 
@@ -17,8 +18,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import jax
+import numpy as np
 
-from .checks import Choice, Interval, param, validate_fields
+from .checks import Choice, Interval, is_concrete, param, validate_fields
 
 __all__ = [
     "VehicleParams",
@@ -29,12 +31,28 @@ __all__ = [
     "REAL",
     "VELOCITY_MODES",
     "CONTROLLERS",
+    "MULTIPLE_RTOL",
+    "is_multiple",
 ]
 
 #: the intervals the parameters use
 POSITIVE = Interval(0.0)
 NONNEGATIVE = Interval(0.0, low_open=False)
 REAL = Interval()
+
+#: relative tolerance of :func:`is_multiple` (float32 run.Ts values pass)
+MULTIPLE_RTOL = 1e-6
+
+
+def is_multiple(x: float, step: float) -> bool:
+    """Whether ``x`` is a positive whole multiple of ``step`` (``x / step`` within
+    ``MULTIPLE_RTOL`` relative of an integer >= 1): the one rule for durations, trace
+    periods and holds against ``run.Ts``, used by :class:`RunSettings` and the study check."""
+    m = float(x) / float(step)
+    if not math.isfinite(m):
+        return False
+    return round(m) >= 1 and abs(m - round(m)) <= MULTIPLE_RTOL * max(1.0, m)
+
 
 VELOCITY_MODES = ("state", "fd")
 CONTROLLERS = ("paper", "nearest", "continuous")
@@ -140,6 +158,12 @@ class RunSettings:
 
     def __post_init__(self) -> None:
         validate_fields(self, "run")
+        if is_concrete(self.Ts) and is_concrete(self.duration):  # tracers pass unchecked
+            pairs = np.broadcast(np.asarray(self.duration, float), np.asarray(self.Ts, float))
+            if not all(is_multiple(d, ts) for d, ts in pairs):
+                raise ValueError(
+                    f"run.duration = {self.duration!r}: allowed is a positive multiple of run.Ts = {self.Ts!r}"
+                )
 
     def n_samples(self) -> int:
         """Number of control samples in ``duration`` (host-side, static)."""

@@ -28,7 +28,7 @@ from .baselines import baseline_commands
 from .controller import cascade_control, velocity_estimate
 from .disturbances import Disturbance, disturbance_fn, draw_disturbance, draw_noise
 from .keys import stream, vehicle_key
-from .params import Gains, RunSettings, VehicleParams
+from .params import NONNEGATIVE, Gains, RunSettings, VehicleParams
 from .plant import Actuator, fan_commands, fan_forces, integrate_inputs, normalised_inputs
 from .reference import flat_reference
 
@@ -278,7 +278,13 @@ def single_run(
     noise: amplitude(s) of nu, scalar or (6,); disturbance: level(s), scalar or (3,),
     drawn from ``seed`` with the given model.  Returns ``t, x, y, theta, vx, vy, omega,
     x_ref, y_ref, theta_d, Fs, Fp`` and ``vx_ref, vy_ref, theta_r, theta_err``.
+    A negative or non-finite ``noise`` or ``disturbance`` raises ``ValueError`` naming it.
     """
+    for name, value in (("noise", noise), ("disturbance", disturbance)):
+        try:  # a list is checked element by element; tracers pass unchecked
+            NONNEGATIVE.check(name, np.asarray(value, float) if isinstance(value, (list, tuple)) else value)
+        except ValueError:
+            raise ValueError(f"{name} = {value!r}: allowed is {NONNEGATIVE.allowed} (each component)") from None
     vehicle = vehicle or VehicleParams()
     gains = gains or Gains()
     run = run or RunSettings()

@@ -1,6 +1,9 @@
-"""The figures' common ground (matplotlib, Agg backend): :func:`save` (atomic PNG at
-120 dpi, tight box) and the sweep plots.  Every function takes NumPy data and a path,
-writes one PNG, and returns the path."""
+"""The figures' common ground (matplotlib): :func:`save` (atomic PNG at 120 dpi, tight box),
+:func:`use_agg` and the sweep plots.  Every function takes NumPy data and a path, writes one
+PNG, and returns the path.
+
+Importing this module leaves matplotlib's backend alone (a notebook keeps its own); the
+command line calls :func:`use_agg` before it draws."""
 
 from __future__ import annotations
 
@@ -8,15 +11,17 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from ..util.io import atomic_write_with
 
-from ..util.io import atomic_write_with  # noqa: E402
+__all__ = ["plt", "use_agg", "save", "ultimate_vs_axis", "error_bands", "sample_paths"]
 
-__all__ = ["plt", "save", "ultimate_vs_axis", "error_bands", "sample_paths"]
+
+def use_agg() -> None:
+    """Draw off-screen with the Agg backend (the command line's choice, made before drawing)."""
+    plt.switch_backend("Agg")
 
 
 def save(fig: Any, path: str | Path) -> Path:

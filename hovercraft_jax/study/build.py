@@ -22,6 +22,8 @@ __all__ = [
     "vehicle_of",
     "build_cell",
     "cell_margin",
+    "reference_margin",
+    "d_feasibility_warning",
     "cell_feasibility_margin",
     "check_references",
 ]
@@ -112,19 +114,31 @@ def build_cell(cfg: CellConfig, settings: StudySettings) -> Cell:
     )
 
 
-def cell_margin(cfg: CellConfig, settings: StudySettings) -> float:
-    """D-feasibility margin of the cell's nominal reference over the run's duration."""
-    vehicle = vehicle_of(cfg)
-    n_points = horizon_points(settings.duration)
+def reference_margin(reference: Any, vehicle: VehicleParams, *, duration: float, family: float = 1.0) -> float:
+    """D-feasibility margin (10) of ``reference`` for ``vehicle`` over ``[0, duration]`` [s] on the
+    horizon grid (:func:`horizon_points`): the one margin of sweeps, ``simulate`` and the figures."""
     return float(
         d_feasibility_margin(
-            reference_from(cfg),
+            reference,
             vehicle,
-            horizon=float(settings.duration),
-            n_points=n_points,
-            family=float(cfg.run.family),
+            horizon=float(duration),
+            n_points=horizon_points(duration),
+            family=float(family),
         )
     )
+
+
+def cell_margin(cfg: CellConfig, settings: StudySettings) -> float:
+    """D-feasibility margin of the cell's nominal reference over the run's duration."""
+    return reference_margin(reference_from(cfg), vehicle_of(cfg), duration=settings.duration, family=cfg.run.family)
+
+
+def d_feasibility_warning(where: str, margin: float) -> str | None:
+    """The one warning line for a reference that is not D-feasible (``margin <= 0``), naming
+    ``where`` (a study file and cell, or a command's options); None when it is D-feasible."""
+    if not margin <= 0:
+        return None
+    return f"warning: {where}: the reference is not D-feasible (margin {margin:+.4f} <= 0); Theorem 6 does not cover it"
 
 
 def check_references(study: Study) -> list[float]:

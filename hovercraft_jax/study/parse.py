@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..core.params import is_multiple
 from .schema import FIGURE_KEYS, PARAMETERS, STUDY_KEYS, TOP_KEYS, CellConfig, FigureSettings, StudyError, StudySettings
 
 __all__ = ["Study", "load_study", "parse_study", "read_toml", "to_toml"]
@@ -103,7 +104,13 @@ def parse_study(
 ) -> Study:
     """Validate a parsed TOML document (see module docstring); ``quick`` applies the
     ``[quick]`` table; ``overrides`` (e.g. from the CLI) replace ``[study]`` values.
-    The ``[quick]`` table is validated even when it is not applied."""
+    The ``[quick]`` table is validated even when it is not applied; ``quick`` without one
+    is an error (never a silent full run)."""
+    if quick and "quick" not in data:
+        raise StudyError(
+            f"{path}: --quick: the study has no [quick] table; allowed is --quick only with a study "
+            "that has one (add a [quick] table, or drop --quick)"
+        )
     study = _parse(data, path, quick=quick, overrides=overrides)
     if not quick and "quick" in data:
         _parse(data, path, quick=True, overrides=overrides)
@@ -214,6 +221,12 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
         _check(path, f"figures.{k}", v, FIGURE_KEYS[k][1])
         fv[k] = v
     figures = FigureSettings(**fv)
+    if figures.bands and not settings.trace_dt:
+        where = "quick" if quick and "trace_dt" in quick_table else "study"
+        raise StudyError(
+            f"{path}: figures.bands = {_show(figures.bands)}: allowed is [] when {where}.trace_dt = "
+            f"{settings.trace_dt!r} (the band figure needs the error traces: set study.trace_dt > 0)"
+        )
     if figures.x is not None and figures.x not in axes:
         raise StudyError(f"{path}: figures.x = {figures.x!r}: allowed is one of the swept names {list(axes)}")
 
@@ -232,15 +245,10 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
     return study
 
 
-def _multiple(x: float, step: float) -> bool:
-    m = x / step
-    return round(m) >= 1 and abs(m - round(m)) <= 1e-6 * max(1.0, m)
-
-
 def _check_cell(path: str, study: Study, i: int, cfg: CellConfig, settings: StudySettings) -> None:
     Ts = cfg.run.Ts
     cell = f" in {study.cell_label(i)}" if study.axes else ""
-    if not _multiple(settings.duration, Ts):
+    if not is_multiple(settings.duration, Ts):
         if "run.Ts" in study.axes or "run.Ts" in study.scenario:
             where = "sweep" if "run.Ts" in study.axes else "scenario"
             raise StudyError(
@@ -250,12 +258,12 @@ def _check_cell(path: str, study: Study, i: int, cfg: CellConfig, settings: Stud
         raise StudyError(
             f"{path}: study.duration = {settings.duration!r}{cell}: allowed is a positive multiple of run.Ts = {Ts!r}"
         )
-    if settings.trace_dt and not _multiple(settings.trace_dt, Ts):
+    if settings.trace_dt and not is_multiple(settings.trace_dt, Ts):
         raise StudyError(
             f"{path}: study.trace_dt = {settings.trace_dt!r}{cell}: allowed is 0 or a positive "
             f"multiple of run.Ts = {Ts!r}"
         )
-    if cfg.disturbance.model == "piecewise" and not _multiple(cfg.disturbance.hold, Ts):
+    if cfg.disturbance.model == "piecewise" and not is_multiple(cfg.disturbance.hold, Ts):
         raise StudyError(
             f"{path}: disturbance.hold = {cfg.disturbance.hold!r}{cell}: allowed is a positive "
             f"multiple of run.Ts = {Ts!r}"

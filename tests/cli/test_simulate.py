@@ -48,3 +48,34 @@ def test_bad_arguments_exit_2_with_one_line(tmp_path, argv):
     assert len(proc.stderr.strip().splitlines()) == 1
     assert "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+def test_duration_not_a_multiple_of_ts_exits_2_with_one_line(tmp_path):
+    out = tmp_path / "bad"
+    proc = subprocess.run(
+        [sys.executable, "-m", "hovercraft_jax.cli", "simulate", "--duration", "10.01", "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().splitlines() == [
+        "hovercraft-mc simulate: error: --duration = 10.01: allowed is a positive multiple of run.Ts = 0.04 s"
+    ]
+    assert not out.exists()
+
+
+def test_simulate_warns_like_sweep_when_not_d_feasible(tmp_path, capsys):
+    args = ["simulate", "--duration", "0.4", "--no-figures", "--speed", "0.5"]
+    assert main([*args, "--radius", "0.5", "--out", str(tmp_path / "a")]) == 0
+    err = capsys.readouterr().err
+    assert "warning: --radius 0.5 --speed 0.5: the reference is not D-feasible (margin -0.2500 <= 0)" in err
+    assert main([*args, "--radius", "2", "--out", str(tmp_path / "b")]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
+def test_trajectory_csv_writes_the_shortest_text_of_each_value(tmp_path):
+    out = tmp_path / "s"
+    assert main(["simulate", "--duration", "0.4", "--no-figures", "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "trajectory.csv").read_text().splitlines()))
+    assert [r["t"] for r in rows[:4]] == ["0.0", "0.04", "0.08", "0.12"]  # not 0.0399999991
+    assert rows[0]["Fs"] in ("0.4", "-0.4", "0.0")

@@ -61,3 +61,16 @@ def test_remark7_large_k_loses_far_starts():
     near[:, 2] = np.pi / 2
     e4 = position_error(batch_run(near, reference=Circle(2.0, 0.5), gains=Gains(k=4.0), run=run))
     assert np.all(e4[:, -250:].max(axis=1) < 0.05)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"noise": -1.0}, "noise"),
+        ({"disturbance": -0.1}, "disturbance"),
+        ({"disturbance": [0.1, -0.1, 0.0]}, "disturbance"),
+    ],
+)
+def test_single_run_rejects_negative_amplitudes_naming_the_argument(kwargs, name):
+    with pytest.raises(ValueError, match=rf"^{name} = .*allowed is a finite number >= 0"):
+        single_run(reference=Circle(2.0, 0.5), X0=[0, 0, 0, 0, 0, 0], run=RunSettings(duration=0.4), **kwargs)

@@ -105,5 +105,6 @@ def read_worstcase_study(
     msg = frequency_error(opts.f_min, opts.f_max)
     if msg is not None:
         raise StudyError(f"{path}: worstcase.f_max = {opts.f_max!r}: allowed is {msg}")
-    study = parse_study(data, str(path), quick=quick, overrides=overrides)
+    # --quick needs a [quick] table, unless [worstcase.quick] alone is the quick variant
+    study = parse_study(data, str(path), quick=quick and ("quick" in data or not quick_table), overrides=overrides)
     return study, opts
