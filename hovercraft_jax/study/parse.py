@@ -44,8 +44,14 @@ def _show(value: Any, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def _key(key: Any) -> str:
+    """A key as written in a message: itself when plain printable text, else its ``repr`` (so a
+    key holding a newline or control character keeps the message on one line)."""
+    return key if isinstance(key, str) and key and key.isprintable() and key.strip() == key else repr(key)
+
+
 def _unknown(path: str, table: str, key: str, value: Any, known: list[str]) -> StudyError:
-    full = f"{table}.{key}" if table else key
+    full = f"{table}.{_key(key)}" if table else _key(key)
     close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
     if close:
         hint = f"did you mean {(table + '.' + close[0]) if table else close[0]!r}?"
@@ -126,7 +132,7 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
                 )
             if k in PARAMETERS or k.split(".")[0] in {n.split(".")[0] for n in PARAMETERS}:
                 raise StudyError(
-                    f"{path}: {k} = {_show(v)}: unknown top-level key; did you mean 'scenario.{k}' "
+                    f"{path}: {_key(k)} = {_show(v)}: unknown top-level key; did you mean 'scenario.{_key(k)}' "
                     "(put it under [scenario])?"
                 )
             raise _unknown(path, "", k, v, list(TOP_KEYS))
