@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..analyses.general import compare_series, general_data, summary_rows
+from ..study.build import axis_label
 from .common import UsageError, positive_float
 
 ORDER = 70
@@ -83,7 +84,7 @@ def run_compare(args: argparse.Namespace) -> int:
     path = _figures()[0].compare_figure(
         {label: _shallow(s) for label, s in series.items()},
         args.out,
-        xlabel=args.x,
+        xlabel=axis_label(args.x),
         title=args.title,
         log_y=args.log_y,
     )

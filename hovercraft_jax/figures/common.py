@@ -16,7 +16,16 @@ import numpy as np
 
 from ..util.io import atomic_write_with
 
-__all__ = ["plt", "use_agg", "save", "ultimate_vs_axis", "error_bands", "sample_paths"]
+__all__ = [
+    "plt",
+    "use_agg",
+    "save",
+    "NOT_D_FEASIBLE",
+    "shade_not_d_feasible",
+    "ultimate_vs_axis",
+    "error_bands",
+    "sample_paths",
+]
 
 
 def use_agg() -> None:
@@ -32,6 +41,45 @@ def save(fig: Any, path: str | Path) -> Path:
     return path
 
 
+def _cell_spans(x: np.ndarray, log_x: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Left and right edges of each cell's stretch of the x axis: halfway (geometrically on a
+    log axis) to its neighbours, half a gap beyond the ends."""
+    x = np.asarray(x, float)
+    order = np.argsort(x)
+    xs = np.log(x[order]) if log_x else x[order]
+    if xs.size == 1:
+        half = np.asarray([0.5 if log_x else max(abs(xs[0]) * 0.05, 0.5)])
+        mids_lo, mids_hi = xs - half, xs + half
+    else:
+        mid = (xs[1:] + xs[:-1]) / 2
+        mids_lo = np.concatenate([[xs[0] - (mid[0] - xs[0])], mid])
+        mids_hi = np.concatenate([mid, [xs[-1] + (xs[-1] - mid[-1])]])
+    if log_x:
+        mids_lo, mids_hi = np.exp(mids_lo), np.exp(mids_hi)
+    lo, hi = np.empty_like(x), np.empty_like(x)
+    lo[order], hi[order] = mids_lo, mids_hi
+    return lo, hi
+
+
+#: the shading of cells whose nominal reference is not D-feasible
+NOT_D_FEASIBLE = {"color": "0.55", "alpha": 0.18, "lw": 0, "label": "not D-feasible (margin <= 0)"}
+
+
+def shade_not_d_feasible(
+    axs: Any, x: np.ndarray, margin: np.ndarray, *, log_x: bool = False, legend: bool = True
+) -> int:
+    """Shade on every axes of ``axs`` the stretch of each cell with ``margin <= 0`` (with one
+    legend entry when ``legend``); returns the number of shaded cells."""
+    x, margin = np.asarray(x, float), np.asarray(margin, float)
+    lo, hi = _cell_spans(x, log_x)
+    bad = np.flatnonzero(margin <= 0)
+    for ax in np.atleast_1d(axs):
+        for n, i in enumerate(bad):
+            first = n == 0 and legend
+            ax.axvspan(lo[i], hi[i], **(NOT_D_FEASIBLE if first else {**NOT_D_FEASIBLE, "label": None}))
+    return int(bad.size)
+
+
 def ultimate_vs_axis(
     x: np.ndarray,
     series: Mapping[str, Mapping[str, np.ndarray]],
@@ -44,21 +92,31 @@ def ultimate_vs_axis(
     log_y: bool = False,
     title: str = "",
     breakdown: Mapping[str, float] | None = None,
+    xs: Mapping[str, np.ndarray] | None = None,
 ) -> Path:
     """Ultimate-bound quantiles (p50 solid, p90 dashed, max dotted) against a swept value.
 
-    ``series``: label -> {"p50", "p90", "max"} arrays over ``x`` (one family per
-    value of the other axes); ``margin``: label -> D-feasibility margin, drawn on a
-    second axis; ``diverged``: label -> diverged fraction, cells with any divergence
-    are marked with a red cross and annotated; ``breakdown``: label -> x value of the
-    breakdown, drawn as a vertical dotted line.
+    ``series``: label -> {"p50", "p90", "max"} arrays over ``x`` (or over ``xs[label]``: one
+    family per value of the other axes); ``margin``: label -> D-feasibility margin, drawn on
+    its own panel below (zero: the D-feasibility edge), and cells with margin <= 0 are shaded
+    on both panels; ``diverged``: label -> diverged fraction, cells with any divergence are
+    marked with a red cross and annotated; ``breakdown``: label -> x value of the breakdown,
+    drawn as a vertical dash-dot line.
     """
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    if margin is not None:
+        fig, (ax, axm) = plt.subplots(
+            2, 1, figsize=(7.5, 6.0), sharex=True, gridspec_kw={"height_ratios": [3, 1], "hspace": 0.08}
+        )
+    else:
+        fig, ax = plt.subplots(figsize=(7.5, 4.8))
+        axm = None
+    x_of = {label: np.asarray((xs or {}).get(label, x)) for label in series}
     for j, (label, q) in enumerate(series.items()):
         c = f"C{j}"
-        ax.plot(x, q["p50"], "-o", color=c, ms=3, label=f"p50 {label}".strip())
-        ax.plot(x, q["p90"], "--", color=c, label=f"p90 {label}".strip())
-        ax.plot(x, q["max"], ":", color=c, label=f"max {label}".strip())
+        xj = x_of[label]
+        ax.plot(xj, q["p50"], "-o", color=c, ms=3, label=f"p50 {label}".strip())
+        ax.plot(xj, q["p90"], "--", color=c, label=f"p90 {label}".strip())
+        ax.plot(xj, q["max"], ":", color=c, label=f"max {label}".strip())
         if diverged is not None:
             d = np.asarray(diverged[label])
             hit = d > 0
@@ -66,8 +124,8 @@ def ultimate_vs_axis(
                 ymark = np.where(
                     np.isfinite(q["max"]), q["max"], np.nanmax(q["max"]) if np.any(np.isfinite(q["max"])) else 1.0
                 )
-                ax.plot(np.asarray(x)[hit], np.asarray(ymark)[hit], "x", color="red", ms=9, mew=2)
-                for xi, yi, di in zip(np.asarray(x)[hit], np.asarray(ymark)[hit], d[hit], strict=True):
+                ax.plot(xj[hit], np.asarray(ymark)[hit], "x", color="red", ms=9, mew=2)
+                for xi, yi, di in zip(xj[hit], np.asarray(ymark)[hit], d[hit], strict=True):
                     ax.annotate(
                         f"{100 * di:.0f}% div",
                         (xi, yi),
@@ -85,18 +143,48 @@ def ultimate_vs_axis(
         ax.set_xscale("log")
     if log_y:
         ax.set_yscale("log")
-    ax.set_xlabel(xlabel)
     ax.set_ylabel("ultimate error bound ||e|| [m]")
     ax.grid(alpha=0.3)
-    if margin is not None:
-        ax2 = ax.twinx()
-        for j, mg in enumerate(margin.values()):
-            ax2.plot(x, mg, "-", color="0.5", lw=1.0, alpha=0.8, label="D-feasibility margin" if j == 0 else None)
-        ax2.axhline(0.0, color="0.5", lw=0.6, ls="-.")
-        ax2.set_ylabel("D-feasibility margin (grey)")
-        ax2.legend(loc="lower right", fontsize=7)
+    if axm is not None:
+        many = len(margin) > 1
+        bad = {label: np.asarray(mg, float) <= 0 for label, mg in margin.items()}
+        same = len({(tuple(x_of[k]), tuple(b)) for k, b in bad.items()}) == 1
+        for j, (label, mg) in enumerate(margin.items()):
+            axm.plot(x_of[label], mg, "-o", color=f"C{j}" if many else "0.3", ms=2.5, lw=1.0)
+        if same:  # one set of non-D-feasible cells: shade their stretch of the x axis on both panels
+            first = next(iter(margin))
+            shade_not_d_feasible([ax, axm], x_of[first], margin[first], log_x=log_x)
+        else:  # families differ: shade each family's band (p50 to max) over its non-D-feasible cells
+            for j, (label, q) in enumerate(series.items()):
+                if np.any(bad[label]):
+                    ax.fill_between(
+                        x_of[label],
+                        q["p50"],
+                        q["max"],
+                        where=bad[label],
+                        color=f"C{j}",
+                        alpha=0.3,
+                        hatch="//",
+                        lw=0,
+                        label=f"not D-feasible (margin <= 0) {label}".strip(),
+                    )
+            axm.axhspan(min(axm.get_ylim()[0], -1e-3), 0.0, color="0.55", alpha=0.18, lw=0)
+        axm.axhline(0.0, color="k", lw=0.8, ls="-")
+        axm.annotate(
+            "D-feasibility edge (margin 0)",
+            (0.01, 0.0),
+            xycoords=("axes fraction", "data"),
+            xytext=(0, 3),
+            textcoords="offset points",
+            fontsize=7,
+        )
+        axm.set_ylabel("D-feasibility\nmargin (rel.)")
+        axm.set_xlabel(xlabel)
+        axm.grid(alpha=0.3)
+    else:
+        ax.set_xlabel(xlabel)
     # outside the axes, so no curve is hidden
-    ax.legend(loc="upper left", bbox_to_anchor=(1.13 if margin is not None else 1.01, 1.0), fontsize=7)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     ax.set_title(title)
     return save(fig, out)
 
@@ -104,36 +192,50 @@ def ultimate_vs_axis(
 def error_bands(
     t: np.ndarray, traces: Mapping[str, np.ndarray], out: str | Path, *, title: str = "", log_y: bool = True
 ) -> Path:
-    """Median and 90 % band (5th-95th percentile) of ||e(t)|| across vehicles (Fig. 10).
+    """Median and 90 % band (5th-95th percentile) of ||e(t)|| across vehicles (Fig. 10), as small
+    multiples: one panel per label (median line over its lighter band, the other labels'
+    medians in grey for comparison), sharing both axes.
 
     ``traces``: label -> (vehicles, samples) array (NaN after a divergence)."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
-    for j, (label, tr) in enumerate(traces.items()):
-        lo, med, hi = np.nanpercentile(tr, [5, 50, 95], axis=0)
-        ax.fill_between(t, lo, hi, color=f"C{j}", alpha=0.25)
-        ax.plot(t, med, color=f"C{j}", lw=1.2, label=f"{label} (median, 90 % band)")
-    if log_y:
-        ax.set_yscale("log")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("||e(t)|| [m]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(title)
+    n = len(traces)
+    fig, axs = plt.subplots(n, 1, figsize=(7.5, 1.2 + 2.0 * n), sharex=True, sharey=True, squeeze=False)
+    stats = {label: np.nanpercentile(tr, [5, 50, 95], axis=0) for label, tr in traces.items()}
+    for j, (ax, (label, (lo, med, hi))) in enumerate(zip(axs[:, 0], stats.items(), strict=True)):
+        for other, (_, med_o, _) in stats.items():
+            if other != label:
+                ax.plot(t, med_o, color="0.65", lw=0.8)
+        ax.fill_between(t, lo, hi, color=f"C{j}", alpha=0.2, lw=0, label="90 % band (5th-95th percentile)")
+        ax.plot(t, med, color=f"C{j}", lw=1.5, label="median")
+        if log_y:
+            ax.set_yscale("log")
+        ax.set_ylabel("||e(t)|| [m]")
+        ax.set_title(label, fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    axs[0, 0].plot([], [], color="0.65", lw=0.8, label="other panels' medians")
+    axs[0, 0].legend(fontsize=7, loc="upper right")
+    axs[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(title)
     return save(fig, out)
 
 
 def sample_paths(paths: Mapping[str, tuple[np.ndarray, np.ndarray]], out: str | Path, *, title: str = "") -> Path:
-    """Vehicle paths beside their reference (Fig. 9).  ``paths``: label -> (X (n, samples, 2), p_ref (samples, 2))."""
+    """Vehicle paths beside their reference (Fig. 9).  ``paths``: label -> (X (n, samples, 2) [m],
+    p_ref (samples, 2) [m])."""
     n = len(paths)
     cols = min(n, 4)
     rows = int(np.ceil(n / cols))
-    fig, axs = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.6 * rows), squeeze=False)
-    for ax, (label, (X, pref)) in zip(axs.flat, paths.items(), strict=False):
-        ax.plot(pref[:, 0], pref[:, 1], "k--", lw=1.0)
+    fig, axs = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.8 * rows), squeeze=False)
+    for j, (ax, (label, (X, pref))) in enumerate(zip(axs.flat, paths.items(), strict=False)):
+        ax.plot(pref[:, 0], pref[:, 1], "k--", lw=1.0, label="reference")
         for v in range(X.shape[0]):
-            ax.plot(X[v, :, 0], X[v, :, 1], lw=0.7)
+            ax.plot(X[v, :, 0], X[v, :, 1], lw=0.7, label="vehicles" if v == 0 else None)
+            ax.plot(X[v, :1, 0], X[v, :1, 1], "o", ms=3, color=ax.lines[-1].get_color())
         ax.set_aspect("equal")
         ax.set_title(label, fontsize=9)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        if j == 0:
+            ax.legend(fontsize=7, loc="upper right")
     for ax in list(axs.flat)[n:]:
         ax.axis("off")
     fig.suptitle(title)

@@ -29,8 +29,8 @@ def bound_vs_axis_by_family(
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
     for j, (label, q) in enumerate(series.items()):
         xq = q.get("x", x)
-        ax.plot(xq, q["p50"], "-o", color=f"C{j}", ms=3, label=f"{label}: p50 (band to max)")
-        ax.fill_between(xq, q["p50"], q["max"], color=f"C{j}", alpha=0.18)
+        ax.plot(xq, q["p50"], "-o", color=f"C{j}", ms=3, lw=1.6, label=f"{label}: p50 (band to max)")
+        ax.fill_between(xq, q["p50"], q["max"], color=f"C{j}", alpha=0.1, lw=0)
         ax.plot(xq, q["max"], ":", color=f"C{j}", lw=0.8)
         if "p90" in q:
             ax.plot(xq, q["p90"], "--", color=f"C{j}", lw=1.0, label=f"{label}: p90")

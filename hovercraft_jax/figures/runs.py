@@ -12,11 +12,15 @@ from .common import plt, save
 __all__ = ["single_run_figures"]
 
 
-def single_run_figures(run: Mapping[str, np.ndarray], out: str | Path, title: str = "") -> list[Path]:
+def single_run_figures(
+    run: Mapping[str, np.ndarray], out: str | Path, title: str = "", *, zoom: float = 4.0
+) -> list[Path]:
     """The paper's Figs. 5-8 and 18 for one run.
 
-    ``run`` holds 1-D arrays ``t, x, y, theta, vx, vy, omega, x_ref, y_ref,
-    theta_d, Fs, Fp`` (the trajectory CSV's columns) and ``vx_ref, vy_ref``.
+    ``run`` holds 1-D arrays ``t [s], x, y [m], theta [rad], vx, vy [m/s], omega [rad/s],
+    x_ref, y_ref [m], theta_d [rad], Fs, Fp [N]`` (the trajectory CSV's columns) and
+    ``vx_ref, vy_ref [m/s]``.  ``fans.png`` shows the whole run beside its last ``zoom``
+    seconds (the switching is unreadable at the scale of the whole run).
     """
     out = Path(out)
     t = run["t"]
@@ -64,17 +68,27 @@ def single_run_figures(run: Mapping[str, np.ndarray], out: str | Path, title: st
     ax.plot(t, theta - th_err, "k--", lw=1.0, label="theta_d")
     ax.plot(t, theta, "C0", lw=1.0, label="theta")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("[rad]")
+    ax.set_ylabel("θ, θ_d [rad]")
     ax.set_title(f"Orientation vs its reference (Fig. 8) {title}".strip())
     ax.legend(loc="upper left", fontsize=8)
     paths.append(save(fig, out / "orientation.png"))
 
-    fig, axs = plt.subplots(2, 1, figsize=(7, 4), sharex=True)
-    for ax, c, name in zip(axs, ("Fs", "Fp"), ("starboard", "port"), strict=True):
-        ax.step(t, run[c], where="post", lw=0.8)
-        ax.set_ylabel(f"{c} [N]")
-        ax.set_title(f"{name} fan", fontsize=9)
-    axs[-1].set_xlabel("t [s]")
+    fig, axs = plt.subplots(
+        2, 2, figsize=(10, 4.4), sharex="col", sharey=True, gridspec_kw={"width_ratios": [2, 1], "wspace": 0.08}
+    )
+    t0 = max(float(t[0]), float(t[-1]) - zoom)
+    window = t >= t0
+    for row, (c, name) in enumerate((("Fs", "starboard"), ("Fp", "port"))):
+        for col, keep in enumerate((slice(None), window)):
+            ax = axs[row, col]
+            ax.step(t[keep], run[c][keep], where="post", lw=0.8)
+            ax.grid(alpha=0.3)
+            ax.set_ylabel(f"{c} [N]")
+            head = f"{name} fan" if col == 0 else f"{name} fan, last {float(t[-1]) - t0:g} s"
+            ax.set_title(head, fontsize=9)
+        axs[row, 0].axvspan(t0, float(t[-1]), color="C1", alpha=0.12, lw=0)
+    for ax in axs[-1]:
+        ax.set_xlabel("t [s]")
     fig.suptitle(f"Fan commands (Fig. 18) {title}".strip())
     paths.append(save(fig, out / "fans.png"))
     return paths

@@ -94,6 +94,7 @@ def study_figures(data: SweepFigures, out: str | Path) -> list[Path]:
                 log_y=u.log_y,
                 title=f"{name}: ultimate error bound ({data.vehicles} vehicles per cell)",
                 breakdown=brk,
+                xs=u.xs,
             )
         )
     if data.traces and data.trace_t is not None:

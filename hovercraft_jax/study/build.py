@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import re
 from typing import Any
 
 import numpy as np
@@ -13,7 +15,7 @@ from ..core.plant import Actuator
 from ..core.reference import Circle, Lissajous
 from ..mc import DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, GAIN_FIELDS, VEHICLE_FIELDS, Cell, DrawSpec
 from .parse import Study
-from .schema import PARAMETERS, CellConfig, StudyError, StudySettings
+from .schema import PARAMETERS, SECTIONS, CellConfig, StudyError, StudySettings
 
 __all__ = [
     "FR_TOL",
@@ -26,6 +28,7 @@ __all__ = [
     "d_feasibility_warning",
     "cell_feasibility_margin",
     "check_references",
+    "axis_label",
 ]
 
 #: smallest ||f_r|| [m/s^2] accepted on the horizon grid (theta_r is undefined where it vanishes)
@@ -192,3 +195,23 @@ def cell_feasibility_margin(cfg: CellConfig, settings: StudySettings) -> float:
             family=float(cfg.run.family),
         )
     )
+
+
+def axis_label(name: str) -> str:
+    """A figure's axis label for swept name ``name``: the dotted name with the unit of its field
+    (``reference.radius [m]``, from the field's doc), ``(relative)`` for a spread, and the
+    mixed SI units of a level spelled out; other names (e.g. a summary.csv column) as they are."""
+    if name == "level":
+        return "level a (noise amplitude = disturbance level, SI units)"
+    prefix, _, key = name.partition(".")
+    fields = {f.name: f for f in dataclasses.fields(SECTIONS[prefix])} if prefix in SECTIONS else {}
+    if key not in fields:
+        return name
+    if prefix == "spread":
+        return f"{name} (relative)"
+    unit = re.search(r"\[[^\]]+\]", fields[key].metadata.get("doc", ""))
+    if unit:
+        return f"{name} {unit.group()}"
+    if key == "level":
+        return f"{name} [m, rad, m/s, rad/s]" if prefix == "noise" else f"{name} [m/s², rad/s²]"
+    return name
