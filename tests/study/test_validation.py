@@ -6,10 +6,13 @@ import subprocess
 import sys
 import tomllib
 
+import numpy as np
 import pytest
 
 from hovercraft_jax.core import RunSettings
+from hovercraft_jax.mc import DEFAULT_THRESHOLDS, SUMMARY_COLUMNS, CellSummary, summarise_cell
 from hovercraft_jax.study import StudyError, parse_study
+from hovercraft_jax.study.store import fmt_value, summary_csv
 
 BASE = """
 [study]
@@ -79,3 +82,32 @@ def test_sweep_quick_without_quick_table_exits_2_and_writes_nothing(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "no [quick] table" in proc.stderr
     assert not out.exists()
+
+
+def _cell(values):
+    return CellSummary.from_mapping(dict(zip(SUMMARY_COLUMNS, values, strict=True)))
+
+
+def test_swept_values_are_written_as_the_parsed_text():
+    doc = _doc(extra="")
+    doc["sweep"] = {"reference.radius": [1.4, 2.0], "gains.k": [0.3]}
+    study = parse_study(doc, "v.toml")
+    row = _cell([4] + [0.5] * 11)
+    lines = summary_csv(study, {0: row, 1: row}).splitlines()
+    assert [line.split(",")[:2] for line in lines[1:]] == [["1.4", "0.3"], ["2.0", "0.3"]]
+
+
+@pytest.mark.xfail(strict=True, reason="issue 16 item 6: summarise_cell keeps float32 values as np.float32 (proposed)")
+def test_float32_metrics_are_written_in_their_shortest_float32_text():
+    n = 5
+    res = {
+        "ult": np.full(n, 0.25, np.float32) + np.float32(0.0001),
+        "last_exceed": np.full((n, len(DEFAULT_THRESHOLDS)), np.float32(1.4)),
+        "switches": np.zeros((n, 2), np.float32),
+        "diverged": np.zeros(n, bool),
+    }
+    row = summarise_cell(
+        res, thresholds=DEFAULT_THRESHOLDS, duration=2.0, transient=1.0, d_margin=float(np.float32(0.3))
+    )
+    text = dict(zip(SUMMARY_COLUMNS, (fmt_value(v) for v in row.values()), strict=True))
+    assert (text["settling_p50"], text["ultimate_max"], text["d_margin"]) == ("1.4", "0.2501", "0.3")
