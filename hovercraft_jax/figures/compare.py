@@ -1,5 +1,5 @@
 """The study comparison figure: the ultimate bound of several sweeps (one family each)
-against a swept value (matplotlib, Agg).  Data in (see
+against a swept value (matplotlib).  Data in (see
 :func:`hovercraft_jax.analyses.general.compare_series`), PNG out."""
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Figures of the general trajectory (Figs. 3/11 and 12): the reference inputs over the
-feasible and D-feasible sets, the paper law's run and the controllers' errors (matplotlib,
-Agg).  Data in (see :mod:`hovercraft_jax.analyses.general`), PNGs out."""
+feasible and D-feasible sets, the paper law's run and the controllers' errors (matplotlib).
+Data in (see :mod:`hovercraft_jax.analyses.general`), PNGs out."""
 
 from __future__ import annotations
 
