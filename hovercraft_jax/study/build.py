@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import re
 from typing import Any
 
 import numpy as np
@@ -13,7 +15,7 @@ from ..core.plant import Actuator
 from ..core.reference import Circle, Lissajous
 from ..mc import DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, GAIN_FIELDS, VEHICLE_FIELDS, Cell, DrawSpec
 from .parse import Study
-from .schema import PARAMETERS, CellConfig, StudyError, StudySettings
+from .schema import PARAMETERS, SECTIONS, CellConfig, StudyError, StudySettings
 
 __all__ = [
     "FR_TOL",
@@ -22,8 +24,11 @@ __all__ = [
     "vehicle_of",
     "build_cell",
     "cell_margin",
+    "reference_margin",
+    "d_feasibility_warning",
     "cell_feasibility_margin",
     "check_references",
+    "axis_label",
 ]
 
 #: smallest ||f_r|| [m/s^2] accepted on the horizon grid (theta_r is undefined where it vanishes)
@@ -112,19 +117,31 @@ def build_cell(cfg: CellConfig, settings: StudySettings) -> Cell:
     )
 
 
-def cell_margin(cfg: CellConfig, settings: StudySettings) -> float:
-    """D-feasibility margin of the cell's nominal reference over the run's duration."""
-    vehicle = vehicle_of(cfg)
-    n_points = horizon_points(settings.duration)
+def reference_margin(reference: Any, vehicle: VehicleParams, *, duration: float, family: float = 1.0) -> float:
+    """D-feasibility margin (10) of ``reference`` for ``vehicle`` over ``[0, duration]`` [s] on the
+    horizon grid (:func:`horizon_points`): the one margin of sweeps, ``simulate`` and the figures."""
     return float(
         d_feasibility_margin(
-            reference_from(cfg),
+            reference,
             vehicle,
-            horizon=float(settings.duration),
-            n_points=n_points,
-            family=float(cfg.run.family),
+            horizon=float(duration),
+            n_points=horizon_points(duration),
+            family=float(family),
         )
     )
+
+
+def cell_margin(cfg: CellConfig, settings: StudySettings) -> float:
+    """D-feasibility margin of the cell's nominal reference over the run's duration."""
+    return reference_margin(reference_from(cfg), vehicle_of(cfg), duration=settings.duration, family=cfg.run.family)
+
+
+def d_feasibility_warning(where: str, margin: float) -> str | None:
+    """The one warning line for a reference that is not D-feasible (``margin <= 0``), naming
+    ``where`` (a study file and cell, or a command's options); None when it is D-feasible."""
+    if not margin <= 0:
+        return None
+    return f"warning: {where}: the reference is not D-feasible (margin {margin:+.4f} <= 0); Theorem 6 does not cover it"
 
 
 def check_references(study: Study) -> list[float]:
@@ -178,3 +195,23 @@ def cell_feasibility_margin(cfg: CellConfig, settings: StudySettings) -> float:
             family=float(cfg.run.family),
         )
     )
+
+
+def axis_label(name: str) -> str:
+    """A figure's axis label for swept name ``name``: the dotted name with the unit of its field
+    (``reference.radius [m]``, from the field's doc), ``(relative)`` for a spread, and the
+    mixed SI units of a level spelled out; other names (e.g. a summary.csv column) as they are."""
+    if name == "level":
+        return "level a (noise amplitude = disturbance level, SI units)"
+    prefix, _, key = name.partition(".")
+    fields = {f.name: f for f in dataclasses.fields(SECTIONS[prefix])} if prefix in SECTIONS else {}
+    if key not in fields:
+        return name
+    if prefix == "spread":
+        return f"{name} (relative)"
+    unit = re.search(r"\[[^\]]+\]", fields[key].metadata.get("doc", ""))
+    if unit:
+        return f"{name} {unit.group()}"
+    if key == "level":
+        return f"{name} [m, rad, m/s, rad/s]" if prefix == "noise" else f"{name} [m/s², rad/s²]"
+    return name
