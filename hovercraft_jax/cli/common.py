@@ -198,10 +198,14 @@ class StopOnSignal:
     the object says whether it was asked); a second stops the process at once (within
     milliseconds, even while the main thread waits on XLA) with exit status 130 (SIGINT) or 143
     (SIGTERM).  Every file is written atomically, so the files left are valid; the run folder's
-    lock is released by the OS.  A context manager (restores the previous handlers)."""
+    lock is released by the OS.  A context manager (restores the previous handlers).
 
-    def __init__(self, message: str) -> None:
+    ``interrupt=True`` (commands that cannot stop between chunks): the first signal stops at
+    once too, as ``KeyboardInterrupt`` (SIGINT, exit 130) or ``SystemExit(143)`` (SIGTERM)."""
+
+    def __init__(self, message: str, *, interrupt: bool = False) -> None:
         self.message = message
+        self.interrupt = interrupt
         self.signum: int | None = None
         self._count = 0
         self._old: dict[int, Any] = {}
@@ -220,6 +224,10 @@ class StopOnSignal:
         if self.signum is None:
             self.signum = signum
             print(f"\n{self.message}", file=sys.stderr, flush=True)
+            if self.interrupt:
+                if signum == signal.SIGINT:
+                    raise KeyboardInterrupt
+                raise SystemExit(128 + signum)
 
     def _watch(self, fd: int) -> None:
         """Read the signal numbers the C-level handler writes (no need for the main thread)."""

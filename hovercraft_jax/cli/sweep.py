@@ -16,6 +16,7 @@ from ..study import (
     load_study,
     run_study,
 )
+from ..study.build import d_feasibility_warning
 from ..study.estimate import extrapolate, probe
 from ..study.store import FolderLock, check_resumable, missing_figures, record_figures
 from ..util.io import DiskFullError
@@ -60,12 +61,9 @@ def _bar(done: int, total: int, width: int = 24) -> str:
 def warn_d_infeasible(path: Path, study: Study) -> None:
     """One warning line per cell whose nominal reference is not D-feasible."""
     for i, cfg in enumerate(study.cells()):
-        m = cell_margin(cfg, study.settings)
-        if m <= 0:
-            eprint(
-                f"warning: {path}: {study.cell_label(i)}: the reference is not D-feasible "
-                f"(margin {m:+.4f} <= 0); Theorem 6 does not cover it"
-            )
+        warning = d_feasibility_warning(f"{path}: {study.cell_label(i)}", cell_margin(cfg, study.settings))
+        if warning:
+            eprint(warning)
 
 
 class _Bar:
@@ -159,9 +157,11 @@ def _sweep(args: argparse.Namespace, study: Study, stopper: StopOnSignal) -> int
                 missing = missing_figures(args.out)
                 if missing is None or missing:
                     record_figures(args.out, None)  # an interrupted figure stage is redone by --resume
-                    from ..figures.sweep import study_figures  # the one lazy import: matplotlib is slow to load
+                    from ..figures import common, sweep  # the one lazy import: matplotlib is slow to load
 
-                    paths = study_figures(figure_data(study, args.out, res.rows), args.out)
+                    common.use_agg()
+
+                    paths = sweep.study_figures(figure_data(study, args.out, res.rows), args.out)
                     drew = [q.name for q in paths]
                     record_figures(args.out, drew)
     except OSError as exc:

@@ -11,7 +11,15 @@ from ..analyses.theorem6 import CLAIMS, check_theorem6
 from ..analyses.theorem6.data import load_sub_studies
 from ..study.build import check_references
 from ..study.estimate import combine, extrapolate, probe
-from .common import add_dry_run, add_output_options, check_output_dir, enable_x64, estimate_lines, positive_count
+from .common import (
+    StopOnSignal,
+    add_dry_run,
+    add_output_options,
+    check_output_dir,
+    enable_x64,
+    estimate_lines,
+    positive_count,
+)
 
 ORDER = 40
 
@@ -57,17 +65,20 @@ def run(args: argparse.Namespace) -> int:
         print(f"{lines}\ndry run: nothing written to {out}")
         return 0
     print(lines, file=sys.stderr, flush=True)
-    from ..figures.theorem6 import theorem6_figures  # the one lazy import: matplotlib is slow to load
+    from ..figures import common, theorem6  # the one lazy import: matplotlib is slow to load
+
+    common.use_agg()
 
     t0 = time.perf_counter()
-    report = check_theorem6(
-        out,
-        quick=args.quick,
-        vehicles=args.vehicles,
-        log=lambda m: print(m, file=sys.stderr, flush=True),
-        reuse=args.reuse,
-    )
-    theorem6_figures(report.plot, out, {c.number: c.figure for c in CLAIMS})
+    with StopOnSignal("stopping (finished sub-sweeps are kept; rerun with --reuse) ...", interrupt=True):
+        report = check_theorem6(
+            out,
+            quick=args.quick,
+            vehicles=args.vehicles,
+            log=lambda m: print(m, file=sys.stderr, flush=True),
+            reuse=args.reuse,
+        )
+        theorem6.theorem6_figures(report.plot, out, {c.number: c.figure for c in CLAIMS})
     for r in report.results:
         print(f"claim {r.claim.number} ({r.claim.title}): {r.verdict.verdict} -- {r.outcome.key}")
     print(f"wrote {out / 'theorem6.md'} and {out / 'theorem6.json'} in {time.perf_counter() - t0:.1f} s")

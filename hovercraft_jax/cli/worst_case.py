@@ -28,7 +28,16 @@ from ..study.estimate import extrapolate, probe
 from ..study.parse import to_toml
 from ..util.io import atomic_write_text
 from ..util.provenance import environment
-from .common import UsageError, add_dry_run, add_output_options, check_output_dir, enable_x64, eprint, estimate_lines
+from .common import (
+    StopOnSignal,
+    UsageError,
+    add_dry_run,
+    add_output_options,
+    check_output_dir,
+    enable_x64,
+    eprint,
+    estimate_lines,
+)
 
 ORDER = 70
 
@@ -84,10 +93,12 @@ class _GenerationBar:
 
 def _figures(results: list[CellResult], out: Path, *, name: str, transient: float) -> list[Path]:
     """Draw the figures of ``results`` into ``out`` (matplotlib is imported only here)."""
-    from ..figures.worstcase import WorstCasePanel, worstcase_figures
+    from ..figures import common, worstcase  # the one lazy import: matplotlib is slow to load
+
+    common.use_agg()
 
     panels = [
-        WorstCasePanel(
+        worstcase.WorstCasePanel(
             label=r.label,
             generation=np.asarray([h.generation for h in r.history]),
             best=np.asarray([h.best for h in r.history]),
@@ -103,7 +114,7 @@ def _figures(results: list[CellResult], out: Path, *, name: str, transient: floa
         )
         for r in results
     ]
-    return worstcase_figures(panels, out, name=name, transient=transient)
+    return worstcase.worstcase_figures(panels, out, name=name, transient=transient)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -152,12 +163,13 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "study.toml", to_toml(study) + opts.toml())
     t0 = time.perf_counter()
-    results = run_worst_case(
-        study, opts, chosen, out=out, log=lambda s: print(s, flush=True), progress=_GenerationBar(len(chosen))
-    )
-    written = [npz_path(out, r.cell) for r in results]
-    if not args.no_figures and results:
-        written += _figures(results, out, name=study.settings.name, transient=float(study.settings.transient))
+    with StopOnSignal("stopping (the cells' npz files written so far are kept) ...", interrupt=True):
+        results = run_worst_case(
+            study, opts, chosen, out=out, log=lambda s: print(s, flush=True), progress=_GenerationBar(len(chosen))
+        )
+        written = [npz_path(out, r.cell) for r in results]
+        if not args.no_figures and results:
+            written += _figures(results, out, name=study.settings.name, transient=float(study.settings.transient))
     tables = write_tables(out, results)
     meta = {
         **environment(),

@@ -114,7 +114,18 @@ def summarise_cell(
     else:
         row = {k: nan for k in SUMMARY_COLUMNS[2:-1]}  # the statistics of the non-diverged vehicles
     row.update({"vehicles": n, "diverged_frac": float(div.mean()) if n else nan, "d_margin": float(d_margin)})
-    return CellSummary.from_mapping(row)
+    dtype = np.asarray(res["ult"]).dtype
+    return CellSummary.from_mapping({k: _in_dtype(v, dtype) for k, v in row.items()})
+
+
+def _in_dtype(v: Any, dtype: Any) -> Any:
+    """``v`` as a scalar of the run's ``dtype`` when that dtype holds it exactly (a float32 run's
+    max, grid times, margin), else ``v`` unchanged: ``fmt_value`` then writes the shortest text
+    that reads back to it in that dtype (``1.4``, not ``1.399999976158142``); no number changes."""
+    if not isinstance(v, float):
+        return v
+    s = np.dtype(dtype).type(v)
+    return s if float(s) == v else v
 
 
 def cell_health(res: dict[str, np.ndarray]) -> CellHealth:

@@ -234,6 +234,18 @@ class CellConfig:
         return list(v) if isinstance(v, tuple) else v
 
 
+def axis_label(name: str) -> str:
+    """A figure-axis label for dotted name ``name``: the name and the unit its field documents
+    (``reference.radius [m]``); ``level`` is the common noise/disturbance level."""
+    if name == "level":
+        return "level a (noise and disturbance)"
+    prefix, _, key = name.partition(".")
+    cls = SECTIONS.get(prefix)
+    doc = {f.name: f.metadata.get("doc", "") for f in dataclasses.fields(cls)}.get(key, "") if cls else ""
+    unit = doc[doc.index("[") : doc.index("]") + 1] if "[" in doc and "]" in doc else ""
+    return f"{name} {unit}".strip()
+
+
 def defaults_of(cls: Any) -> dict[str, Any]:
     """Field name -> default of a settings dataclass."""
     return {f.name: f.default for f in dataclasses.fields(cls)}

@@ -34,7 +34,7 @@ from . import store
 from .build import build_cell, cell_margin
 from .estimate import Estimate, extrapolate, rates_from_run
 from .parse import Study
-from .schema import CellConfig, StudyError, StudySettings
+from .schema import CellConfig, StudyError, StudySettings, axis_label
 
 __all__ = [
     "Progress",
@@ -458,7 +458,7 @@ def _ultimate_series(study: Study, rows: dict[int, CellSummary]) -> UltimateSeri
     show_margin = x_axis.startswith("reference.") or x_axis.startswith("vehicle.")
     return UltimateSeries(
         x=xs,
-        xlabel=x_axis,
+        xlabel=axis_label(x_axis),
         xs=xs_of,
         series=series,
         margin=margin if show_margin else None,

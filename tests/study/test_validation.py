@@ -97,7 +97,6 @@ def test_swept_values_are_written_as_the_parsed_text():
     assert [line.split(",")[:2] for line in lines[1:]] == [["1.4", "0.3"], ["2.0", "0.3"]]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 16 item 6: summarise_cell keeps float32 values as np.float32 (proposed)")
 def test_float32_metrics_are_written_in_their_shortest_float32_text():
     n = 5
     res = {
