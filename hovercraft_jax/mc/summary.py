@@ -122,7 +122,7 @@ def _in_dtype(v: Any, dtype: Any) -> Any:
     """``v`` as a scalar of the run's ``dtype`` when that dtype holds it exactly (a float32 run's
     max, grid times, margin), else ``v`` unchanged: ``fmt_value`` then writes the shortest text
     that reads back to it in that dtype (``1.4``, not ``1.399999976158142``); no number changes."""
-    if not isinstance(v, float):
+    if not isinstance(v, float) or np.dtype(dtype) == np.float64:
         return v
     s = np.dtype(dtype).type(v)
     return s if float(s) == v else v

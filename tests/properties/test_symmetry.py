@@ -209,7 +209,12 @@ def check_pairs(A: list[Case], B: list[Case], Ts_: list[Transform], run: RunSett
 
 
 def runs() -> st.SearchStrategy[RunSettings]:
-    return st.builds(RunSettings, Ts=unit(0.02, 0.05), duration=st.just(40.0), family=st.sampled_from([1.0, -1.0]))
+    # the duration is only metadata here (the scan length is N_SAMPLES); it must be a multiple of Ts
+    return st.builds(
+        lambda Ts, family: RunSettings(Ts=Ts, duration=N_SAMPLES * Ts, family=family),
+        Ts=unit(0.02, 0.05),
+        family=st.sampled_from([1.0, -1.0]),
+    )
 
 
 def _e2_test(data, kind: str) -> None:
