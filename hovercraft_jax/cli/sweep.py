@@ -25,6 +25,8 @@ from ..util.io import DiskFullError
 from .common import UsageError, add_output_options, check_output_dir, enable_x64, positive_count
 
 ORDER = 30
+#: the command that reads each analysis table of a study file
+_ANALYSIS_COMMANDS = {"worstcase": "hovercraft-mc worst-case", "tune": "hovercraft-mc tune"}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -90,6 +92,10 @@ def run(args: argparse.Namespace) -> int:
         args.study, quick=args.quick, overrides={"vehicles": args.vehicles, "chunk": args.chunk, "seed": args.seed}
     )
     check_output_dir(args.out, resume=args.resume, force=args.force, resumable=True)
+    if study.analysis_tables:
+        tables = ", ".join(f"[{t}]" for t in study.analysis_tables)
+        users = ", ".join(_ANALYSIS_COMMANDS[t] for t in study.analysis_tables)
+        print(f"note: {args.study}: sweep ignores {tables} (read by {users})", file=sys.stderr)
     if args.resume:
         check_resume(args.out, study, args.x64)
     enable_x64(args.x64)

@@ -16,7 +16,16 @@ from .draws import (
     draw_actuators,
     draw_vehicles,
 )
-from .engine import VEHICLE_AXIS, compile_chunk, run_cell, run_chunk, simulate_vehicles, trace_count, vehicle_mesh
+from .engine import (
+    VEHICLE_AXIS,
+    compile_chunk,
+    run_candidates,
+    run_cell,
+    run_chunk,
+    simulate_vehicles,
+    trace_count,
+    vehicle_mesh,
+)
 from .metrics import Metrics, init_metrics, update_metrics
 from .summary import SUMMARY_COLUMNS, CellHealth, CellSummary, cell_health, settling_times, summarise_cell
 
@@ -32,6 +41,7 @@ __all__ = [
     "draw_vehicles",
     "VEHICLE_AXIS",
     "compile_chunk",
+    "run_candidates",
     "run_cell",
     "run_chunk",
     "simulate_vehicles",

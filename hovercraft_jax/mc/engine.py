@@ -9,6 +9,7 @@ the optional decimated error trace.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from functools import partial
 from typing import Any
@@ -26,7 +27,16 @@ from ..core.simulate import SimState, StepOutput, initial_state, scenario_axes, 
 from .draws import GAIN_FIELDS, VEHICLE_FIELDS, Cell, cell_scenario
 from .metrics import Metrics, init_metrics, update_metrics
 
-__all__ = ["run_chunk", "run_cell", "compile_chunk", "vehicle_mesh", "VEHICLE_AXIS", "trace_count", "simulate_vehicles"]
+__all__ = [
+    "run_chunk",
+    "run_cell",
+    "run_candidates",
+    "compile_chunk",
+    "vehicle_mesh",
+    "VEHICLE_AXIS",
+    "trace_count",
+    "simulate_vehicles",
+]
 
 _TRACES = {"run_chunk": 0}
 
@@ -259,6 +269,60 @@ def run_cell(
             return None
     parts.append(_fetch(pending))
     return {k: np.concatenate([np.asarray(p[k]) for p in parts])[:vehicles] for k in parts[0]}
+
+
+def _candidates(cell: Cell, gains: Any, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int) -> Any:
+    """The chunk body once per candidate: ``gains`` holds the candidates' nominal gains (a
+    leading candidate axis on every leaf); every candidate sees the same vehicles ``idx``."""
+    return jax.vmap(lambda g: _chunk(dataclasses.replace(cell, gains=g), seed, cell_index, idx, n_samples=n_samples))(
+        gains
+    )
+
+
+_run_candidates = jax.jit(_candidates, static_argnames=("n_samples",))
+
+
+@partial(jax.jit, static_argnames=("n_samples", "mesh"))
+def _run_candidates_sharded(
+    cell: Cell, gains: Any, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int, mesh: jax.sharding.Mesh
+) -> Any:
+    body = partial(_candidates, n_samples=n_samples)
+    return jax.shard_map(
+        body,
+        mesh=mesh,
+        in_specs=(P(), P(), P(), P(), P(VEHICLE_AXIS)),
+        out_specs=P(None, VEHICLE_AXIS),
+        check_vma=False,
+    )(cell, gains, seed, cell_index, idx)
+
+
+def run_candidates(
+    cell: Cell, gains: Any, *, seed: int, cell_index: int, vehicles: int, devices: Any = None
+) -> dict[str, np.ndarray]:
+    """Run vehicles ``0 .. vehicles-1`` of cell ``cell_index`` once per candidate gain set.
+
+    ``gains``: a :class:`~hovercraft_jax.core.params.Gains` whose leaves have a leading
+    candidate axis (P,): the candidates' *nominal* gains, replacing ``cell.gains``.  Every
+    candidate gets the same vehicles, with the same keys ``vehicle_key(seed, cell_index, i)``
+    and so the same draws (the gain spread is relative to the nominal gains): common random
+    numbers, so two candidates differ only by their gains.  One vmapped batch (P x vehicles
+    closed loops), split over ``devices`` along the vehicle axis (default ``jax.devices()``).
+    Returns the per-vehicle results of :func:`run_chunk` as NumPy arrays with leading axes
+    (candidate, vehicle)."""
+    devs = list(jax.devices() if devices is None else devices)
+    nd = len(devs)
+    n = -(-max(int(vehicles), 2 * nd) // nd) * nd  # at least 2 per device, a multiple of the count
+    n_samples = cell.run.n_samples()
+    if nd > 1:
+        mesh = vehicle_mesh(devs)
+        sharding = NamedSharding(mesh, P(VEHICLE_AXIS))
+        host = np.arange(n, dtype=np.int32)
+        idx = jax.make_array_from_callback(host.shape, sharding, lambda i: host[i])
+        res = _run_candidates_sharded(cell, gains, seed, cell_index, idx, n_samples=n_samples, mesh=mesh)
+    else:
+        idx = jax.device_put(jnp.arange(n, dtype=jnp.int32), devs[0])
+        res = _run_candidates(cell, gains, seed, cell_index, idx, n_samples=n_samples)
+    return {k: np.asarray(v)[:, :vehicles] for k, v in _fetch(res).items()}
 
 
 def simulate_vehicles(cell: Cell, *, seed: int, cell_index: int, idx: Any) -> Any:

@@ -19,6 +19,7 @@ __all__ = [
     "clopper_pearson_upper",
     "clopper_pearson_lower",
     "bootstrap_quantile_ci",
+    "quantile_order_ci",
     "bootstrap_quantile_diff_ci",
     "bootstrap_median_ci",
     "isotonic_fit",
@@ -93,6 +94,27 @@ def bootstrap_quantile_ci(
     a = (1.0 - conf) / 2
     lo, hi = np.quantile(boots, [a, 1 - a])
     return est, float(lo), float(hi)
+
+
+def quantile_order_ci(data: Any, q: float, *, conf: float = 0.95) -> tuple[float, float]:
+    """Distribution-free confidence interval ``(low, high)`` of the ``q`` quantile from order
+    statistics: with ``B ~ Binomial(n, q)`` the number of values below the quantile,
+    ``[x_(l), x_(u)]`` (1-based order statistics) covers it with probability
+    ``P(l <= B < u) >= conf``, ``l`` and ``u`` taken symmetric in probability
+    (``l = F^{-1}((1-conf)/2)``, ``u = F^{-1}((1+conf)/2) + 1``).  An end beyond the sample
+    is NaN (too few values for that confidence); ``(nan, nan)`` for empty data."""
+    x = np.sort(np.asarray(data, dtype=float).ravel())
+    n = x.size
+    if not 0.0 < q < 1.0:
+        raise ValueError(f"q: got {q!r}; allowed (0, 1)")
+    if n == 0:
+        return float("nan"), float("nan")
+    a = (1.0 - conf) / 2
+    lo = int(_sps.binom.ppf(a, n, q))
+    hi = int(_sps.binom.ppf(1.0 - a, n, q)) + 1
+    low = float(x[lo - 1]) if lo >= 1 else float("nan")
+    high = float(x[hi - 1]) if hi <= n else float("nan")
+    return low, high
 
 
 def bootstrap_median_ci(

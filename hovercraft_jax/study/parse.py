@@ -19,7 +19,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .schema import FIGURE_KEYS, PARAMETERS, STUDY_KEYS, TOP_KEYS, CellConfig, FigureSettings, StudyError, StudySettings
+from .schema import (
+    ANALYSIS_TABLES,
+    FIGURE_KEYS,
+    PARAMETERS,
+    STUDY_KEYS,
+    TOP_KEYS,
+    CellConfig,
+    FigureSettings,
+    StudyError,
+    StudySettings,
+)
 
 __all__ = ["Study", "load_study", "parse_study", "read_toml", "to_toml"]
 
@@ -63,7 +73,9 @@ def _check(path: str, key: str, value: Any, validator: Callable[[Any], str | Non
 
 @dataclass(frozen=True)
 class Study:
-    """A validated study: settings, base scenario (the dotted values the file sets), axes."""
+    """A validated study: settings, base scenario (the dotted values the file sets), axes;
+    ``analysis_tables``: the analysis tables (:data:`~.schema.ANALYSIS_TABLES`) the file holds,
+    which the study leaves to their commands (never written by :func:`to_toml`)."""
 
     path: str
     settings: StudySettings
@@ -71,6 +83,7 @@ class Study:
     axes: dict[str, list[Any]]
     figures: FigureSettings
     quick: dict[str, Any]
+    analysis_tables: tuple[str, ...] = ()
 
     def cell_values(self) -> list[dict[str, Any]]:
         """The swept values of each cell (dotted name -> value), in sweep order."""
@@ -112,6 +125,10 @@ def parse_study(
 
 def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str, Any] | None) -> Study:
     for k, v in data.items():
+        if k in ANALYSIS_TABLES:
+            if not isinstance(v, dict):
+                raise StudyError(f"{path}: {k} = {_show(v)}: allowed is a table ([{k}])")
+            continue
         if k not in TOP_KEYS:
             if k in STUDY_KEYS:
                 raise StudyError(
@@ -122,7 +139,7 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
                     f"{path}: {k} = {_show(v)}: unknown top-level key; did you mean 'scenario.{k}' "
                     "(put it under [scenario])?"
                 )
-            raise _unknown(path, "", k, v, list(TOP_KEYS))
+            raise _unknown(path, "", k, v, [*TOP_KEYS, *ANALYSIS_TABLES])
     for k in TOP_KEYS:
         if k in data and not isinstance(data[k], dict):
             raise StudyError(f"{path}: {k} = {_show(data[k])}: allowed is a table ([{k}])")
@@ -217,7 +234,15 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
     if figures.x is not None and figures.x not in axes:
         raise StudyError(f"{path}: figures.x = {figures.x!r}: allowed is one of the swept names {list(axes)}")
 
-    study = Study(path=path, settings=settings, scenario=scenario, axes=axes, figures=figures, quick=quick_table)
+    study = Study(
+        path=path,
+        settings=settings,
+        scenario=scenario,
+        axes=axes,
+        figures=figures,
+        quick=quick_table,
+        analysis_tables=tuple(k for k in ANALYSIS_TABLES if k in data),
+    )
     cells = study.cells()
     n = len(cells)
     for k in ("bands", "paths"):

@@ -37,6 +37,8 @@ __all__ = [
     "STUDY_KEYS",
     "FIGURE_KEYS",
     "TOP_KEYS",
+    "ANALYSIS_TABLES",
+    "CONVERGE_BOUND",
     "SECTIONS",
     "defaults_of",
 ]
@@ -250,6 +252,9 @@ def _cells(v: Any) -> bool:
     return isinstance(v, list) and all(isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in v)
 
 
+#: the default of ``study.converge_bound`` [m] (the Theorem 6 checker's ``CONVERGED_ULT``)
+CONVERGE_BOUND = 0.5
+
 BOOL = Predicate(lambda v: isinstance(v, bool), "true or false")
 
 
@@ -274,6 +279,9 @@ class StudySettings:
     trace_dt: Any = param(0.0, NONNEGATIVE, doc="error-trace period [s] (0: none)")
     cap: Any = param(50.0, POSITIVE, doc="error [m] beyond which a vehicle counts as diverged")
     sweep_mode: str = param("grid", Choice(("grid", "zip")), doc="grid or zip")
+    converge_bound: Any = param(
+        CONVERGE_BOUND, POSITIVE, doc="a vehicle converged: not diverged and window-max ||e|| below this [m]"
+    )
 
 
 @dataclass(frozen=True)
@@ -301,3 +309,6 @@ STUDY_KEYS = _keys(StudySettings)
 #: the [figures] table: key -> (default, validator)
 FIGURE_KEYS = _keys(FigureSettings)
 TOP_KEYS = ("study", "scenario", "sweep", "figures", "quick")
+#: tables an analysis command reads (``worst-case``: ``[worstcase]``, ``tune``: ``[tune]``); the
+#: study layer accepts them and leaves them to their command (``sweep`` says it ignores them)
+ANALYSIS_TABLES = ("worstcase", "tune")

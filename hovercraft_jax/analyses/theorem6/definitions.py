@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ...study.schema import CellConfig
+from ...study.schema import CONVERGE_BOUND, CellConfig
 
 __all__ = [
     "VERDICTS",
@@ -56,8 +56,8 @@ __all__ = [
 
 #: the three verdicts a rule may give
 VERDICTS = ("supported", "violated", "inconclusive")
-#: ult below this [m] (and not diverged) counts as converged
-CONVERGED_ULT = 0.5
+#: ult below this [m] (and not diverged) counts as converged (the default of ``study.converge_bound``)
+CONVERGED_ULT = CONVERGE_BOUND
 #: ... and below this fraction of the reference size (a vehicle idling at the centre of a
 #: small circle must not count as converged)
 CONVERGED_REL = 0.5

@@ -1,0 +1,61 @@
+"""Robust gain design: tune the gains to minimise a Monte Carlo statistic of the error (worst
+over a study's cells) subject to convergence, validated on fresh draws; the Remark 7 front.
+
+``options`` (the study file's ``[tune]`` table), ``search`` (:class:`GainSpace`: log-scaled
+gains in the unit cube; :func:`cmaes`: CMA-ES through pycma), ``problem`` (candidates scored
+on every cell under common random numbers; objective, constraint, penalty), ``validate``
+(fresh draws, confidence intervals), ``run`` (the ``tune`` command's work and files).
+"""
+
+from .options import BOUND_FACTOR, OBJECTIVES, TUNE_KEYS, TuneOptions, gain_bounds, read_tune_study, tune_option_error
+from .problem import Evaluation, TuneProblem, evaluate, make_problem, objective_quantile, vehicle_values, with_offset
+from .run import (
+    ParetoPoint,
+    TuneResult,
+    candidate_rows,
+    csv_text,
+    pareto_front,
+    pareto_rows,
+    tune,
+    tuned_toml,
+    validation_rows,
+)
+from .search import GainSpace, Generation, Scores, SearchResult, cmaes, round_gains
+from .validate import CellValidation, Validation, objective_ci, validate, validation_seed
+
+__all__ = [
+    "BOUND_FACTOR",
+    "OBJECTIVES",
+    "TUNE_KEYS",
+    "TuneOptions",
+    "gain_bounds",
+    "read_tune_study",
+    "tune_option_error",
+    "Evaluation",
+    "TuneProblem",
+    "evaluate",
+    "make_problem",
+    "objective_quantile",
+    "vehicle_values",
+    "with_offset",
+    "ParetoPoint",
+    "TuneResult",
+    "candidate_rows",
+    "csv_text",
+    "pareto_front",
+    "pareto_rows",
+    "tune",
+    "tuned_toml",
+    "validation_rows",
+    "GainSpace",
+    "Generation",
+    "Scores",
+    "SearchResult",
+    "cmaes",
+    "round_gains",
+    "CellValidation",
+    "Validation",
+    "objective_ci",
+    "validate",
+    "validation_seed",
+]

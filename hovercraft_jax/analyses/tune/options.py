@@ -1,0 +1,208 @@
+"""The ``[tune]`` table of a study file (with an optional ``[tune.quick]`` sub-table): what
+to tune, within which bounds, against which objective and constraint, with what budget.
+Each option carries its default and validator (:func:`~hovercraft_jax.core.checks.param`)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ...core.checks import Choice, Interval, Predicate, field_check, param
+from ...mc import GAIN_FIELDS
+from ...study.parse import Study, parse_study, read_toml
+from ...study.schema import StudyError
+
+__all__ = [
+    "OBJECTIVES",
+    "BOUND_FACTOR",
+    "TuneOptions",
+    "TUNE_KEYS",
+    "tune_option_error",
+    "read_tune_study",
+    "gain_bounds",
+]
+
+#: the summary.csv columns a search may minimise (each a statistic of one per-vehicle value)
+OBJECTIVES = (
+    "ultimate_p90",
+    "ultimate_p50",
+    "ultimate_p99",
+    "ultimate_mean",
+    "ultimate_max",
+    "settling_p50",
+    "settling_p90",
+    "switch_rate",
+)
+#: default bounds of a tuned gain: [nominal / BOUND_FACTOR, nominal x BOUND_FACTOR]
+BOUND_FACTOR = 4.0
+
+_COUNT = Interval(0, low_open=False, integer=True)
+
+
+def _gain_list(v: Any) -> bool:
+    return isinstance(v, list) and len(v) > 0 and len(set(v)) == len(v) and all(g in GAIN_FIELDS for g in v)
+
+
+def _pair(v: Any) -> bool:
+    return (
+        isinstance(v, list)
+        and len(v) == 2
+        and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+        and 0 < v[0] < v[1]
+    )
+
+
+def _increasing_offsets(v: Any) -> bool:
+    ok = isinstance(v, list) and len(v) > 0
+    ok = ok and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x > 0 for x in v)
+    return ok and all(b > a for a, b in zip(v, v[1:], strict=False))
+
+
+_GAINS_RULE = Predicate(_gain_list, "a non-empty list of distinct gains from " + ", ".join(map(repr, GAIN_FIELDS)))
+#: the rule of one ``bounds.NAME`` entry
+BOUND_RULE = Predicate(_pair, "a list [low, high] of two finite numbers with 0 < low < high")
+
+
+@dataclass(frozen=True)
+class TuneOptions:
+    """The tuning options (the ``[tune]`` table; see studies/README.md).
+
+    gains: the tuned ``gains.*`` names; bounds: ``(name, low, high)`` per gain with explicit
+    bounds (the others: :data:`BOUND_FACTOR` about the study's nominal gain); objective: the
+    summary.csv column minimised as its worst value over the study's cells; min_converged:
+    the fraction of converged vehicles every cell must reach; budget: candidate gain sets
+    of the search; population: candidates per generation (None: CMA-ES's default
+    4 + 3 ln n); sigma0: initial step in units of each gain's log-range; search_seed: the
+    optimiser's seed; vehicles: vehicles per cell and candidate in the search (None: the
+    study's ``vehicles``); validation_vehicles: vehicles per cell of the fresh-draw validation;
+    pareto_r0: start-disk radii [m] of ``--pareto``.
+    """
+
+    gains: tuple[str, ...] = param(GAIN_FIELDS, _GAINS_RULE, doc="the tuned gains.* names")
+    bounds: tuple[tuple[str, float, float], ...] = param((), BOUND_RULE, doc="per gain [low, high]")
+    objective: str = param("ultimate_p90", Choice(OBJECTIVES), doc="summary.csv column, worst over cells")
+    min_converged: float = param(0.99, Interval(0.0, 1.0, low_open=False), doc="converged fraction per cell")
+    budget: int = param(60, Interval(1, low_open=False, integer=True), doc="candidate gain sets")
+    population: int | None = param(None, Interval(2, low_open=False, integer=True), doc="candidates per generation")
+    sigma0: float = param(0.25, Interval(0.0, 1.0), doc="initial CMA-ES step (fraction of the log-range)")
+    search_seed: int = param(0, _COUNT, doc="seed of the optimiser")
+    vehicles: int | None = param(None, Interval(1, low_open=False, integer=True), doc="search vehicles per cell")
+    validation_vehicles: int = param(1000, Interval(1, low_open=False, integer=True), doc="vehicles per cell")
+    pareto_r0: tuple[float, ...] = param(
+        (0.25, 0.5, 1.0, 2.0, 3.0, 4.0),
+        Predicate(_increasing_offsets, "a non-empty increasing list of numbers > 0"),
+        doc="start-disk radii [m] of the Pareto front",
+    )
+
+    def as_dict(self) -> dict[str, Any]:
+        """Key -> value in table order (JSON-ready; bounds as ``{name: [low, high]}``)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["bounds"] = {g: [lo, hi] for g, lo, hi in self.bounds}
+        return d
+
+    def toml(self) -> str:
+        """The resolved ``[tune]`` table (the keys that are set)."""
+        lines = ["", "[tune]"]
+        for k, v in self.as_dict().items():
+            if k == "bounds":
+                lines += [f"bounds.{g} = {json.dumps(b)}" for g, b in v.items()]
+            elif v is not None:
+                lines.append(f"{k} = {json.dumps(list(v) if isinstance(v, tuple) else v)}")
+        return "\n".join(lines) + "\n"
+
+
+#: the keys of the [tune] table, in order
+TUNE_KEYS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(TuneOptions))
+
+
+def tune_option_error(name: str, value: Any) -> str | None:
+    """What is allowed for option ``name`` unless ``value`` is (``None``: it is allowed);
+    ``bounds`` is checked entry by entry (``bounds.NAME``)."""
+    return field_check(TuneOptions, name)(value)
+
+
+def _read_layer(path: Path, name: str, layer: dict[str, Any], values: dict[str, Any]) -> None:
+    for k, v in layer.items():
+        if k not in TUNE_KEYS:
+            raise StudyError(f"{path}: {name}.{k} = {v!r}: unknown key; allowed keys: {', '.join(TUNE_KEYS)}")
+        if k == "bounds":
+            if not isinstance(v, dict):
+                raise StudyError(f"{path}: {name}.bounds = {v!r}: allowed is a table of gain = [low, high]")
+            bounds = dict(values.get("bounds", {}))
+            for g, pair in v.items():
+                if g not in GAIN_FIELDS:
+                    raise StudyError(
+                        f"{path}: {name}.bounds.{g} = {pair!r}: unknown gain; allowed is one of "
+                        + ", ".join(map(repr, GAIN_FIELDS))
+                    )
+                msg = BOUND_RULE(pair)
+                if msg is not None:
+                    raise StudyError(f"{path}: {name}.bounds.{g} = {pair!r}: allowed is {msg}")
+                bounds[g] = (float(pair[0]), float(pair[1]))
+            values["bounds"] = bounds
+            continue
+        msg = tune_option_error(k, v)
+        if msg is not None:
+            raise StudyError(f"{path}: {name}.{k} = {v!r}: allowed is {msg}")
+        values[k] = tuple(v) if isinstance(v, list) else v
+
+
+def read_tune_study(
+    path: Path, *, quick: bool = False, overrides: dict[str, Any] | None = None
+) -> tuple[Study, TuneOptions]:
+    """Parse a study file and its ``[tune]`` table (with an optional ``quick`` sub-table, applied
+    with ``quick``; both always validated); returns (Study, options).  Raises
+    :class:`StudyError` (``FILE: tune.key = value: allowed is ...``) before anything is computed:
+    also for a bound on a gain that is not tuned and for a tuned gain that is a swept axis."""
+    path = Path(path)
+    data = read_toml(path)
+    table = data.get("tune", {})
+    if not isinstance(table, dict):
+        raise StudyError(f"{path}: tune = {table!r}: allowed is a table ([tune])")
+    table = dict(table)
+    quick_table = table.pop("quick", {})
+    if not isinstance(quick_table, dict):
+        raise StudyError(f"{path}: tune.quick = {quick_table!r}: allowed is a table ([tune.quick])")
+    values: dict[str, Any] = {}
+    _read_layer(path, "tune", table, values)
+    quick_values = dict(values)
+    _read_layer(path, "tune.quick", quick_table, quick_values)
+    if quick:
+        values = quick_values
+    where = "tune.quick" if quick and "bounds" in quick_table else "tune"
+    bounds = values.pop("bounds", {})
+    opts = TuneOptions(**values, bounds=tuple((g, lo, hi) for g, (lo, hi) in bounds.items()))
+    for g, lo, hi in opts.bounds:
+        if g not in opts.gains:
+            raise StudyError(
+                f"{path}: {where}.bounds.{g} = {[lo, hi]!r}: allowed is a bound on a tuned gain "
+                f"(tune.gains = {list(opts.gains)!r})"
+            )
+    study = parse_study(data, str(path), quick=quick, overrides=overrides)
+    swept = [g for g in opts.gains if f"gains.{g}" in study.axes]
+    if swept:
+        raise StudyError(
+            f"{path}: tune.gains = {list(opts.gains)!r}: {', '.join(repr('gains.' + g) for g in swept)} "
+            "is a swept axis; allowed is gains that are not swept (remove them from tune.gains or [sweep])"
+        )
+    return study, opts
+
+
+def gain_bounds(opts: TuneOptions, nominal: dict[str, float]) -> dict[str, tuple[float, float]]:
+    """``name -> (low, high)`` of every tuned gain: its ``bounds`` entry, or
+    ``[nominal / BOUND_FACTOR, nominal x BOUND_FACTOR]`` about the study's nominal gain
+    (``[1e-3, 0.2]`` for a hysteresis width whose nominal is 0)."""
+    given = {g: (lo, hi) for g, lo, hi in opts.bounds}
+    out = {}
+    for g in opts.gains:
+        if g in given:
+            out[g] = given[g]
+        elif nominal[g] > 0:
+            out[g] = (nominal[g] / BOUND_FACTOR, nominal[g] * BOUND_FACTOR)
+        else:
+            out[g] = (1e-3, 0.2)
+    return out
