@@ -20,5 +20,8 @@ run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase --fo
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise --force
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise_box --bound box --force
 run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase/box --bound box --force
+run hovercraft-mc tune studies/experiment.toml --out results/tune/experiment --force
+run hovercraft-mc tune studies/radius.toml --out results/tune/radius --force
+run hovercraft-mc tune studies/tune_pareto.toml --pareto --out results/tune/pareto --force
 run hovercraft-mc check-theorem6 --out results/theorem6 --force
 for d in results/radius results/noise; do run hovercraft-mc verify "$d"; done

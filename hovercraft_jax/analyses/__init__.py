@@ -1,3 +1,4 @@
 """Analyses built on the studies and the Monte Carlo engine: Theorem 6 checks, the
-worst-case search, the benchmark and the general-trajectory data.  They return data
-(frozen dataclasses, arrays); the figures and the printing are the CLI's business."""
+worst-case search, robust gain tuning, the benchmark and the general-trajectory data.
+They return data (frozen dataclasses, arrays); the figures and the printing are the CLI's
+business."""
