@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate every committed output under results/ (full size) with the installed
-# package: `bash results/reproduce.sh`.  About 30-40 minutes on a 2-core machine.
-# The benchmark (results/benchmarks.*) is separate: `hovercraft-mc bench`.
+# package: `bash results/reproduce.sh`.  About 25 minutes on a 2-core machine.
+# The benchmark (results/benchmarks.*) is separate: `hovercraft-mc bench --out results`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 run() { echo "+ $*" >&2; "$@"; }
