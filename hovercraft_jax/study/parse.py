@@ -32,7 +32,7 @@ from .schema import (
     StudySettings,
 )
 
-__all__ = ["Study", "load_study", "parse_study", "read_toml", "to_toml"]
+__all__ = ["Study", "load_study", "parse_study", "read_toml", "to_toml", "quick_applies"]
 
 
 # ----------------------------------------------------------------------------- parsing
@@ -116,6 +116,14 @@ class Study:
 
 #: option names for values given on the command line
 _CLI_NAMES = {"vehicles": "--vehicles", "chunk": "--chunk", "seed": "--seed"}
+
+
+def quick_applies(data: dict[str, Any], quick: bool, analysis_quick: dict[str, Any]) -> bool:
+    """Whether ``--quick`` applies the study's ``[quick]`` table for an analysis command whose own
+    quick sub-table (``[tune.quick]``, ``[worstcase.quick]``) is ``analysis_quick``: always when the
+    study has one; without one, ``--quick`` is an error unless the analysis' sub-table alone is the
+    quick variant (then the study itself runs in full)."""
+    return quick and ("quick" in data or not analysis_quick)
 
 
 def parse_study(

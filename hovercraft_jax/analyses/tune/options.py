@@ -13,7 +13,7 @@ from typing import Any
 
 from ...core.checks import Choice, Interval, Predicate, field_check, param
 from ...mc import GAIN_FIELDS
-from ...study.parse import Study, parse_study, read_toml
+from ...study.parse import Study, parse_study, quick_applies, read_toml
 from ...study.schema import StudyError
 
 __all__ = [
@@ -182,7 +182,7 @@ def read_tune_study(
                 f"{path}: {where}.bounds.{g} = {[lo, hi]!r}: allowed is a bound on a tuned gain "
                 f"(tune.gains = {list(opts.gains)!r})"
             )
-    study = parse_study(data, str(path), quick=quick, overrides=overrides)
+    study = parse_study(data, str(path), quick=quick_applies(data, quick, quick_table), overrides=overrides)
     swept = [g for g in opts.gains if f"gains.{g}" in study.axes]
     if swept:
         raise StudyError(

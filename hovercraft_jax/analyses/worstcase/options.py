@@ -11,7 +11,7 @@ from typing import Any
 
 from ...core.checks import Interval, field_check, param
 from ...core.params import POSITIVE
-from ...study.parse import Study, parse_study, read_toml
+from ...study.parse import Study, parse_study, quick_applies, read_toml
 from ...study.schema import BOOL, FigureSettings, StudyError, defaults_of
 from .space import SearchSpace, frequency_error
 
@@ -105,8 +105,7 @@ def read_worstcase_study(
     msg = frequency_error(opts.f_min, opts.f_max)
     if msg is not None:
         raise StudyError(f"{path}: worstcase.f_max = {opts.f_max!r}: allowed is {msg}")
-    # --quick needs a [quick] table, unless [worstcase.quick] alone is the quick variant
-    study = parse_study(data, str(path), quick=quick and ("quick" in data or not quick_table), overrides=overrides)
+    study = parse_study(data, str(path), quick=quick_applies(data, quick, quick_table), overrides=overrides)
     return study, opts
 
 
