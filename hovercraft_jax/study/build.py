@@ -70,7 +70,7 @@ def reference_from(cfg: CellConfig) -> Any:
 
 def build_cell(cfg: CellConfig, settings: StudySettings) -> Cell:
     """The :class:`Cell` pytree of one resolved cell config."""
-    vehicle = VehicleParams(**{n: float(getattr(cfg.vehicle, n)) for n in VEHICLE_FIELDS})
+    vehicle = vehicle_of(cfg)
     gains = Gains(**{n: float(getattr(cfg.gains, n)) for n in (*GAIN_FIELDS, "theta_max")})
     run = RunSettings(
         Ts=float(cfg.run.Ts),

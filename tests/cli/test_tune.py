@@ -11,26 +11,12 @@ import pytest
 
 from hovercraft_jax.cli import main
 
+from ..analyses.test_tune import STUDY as TINY
+
 # the shapes of tests/analyses/test_tune.py (3 candidates x 6 vehicles): the compiled batch is shared
-STUDY = """
-[study]
-name = "tiny"
-seed = 3
-vehicles = 6
-duration = 2.0
-transient = 1.0
-
-[scenario]
-reference.radius = 2.0
-noise.level = 0.02
-disturbance.level = 0.02
-init.offset = 0.1
-init.heading = 0.1
-spread.gains = 0.1
-
-[sweep]
-"reference.speed" = [0.4, 0.5]
-
+STUDY = (
+    TINY
+    + """
 [worstcase]
 population = 4
 
@@ -47,6 +33,7 @@ pareto_r0 = [0.1, 0.4]
 [tune.quick]
 budget = 3
 """
+)
 
 
 @pytest.fixture()
