@@ -2,8 +2,18 @@
 diffrax/equinox do), and the hypothesis profiles (``ci`` default, ``thorough``)."""
 
 import os
+import sys
 
-import jax
+import pytest
+
+try:
+    import jax
+except ModuleNotFoundError as exc:  # the tests run in a Python without the project installed
+    raise pytest.UsageError(
+        f"{exc.name} is not installed for {sys.executable}: install the project into this Python first "
+        '(`python -m pip install -e ".[test]" && python -m pytest -q`, as README.md says), or run the tests '
+        "with the Python of the environment it is installed in"
+    ) from None
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_dtype_promotion", "strict")
