@@ -129,19 +129,9 @@ def probe(study: Study, *, chunk: int | None = None, budget: int = PROBE_VEHICLE
     size = stamps[-1][2]
     # chunk 1 is queued while chunk 0 runs: its steady time is the gap between the two fetches
     steady = max(times[2] - times[1], 1e-9)
-    per = steady / (size * n)
     compile_s = max(times[0] - t0, 0.0)  # chunk 0 is queued once its function is compiled
-    mem, tr_mem, disk, tr_disk = _split_sizes(res, len(res["ult"]))
-    return Rates(
-        s_per_vehicle_sample=per,
-        compile_s=compile_s,
-        bytes_per_vehicle=mem,
-        trace_bytes_per_point=tr_mem,
-        disk_bytes_per_vehicle=disk,
-        disk_trace_bytes_per_point=tr_disk,
-        base_bytes=_rss_bytes(),
-        basis=f"probe: 2 chunks of {size} vehicles x {n} samples of cell 0",
-    )
+    basis = f"probe: 2 chunks of {size} vehicles x {n} samples of cell 0"
+    return rates_from_run(res, steady_s=steady, vehicle_samples=size * n, compile_s=compile_s, basis=basis)
 
 
 def rates_from_run(
