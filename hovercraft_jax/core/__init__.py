@@ -25,7 +25,9 @@ from .disturbances import (
     draw_constant,
     draw_disturbance,
     draw_noise,
+    noise_sequence,
     parametric_disturbance,
+    unit_noise,
 )
 from .feasibility import (
     d_feasibility_margin,
@@ -113,6 +115,8 @@ __all__ = [
     "DISTURBANCE_MODELS",
     "Disturbance",
     "draw_noise",
+    "noise_sequence",
+    "unit_noise",
     "draw_constant",
     "draw_disturbance",
     "disturbance_fn",

@@ -36,6 +36,8 @@ import jax.numpy as jnp
 __all__ = [
     "DISTURBANCE_MODELS",
     "Disturbance",
+    "unit_noise",
+    "noise_sequence",
     "draw_noise",
     "draw_constant",
     "draw_disturbance",
@@ -48,9 +50,21 @@ DISTURBANCE_MODELS = ("none", "constant", "piecewise", "sinusoid")
 PARAMETRIC_MODELS = ("parametric",)
 
 
+def unit_noise(key: jax.Array, dtype: Any) -> jax.Array:
+    """One sample of *unit* measurement noise, uniform in ``[-1, 1]`` per component, shape (6,)
+    (the noise is ``nu = amplitude * unit``)."""
+    return jax.random.uniform(key, (6,), dtype, -1.0, 1.0)
+
+
+def noise_sequence(key: jax.Array, n_samples: int, dtype: Any) -> jax.Array:
+    """The unit noise a vehicle's noise key draws at samples ``0 .. n_samples - 1``, shape
+    (n_samples, 6): what :func:`hovercraft_jax.core.simulate.step` draws from ``fold_in(key, k)``."""
+    return jax.vmap(lambda k: unit_noise(jax.random.fold_in(key, k), dtype))(jnp.arange(n_samples))
+
+
 def draw_noise(key: jax.Array, amplitude: Any, dtype: Any) -> jax.Array:
     """One sample of measurement noise, uniform in ``[-a, a]`` per component, shape (6,)."""
-    return jnp.asarray(amplitude, dtype) * jax.random.uniform(key, (6,), dtype, -1.0, 1.0)
+    return jnp.asarray(amplitude, dtype) * unit_noise(key, dtype)
 
 
 def draw_constant(key: jax.Array, level: Any, dtype: Any) -> jax.Array:

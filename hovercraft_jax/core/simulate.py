@@ -2,7 +2,10 @@
 
 At each control sample ``k`` (time ``t_k = k Ts``) the step
 
-1. measures ``X-hat = X + nu_k`` (noise drawn from ``fold_in(key, k)``),
+1. measures ``X-hat = X + nu_k``, ``nu_k = amplitude * u_k`` with the unit noise ``u_k``
+   drawn from ``fold_in(key, k)`` or, where the caller gives it, taken as an input (the
+   one door for logged, searched and MCMC-moved noise; the key's own sequence,
+   :func:`~hovercraft_jax.core.disturbances.noise_sequence`, gives bit for bit the key path),
 2. estimates the velocity (measured state, or finite differences),
 3. evaluates the flat reference (8)-(9) on the controller's *model* of the vehicle
    and the cascade law (11)-(30), updating the hysteresis memory,
@@ -26,7 +29,7 @@ import numpy as np
 
 from .baselines import baseline_commands
 from .controller import cascade_control, velocity_estimate
-from .disturbances import Disturbance, disturbance_fn, draw_disturbance, draw_noise
+from .disturbances import Disturbance, disturbance_fn, draw_disturbance, unit_noise
 from .keys import stream, vehicle_key
 from .params import NONNEGATIVE, Gains, RunSettings, VehicleParams
 from .plant import Actuator, fan_commands, fan_forces, integrate_inputs, normalised_inputs
@@ -140,13 +143,17 @@ def initial_state(X0: Any, dtype: Any = None) -> SimState:
     )
 
 
-def step(key: jax.Array, state: SimState, k: Any, sc: Scenario) -> tuple[SimState, StepOutput]:
+def step(
+    key: jax.Array, state: SimState, k: Any, sc: Scenario, noise: jax.Array | None = None
+) -> tuple[SimState, StepOutput]:
     """One control sample of one vehicle (see module docstring). ``key`` is the
-    vehicle's noise key; ``k`` the sample index."""
+    vehicle's noise key; ``k`` the sample index; ``noise``: this sample's unit noise (6,),
+    each component in [-1, 1] for an admissible realisation (``None``: drawn from the key)."""
     dtype = state.X.dtype
     Ts = jnp.asarray(sc.run.Ts, dtype)
     t = jnp.asarray(k, dtype) * Ts
-    meas = state.X + draw_noise(jax.random.fold_in(key, k), sc.noise, dtype)  # X-hat = X + nu
+    u = unit_noise(jax.random.fold_in(key, k), dtype) if noise is None else jnp.asarray(noise, dtype)
+    meas = state.X + jnp.asarray(sc.noise, dtype) * u  # X-hat = X + nu
     prev = jnp.where(k == 0, meas[:3], state.prev_pose)
     vel = velocity_estimate(meas, prev, Ts, sc.run.velocity)
     ref = flat_reference(sc.reference, t, sc.model, sc.run.family)
@@ -197,47 +204,77 @@ def step(key: jax.Array, state: SimState, k: Any, sc: Scenario) -> tuple[SimStat
 
 
 def rollout(
-    keys: jax.Array, states: SimState, sc: Scenario, n_samples: int, axes: Scenario
+    keys: jax.Array,
+    states: SimState,
+    sc: Scenario,
+    n_samples: int,
+    axes: Scenario,
+    noise: jax.Array | None = None,
 ) -> tuple[SimState, StepOutput]:
     """Scan ``n_samples`` samples of a batch of vehicles; returns the final states and the
-    stacked per-sample outputs (leading axes: sample, vehicle)."""
-    batched = jax.vmap(step, in_axes=(0, 0, None, axes))
+    stacked per-sample outputs (leading axes: sample, vehicle).  ``noise``: the unit noise
+    (n_samples, vehicles, 6) as an input (``None``: drawn from ``keys``)."""
+    if noise is None:
+        batched = jax.vmap(step, in_axes=(0, 0, None, axes))
 
-    def body(carry: SimState, k: jax.Array) -> tuple[SimState, StepOutput]:
-        return batched(keys, carry, k, sc)
+        def body(carry: SimState, k: jax.Array) -> tuple[SimState, StepOutput]:
+            return batched(keys, carry, k, sc)
 
-    return jax.lax.scan(body, states, jnp.arange(n_samples))
+        return jax.lax.scan(body, states, jnp.arange(n_samples))
+    given = jax.vmap(step, in_axes=(0, 0, None, axes, 0))
+
+    def body_given(carry: SimState, xs: tuple[jax.Array, jax.Array]) -> tuple[SimState, StepOutput]:
+        return given(keys, carry, xs[0], sc, xs[1])
+
+    return jax.lax.scan(body_given, states, (jnp.arange(n_samples), noise))
 
 
 @partial(jax.jit, static_argnames=("n_samples", "axes"))
-def _simulate_batch(keys: jax.Array, X0: jax.Array, sc: Scenario, n_samples: int, axes: Any) -> StepOutput:
+def _simulate_batch(
+    keys: jax.Array, X0: jax.Array, sc: Scenario, n_samples: int, axes: Any, noise: jax.Array | None = None
+) -> StepOutput:
     states = jax.vmap(initial_state)(X0)
-    _, rec = rollout(keys, states, sc, n_samples, axes.tree)
+    seq = None if noise is None else jnp.swapaxes(noise, 0, 1)
+    _, rec = rollout(keys, states, sc, n_samples, axes.tree, seq)
     return jax.tree.map(lambda a: jnp.swapaxes(a, 0, 1), rec)
 
 
 def simulate_batch(
-    keys: jax.Array, X0: Any, sc: Scenario, *, n_samples: int | None = None, axes: Scenario | None = None
+    keys: jax.Array,
+    X0: Any,
+    sc: Scenario,
+    *,
+    n_samples: int | None = None,
+    axes: Scenario | None = None,
+    noise: Any = None,
 ) -> StepOutput:
     """Full trajectories for a few vehicles (for plots and tests).
 
     keys: (N,) typed keys or (N, 2) raw keys, one per vehicle; X0: (N, 6) initial
     states; ``sc`` with per-vehicle fields batched as ``axes`` says (default: vehicle,
-    gains and disturbance batched on axis 0, the rest shared).  Returns a
-    :class:`StepOutput` with leading axes (vehicle, sample).
+    gains and disturbance batched on axis 0, the rest shared); noise: the unit
+    measurement noise (N, n_samples, 6) as an input, ``nu = sc.noise * noise`` (``None``:
+    drawn from ``keys``, the Monte Carlo's stream).  Returns a :class:`StepOutput` with
+    leading axes (vehicle, sample).
     """
     n = sc.run.n_samples() if n_samples is None else int(n_samples)
     axes = scenario_axes() if axes is None else axes
-    X0 = jnp.asarray(X0, jnp.result_type(float))
+    dtype = jnp.result_type(float)
+    X0 = jnp.asarray(X0, dtype)
+    if noise is not None:
+        noise = jnp.asarray(noise, dtype)
+        if noise.shape != (X0.shape[0], n, 6):
+            want = (X0.shape[0], n, 6)
+            raise ValueError(f"noise has shape {noise.shape}: allowed is (vehicles, samples, 6) = {want}")
     if X0.shape[0] == 1:
         # XLA compiles a batch of one differently (the degenerate axis changes fusion and
         # multiply-add contraction); run it as a batch of two so a vehicle alone gives
         # bit for bit what it gives in any batch
         twice = lambda tree: jax.tree.map(lambda a: jnp.concatenate([a, a]), tree)  # noqa: E731
         sc2 = jax.tree.map(lambda ax, sub: twice(sub) if ax == 0 else sub, axes, sc, is_leaf=lambda x: x is None)
-        out = _simulate_batch(twice(keys), twice(X0), sc2, n, _Hashable(axes))
+        out = _simulate_batch(twice(keys), twice(X0), sc2, n, _Hashable(axes), None if noise is None else twice(noise))
         return jax.tree.map(lambda a: a[:1], out)
-    return _simulate_batch(keys, X0, sc, n, _Hashable(axes))
+    return _simulate_batch(keys, X0, sc, n, _Hashable(axes), noise)
 
 
 class _Hashable:
