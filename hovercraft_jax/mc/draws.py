@@ -86,7 +86,9 @@ class Cell:
     transient [s]: start of the metric window (its end is the run's duration);
     cap [m]: an error beyond it counts as divergence; thresholds [m] and
     angle_thresholds [rad]: grids of the last-exceedance times; actuator: nominal
-    fan non-idealities (``None``: ideal fans).
+    fan non-idealities (``None``: ideal fans); plant: the true plant's nominal vehicle, about
+    which the plants are drawn (``None``: ``vehicle``).  ``vehicle`` is always the
+    controller's model (and the vehicle of the reference's start state).
     """
 
     vehicle: VehicleParams
@@ -99,6 +101,7 @@ class Cell:
     thresholds: Any = DEFAULT_THRESHOLDS
     angle_thresholds: Any = DEFAULT_ANGLE_THRESHOLDS
     actuator: Actuator | None = None
+    plant: VehicleParams | None = None
 
 
 def uniform_pm1(key: jax.Array, shape: tuple[int, ...], dtype: Any) -> jax.Array:
@@ -112,17 +115,19 @@ def _spread(nominal: Any, spread: Any, u: jax.Array, log: bool) -> jax.Array:
 
 
 def draw_vehicles(keys: jax.Array, cell: Cell) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
-    """Draw vehicles, gains, disturbances and initial states for ``keys`` (one per vehicle)."""
+    """Draw vehicles, gains, disturbances and initial states for ``keys`` (one per vehicle); the
+    plants spread about ``cell.plant`` (or ``cell.vehicle`` without one)."""
     dtype = jnp.result_type(float)
     d = cell.draws
     ref0 = flat_reference(cell.reference, jnp.zeros((), dtype), cell.vehicle, cell.run.family)
+    nominal = cell.vehicle if cell.plant is None else cell.plant
 
     def one(key: jax.Array) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
         kv = stream(key, "vehicle")
         u = uniform_pm1(kv, (8,), dtype)
         vs = jnp.asarray(d.vehicle, dtype)
         vals = {
-            n: _spread(jnp.asarray(getattr(cell.vehicle, n), dtype), vs[i], u[i], False)
+            n: _spread(jnp.asarray(getattr(nominal, n), dtype), vs[i], u[i], False)
             for i, n in enumerate(VEHICLE_FIELDS)
         }
         vals["F_rev"] = vals["F_rev"] * (1 + jnp.asarray(d.rev_ratio, dtype) * u[7])

@@ -22,6 +22,7 @@ __all__ = [
     "horizon_points",
     "reference_from",
     "vehicle_of",
+    "plant_of",
     "build_cell",
     "cell_margin",
     "reference_margin",
@@ -44,6 +45,12 @@ def horizon_points(duration: float) -> int:
 def vehicle_of(cfg: CellConfig) -> VehicleParams:
     """The cell's nominal vehicle with float values."""
     return VehicleParams(**{n: float(getattr(cfg.vehicle, n)) for n in VEHICLE_FIELDS})
+
+
+def plant_of(cfg: CellConfig) -> VehicleParams | None:
+    """The cell's nominal true plant (``plant.*`` over ``vehicle.*``, float values); None when the
+    study sets no ``plant.*`` key (the plant is the controller's model)."""
+    return cfg.plant.over(vehicle_of(cfg))
 
 
 def reference_from(cfg: CellConfig) -> Any:
@@ -114,6 +121,7 @@ def build_cell(cfg: CellConfig, settings: StudySettings) -> Cell:
         thresholds=np.asarray(DEFAULT_THRESHOLDS),
         angle_thresholds=np.asarray(DEFAULT_ANGLE_THRESHOLDS),
         actuator=actuator,
+        plant=plant_of(cfg),
     )
 
 
@@ -132,8 +140,10 @@ def reference_margin(reference: Any, vehicle: VehicleParams, *, duration: float,
 
 
 def cell_margin(cfg: CellConfig, settings: StudySettings) -> float:
-    """D-feasibility margin of the cell's nominal reference over the run's duration."""
-    return reference_margin(reference_from(cfg), vehicle_of(cfg), duration=settings.duration, family=cfg.run.family)
+    """D-feasibility margin of the cell's nominal reference over the run's duration, for the
+    nominal true plant (:func:`plant_of`; the model ``vehicle.*`` when there is no ``plant.*``)."""
+    plant = plant_of(cfg) or vehicle_of(cfg)
+    return reference_margin(reference_from(cfg), plant, duration=settings.duration, family=cfg.run.family)
 
 
 def d_feasibility_warning(where: str, margin: float) -> str | None:
@@ -185,11 +195,12 @@ def check_references(study: Study) -> list[float]:
 
 
 def cell_feasibility_margin(cfg: CellConfig, settings: StudySettings) -> float:
-    """Feasibility margin (fan forces within [-F_rev, F_fwd]) of the cell's nominal reference."""
+    """Feasibility margin (fan forces within [-F_rev, F_fwd]) of the cell's nominal reference, for the
+    nominal true plant (as :func:`cell_margin`)."""
     return float(
         feasibility_margin(
             reference_from(cfg),
-            vehicle_of(cfg),
+            plant_of(cfg) or vehicle_of(cfg),
             horizon=float(settings.duration),
             n_points=horizon_points(settings.duration),
             family=float(cfg.run.family),

@@ -20,19 +20,32 @@ from pathlib import Path
 from typing import Any
 
 from ..core.params import is_multiple
+from ..mc.draws import VEHICLE_FIELDS
 from .schema import (
     ANALYSIS_TABLES,
     FIGURE_KEYS,
+    FILE_KEYS,
     PARAMETERS,
     STUDY_KEYS,
     TOP_KEYS,
+    VEHICLE_FILE,
     CellConfig,
     FigureSettings,
     StudyError,
     StudySettings,
 )
 
-__all__ = ["Study", "load_study", "parse_study", "read_toml", "to_toml", "quick_applies"]
+__all__ = [
+    "Study",
+    "load_study",
+    "parse_study",
+    "read_toml",
+    "to_toml",
+    "quick_applies",
+    "input_files",
+    "input_path",
+    "read_vehicle_file",
+]
 
 
 # ----------------------------------------------------------------------------- parsing
@@ -91,6 +104,8 @@ class Study:
     figures: FigureSettings
     quick: dict[str, Any]
     analysis_tables: tuple[str, ...] = ()
+    #: file-valued keys read into values at parse time (``(key, value as written)``: ``vehicle.file``)
+    inputs: tuple[tuple[str, str], ...] = ()
 
     def cell_values(self) -> list[dict[str, Any]]:
         """The swept values of each cell (dotted name -> value), in sweep order."""
@@ -228,6 +243,16 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
         elif len({repr(v) for v in values}) < len(values):
             raise StudyError(f"{path}: {key} = {_show(values)}: allowed is a list without repeated values")
         axes[k] = list(values)
+    inputs: tuple[tuple[str, str], ...] = ()
+    if VEHICLE_FILE in axes:
+        raise StudyError(
+            f"{path}: {sweep_name}.{VEHICLE_FILE} = {_show(axes[VEHICLE_FILE])}: allowed is {VEHICLE_FILE} in "
+            "[scenario] only (one calibrated vehicle per study; sweep vehicle.* values instead)"
+        )
+    if VEHICLE_FILE in scenario:
+        value = scenario.pop(VEHICLE_FILE)
+        scenario = _with_vehicle_file(path, value, scenario, axes)
+        inputs = ((VEHICLE_FILE, value),)
     level_at = "sweep" if "level" in axes else "scenario" if "level" in scenario else None
     for other in ("noise.level", "disturbance.level"):
         where_other = sweep_name if other in axes else "scenario" if other in scenario else None
@@ -269,6 +294,7 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
         figures=figures,
         quick=quick_table,
         analysis_tables=tuple(k for k in ANALYSIS_TABLES if k in data),
+        inputs=inputs,
     )
     cells = study.cells()
     n = len(cells)
@@ -284,9 +310,84 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
     return study
 
 
+def input_path(study_path: str | Path, value: str) -> Path:
+    """The file a file-valued key (:data:`~.schema.FILE_KEYS`) names: ``value`` relative to the
+    folder of the study file ``study_path`` (an absolute ``value`` as it is)."""
+    return Path(study_path).parent / Path(value).expanduser()
+
+
+def read_vehicle_file(path: str | Path) -> dict[str, Any]:
+    """The dotted values of a calibrated vehicle file (``hovercraft-mc calibrate``'s
+    ``vehicle.toml``): its ``[vehicle]`` table as ``vehicle.*`` and its ``[vehicle.stderr]``
+    sub-table as ``stderr.*``, checked by the validators of those study keys (errors name the
+    file and the key); every other table (``[disturbance.*]``, ...) is not read."""
+    path = str(path)
+    data = read_toml(path)
+    table = data.get("vehicle")
+    if not isinstance(table, dict):
+        raise StudyError(f"{path}: vehicle = {_show(table)}: allowed is a [vehicle] table (a calibrate output)")
+    out: dict[str, Any] = {}
+    stderr = table.get("stderr", {})
+    if not isinstance(stderr, dict):
+        raise StudyError(f"{path}: vehicle.stderr = {_show(stderr)}: allowed is a table ([vehicle.stderr])")
+    for k, v in table.items():
+        if k == "stderr":
+            continue
+        if k not in VEHICLE_FIELDS:
+            raise _unknown(path, "vehicle", k, v, [*VEHICLE_FIELDS, "stderr"])
+        _check(path, f"vehicle.{k}", v, PARAMETERS[f"vehicle.{k}"][1])
+        out[f"vehicle.{k}"] = v
+    for k, v in stderr.items():
+        if k not in VEHICLE_FIELDS:
+            raise _unknown(path, "vehicle.stderr", k, v, list(VEHICLE_FIELDS))
+        _check(path, f"vehicle.stderr.{k}", v, PARAMETERS[f"stderr.{k}"][1])
+        if k not in table:
+            raise StudyError(
+                f"{path}: vehicle.stderr.{k} = {_show(v)}: allowed is a standard error of a value the "
+                f"[vehicle] table sets (it has no vehicle.{k})"
+            )
+        out[f"stderr.{k}"] = v
+    return out
+
+
+def _with_vehicle_file(path: str, value: str, scenario: dict[str, Any], axes: dict[str, Any]) -> dict[str, Any]:
+    """``scenario`` with the values of ``vehicle.file = value`` under it: a ``vehicle.NAME`` the study
+    sets ([scenario] or [sweep]) overrides the file's value and drops its standard error; an
+    explicit ``stderr.NAME`` overrides the file's."""
+    try:
+        values = read_vehicle_file(input_path(path, value))
+    except StudyError as exc:
+        raise StudyError(f"{path}: {VEHICLE_FILE} = {value!r}: {exc}") from None
+    explicit = {k.split(".", 1)[1] for k in (*scenario, *axes) if k.startswith("vehicle.")}
+    kept = {k: v for k, v in values.items() if k.split(".", 1)[1] not in explicit}
+    return {**kept, **scenario}
+
+
+def input_files(study: Study) -> dict[str, Path]:
+    """Every file the study reads (label -> file): the values of :data:`~.schema.FILE_KEYS` in its
+    scenario, its sweep axes and those read at parse time (``vehicle.file``), each labelled by the
+    path as written (relative to the study file)."""
+    values = [*study.inputs]
+    values += [(k, study.scenario[k]) for k in FILE_KEYS if k in study.scenario]
+    values += [(k, v) for k in FILE_KEYS for v in study.axes.get(k, [])]
+    out = {str(v): input_path(study.path, v) for _, v in values}
+    # reference.function = "module:attr" (branch r13): its module's file is an input too; the one line:
+    # out.update({v: module_file(v, Path(study.path).parent) for v in _values(study, "reference.function")})
+    return out
+
+
 def _check_cell(path: str, study: Study, i: int, cfg: CellConfig, settings: StudySettings) -> None:
     Ts = cfg.run.Ts
     cell = f" in {study.cell_label(i)}" if study.axes else ""
+    for n in VEHICLE_FIELDS:
+        spread = getattr(cfg.spread, n)
+        if not spread < 1:  # only spread.from_stderr can give one (explicit spreads are < 1)
+            raise StudyError(
+                f"{path}: spread.from_stderr = {cfg.spread.from_stderr!r}{cell}: gives spread.{n} = "
+                f"{spread:.4g} (from_stderr x stderr.{n} / vehicle.{n} = {cfg.spread.from_stderr!r} x "
+                f"{getattr(cfg.stderr, n)!r} / {getattr(cfg.vehicle, n)!r}); allowed is a K that keeps every "
+                f"spread below 1 (a drawn value could reach 0), or an explicit spread.{n}"
+            )
     if not is_multiple(settings.duration, Ts):
         if "run.Ts" in study.axes or "run.Ts" in study.scenario:
             where = "sweep" if "run.Ts" in study.axes else "scenario"
@@ -360,7 +461,11 @@ def _items(settings: Any) -> list[tuple[str, Any]]:
 
 def to_toml(study: Study) -> str:
     """The resolved study (every setting explicit, quick overrides applied) as TOML."""
-    lines = ["# resolved study written by hovercraft-mc sweep", "[study]"]
+    lines = ["# resolved study written by hovercraft-mc sweep"]
+    lines += [
+        f"# {k} = {_toml_value(v)} was read into the vehicle.* and stderr.* values below" for k, v in study.inputs
+    ]
+    lines += ["[study]"]
     lines += [f"{k} = {_toml_value(v)}" for k, v in _items(study.settings)]
     lines += ["", "[scenario]"]
     lines += [f'"{k}" = {_toml_value(v)}' for k, v in sorted(study.scenario.items())]

@@ -11,6 +11,7 @@ sections below.  A resolved cell is a typed :class:`CellConfig`.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -29,6 +30,8 @@ __all__ = [
     "DisturbanceSpec",
     "InitSpec",
     "SpreadSpec",
+    "PlantSpec",
+    "StderrSpec",
     "ActuatorSpec",
     "CellConfig",
     "StudySettings",
@@ -40,6 +43,8 @@ __all__ = [
     "ANALYSIS_TABLES",
     "CONVERGE_BOUND",
     "SECTIONS",
+    "FILE_KEYS",
+    "VEHICLE_FILE",
     "defaults_of",
 ]
 
@@ -145,12 +150,69 @@ class SpreadSpec:
     F_rev: Any = _spread("spread of vehicle.F_rev")
     fan_tau: Any = param(0.0, SPREAD, doc="relative spread of the fan time constant")
     fan_gain: Any = param(0.0, SPREAD, doc="per-fan thrust magnitude error")
+    from_stderr: Any = param(0.0, NONNEGATIVE, doc="K: a vehicle parameter with a stderr gets spread K stderr/value")
 
-    def resolved(self) -> SpreadSpec:
-        """Every per-parameter spread filled from ``gains`` / ``vehicle``."""
+    def resolved(self, vehicle: Any = None, stderr: StderrSpec | None = None) -> SpreadSpec:
+        """Every per-parameter spread filled: an unset vehicle spread whose parameter has a
+        standard error (``stderr``) takes ``from_stderr x stderr / value`` (``value`` from
+        ``vehicle``) when ``from_stderr > 0``; every other unset one takes ``gains`` / ``vehicle``."""
         fill = {n: self.gains for n in GAIN_FIELDS if getattr(self, n) is None}
-        fill.update({n: self.vehicle for n in VEHICLE_FIELDS if getattr(self, n) is None})
+        for n in VEHICLE_FIELDS:
+            if getattr(self, n) is not None:
+                continue
+            se = getattr(stderr, n) if stderr is not None else None
+            if self.from_stderr and se is not None:
+                value = getattr(vehicle, n)  # a zero drag with a stderr has no relative spread: inf (refused)
+                fill[n] = self.from_stderr * se / value if value else (math.inf if se else 0.0)
+            else:
+                fill[n] = self.vehicle
         return dataclasses.replace(self, **fill)
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """``plant.*``: the true plant's nominal values where they differ from the controller's
+    model ``vehicle.*`` (None: the same as ``vehicle.NAME``); the drawn plants spread about them."""
+
+    m: Any = param(None, field_check(VehicleParams, "m"), doc="true plant mass [kg] (default vehicle.m)")
+    J: Any = param(None, field_check(VehicleParams, "J"), doc="true plant yaw inertia [kg m^2] (default vehicle.J)")
+    l: Any = param(None, field_check(VehicleParams, "l"), doc="true plant lever arm [m] (default vehicle.l)")  # noqa: E741
+    b_lin: Any = param(
+        None, field_check(VehicleParams, "b_lin"), doc="true plant linear drag [kg/s] (default vehicle.b_lin)"
+    )
+    b_rot: Any = param(
+        None, field_check(VehicleParams, "b_rot"), doc="true plant yaw drag [kg m^2/s] (default vehicle.b_rot)"
+    )
+    F_fwd: Any = param(
+        None, field_check(VehicleParams, "F_fwd"), doc="true plant forward thrust [N] (default vehicle.F_fwd)"
+    )
+    F_rev: Any = param(
+        None, field_check(VehicleParams, "F_rev"), doc="true plant reverse thrust [N] (default vehicle.F_rev)"
+    )
+
+    def over(self, vehicle: VehicleParams) -> VehicleParams | None:
+        """The true plant's nominal vehicle: ``vehicle`` with the values this table sets
+        (float values); None when it sets none (the plant is the model)."""
+        if all(getattr(self, n) is None for n in VEHICLE_FIELDS):
+            return None
+        return VehicleParams(
+            **{n: float(getattr(vehicle, n) if getattr(self, n) is None else getattr(self, n)) for n in VEHICLE_FIELDS}
+        )
+
+
+@dataclass(frozen=True)
+class StderrSpec:
+    """``stderr.*``: standard errors of the nominal vehicle values ``vehicle.*`` [their units]
+    (None: no uncertainty stated); ``vehicle.file`` sets them from a calibration's
+    ``[vehicle.stderr]``; ``spread.from_stderr`` turns them into spreads."""
+
+    m: Any = param(None, NONNEGATIVE, doc="stderr of vehicle.m [kg]")
+    J: Any = param(None, NONNEGATIVE, doc="stderr of vehicle.J [kg m^2]")
+    l: Any = param(None, NONNEGATIVE, doc="stderr of vehicle.l [m]")  # noqa: E741
+    b_lin: Any = param(None, NONNEGATIVE, doc="stderr of vehicle.b_lin [kg/s]")
+    b_rot: Any = param(None, NONNEGATIVE, doc="stderr of vehicle.b_rot [kg m^2/s]")
+    F_fwd: Any = param(None, NONNEGATIVE, doc="stderr of vehicle.F_fwd [N]")
+    F_rev: Any = param(None, NONNEGATIVE, doc="stderr of vehicle.F_rev [N]")
 
 
 @dataclass(frozen=True)
@@ -172,9 +234,17 @@ SECTIONS: dict[str, Any] = {
     "init": InitSpec,
     "spread": SpreadSpec,
     "actuator": ActuatorSpec,
+    "plant": PlantSpec,
+    "stderr": StderrSpec,
 }
+#: the key of a calibrated vehicle file (a path relative to the study file): read at parse time into
+#: ``vehicle.*`` and ``stderr.*`` (:func:`~.parse.parse_study`), never a value of a cell
+VEHICLE_FILE = "vehicle.file"
+#: keys whose value is a path relative to the study file (their SHA-256 goes into ``meta.json``)
+FILE_KEYS: tuple[str, ...] = (VEHICLE_FILE,)
 _CONTROLLER_CHECK = field_check(RunSettings, "controller")
 _LEVEL_CHECK = NONNEGATIVE
+_PATH_CHECK = Predicate(lambda v: isinstance(v, str) and bool(v.strip()), "a file path (relative to the study file)")
 
 
 def _parameters() -> dict[str, tuple[Any, Any]]:
@@ -184,6 +254,7 @@ def _parameters() -> dict[str, tuple[Any, Any]]:
             default = list(f.default) if isinstance(f.default, tuple) else f.default
             out[f"{prefix}.{f.name}"] = (default, f.metadata["check"])
     out["level"] = (None, _LEVEL_CHECK)
+    out[VEHICLE_FILE] = (None, _PATH_CHECK)
     out["controller"] = (_default(RunSettings, "controller"), _CONTROLLER_CHECK)
     return out
 
@@ -205,6 +276,8 @@ class CellConfig:
     init: InitSpec
     spread: SpreadSpec
     actuator: ActuatorSpec
+    plant: PlantSpec = PlantSpec()
+    stderr: StderrSpec = StderrSpec()
     controller: str = _default(RunSettings, "controller")
     level: Any = None
 
@@ -222,7 +295,7 @@ class CellConfig:
             prefix, key = name.split(".", 1)
             sections[prefix][key] = tuple(v) if isinstance(v, list) else v
         built = {p: SECTIONS[p](**kw) for p, kw in sections.items()}
-        built["spread"] = built["spread"].resolved()
+        built["spread"] = built["spread"].resolved(built["vehicle"], built["stderr"])
         return cls(**built, controller=controller, level=level)
 
     def get(self, name: str) -> Any:
