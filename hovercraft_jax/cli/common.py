@@ -27,6 +27,8 @@ __all__ = [
     "positive_count",
     "eprint",
     "add_dry_run",
+    "add_study_options",
+    "study_cell",
     "probe_write",
     "StopOnSignal",
     "estimate_lines",
@@ -123,6 +125,48 @@ def add_dry_run(p: argparse.ArgumentParser) -> None:
         help="validate, then print cells, vehicles, simulated vehicle-seconds and the estimated wall time, "
         "peak memory and disk (from a short timed probe); writes nothing",
     )
+
+
+def add_study_options(p: argparse.ArgumentParser, what: str) -> None:
+    """``--study STUDY.toml`` and ``--cell I``: ``what`` (e.g. "simulate one vehicle of") one cell
+    of a study file, validated as ``sweep`` validates it."""
+    p.add_argument(
+        "--study",
+        type=Path,
+        default=None,
+        metavar="STUDY.toml",
+        help=f"{what} cell I of a study file (its reference, vehicle, plant, gains, run settings, levels; "
+        "validated as sweep validates it); the options marked 'not with --study' are then refused",
+    )
+    p.add_argument("--cell", type=int, default=None, metavar="I", help="the cell of --study (default 0)")
+
+
+def study_cell(args: argparse.Namespace, conflicts: tuple[str, ...], overrides: dict[str, Any] | None = None) -> Any:
+    """``(study, i)`` for the options of :func:`add_study_options`: the study
+    loaded and validated as ``sweep`` loads it (``overrides``: ``[study]`` values from options, e.g.
+    ``seed``), ``i`` the cell; :class:`UsageError` for an option of ``conflicts`` (dest names) given
+    with ``--study``, ``--cell`` without it, or a cell that does not exist; None without ``--study``."""
+    if args.study is None:
+        if args.cell is not None:
+            raise UsageError(f"--cell = {args.cell}: allowed only with --study (a cell of a study file)")
+        return None
+    given = [c for c in conflicts if getattr(args, c) is not None]
+    if given:
+        names = ", ".join("--" + c.replace("_", "-") for c in given)
+        raise UsageError(
+            f"{names} with --study = {str(args.study)!r}: allowed is --study alone (the study sets "
+            "these; edit its [scenario], or drop --study)"
+        )
+    from ..study import load_study  # the study layer loads JAX: only with --study
+
+    study = load_study(args.study, overrides=overrides)
+    n = len(study.cells())
+    i = 0 if args.cell is None else args.cell
+    if not 0 <= i < n:
+        raise UsageError(
+            f"--cell = {args.cell}: allowed is a cell index 0 .. {n - 1} ({args.study} has {n} cell{'s' * (n != 1)})"
+        )
+    return study, i
 
 
 def check_output_dir(

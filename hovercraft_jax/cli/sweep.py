@@ -10,13 +10,12 @@ from pathlib import Path
 from ..study import (
     Progress,
     Study,
-    cell_margin,
     check_references,
     figure_data,
     load_study,
     run_study,
 )
-from ..study.build import d_feasibility_warning
+from ..study.build import cell_warning
 from ..study.estimate import extrapolate, probe
 from ..study.store import FolderLock, check_resumable, missing_figures, record_figures
 from ..util.io import DiskFullError
@@ -60,10 +59,10 @@ def _bar(done: int, total: int, width: int = 24) -> str:
     return "[" + "#" * filled + "." * (width - filled) + "]"
 
 
-def warn_d_infeasible(path: Path, study: Study) -> None:
+def warn_d_infeasible(study: Study) -> None:
     """One warning line per cell whose nominal reference is not D-feasible."""
-    for i, cfg in enumerate(study.cells()):
-        warning = d_feasibility_warning(f"{path}: {study.cell_label(i)}", cell_margin(cfg, study.settings))
+    for i in range(len(study.cells())):
+        warning = cell_warning(study, i)
         if warning:
             eprint(warning)
 
@@ -129,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
     enable_x64(args.x64)
     with StopOnSignal("stopping after the current chunk (finished cells are kept; use --resume) ...") as stopper:
         check_references(study)  # the first JAX arrays: after the precision is set
-        warn_d_infeasible(args.study, study)
+        warn_d_infeasible(study)
         if args.dry_run:
             est = extrapolate(study, probe(study, chunk=args.chunk), chunk=args.chunk)
             print("\n".join(estimate_lines(est, what=f"{args.study}: ")))

@@ -272,11 +272,17 @@ def single_run(
     disturbance: Any = 0.0,
     disturbance_model: str = "constant",
     model: VehicleParams | None = None,
+    disturbance_hold: Any = 2.0,
+    disturbance_f_min: Any = 0.05,
+    disturbance_f_max: Any = 0.5,
+    actuator: Actuator | None = None,
 ) -> dict[str, Any]:
     """One vehicle's full run as NumPy columns (the ``simulate`` command's CSV).
 
+    vehicle: the true plant; model: the controller's model (default ``vehicle``).
     noise: amplitude(s) of nu, scalar or (6,); disturbance: level(s), scalar or (3,),
-    drawn from ``seed`` with the given model.  Returns ``t, x, y, theta, vx, vy, omega,
+    drawn from ``seed`` with the given model and its options (piecewise hold [s], sinusoid
+    frequency range [Hz]); actuator: the fans (``None``: ideal).  Returns ``t, x, y, theta, vx, vy, omega,
     x_ref, y_ref, theta_d, Fs, Fp`` and ``vx_ref, vy_ref, theta_r, theta_err``.
     A negative or non-finite ``noise`` or ``disturbance`` raises ``ValueError`` naming it.
     """
@@ -291,7 +297,15 @@ def single_run(
     model = model or vehicle
     dtype = jnp.result_type(float)
     key = vehicle_key(seed, 0, 0)
-    dist = draw_disturbance(stream(key, "disturbance"), disturbance, model=disturbance_model, dtype=dtype)
+    dist = draw_disturbance(
+        stream(key, "disturbance"),
+        disturbance,
+        model=disturbance_model,
+        hold=disturbance_hold,
+        f_min=disturbance_f_min,
+        f_max=disturbance_f_max,
+        dtype=dtype,
+    )
     sc = Scenario(
         vehicle=broadcast_tree(vehicle, 1),
         model=model,
@@ -300,6 +314,7 @@ def single_run(
         run=run,
         noise=jnp.broadcast_to(jnp.asarray(noise, dtype), (6,)),
         disturbance=broadcast_tree(dist, 1),
+        actuator=None if actuator is None else broadcast_tree(actuator, 1),
     )
     keys = stream(key, "noise")[None]
     out = simulate_batch(keys, jnp.asarray(X0, dtype)[None], sc)

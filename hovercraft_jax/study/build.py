@@ -10,10 +10,20 @@ from typing import Any
 import numpy as np
 
 from ..core.feasibility import d_feasibility_margin, feasibility_margin, reference_inputs
+from ..core.keys import vehicle_key
 from ..core.params import Gains, RunSettings, VehicleParams
 from ..core.plant import Actuator
 from ..core.reference import Circle, Lissajous
-from ..mc import DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, GAIN_FIELDS, VEHICLE_FIELDS, Cell, DrawSpec
+from ..core.simulate import single_run
+from ..mc import (
+    DEFAULT_ANGLE_THRESHOLDS,
+    DEFAULT_THRESHOLDS,
+    GAIN_FIELDS,
+    VEHICLE_FIELDS,
+    Cell,
+    DrawSpec,
+    draw_vehicles,
+)
 from .parse import Study
 from .schema import PARAMETERS, SECTIONS, CellConfig, StudyError, StudySettings
 
@@ -24,9 +34,12 @@ __all__ = [
     "vehicle_of",
     "plant_of",
     "build_cell",
+    "reference_start",
+    "nominal_run",
     "cell_margin",
     "reference_margin",
     "d_feasibility_warning",
+    "cell_warning",
     "cell_feasibility_margin",
     "check_references",
     "axis_label",
@@ -125,6 +138,38 @@ def build_cell(cfg: CellConfig, settings: StudySettings) -> Cell:
     )
 
 
+def reference_start(cell: Cell) -> np.ndarray:
+    """The state (6,) at the cell's reference at t = 0 (p_r(0), theta_r(0), p_r'(0), theta_r'(0)):
+    the start the Monte Carlo draws with ``init.*`` spreads of 0."""
+    still = dataclasses.replace(cell.draws, init_offset=0.0, init_heading=0.0, init_velocity=0.0)
+    return np.asarray(draw_vehicles(vehicle_key(0, 0, 0)[None], dataclasses.replace(cell, draws=still))[3][0])
+
+
+def nominal_run(cfg: CellConfig, settings: StudySettings, *, seed: int, X0: Any = None) -> dict[str, Any]:
+    """One vehicle of a cell without the spreads (:func:`~hovercraft_jax.core.simulate.single_run`):
+    the nominal true plant (:func:`plant_of`) under the controller's model ``vehicle.*``, the cell's
+    gains, reference, run settings, noise and disturbance levels and model, and nominal fans; from
+    ``X0`` (default :func:`reference_start`), drawing its noise and disturbance from ``seed``."""
+    cell = build_cell(cfg, settings)
+    d = cell.draws
+    return single_run(
+        reference=cell.reference,
+        X0=reference_start(cell) if X0 is None else X0,
+        seed=seed,
+        vehicle=cell.vehicle if cell.plant is None else cell.plant,
+        model=cell.vehicle,
+        gains=cell.gains,
+        run=cell.run,
+        noise=d.noise,
+        disturbance=d.dist_level,
+        disturbance_model=d.dist_model,
+        disturbance_hold=d.dist_hold,
+        disturbance_f_min=d.f_min,
+        disturbance_f_max=d.f_max,
+        actuator=cell.actuator,
+    )
+
+
 def reference_margin(reference: Any, vehicle: VehicleParams, *, duration: float, family: float = 1.0) -> float:
     """D-feasibility margin (10) of ``reference`` for ``vehicle`` over ``[0, duration]`` [s] on the
     horizon grid (:func:`horizon_points`): the one margin of sweeps, ``simulate`` and the figures."""
@@ -152,6 +197,13 @@ def d_feasibility_warning(where: str, margin: float) -> str | None:
     if not margin <= 0:
         return None
     return f"warning: {where}: the reference is not D-feasible (margin {margin:+.4f} <= 0); Theorem 6 does not cover it"
+
+
+def cell_warning(study: Study, i: int) -> str | None:
+    """The D-feasibility warning line of cell ``i`` of ``study`` (None when its reference is
+    D-feasible): the line ``sweep``, ``simulate --study`` and ``feasibility --study`` print."""
+    margin = cell_margin(study.cells()[i], study.settings)
+    return d_feasibility_warning(f"{study.path}: {study.cell_label(i)}", margin)
 
 
 def check_references(study: Study) -> list[float]:

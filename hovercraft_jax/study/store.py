@@ -10,7 +10,8 @@ Layout::
                          (removed when the writer ends normally)
     DIR/summary.csv      one row per finished cell: swept values + SUMMARY_COLUMNS
     DIR/samples.npz      all cells' per-vehicle metrics and draws (written at the end)
-    DIR/meta.json        versions, device, seed, git commit, wall time, compilations
+    DIR/meta.json        versions, device, seed, git commit, wall time, compilations, and ``inputs``:
+                         the SHA-256 of every file the study reads (:func:`input_hashes`)
     DIR/*.png            the study's figures (written by the caller)
 
 Every file is replaced atomically, so an interrupted run leaves every file valid.
@@ -60,6 +61,8 @@ __all__ = [
     "write_cell_index",
     "discard_cell",
     "check_resumable",
+    "input_hashes",
+    "check_inputs",
     "record_figures",
     "missing_figures",
     "CellSummary",
@@ -118,11 +121,51 @@ def same_study(stored_text: str, study: Study) -> bool:
     return results_lines(stored_text) == results_lines(to_toml(study))
 
 
-def check_resumable(out: str | Path, study: Study, x64: bool) -> None:
-    """Refuse (:class:`RunFolderError`) to resume ``study`` at precision ``x64`` in ``out`` unless the
-    folder's ``study.toml`` is the same study (:func:`same_study`) and its ``meta.json`` (if readable)
-    the same precision."""
+def _sha256(path: Path) -> str | None:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def input_hashes(files: Mapping[str, Path]) -> dict[str, dict[str, str | None]]:
+    """``meta.json``'s ``inputs``: label (the path as the study writes it) -> ``{"path"``: the file,
+    absolute; ``"sha256"``: its SHA-256 (None if unreadable)``}`` for the files of
+    :func:`~.parse.input_files`."""
+    return {k: {"path": str(p.absolute()), "sha256": _sha256(p)} for k, p in sorted(files.items())}
+
+
+def check_inputs(out: str | Path, meta: Mapping[str, Any] | None = None) -> None:
+    """Refuse (:class:`RunFolderError`, one line naming the file) when a file the run in ``out`` read
+    (``meta.json``'s ``inputs``; ``meta``: that file's content, default read it) is missing or no
+    longer has the SHA-256 recorded there; nothing to check without a ``meta.json``."""
     out = Path(out)
+    if meta is None:
+        try:
+            meta = read_meta(out)
+        except RunFolderError:
+            return
+    inputs = meta.get("inputs", {})
+    if not isinstance(inputs, dict):
+        raise RunFolderError(f"{out / META_FILE}: inputs = {inputs!r}: allowed is the map a sweep writes")
+    for label, rec in inputs.items():
+        if not isinstance(rec, dict) or not isinstance(rec.get("path"), str):
+            raise RunFolderError(f"{out / META_FILE}: inputs.{label} = {rec!r}: allowed is the record a sweep writes")
+        now = _sha256(Path(rec["path"]))
+        if now != rec.get("sha256"):
+            state = "is missing or unreadable" if now is None else "has changed (its SHA-256 differs)"
+            raise RunFolderError(
+                f"{rec['path']}: {state} since the run in {out} read it as {label!r} ({META_FILE} inputs); "
+                "allowed is the same file (restore it, or run the study into a new folder)"
+            )
+
+
+def check_resumable(out: str | Path, study: Study, x64: bool) -> None:
+    """Refuse (:class:`RunFolderError`) to resume ``study`` at precision ``x64`` in ``out`` unless every
+    file the run read is unchanged (:func:`check_inputs`), the folder's ``study.toml`` is the same
+    study (:func:`same_study`) and its ``meta.json`` (if readable) the same precision."""
+    out = Path(out)
+    check_inputs(out)
     stored = read_study_text(out)
     if stored is not None and not same_study(stored, study):
         raise RunFolderError(

@@ -33,7 +33,7 @@ from ..util.provenance import environment
 from . import store
 from .build import build_cell, cell_margin
 from .estimate import Estimate, extrapolate, rates_from_run
-from .parse import Study
+from .parse import Study, input_files
 from .schema import CellConfig, StudyError, StudySettings, axis_label
 
 __all__ = [
@@ -230,6 +230,8 @@ def run_study(
     :func:`.store.record_figures` records them."""
     out = Path(out)
     with store.FolderLock(out):
+        if resume:
+            store.check_inputs(out)  # a file the run read has changed: refuse (one line naming it)
         stored = store.read_study_text(out) if resume else None
         if stored is not None and not store.same_study(stored, study):
             raise StudyError(
@@ -363,6 +365,7 @@ def _run(
         "figures": fig_names if figures else None,
         "complete": cells_complete and (not figures or fig_names is not None),
         "health": {str(i): h.as_dict() for i, h in health.items()},
+        "inputs": store.input_hashes(input_files(study)),
     }
     if cells_complete:
         store.write_samples(out, _stack_samples(study, results))

@@ -109,6 +109,7 @@ def verify_output(
     if not out.is_dir():
         raise RunFolderError(f"DIR = {str(out)!r}: not a folder; allowed is the output folder of a sweep")
     meta = read_meta(out)
+    store.check_inputs(out, meta)
     x64 = bool(jax.config.read("jax_enable_x64"))
     if x64 != meta["x64"]:
         raise RunFolderError(
