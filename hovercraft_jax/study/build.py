@@ -7,13 +7,13 @@ import dataclasses
 import re
 from typing import Any
 
+import jax.numpy as jnp
 import numpy as np
 
 from ..core.feasibility import d_feasibility_margin, feasibility_margin, reference_inputs
-from ..core.keys import vehicle_key
 from ..core.params import Gains, RunSettings, VehicleParams
 from ..core.plant import Actuator
-from ..core.reference import Circle, Lissajous
+from ..core.reference import Circle, Lissajous, flat_reference
 from ..core.simulate import single_run
 from ..mc import (
     DEFAULT_ANGLE_THRESHOLDS,
@@ -22,7 +22,6 @@ from ..mc import (
     VEHICLE_FIELDS,
     Cell,
     DrawSpec,
-    draw_vehicles,
 )
 from .parse import Study
 from .schema import PARAMETERS, SECTIONS, CellConfig, StudyError, StudySettings
@@ -139,10 +138,11 @@ def build_cell(cfg: CellConfig, settings: StudySettings) -> Cell:
 
 
 def reference_start(cell: Cell) -> np.ndarray:
-    """The state (6,) at the cell's reference at t = 0 (p_r(0), theta_r(0), p_r'(0), theta_r'(0)):
-    the start the Monte Carlo draws with ``init.*`` spreads of 0."""
-    still = dataclasses.replace(cell.draws, init_offset=0.0, init_heading=0.0, init_velocity=0.0)
-    return np.asarray(draw_vehicles(vehicle_key(0, 0, 0)[None], dataclasses.replace(cell, draws=still))[3][0])
+    """The state (6,) on the cell's reference at t = 0, ``(p_r(0), theta_r(0), p_r'(0), theta_r'(0))``
+    by the flat map (8)-(9) on the controller's model ``cell.vehicle``: the centre of the Monte Carlo's
+    start distribution (``init.*``, :func:`~hovercraft_jax.mc.draw_vehicles`)."""
+    ref = flat_reference(cell.reference, jnp.zeros((), jnp.result_type(float)), cell.vehicle, cell.run.family)
+    return np.asarray(jnp.stack([ref.p[0], ref.p[1], ref.theta_r, ref.dp[0], ref.dp[1], ref.dtheta_r]))
 
 
 def nominal_run(cfg: CellConfig, settings: StudySettings, *, seed: int, X0: Any = None) -> dict[str, Any]:
