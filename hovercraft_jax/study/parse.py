@@ -363,15 +363,18 @@ def _with_vehicle_file(path: str, value: str, scenario: dict[str, Any], axes: di
     return {**kept, **scenario}
 
 
+def _values(study: Study, key: str) -> list[Any]:
+    """Every value ``key`` takes in ``study``: its ``[scenario]`` value and its ``[sweep]`` values."""
+    return ([study.scenario[key]] if key in study.scenario else []) + list(study.axes.get(key, []))
+
+
 def input_files(study: Study) -> dict[str, Path]:
     """Every file the study reads (label -> file): the values of :data:`~.schema.FILE_KEYS` in its
-    scenario, its sweep axes and those read at parse time (``vehicle.file``), each labelled by the
-    path as written (relative to the study file)."""
-    values = [*study.inputs]
-    values += [(k, study.scenario[k]) for k in FILE_KEYS if k in study.scenario]
-    values += [(k, v) for k in FILE_KEYS for v in study.axes.get(k, [])]
-    out = {str(v): input_path(study.path, v) for _, v in values}
-    # reference.function = "module:attr" (branch r13): its module's file is an input too; the one line:
+    scenario and its sweep axes and those read at parse time (``vehicle.file``), each labelled by
+    the path as written (relative to the study file)."""
+    values = [v for _, v in study.inputs] + [v for k in FILE_KEYS for v in _values(study, k)]
+    out = {str(v): input_path(study.path, v) for v in values}
+    # reference.function = "module:attr" (branch r13, study/paths.py: module_file): the one line to add:
     # out.update({v: module_file(v, Path(study.path).parent) for v in _values(study, "reference.function")})
     return out
 
