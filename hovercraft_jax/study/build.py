@@ -7,13 +7,22 @@ import dataclasses
 import re
 from typing import Any
 
+import jax.numpy as jnp
 import numpy as np
 
 from ..core.feasibility import d_feasibility_margin, feasibility_margin, reference_inputs
 from ..core.params import Gains, RunSettings, VehicleParams
 from ..core.plant import Actuator
-from ..core.reference import Circle, Lissajous
-from ..mc import DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, GAIN_FIELDS, VEHICLE_FIELDS, Cell, DrawSpec
+from ..core.reference import Circle, Lissajous, flat_reference
+from ..core.simulate import single_run
+from ..mc import (
+    DEFAULT_ANGLE_THRESHOLDS,
+    DEFAULT_THRESHOLDS,
+    GAIN_FIELDS,
+    VEHICLE_FIELDS,
+    Cell,
+    DrawSpec,
+)
 from .parse import Study
 from .schema import PARAMETERS, SECTIONS, CellConfig, StudyError, StudySettings
 
@@ -22,10 +31,14 @@ __all__ = [
     "horizon_points",
     "reference_from",
     "vehicle_of",
+    "plant_of",
     "build_cell",
+    "reference_start",
+    "nominal_run",
     "cell_margin",
     "reference_margin",
     "d_feasibility_warning",
+    "cell_warning",
     "cell_feasibility_margin",
     "check_references",
     "axis_label",
@@ -44,6 +57,12 @@ def horizon_points(duration: float) -> int:
 def vehicle_of(cfg: CellConfig) -> VehicleParams:
     """The cell's nominal vehicle with float values."""
     return VehicleParams(**{n: float(getattr(cfg.vehicle, n)) for n in VEHICLE_FIELDS})
+
+
+def plant_of(cfg: CellConfig) -> VehicleParams | None:
+    """The cell's nominal true plant (``plant.*`` over ``vehicle.*``, float values); None when the
+    study sets no ``plant.*`` key (the plant is the controller's model)."""
+    return cfg.plant.over(vehicle_of(cfg))
 
 
 def reference_from(cfg: CellConfig) -> Any:
@@ -114,6 +133,40 @@ def build_cell(cfg: CellConfig, settings: StudySettings) -> Cell:
         thresholds=np.asarray(DEFAULT_THRESHOLDS),
         angle_thresholds=np.asarray(DEFAULT_ANGLE_THRESHOLDS),
         actuator=actuator,
+        plant=plant_of(cfg),
+    )
+
+
+def reference_start(cell: Cell) -> np.ndarray:
+    """The state (6,) on the cell's reference at t = 0, ``(p_r(0), theta_r(0), p_r'(0), theta_r'(0))``
+    by the flat map (8)-(9) on the controller's model ``cell.vehicle``: the centre of the Monte Carlo's
+    start distribution (``init.*``, :func:`~hovercraft_jax.mc.draw_vehicles`)."""
+    ref = flat_reference(cell.reference, jnp.zeros((), jnp.result_type(float)), cell.vehicle, cell.run.family)
+    return np.asarray(jnp.stack([ref.p[0], ref.p[1], ref.theta_r, ref.dp[0], ref.dp[1], ref.dtheta_r]))
+
+
+def nominal_run(cfg: CellConfig, settings: StudySettings, *, seed: int, X0: Any = None) -> dict[str, Any]:
+    """One vehicle of a cell without the spreads (:func:`~hovercraft_jax.core.simulate.single_run`):
+    the nominal true plant (:func:`plant_of`) under the controller's model ``vehicle.*``, the cell's
+    gains, reference, run settings, noise and disturbance levels and model, and nominal fans; from
+    ``X0`` (default :func:`reference_start`), drawing its noise and disturbance from ``seed``."""
+    cell = build_cell(cfg, settings)
+    d = cell.draws
+    return single_run(
+        reference=cell.reference,
+        X0=reference_start(cell) if X0 is None else X0,
+        seed=seed,
+        vehicle=cell.vehicle if cell.plant is None else cell.plant,
+        model=cell.vehicle,
+        gains=cell.gains,
+        run=cell.run,
+        noise=d.noise,
+        disturbance=d.dist_level,
+        disturbance_model=d.dist_model,
+        disturbance_hold=d.dist_hold,
+        disturbance_f_min=d.f_min,
+        disturbance_f_max=d.f_max,
+        actuator=cell.actuator,
     )
 
 
@@ -132,8 +185,10 @@ def reference_margin(reference: Any, vehicle: VehicleParams, *, duration: float,
 
 
 def cell_margin(cfg: CellConfig, settings: StudySettings) -> float:
-    """D-feasibility margin of the cell's nominal reference over the run's duration."""
-    return reference_margin(reference_from(cfg), vehicle_of(cfg), duration=settings.duration, family=cfg.run.family)
+    """D-feasibility margin of the cell's nominal reference over the run's duration, for the
+    nominal true plant (:func:`plant_of`; the model ``vehicle.*`` when there is no ``plant.*``)."""
+    plant = plant_of(cfg) or vehicle_of(cfg)
+    return reference_margin(reference_from(cfg), plant, duration=settings.duration, family=cfg.run.family)
 
 
 def d_feasibility_warning(where: str, margin: float) -> str | None:
@@ -142,6 +197,13 @@ def d_feasibility_warning(where: str, margin: float) -> str | None:
     if not margin <= 0:
         return None
     return f"warning: {where}: the reference is not D-feasible (margin {margin:+.4f} <= 0); Theorem 6 does not cover it"
+
+
+def cell_warning(study: Study, i: int) -> str | None:
+    """The D-feasibility warning line of cell ``i`` of ``study`` (None when its reference is
+    D-feasible): the line ``sweep``, ``simulate --study`` and ``feasibility --study`` print."""
+    margin = cell_margin(study.cells()[i], study.settings)
+    return d_feasibility_warning(f"{study.path}: {study.cell_label(i)}", margin)
 
 
 def check_references(study: Study) -> list[float]:
@@ -185,11 +247,12 @@ def check_references(study: Study) -> list[float]:
 
 
 def cell_feasibility_margin(cfg: CellConfig, settings: StudySettings) -> float:
-    """Feasibility margin (fan forces within [-F_rev, F_fwd]) of the cell's nominal reference."""
+    """Feasibility margin (fan forces within [-F_rev, F_fwd]) of the cell's nominal reference, for the
+    nominal true plant (as :func:`cell_margin`)."""
     return float(
         feasibility_margin(
             reference_from(cfg),
-            vehicle_of(cfg),
+            plant_of(cfg) or vehicle_of(cfg),
             horizon=float(settings.duration),
             n_points=horizon_points(settings.duration),
             family=float(cfg.run.family),
