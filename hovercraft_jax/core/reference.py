@@ -22,6 +22,7 @@ from .params import POSITIVE, REAL, VehicleParams
 __all__ = [
     "Circle",
     "Lissajous",
+    "Shifted",
     "FlatReference",
     "derivatives",
     "flat_reference",
@@ -86,6 +87,20 @@ class Lissajous:
         return jnp.stack(
             [self.cx + self.ax * jnp.sin(self.wx * t + self.px), self.cy + self.ay * jnp.sin(self.wy * t + self.py)]
         )
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class Shifted:
+    """A trajectory read ``offset`` seconds later: ``t -> base(t + offset)`` (a pytree; ``base``
+    any trajectory pytree, ``offset`` [s] traced).  A replayed log's sample ``t`` is the
+    reference's ``t + offset``."""
+
+    base: Any
+    offset: Any = 0.0
+
+    def __call__(self, t: Any) -> jax.Array:
+        return self.base(t + self.offset)
 
 
 def _d(fun: Callable[[Any], Any]) -> Callable[[Any], Any]:

@@ -43,6 +43,7 @@ __all__ = [
     "scenario_axes",
     "broadcast_tree",
     "single_run",
+    "sample_noise",
 ]
 
 
@@ -140,13 +141,19 @@ def initial_state(X0: Any, dtype: Any = None) -> SimState:
     )
 
 
+def sample_noise(key: jax.Array, k: Any, noise: Any, dtype: Any) -> jax.Array:
+    """The measurement noise nu_k (6,) of sample ``k`` for a vehicle's noise ``key``: the camera's
+    error that :func:`step` adds to the state (``X-hat = X + nu``), amplitudes ``noise``."""
+    return draw_noise(jax.random.fold_in(key, k), noise, dtype)
+
+
 def step(key: jax.Array, state: SimState, k: Any, sc: Scenario) -> tuple[SimState, StepOutput]:
     """One control sample of one vehicle (see module docstring). ``key`` is the
     vehicle's noise key; ``k`` the sample index."""
     dtype = state.X.dtype
     Ts = jnp.asarray(sc.run.Ts, dtype)
     t = jnp.asarray(k, dtype) * Ts
-    meas = state.X + draw_noise(jax.random.fold_in(key, k), sc.noise, dtype)  # X-hat = X + nu
+    meas = state.X + sample_noise(key, k, sc.noise, dtype)  # X-hat = X + nu
     prev = jnp.where(k == 0, meas[:3], state.prev_pose)
     vel = velocity_estimate(meas, prev, Ts, sc.run.velocity)
     ref = flat_reference(sc.reference, t, sc.model, sc.run.family)

@@ -1,0 +1,219 @@
+"""The ``replay`` command's work: a flight log against a study cell's simulated runs, and its
+files ``replay.json`` and ``replay.csv``.
+
+The replayed stretch is one segment of the log (:attr:`ReplayOptions.segment`, default the
+first; the others are not used: each starts from its own state and would be a replay of its
+own).  Its first row is the reference's ``t = start`` with ``start`` = that row's time since
+the log's first row + ``offset`` (so, by default, the log's first row is the reference's
+``t = 0``).  Every simulated vehicle starts at the logged state (:func:`start_state`), runs as
+many samples as the segment has rows, on the study's ``run.Ts`` grid, and row ``j`` of the
+segment is compared with sample ``j``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ...study.flightlog import FlightLog, LogError
+from ...study.parse import Study
+from ...util.io import atomic_write_text
+from ...util.provenance import environment
+from .compare import MIN_INSIDE, QUANTILES, SWITCH_WINDOW, TYPICAL_RANGE, Comparison, compare
+from .simulate import check_period, command_changes, replay_cell, simulate_runs, start_state
+
+__all__ = ["ReplayOptions", "Replay", "replay", "replay_json", "replay_csv", "write_replay", "CSV_COLUMNS"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReplayOptions:
+    """cell: the study cell; segment: the log segment replayed; offset [s]: the reference time of
+    the log's first row; vehicles: simulated runs (None: the study's ``vehicles``); transient
+    [s]: start of the judged window after the replayed row (None: the study's ``transient``, at
+    most half the replayed stretch); chunk: vehicles per compiled batch (None: the study's)."""
+
+    cell: int = 0
+    segment: int = 0
+    offset: float = 0.0
+    vehicles: int | None = None
+    transient: float | None = None
+    chunk: int | None = None
+
+
+@dataclass(frozen=True)
+class Replay:
+    """A replay: the log and study files, the options resolved (``start`` [s]: the reference
+    time of the replayed row; ``transient`` [s]; ``vehicles``; ``seed``: the study's), the start
+    state ``X0`` (6,) [m, m, rad, m/s, m/s, rad/s] and where its velocities came from
+    (``"fit"`` or ``"reference"``, :func:`start_state`), ``segments``: the log's segment count,
+    ``diverged``: simulated runs that diverged (their error counts as the study's cap), and the
+    :class:`~.compare.Comparison`."""
+
+    log: str
+    study: str
+    cell: int
+    segment: int
+    segments: int
+    offset: float
+    start: float
+    transient: float
+    vehicles: int
+    seed: int
+    X0: np.ndarray
+    start_velocity: str
+    diverged: int
+    comparison: Comparison
+
+
+def _segment(log: FlightLog, options: ReplayOptions) -> tuple[int, int]:
+    if not 0 <= options.segment < len(log.segments):
+        raise LogError(
+            f"{log.path}: --segment = {options.segment}: allowed is 0 to {len(log.segments) - 1} (the log's segments)"
+        )
+    a, b = log.segments[options.segment]
+    if b - a < 2:
+        raise LogError(f"{log.path}: row {a + 2}: segment {options.segment} has {b - a} row: allowed is at least 2")
+    return a, b
+
+
+def replay(
+    log: FlightLog,
+    study: Study,
+    options: ReplayOptions = ReplayOptions(),
+    *,
+    progress: Callable[[int, int], None] | None = None,
+) -> Replay:
+    """Replay ``log`` against cell ``options.cell`` of ``study`` (see module docstring);
+    ``progress(done, total)`` after each batch of vehicles.  Bad options raise a one-line
+    :class:`~hovercraft_jax.study.schema.StudyError` (a :class:`LogError` for the log's)."""
+    a, b = _segment(log, options)
+    n = b - a
+    start = float(log.t[a] - log.t[0]) + float(options.offset)
+    cell = replay_cell(study, options.cell, start=start)
+    check_period(log, cell, study)
+    Ts = float(cell.run.Ts)
+    settings = study.settings
+    transient = min(float(settings.transient), n * Ts / 2) if options.transient is None else float(options.transient)
+    if not 0 <= transient < n * Ts:
+        raise LogError(
+            f"{log.path}: --transient = {transient:g}: allowed is 0 <= T < {n * Ts:g} s (the replayed stretch)"
+        )
+    vehicles = int(settings.vehicles if options.vehicles is None else options.vehicles)
+    if vehicles < 2:
+        raise LogError(f"{log.path}: --vehicles = {vehicles}: allowed is at least 2 (a distribution to place it in)")
+    X0, how = start_state(log, options.segment, cell)
+    runs = simulate_runs(
+        cell,
+        X0,
+        seed=int(settings.seed),
+        cell_index=options.cell,
+        vehicles=vehicles,
+        n_samples=n,
+        chunk=int(settings.chunk if options.chunk is None else options.chunk),
+        cap=float(settings.cap),
+        progress=progress,
+    )
+    t = log.t[a:b] - log.t[a]
+    p_ref = np.asarray(jax.vmap(cell.reference)(jnp.asarray(t)), float)  # p_r(t + start)
+    log_error = np.hypot(*(log.pose[a:b, :2] - p_ref).T)
+    comparison = compare(
+        np.arange(n) * Ts,
+        log_error,
+        command_changes(log.commands[a:b]),
+        runs.error,
+        runs.changes,
+        Ts=Ts,
+        transient=transient,
+    )
+    return Replay(
+        log=log.path,
+        study=study.path,
+        cell=options.cell,
+        segment=options.segment,
+        segments=len(log.segments),
+        offset=float(options.offset),
+        start=start,
+        transient=transient,
+        vehicles=vehicles,
+        seed=int(settings.seed),
+        X0=np.asarray(X0, float),
+        start_velocity=how,
+        diverged=int(runs.diverged.sum()),
+        comparison=comparison,
+    )
+
+
+def _quantiles(x: np.ndarray) -> dict[str, float]:
+    return {f"p{q:g}": float(v) for q, v in zip(QUANTILES, np.percentile(x, QUANTILES), strict=True)}
+
+
+def replay_json(r: Replay) -> dict[str, Any]:
+    """The JSON document of a replay (``replay.json``)."""
+    c, v = r.comparison, r.comparison.verdict
+    return {
+        "log": r.log,
+        "study": r.study,
+        "cell": r.cell,
+        "segment": r.segment,
+        "segments": r.segments,
+        "offset_s": r.offset,
+        "start_s": r.start,
+        "transient_s": r.transient,
+        "duration_s": float(c.t.size * (c.t[1] - c.t[0])),
+        "vehicles": r.vehicles,
+        "seed": r.seed,
+        "X0": [float(x) for x in r.X0],
+        "start_velocity": r.start_velocity,
+        "diverged": r.diverged,
+        "verdict": {
+            "typical": v.typical,
+            "rule": v.rule,
+            "error_percentile": v.error_percentile,
+            "switching_percentile": v.switching_percentile,
+            "inside_fraction": v.inside_fraction,
+            "typical_range": list(TYPICAL_RANGE),
+            "min_inside": MIN_INSIDE,
+        },
+        "log_mean_error_m": c.mean_error,
+        "log_switching_rate_per_s": c.switching_rate,
+        "sim_mean_error_m": _quantiles(c.sim_mean_error),
+        "sim_switching_rate_per_s": _quantiles(c.sim_switching_rate),
+        "sim_inside_fraction": _quantiles(c.sim_inside),
+        "switch_window_s": SWITCH_WINDOW,
+        "meta": environment(),
+    }
+
+
+#: the columns of ``replay.csv``: one row per replayed sample
+CSV_COLUMNS = ("t", "log_error", *(f"p{q:g}" for q in QUANTILES), "inside", "judged", "log_changes")
+
+
+def replay_csv(r: Replay) -> str:
+    """``replay.csv``: per sample, t [s], the logged error and the simulated error quantiles [m],
+    whether it is inside the 5-95 % band and judged (0/1), the log's fan-command changes."""
+    c = r.comparison
+    buf = io.StringIO()
+    buf.write(",".join(CSV_COLUMNS) + "\n")
+    ch = c.log_changes
+    for j in range(c.t.size):
+        vals = [f"{c.t[j]:.6g}", f"{c.log_error[j]:.6g}", *(f"{q:.6g}" for q in c.bands[:, j])]
+        buf.write(",".join([*vals, str(int(c.inside[j])), str(int(c.judged[j])), str(int(ch[j]))]) + "\n")
+    return buf.getvalue()
+
+
+def write_replay(r: Replay, out: str | Path) -> list[Path]:
+    """Write ``replay.json`` and ``replay.csv`` into ``out`` (atomically); returns their paths."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "replay.json", out / "replay.csv"]
+    atomic_write_text(paths[0], json.dumps(replay_json(r), indent=2) + "\n")
+    atomic_write_text(paths[1], replay_csv(r))
+    return paths
