@@ -1,0 +1,154 @@
+"""``hovercraft-mc replay``: is a real run typical of the model?  A flight log against the
+simulated runs of a study cell started at the log's first state."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analyses.replay import MIN_INSIDE, SWITCH_WINDOW, TYPICAL_RANGE, Replay, ReplayOptions, replay, write_replay
+from ..study.flightlog import read_log
+from ..study.parse import load_study
+from .common import StopOnSignal, UsageError, add_output_options, check_output_dir, enable_x64, eprint, nonneg_float
+
+ORDER = 80
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "replay",
+        help="replay a flight log against a study cell's simulated runs: is the real run typical?",
+        description="Simulate N vehicles of a study cell (its plant and gain spreads, noise and disturbance "
+        "draws, as the Monte Carlo draws them) from the logged start state of LOG.csv (columns "
+        "t,x,y,theta,cs,cp) and place the log among them: its position error ||p_log(t) - p_r(t + offset)|| "
+        "against the simulated 5/25/50/75/95 % bands per sample, its fan switching rate against theirs, and "
+        "the percentiles of its mean error and switching rate after the transient. Verdict: typical iff both "
+        f"percentiles lie in [{TYPICAL_RANGE[0]:g}, {TYPICAL_RANGE[1]:g}] and at least {MIN_INSIDE:.0%} of its "
+        "judged samples lie in the 5-95 % band. Writes DIR/replay.json, DIR/replay.csv, DIR/replay_error.png, "
+        "DIR/replay_switching.png.",
+    )
+    p.add_argument("log", type=Path, metavar="LOG.csv", help="flight log (t,x,y,theta,cs,cp; see README)")
+    p.add_argument("--study", type=Path, required=True, metavar="STUDY.toml", help="study whose model is the reference")
+    p.add_argument("--cell", type=int, default=0, metavar="I", help="the study's cell (sweep order; default 0)")
+    p.add_argument(
+        "--segment",
+        type=int,
+        default=0,
+        metavar="I",
+        help="the log segment to replay (a log splits at dropped frames; default 0, the first)",
+    )
+    p.add_argument(
+        "--offset",
+        type=float,
+        default=0.0,
+        metavar="T",
+        help="reference time [s] of the log's first row (default 0: the log starts at the reference's t = 0)",
+    )
+    p.add_argument("--vehicles", type=int, default=None, metavar="N", help="simulated runs (default: the study's)")
+    p.add_argument(
+        "--transient",
+        type=nonneg_float,
+        default=None,
+        metavar="T",
+        help="seconds after the replayed row before the judged window (default: the study's transient, "
+        "at most half the replayed stretch)",
+    )
+    p.add_argument(
+        "--chunk", type=int, default=None, metavar="C", help="vehicles per compiled batch (default: study's)"
+    )
+    add_output_options(p, quick="use the study's [quick] table (its vehicles and chunk)")
+    p.set_defaults(run=run)
+
+
+def _progress(total_start: float) -> Any:
+    def show(done: int, total: int) -> None:
+        rate = done / max(time.perf_counter() - total_start, 1e-9)
+        eprint(f"  {done}/{total} vehicles simulated ({rate:,.0f} vehicles/s)", flush=True)
+
+    return show
+
+
+def _ordinal(p: float) -> str:
+    """``53`` -> ``53rd`` (a percentile rounded to a whole number)."""
+    n = int(round(p))
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
+
+
+def verdict_text(r: Replay) -> str:
+    """The one-paragraph verdict the command prints."""
+    c, v = r.comparison, r.comparison.verdict
+    seconds = c.t.size * (c.t[1] - c.t[0])
+    others = f" (segment {r.segment} of {r.segments}; --segment replays another)" if r.segments > 1 else ""
+    head = "typical of the model" if v.typical else "NOT typical of the model"
+    div = f"; {r.diverged} simulated runs diverged (their error counts as the cap)" if r.diverged else ""
+    return (
+        f"{r.log}{others}: {seconds:g} s replayed from reference time {r.start:g} s against {r.study} cell {r.cell}, "
+        f"{r.vehicles} simulated runs from the logged start{div}. Over t >= {r.transient:g} s the log's mean error "
+        f"{c.mean_error:.4g} m lies at the {_ordinal(v.error_percentile)} percentile of the simulated runs' (median "
+        f"{np.median(c.sim_mean_error):.4g} m), its switching rate {c.switching_rate:.3g} changes/s at the "
+        f"{_ordinal(v.switching_percentile)} (median {np.median(c.sim_switching_rate):.3g}/s); "
+        f"{100 * v.inside_fraction:.0f} % of its samples lie inside the 5-95 % band (a simulated run's median: "
+        f"{100 * np.median(c.sim_inside):.0f} %). Verdict: {head} ({v.rule})."
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    for name in ("vehicles", "chunk"):
+        value = getattr(args, name)
+        if value is not None and value < (2 if name == "vehicles" else 1):
+            raise UsageError(f"--{name} = {value}: allowed is an integer >= {2 if name == 'vehicles' else 1}")
+    if args.cell < 0 or args.segment < 0:
+        name = "cell" if args.cell < 0 else "segment"
+        raise UsageError(f"--{name} = {getattr(args, name)}: allowed is an integer >= 0")
+    enable_x64(args.x64)
+    study = load_study(args.study, quick=args.quick)
+    log = read_log(args.log)
+    out: Path = args.out
+    check_output_dir(out, force=args.force)
+    options = ReplayOptions(
+        cell=args.cell,
+        segment=args.segment,
+        offset=args.offset,
+        vehicles=args.vehicles,
+        transient=args.transient,
+        chunk=args.chunk,
+    )
+    eprint(f"replay: {log.path} ({log.duration:g} s, {len(log.segments)} segment(s)) against {study.path}", flush=True)
+    t0 = time.perf_counter()
+    with StopOnSignal("stopping (nothing is written) ...", interrupt=True):
+        r = replay(log, study, options, progress=_progress(t0))
+    written = write_replay(r, out)
+    if not args.no_figures:
+        from ..figures import common  # matplotlib: only when drawing
+        from ..figures import replay as figures
+
+        common.use_agg()
+        c = r.comparison
+        title = f"{Path(r.log).name} vs {Path(r.study).name} cell {r.cell} ({r.vehicles} runs)"
+        written.append(
+            figures.replay_error(
+                c.t, c.bands, c.log_error, out / "replay_error.png", transient=r.transient, title=title
+            )
+        )
+        written.append(
+            figures.replay_switching(
+                c.window_t,
+                c.rate_bands,
+                c.log_rates,
+                out / "replay_switching.png",
+                window=SWITCH_WINDOW,
+                transient=r.transient,
+                title=title,
+            )
+        )
+    print(verdict_text(r))
+    for w in written:
+        print(f"wrote {w}")
+    print(f"done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0
