@@ -65,10 +65,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def _progress(total_start: float) -> Any:
+def _progress(header: str) -> Any:
+    """Progress lines on stderr: ``header`` once the inputs are checked (before the first batch),
+    then the vehicles done after each batch (the first includes the compilation)."""
+    start = time.perf_counter()
+
     def show(done: int, total: int) -> None:
-        rate = done / max(time.perf_counter() - total_start, 1e-9)
-        eprint(f"  {done}/{total} vehicles simulated ({rate:,.0f} vehicles/s)", flush=True)
+        if done == 0:
+            eprint(header, flush=True)
+            return
+        elapsed = time.perf_counter() - start
+        eprint(f"  {done}/{total} vehicles simulated, {elapsed:.1f} s", flush=True)
 
     return show
 
@@ -119,10 +126,10 @@ def run(args: argparse.Namespace) -> int:
         transient=args.transient,
         chunk=args.chunk,
     )
-    eprint(f"replay: {log.path} ({log.duration:g} s, {len(log.segments)} segment(s)) against {study.path}", flush=True)
+    header = f"replay: {log.path} ({log.duration:g} s, {len(log.segments)} segment(s)) against {study.path}"
     t0 = time.perf_counter()
     with StopOnSignal("stopping (nothing is written) ...", interrupt=True):
-        r = replay(log, study, options, progress=_progress(t0))
+        r = replay(log, study, options, progress=_progress(header))
     written = write_replay(r, out)
     if not args.no_figures:
         from ..figures import common  # matplotlib: only when drawing

@@ -84,6 +84,12 @@ def _segment(log: FlightLog, options: ReplayOptions) -> tuple[int, int]:
     return a, b
 
 
+@jax.jit
+def _positions(reference: Any, t: jax.Array) -> jax.Array:
+    """``p_r(t)`` (n, 2) [m] at the times ``t`` (n,) [s]."""
+    return jax.vmap(reference)(t)
+
+
 def replay(
     log: FlightLog,
     study: Study,
@@ -122,7 +128,7 @@ def replay(
         progress=progress,
     )
     t = log.t[a:b] - log.t[a]
-    p_ref = np.asarray(jax.vmap(cell.reference)(jnp.asarray(t)), float)  # p_r(t + start)
+    p_ref = np.asarray(_positions(cell.reference, jnp.asarray(t)), float)  # p_r(t + start)
     log_error = np.hypot(*(log.pose[a:b, :2] - p_ref).T)
     comparison = compare(
         np.arange(n) * Ts,

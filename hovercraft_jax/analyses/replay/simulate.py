@@ -68,9 +68,16 @@ def start_state(log: FlightLog, segment: int, cell: Cell) -> tuple[np.ndarray, s
         tt = log.t[a : a + rows] - log.t[a]
         coef = np.polyfit(tt, log.pose[a : a + rows], 2)  # (3, 3): t^2, t, 1 for x, y, theta
         return np.concatenate([pose, coef[1]]), "fit"
-    ref = flat_reference(cell.reference, jnp.zeros(()), cell.vehicle, cell.run.family)
-    vel = np.concatenate([np.asarray(ref.dp, float), [float(ref.dtheta_r)]])
+    dp, dtheta = _start_velocity(cell.reference, cell.vehicle, cell.run.family)
+    vel = np.concatenate([np.asarray(dp, float), [float(dtheta)]])
     return np.concatenate([pose, vel]), "reference"
+
+
+@jax.jit
+def _start_velocity(reference: Any, model: Any, family: Any) -> tuple[jax.Array, jax.Array]:
+    """``p_r'(0)`` [m/s] and ``theta_r'(0)`` [rad/s] of the flat reference (8)-(9)."""
+    ref = flat_reference(reference, jnp.zeros((), jnp.result_type(float)), model, family)
+    return ref.dp, ref.dtheta_r
 
 
 def check_period(log: FlightLog, cell: Cell, study: Study) -> None:
@@ -85,18 +92,28 @@ def check_period(log: FlightLog, cell: Cell, study: Study) -> None:
 
 
 @partial(jax.jit, static_argnames=("n_samples",))
-def _chunk(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, X0: jax.Array, *, n_samples: int) -> Any:
-    """Measured position error (N, n) [m] and fan forces (N, n) [N] of vehicles ``idx``."""
+def _draws(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int) -> Any:
+    """The Scenario and noise keys of vehicles ``idx`` (their Monte Carlo draws; the drawn
+    start, from the init spread, is not used) and their camera noise on x, y (N, n, 2) [m]:
+    the nu_k that :func:`~hovercraft_jax.core.simulate.step` adds at each sample."""
     dtype = jnp.result_type(float)
     keys = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(idx)
-    sc, _, noise_keys = cell_scenario(keys, cell)  # the drawn start (init spread) is not used
-    X0s = jnp.broadcast_to(jnp.asarray(X0, dtype), (idx.shape[0], 6))
-    out = simulate_batch(noise_keys, X0s, sc, n_samples=n_samples)
+    sc, _, noise_keys = cell_scenario(keys, cell)
     ks = jnp.arange(n_samples)
-    nu = jax.vmap(lambda key: jax.vmap(lambda k: sample_noise(key, k, sc.noise, dtype))(ks))(noise_keys)
+    nu = jax.vmap(lambda key: jax.vmap(lambda k: sample_noise(key, k, sc.noise, dtype)[:2])(ks))(noise_keys)
+    return sc, noise_keys, nu
+
+
+def _chunk(cell: Cell, seed: int, cell_index: int, idx: jax.Array, X0: np.ndarray, *, n_samples: int) -> Any:
+    """Measured position error (N, n) [m] and fan forces (N, n) [N] of vehicles ``idx``.  The
+    draws and the closed loop are two compiled functions (one fused program compiles about
+    twice as long)."""
+    sc, noise_keys, nu = _draws(cell, seed, cell_index, idx, n_samples=n_samples)
+    X0s = jnp.broadcast_to(jnp.asarray(X0, jnp.result_type(float)), (idx.shape[0], 6))
+    out = simulate_batch(noise_keys, X0s, sc, n_samples=n_samples)
     # the error the camera saw: measured position X-hat = X + nu against p_r, as a log's is
-    e = jnp.sqrt(jnp.sum((out.X[..., :2] + nu[..., :2] - out.p_ref) ** 2, axis=-1))
-    return e, out.Fs, out.Fp
+    d = np.asarray(out.X[..., :2], float) + np.asarray(nu, float) - np.asarray(out.p_ref, float)
+    return np.hypot(d[..., 0], d[..., 1]), np.asarray(out.Fs), np.asarray(out.Fp)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,12 +149,14 @@ def simulate_runs(
 ) -> SimulatedRuns:
     """Simulate vehicles ``0 .. vehicles-1`` of the cell from ``X0`` for ``n_samples`` samples,
     ``chunk`` at a time (the last chunk padded, so one compilation); ``progress(done, total)``
-    after each chunk (vehicles)."""
+    before the first chunk (``done = 0``) and after each (vehicles)."""
     chunk = max(2, min(int(chunk), int(vehicles)))  # a batch of one compiles differently
     errs, changes = [], []
+    if progress is not None:
+        progress(0, vehicles)
     for lo in range(0, vehicles, chunk):
         idx = jnp.arange(lo, lo + chunk, dtype=jnp.int32)
-        e, Fs, Fp = (np.asarray(a) for a in _chunk(cell, seed, cell_index, idx, X0, n_samples=n_samples))
+        e, Fs, Fp = _chunk(cell, seed, cell_index, idx, X0, n_samples=n_samples)
         errs.append(e)
         changes.append(command_changes(commands_of_forces(np.nan_to_num(Fs), np.nan_to_num(Fp))))
         if progress is not None:

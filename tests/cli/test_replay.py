@@ -1,0 +1,99 @@
+"""``hovercraft-mc replay``: its files and verdict, ``--offset`` moves the reference, and a bad log
+or option exits 2 with one line and writes nothing."""
+
+import csv
+import json
+import re
+
+import jax
+import numpy as np
+import pytest
+
+from hovercraft_jax.analyses.replay import CSV_COLUMNS, replay
+from hovercraft_jax.cli import main
+from hovercraft_jax.core.reference import Circle
+from hovercraft_jax.study.flightlog import read_log, write_log
+
+# the study and shapes of tests/analyses/test_replay.py (64 vehicles, 500 rows): one compilation
+from ..analyses.test_replay import ROWS, study_file, tiny_study, write_flight
+
+
+def _rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_replay_writes_its_files_and_prints_the_verdict(tmp_path, capsys):
+    study = study_file(tmp_path)
+    log = write_flight(tmp_path / "own.csv", 1.0, 1)
+    out = tmp_path / "out"
+    assert main(["replay", str(log), "--study", str(study), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "percentile of the simulated runs'" in text and "Verdict: typical of the model" in text
+    for name in ("replay.json", "replay.csv", "replay_error.png", "replay_switching.png"):
+        assert (out / name).stat().st_size > 0, name
+    doc = json.loads((out / "replay.json").read_text())
+    want = replay(read_log(log), tiny_study()).comparison.verdict
+    assert doc["verdict"]["typical"] is True
+    assert doc["verdict"]["error_percentile"] == want.error_percentile
+    assert doc["verdict"]["switching_percentile"] == want.switching_percentile
+    assert doc["vehicles"] == 64 and doc["cell"] == 0 and doc["offset_s"] == 0.0
+    rows = _rows(out / "replay.csv")
+    assert len(rows) == ROWS and tuple(rows[0]) == CSV_COLUMNS
+    q = np.asarray([[float(r[f"p{p}"]) for p in (5, 25, 50, 75, 95)] for r in rows])
+    assert np.all(np.diff(q, axis=1) >= 0)  # the quantiles are ordered at every sample
+    inside = np.asarray([int(r["inside"]) for r in rows], bool)
+    e = np.asarray([float(r["log_error"]) for r in rows])
+    np.testing.assert_array_equal(inside, (e >= q[:, 0]) & (e <= q[:, 4]))
+
+
+def test_offset_says_where_on_the_reference_the_log_starts(tmp_path, capsys):
+    # a log flown exactly on the reference from its t = 3 s, fans idle
+    study = study_file(tmp_path)
+    t = np.arange(ROWS) * 0.04
+    p = np.asarray(jax.vmap(Circle(radius=1.5, speed=0.5))(t + 3.0))
+    write_log(tmp_path / "ref.csv", t, np.column_stack([p, np.zeros(ROWS)]), np.zeros((ROWS, 2)))
+    base = ["replay", str(tmp_path / "ref.csv"), "--study", str(study), "--no-figures"]
+    assert main([*base, "--offset", "3", "--out", str(tmp_path / "a")]) == 0
+    assert main([*base, "--out", str(tmp_path / "b")]) == 0
+    capsys.readouterr()
+    on = np.asarray([float(r["log_error"]) for r in _rows(tmp_path / "a" / "replay.csv")])
+    off = np.asarray([float(r["log_error"]) for r in _rows(tmp_path / "b" / "replay.csv")])
+    np.testing.assert_allclose(on, 0.0, atol=1e-6)
+    # without the offset the log leads the reference by 3 s of arc: a chord 2 R sin(w 3 / 2)
+    np.testing.assert_allclose(off, 2 * 1.5 * np.sin(0.5 / 1.5 * 3.0 / 2), rtol=1e-5)
+    assert json.loads((tmp_path / "a" / "replay.json").read_text())["start_s"] == 3.0
+
+
+def _bad_command(tmp_path):
+    text = (tmp_path / "own.csv").read_text().splitlines()
+    text[3] = text[3].rsplit(",", 2)[0] + ",2,0"
+    (tmp_path / "bad.csv").write_text("\n".join(text) + "\n")
+    return "bad.csv", [], r"bad\.csv: row 4: cs = 2: allowed is -1, 0 or 1"
+
+
+def _slow_period(tmp_path):
+    write_log(tmp_path / "bad.csv", np.arange(300) * 0.05, np.zeros((300, 3)), np.zeros((300, 2)))
+    return "bad.csv", [], r"bad\.csv: row 2: period 0\.05 s: allowed is the study's run\.Ts = 0\.04 s"
+
+
+def _segment(tmp_path):
+    return "own.csv", ["--segment", "1"], r"own\.csv: --segment = 1: allowed is 0 to 0"
+
+
+def _vehicles(tmp_path):
+    return "own.csv", ["--vehicles", "1"], r"--vehicles = 1: allowed is an integer >= 2"
+
+
+@pytest.mark.parametrize("case", [_bad_command, _slow_period, _segment, _vehicles])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, case):
+    study = study_file(tmp_path)
+    write_flight(tmp_path / "own.csv", 1.0, 1)
+    name, extra, message = case(tmp_path)
+    out = tmp_path / "out"
+    assert main(["replay", str(tmp_path / name), "--study", str(study), "--out", str(out), *extra]) == 2
+    err = capsys.readouterr().err
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("hovercraft-mc replay: error: "), err
+    assert re.search(message, lines[0]), lines[0]
+    assert not out.exists()
