@@ -73,39 +73,40 @@ def tiny_study():
     return parse_study(tomllib.loads(STUDY), "tiny.toml")
 
 
-@functools.cache
-def flown(mass_factor: float, seed: int = 0):
-    """(t, pose, commands) of a flight of the study's craft with its mass x ``mass_factor``,
-    simulated by the oracle from a start 0.1 m off the reference, heading along it."""
-    study = tiny_study()
-    cfg = study.cells()[0]
-    nominal = vehicle_of(cfg)
-    plant = dataclasses.replace(nominal, m=nominal.m * mass_factor)
-    run = RunSettings(Ts=float(cfg.run.Ts), duration=ROWS * float(cfg.run.Ts), velocity="fd", substeps=1)
-    amp = np.asarray(cfg.noise.weights, float) * cfg.noise.level
-    nu = amp * np.random.default_rng(1000 + seed).uniform(-1.0, 1.0, (ROWS, 1, 6))  # uniform, as (7)
-    level = float(cfg.disturbance.level)
-    angle = 2 * np.pi * (0.3 + 0.1 * seed)
-    dist = np.asarray([level * np.cos(angle), level * np.sin(angle), -0.5 * level])
-    ref = reference_from(cfg)
-    p0 = np.asarray(ref(0.0))
-    X0 = [p0[0] + 0.1, p0[1], np.pi / 2, 0.0, 0.3, 0.0]
-    out = oracle_rollout(
-        [X0], nu, reference=ref, vehicle=plant, model=nominal, gains=Gains(), run=run, disturbance=dist
-    )
-    pose = out["X"][0, :, :3] + nu[:, 0, :3]  # the camera's pose, as the controller saw it
-    return out["t"], pose, commands_of_forces(out["Fs"][0], out["Fp"][0])
-
-
-def write_flight(path, mass_factor, seed=0):
-    write_log(path, *flown(mass_factor, seed))
-    return path
-
-
 #: the logs of the acceptance test (flight seeds); each replay's rule rejects a log of the model
 #: with a chance of about 10-20 % (two percentiles outside [5, 95], 10 % each), so one miss in
 #: four own-model logs is allowed; every log of the heavier craft must be rejected
 SEEDS = (0, 1, 2, 3)
+#: the crafts flown: the study's own, and one of 1.5x its mass
+MASS_FACTORS = (1.0, 1.5)
+
+
+@functools.cache
+def flights():
+    """{(mass factor, seed): (t, pose, commands)}: flights of the study's craft with its mass x
+    the factor, all in one oracle batch, each from a start 0.1 m off the reference, heading along
+    it, with its own camera noise (seed) and constant disturbance direction."""
+    cfg = tiny_study().cells()[0]
+    nominal = vehicle_of(cfg)
+    cases = [(f, s) for f in MASS_FACTORS for s in SEEDS]
+    plant = dataclasses.replace(nominal, m=np.asarray([nominal.m * f for f, _ in cases]))
+    run = RunSettings(Ts=float(cfg.run.Ts), duration=ROWS * float(cfg.run.Ts), velocity="fd", substeps=1)
+    amp = np.asarray(cfg.noise.weights, float) * cfg.noise.level
+    nu = np.stack([amp * np.random.default_rng(1000 + s).uniform(-1.0, 1.0, (ROWS, 6)) for _, s in cases], axis=1)
+    level = float(cfg.disturbance.level)
+    angle = 2 * np.pi * (0.3 + 0.1 * np.asarray([s for _, s in cases]))
+    dist = np.column_stack([level * np.cos(angle), level * np.sin(angle), np.full(len(cases), -0.5 * level)])
+    ref = reference_from(cfg)
+    p0 = np.asarray(ref(0.0))
+    X0 = np.tile([p0[0] + 0.1, p0[1], np.pi / 2, 0.0, 0.3, 0.0], (len(cases), 1))
+    out = oracle_rollout(X0, nu, reference=ref, vehicle=plant, model=nominal, gains=Gains(), run=run, disturbance=dist)
+    pose = out["X"][..., :3] + np.swapaxes(nu, 0, 1)[..., :3]  # the camera's pose, as the controller saw it
+    return {c: (out["t"], pose[i], commands_of_forces(out["Fs"][i], out["Fp"][i])) for i, c in enumerate(cases)}
+
+
+def write_flight(path, mass_factor, seed):
+    write_log(path, *flights()[(mass_factor, seed)])
+    return path
 
 
 def test_own_model_logs_lie_in_the_band_and_a_heavier_crafts_outside(tmp_path):
@@ -113,6 +114,7 @@ def test_own_model_logs_lie_in_the_band_and_a_heavier_crafts_outside(tmp_path):
     lo, hi = TYPICAL_RANGE
     own = [replay(read_log(write_flight(tmp_path / f"own{s}.csv", 1.0, s)), study) for s in SEEDS]
     heavy = [replay(read_log(write_flight(tmp_path / f"heavy{s}.csv", 1.5, s)), study) for s in SEEDS]
+    print([r.comparison.verdict for r in own + heavy])  # the numbers of the report (pytest -s)
     typical = [r.comparison.verdict.typical for r in own]
     assert sum(typical) >= len(SEEDS) - 1, [r.comparison.verdict for r in own]
     for r in own:
