@@ -29,7 +29,6 @@ from hovercraft_jax.analyses.replay import (
     window_rates,
 )
 from hovercraft_jax.core.params import Gains, RunSettings
-from hovercraft_jax.core.reference import Circle
 from hovercraft_jax.oracle import oracle_rollout
 from hovercraft_jax.study.build import reference_from, vehicle_of
 from hovercraft_jax.study.flightlog import commands_of_forces, read_log, write_log
@@ -66,6 +65,11 @@ def study_file(folder):
     path = folder / "tiny.toml"
     path.write_text(STUDY)
     return path
+
+
+def on_circle(t):
+    """The study's reference circle in closed form: R (cos w t, sin w t), R = 1.5 m, w = 0.5/1.5 rad/s."""
+    return 1.5 * np.column_stack([np.cos(0.5 / 1.5 * t), np.sin(0.5 / 1.5 * t)])
 
 
 @functools.cache
@@ -155,21 +159,29 @@ def test_the_reference_is_read_offset_seconds_later():
     cell = replay_cell(study, 0, start=2.5)
     t = np.linspace(0.0, 3.0, 7)
     got = np.asarray(jax.vmap(cell.reference)(t))
-    want = np.asarray(jax.vmap(Circle(radius=1.5, speed=0.5))(t + 2.5))
+    want = on_circle(t + 2.5)
     np.testing.assert_allclose(got, want, atol=1e-12)
 
 
 def test_offset_reference_log_has_zero_error_and_bad_options_name_the_log(tmp_path):
     study = tiny_study()
-    ref = Circle(radius=1.5, speed=0.5)
     t = np.arange(ROWS) * 0.04
-    p = np.asarray(jax.vmap(ref)(t + 3.0))
+    p = on_circle(t + 3.0)
     write_log(tmp_path / "ref.csv", t, np.column_stack([p, np.zeros(ROWS)]), np.zeros((ROWS, 2)))
     log = read_log(tmp_path / "ref.csv")
     r = replay(log, study, ReplayOptions(offset=3.0))
     assert r.start == 3.0
     np.testing.assert_allclose(r.comparison.log_error, 0.0, atol=1e-9)
     assert r.comparison.switching_rate == 0.0  # commands never change
+    # segment 1 of a log with a gap: its first row (t = 1 s after the log's first) is the
+    # reference's 1 s + offset, and its pose is the start
+    tg = np.concatenate([[0.0, 0.04], 1.0 + t])
+    pg = on_circle(tg + 0.5)
+    write_log(tmp_path / "gap.csv", tg, np.column_stack([pg, np.zeros(ROWS + 2)]), np.zeros((ROWS + 2, 2)))
+    g = replay(read_log(tmp_path / "gap.csv"), study, ReplayOptions(segment=1, offset=0.5))
+    assert g.start == 1.5 and g.segments == 2
+    np.testing.assert_allclose(g.X0[:2], pg[2], atol=1e-12)
+    np.testing.assert_allclose(g.comparison.log_error, 0.0, atol=1e-9)
     with pytest.raises(ValueError, match=r"ref\.csv: --segment = 1: allowed is 0 to 0"):
         replay(log, study, ReplayOptions(segment=1))
     with pytest.raises(ValueError, match=r"tiny\.toml: --cell = 3: allowed is 0 to 0"):

@@ -5,17 +5,15 @@ import csv
 import json
 import re
 
-import jax
 import numpy as np
 import pytest
 
 from hovercraft_jax.analyses.replay import CSV_COLUMNS, replay
 from hovercraft_jax.cli import main
-from hovercraft_jax.core.reference import Circle
 from hovercraft_jax.study.flightlog import read_log, write_log
 
 # the study and shapes of tests/analyses/test_replay.py (64 vehicles, 500 rows): one compilation
-from ..analyses.test_replay import ROWS, study_file, tiny_study, write_flight
+from ..analyses.test_replay import ROWS, on_circle, study_file, tiny_study, write_flight
 
 
 def _rows(path):
@@ -51,7 +49,7 @@ def test_offset_says_where_on_the_reference_the_log_starts(tmp_path, capsys):
     # a log flown exactly on the reference from its t = 3 s, fans idle
     study = study_file(tmp_path)
     t = np.arange(ROWS) * 0.04
-    p = np.asarray(jax.vmap(Circle(radius=1.5, speed=0.5))(t + 3.0))
+    p = on_circle(t + 3.0)
     write_log(tmp_path / "ref.csv", t, np.column_stack([p, np.zeros(ROWS)]), np.zeros((ROWS, 2)))
     base = ["replay", str(tmp_path / "ref.csv"), "--study", str(study), "--no-figures"]
     assert main([*base, "--offset", "3", "--out", str(tmp_path / "a")]) == 0
