@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -11,7 +12,7 @@ from .common import plt, save
 __all__ = ["replay_error", "replay_switching"]
 
 
-def _bands(ax: object, x: np.ndarray, bands: np.ndarray, step: bool) -> None:
+def _bands(ax: Any, x: np.ndarray, bands: np.ndarray, step: bool) -> None:
     """Shade the 5-95 % and 25-75 % bands of ``bands`` (5, n) and draw their median."""
     kw = {"step": "post"} if step else {}
     ax.fill_between(x, bands[0], bands[4], color="C0", alpha=0.18, lw=0, label="simulated 5-95 %", **kw)
