@@ -48,7 +48,18 @@ from .plant import (
     rk4_step,
     table2,
 )
-from .reference import Circle, FlatReference, Lissajous, derivatives, flat_reference, wrap
+from .reference import (
+    Circle,
+    FlatReference,
+    FunctionReference,
+    Lissajous,
+    Spline,
+    StackedReference,
+    as_trajectory,
+    derivatives,
+    flat_reference,
+    wrap,
+)
 from .simulate import (
     Scenario,
     SimState,
@@ -81,6 +92,10 @@ __all__ = [
     "CONTROLLERS",
     "Circle",
     "Lissajous",
+    "Spline",
+    "FunctionReference",
+    "StackedReference",
+    "as_trajectory",
     "FlatReference",
     "derivatives",
     "flat_reference",

@@ -3,8 +3,12 @@
 A trajectory is any JAX-traceable function ``t -> (x_r, y_r)`` (shape ``(2,)``,
 metres, t in seconds).  All time derivatives come from forward-mode autodiff
 (nested ``jax.jvp``), never from hand-written formulas, so any smooth, four times
-differentiable trajectory works.  :class:`Circle` and :class:`Lissajous` are
-pytrees, so their numbers are traced (no recompilation) and can be vmapped.
+differentiable trajectory works.  :class:`Circle`, :class:`Lissajous` and
+:class:`Spline` (a piecewise polynomial, e.g. a path through waypoints) are pytrees,
+so their numbers are traced (no recompilation) and can be vmapped.  A plain Python
+function, or one returning a tuple/list ``(x, y)``, is accepted too:
+:func:`as_trajectory` wraps it (:class:`FunctionReference`, the function as static
+metadata), and :func:`flat_reference`, ``single_run`` and the Monte Carlo engine call it.
 """
 
 from __future__ import annotations
@@ -22,6 +26,10 @@ from .params import POSITIVE, REAL, VehicleParams
 __all__ = [
     "Circle",
     "Lissajous",
+    "Spline",
+    "FunctionReference",
+    "StackedReference",
+    "as_trajectory",
     "FlatReference",
     "derivatives",
     "flat_reference",
@@ -88,6 +96,107 @@ class Lissajous:
         )
 
 
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class Spline:
+    """A piecewise polynomial curve ``p(t) = P(rate t + offset)`` [m] (t in seconds).
+
+    ``P`` has ``n`` pieces: on ``[breaks[i], breaks[i+1])`` it is
+    ``sum_j coefs[i, j] (s - breaks[i])^(K-j)`` (highest power first, ``coefs`` of shape
+    ``(n, K+1, 2)``; scipy's ``PPoly`` layout with the piece axis first), evaluated by
+    Horner's rule; outside ``[breaks[0], breaks[-1]]`` the end pieces extrapolate, unless
+    ``closed``: then ``P`` repeats with period ``breaks[-1] - breaks[0]``.  ``rate`` scales
+    the parameter per second (a path in arc length [m] traversed at ``rate`` = speed [m/s]
+    is a constant-speed reference); ``offset`` is the parameter at ``t = 0``.  Smoothness
+    is that of the coefficients (a quintic spline is C4, what the flat map (8)-(9) needs).
+    """
+
+    breaks: Any
+    coefs: Any
+    rate: Any = param(1.0, POSITIVE, doc="parameter units per second")
+    offset: Any = param(0.0, REAL, doc="parameter at t = 0")
+    closed: bool = param(False, None, static=True, doc="periodic over the breaks")
+
+    def __post_init__(self) -> None:
+        validate_fields(self, "reference")
+
+    def parameter(self, t: Any) -> jax.Array:
+        """The curve parameter ``rate t + offset``, wrapped into the base period if closed."""
+        s = self.rate * t + self.offset
+        if self.closed:
+            b0 = self.breaks[0]
+            s = b0 + jnp.mod(s - b0, self.breaks[-1] - b0)
+        return s
+
+    def __call__(self, t: Any) -> jax.Array:
+        s = self.parameter(t)
+        breaks = jnp.asarray(self.breaks)
+        coefs = jnp.asarray(self.coefs)
+        i = jnp.clip(jnp.searchsorted(breaks, s, side="right") - 1, 0, coefs.shape[0] - 1)
+        x = s - breaks[i]
+        c = coefs[i]
+        y = c[0]
+        for j in range(1, coefs.shape[1]):  # Horner
+            y = y * x + c[j]
+        return y
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class FunctionReference:
+    """A plain Python function ``t -> (x, y)`` [m] as a trajectory: the function is static
+    metadata (part of the compiled program, so a new function object compiles anew); its
+    result, an array or a tuple/list of two scalars, is stacked into shape ``(2,)``."""
+
+    fn: Any = param(None, None, static=True, doc="the function t -> (x, y)")
+
+    def __call__(self, t: Any) -> jax.Array:
+        return _stacked(self.fn(t))
+
+
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class StackedReference:
+    """A trajectory pytree whose call returns a tuple/list ``(x, y)``: its leaves stay traced
+    and its result is stacked into shape ``(2,)``."""
+
+    inner: Any
+
+    def __call__(self, t: Any) -> jax.Array:
+        return _stacked(self.inner(t))
+
+
+def _stacked(out: Any) -> jax.Array:
+    if isinstance(out, (tuple, list)):
+        return jnp.stack([jnp.asarray(o) for o in out])
+    return jnp.asarray(out)
+
+
+#: the trajectory pytrees of this module, each returning shape (2,)
+_NATIVE = (Circle, Lissajous, Spline, FunctionReference, StackedReference)
+
+
+def as_trajectory(obj: Any) -> Any:
+    """``obj`` as a trajectory pytree returning shape ``(2,)``: a trajectory of this module
+    as it is; a plain function (a pytree leaf) as a :class:`FunctionReference`; another
+    callable pytree whose result is not one array as a :class:`StackedReference`.
+    Raises ``TypeError`` for a non-callable and ``ValueError`` when the result at ``t = 0``
+    does not have shape ``(2,)`` (checked by tracing only)."""
+    if isinstance(obj, _NATIVE):
+        return obj
+    if not callable(obj):
+        raise TypeError(f"reference = {obj!r}: allowed is a callable t -> (x, y) (a function or a pytree)")
+    leaf = jax.tree_util.treedef_is_leaf(jax.tree.structure(obj))
+    traj = FunctionReference(fn=obj) if leaf else obj
+    out = jax.eval_shape(lambda tr: _stacked(tr(jnp.zeros(()))), traj)
+    if out.shape != (2,):
+        raise ValueError(f"reference {obj!r}: returns shape {out.shape}; allowed is (x, y): shape (2,)")
+    if leaf:
+        return traj
+    raw = jax.eval_shape(lambda tr: tr(jnp.zeros(())), traj)
+    return obj if getattr(raw, "shape", None) == (2,) else StackedReference(inner=obj)
+
+
 def _d(fun: Callable[[Any], Any]) -> Callable[[Any], Any]:
     """Time derivative of ``fun`` by forward-mode autodiff."""
 
@@ -100,7 +209,7 @@ def _d(fun: Callable[[Any], Any]) -> Callable[[Any], Any]:
 def derivatives(traj: Trajectory, t: Any, order: int = 4) -> tuple[jax.Array, ...]:
     """``(p, p', ..., p^(order))`` of ``traj`` at ``t`` by nested ``jax.jvp``."""
     t = jnp.asarray(t)
-    funs = [traj]
+    funs = [as_trajectory(traj)]
     for _ in range(order):
         funs.append(_d(funs[-1]))
     return tuple(f(t) for f in funs)
@@ -134,6 +243,7 @@ def flat_reference(traj: Trajectory, t: Any, model: VehicleParams, family: Any =
     (u1r < 0, theta_r shifted by pi).  theta_r is undefined where ||f_r|| = 0.
     """
     beta, gamma = model.beta, model.gamma
+    traj = as_trajectory(traj)
     t = jnp.asarray(t)
     d1, d2, d3 = _d(traj), _d(_d(traj)), _d(_d(_d(traj)))
 

@@ -30,7 +30,7 @@ from .disturbances import Disturbance, disturbance_fn, draw_disturbance, draw_no
 from .keys import stream, vehicle_key
 from .params import NONNEGATIVE, Gains, RunSettings, VehicleParams
 from .plant import Actuator, fan_commands, fan_forces, integrate_inputs, normalised_inputs
-from .reference import flat_reference
+from .reference import as_trajectory, flat_reference
 
 __all__ = [
     "Scenario",
@@ -275,6 +275,9 @@ def single_run(
 ) -> dict[str, Any]:
     """One vehicle's full run as NumPy columns (the ``simulate`` command's CSV).
 
+    reference: a trajectory ``t -> (x_r, y_r)`` [m]: a pytree (:class:`~.reference.Circle`, ...),
+    a plain function, or one returning a tuple (:func:`~.reference.as_trajectory`).
+
     noise: amplitude(s) of nu, scalar or (6,); disturbance: level(s), scalar or (3,),
     drawn from ``seed`` with the given model.  Returns ``t, x, y, theta, vx, vy, omega,
     x_ref, y_ref, theta_d, Fs, Fp`` and ``vx_ref, vy_ref, theta_r, theta_err``.
@@ -285,6 +288,7 @@ def single_run(
             NONNEGATIVE.check(name, np.asarray(value, float) if isinstance(value, (list, tuple)) else value)
         except ValueError:
             raise ValueError(f"{name} = {value!r}: allowed is {NONNEGATIVE.allowed} (each component)") from None
+    reference = as_trajectory(reference)
     vehicle = vehicle or VehicleParams()
     gains = gains or Gains()
     run = run or RunSettings()

@@ -22,7 +22,7 @@ from jax.sharding import NamedSharding
 from jax.sharding import PartitionSpec as P
 
 from ..core.keys import vehicle_key
-from ..core.reference import wrap
+from ..core.reference import as_trajectory, wrap
 from ..core.simulate import SimState, StepOutput, initial_state, scenario_axes, simulate_batch, step
 from .draws import GAIN_FIELDS, VEHICLE_FIELDS, Cell, cell_scenario
 from .metrics import Metrics, init_metrics, update_metrics
@@ -35,6 +35,7 @@ __all__ = [
     "vehicle_mesh",
     "VEHICLE_AXIS",
     "trace_count",
+    "with_trajectory",
     "simulate_vehicles",
 ]
 
@@ -44,6 +45,13 @@ _TRACES = {"run_chunk": 0}
 #: the vehicle axis last, so every component is one contiguous vector
 _STATE_AXES = SimState(X=1, held1=0, held2=0, prev_pose=1, pending=1, force=1)
 _OUT_AXES = StepOutput(t=None, X=1, p_ref=None, theta_r=None, theta_d=0, theta_err=0, Fs=0, Fp=0, sign_u1=0, sign_u2=0)
+
+
+def with_trajectory(cell: Cell) -> Cell:
+    """``cell`` with its reference as a trajectory pytree (:func:`~hovercraft_jax.core.reference.as_trajectory`):
+    a plain function ``t -> (x, y)`` or one returning a tuple works as ``Cell.reference``."""
+    ref = as_trajectory(cell.reference)
+    return cell if ref is cell.reference else dataclasses.replace(cell, reference=ref)
 
 
 def trace_count() -> int:
@@ -56,7 +64,8 @@ def run_chunk(
     cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int, trace_every: int = 0
 ) -> dict[str, Any]:
     """Run the vehicles with indices ``idx`` of cell ``cell_index``; return per-vehicle
-    metrics, draws and (if ``trace_every`` > 0) ||e|| every ``trace_every`` samples."""
+    metrics, draws and (if ``trace_every`` > 0) ||e|| every ``trace_every`` samples.
+    ``cell.reference`` must be a pytree here (:func:`with_trajectory`; :func:`run_cell` applies it)."""
     return _chunk(cell, seed, cell_index, idx, n_samples=n_samples, trace_every=trace_every)
 
 
@@ -187,6 +196,7 @@ def _chunk_launcher(
 ) -> tuple[int, Any, Any]:
     """(rounded chunk, ``launch(c)`` that queues chunk ``c``, ``lower()`` of the chunk
     function) for the devices of :func:`run_cell`."""
+    cell = with_trajectory(cell)
     n_samples = cell.run.n_samples()
     devs = list(jax.devices() if devices is None else devices)
     nd = len(devs)
@@ -320,6 +330,7 @@ def run_candidates(
     closed loops), split over ``devices`` along the vehicle axis (default ``jax.devices()``).
     Returns the per-vehicle results of :func:`run_chunk` as NumPy arrays with leading axes
     (candidate, vehicle)."""
+    cell = with_trajectory(cell)
     devs = list(jax.devices() if devices is None else devices)
     nd = len(devs)
     n = -(-max(int(vehicles), 2 * nd) // nd) * nd  # at least 2 per device, a multiple of the count
@@ -339,6 +350,7 @@ def run_candidates(
 def simulate_vehicles(cell: Cell, *, seed: int, cell_index: int, idx: Any) -> Any:
     """Full trajectories (a :class:`~hovercraft_jax.core.simulate.StepOutput`, leading axes
     vehicle, sample) of vehicles ``idx`` of a cell, with exactly their Monte Carlo draws."""
+    cell = with_trajectory(cell)
     idx = jnp.asarray(idx, jnp.int32)
     keys = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(idx)
     sc, X0, noise_keys = cell_scenario(keys, cell)
