@@ -16,7 +16,7 @@ from ..study import (
     load_study,
     run_study,
 )
-from ..study.build import d_feasibility_warning
+from ..study.build import d_feasibility_warning, reference_note
 from ..study.estimate import extrapolate, probe
 from ..study.store import FolderLock, check_resumable, missing_figures, record_figures
 from ..util.io import DiskFullError
@@ -61,8 +61,12 @@ def _bar(done: int, total: int, width: int = 24) -> str:
 
 
 def warn_d_infeasible(path: Path, study: Study) -> None:
-    """One warning line per cell whose nominal reference is not D-feasible."""
+    """One warning line per cell whose nominal reference is not D-feasible; for a waypoint path,
+    one note line per cell with its largest D-feasible speed."""
     for i, cfg in enumerate(study.cells()):
+        note = reference_note(cfg)
+        if note:
+            eprint(f"note: {path}: {study.cell_label(i)}: {note}")
         warning = d_feasibility_warning(f"{path}: {study.cell_label(i)}", cell_margin(cfg, study.settings))
         if warning:
             eprint(warning)

@@ -4,7 +4,9 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -15,12 +17,15 @@ from ..core.plant import Actuator
 from ..core.reference import Circle, Lissajous
 from ..mc import DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, GAIN_FIELDS, VEHICLE_FIELDS, Cell, DrawSpec
 from .parse import Study
+from .paths import csv_path, largest_feasible_speed, load_function, waypoint_path
 from .schema import PARAMETERS, SECTIONS, CellConfig, StudyError, StudySettings
 
 __all__ = [
     "FR_TOL",
     "horizon_points",
     "reference_from",
+    "fitted_speed",
+    "reference_note",
     "vehicle_of",
     "build_cell",
     "cell_margin",
@@ -46,8 +51,37 @@ def vehicle_of(cfg: CellConfig) -> VehicleParams:
     return VehicleParams(**{n: float(getattr(cfg.vehicle, n)) for n in VEHICLE_FIELDS})
 
 
+@functools.lru_cache(maxsize=64)
+def _fitted_speed(
+    points: tuple[tuple[float, float], ...], closed: bool, vehicle: VehicleParams, family: float
+) -> float:
+    return largest_feasible_speed(waypoint_path(points, closed=closed), vehicle, family=family)
+
+
+def _points(cfg: CellConfig) -> tuple[tuple[float, float], ...]:
+    return tuple((float(x), float(y)) for x, y in cfg.reference.points)
+
+
+def fitted_speed(cfg: CellConfig) -> float:
+    """The largest speed ``v`` [m/s] with every speed in ``(0, v]`` D-feasible for the cell's
+    waypoint path and nominal vehicle (:func:`~.paths.largest_feasible_speed`, one lap)."""
+    return _fitted_speed(_points(cfg), bool(cfg.reference.closed), vehicle_of(cfg), float(cfg.run.family))
+
+
 def reference_from(cfg: CellConfig) -> Any:
-    """The reference pytree of a resolved cell config."""
+    """The reference pytree of a resolved cell config (:meth:`~.parse.Study.cells`): a closed
+    form, a waypoint path at ``reference.speed`` (or at :func:`fitted_speed`), the smoothed CSV
+    samples, or the user's function (imported now; a failure is one :class:`StudyError` line)."""
+    ref = cfg.reference
+    if ref.kind == "waypoints":
+        speed = fitted_speed(cfg) if ref.fit_speed else float(ref.speed)
+        return dataclasses.replace(waypoint_path(_points(cfg), closed=ref.closed), rate=speed)
+    if ref.kind == "csv":
+        return csv_path(ref.file, closed=ref.closed, smoothing=float(ref.smoothing))
+    if ref.kind == "python":
+        spec, _, study = ref.function.partition("@")
+        base = Path(study).parent if study else Path.cwd()
+        return load_function(spec, base, where=f"{study or '<study>'}: reference.function")
     if cfg.reference.kind == "circle":
         return Circle(
             radius=cfg.reference.radius,
@@ -157,8 +191,9 @@ def check_references(study: Study) -> list[float]:
     # the grid of the D-feasibility margin (sweep.cell_margin), so the two share compiled ops
     n_points = horizon_points(duration)
     for i, cfg in enumerate(study.cells()):
-        key = (tuple(cfg.get(k) for k in ref_keys), cfg.vehicle.m, cfg.vehicle.b_lin, cfg.run.family)
+        key = (repr([cfg.get(k) for k in ref_keys]), cfg.vehicle.m, cfg.vehicle.b_lin, cfg.run.family)
         if key not in cache:
+            _check_path_length(study, i, cfg)
             vehicle = VehicleParams(m=float(cfg.vehicle.m), b_lin=float(cfg.vehicle.b_lin))
             t, u1r, _ = reference_inputs(
                 reference_from(cfg), vehicle, horizon=duration, n_points=n_points, family=float(cfg.run.family)
@@ -182,6 +217,39 @@ def check_references(study: Study) -> list[float]:
                 "of [0, duration] (theta_r is undefined where it vanishes)"
             )
     return out
+
+
+def _check_path_length(study: Study, i: int, cfg: CellConfig) -> None:
+    """An open waypoint path or CSV trajectory must last the whole run (past its end the end
+    polynomial would extrapolate)."""
+    ref = cfg.reference
+    if ref.kind not in ("waypoints", "csv") or ref.closed:
+        return
+    traj = reference_from(cfg)
+    span = float(traj.breaks[-1] - traj.breaks[0]) / float(traj.rate)
+    duration = float(study.settings.duration)
+    if span < duration:
+        cell = f" in {study.cell_label(i)}" if study.axes else ""
+        what = "the open path takes" if ref.kind == "waypoints" else "the open CSV trajectory lasts"
+        raise StudyError(
+            f"{study.path}: reference.closed = false{cell}: {what} {span:.4g} s; allowed is a path that lasts "
+            f"study.duration = {duration!r} s (longer, slower, or reference.closed = true)"
+        )
+
+
+def reference_note(cfg: CellConfig) -> str | None:
+    """For a waypoint path: its length [m], the largest D-feasible speed (:func:`fitted_speed`)
+    and the speed the cell runs at; None for other kinds."""
+    ref = cfg.reference
+    if ref.kind != "waypoints":
+        return None
+    length = float(waypoint_path(_points(cfg), closed=ref.closed).breaks[-1])
+    vmax = fitted_speed(cfg)
+    used = f"runs at the fitted v = {vmax:.4g} m/s" if ref.fit_speed else f"runs at reference.speed = {ref.speed!r} m/s"
+    return (
+        f"waypoint path of {length:.4g} m{' (closed)' if ref.closed else ''}: every speed in (0, {vmax:.4g}] m/s is "
+        f"D-feasible; the cell {used}"
+    )
 
 
 def cell_feasibility_margin(cfg: CellConfig, settings: StudySettings) -> float:

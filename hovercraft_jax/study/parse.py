@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core.params import is_multiple
+from .paths import check_reference, resolve_files
 from .schema import (
     ANALYSIS_TABLES,
     FIGURE_KEYS,
@@ -104,8 +105,12 @@ class Study:
         return [dict(zip(names, combo, strict=True)) for combo in combos]
 
     def cells(self) -> list[CellConfig]:
-        """The resolved config of each cell, in sweep order."""
-        return [CellConfig.from_values({**self.scenario, **values}) for values in self.cell_values()]
+        """The resolved config of each cell, in sweep order (a reference's file names made
+        absolute, :func:`~.paths.resolve_files`)."""
+        return [
+            resolve_files(CellConfig.from_values({**self.scenario, **values}), self.path)
+            for values in self.cell_values()
+        ]
 
     def cell_label(self, i: int) -> str:
         """``cell i (name = value, ...)`` for messages."""
@@ -287,6 +292,8 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
 def _check_cell(path: str, study: Study, i: int, cfg: CellConfig, settings: StudySettings) -> None:
     Ts = cfg.run.Ts
     cell = f" in {study.cell_label(i)}" if study.axes else ""
+    given = {k: "scenario" for k in study.scenario} | {k: "sweep" for k in study.axes}
+    check_reference(path, cfg, cell, given)
     if not is_multiple(settings.duration, Ts):
         if "run.Ts" in study.axes or "run.Ts" in study.scenario:
             where = "sweep" if "run.Ts" in study.axes else "scenario"

@@ -17,11 +17,11 @@ CSV samples ``(t, x, y)``: a quintic smoothing spline in time (FITPACK, smoothin
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib.machinery
 import importlib.util
 import math
-import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -33,7 +33,7 @@ from scipy.interpolate import BSpline, PPoly, make_interp_spline, make_splprep
 from ..core.feasibility import d_feasibility_slack, reference_inputs
 from ..core.params import VehicleParams
 from ..core.reference import Spline, as_trajectory
-from .schema import StudyError
+from .schema import FUNCTION_SPEC, CellConfig, StudyError
 
 __all__ = [
     "DEGREE",
@@ -47,6 +47,8 @@ __all__ = [
     "path_speed_margin",
     "largest_feasible_speed",
     "speed_deviation",
+    "resolve_files",
+    "check_reference",
     "as_ppoly",
 ]
 
@@ -56,8 +58,6 @@ DEGREE = 5
 ARC_STEP = 0.02
 #: Gauss-Legendre nodes per interval of the arc-length quadrature
 _GL = np.polynomial.legendre.leggauss(8)
-_MODULE = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*$")
-_ATTR = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*$")
 
 
 def spline_pytree(
@@ -189,10 +189,10 @@ def csv_path(path: str | Path, *, closed: bool, smoothing: float = 0.0) -> Splin
 
 def parse_function_spec(spec: str) -> tuple[str, str] | None:
     """``(module, attr)`` of ``"module:attr"`` (dotted names), or None when it is not one."""
-    if not isinstance(spec, str) or spec.count(":") != 1:
+    if not isinstance(spec, str) or not FUNCTION_SPEC.match(spec):
         return None
     mod, attr = spec.split(":")
-    return (mod, attr) if _MODULE.match(mod) and _ATTR.match(attr) else None
+    return mod, attr
 
 
 def module_file(function_spec: str, base_dir: str | Path) -> Path | None:
@@ -310,3 +310,51 @@ def largest_feasible_speed(path: Spline, vehicle: VehicleParams, *, family: floa
         else:
             lo = float(mids[-1])
     return lo
+
+
+def resolve_files(cfg: CellConfig, study_path: str | Path) -> CellConfig:
+    """``cfg`` with its reference's file names made absolute for the study file ``study_path``:
+    ``reference.file`` relative to its folder, and ``reference.function`` suffixed with
+    ``@STUDY_PATH`` (absolute; its folder is searched first when the module is imported, and
+    errors name the file).  Other kinds unchanged."""
+    ref = cfg.reference
+    study = Path(study_path).resolve()
+    if ref.kind == "csv" and ref.file:
+        return dataclasses.replace(cfg, reference=dataclasses.replace(ref, file=str(study.parent / ref.file)))
+    if ref.kind == "python" and ref.function and "@" not in ref.function:
+        return dataclasses.replace(cfg, reference=dataclasses.replace(ref, function=f"{ref.function}@{study}"))
+    return cfg
+
+
+def check_reference(path: str, cfg: CellConfig, cell: str, given: dict[str, Any]) -> None:
+    """The parse-time checks of a cell's reference (no user code runs): each kind has the keys
+    it needs; ``fit_speed`` only with waypoints and not with a swept speed; a CSV file is read
+    and checked (:func:`csv_samples`).  ``cfg`` is resolved (:func:`resolve_files`); ``given``:
+    where each key the file sets is (dotted name -> ``"scenario"`` or ``"sweep"``)."""
+    ref = cfg.reference
+
+    def need(key: str, allowed: str) -> None:
+        value = getattr(ref, key)
+        if value in ("", ()):
+            raise StudyError(
+                f"{path}: reference.{key} = {list(value) if value == () else value!r}{cell}: allowed is {allowed} "
+                f"(reference.kind = {ref.kind!r} needs it)"
+            )
+
+    if ref.kind == "waypoints":
+        need("points", "a list of at least 3 [x, y] pairs [m]")
+    elif ref.kind == "csv":
+        need("file", "a CSV file of rows t, x, y [s, m, m] (relative to the study file)")
+        csv_samples(ref.file, where=f"{path}: reference.file{cell}")
+    elif ref.kind == "python":
+        need("function", "'module:attr', a JAX function or pytree t -> (x, y) [m]")
+    if ref.fit_speed and ref.kind != "waypoints":
+        raise StudyError(
+            f"{path}: reference.fit_speed = true{cell}: allowed is true only with reference.kind = 'waypoints' "
+            f"(not {ref.kind!r})"
+        )
+    if ref.fit_speed and "reference.speed" in given:
+        raise StudyError(
+            f"{path}: {given['reference.speed']}.reference.speed: allowed is no reference.speed with "
+            "reference.fit_speed = true (the fitted speed replaces it)"
+        )

@@ -11,6 +11,8 @@ sections below.  A resolved cell is a typed :class:`CellConfig`.
 from __future__ import annotations
 
 import dataclasses
+import math
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,6 +26,10 @@ __all__ = [
     "StudyError",
     "SPREAD",
     "ReferenceSpec",
+    "REFERENCE_KINDS",
+    "FILE_KEYS",
+    "FUNCTION_SPEC",
+    "BOOL",
     "RunSpec",
     "NoiseSpec",
     "DisturbanceSpec",
@@ -61,11 +67,28 @@ def _same(cls: Any, name: str, doc: str = "") -> Any:
     return param(f.default, f.metadata["check"], doc=doc or f.metadata.get("doc", ""))
 
 
+BOOL = Predicate(lambda v: isinstance(v, bool), "true or false")
+#: the reference kinds: closed forms, then the paths of :mod:`.paths`
+REFERENCE_KINDS = ("circle", "lissajous", "waypoints", "csv", "python")
+_DOTTED = r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*"
+FUNCTION_SPEC = re.compile(rf"^{_DOTTED}:{_DOTTED}$")
+
+
+def _points(v: Any) -> bool:
+    pts = [tuple(p) for p in v] if isinstance(v, (list, tuple)) and all(isinstance(p, (list, tuple)) for p in v) else []
+    ok = len(pts) >= 3 and all(
+        len(p) == 2 and all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in p)
+        for p in pts
+    )
+    return ok and all(a != b for a, b in zip(pts, pts[1:], strict=False))
+
+
 @dataclass(frozen=True)
 class ReferenceSpec:
-    """``reference.*``: the kind and the numbers of both reference families."""
+    """``reference.*``: the kind and the numbers of every reference family (each kind reads its
+    own keys; ``speed`` is shared by the circle and the waypoint path)."""
 
-    kind: str = param("circle", Choice(("circle", "lissajous")), doc="reference family")
+    kind: str = param("circle", Choice(REFERENCE_KINDS), doc="reference family")
     radius: Any = _same(Circle, "radius")
     speed: Any = _same(Circle, "speed")
     cx: Any = _same(Circle, "cx")
@@ -77,6 +100,28 @@ class ReferenceSpec:
     wy: Any = _same(Lissajous, "wy")
     px: Any = _same(Lissajous, "px")
     py: Any = _same(Lissajous, "py")
+    points: Any = param(
+        (),
+        Predicate(_points, "a list of at least 3 [x, y] pairs of finite numbers, consecutive points distinct"),
+        doc="waypoints [[x, y], ...] [m]",
+    )
+    closed: bool = param(True, BOOL, doc="waypoints/csv: a closed (periodic) path")
+    fit_speed: bool = param(False, BOOL, doc="waypoints: run at the largest D-feasible speed [m/s]")
+    file: str = param(
+        "",
+        Predicate(lambda v: isinstance(v, str) and v.strip() != "", "a file name (relative to the study file)"),
+        doc="csv: samples t, x, y [s, m, m]",
+    )
+    smoothing: Any = param(0.0, NONNEGATIVE, doc="csv: residual RMS of the smoothing spline [m] (0: interpolate)")
+    function: str = param(
+        "",
+        Predicate(lambda v: isinstance(v, str) and FUNCTION_SPEC.match(v), "'module:attr' (dotted names)"),
+        doc="python: a JAX function or pytree t -> (x, y) [m]",
+    )
+
+
+#: the keys whose value names an input file (relative to the study file), hashed into meta.json
+FILE_KEYS = ("reference.file",)
 
 
 @dataclass(frozen=True)
@@ -266,8 +311,6 @@ def _cells(v: Any) -> bool:
 
 #: the default of ``study.converge_bound`` [m] (the Theorem 6 checker's ``CONVERGED_ULT``)
 CONVERGE_BOUND = 0.5
-
-BOOL = Predicate(lambda v: isinstance(v, bool), "true or false")
 
 
 @dataclass(frozen=True)

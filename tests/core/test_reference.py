@@ -1,3 +1,5 @@
+import math
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -88,3 +90,92 @@ def test_wrap_maps_into_half_open_interval(angle, expected):
 def test_circle_rejects_bad_values(field, value):
     with pytest.raises(ValueError, match=f"reference.{field}"):
         Circle(**{field: value})
+
+
+# ----------------------------------------------------------------------------- splines, functions
+
+from scipy.interpolate import PPoly, make_interp_spline  # noqa: E402
+
+from hovercraft_jax import RunSettings, Spline, single_run  # noqa: E402
+from hovercraft_jax.core.reference import as_trajectory  # noqa: E402
+
+
+def _ring_spline():
+    """A periodic quintic through 7 points of a wobbly ring (scipy), as PPoly and as a Spline."""
+    u = np.linspace(0.0, 2 * np.pi, 8)
+    pts = np.stack([(2 + 0.3 * np.sin(3 * u)) * np.cos(u), (1.5 + 0.2 * np.cos(2 * u)) * np.sin(u)], axis=-1)
+    pts[-1] = pts[0]
+    bs = make_interp_spline(u, pts, k=5, bc_type="periodic")
+    breaks = u
+    coefs = np.stack([bs(breaks[:-1], nu=5 - j) / math.factorial(5 - j) for j in range(6)], axis=1)
+    return PPoly(np.moveaxis(coefs, 1, 0), breaks), Spline(breaks=breaks, coefs=coefs, closed=True)
+
+
+def test_spline_evaluates_like_scipy_ppoly_and_wraps_when_closed():
+    pp, sp = _ring_spline()
+    s = np.linspace(0.0, 2 * np.pi, 301)
+    got = np.asarray(jax.vmap(sp)(jnp.asarray(s)))
+    np.testing.assert_allclose(got, pp(s), rtol=0, atol=1e-13)
+    # derivatives by nested jvp = the PPoly's derivative polynomials
+    d = jax.vmap(lambda t: jnp.stack(derivatives(sp, t, 4)))(jnp.asarray(s[:-1]))
+    for order in range(1, 5):
+        np.testing.assert_allclose(np.asarray(d[:, order]), pp.derivative(order)(s[:-1]), rtol=1e-10, atol=1e-10)
+    # closed: one period later is the same point; rate and offset rescale and shift time
+    np.testing.assert_allclose(np.asarray(jax.vmap(sp)(jnp.asarray(s + 2 * np.pi))), got, atol=1e-12)
+    fast = Spline(breaks=sp.breaks, coefs=sp.coefs, rate=0.5, offset=1.0, closed=True)
+    np.testing.assert_allclose(np.asarray(fast(jnp.asarray(3.0))), pp(2.5), atol=1e-13)
+
+
+def test_a_quintic_spline_is_c4_across_its_breaks_and_the_closed_seam():
+    pp, sp = _ring_spline()
+    b, c = np.asarray(sp.breaks), np.asarray(sp.coefs)
+
+    def piece(i, at):  # piece i alone (extrapolated), its derivatives 0..5 at `at`
+        one = Spline(breaks=b[i : i + 2], coefs=c[i : i + 1])
+        return np.asarray(jnp.stack(derivatives(one, jnp.asarray(at), 5)))
+
+    n = len(b) - 1
+    for i in range(n):  # the seam is the break between piece n-1 (at b[n]) and piece 0 (at b[0])
+        left = piece(i - 1, b[i]) if i else piece(n - 1, b[n])
+        right = piece(i, b[i])
+        scale = np.abs(right[:5]).max(axis=1, keepdims=True) + 1.0
+        np.testing.assert_allclose(left[:5] / scale, right[:5] / scale, atol=1e-9)
+        assert np.abs(left[5] - right[5]).max() > 1e-6  # only C4: the 5th derivative jumps
+    # the closed pytree's jvp derivatives agree on both sides of the seam (t -> 0- via wrap)
+    before = np.asarray(jnp.stack(derivatives(sp, jnp.asarray(2 * np.pi - 1e-7), 4)))
+    after = np.asarray(jnp.stack(derivatives(sp, jnp.asarray(1e-7), 4)))
+    np.testing.assert_allclose(before, after, atol=1e-4)
+
+
+def _circle_fn(t):
+    a = 0.5 / 2.0 * t + 0.0
+    return jnp.stack([0.0 + 2.0 * jnp.cos(a), 0.0 + 2.0 * jnp.sin(a)])
+
+
+def _circle_tuple(t):
+    a = 0.5 / 2.0 * t + 0.0
+    return 0.0 + 2.0 * jnp.cos(a), 0.0 + 2.0 * jnp.sin(a)
+
+
+def test_plain_functions_and_tuple_returns_are_trajectories():
+    ref = Circle(radius=2.0, speed=0.5)
+    t = jnp.asarray(3.7)
+    want = flat_reference(ref, t, VEH)
+    for fn in (_circle_fn, _circle_tuple, lambda tt: list(_circle_tuple(tt))):
+        got = flat_reference(fn, t, VEH)
+        for name in ("p", "dp", "u1r", "theta_r", "u2r"):
+            np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=0, atol=1e-14)
+    with pytest.raises(ValueError, match=r"shape \(3,\)"):
+        as_trajectory(lambda tt: jnp.stack([tt, tt, tt]))
+    with pytest.raises(TypeError, match="callable"):
+        as_trajectory(3.0)
+
+
+def test_single_run_of_a_plain_function_circle_is_bit_identical_to_circle():
+    run = RunSettings(duration=1.0)
+    X0 = [2.1, 0.0, 1.6, 0.0, 0.5, 0.0]
+    want = single_run(reference=Circle(radius=2.0, speed=0.5), X0=X0, run=run, noise=0.01, seed=3)
+    got = single_run(reference=_circle_tuple, X0=X0, run=run, noise=0.01, seed=3)
+    assert set(got) == set(want)
+    for k in want:
+        assert np.array_equal(got[k], want[k]), k
