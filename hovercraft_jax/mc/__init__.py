@@ -22,10 +22,10 @@ from .engine import (
     run_candidates,
     run_cell,
     run_chunk,
-    with_trajectory,
     simulate_vehicles,
     trace_count,
     vehicle_mesh,
+    with_trajectory,
 )
 from .metrics import Metrics, init_metrics, update_metrics
 from .summary import SUMMARY_COLUMNS, CellHealth, CellSummary, cell_health, settling_times, summarise_cell
