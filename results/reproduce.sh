@@ -16,6 +16,7 @@ run hovercraft-mc plot compare results/experiment/experiment_vs_ideal.png refere
     --title "Radius study: experiment's conditions vs ideal"
 run hovercraft-mc sweep studies/general.toml --out results/general --force
 run hovercraft-mc plot general results/general
+run hovercraft-mc sweep studies/waypoints.toml --out results/waypoints --force
 run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase --force
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise --force
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise_box --bound box --force

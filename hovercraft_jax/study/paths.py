@@ -221,10 +221,18 @@ def module_file(function_spec: str, base_dir: str | Path) -> Path | None:
 @functools.lru_cache(maxsize=16)
 def _load(mod: str, attr: str, base_dir: str, mtime: float) -> Any:
     path = list(sys.path)
-    sys.path.insert(0, base_dir)
+    sys.path.insert(0, base_dir)  # for the module's own imports too
     try:
-        if mod in sys.modules:
-            module = importlib.reload(sys.modules[mod])
+        spec = importlib.machinery.PathFinder.find_spec(mod, [base_dir, *path]) if "." not in mod else None
+        if spec is not None and spec.loader is not None and spec.submodule_search_locations is None:
+            # a top-level module file: load it from where it was found (not a same-named module imported before)
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[mod] = module
+            try:
+                spec.loader.exec_module(module)
+            except BaseException:
+                sys.modules.pop(mod, None)
+                raise
         else:
             module = importlib.import_module(mod)
     finally:
