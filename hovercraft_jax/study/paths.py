@@ -77,7 +77,9 @@ def spline_pytree(
 def _interp(u: np.ndarray, pts: np.ndarray, closed: bool) -> BSpline:
     if closed:
         return make_interp_spline(u, np.vstack([pts, pts[:1]]), k=DEGREE, bc_type="periodic")
-    return make_interp_spline(u, pts, k=DEGREE)
+    # open: "natural" quintic ends, the 3rd and 4th derivatives vanish
+    ends = [(3, np.zeros(2)), (4, np.zeros(2))]
+    return make_interp_spline(u, pts, k=DEGREE, bc_type=(ends, ends))
 
 
 def _arc_lengths(spl: BSpline, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -2,6 +2,7 @@
 validation (one line, no user code run), the constant-speed C4 path and its largest
 D-feasible speed, CSV smoothing, and a Python-function study against its Lissajous twin."""
 
+import dataclasses
 import math
 import tomllib
 from pathlib import Path
@@ -12,9 +13,10 @@ import numpy as np
 import pytest
 
 from hovercraft_jax import Circle, VehicleParams
+from hovercraft_jax.mc import run_cell
 from hovercraft_jax.mc.stats import quantile_order_ci
 from hovercraft_jax.study import StudyError, load_study, parse_study, reference_from, run_cell_config
-from hovercraft_jax.study.build import check_references, reference_note
+from hovercraft_jax.study.build import build_cell, cell_margin, check_references, fitted_speed, reference_note
 from hovercraft_jax.study.paths import (
     csv_path,
     largest_feasible_speed,
@@ -128,6 +130,11 @@ def test_python_ellipse_study_matches_its_lissajous_twin():
     twin = parse_study(doc, "twin.toml", quick=True)
     assert ellipse.settings == twin.settings
     ult = [run_cell_config(st, 0, st.cells()[0])["ult"] for st in (ellipse, twin)]
+    # the Monte Carlo engine takes the plain function itself (a tuple return): the same numbers
+    cfg, s = ellipse.cells()[0], ellipse.settings
+    raw = dataclasses.replace(build_cell(cfg, s), reference=reference_from(cfg).fn)
+    same = run_cell(raw, seed=s.seed, cell_index=0, vehicles=s.vehicles, chunk=s.chunk)
+    np.testing.assert_array_equal(same["ult"], ult[0])
     for q in (0.5, 0.9):
         for a, b in ((0, 1), (1, 0)):
             low, high = quantile_order_ci(ult[b], q, conf=0.95)
@@ -140,3 +147,21 @@ def test_the_waypoint_study_validates_and_reports_its_speed_bound():
     assert reference_from(cfg).rate == pytest.approx(0.2)
     note = reference_note(cfg)
     assert note is not None and "every speed in (0, 0.52" in note
+    # fit_speed: the cell runs at the fitted speed, D-feasible on the study's own horizon grid
+    points = "reference.points = " + repr(WAYPOINTS)
+    fit = parse_study(_doc(f'reference.kind = "waypoints"\nreference.fit_speed = true\n{points}'), "fit.toml")
+    cfg = fit.cells()[0]
+    assert reference_from(cfg).rate == fitted_speed(cfg) == pytest.approx(0.5276, abs=1e-3)
+    assert 0 < cell_margin(cfg, fit.settings) < 0.01
+    text = _error(
+        _doc(f'reference.kind = "waypoints"\nreference.fit_speed = true\nreference.speed = 0.3\n{points}'), "f.toml"
+    )
+    assert "scenario.reference.speed: allowed is no reference.speed with reference.fit_speed = true" in text
+
+
+def test_an_open_path_must_last_the_run():
+    ref = 'reference.kind = "waypoints"\nreference.closed = false\nreference.points = [[0, 0], [1, 0.5], [2, 0]]'
+    study = parse_study(_doc(ref), "open.toml")  # 2.3 m at 0.5 m/s: 4.6 s < 20 s
+    assert speed_deviation(waypoint_path([[0, 0], [1, 0.5], [2, 0]], closed=False)) < 1e-4  # measured 2.9e-6
+    with pytest.raises(StudyError, match=r"open.toml: reference.closed = false: the open path takes 4.\d+ s"):
+        check_references(study)
