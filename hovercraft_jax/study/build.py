@@ -75,6 +75,11 @@ def reference_from(cfg: CellConfig) -> Any:
     ref = cfg.reference
     if ref.kind == "waypoints":
         speed = fitted_speed(cfg) if ref.fit_speed else float(ref.speed)
+        if not speed > 0:
+            raise StudyError(
+                f"{_points(cfg)[:2]}...: reference.fit_speed = true: no speed >= 0.01 m/s is D-feasible on this "
+                "path for the nominal vehicle; allowed is a path the vehicle can follow (wider corners)"
+            )
         return dataclasses.replace(waypoint_path(_points(cfg), closed=ref.closed), rate=speed)
     if ref.kind == "csv":
         return csv_path(ref.file, closed=ref.closed, smoothing=float(ref.smoothing))

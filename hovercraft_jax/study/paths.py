@@ -56,6 +56,8 @@ __all__ = [
 DEGREE = 5
 #: arc-length spacing [m] of the constant-speed refit (at least 200, at most 4000 pieces)
 ARC_STEP = 0.02
+#: speeds per scan round of :func:`largest_feasible_speed` (one compiled shape)
+_SCAN = 16
 #: Gauss-Legendre nodes per interval of the arc-length quadrature
 _GL = np.polynomial.legendre.leggauss(8)
 
@@ -298,11 +300,12 @@ def path_speed_margin(
 
 def largest_feasible_speed(path: Spline, vehicle: VehicleParams, *, family: float = 1.0, rtol: float = 1e-4) -> float:
     """The largest speed ``v`` [m/s] such that every speed in ``(0, v]`` is D-feasible (margin
-    of :func:`path_speed_margin` > 0) for the unit-speed ``path``: a scan of 64 speeds from
-    0.01 to 10 m/s (geometric), then bisection (8 speeds a round) to relative width ``rtol``
-    between the last D-feasible speed and the first that is not; returns the D-feasible end.
-    10 m/s when the whole scan is D-feasible, 0 when even 0.01 m/s is not."""
-    grid = np.geomspace(0.01, 10.0, 64)
+    of :func:`path_speed_margin` > 0) for the unit-speed ``path``: a scan of 16 speeds from
+    0.01 to 10 m/s (geometric), then rounds of 16 equally spaced speeds between the last
+    D-feasible speed and the first that is not, until that bracket is narrower than ``rtol``
+    (relative); returns its D-feasible end.  10 m/s when the whole scan is D-feasible, 0 when
+    even 0.01 m/s is not."""
+    grid = np.geomspace(0.01, 10.0, _SCAN)
     m = path_speed_margin(path, vehicle, grid, family=family)
     bad = np.nonzero(~(m > 0))[0]
     if len(bad) == 0:
@@ -311,7 +314,7 @@ def largest_feasible_speed(path: Spline, vehicle: VehicleParams, *, family: floa
         return 0.0
     lo, hi = float(grid[bad[0] - 1]), float(grid[bad[0]])
     while hi - lo > rtol * lo:
-        mids = np.linspace(lo, hi, 10)[1:-1]
+        mids = np.linspace(lo, hi, _SCAN + 2)[1:-1]
         mm = path_speed_margin(path, vehicle, mids, family=family)
         first = np.nonzero(~(mm > 0))[0]
         if len(first):

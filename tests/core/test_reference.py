@@ -114,14 +114,14 @@ def _ring_spline():
 def test_spline_evaluates_like_scipy_ppoly_and_wraps_when_closed():
     pp, sp = _ring_spline()
     s = np.linspace(0.0, 2 * np.pi, 301)
-    got = np.asarray(jax.vmap(sp)(jnp.asarray(s)))
+    got = np.asarray(jax.jit(jax.vmap(sp))(jnp.asarray(s)))
     np.testing.assert_allclose(got, pp(s), rtol=0, atol=1e-13)
     # derivatives by nested jvp = the PPoly's derivative polynomials
-    d = jax.vmap(lambda t: jnp.stack(derivatives(sp, t, 4)))(jnp.asarray(s[:-1]))
+    d = jax.jit(jax.vmap(lambda t: jnp.stack(derivatives(sp, t, 4))))(jnp.asarray(s[:-1]))
     for order in range(1, 5):
         np.testing.assert_allclose(np.asarray(d[:, order]), pp.derivative(order)(s[:-1]), rtol=1e-10, atol=1e-10)
     # closed: one period later is the same point; rate and offset rescale and shift time
-    np.testing.assert_allclose(np.asarray(jax.vmap(sp)(jnp.asarray(s + 2 * np.pi))), got, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(jax.jit(jax.vmap(sp))(jnp.asarray(s + 2 * np.pi))), got, atol=1e-12)
     fast = Spline(breaks=sp.breaks, coefs=sp.coefs, rate=0.5, offset=1.0, closed=True)
     np.testing.assert_allclose(np.asarray(fast(jnp.asarray(3.0))), pp(2.5), atol=1e-13)
 
@@ -130,9 +130,10 @@ def test_a_quintic_spline_is_c4_across_its_breaks_and_the_closed_seam():
     pp, sp = _ring_spline()
     b, c = np.asarray(sp.breaks), np.asarray(sp.coefs)
 
+    d5 = jax.jit(lambda ref, t: jnp.stack(derivatives(ref, t, 5)))
+
     def piece(i, at):  # piece i alone (extrapolated), its derivatives 0..5 at `at`
-        one = Spline(breaks=b[i : i + 2], coefs=c[i : i + 1])
-        return np.asarray(jnp.stack(derivatives(one, jnp.asarray(at), 5)))
+        return np.asarray(d5(Spline(breaks=b[i : i + 2], coefs=c[i : i + 1]), jnp.asarray(at)))
 
     n = len(b) - 1
     for i in range(n):  # the seam is the break between piece n-1 (at b[n]) and piece 0 (at b[0])
@@ -142,8 +143,8 @@ def test_a_quintic_spline_is_c4_across_its_breaks_and_the_closed_seam():
         np.testing.assert_allclose(left[:5] / scale, right[:5] / scale, atol=1e-9)
         assert np.abs(left[5] - right[5]).max() > 1e-6  # only C4: the 5th derivative jumps
     # the closed pytree's jvp derivatives agree on both sides of the seam (t -> 0- via wrap)
-    before = np.asarray(jnp.stack(derivatives(sp, jnp.asarray(2 * np.pi - 1e-7), 4)))
-    after = np.asarray(jnp.stack(derivatives(sp, jnp.asarray(1e-7), 4)))
+    before = np.asarray(d5(sp, jnp.asarray(2 * np.pi - 1e-7)))[:5]
+    after = np.asarray(d5(sp, jnp.asarray(1e-7)))[:5]
     np.testing.assert_allclose(before, after, atol=1e-4)
 
 

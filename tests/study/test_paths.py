@@ -19,7 +19,6 @@ from hovercraft_jax.study import StudyError, load_study, parse_study, reference_
 from hovercraft_jax.study.build import build_cell, cell_margin, check_references, fitted_speed, reference_note
 from hovercraft_jax.study.paths import (
     csv_path,
-    largest_feasible_speed,
     module_file,
     path_speed_margin,
     speed_deviation,
@@ -95,15 +94,6 @@ def test_rounded_square_runs_at_constant_speed_through_its_waypoints():
     np.testing.assert_allclose(np.asarray(lap(jnp.asarray(length / 0.4))), np.asarray(WAYPOINTS[0]), atol=1e-9)
 
 
-def test_the_fitted_speed_is_the_edge_of_d_feasibility_and_every_slower_speed_is_feasible():
-    path = waypoint_path(WAYPOINTS, closed=True)
-    veh = VehicleParams()
-    v = largest_feasible_speed(path, veh, rtol=1e-3)
-    margins = path_speed_margin(path, veh, [*np.linspace(0.02, v, 12), v * 1.002])
-    assert np.all(margins[:-1] > 0) and margins[-1] <= 0
-    assert 0.3 < v < 0.8  # measured 0.528 m/s
-
-
 def test_csv_smoothing_recovers_a_circle_from_noisy_samples(tmp_path):
     R, v, sigma = 2.0, 0.5, 0.01
     T = 2 * math.pi * R / v
@@ -141,12 +131,18 @@ def test_python_ellipse_study_matches_its_lissajous_twin():
             assert low <= np.quantile(ult[a], q) <= high
 
 
-def test_the_waypoint_study_validates_and_reports_its_speed_bound():
+def test_the_waypoint_study_reports_its_fitted_speed_the_edge_of_d_feasibility():
     study = load_study(STUDIES / "waypoints.toml", quick=True)
     cfg = study.cells()[0]
     assert reference_from(cfg).rate == pytest.approx(0.2)
+    v = fitted_speed(cfg)
+    assert 0.3 < v < 0.8  # measured 0.528 m/s
     note = reference_note(cfg)
-    assert note is not None and "every speed in (0, 0.52" in note
+    assert note is not None and f"every speed in (0, {v:.4g}] m/s is D-feasible" in note
+    # every slower speed is D-feasible, 0.1 % faster is not (the fit's tolerance is 1e-4)
+    path = waypoint_path(WAYPOINTS, closed=True)
+    margins = path_speed_margin(path, VehicleParams(), [*np.linspace(0.02, v, 15), v * 1.001])
+    assert np.all(margins[:-1] > 0) and margins[-1] <= 0
     # fit_speed: the cell runs at the fitted speed, D-feasible on the study's own horizon grid
     points = "reference.points = " + repr(WAYPOINTS)
     fit = parse_study(_doc(f'reference.kind = "waypoints"\nreference.fit_speed = true\n{points}'), "fit.toml")
