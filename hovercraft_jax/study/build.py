@@ -77,8 +77,9 @@ def reference_from(cfg: CellConfig) -> Any:
         speed = fitted_speed(cfg) if ref.fit_speed else float(ref.speed)
         if not speed > 0:
             raise StudyError(
-                f"{_points(cfg)[:2]}...: reference.fit_speed = true: no speed >= 0.01 m/s is D-feasible on this "
-                "path for the nominal vehicle; allowed is a path the vehicle can follow (wider corners)"
+                f"reference.fit_speed = true: no speed >= 0.01 m/s is D-feasible on the path reference.points = "
+                f"{[list(p) for p in _points(cfg)[:2]]}...; allowed is a path the nominal vehicle can follow "
+                "(wider corners)"
             )
         return dataclasses.replace(waypoint_path(_points(cfg), closed=ref.closed), rate=speed)
     if ref.kind == "csv":

@@ -144,8 +144,8 @@ def csv_samples(path: str | Path, *, where: str) -> np.ndarray:
     path = Path(path)
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise StudyError(f"{where}: cannot read {path}: {getattr(exc, 'strerror', None) or exc}") from None
+    except (OSError, ValueError) as exc:  # ValueError: not UTF-8, or a NUL in the name
+        raise StudyError(f"{where}: cannot read {str(path)!r:.200}: {getattr(exc, 'strerror', None) or exc}") from None
     rows = []
     for n, line in enumerate(lines, 1):
         if not line.strip() or line.lstrip().startswith("#"):
