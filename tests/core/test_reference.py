@@ -1,4 +1,6 @@
+import dataclasses
 import math
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -97,7 +99,7 @@ def test_circle_rejects_bad_values(field, value):
 from scipy.interpolate import PPoly, make_interp_spline  # noqa: E402
 
 from hovercraft_jax import RunSettings, Spline, single_run  # noqa: E402
-from hovercraft_jax.core.reference import as_trajectory  # noqa: E402
+from hovercraft_jax.core.reference import FunctionReference, StackedReference, as_trajectory  # noqa: E402
 
 
 def _ring_spline():
@@ -158,11 +160,26 @@ def _circle_tuple(t):
     return 0.0 + 2.0 * jnp.cos(a), 0.0 + 2.0 * jnp.sin(a)
 
 
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class _TupleCircle:
+    """A user's pytree whose call returns a tuple (its radius stays a traced leaf)."""
+
+    radius: Any
+
+    def __call__(self, t):
+        a = 0.5 / self.radius * t + 0.0
+        return 0.0 + self.radius * jnp.cos(a), 0.0 + self.radius * jnp.sin(a)
+
+
 def test_plain_functions_and_tuple_returns_are_trajectories():
     ref = Circle(radius=2.0, speed=0.5)
     t = jnp.asarray(3.7)
     want = flat_reference(ref, t, VEH)
-    for fn in (_circle_fn, _circle_tuple, lambda tt: list(_circle_tuple(tt))):
+    assert isinstance(as_trajectory(_TupleCircle(2.0)), StackedReference)
+    assert isinstance(as_trajectory(_circle_tuple), FunctionReference)
+    assert as_trajectory(ref) is ref
+    for fn in (_circle_fn, _circle_tuple, lambda tt: list(_circle_tuple(tt)), _TupleCircle(2.0)):
         got = flat_reference(fn, t, VEH)
         for name in ("p", "dp", "u1r", "theta_r", "u2r"):
             np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=0, atol=1e-14)
