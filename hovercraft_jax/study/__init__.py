@@ -2,8 +2,9 @@
 
 ``schema`` (the keys, defaults and validators; typed :class:`CellConfig`), ``parse``
 (:class:`Study`, reading and writing study files), ``build`` (cells for the Monte Carlo
-layer), ``store`` (the only code that reads or writes a run folder), ``sweep`` (running,
-resuming, figure data) and ``verify`` (re-running stored cells).  Imports only
+layer), ``paths`` (waypoint, CSV and Python references), ``store`` (the only code that
+reads or writes a run folder), ``sweep`` (running, resuming, figure data) and ``verify``
+(re-running stored cells).  Imports only
 :mod:`hovercraft_jax.util`, :mod:`hovercraft_jax.core` and :mod:`hovercraft_jax.mc`.
 """
 
