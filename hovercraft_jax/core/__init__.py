@@ -50,7 +50,18 @@ from .plant import (
     rk4_step,
     table2,
 )
-from .reference import Circle, FlatReference, Lissajous, derivatives, flat_reference, wrap
+from .reference import (
+    Circle,
+    FlatReference,
+    FunctionReference,
+    Lissajous,
+    Spline,
+    StackedReference,
+    as_trajectory,
+    derivatives,
+    flat_reference,
+    wrap,
+)
 from .simulate import (
     Scenario,
     SimState,
@@ -83,6 +94,10 @@ __all__ = [
     "CONTROLLERS",
     "Circle",
     "Lissajous",
+    "Spline",
+    "FunctionReference",
+    "StackedReference",
+    "as_trajectory",
     "FlatReference",
     "derivatives",
     "flat_reference",

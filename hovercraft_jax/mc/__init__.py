@@ -25,6 +25,7 @@ from .engine import (
     simulate_vehicles,
     trace_count,
     vehicle_mesh,
+    with_trajectory,
 )
 from .metrics import Metrics, init_metrics, update_metrics
 from .summary import SUMMARY_COLUMNS, CellHealth, CellSummary, cell_health, settling_times, summarise_cell
@@ -44,6 +45,7 @@ __all__ = [
     "run_candidates",
     "run_cell",
     "run_chunk",
+    "with_trajectory",
     "simulate_vehicles",
     "trace_count",
     "vehicle_mesh",

@@ -21,6 +21,7 @@ from typing import Any
 
 from ..core.params import is_multiple
 from ..mc.draws import VEHICLE_FIELDS
+from .paths import check_reference, module_file, resolve_files
 from .schema import (
     ANALYSIS_TABLES,
     FIGURE_KEYS,
@@ -119,8 +120,12 @@ class Study:
         return [dict(zip(names, combo, strict=True)) for combo in combos]
 
     def cells(self) -> list[CellConfig]:
-        """The resolved config of each cell, in sweep order."""
-        return [CellConfig.from_values({**self.scenario, **values}) for values in self.cell_values()]
+        """The resolved config of each cell, in sweep order (a reference's file names made
+        absolute, :func:`~.paths.resolve_files`)."""
+        return [
+            resolve_files(CellConfig.from_values({**self.scenario, **values}), self.path)
+            for values in self.cell_values()
+        ]
 
     def cell_label(self, i: int) -> str:
         """``cell i (name = value, ...)`` for messages."""
@@ -374,8 +379,11 @@ def input_files(study: Study) -> dict[str, Path]:
     the path as written (relative to the study file)."""
     values = [v for _, v in study.inputs] + [v for k in FILE_KEYS for v in _values(study, k)]
     out = {str(v): input_path(study.path, v) for v in values}
-    # reference.function = "module:attr" (branch r13, study/paths.py: module_file): the one line to add:
-    # out.update({v: module_file(v, Path(study.path).parent) for v in _values(study, "reference.function")})
+    for v in _values(study, "reference.function"):
+        spec, _, where = str(v).partition("@")
+        src = module_file(spec, Path(where).parent if where else Path(study.path).parent)
+        if src is not None:
+            out[str(v)] = src
     return out
 
 
@@ -391,6 +399,8 @@ def _check_cell(path: str, study: Study, i: int, cfg: CellConfig, settings: Stud
                 f"{getattr(cfg.stderr, n)!r} / {getattr(cfg.vehicle, n)!r}); allowed is a K that keeps every "
                 f"spread below 1 (a drawn value could reach 0), or an explicit spread.{n}"
             )
+    given = {k: "scenario" for k in study.scenario} | {k: "sweep" for k in study.axes}
+    check_reference(path, cfg, cell, given)
     if not is_multiple(settings.duration, Ts):
         if "run.Ts" in study.axes or "run.Ts" in study.scenario:
             where = "sweep" if "run.Ts" in study.axes else "scenario"
@@ -462,6 +472,17 @@ def _items(settings: Any) -> list[tuple[str, Any]]:
     return [(f.name, getattr(settings, f.name)) for f in dataclasses.fields(settings)]
 
 
+def _portable(study: Study, key: str, value: Any) -> Any:
+    """``value`` of ``key`` as a run folder's study.toml records it: a file-valued key's path
+    absolute, a Python reference with the study file it is found from (``module:attr@STUDY``),
+    so the stored study reads the same files from any folder."""
+    if key in FILE_KEYS and isinstance(value, str):
+        return str(input_path(study.path, value))
+    if key == "reference.function" and isinstance(value, str) and "@" not in value:
+        return f"{value}@{Path(study.path).resolve()}"
+    return value
+
+
 def to_toml(study: Study) -> str:
     """The resolved study (every setting explicit, quick overrides applied) as TOML."""
     lines = ["# resolved study written by hovercraft-mc sweep"]
@@ -471,9 +492,12 @@ def to_toml(study: Study) -> str:
     lines += ["[study]"]
     lines += [f"{k} = {_toml_value(v)}" for k, v in _items(study.settings)]
     lines += ["", "[scenario]"]
-    lines += [f'"{k}" = {_toml_value(v)}' for k, v in sorted(study.scenario.items())]
+    lines += [f'"{k}" = {_toml_value(_portable(study, k, v))}' for k, v in sorted(study.scenario.items())]
     lines += ["", "[sweep]"]
-    lines += [f'"{k}" = {_toml_value(v)}' for k, v in study.axes.items()]
+    lines += [
+        f'"{k}" = {_toml_value([_portable(study, k, x) for x in v] if isinstance(v, list) else v)}'
+        for k, v in study.axes.items()
+    ]
     lines += ["", "[figures]"]
     lines += [f"{k} = {_toml_value(v)}" for k, v in _items(study.figures) if v is not None]
     return "\n".join(lines) + "\n"
