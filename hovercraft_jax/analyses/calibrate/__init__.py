@@ -1,0 +1,52 @@
+"""Calibrate your own craft: fit J, b_lin, b_rot, F_fwd, F_rev (and a constant disturbance per
+log) to flight logs by least squares through the project's own plant.
+
+``problem`` (multiple-shooting windows and their residuals, jitted and vmapped, forward-mode
+Jacobians), ``fit`` (Levenberg-Marquardt on the block-arrow normal equations, Gauss-Newton
+covariance), ``options`` (what is fitted or held; the identifiability thresholds), ``run``
+(the whole calibration, identifiability rounds, :class:`Calibration`), ``files``
+(``vehicle.toml`` and ``calibration.json``).
+"""
+
+from .fit import FitResult, Layout, Normal, covariance, layout, levenberg_marquardt, normal_equations
+from .options import (
+    CORRELATION_LIMIT,
+    HOLDABLE,
+    RELATIVE_STDERR_LIMIT,
+    SUBSTEPS,
+    WINDOW_S,
+    CalibrationOptions,
+    parse_hold,
+)
+from .problem import DISTURBANCE_KEYS, VEHICLE_KEYS, Windows, make_windows, replay, vehicle_of, window_terms
+from .run import INITIAL_SIGMA, Calibration, Held, LogFit, calibrate, not_excited
+
+__all__ = [
+    "FitResult",
+    "Layout",
+    "covariance",
+    "layout",
+    "levenberg_marquardt",
+    "Normal",
+    "normal_equations",
+    "CORRELATION_LIMIT",
+    "HOLDABLE",
+    "RELATIVE_STDERR_LIMIT",
+    "SUBSTEPS",
+    "WINDOW_S",
+    "CalibrationOptions",
+    "parse_hold",
+    "DISTURBANCE_KEYS",
+    "VEHICLE_KEYS",
+    "Windows",
+    "make_windows",
+    "replay",
+    "vehicle_of",
+    "window_terms",
+    "INITIAL_SIGMA",
+    "Calibration",
+    "Held",
+    "LogFit",
+    "calibrate",
+    "not_excited",
+]

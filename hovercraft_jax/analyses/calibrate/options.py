@@ -1,0 +1,96 @@
+"""What a calibration fits and holds: the user's mass and lever arm, ``--hold NAME=VALUE``,
+the disturbance switch, the window length, the RK4 substeps and the camera-noise level;
+the pre-registered identifiability thresholds."""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from ...core.params import VehicleParams
+from .problem import DISTURBANCE_KEYS, VEHICLE_KEYS
+
+__all__ = [
+    "HOLDABLE",
+    "CORRELATION_LIMIT",
+    "RELATIVE_STDERR_LIMIT",
+    "WINDOW_S",
+    "SUBSTEPS",
+    "CalibrationOptions",
+    "parse_hold",
+]
+
+#: names ``--hold`` accepts: the vehicle parameters and the disturbance components (every log)
+HOLDABLE = (*VEHICLE_KEYS, *DISTURBANCE_KEYS)
+#: a pair of fitted parameters with |correlation| at or above this is confounded (the issue's rule)
+CORRELATION_LIMIT = 0.95
+#: a fitted parameter whose standard error exceeds this multiple of |value| is not determined
+RELATIVE_STDERR_LIMIT = 1.0
+#: default multiple-shooting window [s]
+WINDOW_S = 4.0
+#: default RK4 steps per control period of the fit (RK4's error at h = Ts = 0.04 s is far
+#: below any camera's noise: a 60 s figure-eight fits to the same 5 digits with 1 and 4)
+SUBSTEPS = 1
+
+
+@dataclass(frozen=True)
+class CalibrationOptions:
+    """Options of one calibration.
+
+    m: the weighed mass [kg]; l: the measured lever arm [m]; hold: values [SI] of
+    parameters not to fit (vehicle keys; ``dx``, ``dy``, ``dtheta`` hold that component in
+    every log); disturbance: fit a constant disturbance per log (else all are 0);
+    window_s: multiple-shooting window [s]; substeps: RK4 steps per period; camera_noise:
+    ``(sigma_xy [m], sigma_theta [rad])`` standard deviations of the camera's pose noise, or
+    ``None`` to estimate them from the residuals; nominal: the values a parameter is held at
+    when the logs cannot determine it (MODEL.md defaults, with the user's m and l).
+    """
+
+    m: float
+    l: float
+    hold: Mapping[str, float] = field(default_factory=dict)
+    disturbance: bool = True
+    window_s: float = WINDOW_S
+    substeps: int = SUBSTEPS
+    camera_noise: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        VehicleParams(m=self.m, l=self.l)  # the parameters' own checks
+        for name, value in self.hold.items():
+            if name not in HOLDABLE:
+                raise ValueError(f"--hold {name}: allowed names are {', '.join(HOLDABLE)}")
+            if name in VEHICLE_KEYS:
+                VehicleParams(**{name: value})
+            elif not math.isfinite(value):
+                raise ValueError(f"--hold {name}={value!r}: allowed is a finite number")
+        if not (self.window_s > 0 and math.isfinite(self.window_s)):
+            raise ValueError(f"window = {self.window_s!r}: allowed is a positive number of seconds")
+        if self.substeps < 1:
+            raise ValueError(f"substeps = {self.substeps!r}: allowed is an integer >= 1")
+        if self.camera_noise is not None and not all(s > 0 and math.isfinite(s) for s in self.camera_noise):
+            raise ValueError(f"camera noise = {self.camera_noise!r}: allowed is two positive numbers")
+
+    @property
+    def nominal(self) -> VehicleParams:
+        """MODEL.md's default vehicle with the user's m and l (and the held values)."""
+        held = {k: v for k, v in self.hold.items() if k in VEHICLE_KEYS}
+        return VehicleParams(m=self.m, l=self.l, **held)
+
+
+def parse_hold(text: str) -> tuple[str, float]:
+    """``NAME=VALUE`` of ``--hold`` (one line on error, with did-you-mean)."""
+    name, sep, value = text.partition("=")
+    name = name.strip()
+    if not sep:
+        raise ValueError(f"--hold {text!r}: allowed is NAME=VALUE, NAME one of {', '.join(HOLDABLE)}")
+    if name not in HOLDABLE:
+        close = difflib.get_close_matches(name, HOLDABLE, n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]}?)" if close else ""
+        raise ValueError(f"--hold {name}{hint}: allowed names are {', '.join(HOLDABLE)}")
+    try:
+        v = float(value)
+    except ValueError:
+        raise ValueError(f"--hold {name}={value!r}: allowed is a number") from None
+    return name, v

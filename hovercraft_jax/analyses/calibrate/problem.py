@@ -1,0 +1,244 @@
+"""The calibration's residual: logged pose against the plant (1)-(6) replayed over short
+multiple-shooting windows, each from its own free initial state.
+
+The parameter vector ``theta = (q, d)`` holds the log-parameters ``q = ln(J, b_lin, b_rot,
+F_fwd, F_rev)`` (positive parameters in log space for the solver) and one constant
+disturbance ``d = (dx, dy, dtheta)`` [m/s^2, m/s^2, rad/s^2] per log; every window adds its
+initial state ``X0 = (x, y, theta, vx, vy, omega)``.  A window of ``W`` rows from row ``s``
+starts at ``X0`` at ``t_s`` and integrates :func:`hovercraft_jax.core.plant.integrate` (RK4
+over each zero-order-hold period ``Ts``, the fans of Table 2 from the logged commands
+through :func:`~hovercraft_jax.core.plant.fan_forces`); its residuals are the simulated
+minus the logged pose at rows ``s .. s+W-1``, the heading difference wrapped into
+(-pi, pi], each divided by the camera-noise level of its channel.
+
+The windows of every log are padded to one length and evaluated in fixed-size chunks,
+``vmap``-ed and ``jit``-ed once, with the forward-mode Jacobian (``jax.jacfwd``) of each
+window's residuals with respect to its own 14 unknowns (6 initial-state, 5 vehicle, 3
+disturbance): the full Jacobian is block-arrow, so the normal equations are assembled
+window by window (:mod:`.fit`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ...core.params import VehicleParams
+from ...core.plant import fan_forces, integrate, normalised_inputs
+from ...core.reference import wrap
+from ...study.flightlog import FlightLog
+
+__all__ = [
+    "VEHICLE_KEYS",
+    "DISTURBANCE_KEYS",
+    "CHUNK",
+    "MIN_WINDOW_ROWS",
+    "Windows",
+    "make_windows",
+    "vehicle_of",
+    "replay",
+    "window_terms",
+]
+
+#: the vehicle parameters the fit may estimate (m and l are the user's)
+VEHICLE_KEYS = ("J", "b_lin", "b_rot", "F_fwd", "F_rev")
+#: the per-log constant disturbance components [m/s^2, m/s^2, rad/s^2]
+DISTURBANCE_KEYS = ("dx", "dy", "dtheta")
+#: windows per jitted call (a fixed batch: one compilation for any number of windows)
+CHUNK = 16
+#: a segment shorter than this many rows is left out (6 unknown initial states need more)
+MIN_WINDOW_ROWS = 5
+#: unknowns of one window: initial state, vehicle, disturbance
+N_LOCAL = 6 + len(VEHICLE_KEYS) + len(DISTURBANCE_KEYS)
+
+
+@dataclass(frozen=True)
+class Windows:
+    """The multiple-shooting windows of a set of logs (host arrays, ``K`` windows padded to
+    ``W`` rows).
+
+    log (K,): index of each window's log; segment (K,): index of its segment within the log;
+    start (K,): its first row in the log; rows (K,): its valid rows; pose (K, W, 3) logged
+    pose [m, m, rad]; commands (K, W, 2) fan commands; mask (K, W) 1 on valid rows;
+    x0 (K, 6): the initial-state guess (logged pose, velocities by a local linear fit of the
+    log); Ts [s]; skipped: (log, segment, rows) of segments too short to fit.
+    """
+
+    log: np.ndarray
+    segment: np.ndarray
+    start: np.ndarray
+    rows: np.ndarray
+    pose: np.ndarray
+    commands: np.ndarray
+    mask: np.ndarray
+    x0: np.ndarray
+    Ts: float
+    skipped: tuple[tuple[int, int, int], ...]
+
+    @property
+    def count(self) -> int:
+        """Number of windows K."""
+        return int(self.log.shape[0])
+
+    @property
+    def length(self) -> int:
+        """Padded window length W [rows]."""
+        return int(self.pose.shape[1])
+
+
+def _velocity_guess(t: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Slope of a straight-line fit of the pose over the first rows of a window [m/s, rad/s]."""
+    n = min(len(t), 8)
+    tt = t[:n] - t[0]
+    A = np.stack([np.ones(n), tt], axis=1)
+    coef, *_ = np.linalg.lstsq(A, pose[:n], rcond=None)
+    return coef[1]
+
+
+def make_windows(logs: tuple[FlightLog, ...], *, window_s: float) -> Windows:
+    """Split every segment of every log into windows of at most ``window_s`` seconds of
+    equal length (a segment of ``n`` rows gets ``ceil(n / W)`` windows).  All logs must share
+    one control period (within 1e-6 relative)."""
+    Ts = logs[0].Ts
+    for lg in logs[1:]:
+        if abs(lg.Ts - Ts) > 1e-6 * Ts:
+            raise ValueError(f"{lg.path}: control period {lg.Ts:g} s: allowed is the first log's {Ts:g} s")
+    W = max(MIN_WINDOW_ROWS, int(round(window_s / Ts)))
+    spans, skipped = [], []
+    for i, lg in enumerate(logs):
+        for j, (a, b) in enumerate(lg.segments):
+            n = b - a
+            if n < MIN_WINDOW_ROWS:
+                skipped.append((i, j, n))
+                continue
+            k = -(-n // W)
+            edges = np.linspace(a, b, k + 1).round().astype(int)
+            spans += [(i, j, int(s), int(e)) for s, e in zip(edges[:-1], edges[1:], strict=True)]
+    K = len(spans)
+    pose = np.zeros((K, W, 3))
+    cmd = np.zeros((K, W, 2))
+    mask = np.zeros((K, W))
+    x0 = np.zeros((K, 6))
+    for k, (i, _, s, e) in enumerate(spans):
+        lg = logs[i]
+        n = e - s
+        pose[k, :n] = lg.pose[s:e]
+        pose[k, n:] = lg.pose[e - 1]
+        cmd[k, :n] = lg.commands[s:e]
+        mask[k, :n] = 1.0
+        x0[k, :3] = lg.pose[s]
+        x0[k, 3:] = _velocity_guess(lg.t[s:e], lg.pose[s:e])
+    col = lambda q: np.asarray([sp[q] for sp in spans], int)  # noqa: E731
+    return Windows(
+        log=col(0),
+        segment=col(1),
+        start=col(2),
+        rows=col(3) - col(2),
+        pose=pose,
+        commands=cmd,
+        mask=mask,
+        x0=x0,
+        Ts=float(Ts),
+        skipped=tuple(skipped),
+    )
+
+
+def vehicle_of(q: Any, m: Any, l: Any) -> VehicleParams:
+    """The vehicle of the log-parameters ``q = ln(J, b_lin, b_rot, F_fwd, F_rev)`` with the
+    user's mass ``m`` [kg] and lever arm ``l`` [m] (traceable)."""
+    p = jnp.exp(q)
+    return VehicleParams(m=m, J=p[0], l=l, b_lin=p[1], b_rot=p[2], F_fwd=p[3], F_rev=p[4])
+
+
+def replay(X0: Any, commands: Any, vehicle: VehicleParams, delta: Any, Ts: Any, substeps: int) -> jax.Array:
+    """The states (n, 6) at the rows of a log when the plant starts at ``X0`` and the fan
+    commands (n, 2) are held over each period ``Ts`` [s] (``substeps`` RK4 steps each) under
+    the constant disturbance ``delta`` (3,); row 0 is ``X0``."""
+    delta = jnp.asarray(delta)
+
+    def body(X: jax.Array, c: jax.Array) -> tuple[jax.Array, jax.Array]:
+        Fs, Fp = fan_forces(c[0], c[1], vehicle)  # Table 2
+        u1, u2 = normalised_inputs(Fs, Fp, vehicle)
+        return integrate(X, u1, u2, lambda t: delta, vehicle, 0.0, Ts, substeps), X
+
+    return jax.lax.scan(body, jnp.asarray(X0), jnp.asarray(commands))[1]
+
+
+def _residual(
+    z: jax.Array,
+    pose: jax.Array,
+    cmd: jax.Array,
+    mask: jax.Array,
+    m: Any,
+    l: Any,
+    sigma: jax.Array,
+    Ts: Any,
+    substeps: int,
+) -> jax.Array:
+    """Weighted residuals (W*3,) of one window; ``z = (X0, q, d)``."""
+    vehicle = vehicle_of(z[6:11], m, l)
+    X = replay(z[:6], cmd, vehicle, z[11:14], Ts, substeps)
+    e = jnp.stack([X[:, 0] - pose[:, 0], X[:, 1] - pose[:, 1], wrap(X[:, 2] - pose[:, 2])], axis=1)
+    return (e / sigma * mask[:, None]).reshape(-1)
+
+
+@partial(jax.jit, static_argnames=("substeps",))
+def _chunk_terms(
+    z: jax.Array,
+    pose: jax.Array,
+    cmd: jax.Array,
+    mask: jax.Array,
+    m: Any,
+    l: Any,
+    sigma: jax.Array,
+    Ts: Any,
+    substeps: int,
+) -> tuple[jax.Array, ...]:
+    def one(zk: jax.Array, pk: jax.Array, ck: jax.Array, mk: jax.Array) -> tuple[jax.Array, ...]:
+        f = lambda zz: _residual(zz, pk, ck, mk, m, l, sigma, Ts, substeps)  # noqa: E731
+        r = f(zk)
+        Jk = jax.jacfwd(f)(zk)
+        return r, Jk.T @ Jk, Jk.T @ r
+
+    return jax.vmap(one)(z, pose, cmd, mask)
+
+
+def window_terms(
+    z: np.ndarray,
+    win: Windows,
+    *,
+    m: float,
+    l: float,
+    sigma: tuple[float, float],
+    substeps: int,
+) -> tuple[np.ndarray, ...]:
+    """Residuals (K, W*3) of every window at its unknowns ``z`` (K, 14) and each window's
+    normal-equation blocks ``J_k^T J_k`` (K, 14, 14) and ``J_k^T r_k`` (K, 14) (one
+    compiled function serves the cost and the step).  ``sigma = (sigma_xy [m],
+    sigma_theta [rad])`` weights the channels."""
+    dtype = jnp.result_type(float)
+    K = win.count
+    pad = -K % CHUNK
+    idx = np.concatenate([np.arange(K), np.zeros(pad, int)])
+    sig = jnp.asarray([sigma[0], sigma[0], sigma[1]], dtype)
+    outs: list[list[np.ndarray]] = []
+    for c in range(0, K + pad, CHUNK):
+        sel = idx[c : c + CHUNK]
+        res = _chunk_terms(
+            jnp.asarray(z[sel], dtype),
+            jnp.asarray(win.pose[sel], dtype),
+            jnp.asarray(win.commands[sel], dtype),
+            jnp.asarray(win.mask[sel], dtype),
+            jnp.asarray(m, dtype),
+            jnp.asarray(l, dtype),
+            sig,
+            jnp.asarray(win.Ts, dtype),
+            substeps,
+        )
+        outs.append([np.asarray(a, float) for a in res])
+    return tuple(np.concatenate(parts)[:K] for parts in zip(*outs, strict=True))

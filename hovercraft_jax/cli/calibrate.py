@@ -1,0 +1,181 @@
+"""``hovercraft-mc calibrate``: fit your own craft's parameters to flight logs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..analyses.calibrate import (
+    CORRELATION_LIMIT,
+    HOLDABLE,
+    RELATIVE_STDERR_LIMIT,
+    SUBSTEPS,
+    VEHICLE_KEYS,
+    WINDOW_S,
+    Calibration,
+    CalibrationOptions,
+    calibrate,
+    parse_hold,
+)
+from ..analyses.calibrate.files import calibration_record, vehicle_toml
+from ..study.flightlog import read_log
+from ..util.io import atomic_write_text
+from ..util.provenance import environment
+from .common import StopOnSignal, add_output_options, check_output_dir, enable_x64, eprint, positive_float
+
+ORDER = 85
+
+
+def _noise_pair(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"expected SIGMA_XY,SIGMA_THETA (two numbers), got {text!r}")
+    values = tuple(positive_float(p) for p in parts)
+    return values  # type: ignore[return-value]
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
+    return v
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "calibrate",
+        help="fit J, b_lin, b_rot, F_fwd, F_rev (and a disturbance per log) to flight logs; write DIR/vehicle.toml",
+        description="Fit your craft's yaw inertia J, drags b_lin and b_rot and forward/reverse thrusts F_fwd, "
+        "F_rev (and, by default, a constant disturbance dx, dy, dtheta per log) to flight logs by least squares "
+        "of simulated against logged pose through the project's plant (1)-(6), multiple shooting over short "
+        "windows (Levenberg-Marquardt, Gauss-Newton standard errors). A log is a CSV with header "
+        "t,x,y,theta,cs,cp: time on the control grid [s], camera pose [m, m, rad] and fan commands in {-1,0,1} "
+        "held over [t, t+Ts); a dropped-frame gap splits it into segments. Parameters a log does not excite, "
+        f"or that are confounded (|correlation| >= {CORRELATION_LIMIT}) or undetermined (stderr > "
+        f"{RELATIVE_STDERR_LIMIT:g} x |value|), are named and held (the weaker one of a pair). Writes "
+        "DIR/vehicle.toml ([vehicle] for a study's vehicle.file, [vehicle.stderr], [disturbance.<log stem>]), "
+        "DIR/calibration.json and figures per log (pose, residuals, residual histogram). A bad log is one line "
+        "naming its row, exit status 2.",
+    )
+    p.add_argument("logs", nargs="+", type=Path, metavar="LOG.csv", help="flight log(s), fitted together")
+    p.add_argument("--mass", type=positive_float, required=True, metavar="M", help="the craft's weighed mass m [kg]")
+    p.add_argument("--arm", type=positive_float, required=True, metavar="L", help="the measured fan lever arm l [m]")
+    p.add_argument(
+        "--hold",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help=f"do not fit NAME ({', '.join(HOLDABLE)}; a disturbance component holds it in every log), hold it "
+        "at VALUE [SI]; also the value a confounded parameter is held at (repeatable)",
+    )
+    p.add_argument("--no-disturbance", action="store_true", help="fit no disturbance (all held at 0)")
+    p.add_argument(
+        "--camera-noise",
+        type=_noise_pair,
+        default=None,
+        metavar="SIGMA_XY,SIGMA_THETA",
+        help="standard deviation of the camera's position [m] and heading [rad] noise (default: estimated from "
+        "the residuals)",
+    )
+    p.add_argument(
+        "--window",
+        type=positive_float,
+        default=WINDOW_S,
+        metavar="SECONDS",
+        help=f"multiple-shooting window length [s] (default {WINDOW_S:g})",
+    )
+    p.add_argument(
+        "--substeps",
+        type=_positive_int,
+        default=SUBSTEPS,
+        metavar="N",
+        help=f"RK4 steps per control period in the fit (default {SUBSTEPS})",
+    )
+    add_output_options(p)
+    p.set_defaults(run=run)
+
+
+def _summary(cal: Calibration) -> list[str]:
+    lines = []
+    for k in ("m", "l", *VEHICLE_KEYS):
+        v = float(getattr(cal.vehicle, k))
+        if k in cal.stderr:
+            se = cal.stderr[k]
+            lines.append(f"  {k:6s} = {v:.5g} +- {se:.2g} ({100 * se / v:.2f} %)")
+        else:
+            why = "the user's" if k in ("m", "l") else "held"
+            lines.append(f"  {k:6s} = {v:.5g} ({why})")
+    for lf in cal.logs:
+        parts = [
+            f"{k} = {d:+.4g}" + ("" if math.isnan(s) else f" +- {s:.2g}")
+            for k, d, s in zip(("dx", "dy", "dtheta"), lf.disturbance, lf.disturbance_stderr, strict=True)
+        ]
+        lines.append(f"  disturbance {lf.log.stem}: " + ", ".join(parts))
+    how = "estimated" if cal.sigma_estimated else "given"
+    lines.append(
+        f"  residual RMS {cal.residual_rms[0]:.3g} m, {cal.residual_rms[1]:.3g} rad; camera noise ({how}) "
+        f"{cal.sigma[0]:.3g} m, {cal.sigma[1]:.3g} rad; {cal.windows.count} windows; fit {cal.wall_s:.1f} s"
+    )
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    hold: dict[str, float] = {}
+    for text in args.hold:
+        name, value = parse_hold(text)
+        hold[name] = value
+    options = CalibrationOptions(
+        m=args.mass,
+        l=args.arm,
+        hold=hold,
+        disturbance=not args.no_disturbance,
+        window_s=args.window,
+        substeps=args.substeps,
+        camera_noise=args.camera_noise,
+    )
+    check_output_dir(args.out, force=args.force)
+    logs = [read_log(p) for p in args.logs]  # a bad log: LogError (a ValueError), one line, exit 2
+    enable_x64(args.x64)
+    with StopOnSignal("interrupted: nothing written", interrupt=True):
+        cal = calibrate(logs, options, progress=lambda msg: eprint(msg, flush=True))
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "vehicle.toml", vehicle_toml(cal))
+    record = calibration_record(cal, environment=environment())
+    atomic_write_text(out / "calibration.json", json.dumps(record, indent=2) + "\n")
+    written = [out / "vehicle.toml", out / "calibration.json"]
+    if not args.no_figures:
+        from ..figures import calibrate as figures  # matplotlib: only when drawing
+        from ..figures import common
+
+        common.use_agg()
+        data = [
+            figures.LogFigureData(
+                name=lf.log.stem,
+                t=lf.log.t,
+                logged=np.where(np.isfinite(lf.simulated), lf.log.pose, np.nan),
+                simulated=lf.simulated,
+                residual=lf.residual,
+                sigma=cal.sigma,
+                sigma_estimated=cal.sigma_estimated,
+            )
+            for lf in cal.logs
+        ]
+        written += figures.calibration_figures(data, out)
+    print("calibrated vehicle:")
+    for line in _summary(cal):
+        print(line)
+    for h in cal.held:
+        print(f"held {h.name} = {h.value:g}: {h.reason}")
+    if not cal.converged:
+        print("warning: the last fit stopped before its convergence criterion; the estimates may be rough")
+    for w in written:
+        print(f"wrote {w}")
+    return 0
