@@ -142,7 +142,10 @@ def _step(nrm: Normal, gfree: np.ndarray, mu: float) -> tuple[np.ndarray, np.nda
     S, Binv, Cf = nrm.schur(gfree, mu)
     gg = nrm.gg[gfree]
     rhs = -gg + np.einsum("kgi,kij,kj->g", Cf, Binv, nrm.gw)
-    dg = np.linalg.solve(S, rhs) if S.size else np.zeros(0)
+    try:
+        dg = np.linalg.solve(S, rhs)
+    except np.linalg.LinAlgError:  # an unknown the logs do not touch: the least-norm step
+        dg = np.linalg.lstsq(S, rhs, rcond=None)[0]
     dw = -np.einsum("kij,kj->ki", Binv, nrm.gw + np.einsum("kgi,g->ki", Cf, dg))
     gd = gg @ dg + np.sum(nrm.gw * dw)
     quad = (
@@ -228,5 +231,13 @@ def covariance(fit: FitResult, lay: Layout) -> np.ndarray:
     s2 = fit.cost / max(fit.n_residuals - p, 1)
     S, _, _ = fit.normal.schur(gfree)
     cov = np.zeros((G, G))
-    cov[np.ix_(gfree, gfree)] = np.linalg.inv(S) * s2
+    w, V = np.linalg.eigh(S)
+    null = w <= 1e-12 * max(float(w.max(initial=0.0)), 1e-300)
+    inv = (V[:, ~null] / w[~null]) @ V[:, ~null].T
+    if null.any():  # directions the logs do not inform: infinite variance, so the rules hold them
+        touched = np.any(np.abs(V[:, null]) > 1e-6, axis=1)
+        inv[touched, :] = np.nan
+        inv[:, touched] = np.nan
+        inv[touched, touched] = np.inf
+    cov[np.ix_(gfree, gfree)] = inv * s2
     return cov

@@ -62,7 +62,10 @@ class CalibrationOptions:
             if name not in HOLDABLE:
                 raise ValueError(f"--hold {name}: allowed names are {', '.join(HOLDABLE)}")
             if name in VEHICLE_KEYS:
-                VehicleParams(**{name: value})
+                try:
+                    VehicleParams(**{name: value})
+                except ValueError as exc:
+                    raise ValueError(f"--hold {name}={value!r}: {str(exc).partition(': ')[2]}") from None
             elif not math.isfinite(value):
                 raise ValueError(f"--hold {name}={value!r}: allowed is a finite number")
         if not (self.window_s > 0 and math.isfinite(self.window_s)):

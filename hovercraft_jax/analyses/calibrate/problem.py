@@ -184,7 +184,7 @@ def _residual(
     vehicle = vehicle_of(z[6:11], m, l)
     X = replay(z[:6], cmd, vehicle, z[11:14], Ts, substeps)
     e = jnp.stack([X[:, 0] - pose[:, 0], X[:, 1] - pose[:, 1], wrap(X[:, 2] - pose[:, 2])], axis=1)
-    return (e / sigma * mask[:, None]).reshape(-1)
+    return (e / sigma[None, :] * mask[:, None]).reshape(-1)
 
 
 @partial(jax.jit, static_argnames=("substeps",))

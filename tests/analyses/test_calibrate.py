@@ -1,0 +1,214 @@
+"""Calibration: from logs simulated with a known vehicle (every fitted parameter >= 15 % off
+MODEL.md's defaults; closed loop under the paper's law, camera noise 0.005 m / 0.02 rad,
+60 s) the fit recovers the vehicle within 3 % and the disturbance within 0.005 m/s^2, from
+a figure-eight alone and together with a circle; a circle alone determines J only to a
+few per cent and says so; a log without reverse thrust holds F_rev and names it; the
+steady circle's b_rot / dtheta confounding is flagged and one of them held."""
+
+import math
+
+import jax
+import numpy as np
+import pytest
+
+from hovercraft_jax.analyses.calibrate import (
+    CORRELATION_LIMIT,
+    CalibrationOptions,
+    calibrate,
+    covariance,
+    layout,
+    levenberg_marquardt,
+    make_windows,
+    not_excited,
+    replay,
+)
+from hovercraft_jax.core.disturbances import draw_disturbance
+from hovercraft_jax.core.keys import stream, vehicle_key
+from hovercraft_jax.core.params import RunSettings, VehicleParams
+from hovercraft_jax.core.reference import Circle, Lissajous
+from hovercraft_jax.core.simulate import single_run
+from hovercraft_jax.study.flightlog import commands_of_forces, parse_log, read_log, write_log
+
+#: the craft the logs come from: J, b_lin, b_rot, F_fwd, F_rev each 20 % off MODEL.md's defaults
+TRUE = VehicleParams(J=0.0108, b_lin=0.48, b_rot=0.0054, F_fwd=0.48, F_rev=0.32)
+FITTED = ("J", "b_lin", "b_rot", "F_fwd", "F_rev")
+#: camera noise, standard deviations [m, rad]
+SIGMA = (0.005, 0.02)
+#: the disturbance level of the constant draw: planar norm [m/s^2], yaw bound [rad/s^2]
+LEVEL = (0.03, 0.03, 0.1)
+#: the circle R = 2 m, v = 0.5 m/s written as a Lissajous curve, so both logs share one compiled closed loop
+CIRCLE = Lissajous(ax=2.0, ay=2.0, wx=0.25, wy=0.25, px=math.pi / 2, py=0.0)
+OPTIONS = CalibrationOptions(m=0.8, l=0.075)
+
+
+def camera(pose, seed):
+    """The logged pose: true pose plus Gaussian camera noise of SIGMA from an explicit key."""
+    noise = np.asarray(jax.random.normal(jax.random.fold_in(jax.random.key(seed), 7), pose.shape))
+    return pose + noise * np.asarray([SIGMA[0], SIGMA[0], SIGMA[1]])
+
+
+def closed_loop_log(path, reference, *, seed, level, X0):
+    """A 60 s log of ``TRUE`` under the paper's law (the controller believes MODEL.md's
+    defaults); returns the disturbance the run drew."""
+    cols = single_run(
+        reference=reference,
+        X0=X0,
+        seed=seed,
+        vehicle=TRUE,
+        model=VehicleParams(),
+        noise=[SIGMA[0], SIGMA[0], SIGMA[1], 0.0, 0.0, 0.0],
+        disturbance=level,
+        run=RunSettings(duration=60.0, substeps=1),  # RK4 at h = Ts: its error is far below the camera noise
+    )
+    pose = np.stack([cols["x"], cols["y"], cols["theta"]], axis=1)
+    write_log(path, cols["t"], camera(pose, seed), commands_of_forces(cols["Fs"], cols["Fp"]))
+    drawn = draw_disturbance(stream(vehicle_key(seed, 0, 0), "disturbance"), level, model="constant")
+    return np.asarray(drawn.value, float)
+
+
+_replay = jax.jit(replay, static_argnums=5)
+
+
+def open_loop_log(path, commands, *, seed, Ts=0.04, delta=(0.0, 0.0, 0.0)):
+    """A log of ``TRUE`` replaying ``commands`` (n, 2) open loop from rest at the origin."""
+    X = np.asarray(_replay(np.zeros(6), np.asarray(commands, float), TRUE, np.asarray(delta), Ts, 1))
+    t = Ts * np.arange(len(commands))
+    write_log(path, t, camera(X[:, :3], seed), commands)
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("logs")
+    dist = closed_loop_log(d / "eight.csv", Lissajous(), seed=3, level=LEVEL, X0=[0.0] * 6)
+    closed_loop_log(d / "circle.csv", CIRCLE, seed=0, level=0.0, X0=[2.0, 0.0, math.pi / 2, 0, 0, 0])
+    dist_c = closed_loop_log(d / "windy.csv", CIRCLE, seed=1, level=LEVEL, X0=[2.0, 0.0, math.pi / 2, 0, 0, 0])
+    eight = read_log(d / "eight.csv")
+    no_reverse = np.where(eight.commands[:500] < 0, 0, eight.commands[:500])  # 20 s, reverse never commanded
+    open_loop_log(d / "forward.csv", no_reverse, seed=4)
+    return {
+        "eight": eight,
+        "circle": read_log(d / "circle.csv"),
+        "windy": read_log(d / "windy.csv"),
+        "forward": read_log(d / "forward.csv"),
+        "dist": dist,
+        "dist_windy": dist_c,
+    }
+
+
+@pytest.fixture(scope="module")
+def fits(logs):
+    return {
+        "eight": calibrate([logs["eight"]], OPTIONS),
+        "both": calibrate([logs["eight"], logs["circle"]], OPTIONS),
+        "circle": calibrate([logs["circle"]], OPTIONS),
+        "windy": calibrate([logs["windy"]], OPTIONS),
+        "forward": calibrate([logs["forward"]], OPTIONS),
+    }
+
+
+def test_the_true_craft_is_15_percent_off_the_defaults_and_the_circle_is_a_circle():
+    nominal = VehicleParams()
+    assert all(abs(getattr(TRUE, k) / getattr(nominal, k) - 1) >= 0.15 for k in FITTED)
+    for t in (0.0, 3.0, 11.0, 29.0):
+        assert np.allclose(np.asarray(CIRCLE(t)), np.asarray(Circle()(t)), atol=1e-12)
+
+
+def _errors(cal):
+    """Relative error of each fitted parameter against the true craft."""
+    return {k: getattr(cal.vehicle, k) / getattr(TRUE, k) - 1 for k in FITTED}
+
+
+@pytest.mark.parametrize("which", ["eight", "both"])
+def test_recovers_every_parameter_within_3_percent_and_the_disturbance(fits, logs, which):
+    cal = fits[which]
+    assert not [h for h in cal.held if h.name in FITTED]  # no vehicle parameter held
+    assert set(cal.stderr) == set(FITTED)
+    errors = _errors(cal)
+    assert all(abs(e) < 0.03 for e in errors.values()), errors
+    assert np.all(np.abs(cal.logs[0].disturbance - logs["dist"]) <= 0.005)
+    if which == "both":  # the circle flew without disturbance
+        assert np.all(np.abs(cal.logs[1].disturbance) <= 0.005)
+    # the standard errors are the fit's real uncertainty: every error within 4 of them
+    for k in FITTED:
+        assert abs(getattr(cal.vehicle, k) - getattr(TRUE, k)) <= 4 * cal.stderr[k], k
+    assert cal.converged
+    assert abs(cal.sigma[0] / SIGMA[0] - 1) < 0.05 and abs(cal.sigma[1] / SIGMA[1] - 1) < 0.05
+
+
+def test_a_circle_alone_determines_J_only_to_a_few_percent_and_says_so(fits):
+    circle, eight = fits["circle"], fits["eight"]
+    rel_circle = circle.stderr["J"] / circle.vehicle.J
+    rel_eight = eight.stderr["J"] / eight.vehicle.J
+    assert 0.01 <= rel_circle <= 0.10  # "a few per cent"
+    assert rel_circle >= 5 * rel_eight
+    assert abs(circle.vehicle.J - TRUE.J) <= 3 * circle.stderr["J"]
+
+
+def test_the_steady_circle_confounds_b_rot_and_dtheta_and_one_is_held(fits):
+    for which, stem in (("windy", "windy"), ("circle", "circle")):
+        cal = fits[which]
+        line = [c for c in cal.confounded if "b_rot and dtheta[" + stem + "]" in c]
+        assert len(line) == 1 and "confounded" in line[0], cal.confounded
+        corr = float(line[0].split("correlation ")[1].split(",")[0])
+        assert abs(corr) >= CORRELATION_LIMIT
+        held = set(cal.held_names()) & {"b_rot", f"dtheta[{stem}]"}
+        assert len(held) == 1  # exactly one of the pair held, the other fitted
+        assert ("b_rot" in cal.stderr) != ("b_rot" in held)
+
+
+def test_a_log_without_reverse_thrust_holds_F_rev_and_names_it(fits):
+    cal = fits["forward"]
+    (h,) = [h for h in cal.held if h.name == "F_rev"]
+    assert "reverse" in h.reason and "not excited" in h.reason
+    assert cal.vehicle.F_rev == VehicleParams().F_rev == h.value
+    assert "F_rev" not in cal.stderr and "F_fwd" in cal.stderr
+
+
+def test_not_excited_names_what_the_commands_never_drive():
+    assert not_excited(np.asarray([[1, 0], [0, -1]])) == []
+    assert [k for k, _ in not_excited(np.asarray([[1, 0], [0, 1]]))] == ["F_rev"]
+    assert [k for k, _ in not_excited(np.asarray([[-1, 0], [0, 0]]))] == ["F_fwd"]
+    assert [k for k, _ in not_excited(np.asarray([[1, 1], [0, 0]]))] == ["F_rev", "J"]
+
+
+def test_windows_stay_inside_segments_with_their_own_initial_state():
+    rows = ["t,x,y,theta,cs,cp"]
+    t = [0.04 * i for i in range(300)] + [0.04 * i for i in range(310, 560)]  # a 0.4 s gap after row 300
+    rows += [f"{ti!r},{0.1 * ti},0.0,0.0,1,0" for ti in t]
+    lg = parse_log("\n".join(rows) + "\n", "gap.csv")
+    win = make_windows((lg,), window_s=2.0)
+    assert lg.segments == ((0, 300), (300, 550))
+    assert win.length == 50 and list(win.rows) == [50] * 11
+    for s, n, g in zip(win.start, win.rows, win.segment, strict=True):
+        a, b = lg.segments[g]
+        assert a <= s and s + n <= b
+    assert np.allclose(win.x0[:, 3], 0.1) and np.allclose(win.x0[:, 4:], 0.0)  # velocity guess: the slope
+
+
+def test_covariance_is_the_global_block_of_the_dense_inverse(logs):
+    # the Schur-complement covariance against the dense (J^T J)^-1 of all unknowns
+    win = make_windows((logs["eight"],), window_s=4.0)
+    lay = layout(win, 1)
+    theta = np.zeros(lay.size)
+    theta[:5] = np.log([getattr(TRUE, k) for k in FITTED])
+    theta[5:8] = [0.01, -0.01, 0.02]
+    for k in range(win.count):
+        theta[lay.initial(k)] = win.x0[k]
+    free = np.ones(lay.size, bool)
+    fit = levenberg_marquardt(theta, free, win, lay, m=0.8, l=0.075, sigma=SIGMA, substeps=1)
+    nrm = fit.normal
+    G = lay.n_global
+    A = np.zeros((lay.size, lay.size))
+    A[:G, :G] = nrm.Agg
+    for k in range(win.count):
+        sl = lay.initial(k)
+        A[sl, sl] = nrm.B[k]
+        A[:G, sl] = nrm.C[k]
+        A[sl, :G] = nrm.C[k].T
+    s2 = fit.cost / (fit.n_residuals - lay.size)
+    dense = np.linalg.inv(A)[:G, :G] * s2
+    assert np.allclose(covariance(fit, lay), dense, rtol=1e-6, atol=0)
+    # and at the minimum the gradient vanishes (to the solver's tolerance) in every unknown
+    g = np.concatenate([nrm.gg, nrm.gw.reshape(-1)])
+    step = np.linalg.solve(A, -g)
+    assert -(g @ step) < 1e-6 * fit.cost
