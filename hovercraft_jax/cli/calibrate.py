@@ -98,6 +98,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help=f"RK4 steps per control period in the fit (default {SUBSTEPS})",
     )
+    p.add_argument(
+        "--fit-lag",
+        action="store_true",
+        help="also fit the fans' first-order lag tau [s] and choose the command delay (0 or 1 samples) by the "
+        "weighted cost; default: ideal fans, no delay",
+    )
     add_output_options(p)
     p.set_defaults(run=run)
 
@@ -118,6 +124,10 @@ def _summary(cal: Calibration) -> list[str]:
             for k, d, s in zip(("dx", "dy", "dtheta"), lf.disturbance, lf.disturbance_stderr, strict=True)
         ]
         lines.append(f"  disturbance {lf.log.stem}: " + ", ".join(parts))
+    if cal.actuator_fits:
+        lag = "ideal fans" if cal.tau is None else f"fan lag tau = {cal.tau:.4g} +- {cal.tau_stderr:.2g} s"
+        costs = ", ".join(f"delay {f['delay']}: cost {f['cost']:.6g}" for f in cal.actuator_fits)
+        lines.append(f"  actuator: {lag}, command delay {cal.delay} sample(s) ({costs})")
     how = "estimated" if cal.sigma_estimated else "given"
     lines.append(
         f"  residual RMS {cal.residual_rms[0]:.3g} m, {cal.residual_rms[1]:.3g} rad; camera noise ({how}) "
@@ -139,6 +149,7 @@ def run(args: argparse.Namespace) -> int:
         window_s=args.window,
         substeps=args.substeps,
         camera_noise=args.camera_noise,
+        fit_lag=args.fit_lag,
     )
     check_output_dir(args.out, force=args.force)
     logs = [read_log(p) for p in args.logs]  # a bad log: LogError (a ValueError), one line, exit 2

@@ -20,6 +20,7 @@ __all__ = [
     "fan_forces",
     "table2",
     "normalised_inputs",
+    "lagged_force",
     "dynamics",
     "rk4_step",
     "integrate",
@@ -67,6 +68,12 @@ class Actuator:
     gain_p: Any = 1.0
     lag: bool = field(default=False, metadata={"static": True})
     delay: int = field(default=0, metadata={"static": True})
+
+
+def lagged_force(F_cmd: Any, F0: Any, tau: Any, dt: Any) -> jax.Array:
+    """Fan force [N] ``dt`` [s] into a hold period of the fan lag ``F' = (F_cmd - F)/tau``
+    (paper Sec. 7.2), solved exactly from ``F0`` at the period's start."""
+    return F_cmd + (F0 - F_cmd) * jnp.exp(-dt / tau)
 
 
 def normalised_inputs(Fs: Any, Fp: Any, vehicle: VehicleParams) -> tuple[jax.Array, jax.Array]:

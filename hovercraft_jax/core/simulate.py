@@ -29,7 +29,7 @@ from .controller import cascade_control, velocity_estimate
 from .disturbances import Disturbance, disturbance_fn, draw_disturbance, draw_noise
 from .keys import stream, vehicle_key
 from .params import NONNEGATIVE, Gains, RunSettings, VehicleParams
-from .plant import Actuator, fan_commands, fan_forces, integrate_inputs, normalised_inputs
+from .plant import Actuator, fan_commands, fan_forces, integrate_inputs, lagged_force, normalised_inputs
 from .reference import flat_reference
 
 __all__ = [
@@ -168,10 +168,10 @@ def step(key: jax.Array, state: SimState, k: Any, sc: Scenario) -> tuple[SimStat
         tau = jnp.asarray(act.tau, dtype)
 
         def u_fn(tt: Any) -> tuple[jax.Array, jax.Array]:
-            F = F_cmd + (F0 - F_cmd) * jnp.exp(-(tt - t) / tau)
+            F = lagged_force(F_cmd, F0, tau, tt - t)
             return normalised_inputs(F[0], F[1], sc.vehicle)
 
-        force = F_cmd + (F0 - F_cmd) * jnp.exp(-Ts / tau)
+        force = lagged_force(F_cmd, F0, tau, Ts)
     else:
         u1, u2 = normalised_inputs(Fs, Fp, sc.vehicle)
 

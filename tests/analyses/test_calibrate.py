@@ -67,11 +67,19 @@ def closed_loop_log(path, reference, *, seed, level, X0):
 
 
 _replay = jax.jit(replay, static_argnums=5)
+#: the fans of the lag test: first-order lag [s] and command delay [samples]
+TAU, DELAY = 0.1, 1
 
 
-def open_loop_log(path, commands, *, seed, Ts=0.04, delta=(0.0, 0.0, 0.0)):
-    """A log of ``TRUE`` replaying ``commands`` (n, 2) open loop from rest at the origin."""
-    X = np.asarray(_replay(np.zeros(6), np.asarray(commands, float), TRUE, np.asarray(delta), Ts, 1))
+def open_loop_log(path, commands, *, seed, Ts=0.04, delta=(0.0, 0.0, 0.0), lag=None):
+    """A log of ``TRUE`` replaying ``commands`` (n, 2) open loop from rest at the origin;
+    ``lag = (tau, delay)``: the fans lag by tau [s] (from 0 force) and act ``delay`` samples late."""
+    applied = np.asarray(commands, float)
+    kw = {}
+    if lag is not None:
+        applied = np.concatenate([np.zeros((lag[1], 2)), applied[: len(applied) - lag[1]]])
+        kw = {"lag": (lag[0], np.zeros(2))}
+    X = np.asarray(_replay(np.zeros(6), applied, TRUE, np.asarray(delta), Ts, 1, **kw))
     t = Ts * np.arange(len(commands))
     write_log(path, t, camera(X[:, :3], seed), commands)
 
@@ -85,11 +93,13 @@ def logs(tmp_path_factory):
     eight = read_log(d / "eight.csv")
     no_reverse = np.where(eight.commands[:500] < 0, 0, eight.commands[:500])  # 20 s, reverse never commanded
     open_loop_log(d / "forward.csv", no_reverse, seed=4)
+    open_loop_log(d / "laggy.csv", eight.commands[:500], seed=6, delta=(0.01, -0.02, 0.03), lag=(TAU, DELAY))
     return {
         "eight": eight,
         "circle": read_log(d / "circle.csv"),
         "windy": read_log(d / "windy.csv"),
         "forward": read_log(d / "forward.csv"),
+        "laggy": read_log(d / "laggy.csv"),
         "dist": dist,
         "dist_windy": dist_c,
     }
@@ -164,6 +174,16 @@ def test_a_log_without_reverse_thrust_holds_F_rev_and_names_it(fits):
     assert "F_rev" not in cal.stderr and "F_fwd" in cal.stderr
 
 
+def test_fit_lag_recovers_the_fan_lag_and_the_command_delay(logs, fits):
+    cal = calibrate([logs["laggy"]], CalibrationOptions(m=0.8, l=0.075, fit_lag=True))
+    assert [f["delay"] for f in cal.actuator_fits] == [0, 1]
+    assert cal.delay == DELAY and [f["chosen"] for f in cal.actuator_fits] == [False, True]
+    assert abs(cal.tau / TAU - 1) < 0.05 and abs(cal.tau - TAU) <= 4 * cal.tau_stderr
+    errors = _errors(cal)
+    assert all(abs(e) < 0.03 for e in errors.values()), errors
+    assert fits["eight"].tau is None and fits["eight"].delay == 0  # without --fit-lag: ideal fans
+
+
 def test_not_excited_names_what_the_commands_never_drive():
     assert not_excited(np.asarray([[1, 0], [0, -1]])) == []
     assert [k for k, _ in not_excited(np.asarray([[1, 0], [0, 1]]))] == ["F_rev"]
@@ -191,10 +211,12 @@ def test_covariance_is_the_global_block_of_the_dense_inverse(logs):
     lay = layout(win, 1)
     theta = np.zeros(lay.size)
     theta[:5] = np.log([getattr(TRUE, k) for k in FITTED])
-    theta[5:8] = [0.01, -0.01, 0.02]
+    theta[5] = np.log(0.05)  # ln tau: inert for ideal fans, held
+    theta[6:9] = [0.01, -0.01, 0.02]
     for k in range(win.count):
         theta[lay.initial(k)] = win.x0[k]
     free = np.ones(lay.size, bool)
+    free[5] = False
     fit = levenberg_marquardt(theta, free, win, lay, m=0.8, l=0.075, sigma=SIGMA, substeps=1)
     nrm = fit.normal
     G = lay.n_global
@@ -205,10 +227,15 @@ def test_covariance_is_the_global_block_of_the_dense_inverse(logs):
         A[sl, sl] = nrm.B[k]
         A[:G, sl] = nrm.C[k]
         A[sl, :G] = nrm.C[k].T
-    s2 = fit.cost / (fit.n_residuals - lay.size)
-    dense = np.linalg.inv(A)[:G, :G] * s2
-    assert np.allclose(covariance(fit, lay), dense, rtol=1e-6, atol=0)
+    assert np.all(A[5] == 0)  # tau is inert for ideal fans
+    keep = np.flatnonzero(free)
+    A = A[np.ix_(keep, keep)]
+    s2 = fit.cost / (fit.n_residuals - keep.size)
+    dense = np.linalg.inv(A)[: G - 1, : G - 1] * s2
+    cov = covariance(fit, lay)
+    assert np.all(cov[5] == 0) and np.all(cov[:, 5] == 0)
+    assert np.allclose(np.delete(np.delete(cov, 5, 0), 5, 1), dense, rtol=1e-6, atol=0)
     # and at the minimum the gradient vanishes (to the solver's tolerance) in every unknown
-    g = np.concatenate([nrm.gg, nrm.gw.reshape(-1)])
+    g = np.concatenate([nrm.gg, nrm.gw.reshape(-1)])[keep]
     step = np.linalg.solve(A, -g)
     assert -(g @ step) < 1e-6 * fit.cost

@@ -1,9 +1,10 @@
 """Levenberg-Marquardt on the block-arrow normal equations of the multiple-shooting
 residual, and the Gauss-Newton covariance.
 
-Unknowns, in order: the 5 log-vehicle parameters ``q`` (:data:`~.problem.VEHICLE_KEYS`),
-3 disturbance components per log, then 6 initial-state values per window.  Each window's
-residuals depend on its own 14 unknowns only (:func:`~.problem.window_terms`), so
+Unknowns, in order: the 5 log-vehicle parameters ``q`` (:data:`~.problem.VEHICLE_KEYS`)
+and the fan time constant ``ln tau`` (held unless the fan lag is fitted); 3 disturbance
+components per log; then 6 initial-state values per window.  Each window's residuals
+depend on its own 15 unknowns only (:func:`~.problem.window_terms`), so
 ``A = J^T J`` and ``g = J^T r`` are summed from 14 x 14 window blocks into block-arrow
 form; held unknowns are dropped from the solve (their columns are left out), the rest
 solve ``(A + mu diag A) step = -g`` (damping ``mu`` adapted on the cost) by eliminating
@@ -38,18 +39,20 @@ MAX_REJECT = 8
 
 @dataclass(frozen=True)
 class Layout:
-    """Where each unknown lives: ``n_logs`` logs' disturbances after the vehicle block,
-    then every window's initial state; ``local`` (K, 14): the global index of each window's
-    14 unknowns (initial state, vehicle, its log's disturbance)."""
+    """Where each unknown lives: the vehicle block (``n_vehicle``: 5 and ``ln tau``),
+    ``n_logs`` logs' disturbances, then every window's initial state; ``local`` (K, L): the
+    global index of each window's L unknowns (initial state, vehicle block, its log's
+    disturbance)."""
 
     n_logs: int
     n_windows: int
     local: np.ndarray
+    n_vehicle: int = len(VEHICLE_KEYS) + 1
 
     @property
     def n_global(self) -> int:
         """Vehicle and disturbance unknowns (the first ones)."""
-        return len(VEHICLE_KEYS) + len(DISTURBANCE_KEYS) * self.n_logs
+        return self.n_vehicle + len(DISTURBANCE_KEYS) * self.n_logs
 
     @property
     def size(self) -> int:
@@ -58,7 +61,7 @@ class Layout:
 
     def disturbance(self, log: int) -> slice:
         """The slice of log ``log``'s disturbance (dx, dy, dtheta)."""
-        a = len(VEHICLE_KEYS) + len(DISTURBANCE_KEYS) * log
+        a = self.n_vehicle + len(DISTURBANCE_KEYS) * log
         return slice(a, a + len(DISTURBANCE_KEYS))
 
     def initial(self, window: int) -> slice:
@@ -69,7 +72,7 @@ class Layout:
 
 def layout(win: Windows, n_logs: int) -> Layout:
     """The :class:`Layout` of the windows ``win`` of ``n_logs`` logs."""
-    nv, nd = len(VEHICLE_KEYS), len(DISTURBANCE_KEYS)
+    nv, nd = len(VEHICLE_KEYS) + 1, len(DISTURBANCE_KEYS)
     G = nv + nd * n_logs
     K = win.count
     local = np.concatenate(
@@ -80,7 +83,7 @@ def layout(win: Windows, n_logs: int) -> Layout:
         ],
         axis=1,
     )
-    return Layout(n_logs=n_logs, n_windows=K, local=local)
+    return Layout(n_logs=n_logs, n_windows=K, local=local, n_vehicle=nv)
 
 
 @dataclass(frozen=True)
@@ -108,7 +111,7 @@ class Normal:
 
 
 def normal_equations(lay: Layout, JtJ: np.ndarray, Jtr: np.ndarray) -> Normal:
-    """Assemble :class:`Normal` from the windows' blocks (K, 14, 14) and (K, 14)."""
+    """Assemble :class:`Normal` from the windows' blocks (K, L, L) and (K, L)."""
     G, K = lay.n_global, lay.n_windows
     gidx = lay.local[:, 6:]  # the global index of each window's vehicle and disturbance unknowns
     Agg = np.zeros((G, G))
@@ -166,11 +169,13 @@ def levenberg_marquardt(
     l: float,
     sigma: tuple[float, float],
     substeps: int,
+    lag: bool = False,
     progress: Callable[[int, float], None] | None = None,
 ) -> FitResult:
     """Minimise the weighted squared residuals over the ``free`` globals (every window's
-    initial state is free) from ``theta0``."""
-    kw = dict(m=m, l=l, sigma=sigma, substeps=substeps)
+    initial state is free) from ``theta0``; ``lag``: fans with the lag ``tau`` (else ideal,
+    and ``ln tau`` must be held)."""
+    kw = dict(m=m, l=l, sigma=sigma, substeps=substeps, lag=lag)
     theta = np.asarray(theta0, float).copy()
     free = np.asarray(free, bool).copy()
     free[lay.n_global :] = True

@@ -44,8 +44,10 @@ class CalibrationOptions:
     every log); disturbance: fit a constant disturbance per log (else all are 0);
     window_s: multiple-shooting window [s]; substeps: RK4 steps per period; camera_noise:
     ``(sigma_xy [m], sigma_theta [rad])`` standard deviations of the camera's pose noise, or
-    ``None`` to estimate them from the residuals; nominal: the values a parameter is held at
-    when the logs cannot determine it (MODEL.md defaults, with the user's m and l).
+    ``None`` to estimate them from the residuals; fit_lag: fit the fan time constant and
+    choose the command delay (0 or 1 samples; else ideal fans, no delay).  ``nominal``: the
+    values a parameter is held at when the logs cannot determine it (MODEL.md defaults,
+    with the user's m and l).
     """
 
     m: float
@@ -55,6 +57,7 @@ class CalibrationOptions:
     window_s: float = WINDOW_S
     substeps: int = SUBSTEPS
     camera_noise: tuple[float, float] | None = None
+    fit_lag: bool = False
 
     def __post_init__(self) -> None:
         VehicleParams(m=self.m, l=self.l)  # the parameters' own checks

@@ -13,9 +13,13 @@ minus the logged pose at rows ``s .. s+W-1``, the heading difference wrapped int
 
 The windows of every log are padded to one length and evaluated in fixed-size chunks,
 ``vmap``-ed and ``jit``-ed once, with the forward-mode Jacobian (``jax.jacfwd``) of each
-window's residuals with respect to its own 14 unknowns (6 initial-state, 5 vehicle, 3
-disturbance): the full Jacobian is block-arrow, so the normal equations are assembled
-window by window (:mod:`.fit`).
+window's residuals with respect to its own 15 unknowns (6 initial-state, 5 vehicle, the fan
+time constant ``ln tau`` (inert for ideal fans, the default), 3 disturbance): the full
+Jacobian is block-arrow, so the normal equations are assembled window by window
+(:mod:`.fit`).  With ``--fit-lag`` the fans follow the simulator's first-order lag
+(:func:`~hovercraft_jax.core.plant.lagged_force`), each window's fans starting at the force
+the :data:`PRE_ROWS` commands before it leave; a command delay shifts the commands
+(:func:`applied_commands`).
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ...core.params import VehicleParams
-from ...core.plant import fan_forces, integrate, normalised_inputs
+from ...core.plant import fan_forces, integrate, integrate_inputs, lagged_force, normalised_inputs
 from ...core.reference import wrap
 from ...study.flightlog import FlightLog
 
@@ -38,10 +42,14 @@ __all__ = [
     "DISTURBANCE_KEYS",
     "CHUNK",
     "MIN_WINDOW_ROWS",
+    "TAU0",
+    "PRE_ROWS",
+    "applied_commands",
     "Windows",
     "make_windows",
     "vehicle_of",
     "replay",
+    "settled_force",
     "window_terms",
 ]
 
@@ -53,8 +61,10 @@ DISTURBANCE_KEYS = ("dx", "dy", "dtheta")
 CHUNK = 16
 #: a segment shorter than this many rows is left out (6 unknown initial states need more)
 MIN_WINDOW_ROWS = 5
-#: unknowns of one window: initial state, vehicle, disturbance
-N_LOCAL = 6 + len(VEHICLE_KEYS) + len(DISTURBANCE_KEYS)
+#: the fan time constant [s] the fan-lag fit (``--fit-lag``) starts from
+TAU0 = 0.05
+#: rows of commands before a window that set its fans' initial force under a fan lag
+PRE_ROWS = 25
 
 
 @dataclass(frozen=True)
@@ -64,7 +74,9 @@ class Windows:
 
     log (K,): index of each window's log; segment (K,): index of its segment within the log;
     start (K,): its first row in the log; rows (K,): its valid rows; pose (K, W, 3) logged
-    pose [m, m, rad]; commands (K, W, 2) fan commands; mask (K, W) 1 on valid rows;
+    pose [m, m, rad]; commands (K, W, 2) the fan commands applied (after a command delay);
+    pre (K, PRE_ROWS, 2) the commands applied before the window within its segment (padded
+    with the earliest, so a fan lag starts settled there); mask (K, W) 1 on valid rows;
     x0 (K, 6): the initial-state guess (logged pose, velocities by a local linear fit of the
     log); Ts [s]; skipped: (log, segment, rows) of segments too short to fit.
     """
@@ -75,10 +87,12 @@ class Windows:
     rows: np.ndarray
     pose: np.ndarray
     commands: np.ndarray
+    pre: np.ndarray
     mask: np.ndarray
     x0: np.ndarray
     Ts: float
     skipped: tuple[tuple[int, int, int], ...]
+    delay: int = 0
 
     @property
     def count(self) -> int:
@@ -100,10 +114,23 @@ def _velocity_guess(t: np.ndarray, pose: np.ndarray) -> np.ndarray:
     return coef[1]
 
 
-def make_windows(logs: tuple[FlightLog, ...], *, window_s: float) -> Windows:
+def applied_commands(log: FlightLog, delay: int) -> np.ndarray:
+    """The fan commands (n, 2) acting over each row's period under a command delay of
+    ``delay`` (0 or 1) samples: with 1, row k's command acts over row k+1's period and the
+    fans are off over the first period of each segment (the simulator's rule)."""
+    cmd = log.commands.astype(float)
+    if not delay:
+        return cmd
+    out = np.zeros_like(cmd)
+    for a, b in log.segments:
+        out[a + 1 : b] = cmd[a : b - 1]
+    return out
+
+
+def make_windows(logs: tuple[FlightLog, ...], *, window_s: float, delay: int = 0) -> Windows:
     """Split every segment of every log into windows of at most ``window_s`` seconds of
     equal length (a segment of ``n`` rows gets ``ceil(n / W)`` windows).  All logs must share
-    one control period (within 1e-6 relative)."""
+    one control period (within 1e-6 relative); ``delay``: the command delay [samples]."""
     Ts = logs[0].Ts
     for lg in logs[1:]:
         if abs(lg.Ts - Ts) > 1e-6 * Ts:
@@ -122,14 +149,21 @@ def make_windows(logs: tuple[FlightLog, ...], *, window_s: float) -> Windows:
     K = len(spans)
     pose = np.zeros((K, W, 3))
     cmd = np.zeros((K, W, 2))
+    pre = np.zeros((K, PRE_ROWS, 2))
     mask = np.zeros((K, W))
     x0 = np.zeros((K, 6))
-    for k, (i, _, s, e) in enumerate(spans):
+    applied = [applied_commands(lg, delay) for lg in logs]
+    for k, (i, j, s, e) in enumerate(spans):
         lg = logs[i]
         n = e - s
         pose[k, :n] = lg.pose[s:e]
         pose[k, n:] = lg.pose[e - 1]
-        cmd[k, :n] = lg.commands[s:e]
+        cmd[k, :n] = applied[i][s:e]
+        before = applied[i][max(lg.segments[j][0], s - PRE_ROWS) : s]
+        first = before[0] if len(before) else applied[i][s]
+        pre[k] = first
+        if len(before):
+            pre[k, PRE_ROWS - len(before) :] = before
         mask[k, :n] = 1.0
         x0[k, :3] = lg.pose[s]
         x0[k, 3:] = _velocity_guess(lg.t[s:e], lg.pose[s:e])
@@ -141,10 +175,12 @@ def make_windows(logs: tuple[FlightLog, ...], *, window_s: float) -> Windows:
         rows=col(3) - col(2),
         pose=pose,
         commands=cmd,
+        pre=pre,
         mask=mask,
         x0=x0,
         Ts=float(Ts),
         skipped=tuple(skipped),
+        delay=int(delay),
     )
 
 
@@ -155,34 +191,78 @@ def vehicle_of(q: Any, m: Any, l: Any) -> VehicleParams:
     return VehicleParams(m=m, J=p[0], l=l, b_lin=p[1], b_rot=p[2], F_fwd=p[3], F_rev=p[4])
 
 
-def replay(X0: Any, commands: Any, vehicle: VehicleParams, delta: Any, Ts: Any, substeps: int) -> jax.Array:
+def replay(
+    X0: Any,
+    commands: Any,
+    vehicle: VehicleParams,
+    delta: Any,
+    Ts: Any,
+    substeps: int,
+    *,
+    lag: tuple[Any, Any] | None = None,
+    lag_on: Any = True,
+) -> jax.Array:
     """The states (n, 6) at the rows of a log when the plant starts at ``X0`` and the fan
     commands (n, 2) are held over each period ``Ts`` [s] (``substeps`` RK4 steps each) under
-    the constant disturbance ``delta`` (3,); row 0 is ``X0``."""
+    the constant disturbance ``delta`` (3,); row 0 is ``X0``.  ``lag = (tau [s], F0 (2,) [N])``:
+    the fans' forces follow :func:`~hovercraft_jax.core.plant.lagged_force` from ``F0``
+    (the simulator's fan lag) where ``lag_on`` (traced: one compiled function serves both
+    models), else they are the commanded forces; ``None``: ideal fans."""
     delta = jnp.asarray(delta)
 
-    def body(X: jax.Array, c: jax.Array) -> tuple[jax.Array, jax.Array]:
-        Fs, Fp = fan_forces(c[0], c[1], vehicle)  # Table 2
-        u1, u2 = normalised_inputs(Fs, Fp, vehicle)
-        return integrate(X, u1, u2, lambda t: delta, vehicle, 0.0, Ts, substeps), X
+    def body(carry: tuple[jax.Array, jax.Array], c: jax.Array) -> tuple[tuple[jax.Array, jax.Array], jax.Array]:
+        X, F0 = carry
+        F_cmd = jnp.stack(fan_forces(c[0], c[1], vehicle))  # Table 2
+        if lag is None:
+            u1, u2 = normalised_inputs(F_cmd[0], F_cmd[1], vehicle)
+            X_next = integrate(X, u1, u2, lambda t: delta, vehicle, 0.0, Ts, substeps)
+            return (X_next, F_cmd), X
+        tau = lag[0]
 
-    return jax.lax.scan(body, jnp.asarray(X0), jnp.asarray(commands))[1]
+        def u_fn(tt: Any) -> tuple[jax.Array, jax.Array]:
+            F = jnp.where(lag_on, lagged_force(F_cmd, F0, tau, tt), F_cmd)
+            return normalised_inputs(F[0], F[1], vehicle)
+
+        X_next = integrate_inputs(X, u_fn, lambda t: delta, vehicle, 0.0, Ts, substeps)
+        return (X_next, jnp.where(lag_on, lagged_force(F_cmd, F0, tau, Ts), F_cmd)), X
+
+    X0 = jnp.asarray(X0)
+    F_start = jnp.zeros((2,), X0.dtype) if lag is None else jnp.asarray(lag[1], X0.dtype)
+    return jax.lax.scan(body, (X0, F_start), jnp.asarray(commands))[1]
+
+
+def settled_force(pre: Any, vehicle: VehicleParams, tau: Any, Ts: Any) -> jax.Array:
+    """The fans' force (2,) [N] after the commands ``pre`` (P, 2) under the lag ``tau`` [s],
+    starting settled at the first one's force: :func:`~hovercraft_jax.core.plant.lagged_force`
+    over each period, summed in closed form, ``F_P = a^P F_0 + sum_i (1 - a) a^(P-1-i) F_i``
+    with ``a = exp(-Ts/tau)`` (one array expression instead of a scan)."""
+    pre = jnp.asarray(pre)
+    Fc = jnp.stack(fan_forces(pre[:, 0], pre[:, 1], vehicle), axis=1)  # (P, 2)
+    a = lagged_force(0.0, 1.0, tau, Ts)  # the decay factor over one period, exp(-Ts/tau)
+    P = pre.shape[0]
+    w = (1 - a) * a ** jnp.arange(P - 1, -1, -1, dtype=Fc.dtype)
+    return a**P * Fc[0] + jnp.sum(w[:, None] * Fc, axis=0)
 
 
 def _residual(
     z: jax.Array,
     pose: jax.Array,
     cmd: jax.Array,
+    pre: jax.Array,
     mask: jax.Array,
     m: Any,
     l: Any,
     sigma: jax.Array,
     Ts: Any,
     substeps: int,
+    lag: jax.Array,
 ) -> jax.Array:
-    """Weighted residuals (W*3,) of one window; ``z = (X0, q, d)``."""
+    """Weighted residuals (W*3,) of one window; ``z = (X0, q, ln tau, d)``; ``lag``: 1 for the
+    fan lag, 0 for ideal fans (then ``ln tau`` has no effect)."""
     vehicle = vehicle_of(z[6:11], m, l)
-    X = replay(z[:6], cmd, vehicle, z[11:14], Ts, substeps)
+    tau = jnp.exp(z[11])
+    F0 = settled_force(pre, vehicle, tau, Ts)
+    X = replay(z[:6], cmd, vehicle, z[12:15], Ts, substeps, lag=(tau, F0), lag_on=lag > 0)
     e = jnp.stack([X[:, 0] - pose[:, 0], X[:, 1] - pose[:, 1], wrap(X[:, 2] - pose[:, 2])], axis=1)
     return (e / sigma[None, :] * mask[:, None]).reshape(-1)
 
@@ -192,20 +272,22 @@ def _chunk_terms(
     z: jax.Array,
     pose: jax.Array,
     cmd: jax.Array,
+    pre: jax.Array,
     mask: jax.Array,
     m: Any,
     l: Any,
     sigma: jax.Array,
     Ts: Any,
     substeps: int,
+    lag: jax.Array,
 ) -> tuple[jax.Array, ...]:
-    def one(zk: jax.Array, pk: jax.Array, ck: jax.Array, mk: jax.Array) -> tuple[jax.Array, ...]:
-        f = lambda zz: _residual(zz, pk, ck, mk, m, l, sigma, Ts, substeps)  # noqa: E731
+    def one(zk: jax.Array, pk: jax.Array, ck: jax.Array, bk: jax.Array, mk: jax.Array) -> tuple[jax.Array, ...]:
+        f = lambda zz: _residual(zz, pk, ck, bk, mk, m, l, sigma, Ts, substeps, lag)  # noqa: E731
         r = f(zk)
         Jk = jax.jacfwd(f)(zk)
         return r, Jk.T @ Jk, Jk.T @ r
 
-    return jax.vmap(one)(z, pose, cmd, mask)
+    return jax.vmap(one)(z, pose, cmd, pre, mask)
 
 
 def window_terms(
@@ -216,10 +298,12 @@ def window_terms(
     l: float,
     sigma: tuple[float, float],
     substeps: int,
+    lag: bool = False,
 ) -> tuple[np.ndarray, ...]:
-    """Residuals (K, W*3) of every window at its unknowns ``z`` (K, 14) and each window's
-    normal-equation blocks ``J_k^T J_k`` (K, 14, 14) and ``J_k^T r_k`` (K, 14) (one
-    compiled function serves the cost and the step).  ``sigma = (sigma_xy [m],
+    """Residuals (K, W*3) of every window at its unknowns ``z`` (K, L) and each window's
+    normal-equation blocks ``J_k^T J_k`` (K, L, L) and ``J_k^T r_k`` (K, L) (one compiled
+    function serves the cost and the step); ``L = 15`` (initial state, vehicle, ``ln tau``,
+    disturbance); ``lag``: fans with the lag ``tau``, else ideal (``ln tau`` inert).  ``sigma = (sigma_xy [m],
     sigma_theta [rad])`` weights the channels."""
     dtype = jnp.result_type(float)
     K = win.count
@@ -233,12 +317,14 @@ def window_terms(
             jnp.asarray(z[sel], dtype),
             jnp.asarray(win.pose[sel], dtype),
             jnp.asarray(win.commands[sel], dtype),
+            jnp.asarray(win.pre[sel], dtype),
             jnp.asarray(win.mask[sel], dtype),
             jnp.asarray(m, dtype),
             jnp.asarray(l, dtype),
             sig,
             jnp.asarray(win.Ts, dtype),
             substeps,
+            jnp.asarray(1.0 if lag else 0.0, dtype),
         )
         outs.append([np.asarray(a, float) for a in res])
     return tuple(np.concatenate(parts)[:K] for parts in zip(*outs, strict=True))

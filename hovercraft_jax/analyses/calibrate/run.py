@@ -19,6 +19,7 @@ fit's residuals per channel (x and y pooled; theta) and the fit repeated with it
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -29,7 +30,7 @@ from ...core.params import VehicleParams
 from ...study.flightlog import FlightLog
 from .fit import FitResult, Layout, covariance, layout, levenberg_marquardt
 from .options import CORRELATION_LIMIT, RELATIVE_STDERR_LIMIT, CalibrationOptions
-from .problem import DISTURBANCE_KEYS, VEHICLE_KEYS, Windows, make_windows
+from .problem import DISTURBANCE_KEYS, TAU0, VEHICLE_KEYS, Windows, make_windows
 
 __all__ = ["INITIAL_SIGMA", "Held", "LogFit", "Calibration", "calibrate", "not_excited"]
 
@@ -75,7 +76,10 @@ class Calibration:
     camera-noise level (sigma_xy [m], sigma_theta [rad]) used as weights, and whether it was
     estimated; residual_rms: RMS of the residuals (xy [m], theta [rad]); variance_factor: the
     weighted residual variance s^2; windows: the shooting windows; iterations: per fit;
-    converged: of the last fit; wall_s: wall time [s].
+    converged: of the last fit; wall_s: wall time [s]; tau: the fitted fan time constant
+    [s] (``None``: ideal fans) and tau_stderr; delay: the command delay [samples];
+    actuator_fits: with ``--fit-lag``, each candidate actuator model (delay, tau, its
+    weighted cost on a common camera-noise level) and which was chosen.
     """
 
     options: CalibrationOptions
@@ -94,6 +98,10 @@ class Calibration:
     iterations: tuple[int, ...]
     converged: bool
     wall_s: float
+    tau: float | None = None
+    tau_stderr: float | None = None
+    delay: int = 0
+    actuator_fits: tuple[dict, ...] = ()
 
     def held_names(self) -> tuple[str, ...]:
         """Names of the held parameters."""
@@ -101,7 +109,11 @@ class Calibration:
 
 
 def _global_names(logs: Sequence[FlightLog]) -> list[str]:
-    return [*VEHICLE_KEYS, *(f"{k}[{lg.stem}]" for lg in logs for k in DISTURBANCE_KEYS)]
+    return [*VEHICLE_KEYS, "tau", *(f"{k}[{lg.stem}]" for lg in logs for k in DISTURBANCE_KEYS)]
+
+
+class _LagUndetermined(Exception):
+    """The fan time constant is flagged by the identifiability rules: fit ideal fans instead."""
 
 
 def not_excited(commands: np.ndarray) -> list[tuple[str, str]]:
@@ -130,7 +142,7 @@ def _global_stats(fit: FitResult, lay: Layout) -> tuple[np.ndarray, np.ndarray, 
     """Values [SI], standard errors and relative standard errors of the global unknowns."""
     G = lay.n_global
     cov = covariance(fit, lay)
-    nv = len(VEHICLE_KEYS)
+    nv = lay.n_vehicle
     value = fit.theta[:G].copy()
     value[:nv] = np.exp(value[:nv])
     se_raw = np.sqrt(np.clip(np.diag(cov), 0.0, None))
@@ -149,27 +161,23 @@ def _correlation(fit: FitResult, lay: Layout, idx: np.ndarray) -> np.ndarray:
     return cov / np.outer(sd, sd)
 
 
-def calibrate(
-    logs: Sequence[FlightLog], options: CalibrationOptions, *, progress: Callable[[str], None] | None = None
+def _fit_model(
+    logs: tuple[FlightLog, ...], options: CalibrationOptions, say: Callable[[str], None], *, lag: bool, delay: int
 ) -> Calibration:
-    """Fit the vehicle (and a disturbance per log) to the logs (module docstring)."""
+    """One actuator model's calibration (ideal fans, or a fitted fan lag; a command delay)."""
     t_start = time.perf_counter()
-    logs = tuple(logs)
-    stems = [lg.stem for lg in logs]
-    dup = next((s for s in stems if stems.count(s) > 1), None)
-    if dup is not None:
-        raise ValueError(f"two logs are named {dup!r}: allowed is one log per file stem (it names its disturbance)")
-    say = progress or (lambda _msg: None)
-    win = make_windows(logs, window_s=options.window_s)
+    win = make_windows(logs, window_s=options.window_s, delay=delay)
     lay = layout(win, len(logs))
     names = _global_names(logs)
-    nv, G = len(VEHICLE_KEYS), lay.n_global
+    nv, G = lay.n_vehicle, lay.n_global
     nominal = options.nominal
     theta = np.zeros(lay.size)
-    theta[:nv] = np.log([float(getattr(nominal, k)) for k in VEHICLE_KEYS])
+    theta[: len(VEHICLE_KEYS)] = np.log([float(getattr(nominal, k)) for k in VEHICLE_KEYS])
+    theta[len(VEHICLE_KEYS)] = np.log(TAU0)
+    free = np.ones(lay.size, bool)
+    free[len(VEHICLE_KEYS)] = lag  # ideal fans: tau is inert
     for k in range(win.count):
         theta[lay.initial(k)] = win.x0[k]
-    free = np.ones(lay.size, bool)
     held: list[Held] = []
 
     def hold(i: int, value: float, reason: str) -> None:
@@ -193,7 +201,7 @@ def calibrate(
         if free[i]:
             hold(i, float(getattr(nominal, key)), reason + f"; held at its nominal {float(getattr(nominal, key)):g}")
 
-    kw = dict(m=options.m, l=options.l, substeps=options.substeps)
+    kw = dict(m=options.m, l=options.l, substeps=options.substeps, lag=lag)
     sigma = options.camera_noise or INITIAL_SIGMA
     iterations: list[int] = []
 
@@ -239,6 +247,9 @@ def calibrate(
                 del flagged[i]
         if not flagged:
             break
+        if lag and len(VEHICLE_KEYS) in flagged:
+            say(f"{flagged[len(VEHICLE_KEYS)]}: the fan lag is not determined; ideal fans instead")
+            raise _LagUndetermined(flagged[len(VEHICLE_KEYS)])
         for i, why in flagged.items():
             at = float(getattr(nominal, names[i])) if i < nv else 0.0
             confounded.append(f"{why}; {names[i]} held at {at:g}")
@@ -250,6 +261,8 @@ def calibrate(
     value, se, _ = _global_stats(fit, lay)
     idx = np.flatnonzero(free[:G])
     vehicle = VehicleParams(m=options.m, l=options.l, **{k: float(value[i]) for i, k in enumerate(VEHICLE_KEYS)})
+    tau = float(value[len(VEHICLE_KEYS)]) if lag else None
+    tau_se = float(se[len(VEHICLE_KEYS)]) if lag else None
     stderr = {k: float(se[i]) for i, k in enumerate(VEHICLE_KEYS) if free[i]}
     e = fit.residuals.reshape(win.count, win.length, 3) * np.asarray([sigma[0], sigma[0], sigma[1]])
     mask = win.mask.astype(bool)
@@ -284,4 +297,50 @@ def calibrate(
         iterations=tuple(iterations),
         converged=fit.converged,
         wall_s=time.perf_counter() - t_start,
+        tau=tau,
+        tau_stderr=tau_se,
+        delay=delay,
     )
+
+
+def _cost(cal: Calibration, sigma: tuple[float, float]) -> float:
+    """Sum of squared residuals weighted by the common camera-noise level ``sigma``."""
+    e = np.concatenate([lf.residual for lf in cal.logs])
+    return float(np.nansum((e[:, :2] / sigma[0]) ** 2) + np.nansum((e[:, 2] / sigma[1]) ** 2))
+
+
+def calibrate(
+    logs: Sequence[FlightLog], options: CalibrationOptions, *, progress: Callable[[str], None] | None = None
+) -> Calibration:
+    """Fit the vehicle (and a disturbance per log) to the logs (module docstring).
+
+    With ``options.fit_lag`` the fan lag and the command delay are fitted too: for each
+    delay (0 and 1 samples) the fan time constant ``tau`` is fitted as one more vehicle
+    unknown (``ln tau``, from :data:`~.problem.TAU0`; each window's fans start at the force
+    the :data:`~.problem.PRE_ROWS` commands before it leave); where the rules flag ``tau``
+    that delay gets ideal fans.  The candidate with the least weighted cost (on the first
+    candidate's camera-noise level) is the result."""
+    t_start = time.perf_counter()
+    logs = tuple(logs)
+    stems = [lg.stem for lg in logs]
+    dup = next((s for s in stems if stems.count(s) > 1), None)
+    if dup is not None:
+        raise ValueError(f"two logs are named {dup!r}: allowed is one log per file stem (it names its disturbance)")
+    say = progress or (lambda _msg: None)
+    if not options.fit_lag:
+        return _fit_model(logs, options, say, lag=False, delay=0)
+    candidates = []
+    for delay in (0, 1):
+        say(f"fan-lag fit with a command delay of {delay} sample(s)")
+        try:
+            candidates.append(_fit_model(logs, options, say, lag=True, delay=delay))
+        except _LagUndetermined:
+            candidates.append(_fit_model(logs, options, say, lag=False, delay=delay))
+    sigma = candidates[0].sigma
+    costs = [_cost(c, sigma) for c in candidates]
+    best = int(np.argmin(costs))
+    fits = tuple(
+        {"delay": c.delay, "tau": c.tau, "tau_stderr": c.tau_stderr, "cost": cost, "chosen": i == best}
+        for i, (c, cost) in enumerate(zip(candidates, costs, strict=True))
+    )
+    return dataclasses.replace(candidates[best], actuator_fits=fits, wall_s=time.perf_counter() - t_start)
