@@ -18,7 +18,19 @@ from .options import (
     CalibrationOptions,
     parse_hold,
 )
-from .problem import DISTURBANCE_KEYS, VEHICLE_KEYS, Windows, make_windows, replay, vehicle_of, window_terms
+from .problem import (
+    DISTURBANCE_KEYS,
+    PRE_ROWS,
+    TAU0,
+    VEHICLE_KEYS,
+    Windows,
+    applied_commands,
+    make_windows,
+    replay,
+    settled_force,
+    vehicle_of,
+    window_terms,
+)
 from .run import INITIAL_SIGMA, Calibration, Held, LogFit, calibrate, not_excited
 
 __all__ = [
@@ -39,6 +51,10 @@ __all__ = [
     "DISTURBANCE_KEYS",
     "VEHICLE_KEYS",
     "Windows",
+    "PRE_ROWS",
+    "TAU0",
+    "applied_commands",
+    "settled_force",
     "make_windows",
     "replay",
     "vehicle_of",
