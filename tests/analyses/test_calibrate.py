@@ -73,15 +73,16 @@ TAU, DELAY = 0.1, 1
 
 def open_loop_log(path, commands, *, seed, Ts=0.04, delta=(0.0, 0.0, 0.0), lag=None):
     """A log of ``TRUE`` replaying ``commands`` (n, 2) open loop from rest at the origin;
-    ``lag = (tau, delay)``: the fans lag by tau [s] (from 0 force) and act ``delay`` samples late."""
+    ``lag = (tau, delay)``: the fans lag by tau [s] (from 0 force) and act ``delay`` samples
+    late; ``None``: ideal fans (the same compiled replay, its lag switched off)."""
     applied = np.asarray(commands, float)
-    kw = {}
+    tau, on = TAU, False
     if lag is not None:
         applied = np.concatenate([np.zeros((lag[1], 2)), applied[: len(applied) - lag[1]]])
-        kw = {"lag": (lag[0], np.zeros(2))}
-    X = np.asarray(_replay(np.zeros(6), applied, TRUE, np.asarray(delta), Ts, 1, **kw))
+        tau, on = lag[0], True
+    X = _replay(np.zeros(6), applied, TRUE, np.asarray(delta), Ts, 1, lag=(tau, np.zeros(2)), lag_on=on)
     t = Ts * np.arange(len(commands))
-    write_log(path, t, camera(X[:, :3], seed), commands)
+    write_log(path, t, camera(np.asarray(X)[:, :3], seed), commands)
 
 
 @pytest.fixture(scope="module")
