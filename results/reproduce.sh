@@ -17,6 +17,9 @@ run hovercraft-mc plot compare results/experiment/experiment_vs_ideal.png refere
 run hovercraft-mc sweep studies/general.toml --out results/general --force
 run hovercraft-mc plot general results/general
 run hovercraft-mc sweep studies/waypoints.toml --out results/waypoints --force
+run hovercraft-mc calibrate studies/logs/eight.csv --mass 0.8 --arm 0.075 --out results/calibrate --force
+run hovercraft-mc sweep studies/calibrated.toml --out results/calibrated --force
+run hovercraft-mc replay studies/logs/eight.csv --study studies/calibrated.toml --cell 1 --out results/replay --force
 run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase --force
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise --force
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise_box --bound box --force
