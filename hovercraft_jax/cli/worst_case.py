@@ -45,11 +45,15 @@ ORDER = 70
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "worst-case",
-        help="search the worst admissible disturbance of a study's cells (CEM)",
+        help="search the worst admissible disturbance (and noise) of a study's cells",
         description="For each cell of a study, search the admissible disturbance (parametric: K pieces, a "
         "constant and M sinusoids per component, |delta_i(t)| <= level_i) that maximises the ultimate error, "
         "with one vehicle's plant, initial state and noise fixed, by the cross-entropy method; compare with "
-        "the cell's random Monte Carlo. Search options come from the study's [worstcase] table (keys: "
+        "the cell's random Monte Carlo. With search = disturbance,noise the measurement noise is searched too "
+        "(the same design on the six components, |nu_i| <= amplitude_i), and with seeds > 0 the methods random, "
+        "CEM and gradient (smoothed surrogate) + CEM are compared at equal simulation budgets against the "
+        "requirement ||e|| <= 1.5 x the random maximum (falsification rate, simulations to the first "
+        "violation; DIR/runs.csv, DIR/curves.csv). Search options come from the study's [worstcase] table (keys: "
         + ", ".join(WORSTCASE_KEYS)
         + "); the options below override it. Writes DIR/worstcase.csv, "
         "DIR/history.csv, DIR/worst_cellNNN.npz, DIR/study.toml, DIR/meta.json and figures.",
@@ -60,6 +64,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--pieces", type=int, default=None, help="piecewise-constant intervals K")
     p.add_argument("--sinusoids", type=int, default=None, help="sinusoids M per component")
     p.add_argument("--bound", choices=("box", "disk"), default=None, help="admissible set of the planar part")
+    p.add_argument(
+        "--search",
+        choices=("disturbance", "disturbance,noise"),
+        default=None,
+        help="what is searched: the disturbance alone (the vehicle's key noise) or the noise too",
+    )
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        help="search seeds of the method comparison (random, CEM, gradient + CEM); 0: one CEM search",
+    )
     p.add_argument("--cells", type=str, default=None, metavar="I,J,...", help="cell indices (default: all)")
     p.add_argument("--vehicles", type=int, default=None, metavar="N", help="vehicles of the random Monte Carlo")
     p.add_argument("--seed", type=int, default=None, help="study seed (overrides the study)")
@@ -71,10 +87,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 class _GenerationBar:
     """One progress line per generation of each cell's search (redrawn in place on a terminal)."""
 
-    def __init__(self, n_cells: int) -> None:
+    def __init__(self, n_cells: int, unit: str = "generation") -> None:
         self.tty = sys.stderr.isatty()
         self.n_cells = n_cells
         self.seen: list[int] = []
+        self.unit = unit
 
     def __call__(self, cell: int, g: int, generations: int, best: float) -> None:
         if cell not in self.seen:
@@ -82,7 +99,7 @@ class _GenerationBar:
         width = 20
         filled = int(width * g / max(generations, 1))
         line = (
-            f"cell {cell} ({len(self.seen)}/{self.n_cells}) [{'#' * filled}{'.' * (width - filled)}] generation "
+            f"cell {cell} ({len(self.seen)}/{self.n_cells}) [{'#' * filled}{'.' * (width - filled)}] {self.unit} "
             f"{g}/{generations} | worst so far {best:.4f} m"
         )
         if self.tty:
@@ -114,7 +131,12 @@ def _figures(results: list[CellResult], out: Path, *, name: str, transient: floa
         )
         for r in results
     ]
-    return worstcase.worstcase_figures(panels, out, name=name, transient=transient)
+    paths = worstcase.worstcase_figures(panels, out, name=name, transient=transient)
+    if any(r.comparison is not None for r in results):  # drawn from the tables just written
+        rows = [{k: str(v) for k, v in r.row().items()} for r in results]
+        mp = worstcase.methods_panels(out, rows, [r.label for r in results])
+        paths.append(worstcase.methods_figure(mp, out, name=name))
+    return paths
 
 
 def run(args: argparse.Namespace) -> int:
@@ -124,7 +146,9 @@ def run(args: argparse.Namespace) -> int:
     overrides = {"vehicles": args.vehicles, "seed": args.seed}
     study, opts = read_worstcase_study(args.study, quick=args.quick, overrides=overrides)
     given = {}
-    for name in ("population", "generations", "pieces", "sinusoids", "bound"):
+    if args.search is not None:
+        args.search = tuple(args.search.split(","))
+    for name in ("population", "generations", "pieces", "sinusoids", "bound", "search", "seeds"):
         v = getattr(args, name)
         if v is not None:
             msg = option_error(name, v)
@@ -163,14 +187,13 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "study.toml", to_toml(study) + opts.toml())
     t0 = time.perf_counter()
+    bar = _GenerationBar(len(chosen), "search run" if opts.seeds else "generation")
     with StopOnSignal("stopping (the cells' npz files written so far are kept) ...", interrupt=True):
-        results = run_worst_case(
-            study, opts, chosen, out=out, log=lambda s: print(s, flush=True), progress=_GenerationBar(len(chosen))
-        )
+        results = run_worst_case(study, opts, chosen, out=out, log=lambda s: print(s, flush=True), progress=bar)
         written = [npz_path(out, r.cell) for r in results]
+        tables = write_tables(out, results)
         if not args.no_figures and results:
             written += _figures(results, out, name=study.settings.name, transient=float(study.settings.transient))
-    tables = write_tables(out, results)
     meta = {
         **environment(),
         "seed": study.settings.seed,

@@ -22,6 +22,7 @@ from .reference import FlatReference, wrap
 
 __all__ = [
     "hysteresis_sign",
+    "smooth_hysteresis_sign",
     "ControlOutput",
     "cascade_control",
     "velocity_estimate",
@@ -37,6 +38,17 @@ def hysteresis_sign(s: Any, eps: Any, held: Any) -> jax.Array:
     one = jnp.ones_like(s)
     inside = jnp.where(held == 0, jnp.where(s >= 0, one, -one), held)
     return jnp.where(s > eps, one, jnp.where(s < -eps, -one, inside))
+
+
+def smooth_hysteresis_sign(s: Any, eps: Any, held: Any, width: Any) -> jax.Array:
+    """The smoothed ``sgn_eps`` of the surrogate loop: ``tanh((s + eps held) / width)``.
+
+    For a held sign ``h = +-1`` the hysteresis of (19)/(30) is ``sign(s + eps h)`` (it leaves
+    ``h`` only once ``s`` crosses ``-eps h``), and for ``h = 0`` it is ``sign(s)``; so as
+    ``width -> 0`` this tends to :func:`hysteresis_sign` wherever ``s != -eps h``.  ``held``
+    may be any value in [-1, 1] (the smoothed memory); ``width`` [units of s] > 0.
+    """
+    return jnp.tanh((s + eps * held) / width)
 
 
 def velocity_estimate(meas: jax.Array, prev_pose: jax.Array, Ts: Any, mode: str) -> jax.Array:
@@ -82,8 +94,13 @@ def cascade_control(
     model: VehicleParams,
     held1: Any,
     held2: Any,
+    width: Any = None,
 ) -> ControlOutput:
-    """Evaluate (11)-(30) on the measured pose ``(x, y, theta)`` and velocity ``(vx, vy, omega)``."""
+    """Evaluate (11)-(30) on the measured pose ``(x, y, theta)`` and velocity ``(vx, vy, omega)``.
+
+    ``width`` (``None``: the true law): the smoothed surrogate of the worst-case search,
+    each hysteresis sign replaced by :func:`smooth_hysteresis_sign` and the indicator
+    ``|k s2| < theta_max`` of (21) by ``sigmoid((theta_max - |k s2|) / width)``."""
     th = pose[2]
     c, s = jnp.cos(th), jnp.sin(th)
     e = pose[0:2] - ref.p  # (11)
@@ -91,7 +108,10 @@ def cascade_control(
     sv = de + gains.lam * e  # (13)
     s1 = c * sv[0] + s * sv[1]  # (15)
     s2 = -s * sv[0] + c * sv[1]  # (15)
-    sig1 = hysteresis_sign(s1, gains.eps, held1)  # (19): u1 = -U1 sgn_eps(s1)
+    if width is None:
+        sig1 = hysteresis_sign(s1, gains.eps, held1)  # (19): u1 = -U1 sgn_eps(s1)
+    else:
+        sig1 = smooth_hysteresis_sign(s1, gains.eps, held1, width)
 
     sgn_u1r = jnp.where(ref.u1r >= 0, 1.0, -1.0).astype(s1.dtype)
     ks2 = gains.k * s2
@@ -100,11 +120,17 @@ def cascade_control(
     ds2 = (
         ref.u1r * jnp.sin(th - ref.theta_r) + (gains.lam - model.beta) * (-s * de[0] + c * de[1]) - omega * s1
     )  # (17), delta = 0
-    unsat = (jnp.abs(ks2) < gains.theta_max).astype(s1.dtype)
+    if width is None:
+        unsat = (jnp.abs(ks2) < gains.theta_max).astype(s1.dtype)
+    else:
+        unsat = jax.nn.sigmoid((gains.theta_max - jnp.abs(ks2)) / width)
     dtheta_d = ref.dtheta_r - sgn_u1r * gains.k * ds2 * unsat  # (21)
     theta_err = wrap(th - theta_d)  # (22)
     s_theta = (omega - dtheta_d) + gains.lam_theta * theta_err  # (27)
-    sig2 = hysteresis_sign(s_theta, gains.eps_theta, held2)  # (30): u2 = -U2 sgn_eps(s_theta)
+    if width is None:
+        sig2 = hysteresis_sign(s_theta, gains.eps_theta, held2)  # (30): u2 = -U2 sgn_eps(s_theta)
+    else:
+        sig2 = smooth_hysteresis_sign(s_theta, gains.eps_theta, held2, width)
     return ControlOutput(
         sig1=sig1,
         sig2=sig2,

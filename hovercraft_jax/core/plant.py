@@ -17,6 +17,7 @@ from .params import VehicleParams
 __all__ = [
     "Actuator",
     "fan_commands",
+    "smooth_fan_commands",
     "fan_forces",
     "table2",
     "normalised_inputs",
@@ -40,6 +41,17 @@ def fan_commands(sign_u1: Any, sign_u2: Any) -> tuple[jax.Array, jax.Array]:
     cs = jnp.where(pos1, jnp.where(pos2, one, zero), jnp.where(pos2, zero, -one))
     cp = jnp.where(pos1, jnp.where(pos2, zero, one), jnp.where(pos2, -one, zero))
     return cs, cp
+
+
+def smooth_fan_commands(sign_u1: Any, sign_u2: Any) -> tuple[jax.Array, jax.Array]:
+    """The interpolation of Table 2 used by the smoothed surrogate loop:
+    ``cs = (a + b) / 2``, ``cp = (a - b) / 2`` for ``a = sign_u1``, ``b = sign_u2`` in [-1, 1].
+
+    On the four corners ``a, b = +-1`` it is :func:`fan_commands` exactly (one fan at a
+    time, the signs of Table 2); in between it is bilinear (linear in each sign)."""
+    a = jnp.asarray(sign_u1)
+    b = jnp.asarray(sign_u2)
+    return (a + b) / 2, (a - b) / 2
 
 
 def fan_forces(cs: Any, cp: Any, vehicle: VehicleParams) -> tuple[jax.Array, jax.Array]:

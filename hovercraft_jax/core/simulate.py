@@ -32,7 +32,7 @@ from .controller import cascade_control, velocity_estimate
 from .disturbances import Disturbance, disturbance_fn, draw_disturbance, unit_noise
 from .keys import stream, vehicle_key
 from .params import NONNEGATIVE, Gains, RunSettings, VehicleParams
-from .plant import Actuator, fan_commands, fan_forces, integrate_inputs, normalised_inputs
+from .plant import Actuator, fan_commands, fan_forces, integrate_inputs, normalised_inputs, smooth_fan_commands
 from .reference import flat_reference
 
 __all__ = [
@@ -144,11 +144,16 @@ def initial_state(X0: Any, dtype: Any = None) -> SimState:
 
 
 def step(
-    key: jax.Array, state: SimState, k: Any, sc: Scenario, noise: jax.Array | None = None
+    key: jax.Array, state: SimState, k: Any, sc: Scenario, noise: jax.Array | None = None, *, width: Any = None
 ) -> tuple[SimState, StepOutput]:
     """One control sample of one vehicle (see module docstring). ``key`` is the
     vehicle's noise key; ``k`` the sample index; ``noise``: this sample's unit noise (6,),
-    each component in [-1, 1] for an admissible realisation (``None``: drawn from the key)."""
+    each component in [-1, 1] for an admissible realisation (``None``: drawn from the key).
+    ``width`` (``None``: the true loop): the smoothed surrogate of the worst-case search's
+    gradients (paper controller only), every hysteresis sign a ``tanh`` of that width
+    (:func:`~hovercraft_jax.core.controller.smooth_hysteresis_sign`) and Table 2 its
+    interpolation (:func:`~hovercraft_jax.core.plant.smooth_fan_commands`); ``width -> 0``
+    recovers the true loop."""
     dtype = state.X.dtype
     Ts = jnp.asarray(sc.run.Ts, dtype)
     t = jnp.asarray(k, dtype) * Ts
@@ -157,8 +162,12 @@ def step(
     prev = jnp.where(k == 0, meas[:3], state.prev_pose)
     vel = velocity_estimate(meas, prev, Ts, sc.run.velocity)
     ref = flat_reference(sc.reference, t, sc.model, sc.run.family)
-    out = cascade_control(meas[:3], vel, ref, sc.gains, sc.model, state.held1, state.held2)
-    if sc.run.controller == "paper":
+    out = cascade_control(meas[:3], vel, ref, sc.gains, sc.model, state.held1, state.held2, width)
+    if width is not None:
+        if sc.run.controller != "paper":
+            raise ValueError(f"step(width=...): allowed is the paper controller, not {sc.run.controller!r}")
+        cmd = jnp.stack(smooth_fan_commands(out.sign_u1, out.sign_u2))  # Table 2, interpolated
+    elif sc.run.controller == "paper":
         cmd = jnp.stack(fan_commands(out.sign_u1, out.sign_u2))  # Table 2
     else:
         cmd = jnp.stack(baseline_commands(out, ref, sc.gains, sc.model, sc.run.controller, Ts=Ts))

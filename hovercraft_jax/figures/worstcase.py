@@ -14,8 +14,11 @@ from .common import plt, save
 
 __all__ = [
     "WorstCasePanel",
+    "MethodsPanel",
+    "methods_figure",
     "worstcase_figures",
     "worstcase_replot",
+    "methods_panels",
 ]
 
 
@@ -89,6 +92,99 @@ def worstcase_figures(panels: Sequence[WorstCasePanel], out: str | Path, *, name
     return paths
 
 
+@dataclass(frozen=True)
+class MethodsPanel:
+    """One cell's method comparison for :func:`methods_figure`.
+
+    label: the cell's swept values; curves: method -> list of (sims, best so far [m]) arrays,
+    one pair per seed; first: (method, requirement) -> budgets to the first violation of the
+    seeds (NaN: none); mc_max, bias_best [m]: the random Monte Carlo max and the best
+    constant-bias adversary; b: requirement name -> level [m].
+    """
+
+    label: str
+    curves: Mapping[str, Sequence[tuple[np.ndarray, np.ndarray]]]
+    first: Mapping[tuple[str, str], np.ndarray]
+    mc_max: float
+    bias_best: float
+    b: Mapping[str, float]
+
+
+def methods_figure(panels: Sequence[MethodsPanel], out: str | Path, *, name: str) -> Path:
+    """``NAME_methods.png``: per cell, each method's best so far against the simulation
+    budget (one line per seed) beside the random Monte Carlo max, the requirement ``b_mc``
+    and the best constant-bias adversary (``b_bias``); below, the fraction of the seeds that
+    falsified each requirement within the budget."""
+    n = len(panels)
+    fig, axs = plt.subplots(2, n, figsize=(4.6 * n, 6.4), squeeze=False, sharex="col")
+    fig.subplots_adjust(wspace=0.35, hspace=0.12)
+    colours = {"random": "C0", "cem": "C1", "grad_cem": "C3"}
+    for j, d in enumerate(panels):
+        ax = axs[0][j]
+        for m, runs in d.curves.items():
+            for k, (x, y) in enumerate(runs):
+                ax.step(x, y, where="post", color=colours.get(m, "k"), lw=0.8, alpha=0.7, label=m if k == 0 else None)
+        ax.axhline(d.mc_max, color="0.3", ls="-.", lw=1.0, label="random MC max (1000 vehicles)")
+        ax.axhline(d.b["b_mc"], color="0.3", ls="--", lw=1.0, label="b_mc = 1.5 x MC max")
+        if np.isfinite(d.bias_best):
+            ax.axhline(d.bias_best, color="C2", ls=":", lw=1.4, label="best constant bias (b_bias)")
+        ax.set_ylabel("worst window-max error found [m]")
+        ax.set_title(d.label, fontsize=9)
+        ax.grid(alpha=0.3)
+        ax2 = axs[1][j]
+        budget = max((int(x[-1]) for runs in d.curves.values() for x, _ in runs), default=1)
+        grid = np.linspace(0, budget, 200)
+        for (m, req), first in d.first.items():
+            frac = [(np.nan_to_num(first, nan=np.inf) <= g).mean() for g in grid]
+            ax2.plot(
+                grid, frac, color=colours.get(m, "k"), ls="-" if req == "b_bias" else "--", lw=1.0, label=f"{m}, {req}"
+            )
+        ax2.set_ylim(-0.03, 1.03)
+        ax2.set_xlabel("budget spent [true-loop simulations]")
+        ax2.set_ylabel("fraction of seeds falsified")
+        ax2.grid(alpha=0.3)
+    axs[0][0].legend(fontsize=6.5, loc="lower right")
+    axs[1][0].legend(fontsize=6.5, loc="lower right")
+    fig.suptitle(f"{name}: falsification by method at equal budgets (noise and disturbance searched)")
+    return save(fig, Path(out) / f"{name}_methods.png")
+
+
+def methods_panels(folder: str | Path, rows: Sequence[Mapping[str, str]], labels: Sequence[str]) -> list[MethodsPanel]:
+    """The :class:`MethodsPanel` of each row of a folder's worstcase.csv (with its curves.csv
+    and runs.csv)."""
+    folder = Path(folder)
+    with open(folder / "curves.csv", newline="") as f:
+        curves = list(csv.DictReader(f))
+    with open(folder / "runs.csv", newline="") as f:
+        runs = list(csv.DictReader(f))
+    panels = []
+    for r, label in zip(rows, labels, strict=True):
+        c = r["cell"]
+        methods = list(dict.fromkeys(row["method"] for row in runs if row["cell"] == c))
+        cv: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+        first: dict[tuple[str, str], np.ndarray] = {}
+        for m in methods:
+            seeds = list(dict.fromkeys(row["seed"] for row in runs if row["cell"] == c and row["method"] == m))
+            cv[m] = []
+            for sd in seeds:
+                pts = [row for row in curves if row["cell"] == c and row["method"] == m and row["seed"] == sd]
+                cv[m].append((np.asarray([float(p["sims"]) for p in pts]), np.asarray([float(p["best"]) for p in pts])))
+            for req in ("b_mc", "b_bias"):
+                mine = [row for row in runs if row["cell"] == c and row["method"] == m]
+                first[(m, req)] = np.asarray([float(row[f"first_violation_{req}"]) for row in mine])
+        panels.append(
+            MethodsPanel(
+                label=label,
+                curves=cv,
+                first=first,
+                mc_max=float(r["mc_max"]),
+                bias_best=float(r["bias_best"]),
+                b={"b_mc": float(r["b_mc"]), "b_bias": float(r["b_bias"])},
+            )
+        )
+    return panels
+
+
 def worstcase_replot(folder: str | Path) -> list[Path]:
     """Redraw the figures of a ``worst-case`` output folder from its worstcase.csv,
     history.csv, worst_cellNNN.npz and study.toml (the swept names are its ``[sweep]`` keys)."""
@@ -121,4 +217,8 @@ def worstcase_replot(folder: str | Path) -> list[Path]:
                 e0=e0,
             )
         )
-    return worstcase_figures(panels, folder, name=cfg["study"]["name"], transient=float(cfg["study"]["transient"]))
+    name = cfg["study"]["name"]
+    paths = worstcase_figures(panels, folder, name=name, transient=float(cfg["study"]["transient"]))
+    if (folder / "curves.csv").is_file():
+        paths.append(methods_figure(methods_panels(folder, rows, [p.label for p in panels]), folder, name=name))
+    return paths

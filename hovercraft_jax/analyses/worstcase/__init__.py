@@ -2,20 +2,75 @@
 ultimate error of one sweep cell.
 
 ``space`` (:class:`SearchSpace`: a search vector ``z`` in R^D and the ``parametric``
-disturbance it decodes to), ``problem`` (:func:`make_problem`: one vehicle's fixed draws;
+disturbance it decodes to; :class:`NoiseSpace`, :class:`JointSpace`: the noise too),
+``compare`` (random / CEM / gradient + CEM at equal budgets, the constant-bias baseline,
+falsification statistics), ``replay`` (re-simulate a stored worst case), ``problem``
+(:func:`make_problem`: one vehicle's fixed draws;
 :func:`evaluate`: the batched objective), ``cem`` (the cross-entropy optimiser),
 ``options`` (the study file's ``[worstcase]`` table), ``run`` (the ``worst-case``
 command's work and files).
 """
 
 from .cem import CEMResult, Generation, cem
+from .compare import (
+    GRAD_COST,
+    METHODS,
+    REQUIREMENT_FACTOR,
+    REQUIREMENTS,
+    Comparison,
+    GradientSettings,
+    MethodSummary,
+    SearchRun,
+    bias_baseline,
+    bias_patterns,
+    compare_methods,
+    gradient_ascent,
+    run_method,
+    summarise,
+    surrogate_gradient,
+    true_objective,
+)
 from .options import WORSTCASE_KEYS, WorstCaseOptions, option_error, read_worstcase_study
-from .problem import Problem, Trace, evaluate, make_problem, scan_constant, worst_trace
-from .run import CellResult, Quantiles, csv_text, npz_path, run_worst_case, search_cell, write_cell, write_tables
-from .space import SearchSpace, constant_params, frequency_error
+from .problem import Problem, Trace, evaluate, make_problem, scan_constant, smooth_objective, trace_of, worst_trace
+from .replay import replay
+from .run import (
+    CellResult,
+    Quantiles,
+    Realisation,
+    csv_text,
+    npz_path,
+    run_worst_case,
+    search_cell,
+    write_cell,
+    write_tables,
+)
+from .space import JointSpace, NoiseSpace, SearchSpace, bias_params, constant_params, frequency_error
 
 __all__ = [
     "CEMResult",
+    "GRAD_COST",
+    "METHODS",
+    "REQUIREMENT_FACTOR",
+    "REQUIREMENTS",
+    "Comparison",
+    "GradientSettings",
+    "MethodSummary",
+    "SearchRun",
+    "bias_baseline",
+    "bias_patterns",
+    "compare_methods",
+    "gradient_ascent",
+    "run_method",
+    "summarise",
+    "surrogate_gradient",
+    "true_objective",
+    "smooth_objective",
+    "trace_of",
+    "replay",
+    "Realisation",
+    "JointSpace",
+    "NoiseSpace",
+    "bias_params",
     "Generation",
     "cem",
     "WORSTCASE_KEYS",

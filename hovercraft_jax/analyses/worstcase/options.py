@@ -9,11 +9,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ...core.checks import Interval, field_check, param
+from ...core.checks import Interval, Predicate, field_check, param
 from ...core.params import POSITIVE
 from ...study.parse import Study, parse_study, quick_applies, read_toml
 from ...study.schema import BOOL, FigureSettings, StudyError, defaults_of
-from .space import SearchSpace, frequency_error
+from .compare import GradientSettings
+from .space import JointSpace, NoiseSpace, SearchSpace, frequency_error
 
 __all__ = ["WorstCaseOptions", "WORSTCASE_KEYS", "option_error", "read_worstcase_study", "has_worstcase_table"]
 
@@ -21,11 +22,25 @@ _COUNT = Interval(0, low_open=False, integer=True)
 #: the rule of a list of cell indices (the one of ``[figures]``'s cell lists)
 _CELLS = field_check(FigureSettings, "bands")
 _SPACE = defaults_of(SearchSpace)
+_NOISE = defaults_of(NoiseSpace)
+_GRAD = GradientSettings()
+_RATE = Interval(0, low_open=True)
+#: the allowed ``search`` lists: what the worst-case search varies
+SEARCH_CHOICES = (("disturbance",), ("disturbance", "noise"))
+_SEARCH = Predicate(
+    lambda v: isinstance(v, (list, tuple)) and tuple(v) in SEARCH_CHOICES,
+    'the list ["disturbance"] or ["disturbance", "noise"]',
+)
 
 
 def _space(name: str, doc: str) -> Any:
     """A field with the default and validator of ``SearchSpace.name``."""
     return param(_SPACE[name], field_check(SearchSpace, name), doc=doc)
+
+
+def _noise(name: str, doc: str) -> Any:
+    """A field with the default and validator of ``NoiseSpace.name``."""
+    return param(_NOISE[name], field_check(NoiseSpace, name), doc=doc)
 
 
 @dataclass(frozen=True)
@@ -46,6 +61,18 @@ class WorstCaseOptions:
     cells: tuple[int, ...] | None = param(None, _CELLS, doc="cell indices (None: all)")
     random_fixed: int = param(1000, _COUNT, doc="random constant draws with the fixed noise")
     seeded: bool = param(True, BOOL, doc="generation 0 = the random constant draws")
+    search: tuple[str, ...] = param(("disturbance",), _SEARCH, doc="what is searched: disturbance [and noise]")
+    noise_pieces: int = _noise("pieces", "noise: piecewise-constant intervals K")
+    noise_sinusoids: int = _noise("sinusoids", "noise: sinusoids M per component")
+    noise_f_max: float = _noise("f_max", "noise: highest sinusoid frequency [Hz]")
+    seeds: int = param(0, _COUNT, doc="search seeds of the method comparison (0: one CEM search)")
+    grad_starts: int = param(_GRAD.starts, Interval(1, low_open=False, integer=True), doc="gradient starts")
+    grad_steps: int = param(_GRAD.steps, Interval(1, low_open=False, integer=True), doc="gradient steps")
+    grad_lr: float = param(_GRAD.lr, _RATE, doc="Adam step size (units of z)")
+    width0: float = param(_GRAD.width0, _RATE, doc="surrogate width at the first step")
+    width_min: float = param(_GRAD.width_min, _RATE, doc="surrogate width at the last step")
+    temperature: float = param(_GRAD.temperature, _RATE, doc="log-sum-exp temperature [m]")
+    refine_sigma0: float = param(_GRAD.refine_sigma0, _RATE, doc="CEM std after the gradient")
 
     def space(self, span: float) -> SearchSpace:
         """The search space of these options over ``span`` seconds (the run's duration)."""
@@ -56,6 +83,31 @@ class WorstCaseOptions:
             f_min=float(self.f_min),
             f_max=float(self.f_max),
             bound=self.bound,
+        )
+
+    def joint(self, span: float) -> JointSpace:
+        """The searched space over ``span`` seconds: the disturbance, and the noise where
+        ``search`` names it."""
+        noise = None
+        if "noise" in self.search:
+            noise = NoiseSpace(
+                pieces=int(self.noise_pieces),
+                sinusoids=int(self.noise_sinusoids),
+                span=float(span),
+                f_max=float(self.noise_f_max),
+            )
+        return JointSpace(self.space(span), noise)
+
+    def gradient(self) -> GradientSettings:
+        """The gradient search's settings."""
+        return GradientSettings(
+            starts=int(self.grad_starts),
+            steps=int(self.grad_steps),
+            lr=float(self.grad_lr),
+            width0=float(self.width0),
+            width_min=float(self.width_min),
+            temperature=float(self.temperature),
+            refine_sigma0=float(self.refine_sigma0),
         )
 
     def as_dict(self) -> dict[str, Any]:

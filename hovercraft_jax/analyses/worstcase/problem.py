@@ -2,8 +2,9 @@
 
 What is fixed (:func:`make_problem`): the cell's nominal reference, run settings and
 noise amplitude, and one vehicle's draws from the cell's Monte Carlo (default vehicle
-0: its plant, gains, fan errors, initial state and noise realisation, exactly as
-:func:`hovercraft_jax.mc.draw_vehicles` draws them).  Only the disturbance is searched.
+0: its plant, gains, fan errors, initial state and noise key, exactly as
+:func:`hovercraft_jax.mc.draw_vehicles` draws them).  The disturbance is searched, and
+the measurement noise too where the search gives it (unit noise as an input of the step).
 The objective (:func:`evaluate`) is one vmapped batch of closed-loop runs, each carrying
 only the streaming metrics of :func:`hovercraft_jax.mc.update_metrics` (the Monte Carlo's).
 """
@@ -32,9 +33,18 @@ from ...core.simulate import (
     step,
 )
 from ...mc import Cell, draw_actuators, draw_vehicles, init_metrics, update_metrics
-from .space import SearchSpace, constant_params
+from .space import JointSpace, SearchSpace, constant_params
 
-__all__ = ["Problem", "Trace", "make_problem", "evaluate", "scan_constant", "worst_trace"]
+__all__ = [
+    "Problem",
+    "Trace",
+    "make_problem",
+    "evaluate",
+    "smooth_objective",
+    "scan_constant",
+    "worst_trace",
+    "trace_of",
+]
 
 
 @jax.tree_util.register_dataclass
@@ -93,12 +103,20 @@ def _scenario(pb: Problem, dist: Disturbance, n: int) -> Scenario:
 
 
 @partial(jax.jit, static_argnames=("n_samples",))
-def _evaluate(pb: Problem, dist: Disturbance, n_samples: int) -> tuple[jax.Array, jax.Array]:
+def _evaluate(
+    pb: Problem, dist: Disturbance, n_samples: int, noise: jax.Array | None = None
+) -> tuple[jax.Array, jax.Array]:
     dtype = jnp.result_type(float)
     n = dist.level.shape[0]
     sc = _scenario(pb, dist, n)
     key = jax.random.wrap_key_data(pb.noise_key)
-    vstep = jax.vmap(step, in_axes=(None, 0, None, scenario_axes()))
+    if noise is None:  # the vehicle's own noise, drawn from its key
+        vstep = jax.vmap(step, in_axes=(None, 0, None, scenario_axes()))
+        xs: Any = jnp.arange(n_samples)
+    else:  # the unit noise (n, n_samples, 6) as an input
+        given = jax.vmap(step, in_axes=(None, 0, None, scenario_axes(), 0))
+        vstep = lambda key, state, kk, sc: given(key, state, kk[0], sc, kk[1])  # noqa: E731
+        xs = (jnp.arange(n_samples), jnp.swapaxes(noise, 0, 1))
     Ts = jnp.asarray(pb.cell.run.Ts, dtype)
     transient = jnp.asarray(pb.cell.transient, dtype)
     cap = jnp.asarray(pb.cell.cap, dtype)
@@ -108,9 +126,10 @@ def _evaluate(pb: Problem, dist: Disturbance, n_samples: int) -> tuple[jax.Array
     no_th = jnp.zeros((n,), dtype)
     no_flips = jnp.zeros((n, 2), jnp.bool_)
 
-    def body(carry: Any, k: jax.Array) -> tuple[Any, None]:
+    def body(carry: Any, xk: Any) -> tuple[Any, None]:
         state, m = carry
-        new, out = vstep(key, state, k, sc)
+        new, out = vstep(key, state, xk, sc)
+        k = xk if noise is None else xk[0]
         t = k.astype(dtype) * Ts
         e = jnp.sqrt(jnp.sum((out.X[:, :2] - out.p_ref) ** 2, axis=-1))
         m = update_metrics(
@@ -130,15 +149,53 @@ def _evaluate(pb: Problem, dist: Disturbance, n_samples: int) -> tuple[jax.Array
         return (state, m), None
 
     init = (states, init_metrics(n, 0, 0, dtype))
-    (_, m), _ = jax.lax.scan(body, init, jnp.arange(n_samples))
+    (_, m), _ = jax.lax.scan(body, init, xs)
     return jnp.where(m.diverged, cap, m.ult), m.diverged
 
 
-def evaluate(pb: Problem, dist: Disturbance) -> tuple[np.ndarray, np.ndarray]:
+def evaluate(pb: Problem, dist: Disturbance, noise: Any = None) -> tuple[np.ndarray, np.ndarray]:
     """Ultimate error (max ||e|| over ``[transient, duration)``) [m] and divergence flag of
-    each member of a batch of disturbances; a diverged run scores the cell's cap."""
-    ult, div = _evaluate(pb, dist, pb.cell.run.n_samples())
+    each member of a batch of disturbances; a diverged run scores the cell's cap.
+    ``noise``: the members' unit noise (P, samples, 6) (``None``: the vehicle's own, from its key)."""
+    n = pb.cell.run.n_samples()
+    if noise is not None:
+        noise = jnp.asarray(noise, jnp.result_type(float))
+        if noise.shape != (dist.level.shape[0], n, 6):
+            raise ValueError(f"noise has shape {noise.shape}: allowed is (members, samples, 6)")
+    ult, div = _evaluate(pb, dist, n, noise)
     return np.asarray(ult), np.asarray(div)
+
+
+def smooth_objective(
+    pb: Problem, dist: Disturbance, noise: jax.Array, width: Any, temperature: Any, n_samples: int
+) -> jax.Array:
+    """The surrogate objective of the gradient search (differentiable; not jitted here):
+    per member of the batch the smooth maximum ``T log sum_k exp(||e_k|| / T)`` over the window
+    samples ``t_k >= transient`` (``T = temperature`` [m]; it exceeds the max by at most
+    ``T log(samples)``) of the loop smoothed with ``width`` (``step(width=...)``).
+    noise: unit noise (P, n_samples, 6).  Returns (P,) [m]."""
+    dtype = jnp.result_type(float)
+    n = dist.level.shape[0]
+    sc = _scenario(pb, dist, n)
+    key = jax.random.wrap_key_data(pb.noise_key)
+    vstep = jax.vmap(
+        lambda kk, st, k, sc_, u: step(kk, st, k, sc_, u, width=width), in_axes=(None, 0, None, scenario_axes(), 0)
+    )
+    Ts = jnp.asarray(pb.cell.run.Ts, dtype)
+    transient = jnp.asarray(pb.cell.transient, dtype)
+    states = jax.vmap(lambda _: initial_state(pb.X0, dtype))(jnp.arange(n))
+
+    def body(carry: Any, xk: Any) -> tuple[Any, None]:
+        state, lse = carry
+        k, u = xk
+        new, out = vstep(key, state, k, sc, u)
+        e = jnp.sqrt(jnp.sum((out.X[:, :2] - out.p_ref) ** 2, axis=-1) + 1e-12)
+        lse = jnp.where(k.astype(dtype) * Ts >= transient, jnp.logaddexp(lse, e / temperature), lse)
+        return (new, lse), None
+
+    init = (states, jnp.full((n,), -jnp.inf, dtype))
+    (_, lse), _ = jax.lax.scan(body, init, (jnp.arange(n_samples), jnp.swapaxes(noise, 0, 1)))
+    return temperature * lse
 
 
 def scan_constant(
@@ -171,13 +228,27 @@ class Trace:
     theta_err: np.ndarray
 
 
-def worst_trace(pb: Problem, space: SearchSpace, z: Any) -> Trace:
-    """The full run of search vector ``z`` (D,) (see :class:`Trace`)."""
+def worst_trace(pb: Problem, space: SearchSpace | JointSpace, z: Any) -> Trace:
+    """The full run of search vector ``z`` (D,) (see :class:`Trace`); with a
+    :class:`JointSpace` that searches the noise, the run takes z's noise."""
     dtype = jnp.result_type(float)
-    dist = space.decode(jnp.asarray(np.asarray(z)[None], dtype), pb.level)
+    zb = jnp.asarray(np.asarray(z)[None], dtype)
+    if isinstance(space, JointSpace):
+        dist, noise = space.decode(zb, pb.level, pb.cell.run.n_samples(), pb.cell.run.Ts)
+    else:
+        dist, noise = space.decode(zb, pb.level), None
+    return trace_of(pb, dist, None if noise is None else noise[0])
+
+
+def trace_of(pb: Problem, dist: Disturbance, noise: Any = None) -> Trace:
+    """The full run (:func:`hovercraft_jax.core.simulate.simulate_batch`) of the disturbance
+    ``dist`` (batched, one member) with the unit noise ``noise`` (samples, 6) (``None``: the
+    vehicle's own, from its key): the replay of a stored realisation."""
+    dtype = jnp.result_type(float)
     sc = _scenario(pb, dist, 1)
     key = jax.random.wrap_key_data(pb.noise_key)
-    rec = simulate_batch(key[None], jnp.asarray(pb.X0, dtype)[None], sc)
+    given = None if noise is None else jnp.asarray(noise, dtype)[None]
+    rec = simulate_batch(key[None], jnp.asarray(pb.X0, dtype)[None], sc, noise=given)
     t = np.asarray(rec.t[0])
     one = jax.tree.map(lambda a: a[0], dist)
     delta = np.asarray(jax.vmap(lambda tt: disturbance_fn(one, tt)(tt))(jnp.asarray(t, dtype)))

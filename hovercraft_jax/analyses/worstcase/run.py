@@ -27,9 +27,10 @@ from ...study.parse import Study
 from ...study.sweep import run_cell_config
 from ...util.io import atomic_write_bytes, atomic_write_text
 from .cem import Generation, cem
+from .compare import METHODS, REQUIREMENT_FACTOR, REQUIREMENTS, Comparison, compare_methods, true_objective
 from .options import WorstCaseOptions
-from .problem import Problem, Trace, evaluate, make_problem, worst_trace
-from .space import SearchSpace, constant_params
+from .problem import Trace, evaluate, make_problem, trace_of, worst_trace
+from .space import constant_params
 
 __all__ = [
     "Quantiles",
@@ -61,6 +62,18 @@ class Quantiles:
 
 
 @dataclass(frozen=True)
+class Realisation:
+    """A stored admissible realisation: search vector ``z``, its decoded (unbatched)
+    ``disturbance``, its unit noise (samples, 6) (``None``: the vehicle's key noise) and
+    ``worst`` [m], the window max of ||e|| of its replay (:func:`replay`)."""
+
+    z: np.ndarray
+    disturbance: Disturbance
+    noise: np.ndarray | None
+    worst: float
+
+
+@dataclass(frozen=True)
 class CellResult:
     """One cell's search and its comparisons.
 
@@ -72,7 +85,10 @@ class CellResult:
     vehicle's noise and start; evals: population x generations; wall_s [s]; history:
     the search by generation; z: the worst search vector, disturbance its decoded
     (unbatched) disturbance, level (3,), bound; trace: the run of z, trace0: the run of
-    the fixed vehicle's own random draw.
+    the fixed vehicle's own random draw; noise: z's unit noise (samples, 6) (``None``: the
+    vehicle's key noise); comparison: the method comparison (``None``: one CEM search, then
+    worst_found is the search's score, else the replayed window max of z); methods: each
+    method's best realisation; draws: the vehicle's fixed draws (name -> array).
     """
 
     cell: int
@@ -95,6 +111,10 @@ class CellResult:
     bound: str
     trace: Trace
     trace0: Trace
+    noise: np.ndarray | None = None
+    comparison: Comparison | None = None
+    methods: dict[str, Realisation] = dataclasses.field(default_factory=dict)
+    draws: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
 
     def row(self) -> dict[str, Any]:
         """The cell's row of ``worstcase.csv`` (column -> value, in column order)."""
@@ -117,7 +137,66 @@ class CellResult:
             "ratio_fixed_max": float(self.worst_found / fixed.max) if fixed.max > 0 else math.nan,
             "evals": self.evals,
             "wall_s": self.wall_s,
+            **self._comparison_columns(),
         }
+
+    def _comparison_columns(self) -> dict[str, Any]:
+        c = self.comparison
+        if c is None:
+            return {}
+        mc_max = self.mc.max
+        cols: dict[str, Any] = {
+            "b_mc": c.b[0],
+            "b_bias": c.b[1],
+            "bias_best": c.bias_best,
+            "ratio_bias": float(self.worst_found / c.bias_best) if c.bias_best > 0 else math.nan,
+        }
+        for m in METHODS:
+            worst = self.methods[m].worst
+            cols[f"{m}_worst"] = worst
+            cols[f"{m}_ratio_mc_max"] = float(worst / mc_max) if mc_max > 0 else math.nan
+            cols[f"{m}_ratio_bias"] = float(worst / c.bias_best) if c.bias_best > 0 else math.nan
+        for sm in c.summaries:
+            p = f"{sm.method}_{sm.requirement}"
+            cols.update(
+                {
+                    f"{sm.method}_median_best": sm.median_best,
+                    f"{sm.method}_runs": sm.runs,
+                    f"{sm.method}_budget": sm.budget,
+                    f"{p}_falsified": sm.falsified,
+                    f"{p}_rate": sm.rate,
+                    f"{p}_sims_median": sm.sims_median,
+                    f"{p}_sims_ci_low": sm.sims_ci_low,
+                    f"{p}_sims_ci_high": sm.sims_ci_high,
+                }
+            )
+        return cols
+
+    def run_rows(self) -> list[dict[str, Any]]:
+        """The cell's rows of ``runs.csv`` (one per method and seed; none without a comparison)."""
+        if self.comparison is None:
+            return []
+        return [
+            {
+                "cell": self.cell,
+                "method": r.method,
+                "seed": r.seed,
+                "best": r.best,
+                "sims": r.sims,
+                **{f"first_violation_{q}": v for q, v in zip(REQUIREMENTS, r.first_violation, strict=True)},
+            }
+            for r in self.comparison.runs
+        ]
+
+    def curve_rows(self) -> list[dict[str, Any]]:
+        """The cell's rows of ``curves.csv``: each run's best so far against the budget spent."""
+        if self.comparison is None:
+            return []
+        return [
+            {"cell": self.cell, "method": r.method, "seed": r.seed, "sims": int(n), "best": float(v)}
+            for r in self.comparison.runs
+            for n, v in zip(r.curve_sims, r.curve_best, strict=True)
+        ]
 
     def history_rows(self) -> list[dict[str, Any]]:
         """The cell's rows of ``history.csv``."""
@@ -144,22 +223,35 @@ class CellResult:
             "hold": np.asarray(d.hold),
             "bound": np.asarray(self.bound),
             "mc_ult": self.mc_ult,
+            **self._realisation_arrays(),
         }
+
+    def _realisation_arrays(self) -> dict[str, np.ndarray]:
+        if self.comparison is None and self.noise is None:
+            return {}
+        out = {f"draw.{k}": v for k, v in self.draws.items()}
+        out["worst_found"] = np.asarray(self.worst_found)
+        if self.noise is not None:
+            out["noise_unit"] = self.noise
+        for m, r in self.methods.items():
+            d = r.disturbance
+            out.update({f"{m}.z": r.z, f"{m}.worst": np.asarray(r.worst)})
+            out.update(
+                {f"{m}.{k}": np.asarray(getattr(d, k)) for k in ("pieces", "value", "amp", "freq", "phase", "hold")}
+            )
+            if r.noise is not None:
+                out[f"{m}.noise_unit"] = r.noise
+        if self.comparison is not None:
+            out["requirements"] = np.asarray(self.comparison.b)
+            if self.comparison.bias_z is not None:
+                out["bias_z"] = self.comparison.bias_z
+                out["bias_best"] = np.asarray(self.comparison.bias_best)
+        return out
 
 
 def _unit(value: np.ndarray, level: np.ndarray) -> np.ndarray:
     """Disturbance values as fractions of the level (0 where the level is 0)."""
     return np.where(level > 0, value / np.where(level > 0, level, 1.0), 0.0)
-
-
-def _score(pb: Problem, space: SearchSpace) -> Callable[[np.ndarray], np.ndarray]:
-    """The search's objective: a batch of search vectors (P, D) -> ultimate errors (P,) [m]."""
-    dtype = jnp.result_type(float)
-
-    def score(z: np.ndarray) -> np.ndarray:
-        return evaluate(pb, space.decode(jnp.asarray(z, dtype), pb.level))[0]
-
-    return score
 
 
 def search_cell(
@@ -191,27 +283,66 @@ def search_cell(
         z_fixed = constant_params(space, _unit(dval, level))
         ult_f, _ = evaluate(pb, space.decode(jnp.asarray(z_fixed, dtype), pb.level))
         fixed = Quantiles.of(ult_f)
-    res = cem(
-        _score(pb, space),
-        space.dim,
-        population=int(opts.population),
-        generations=int(opts.generations),
-        elite_frac=float(opts.elite_frac),
-        sigma0=float(opts.sigma0),
-        seed=int(opts.search_seed) + 1000 * i,
-        init_population=z_fixed if opts.seeded and z_fixed is not None else None,
-        callback=None if progress is None else _progress_callback(progress, int(opts.generations)),
-    )
-    tr = worst_trace(pb, space, res.best_z)
+    joint = opts.joint(s.duration)
     own = np.asarray(draw_vehicles(vehicle_key(s.seed, i, int(opts.vehicle))[None], cell)[2].value[0], float)
-    tr0 = worst_trace(pb, space, constant_params(space, _unit(own, level)[None])[0])  # its own Monte Carlo draw
-    dist = space.decode(jnp.asarray(res.best_z[None], dtype), pb.level)
+    own_unit = _unit(own, level)
+    comp = None
+    if int(opts.seeds) == 0:  # one CEM search (the noise part of the seeding draws is zero noise)
+        init = None
+        if opts.seeded and z_fixed is not None:
+            init = np.concatenate([z_fixed, np.zeros((len(z_fixed), joint.dim - space.dim))], axis=1)
+        res = cem(
+            true_objective(pb, joint),
+            joint.dim,
+            population=int(opts.population),
+            generations=int(opts.generations),
+            elite_frac=float(opts.elite_frac),
+            sigma0=float(opts.sigma0),
+            seed=int(opts.search_seed) + 1000 * i,
+            init_population=init,
+            callback=None if progress is None else _progress_callback(progress, int(opts.generations)),
+        )
+        best_z, history = res.best_z, res.history
+    else:
+        comp = compare_methods(
+            pb,
+            joint,
+            b_mc=REQUIREMENT_FACTOR * mcq.max,  # pre-registered requirement, fixed before the searches
+            seeds=int(opts.seeds),
+            base_seed=int(opts.search_seed),
+            cell=i,
+            population=int(opts.population),
+            generations=int(opts.generations),
+            sigma0=float(opts.sigma0),
+            elite_frac=float(opts.elite_frac),
+            gs=opts.gradient(),
+            own=own_unit,
+            progress=progress,
+        )
+        best_z = comp.best_run().best_z
+        history = next(r.history for r in comp.runs if r.method == "cem")
+    tr = worst_trace(pb, joint, best_z)
+    tr0 = worst_trace(pb, space, constant_params(space, own_unit[None])[0])  # its own Monte Carlo draw
+    n, Ts = cell.run.n_samples(), cell.run.Ts
+    dist, noise = joint.decode(jnp.asarray(best_z[None], dtype), pb.level, n, Ts)
     win = tr.t >= float(s.transient)
+    methods = {}
+    if comp is not None:  # each method's best over the seeds, replayed on the true loop
+        for m in METHODS:
+            zm = comp.best_run(m).best_z
+            dm, nm = joint.decode(jnp.asarray(zm[None], dtype), pb.level, n, Ts)
+            trm = trace_of(pb, dm, None if nm is None else nm[0])
+            methods[m] = Realisation(
+                z=zm,
+                disturbance=jax.tree.map(lambda a: np.asarray(a[0]), dm),
+                noise=None if nm is None else np.asarray(nm[0]),
+                worst=float(trm.e[win].max()),
+            )
     return CellResult(
         cell=i,
         values=dict(values),
         label=", ".join(f"{k} = {v}" for k, v in values.items()) or f"cell {i}",
-        worst_found=float(res.best_score),
+        worst_found=float(tr.e[win].max()) if comp is not None else float(res.best_score),
         worst_trace_max=float(tr.e[win].max()),
         mc_vehicles=int(mc_ok.size),
         mc_diverged=int((~mc_ok).sum()),
@@ -221,14 +352,28 @@ def search_cell(
         fixed=fixed,
         evals=int(opts.population) * int(opts.generations),
         wall_s=time.perf_counter() - t0,
-        history=res.history,
-        z=res.best_z,
+        history=history,
+        z=best_z,
         disturbance=jax.tree.map(lambda a: np.asarray(a[0]), dist),
         level=level,
         bound=space.bound,
         trace=tr,
         trace0=tr0,
+        noise=None if noise is None else np.asarray(noise[0]),
+        comparison=comp,
+        methods=methods,
+        draws=_draws(pb),
     )
+
+
+#: the stored parameters of a parametric disturbance
+_PARAMS = ("pieces", "value", "amp", "freq", "phase", "hold")
+
+
+def _draws(pb: Any) -> dict[str, np.ndarray]:
+    """The fixed vehicle's draws (start, noise key, plant, gains, fans) as named arrays."""
+    leaves = jax.tree_util.tree_flatten_with_path((pb.X0, pb.noise_key, pb.vehicle, pb.gains, pb.actuator))[0]
+    return {jax.tree_util.keystr(path): np.asarray(v) for path, v in leaves}
 
 
 def _progress_callback(
@@ -277,10 +422,15 @@ SEARCH_COMPILATIONS = 3
 
 def search_work(study: Study, opts: WorstCaseOptions, chosen: Sequence[int]) -> int:
     """The vehicle-samples of the searches of cells ``chosen`` beyond their random Monte Carlo:
-    the random constant draws, every generation's population and the two traces."""
+    the random constant draws, every generation's population and the two traces (with a
+    method comparison: every method's budget for every seed, the constant-bias baseline and
+    the methods' traces; a surrogate gradient counted as its budget, GRAD_COST simulations)."""
     s = study.settings
     cfgs = study.cells()
-    per_run = int(opts.random_fixed) + int(opts.population) * int(opts.generations) + 2
+    budget = int(opts.population) * int(opts.generations)
+    per_run = int(opts.random_fixed) + budget + 2
+    if int(opts.seeds):
+        per_run += (len(METHODS) * int(opts.seeds) - 1) * budget + len(METHODS) + 17 * 96
     return sum(per_run * int(round(float(s.duration) / float(cfgs[i].run.Ts))) for i in chosen)
 
 
@@ -311,9 +461,15 @@ def csv_text(rows: list[dict[str, Any]]) -> str:
 
 def write_tables(out: Path, results: Sequence[CellResult]) -> list[Path]:
     """Write ``worstcase.csv`` (one row per cell) and ``history.csv`` (one row per cell and
-    generation) into ``out``; returns their paths."""
+    generation) into ``out``, and with a method comparison ``runs.csv`` (one row per cell,
+    method and seed) and ``curves.csv`` (best so far against the budget); returns their paths."""
     out = Path(out)
     paths = [out / "worstcase.csv", out / "history.csv"]
     atomic_write_text(paths[0], csv_text([r.row() for r in results]))
     atomic_write_text(paths[1], csv_text([h for r in results for h in r.history_rows()]))
+    runs = [row for r in results for row in r.run_rows()]
+    if runs:
+        paths += [out / "runs.csv", out / "curves.csv"]
+        atomic_write_text(paths[2], csv_text(runs))
+        atomic_write_text(paths[3], csv_text([row for r in results for row in r.curve_rows()]))
     return paths

@@ -1,0 +1,439 @@
+"""Falsification methods at equal simulation budgets (issue #17): random search, the
+cross-entropy method, and projected gradient ascent on the smoothed surrogate loop
+refined by the cross-entropy method on the true loop; ARCH-COMP-style statistics.
+
+Budget: every true-loop simulation of one member counts 1; one surrogate gradient of one
+member counts :data:`GRAD_COST` (measured: a gradient through the 80 s scan cost 18.1x a
+true-loop simulation on the 2-core CPU, 154 ms vs 8.5 ms per member).
+
+Requirements (fixed in code before the full searches ran): ``||e(t)|| <= b`` for every
+window sample ``t >= transient``, with ``b`` = ``b_mc``: ``REQUIREMENT_FACTOR x`` the cell's
+random Monte Carlo maximum (all its vehicles), and ``b_bias``: the best constant-bias
+adversary's error (computed before the searches; falsifying it = beating the naive
+adversary).  A run *falsifies* a requirement once one of its simulations exceeds ``b``;
+"simulations to the first violation" counts the budget spent up to and including that
+simulation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ...mc.stats import bootstrap_median_ci, rng_from_seed
+from .cem import Generation, cem
+from .problem import Problem, evaluate, smooth_objective
+from .space import JointSpace, bias_params
+
+__all__ = [
+    "METHODS",
+    "GRAD_COST",
+    "REQUIREMENT_FACTOR",
+    "REQUIREMENTS",
+    "GradientSettings",
+    "SearchRun",
+    "MethodSummary",
+    "Budget",
+    "surrogate_gradient",
+    "gradient_ascent",
+    "run_method",
+    "summarise",
+    "true_objective",
+    "bias_patterns",
+    "bias_baseline",
+    "Comparison",
+    "compare_methods",
+]
+
+#: the compared methods, in report order
+METHODS = ("random", "cem", "grad_cem")
+#: simulations charged for one surrogate gradient of one member (measured, module docstring)
+GRAD_COST = 18
+#: the requirement b_mc = REQUIREMENT_FACTOR x the random Monte Carlo max (pre-registered)
+REQUIREMENT_FACTOR = 1.5
+#: the requirements, in report order (module docstring)
+REQUIREMENTS = ("b_mc", "b_bias")
+
+
+@dataclass(frozen=True)
+class GradientSettings:
+    """Projected gradient ascent on the surrogate: ``starts`` random starting vectors, ``steps``
+    Adam steps of rate ``lr`` (in units of z), the width annealed geometrically from
+    ``width0`` to ``width_min`` over the steps, log-sum-exp temperature ``temperature`` [m];
+    then the CEM on the true loop from the best iterate with std ``refine_sigma0``."""
+
+    starts: int = 2
+    steps: int = 6
+    lr: float = 0.25
+    width0: float = 0.5
+    width_min: float = 0.1
+    temperature: float = 0.005
+    refine_sigma0: float = 0.3
+
+
+@dataclass(frozen=True)
+class SearchRun:
+    """One method's run with one seed: ``best`` [m] its best true-loop score and ``best_z`` its
+    vector; ``sims`` the budget it spent; ``first_violation`` per requirement the budget spent
+    up to the first simulation above its ``b`` (NaN: none); ``curve_sims``, ``curve_best``:
+    best so far vs budget; ``history``: its CEM generations (if any)."""
+
+    method: str
+    seed: int
+    best: float
+    best_z: np.ndarray
+    sims: int
+    first_violation: tuple[float, ...]
+    curve_sims: np.ndarray
+    curve_best: np.ndarray
+    history: tuple[Generation, ...] = ()
+
+    def falsified(self, k: int = 0) -> bool:
+        """Whether the run found a violation of requirement ``k``."""
+        return not math.isnan(self.first_violation[k])
+
+
+class Budget:
+    """Counts the budget of one run and records its best, its first violation of each level of
+    ``b`` and its best-so-far curve; :meth:`score` is the true-loop objective (P, D) -> (P,) [m]."""
+
+    def __init__(self, objective: Callable[[np.ndarray], np.ndarray], b: Any) -> None:
+        self.objective = objective
+        self.b = tuple(float(x) for x in np.atleast_1d(b))
+        self.sims = 0
+        self.first_violation = [math.nan] * len(self.b)
+        self.best = -math.inf
+        self.best_z: np.ndarray | None = None
+        self.curve: list[tuple[int, float]] = []
+
+    def charge(self, sims: int) -> None:
+        """Add ``sims`` to the budget spent (the surrogate gradients)."""
+        self.sims += int(sims)
+
+    def score(self, z: np.ndarray) -> np.ndarray:
+        z = np.asarray(z, float)
+        s = np.asarray(self.objective(z), float)
+        for k, b in enumerate(self.b):
+            over = np.flatnonzero(s > b)
+            if math.isnan(self.first_violation[k]) and over.size:
+                self.first_violation[k] = float(self.sims + over[0] + 1)
+        j = int(np.argmax(s))
+        if s[j] > self.best:
+            self.best, self.best_z = float(s[j]), z[j].copy()
+        self.sims += len(z)
+        self.curve.append((self.sims, self.best))
+        return s
+
+    def run(self, method: str, seed: int, history: tuple[Generation, ...] = ()) -> SearchRun:
+        """The record of this run."""
+        assert self.best_z is not None
+        c = np.asarray(self.curve, float).reshape(-1, 2)
+        return SearchRun(
+            method=method,
+            seed=seed,
+            best=self.best,
+            best_z=self.best_z,
+            sims=self.sims,
+            first_violation=tuple(self.first_violation),
+            curve_sims=c[:, 0].astype(int),
+            curve_best=c[:, 1],
+            history=history,
+        )
+
+
+@partial(jax.jit, static_argnames=("space", "n_samples"))
+def _surrogate_value_and_grad(
+    pb: Problem, z: jax.Array, width: jax.Array, temperature: jax.Array, space: JointSpace, n_samples: int
+) -> tuple[jax.Array, jax.Array]:
+    def total(zz: jax.Array) -> tuple[jax.Array, jax.Array]:
+        dist, noise = space.decode(zz, pb.level, n_samples, pb.cell.run.Ts)
+        v = smooth_objective(pb, dist, noise, width, temperature, n_samples)
+        return jnp.sum(v), v
+
+    g, v = jax.grad(total, has_aux=True)(z)
+    return v, g
+
+
+def surrogate_gradient(
+    pb: Problem, space: JointSpace, z: Any, *, width: float, temperature: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The surrogate objective (:func:`~.problem.smooth_objective`) of a batch ``z`` (P, D) [m]
+    and its gradient (P, D) with respect to z (the noise must be searched)."""
+    if space.noise is None:
+        raise ValueError("surrogate_gradient: allowed is a space that searches the noise")
+    dtype = jnp.result_type(float)
+    v, g = _surrogate_value_and_grad(
+        pb,
+        jnp.asarray(z, dtype),
+        jnp.asarray(width, dtype),
+        jnp.asarray(temperature, dtype),
+        space,
+        pb.cell.run.n_samples(),
+    )
+    return np.asarray(v, float), np.asarray(g, float)
+
+
+def gradient_ascent(
+    pb: Problem,
+    space: JointSpace,
+    z0: np.ndarray,
+    gs: GradientSettings,
+    *,
+    on_iterate: Callable[[np.ndarray], Any] | None = None,
+    on_gradient: Callable[[int], None] | None = None,
+) -> np.ndarray:
+    """Projected gradient ascent (Adam, ``gs``) of the surrogate from ``z0`` (S, D); after each
+    step the amplitude entries (:meth:`JointSpace.bounded`) are clipped to [-1, 1] (the
+    admissible box; the model clips their sum as well) and ``on_iterate(z)`` sees the iterates
+    (``on_gradient(S)`` is told of each batch of gradients).  Returns the last iterates."""
+    z = np.array(z0, float)
+    box = space.bounded()
+    z[:, box] = np.clip(z[:, box], -1.0, 1.0)
+    m, v = np.zeros_like(z), np.zeros_like(z)
+    b1, b2 = 0.9, 0.999
+    for i in range(gs.steps):
+        frac = i / max(gs.steps - 1, 1)
+        width = gs.width0 * (gs.width_min / gs.width0) ** frac  # annealed towards width_min
+        _, g = surrogate_gradient(pb, space, z, width=width, temperature=gs.temperature)
+        if on_gradient is not None:
+            on_gradient(len(z))
+        g = np.where(np.isfinite(g), g, 0.0)
+        m = b1 * m + (1 - b1) * g
+        v = b2 * v + (1 - b2) * g * g
+        mh, vh = m / (1 - b1 ** (i + 1)), v / (1 - b2 ** (i + 1))
+        z = z + gs.lr * mh / (np.sqrt(vh) + 1e-8)  # ascent
+        z[:, box] = np.clip(z[:, box], -1.0, 1.0)  # projection
+        if on_iterate is not None:
+            on_iterate(z)
+    return z
+
+
+def true_objective(pb: Problem, space: JointSpace) -> Callable[[np.ndarray], np.ndarray]:
+    """The true loop's ultimate error (P,) [m] of a batch of search vectors (P, D)."""
+    dtype = jnp.result_type(float)
+    n, Ts = pb.cell.run.n_samples(), pb.cell.run.Ts
+
+    def score(z: np.ndarray) -> np.ndarray:
+        dist, noise = space.decode(jnp.asarray(z, dtype), pb.level, n, Ts)
+        return evaluate(pb, dist, noise)[0]
+
+    return score
+
+
+def run_method(
+    method: str,
+    pb: Problem,
+    space: JointSpace,
+    *,
+    b: Any,
+    seed: int,
+    population: int,
+    generations: int,
+    sigma0: float,
+    elite_frac: float,
+    gs: GradientSettings,
+) -> SearchRun:
+    """One run of ``method`` (:data:`METHODS`) with budget ``population x generations``:
+    ``random``: that many vectors ~ N(0, sigma0^2) (the CEM's first distribution), in batches
+    of ``population``; ``cem``: the cross-entropy method; ``grad_cem``: ``gs.starts`` random
+    starts, ``gs.steps`` projected gradient steps on the surrogate (each iterate scored on the
+    true loop), then the CEM on the true loop seeded with the best iterate (mean = it, std
+    ``gs.refine_sigma0``) for the generations the remaining budget pays."""
+    total = population * generations
+    bud = Budget(true_objective(pb, space), b)
+    rng = np.random.default_rng(seed)
+    history: tuple[Generation, ...] = ()
+    if method == "random":
+        for _ in range(generations):
+            bud.score(sigma0 * rng.standard_normal((population, space.dim)))
+    elif method == "cem":
+        res = cem(
+            bud.score,
+            space.dim,
+            population=population,
+            generations=generations,
+            elite_frac=elite_frac,
+            sigma0=sigma0,
+            seed=seed,
+        )
+        history = res.history
+    elif method == "grad_cem":
+        z0 = sigma0 * rng.standard_normal((gs.starts, space.dim))
+        gradient_ascent(pb, space, z0, gs, on_iterate=bud.score, on_gradient=lambda n: bud.charge(n * GRAD_COST))
+        assert bud.best_z is not None
+        start = bud.best_z.copy()
+        left = (total - bud.sims - 1) // population
+        if left >= 1:
+            res = cem(
+                bud.score,
+                space.dim,
+                population=population,
+                generations=left,
+                elite_frac=elite_frac,
+                sigma0=gs.refine_sigma0,
+                seed=seed,
+                mean0=start,
+                init_population=start[None],
+            )
+            history = res.history
+    else:
+        raise ValueError(f"method: got {method!r}; allowed: {', '.join(METHODS)}")
+    return bud.run(method, seed, history)
+
+
+@dataclass(frozen=True)
+class MethodSummary:
+    """One method's runs over the seeds of one cell against one requirement (``b`` [m]):
+    ``best`` [m] the best over the seeds, ``median_best`` [m] the median of the runs' bests;
+    ``falsified`` of ``runs`` found a violation of ``b``; ``sims_median``: the median over the
+    falsified runs of the budget to the first violation with its 95 % percentile-bootstrap CI
+    (``sims_ci_low``, ``sims_ci_high``; NaN: none)."""
+
+    method: str
+    requirement: str
+    b: float
+    runs: int
+    best: float
+    median_best: float
+    falsified: int
+    sims_median: float
+    sims_ci_low: float
+    sims_ci_high: float
+    budget: int
+
+    @property
+    def rate(self) -> float:
+        """Falsification rate (fraction of the runs)."""
+        return self.falsified / self.runs if self.runs else math.nan
+
+
+def summarise(runs: list[SearchRun], *, seed: int, cell: int, k: int = 0, b: float = math.nan) -> MethodSummary:
+    """The :class:`MethodSummary` of one method's runs against requirement ``k`` (level ``b``;
+    the bootstrap's Generator from ``rng_from_seed(seed, 17, cell, method index, k)``)."""
+    method = runs[0].method
+    hits = np.asarray([r.first_violation[k] for r in runs if r.falsified(k)], float)
+    rng = rng_from_seed(seed, 17, cell, METHODS.index(method), k)
+    med, lo, hi = bootstrap_median_ci(hits, rng=rng) if hits.size else (math.nan,) * 3
+    bests = np.asarray([r.best for r in runs], float)
+    return MethodSummary(
+        method=method,
+        requirement=REQUIREMENTS[k],
+        b=float(b),
+        runs=len(runs),
+        best=float(bests.max()),
+        median_best=float(np.median(bests)),
+        falsified=int(hits.size),
+        sims_median=float(med),
+        sims_ci_low=float(lo),
+        sims_ci_high=float(hi),
+        budget=max(r.sims for r in runs),
+    )
+
+
+def bias_patterns() -> np.ndarray:
+    """The constant-bias adversaries' unit biases (96, 6): every sign pattern of the six
+    components at full amplitude (64), then every one of x, y, vx, vy, omega with no bias
+    on theta (32, the issue's naive test)."""
+    six = np.asarray([[1.0 if (j >> c) & 1 else -1.0 for c in range(6)] for j in range(64)])
+    five = np.asarray([[1.0 if (j >> c) & 1 else -1.0 for c in range(5)] for j in range(32)])
+    return np.concatenate([six, np.insert(five, 2, 0.0, axis=1)])
+
+
+def bias_baseline(
+    pb: Problem, space: JointSpace, own: np.ndarray, *, n_dir: int = 8, batch: int = 48
+) -> tuple[float, np.ndarray]:
+    """The best constant-bias adversary: every bias of :func:`bias_patterns` with each of the
+    constant disturbances ``own`` (the vehicle's own draw, unit (3,)) and ``n_dir`` planar
+    directions at the largest admissible magnitude x yaw +-1; returns (its ultimate error [m],
+    its search vector)."""
+    ang = np.arange(n_dir) * 2 * np.pi / n_dir
+    dist = [np.asarray(own, float)] + [[np.cos(a), np.sin(a), w] for w in (-1.0, 1.0) for a in ang]
+    dist = np.asarray(dist)
+    if space.dist.bound == "box":  # the box's largest push in a direction reaches its edge
+        dist[1:, :2] = dist[1:, :2] / np.max(np.abs(dist[1:, :2]), axis=1, keepdims=True)
+    pats = bias_patterns()
+    unit = np.repeat(dist, len(pats), axis=0)
+    bias = np.tile(pats, (len(dist), 1))
+    z = bias_params(space, unit, bias)
+    score = true_objective(pb, space)
+    pad = (-len(z)) % batch
+    zz = np.concatenate([z, np.repeat(z[-1:], pad, axis=0)])
+    s = np.concatenate([score(zz[i : i + batch]) for i in range(0, len(zz), batch)])[: len(z)]
+    j = int(np.argmax(s))
+    return float(s[j]), z[j]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One cell's method comparison: requirement levels ``b`` (:data:`REQUIREMENTS` order) [m];
+    ``bias_best`` [m] the best constant-bias adversary (NaN: the noise is not searched) and
+    ``bias_z`` its vector; ``runs`` every method's run for every seed; ``summaries`` per
+    requirement and method (:data:`REQUIREMENTS` x :data:`METHODS` order)."""
+
+    b: tuple[float, ...]
+    bias_best: float
+    bias_z: np.ndarray | None
+    runs: tuple[SearchRun, ...]
+    summaries: tuple[MethodSummary, ...]
+
+    def best_run(self, method: str | None = None) -> SearchRun:
+        """The run with the highest score (of ``method``; ``None``: of all)."""
+        pool = [r for r in self.runs if method is None or r.method == method]
+        return max(pool, key=lambda r: r.best)
+
+
+def compare_methods(
+    pb: Problem,
+    space: JointSpace,
+    *,
+    b_mc: float,
+    seeds: int,
+    base_seed: int,
+    cell: int,
+    population: int,
+    generations: int,
+    sigma0: float,
+    elite_frac: float,
+    gs: GradientSettings,
+    own: np.ndarray,
+    progress: Callable[[int, int, float], None] | None = None,
+) -> Comparison:
+    """Every method of :data:`METHODS` with ``seeds`` seeds (run ``j`` of method ``m`` has the
+    seed ``base_seed + 100000 (m + 1) + 1000 cell + j``) at the budget
+    ``population x generations``, and first the constant-bias baseline (noise searched; ``own``:
+    the vehicle's own disturbance draw, unit (3,)), whose error is the level of ``b_bias``
+    (NaN: never falsified).  ``progress(run, runs, best)`` after each run."""
+    bias_best, bias_z = bias_baseline(pb, space, own, batch=population) if space.noise is not None else (math.nan, None)
+    b = (float(b_mc), float(bias_best))
+    runs: list[SearchRun] = []
+    n = len(METHODS) * seeds
+    for mi, method in enumerate(METHODS):
+        for j in range(seeds):
+            r = run_method(
+                method,
+                pb,
+                space,
+                b=b,
+                seed=base_seed + 100_000 * (mi + 1) + 1000 * cell + j,
+                population=population,
+                generations=generations,
+                sigma0=sigma0,
+                elite_frac=elite_frac,
+                gs=gs,
+            )
+            runs.append(r)
+            if progress is not None:
+                progress(len(runs), n, max(x.best for x in runs))
+    summaries = tuple(
+        summarise([r for r in runs if r.method == m], seed=base_seed, cell=cell, k=k, b=b[k])
+        for k in range(len(REQUIREMENTS))
+        for m in METHODS
+    )
+    return Comparison(b=b, bias_best=bias_best, bias_z=bias_z, runs=tuple(runs), summaries=summaries)
