@@ -1,8 +1,11 @@
-"""Worst-case search (issue #7): admissibility of every proposal, the search finds the
+"""Worst-case search (issues #7, #17): admissibility of every proposal, the search finds the
 known worst constant push of a noise-free scenario, the objective's divergence scoring,
-and the ``[worstcase]`` options."""
+the ``[worstcase]`` options; the noise search: its space, the budget and falsification
+bookkeeping, and the stored worst case replays to the reported error exactly."""
 
+import csv
 import dataclasses
+import math
 import re
 import tomllib
 
@@ -14,7 +17,7 @@ import pytest
 from hovercraft_jax.analyses import worstcase as wc
 from hovercraft_jax.core.disturbances import disturbance_fn
 from hovercraft_jax.study.build import build_cell
-from hovercraft_jax.study.parse import parse_study
+from hovercraft_jax.study.parse import parse_study, to_toml
 from hovercraft_jax.study.schema import StudyError
 
 STUDY = """
@@ -142,6 +145,9 @@ def test_options_defaults_layers_and_the_resolved_table(tmp_path):
         ("popul = 3", "worstcase.popul = 3: unknown key; allowed keys: population, generations"),
         ("f_min = 0.4\nf_max = 0.2", "worstcase.f_max = 0.2: allowed is a number >= f_min = 0.4"),
         ("[worstcase.quick]\nsigma0 = 0", "worstcase.quick.sigma0 = 0: allowed is a finite number > 0"),
+        ("search = ['noise']", "worstcase.search = ['noise']: allowed is the list [\"disturbance\"] or"),
+        ("noise_pieces = 0", "worstcase.noise_pieces = 0: allowed is an integer >= 1"),
+        ("width_min = 0.0", "worstcase.width_min = 0.0: allowed is a finite number > 0"),
     ],
 )
 def test_options_are_refused_with_one_line(tmp_path, table, message):
@@ -155,3 +161,91 @@ def test_search_space_checks_its_fields():
     with pytest.raises(ValueError, match="SearchSpace.f_max = 0.1: allowed is a number >= f_min = 0.2"):
         wc.SearchSpace(f_min=0.2, f_max=0.1)
     assert wc.option_error("bound", "disk") is None and wc.option_error("population", 2.5) is not None
+
+
+def test_noise_space_is_admissible_and_a_bias_is_constant():
+    ns = wc.NoiseSpace(pieces=3, sinusoids=2, span=2.0, f_max=12.5)
+    js = wc.JointSpace(wc.SearchSpace(pieces=2, sinusoids=1, span=2.0), ns)
+    assert ns.dim == 6 * (3 + 1 + 6) and js.dim == js.dist.dim + ns.dim
+    assert js.bounded().sum() == 3 * (2 + 1 + 1) + 6 * (3 + 1 + 2)  # pieces, constant, amplitudes
+    z = np.random.default_rng(0).normal(0, 10, (16, js.dim))
+    _, u = js.decode(jnp.asarray(z), jnp.full((3,), 0.05), 50, 0.04)
+    assert u.shape == (16, 50, 6) and np.abs(np.asarray(u)).max() <= 1.0
+    assert np.abs(np.asarray(u)).max() == 1.0  # the bound is reached (clipped), not just respected
+    pats = wc.bias_patterns()
+    assert pats.shape == (96, 6) and len({tuple(p) for p in pats}) == 96
+    assert (
+        np.all(np.abs(pats[:64]) == 1.0)
+        and np.all(pats[64:, 2] == 0.0)
+        and np.all(np.abs(pats[64:, [0, 1, 3, 4, 5]]) == 1)
+    )
+    zb = wc.bias_params(js, np.zeros((96, 3)), pats)
+    _, ub = js.decode(jnp.asarray(zb), jnp.full((3,), 0.05), 50, 0.04)
+    np.testing.assert_array_equal(np.asarray(ub), np.broadcast_to(pats[:, None, :], (96, 50, 6)))
+
+
+def test_budget_counts_simulations_to_the_first_violation():
+    bud = wc.Budget(lambda z: z[:, 0], (0.5, 0.85))
+    bud.score(np.asarray([[0.1], [0.7], [0.9]]))  # the 2nd simulation breaks 0.5, the 3rd 0.85
+    bud.charge(10)  # e.g. gradients
+    bud.score(np.asarray([[0.95], [0.2]]))
+    run = bud.run("cem", 7)
+    assert run.first_violation == (2.0, 3.0) and run.sims == 15 and run.best == 0.95 and run.best_z[0] == 0.95
+    assert run.curve_sims.tolist() == [3, 15] and run.curve_best.tolist() == [0.9, 0.95]
+    late = wc.Budget(lambda z: z[:, 0], (0.5,))
+    late.charge(19)
+    late.score(np.asarray([[0.1], [0.6]]))
+    assert late.run("grad_cem", 0).first_violation == (21.0,)
+    runs = [dataclasses.replace(run, first_violation=(v,)) for v in (10.0, 20.0, 30.0, math.nan)]
+    sm = wc.summarise(runs, seed=1, cell=0, b=0.5)
+    assert (sm.falsified, sm.runs, sm.rate, sm.sims_median) == (3, 4, 0.75, 20.0)
+    assert 10.0 <= sm.sims_ci_low <= 20.0 <= sm.sims_ci_high <= 30.0
+
+
+NOISE_SEARCH = """run.substeps = 1
+
+[worstcase]
+population = 4
+generations = 6
+pieces = 2
+sinusoids = 1
+random_fixed = 4
+search = ["disturbance", "noise"]
+noise_pieces = 2
+noise_sinusoids = 1
+seeds = 1
+grad_starts = 1
+grad_steps = 1
+"""
+
+
+def test_noise_search_stores_an_admissible_worst_case_that_replays_exactly(tmp_path):
+    path = tmp_path / "wc.toml"
+    path.write_text(STUDY.format(duration=1.2, transient=0.6, noise=0.02) + NOISE_SEARCH)
+    study, opts = wc.read_worstcase_study(path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (r,) = wc.run_worst_case(study, opts, [0], out=out)
+    (out / "study.toml").write_text(to_toml(study) + opts.toml())  # as the command writes it
+    wc.write_tables(out, [r])
+    with open(out / "worstcase.csv", newline="") as f:
+        row = next(csv.DictReader(f))
+    got, tr = wc.replay(out, 0)
+    assert got == r.worst_found == float(row["worst_found"])  # exactly: the stored realisation's true loop
+    for m in wc.METHODS:
+        assert wc.replay(out, 0, method=m)[0] == float(row[f"{m}_worst"]) == r.methods[m].worst
+    assert r.worst_found in {r.methods[m].worst for m in wc.METHODS}
+    with np.load(wc.npz_path(out, 0)) as f:
+        u = f["noise_unit"]
+    assert u.shape == (30, 6) and np.abs(u).max() <= 1.0
+    assert np.all(np.abs(tr.delta) <= np.asarray(r.level) * (1 + 1e-12))
+    sims = {x.method: x.sims for x in r.comparison.runs}
+    assert sims == {"random": 24, "cem": 24, "grad_cem": 1 * (wc.GRAD_COST + 1) + 1 + 4}  # equal budgets
+    assert r.comparison.b[0] == wc.REQUIREMENT_FACTOR * r.mc.max and r.comparison.b[1] == r.comparison.bias_best
+    # the gradient is the surrogate's: a small ascent step raises the smoothed objective
+    space = opts.joint(1.2)
+    pb = wc.make_problem(build_cell(study.cells()[0], study.settings), seed=study.settings.seed, cell_index=0)
+    z0 = r.methods["grad_cem"].z[None]
+    v0, g = wc.surrogate_gradient(pb, space, z0, width=0.5, temperature=0.005)
+    v1, _ = wc.surrogate_gradient(pb, space, z0 + 1e-4 * g / np.abs(g).max(), width=0.5, temperature=0.005)
+    assert np.all(np.isfinite(g)) and v1[0] > v0[0]

@@ -105,7 +105,7 @@ def _noisy_batch(n, duration=0.4):
 
 
 @pytest.mark.parametrize("x64", [True, False])
-@pytest.mark.parametrize("n", [1, 3])
+@pytest.mark.parametrize("n", [1, 2])  # a vehicle alone runs as a batch of two: one compilation serves both
 def test_given_noise_equals_the_key_path_bit_for_bit(x64, n):
     with jax.enable_x64(x64):
         dtype = jnp.result_type(float)
