@@ -168,20 +168,17 @@ def test_noise_space_is_admissible_and_a_bias_is_constant():
     js = wc.JointSpace(wc.SearchSpace(pieces=2, sinusoids=1, span=2.0), ns)
     assert ns.dim == 6 * (3 + 1 + 6) and js.dim == js.dist.dim + ns.dim
     assert js.bounded().sum() == 3 * (2 + 1 + 1) + 6 * (3 + 1 + 2)  # pieces, constant, amplitudes
-    z = np.random.default_rng(0).normal(0, 10, (16, js.dim))
-    _, u = js.decode(jnp.asarray(z), jnp.full((3,), 0.05), 50, 0.04)
-    assert u.shape == (16, 50, 6) and np.abs(np.asarray(u)).max() <= 1.0
-    assert np.abs(np.asarray(u)).max() == 1.0  # the bound is reached (clipped), not just respected
     pats = wc.bias_patterns()
     assert pats.shape == (96, 6) and len({tuple(p) for p in pats}) == 96
-    assert (
-        np.all(np.abs(pats[:64]) == 1.0)
-        and np.all(pats[64:, 2] == 0.0)
-        and np.all(np.abs(pats[64:, [0, 1, 3, 4, 5]]) == 1)
-    )
+    assert np.all(np.abs(pats[:64]) == 1.0) and np.all(pats[64:, 2] == 0.0)
+    assert np.all(np.abs(pats[64:, [0, 1, 3, 4, 5]]) == 1.0)
+    z = np.random.default_rng(0).normal(0, 10, (16, js.dim))
     zb = wc.bias_params(js, np.zeros((96, 3)), pats)
-    _, ub = js.decode(jnp.asarray(zb), jnp.full((3,), 0.05), 50, 0.04)
-    np.testing.assert_array_equal(np.asarray(ub), np.broadcast_to(pats[:, None, :], (96, 50, 6)))
+    decode = jax.jit(lambda zz: js.decode(zz, jnp.full((3,), 0.05), 50, 0.04)[1])  # one compilation
+    u = np.asarray(decode(jnp.asarray(np.concatenate([z, zb]))))
+    assert u.shape == (112, 50, 6) and np.abs(u).max() <= 1.0
+    assert np.abs(u[:16]).max() == 1.0  # the bound is reached (clipped), not just respected
+    np.testing.assert_array_equal(u[16:], np.broadcast_to(pats[:, None, :], (96, 50, 6)))
 
 
 def test_budget_counts_simulations_to_the_first_violation():

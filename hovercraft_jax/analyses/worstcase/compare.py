@@ -30,7 +30,7 @@ import numpy as np
 from ...mc.stats import bootstrap_median_ci, rng_from_seed
 from .cem import Generation, cem
 from .problem import Problem, evaluate, smooth_objective
-from .space import JointSpace, bias_params
+from .space import JointSpace, bias_params, decode_joint
 
 __all__ = [
     "METHODS",
@@ -221,7 +221,7 @@ def true_objective(pb: Problem, space: JointSpace) -> Callable[[np.ndarray], np.
     n, Ts = pb.cell.run.n_samples(), pb.cell.run.Ts
 
     def score(z: np.ndarray) -> np.ndarray:
-        dist, noise = space.decode(jnp.asarray(z, dtype), pb.level, n, Ts)
+        dist, noise = decode_joint(space, jnp.asarray(z, dtype), pb.level, n, Ts)
         return evaluate(pb, dist, noise)[0]
 
     return score
@@ -347,12 +347,12 @@ def bias_patterns() -> np.ndarray:
 
 
 def bias_baseline(
-    pb: Problem, space: JointSpace, own: np.ndarray, *, n_dir: int = 8, batch: int = 48
+    pb: Problem, space: JointSpace, own: np.ndarray, *, n_dir: int = 8, batch: int = 96
 ) -> tuple[float, np.ndarray]:
     """The best constant-bias adversary: every bias of :func:`bias_patterns` with each of the
     constant disturbances ``own`` (the vehicle's own draw, unit (3,)) and ``n_dir`` planar
     directions at the largest admissible magnitude x yaw +-1; returns (its ultimate error [m],
-    its search vector)."""
+    its search vector); scored in batches of ``batch``."""
     ang = np.arange(n_dir) * 2 * np.pi / n_dir
     dist = [np.asarray(own, float)] + [[np.cos(a), np.sin(a), w] for w in (-1.0, 1.0) for a in ang]
     dist = np.asarray(dist)
@@ -410,7 +410,7 @@ def compare_methods(
     ``population x generations``, and first the constant-bias baseline (noise searched; ``own``:
     the vehicle's own disturbance draw, unit (3,)), whose error is the level of ``b_bias``
     (NaN: never falsified).  ``progress(run, runs, best)`` after each run."""
-    bias_best, bias_z = bias_baseline(pb, space, own, batch=population) if space.noise is not None else (math.nan, None)
+    bias_best, bias_z = bias_baseline(pb, space, own) if space.noise is not None else (math.nan, None)
     b = (float(b_mc), float(bias_best))
     runs: list[SearchRun] = []
     n = len(METHODS) * seeds

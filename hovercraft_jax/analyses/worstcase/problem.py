@@ -33,7 +33,7 @@ from ...core.simulate import (
     step,
 )
 from ...mc import Cell, draw_actuators, draw_vehicles, init_metrics, update_metrics
-from .space import JointSpace, SearchSpace, constant_params
+from .space import JointSpace, SearchSpace, constant_params, decode_joint
 
 __all__ = [
     "Problem",
@@ -234,7 +234,7 @@ def worst_trace(pb: Problem, space: SearchSpace | JointSpace, z: Any) -> Trace:
     dtype = jnp.result_type(float)
     zb = jnp.asarray(np.asarray(z)[None], dtype)
     if isinstance(space, JointSpace):
-        dist, noise = space.decode(zb, pb.level, pb.cell.run.n_samples(), pb.cell.run.Ts)
+        dist, noise = decode_joint(space, zb, pb.level, pb.cell.run.n_samples(), pb.cell.run.Ts)
     else:
         dist, noise = space.decode(zb, pb.level), None
     return trace_of(pb, dist, None if noise is None else noise[0])

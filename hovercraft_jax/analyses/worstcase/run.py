@@ -30,7 +30,7 @@ from .cem import Generation, cem
 from .compare import METHODS, REQUIREMENT_FACTOR, REQUIREMENTS, Comparison, compare_methods, true_objective
 from .options import WorstCaseOptions
 from .problem import Trace, evaluate, make_problem, trace_of, worst_trace
-from .space import constant_params
+from .space import constant_params, decode_joint
 
 __all__ = [
     "Quantiles",
@@ -324,13 +324,13 @@ def search_cell(
     tr = worst_trace(pb, joint, best_z)
     tr0 = worst_trace(pb, space, constant_params(space, own_unit[None])[0])  # its own Monte Carlo draw
     n, Ts = cell.run.n_samples(), cell.run.Ts
-    dist, noise = joint.decode(jnp.asarray(best_z[None], dtype), pb.level, n, Ts)
+    dist, noise = decode_joint(joint, jnp.asarray(best_z[None], dtype), pb.level, n, Ts)
     win = tr.t >= float(s.transient)
     methods = {}
     if comp is not None:  # each method's best over the seeds, replayed on the true loop
         for m in METHODS:
             zm = comp.best_run(m).best_z
-            dm, nm = joint.decode(jnp.asarray(zm[None], dtype), pb.level, n, Ts)
+            dm, nm = decode_joint(joint, jnp.asarray(zm[None], dtype), pb.level, n, Ts)
             trm = trace_of(pb, dm, None if nm is None else nm[0])
             methods[m] = Realisation(
                 z=zm,

@@ -10,6 +10,7 @@ level with ``bound = "disk"``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import jax
@@ -20,7 +21,15 @@ from ...core.checks import Choice, Interval, param, validate_fields
 from ...core.disturbances import Disturbance, disturbance_fn, parametric_disturbance
 from ...core.params import NONNEGATIVE, POSITIVE
 
-__all__ = ["SearchSpace", "NoiseSpace", "JointSpace", "constant_params", "bias_params", "frequency_error"]
+__all__ = [
+    "SearchSpace",
+    "NoiseSpace",
+    "JointSpace",
+    "decode_joint",
+    "constant_params",
+    "bias_params",
+    "frequency_error",
+]
 
 
 def frequency_error(f_min: float, f_max: float) -> str | None:
@@ -159,6 +168,23 @@ class JointSpace:
         if self.noise is not None:
             parts.append((6, self.noise.pieces, self.noise.sinusoids))
         return np.concatenate([np.r_[np.ones(C * (K + 1 + M), bool), np.zeros(2 * C * M, bool)] for C, K, M in parts])
+
+
+@partial(jax.jit, static_argnames=("space", "n_samples"))
+def _decode_compiled(space: JointSpace, z: Any, level: Any, n_samples: int, Ts: Any) -> Any:
+    return space.decode(z, level, n_samples, Ts)
+
+
+def decode_joint(
+    space: JointSpace, z: Any, level: Any, n_samples: int, Ts: Any
+) -> tuple[Disturbance, jax.Array | None]:
+    """:meth:`JointSpace.decode` as the search uses it (the one decoding of the search, its
+    traces and its stored realisations): compiled where the noise is searched (a noise sequence
+    per member), op by op where it is not (as the disturbance-only search always decoded, so
+    its results stay bit for bit)."""
+    if space.noise is None:
+        return space.decode(z, level, n_samples, Ts)
+    return _decode_compiled(space, z, level, n_samples, Ts)
 
 
 def constant_params(space: SearchSpace, unit: Any) -> np.ndarray:
