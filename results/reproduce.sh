@@ -19,7 +19,8 @@ run hovercraft-mc plot general results/general
 run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase --force
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise --force
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise_box --bound box --force
-run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase/box --bound box --force
+run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase/box --bound box --search disturbance \
+    --seeds 0 --population 192 --generations 30 --force  # issue #7's disturbance-only search, unchanged
 run hovercraft-mc tune studies/experiment.toml --out results/tune/experiment --force
 run hovercraft-mc tune studies/radius.toml --out results/tune/radius --force
 run hovercraft-mc tune studies/tune_pareto.toml --pareto --out results/tune/pareto --force

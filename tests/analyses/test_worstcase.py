@@ -202,11 +202,11 @@ def test_budget_counts_simulations_to_the_first_violation():
 NOISE_SEARCH = """run.substeps = 1
 
 [worstcase]
-population = 4
-generations = 6
+population = 96
+generations = 2
 pieces = 2
 sinusoids = 1
-random_fixed = 4
+random_fixed = 0
 search = ["disturbance", "noise"]
 noise_pieces = 2
 noise_sinusoids = 1
@@ -237,7 +237,7 @@ def test_noise_search_stores_an_admissible_worst_case_that_replays_exactly(tmp_p
     assert u.shape == (30, 6) and np.abs(u).max() <= 1.0
     assert np.all(np.abs(tr.delta) <= np.asarray(r.level) * (1 + 1e-12))
     sims = {x.method: x.sims for x in r.comparison.runs}
-    assert sims == {"random": 24, "cem": 24, "grad_cem": 1 * (wc.GRAD_COST + 1) + 1 + 4}  # equal budgets
+    assert sims == {"random": 192, "cem": 192, "grad_cem": 1 * (wc.GRAD_COST + 1) + 1 + 96}  # equal budgets
     assert r.comparison.b[0] == wc.REQUIREMENT_FACTOR * r.mc.max and r.comparison.b[1] == r.comparison.bias_best
     # the gradient is the surrogate's: a small ascent step raises the smoothed objective
     space = opts.joint(1.2)

@@ -155,11 +155,12 @@ def test_smoothed_loop_tends_to_the_true_loop_as_its_width_shrinks():
     true = run(None)
     assert len(np.unique(np.asarray(true.sign_u1))) == 1 and len(np.unique(np.asarray(true.sign_u2))) == 1
     dev = []
-    for w in (1e-1, 1e-2, 1e-3, 1e-4):
+    for w in (3.0, 1.0, 0.3, 0.1, 1e-2, 1e-3):
         sm = run(jnp.asarray(w))
         dev.append(float(np.max(np.abs(np.asarray(sm.X) - np.asarray(true.X)))))
-    assert dev[0] > 1e-4  # the smoothing is real at a wide width
-    assert all(a > b for a, b in zip(dev, dev[1:], strict=False)) and dev[-1] < 1e-12
+    assert dev[0] > 1e-3  # the smoothing is real at a wide width
+    assert all(a > b or a == b == 0.0 for a, b in zip(dev, dev[1:], strict=False))  # shrinks with the width
+    assert dev[-1] < 1e-12
     # Table 2's interpolation is Table 2 on its corners
     a, b = np.meshgrid([-1.0, 1.0], [-1.0, 1.0])
     for got, want in zip(smooth_fan_commands(a, b), fan_commands(a, b), strict=True):

@@ -112,9 +112,21 @@ def test_other_figures_are_labelled(drawn, tmp_path):
         e0=t + 0.2,
     )
     worstcase.worstcase_figures([panel, panel], tmp_path, name="w", transient=1.0)
+    curve = (np.asarray([4.0, 8.0]), np.asarray([0.2, 0.3]))
+    mp = worstcase.MethodsPanel(
+        label="R = 2",
+        curves={"random": [curve, curve], "cem": [curve]},
+        first={("random", "b_mc"): np.asarray([4.0, np.nan]), ("cem", "b_bias"): np.asarray([8.0])},
+        mc_max=0.15,
+        bias_best=0.25,
+        b={"b_mc": 0.225, "b_bias": 0.25},
+    )
+    worstcase.methods_figure([mp], tmp_path, name="w")
+    frac = drawn[-1].axes[1].get_lines()[0].get_ydata()  # random vs b_mc: one seed of two falsifies at 4
+    assert frac[0] == 0.0 and frac[-1] == 0.5
     cells = [{"label": f"R = {r}", "t_pos": [1.0, 2.0], "t_theta": [0.5, 1.5]} for r in (1, 2)]
     theorem6.fig_transient(cells, tmp_path / "t.png")
-    assert len(drawn) == 5
+    assert len(drawn) == 6
     for fig in drawn:
         _assert_labelled(fig)
 
