@@ -1,6 +1,8 @@
 """The sanity checks of MODEL.md §7, in float64; the noise as an input (the key's own sequence
 gives the key path bit for bit) and the smoothed surrogate loop's limit."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -105,20 +107,24 @@ def _noisy_batch(n, duration=0.4):
 
 
 @pytest.mark.parametrize("x64", [True, False])
-@pytest.mark.parametrize("n", [1, 2])  # a vehicle alone runs as a batch of two: one compilation serves both
-def test_given_noise_equals_the_key_path_bit_for_bit(x64, n):
+def test_given_noise_equals_the_key_path_bit_for_bit(x64):
     with jax.enable_x64(x64):
         dtype = jnp.result_type(float)
-        sc, X0, keys, N = _noisy_batch(n)
+        sc, X0, keys, N = _noisy_batch(2)
         seq = jax.vmap(lambda k: noise_sequence(k, N, dtype))(keys)
-        assert seq.shape == (n, N, 6) and seq.dtype == dtype
-        drawn = simulate_batch(keys, X0, sc)
-        given = simulate_batch(keys, X0, sc, noise=seq)
-        assert drawn.X.dtype == dtype
-        for a, b in zip(jax.tree.leaves(drawn), jax.tree.leaves(given), strict=True):
-            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+        assert seq.shape == (2, N, 6) and seq.dtype == dtype
+        first = jax.tree.map(lambda a: a[:1], sc.disturbance)
+        alone = dataclasses.replace(sc, disturbance=first, vehicle=broadcast_tree(VehicleParams(), 1))
+        alone = dataclasses.replace(alone, gains=broadcast_tree(Gains(), 1))
+        # a batch of several, and a vehicle alone (run as a batch of two: one compilation serves both)
+        for s, k, x, u in ((sc, keys, X0, seq), (alone, keys[:1], X0[:1], seq[:1])):
+            drawn = simulate_batch(k, x, s)
+            given = simulate_batch(k, x, s, noise=u)
+            assert drawn.X.dtype == dtype and drawn.X.shape[0] == len(x)
+            for a, b in zip(jax.tree.leaves(drawn), jax.tree.leaves(given), strict=True):
+                np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
         other = simulate_batch(keys, X0, sc, noise=-seq)  # the input is used: another realisation, another run
-        assert np.all(np.asarray(other.theta_err) != np.asarray(drawn.theta_err))
+        assert np.all(np.asarray(other.theta_err) != np.asarray(simulate_batch(keys, X0, sc).theta_err))
 
 
 def test_given_noise_of_the_wrong_shape_is_refused():
