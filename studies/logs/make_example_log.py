@@ -1,11 +1,12 @@
 """Write ``studies/logs/eight.csv``: the example flight log of the calibrated-vehicle study.
 
 A stand-in for a real camera log (``python studies/logs/make_example_log.py``, float64): a
-craft whose J, b_lin, b_rot, F_fwd, F_rev lie 10-20 % off MODEL.md's defaults flies the
+craft whose J, b_lin, b_rot, F_fwd, F_rev lie 15 % off MODEL.md's defaults flies the
 default figure-eight for 60 s under the paper's law, its controller knowing the craft (the
-model is the plant, as in a study whose vehicle.file is the calibration), with a constant disturbance and a camera that sees the pose with uniform noise (0.01 m,
-0.01 m, 0.02 rad) and finite-difference velocities.  The log holds what such a craft's
-tracker records: the *measured* pose (the one the controller used) and the fan commands.
+model is the plant, as in a study whose vehicle.file is the calibration), with a constant
+disturbance and a camera that sees the pose with uniform noise (0.01 m, 0.01 m, 0.02 rad)
+and finite-difference velocities.  The log holds what such a craft's tracker records: the
+*measured* pose (the one the controller used) and the fan commands.
 """
 
 from __future__ import annotations
