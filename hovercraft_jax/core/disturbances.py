@@ -37,9 +37,14 @@ __all__ = [
     "DISTURBANCE_MODELS",
     "Disturbance",
     "unit_noise",
+    "uniform_from_unit",
     "noise_sequence",
     "draw_noise",
     "draw_constant",
+    "constant_from_uniforms",
+    "DISTURBANCE_UNIFORMS",
+    "disturbance_uniforms",
+    "disturbance_from_uniforms",
     "draw_disturbance",
     "disturbance_fn",
     "parametric_disturbance",
@@ -48,6 +53,15 @@ __all__ = [
 DISTURBANCE_MODELS = ("none", "constant", "piecewise", "sinusoid")
 #: models with explicit parameters (built by :func:`parametric_disturbance`, not drawn)
 PARAMETRIC_MODELS = ("parametric",)
+
+
+def uniform_from_unit(f: Any, lo: Any, hi: Any, dtype: Any) -> jax.Array:
+    """A uniform in ``[lo, hi)`` from a uniform ``f`` in ``[0, 1)``, with exactly the arithmetic
+    of ``jax.random.uniform(key, shape, dtype, lo, hi)`` (so ``f = uniform(key, shape, dtype)``
+    gives that draw bit for bit)."""
+    lo = jnp.asarray(lo, dtype)
+    hi = jnp.asarray(hi, dtype)
+    return jnp.maximum(lo, jnp.asarray(f, dtype) * (hi - lo) + lo)
 
 
 def unit_noise(key: jax.Array, dtype: Any) -> jax.Array:
@@ -67,15 +81,21 @@ def draw_noise(key: jax.Array, amplitude: Any, dtype: Any) -> jax.Array:
     return jnp.asarray(amplitude, dtype) * unit_noise(key, dtype)
 
 
+def constant_from_uniforms(f_angle: Any, f_yaw: Any, level: Any, dtype: Any) -> jax.Array:
+    """MODEL.md §7 constant value from two uniforms in ``[0, 1)``: ``(dx, dy)`` of norm
+    ``level[0]`` (``level[1]`` scales y) at the angle ``2 pi f_angle``, ``dtheta = level[2] (2 f_yaw - 1)``."""
+    level = jnp.asarray(level, dtype)
+    ang = uniform_from_unit(f_angle, 0.0, 2 * jnp.pi, dtype)
+    yaw = uniform_from_unit(f_yaw, -1.0, 1.0, dtype)
+    return jnp.stack([level[0] * jnp.cos(ang), level[1] * jnp.sin(ang), level[2] * yaw])
+
+
 def draw_constant(key: jax.Array, level: Any, dtype: Any) -> jax.Array:
     """MODEL.md §7 constant draw: ``(dx, dy)`` of norm ``level[0]`` (planar level; the
     ``level[1]`` entry scales y, equal to ``level[0]`` by default) in a random
     direction, ``dtheta`` uniform in ``[-level[2], level[2]]``."""
-    level = jnp.asarray(level, dtype)
     ka, kb = jax.random.split(key)
-    ang = jax.random.uniform(ka, (), dtype, 0.0, 2 * jnp.pi)
-    yaw = jax.random.uniform(kb, (), dtype, -1.0, 1.0)
-    return jnp.stack([level[0] * jnp.cos(ang), level[1] * jnp.sin(ang), level[2] * yaw])
+    return constant_from_uniforms(jax.random.uniform(ka, (), dtype), jax.random.uniform(kb, (), dtype), level, dtype)
 
 
 @jax.tree_util.register_dataclass
@@ -102,6 +122,57 @@ class Disturbance:
     bound: str = field(default="box", metadata={"static": True})
 
 
+#: how many uniforms in [0, 1) one drawn disturbance takes (:func:`disturbance_uniforms`)
+DISTURBANCE_UNIFORMS = 8
+
+
+def disturbance_uniforms(key: jax.Array, dtype: Any) -> tuple[jax.Array, jax.Array]:
+    """The uniforms in ``[0, 1)`` a disturbance key draws, (8,) = (constant angle, constant
+    yaw, 3 frequencies, 3 phases), and the key data of the ``piecewise`` pieces."""
+    k_const, k_freq, k_phase, k_piece = jax.random.split(key, 4)
+    ka, kb = jax.random.split(k_const)
+    f = jnp.concatenate(
+        [
+            jnp.stack([jax.random.uniform(ka, (), dtype), jax.random.uniform(kb, (), dtype)]),
+            jax.random.uniform(k_freq, (3,), dtype),
+            jax.random.uniform(k_phase, (3,), dtype),
+        ]
+    )
+    return f, jax.random.key_data(k_piece)
+
+
+def disturbance_from_uniforms(
+    f: Any,
+    piece_key: Any,
+    level: Any,
+    *,
+    model: str = "constant",
+    hold: Any = 2.0,
+    f_min: Any = 0.05,
+    f_max: Any = 0.5,
+    dtype: Any = None,
+) -> Disturbance:
+    """One vehicle's disturbance from its uniforms ``f`` (8,) in ``[0, 1)`` and the key data
+    ``piece_key`` of the ``piecewise`` pieces (see :func:`disturbance_uniforms`)."""
+    if model not in DISTURBANCE_MODELS:
+        raise ValueError(f"disturbance.model: got {model!r}; allowed: {', '.join(DISTURBANCE_MODELS)}")
+    dtype = dtype or jnp.result_type(float)
+    f = jnp.asarray(f, dtype)
+    level = jnp.broadcast_to(jnp.asarray(level, dtype), (3,))
+    value = constant_from_uniforms(f[0], f[1], level, dtype)
+    freq = uniform_from_unit(f[2:5], 0.0, 1.0, dtype) * (jnp.asarray(f_max, dtype) - f_min) + jnp.asarray(f_min, dtype)
+    phase = uniform_from_unit(f[5:8], 0.0, 2 * jnp.pi, dtype)
+    return Disturbance(
+        level=level,
+        value=value,
+        freq=freq,
+        phase=phase,
+        key=piece_key,
+        hold=jnp.asarray(hold, dtype),
+        model=model,
+    )
+
+
 def draw_disturbance(
     key: jax.Array,
     level: Any,
@@ -116,22 +187,8 @@ def draw_disturbance(
     if model not in DISTURBANCE_MODELS:
         raise ValueError(f"disturbance.model: got {model!r}; allowed: {', '.join(DISTURBANCE_MODELS)}")
     dtype = dtype or jnp.result_type(float)
-    level = jnp.broadcast_to(jnp.asarray(level, dtype), (3,))
-    k_const, k_freq, k_phase, k_piece = jax.random.split(key, 4)
-    value = draw_constant(k_const, level, dtype)
-    freq = jax.random.uniform(k_freq, (3,), dtype, 0.0, 1.0) * (jnp.asarray(f_max, dtype) - f_min) + jnp.asarray(
-        f_min, dtype
-    )
-    phase = jax.random.uniform(k_phase, (3,), dtype, 0.0, 2 * jnp.pi)
-    return Disturbance(
-        level=level,
-        value=value,
-        freq=freq,
-        phase=phase,
-        key=jax.random.key_data(k_piece),
-        hold=jnp.asarray(hold, dtype),
-        model=model,
-    )
+    f, piece_key = disturbance_uniforms(key, dtype)
+    return disturbance_from_uniforms(f, piece_key, level, model=model, hold=hold, f_min=f_min, f_max=f_max, dtype=dtype)
 
 
 def disturbance_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:

@@ -1,6 +1,7 @@
 """Monte Carlo layer: arrays in, arrays out.
 
-``draws`` (cells and per-vehicle draws), ``metrics`` (streaming per-vehicle summaries),
+``draws`` (cells and per-vehicle draws), ``inputs`` (a vehicle's random inputs and their
+standard-normal representation), ``metrics`` (streaming per-vehicle summaries),
 ``engine`` (chunked, sharded runs), ``summary`` (cell summaries), ``stats`` (intervals and
 fits).  Imports only :mod:`hovercraft_jax.core`.
 """
@@ -22,10 +23,12 @@ from .engine import (
     run_candidates,
     run_cell,
     run_chunk,
+    run_inputs,
     simulate_vehicles,
     trace_count,
     vehicle_mesh,
 )
+from .inputs import VehicleInputs, input_dim, inputs_from_keys, inputs_from_normal
 from .metrics import Metrics, init_metrics, update_metrics
 from .summary import SUMMARY_COLUMNS, CellHealth, CellSummary, cell_health, settling_times, summarise_cell
 
@@ -39,11 +42,16 @@ __all__ = [
     "cell_scenario",
     "draw_actuators",
     "draw_vehicles",
+    "VehicleInputs",
+    "input_dim",
+    "inputs_from_keys",
+    "inputs_from_normal",
     "VEHICLE_AXIS",
     "compile_chunk",
     "run_candidates",
     "run_cell",
     "run_chunk",
+    "run_inputs",
     "simulate_vehicles",
     "trace_count",
     "vehicle_mesh",

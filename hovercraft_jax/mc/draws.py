@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..core.disturbances import Disturbance, draw_disturbance
+from ..core.disturbances import Disturbance, disturbance_from_uniforms, disturbance_uniforms, uniform_from_unit
 from ..core.keys import stream
 from ..core.params import Gains, RunSettings, VehicleParams
 from ..core.plant import Actuator
@@ -30,9 +30,14 @@ __all__ = [
     "GAIN_FIELDS",
     "DEFAULT_THRESHOLDS",
     "DEFAULT_ANGLE_THRESHOLDS",
+    "VehicleUniforms",
+    "vehicle_uniforms",
+    "vehicle_from_uniforms",
+    "actuator_from_uniforms",
     "draw_vehicles",
     "draw_actuators",
     "cell_scenario",
+    "uniforms_scenario",
     "uniform_pm1",
 ]
 
@@ -101,8 +106,32 @@ class Cell:
     actuator: Actuator | None = None
 
 
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class VehicleUniforms:
+    """Every uniform in ``[0, 1)`` one vehicle's draws are made of, except its noise.
+
+    vehicle (8,): the spreads of :data:`VEHICLE_FIELDS` and of F_rev/F_fwd; gains (5,):
+    of :data:`GAIN_FIELDS`; disturbance (8,): see
+    :func:`~hovercraft_jax.core.disturbances.disturbance_uniforms`; init (6,): start
+    (radius, angle, heading, 2 velocities, unused); fans (3,): fan time constant and the
+    two thrust-magnitude errors; piece_key: key data of the ``piecewise`` disturbance."""
+
+    vehicle: Any
+    gains: Any
+    disturbance: Any
+    init: Any
+    fans: Any
+    piece_key: Any
+
+
 def uniform_pm1(key: jax.Array, shape: tuple[int, ...], dtype: Any) -> jax.Array:
     return jax.random.uniform(key, shape, dtype, -1.0, 1.0)
+
+
+def _pm1(f: Any, dtype: Any) -> jax.Array:
+    """:func:`uniform_pm1`'s draw from its uniform ``f`` in [0, 1) (bit for bit)."""
+    return uniform_from_unit(f, -1.0, 1.0, dtype)
 
 
 def _spread(nominal: Any, spread: Any, u: jax.Array, log: bool) -> jax.Array:
@@ -111,47 +140,79 @@ def _spread(nominal: Any, spread: Any, u: jax.Array, log: bool) -> jax.Array:
     return nominal * (1 + spread * u)
 
 
-def draw_vehicles(keys: jax.Array, cell: Cell) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
-    """Draw vehicles, gains, disturbances and initial states for ``keys`` (one per vehicle)."""
+def vehicle_uniforms(key: jax.Array, dtype: Any) -> VehicleUniforms:
+    """The uniforms vehicle key ``key`` draws (one vehicle; its streams of :mod:`hovercraft_jax.core.keys`)."""
+    f_dist, piece_key = disturbance_uniforms(stream(key, "disturbance"), dtype)
+    return VehicleUniforms(
+        vehicle=jax.random.uniform(stream(key, "vehicle"), (8,), dtype),
+        gains=jax.random.uniform(stream(key, "gains"), (5,), dtype),
+        disturbance=f_dist,
+        init=jax.random.uniform(stream(key, "init"), (6,), dtype),
+        fans=jax.random.uniform(stream(key, "fans"), (3,), dtype),
+        piece_key=piece_key,
+    )
+
+
+def vehicle_from_uniforms(f: VehicleUniforms, cell: Cell) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
+    """One vehicle's plant, gains, disturbance and initial state from its uniforms."""
     dtype = jnp.result_type(float)
     d = cell.draws
     ref0 = flat_reference(cell.reference, jnp.zeros((), dtype), cell.vehicle, cell.run.family)
+    u = _pm1(f.vehicle, dtype)
+    vs = jnp.asarray(d.vehicle, dtype)
+    vals = {
+        n: _spread(jnp.asarray(getattr(cell.vehicle, n), dtype), vs[i], u[i], False)
+        for i, n in enumerate(VEHICLE_FIELDS)
+    }
+    vals["F_rev"] = vals["F_rev"] * (1 + jnp.asarray(d.rev_ratio, dtype) * u[7])
+    veh = VehicleParams(**vals)
+    ug = _pm1(f.gains, dtype)
+    gs = jnp.asarray(d.gains, dtype)
+    gvals = {
+        n: _spread(jnp.asarray(getattr(cell.gains, n), dtype), gs[i], ug[i], d.gains_log)
+        for i, n in enumerate(GAIN_FIELDS)
+    }
+    gains = Gains(theta_max=jnp.asarray(cell.gains.theta_max, dtype), **gvals)
+    dist = disturbance_from_uniforms(
+        f.disturbance,
+        f.piece_key,
+        d.dist_level,
+        model=d.dist_model,
+        hold=d.dist_hold,
+        f_min=d.f_min,
+        f_max=d.f_max,
+        dtype=dtype,
+    )
+    ui = jnp.asarray(f.init, dtype)
+    r = jnp.asarray(d.init_offset, dtype) * jnp.sqrt(ui[0])
+    a = 2 * jnp.pi * ui[1]
+    th = ref0.theta_r + jnp.asarray(d.init_heading, dtype) * (2 * ui[2] - 1)
+    v = ref0.dp + jnp.asarray(d.init_velocity, dtype) * (2 * ui[3:5] - 1)
+    X0 = jnp.stack([ref0.p[0] + r * jnp.cos(a), ref0.p[1] + r * jnp.sin(a), th, v[0], v[1], ref0.dtheta_r])
+    return veh, gains, dist, X0
 
-    def one(key: jax.Array) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
-        kv = stream(key, "vehicle")
-        u = uniform_pm1(kv, (8,), dtype)
-        vs = jnp.asarray(d.vehicle, dtype)
-        vals = {
-            n: _spread(jnp.asarray(getattr(cell.vehicle, n), dtype), vs[i], u[i], False)
-            for i, n in enumerate(VEHICLE_FIELDS)
-        }
-        vals["F_rev"] = vals["F_rev"] * (1 + jnp.asarray(d.rev_ratio, dtype) * u[7])
-        veh = VehicleParams(**vals)
-        ug = uniform_pm1(stream(key, "gains"), (5,), dtype)
-        gs = jnp.asarray(d.gains, dtype)
-        gvals = {
-            n: _spread(jnp.asarray(getattr(cell.gains, n), dtype), gs[i], ug[i], d.gains_log)
-            for i, n in enumerate(GAIN_FIELDS)
-        }
-        gains = Gains(theta_max=jnp.asarray(cell.gains.theta_max, dtype), **gvals)
-        dist = draw_disturbance(
-            stream(key, "disturbance"),
-            d.dist_level,
-            model=d.dist_model,
-            hold=d.dist_hold,
-            f_min=d.f_min,
-            f_max=d.f_max,
-            dtype=dtype,
-        )
-        ui = jax.random.uniform(stream(key, "init"), (6,), dtype)
-        r = jnp.asarray(d.init_offset, dtype) * jnp.sqrt(ui[0])
-        a = 2 * jnp.pi * ui[1]
-        th = ref0.theta_r + jnp.asarray(d.init_heading, dtype) * (2 * ui[2] - 1)
-        v = ref0.dp + jnp.asarray(d.init_velocity, dtype) * (2 * ui[3:5] - 1)
-        X0 = jnp.stack([ref0.p[0] + r * jnp.cos(a), ref0.p[1] + r * jnp.sin(a), th, v[0], v[1], ref0.dtheta_r])
-        return veh, gains, dist, X0
 
-    return jax.vmap(one)(keys)
+def draw_vehicles(keys: jax.Array, cell: Cell) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
+    """Draw vehicles, gains, disturbances and initial states for ``keys`` (one per vehicle)."""
+    dtype = jnp.result_type(float)
+    return jax.vmap(lambda key: vehicle_from_uniforms(vehicle_uniforms(key, dtype), cell))(keys)
+
+
+def actuator_from_uniforms(f_fans: Any, cell: Cell) -> Actuator | None:
+    """One vehicle's fans from its fan uniforms (3,) in [0, 1) (``None`` if ideal)."""
+    if cell.actuator is None:
+        return None
+    dtype = jnp.result_type(float)
+    a, d = cell.actuator, cell.draws
+    u = _pm1(f_fans, dtype)
+    g = jnp.asarray(d.fan_gain, dtype)
+    return Actuator(
+        tau=_spread(jnp.asarray(a.tau, dtype), jnp.asarray(d.fan_tau, dtype), u[0], False),
+        gain_s=1 + g * u[1],
+        gain_p=1 + g * u[2],
+        lag=a.lag,
+        delay=a.delay,
+    )
 
 
 def draw_actuators(keys: jax.Array, cell: Cell) -> Actuator | None:
@@ -159,26 +220,14 @@ def draw_actuators(keys: jax.Array, cell: Cell) -> Actuator | None:
     if cell.actuator is None:
         return None
     dtype = jnp.result_type(float)
-    a, d = cell.actuator, cell.draws
-
-    def one(key: jax.Array) -> Actuator:
-        u = uniform_pm1(stream(key, "fans"), (3,), dtype)
-        g = jnp.asarray(d.fan_gain, dtype)
-        return Actuator(
-            tau=_spread(jnp.asarray(a.tau, dtype), jnp.asarray(d.fan_tau, dtype), u[0], False),
-            gain_s=1 + g * u[1],
-            gain_p=1 + g * u[2],
-            lag=a.lag,
-            delay=a.delay,
-        )
-
-    return jax.vmap(one)(keys)
+    return jax.vmap(lambda key: actuator_from_uniforms(vehicle_uniforms(key, dtype).fans, cell))(keys)
 
 
-def cell_scenario(keys: jax.Array, cell: Cell) -> tuple[Scenario, jax.Array, jax.Array]:
-    """The batched Scenario, initial states and noise keys of vehicles ``keys``."""
+def uniforms_scenario(f: VehicleUniforms, cell: Cell) -> tuple[Scenario, jax.Array]:
+    """The batched Scenario and initial states (n, 6) of vehicles given by their uniforms
+    (``f`` batched on axis 0)."""
     dtype = jnp.result_type(float)
-    veh, gains, dist, X0 = draw_vehicles(keys, cell)
+    veh, gains, dist, X0 = jax.vmap(lambda one: vehicle_from_uniforms(one, cell))(f)
     sc = Scenario(
         vehicle=veh,
         model=cell.vehicle,
@@ -187,6 +236,13 @@ def cell_scenario(keys: jax.Array, cell: Cell) -> tuple[Scenario, jax.Array, jax
         run=cell.run,
         noise=jnp.asarray(cell.draws.noise, dtype),
         disturbance=dist,
-        actuator=draw_actuators(keys, cell),
+        actuator=None if cell.actuator is None else jax.vmap(lambda u: actuator_from_uniforms(u, cell))(f.fans),
     )
+    return sc, X0
+
+
+def cell_scenario(keys: jax.Array, cell: Cell) -> tuple[Scenario, jax.Array, jax.Array]:
+    """The batched Scenario, initial states and noise keys of vehicles ``keys``."""
+    dtype = jnp.result_type(float)
+    sc, X0 = uniforms_scenario(jax.vmap(lambda k: vehicle_uniforms(k, dtype))(keys), cell)
     return sc, X0, jax.vmap(lambda k: stream(k, "noise"))(keys)

@@ -23,13 +23,15 @@ from jax.sharding import PartitionSpec as P
 
 from ..core.keys import vehicle_key
 from ..core.reference import wrap
-from ..core.simulate import SimState, StepOutput, initial_state, scenario_axes, simulate_batch, step
-from .draws import GAIN_FIELDS, VEHICLE_FIELDS, Cell, cell_scenario
+from ..core.simulate import Scenario, SimState, StepOutput, initial_state, scenario_axes, simulate_batch, step
+from .draws import GAIN_FIELDS, VEHICLE_FIELDS, Cell, cell_scenario, uniforms_scenario
+from .inputs import VehicleInputs
 from .metrics import Metrics, init_metrics, update_metrics
 
 __all__ = [
     "run_chunk",
     "run_cell",
+    "run_inputs",
     "run_candidates",
     "compile_chunk",
     "vehicle_mesh",
@@ -66,23 +68,33 @@ def _chunk(
     """The body of :func:`run_chunk` (traced once per compilation, on one device or,
     under ``shard_map``, on each device's slice of ``idx``)."""
     _TRACES["run_chunk"] += 1
-    dtype = jnp.result_type(float)
     keys = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(idx)
     sc, X0, noise_keys = cell_scenario(keys, cell)
+    return _scenario_metrics(cell, sc, X0, noise_keys, None, n_samples=n_samples, trace_every=trace_every)
+
+
+def _scenario_metrics(
+    cell: Cell, sc: Scenario, X0: jax.Array, noise_keys: Any, noise: Any, *, n_samples: int, trace_every: int = 0
+) -> dict[str, Any]:
+    """The closed loops of a batch of drawn vehicles (``sc`` batched, ``X0`` (n, 6)) with the
+    streaming metrics: their noise from ``noise_keys`` (n,) or, where ``noise_keys`` is
+    ``None``, the unit noise ``noise`` (n_samples, n, 6) given (no trace then)."""
+    dtype = jnp.result_type(float)
     veh, gains, dist = sc.vehicle, sc.gains, sc.disturbance
     axes = scenario_axes()
     # component-major layout: X (6, n), prev_pose (3, n), ... so each state component
     # is a contiguous vector (see results/benchmarks.md, "layout")
-    vstep = jax.vmap(step, in_axes=(0, _STATE_AXES, None, axes), out_axes=(_STATE_AXES, _OUT_AXES))
+    vstep = jax.vmap(step, in_axes=(0, _STATE_AXES, None, axes, 0), out_axes=(_STATE_AXES, _OUT_AXES))
     thr = jnp.asarray(cell.thresholds, dtype)
     athr = jnp.asarray(cell.angle_thresholds, dtype)
-    n = idx.shape[0]
+    n = X0.shape[0]
     transient = jnp.asarray(cell.transient, dtype)
     cap = jnp.asarray(cell.cap, dtype)
 
-    def body(carry: tuple[SimState, Metrics], k: jax.Array) -> tuple[tuple[SimState, Metrics], Any]:
+    def body(carry: tuple[SimState, Metrics], xs: Any) -> tuple[tuple[SimState, Metrics], Any]:
         state, m = carry
-        new, out = vstep(noise_keys, state, k, sc)
+        k, u = xs
+        new, out = vstep(noise_keys, state, k, sc, u)
         t = k.astype(dtype) * jnp.asarray(cell.run.Ts, dtype)  # the same as out.t, unbatched
         e = jnp.sqrt(jnp.sum((out.X[:2] - out.p_ref[:, None]) ** 2, axis=0))
         th = jnp.abs(wrap(out.X[2] - out.theta_d))
@@ -108,20 +120,22 @@ def _chunk(
     states = jax.vmap(lambda x: initial_state(x, dtype), out_axes=_STATE_AXES)(X0)
     carry = (states, init_metrics(n, thr.shape[0], athr.shape[0], dtype))
     if trace_every:
+        if noise_keys is None:
+            raise ValueError("trace_every: allowed is 0 with given noise")
         # outer scan over decimation blocks, inner over the samples of a block
         n_blocks = n_samples // trace_every
 
         def block(c: Any, b: jax.Array) -> tuple[Any, jax.Array]:
-            c, recs = jax.lax.scan(body, c, b * trace_every + jnp.arange(trace_every))
+            c, recs = jax.lax.scan(body, c, (b * trace_every + jnp.arange(trace_every), None))
             return c, recs[0]
 
         carry, trace = jax.lax.scan(block, carry, jnp.arange(n_blocks))
         rest = n_samples - n_blocks * trace_every
         if rest:
-            carry, _ = jax.lax.scan(body, carry, n_blocks * trace_every + jnp.arange(rest))
+            carry, _ = jax.lax.scan(body, carry, (n_blocks * trace_every + jnp.arange(rest), None))
         trace = trace.T
     else:
-        carry, _ = jax.lax.scan(body, carry, jnp.arange(n_samples))
+        carry, _ = jax.lax.scan(body, carry, (jnp.arange(n_samples), noise))
         trace = None
     _, m = carry
     out = {
@@ -148,6 +162,19 @@ def _chunk(
     if trace is not None:
         out["trace"] = trace
     return out
+
+
+@partial(jax.jit, static_argnames=("n_samples",))
+def run_inputs(cell: Cell, inputs: VehicleInputs, *, n_samples: int) -> dict[str, Any]:
+    """The closed loops of vehicles given by their random inputs (a batched
+    :class:`~hovercraft_jax.mc.inputs.VehicleInputs`, leading axis vehicle: uniforms and
+    unit noise (n, n_samples, 6)) with the Monte Carlo's metrics; the inputs a vehicle
+    key draws (:func:`~hovercraft_jax.mc.inputs.inputs_from_keys`) give that vehicle's
+    :func:`run_chunk` numbers bit for bit."""
+    dtype = jnp.result_type(float)
+    sc, X0 = uniforms_scenario(inputs.uniforms, cell)
+    noise = jnp.swapaxes(jnp.asarray(inputs.noise, dtype), 0, 1)
+    return _scenario_metrics(cell, sc, X0, None, noise, n_samples=n_samples)
 
 
 VEHICLE_AXIS = "vehicles"

@@ -1,0 +1,295 @@
+"""Subset simulation (Au & Beck 2001) of a small exceedance probability ``P(g(z) > b)``,
+``z ~ N(0, I_D)``, generic over a batched performance function ``g``.
+
+Algorithm (:func:`subset_simulation`, with ``N`` samples per level and ``p0 = 0.1``):
+
+- level 0: ``N`` independent standard-normal ``z`` (sample ``i`` from
+  ``normal(fold_in(fold_in(key, 0), i))``) and their performances;
+- level ``j >= 1``: the intermediate threshold ``b_j`` is the ``(1 - p0)`` quantile of
+  level ``j - 1``'s performances (the midpoint of its ``p0 N``-th and ``p0 N + 1``-th largest
+  values); its ``Nc = p0 N`` largest samples seed ``Nc`` Markov chains of length
+  ``L = 1/p0`` (the seed first), which all move at once (one batched call of ``g`` per
+  step): the preconditioned Crank–Nicolson proposal ``z' = sqrt(1 - beta^2) z + beta xi``,
+  ``xi ~ N(0, I)`` (from ``fold_in(fold_in(fold_in(key, j), step), chain)``), is reversible
+  for ``N(0, I)``, so it is accepted iff ``g(z') > b_j``;
+- ``beta`` per level: ``beta_1 = beta0``, ``beta_{j+1} = clip(beta_j exp(a_j - a*), 0.05, 1)``
+  with ``a_j`` level ``j``'s acceptance rate and ``a* = 0.44`` (fixed within a level, so
+  each level's chains are time-homogeneous Markov chains);
+- stop after the level at which at least ``p0 N`` samples exceed ``target`` (the largest
+  threshold asked), or after ``max_levels`` levels.
+
+Estimate (:func:`tail_estimate`) for a threshold ``b``: with ``j`` the last level whose
+intermediate threshold is ``<= b``, ``p_hat = prod_{l=1..j} P_l * P_b`` where ``P_l`` is the
+fraction of level ``l - 1`` above ``b_l`` (``= p0`` without ties) and ``P_b`` the fraction of
+level ``j`` above ``b`` (so one run answers every ``b``).  Coefficient of variation (Au &
+Beck 2001, eqs. 27-30): ``cov^2 = sum_factors (1 - P)/(N P) (1 + gamma)``, with
+``gamma = 0`` at level 0 and, at an MCMC level, ``gamma = 2 sum_{k=1}^{L-1} (1 - k/L) rho(k)``,
+``rho(k)`` the lag-``k`` autocorrelation of the chains' indicators (levels taken as
+uncorrelated).  Interval (``conf``): ``p_hat`` taken lognormal with mean ``p`` and that
+cov, ``s^2 = log(1 + cov^2)``: ``[p_hat exp(s^2/2 - z s), p_hat exp(s^2/2 + z s)]``,
+``z = Phi^-1((1 + conf)/2)``.  Where no sample of level ``j`` exceeds ``b``: ``p_hat = 0``,
+``cov = inf``, the interval ``[0, prod P_l * CP]`` with ``CP`` the Clopper–Pearson upper
+bound of 0 in ``N`` at ``(1 + conf)/2``.  The interval's coverage is measured, not assumed
+(``tests/analyses/test_tail.py``, ``results/tail/coverage.json``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from scipy import stats as sps
+
+from ...mc.stats import clopper_pearson_upper
+
+__all__ = [
+    "SubsetOptions",
+    "SubsetRun",
+    "TailEstimate",
+    "subset_simulation",
+    "tail_estimate",
+    "chain_gamma",
+    "lognormal_interval",
+    "TARGET_ACCEPTANCE",
+]
+
+#: the acceptance rate the per-level rule for beta steers toward
+TARGET_ACCEPTANCE = 0.44
+BETA_MIN, BETA_MAX = 0.05, 1.0
+
+
+@dataclass(frozen=True)
+class SubsetOptions:
+    """n: samples per level (a multiple of 1/p0); p0: level probability (1/p0 an integer);
+    max_levels: at most this many levels (so ``p_hat >= p0^(max_levels-1) / n`` or 0);
+    beta0: the pCN step of level 1; conf: the intervals' confidence."""
+
+    n: int = 1000
+    p0: float = 0.1
+    max_levels: int = 10
+    beta0: float = 0.5
+    conf: float = 0.95
+
+    def __post_init__(self) -> None:
+        chain = 1.0 / self.p0
+        if not (0 < self.p0 < 1 and abs(chain - round(chain)) < 1e-9 and round(chain) >= 2):
+            raise ValueError(f"p0 = {self.p0!r}: allowed is 1/k for an integer k >= 2")
+        if self.n < 2 * round(chain) or self.n % round(chain):
+            raise ValueError(f"n = {self.n!r}: allowed is a multiple of 1/p0 = {round(chain)}, at least twice it")
+        if self.max_levels < 1:
+            raise ValueError(f"max_levels = {self.max_levels!r}: allowed is >= 1")
+        if not 0 < self.beta0 <= 1:
+            raise ValueError(f"beta0 = {self.beta0!r}: allowed is (0, 1]")
+        if not 0 < self.conf < 1:
+            raise ValueError(f"conf = {self.conf!r}: allowed is (0, 1)")
+
+    @property
+    def chains(self) -> int:
+        """Chains per MCMC level, ``p0 n``."""
+        return self.n // self.length
+
+    @property
+    def length(self) -> int:
+        """Length of each chain, ``1/p0`` (the seed included)."""
+        return round(1.0 / self.p0)
+
+
+@dataclass(frozen=True)
+class SubsetRun:
+    """One subset simulation: ``g[0]`` (n,) the level-0 performances, ``g[j]`` (chains,
+    length) level ``j``'s chains; ``thresholds[j-1]`` = ``b_j``; ``betas[j-1]``,
+    ``acceptance[j-1]``: level ``j``'s pCN step and acceptance rate; ``simulations``:
+    performance evaluations in all."""
+
+    options: SubsetOptions
+    g: tuple[np.ndarray, ...]
+    thresholds: tuple[float, ...]
+    betas: tuple[float, ...]
+    acceptance: tuple[float, ...]
+    simulations: int
+
+    @property
+    def levels(self) -> int:
+        return len(self.g)
+
+
+@dataclass(frozen=True)
+class TailEstimate:
+    """The estimate of ``P(g > threshold)`` (module docstring): p_hat, cov, the interval,
+    levels used (``j + 1``) and the simulations of those levels (``n + j (n - chains)``)."""
+
+    threshold: float
+    p_hat: float
+    cov: float
+    ci_low: float
+    ci_high: float
+    levels: int
+    simulations: int
+
+
+def chain_gamma(ind: Any) -> float:
+    """Au & Beck's correlation factor ``gamma`` of indicator chains ``ind`` (chains, L)."""
+    ind = np.asarray(ind, float)
+    nc, L = ind.shape
+    p = ind.mean()
+    r0 = p * (1 - p)
+    if r0 <= 0:
+        return 0.0
+    gamma = 0.0
+    for k in range(1, L):
+        rk = np.sum(ind[:, : L - k] * ind[:, k:]) / (nc * (L - k)) - p * p
+        gamma += 2 * (1 - k / L) * rk / r0
+    return float(gamma)
+
+
+def lognormal_interval(p_hat: float, cov: float, conf: float) -> tuple[float, float]:
+    """The interval of the module docstring for an estimate ``p_hat`` with coefficient of variation ``cov``."""
+    s = math.sqrt(math.log1p(cov * cov))
+    z = float(sps.norm.ppf(0.5 + conf / 2))
+    return p_hat * math.exp(s * s / 2 - z * s), p_hat * math.exp(s * s / 2 + z * s)
+
+
+def _factor_delta2(frac: float, n: int, gamma: float) -> float:
+    return (1 - frac) / (n * frac) * (1 + gamma)
+
+
+def tail_estimate(run: SubsetRun, threshold: float) -> TailEstimate:
+    """The estimate of ``P(g > threshold)`` from ``run`` (module docstring)."""
+    o = run.options
+    b = float(threshold)
+    j = sum(1 for t in run.thresholds if t <= b)
+    prefix, delta2 = 1.0, 0.0
+    for level in range(1, j + 1):  # factor P_l from level l - 1 above b_l
+        g = run.g[level - 1]
+        ind = g > run.thresholds[level - 1]
+        frac = float(ind.mean())
+        prefix *= frac
+        delta2 += _factor_delta2(frac, o.n, 0.0 if level == 1 else chain_gamma(ind))
+    ind = run.g[j] > b
+    frac = float(ind.mean())
+    sims = o.n + j * (o.n - o.chains)
+    if frac == 0:
+        upper = prefix * clopper_pearson_upper(0, o.n, conf=0.5 + o.conf / 2)
+        return TailEstimate(b, 0.0, math.inf, 0.0, upper, j + 1, sims)
+    delta2 += _factor_delta2(frac, o.n, 0.0 if j == 0 else chain_gamma(ind))
+    p_hat = prefix * frac
+    cov = math.sqrt(delta2)
+    lo, hi = lognormal_interval(p_hat, cov, o.conf)
+    return TailEstimate(b, p_hat, cov, lo, min(hi, 1.0), j + 1, sims)
+
+
+@partial(jax.jit, static_argnames=("perf", "length"))
+def _chains(
+    perf: Callable[[Any, jax.Array], Any],
+    params: Any,
+    key: jax.Array,
+    z0: jax.Array,
+    g0: jax.Array,
+    b: Any,
+    beta: Any,
+    first: Any,
+    *,
+    length: int,
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """All chains at once: state 0 is ``(z0, g0)``; steps ``first .. length - 1`` each propose
+    ``sqrt(1 - beta^2) z + beta xi`` from the previous state (state 0 for step 0; row ``c``
+    of ``xi`` from ``fold_in(fold_in(key, step), c)``), accepted where the performance is
+    ``> b``.  Returns the states (length, chains, dim), performances and acceptances
+    (length, chains).  With ``beta = 1``, ``b = -inf`` and ``first = 0`` the states are
+    ``length`` batches of fresh independent samples (level 0)."""
+    nc, dim = z0.shape
+    beta = jnp.asarray(beta, z0.dtype)
+    zs = jnp.broadcast_to(z0, (length, nc, dim))
+    gs = jnp.broadcast_to(g0, (length, nc))
+    accs = jnp.zeros((length, nc), jnp.bool_)
+
+    def body(i: Any, carry: Any) -> Any:
+        zs, gs, accs = carry
+        prev = jnp.maximum(i - 1, 0)
+        z, g = zs[prev], gs[prev]
+        k = jax.random.fold_in(key, i)
+        xi = jax.vmap(lambda c: jax.random.normal(jax.random.fold_in(k, c), (dim,), z.dtype))(jnp.arange(nc))
+        zp = jnp.sqrt(1 - beta * beta) * z + beta * xi
+        gp = perf(params, zp).astype(g.dtype)
+        acc = gp > b
+        return (
+            zs.at[i].set(jnp.where(acc[:, None], zp, z)),
+            gs.at[i].set(jnp.where(acc, gp, g)),
+            accs.at[i].set(acc),
+        )
+
+    return jax.lax.fori_loop(first, length, body, (zs, gs, accs))
+
+
+def subset_simulation(
+    perf: Callable[[Any, jax.Array], Any],
+    params: Any,
+    key: jax.Array,
+    *,
+    dim: int,
+    target: float,
+    options: SubsetOptions = SubsetOptions(),
+    progress: Callable[[int, float, float, float], None] | None = None,
+) -> SubsetRun:
+    """Run subset simulation (module docstring) of ``perf(params, z)``: a batch of
+    standard-normal vectors ``z`` (chains, dim) -> their performances (chains,); every call
+    has ``options.chains`` rows and ``perf`` (hashable, e.g. a module-level function) is
+    compiled once, inside the chains' loop.  ``target``: the largest threshold of interest.
+    ``progress(level, b_j, beta, acceptance)`` after each level (level 0: ``b = -inf``)."""
+    o = options
+    nc, L = o.chains, o.length
+    dtype = jnp.result_type(float)
+    g_dtype = jax.eval_shape(perf, params, jax.ShapeDtypeStruct((nc, dim), dtype)).dtype
+    run = partial(_chains, perf, params, length=L)
+    zs, gs, _ = run(
+        jax.random.fold_in(key, 0),
+        jnp.zeros((nc, dim), dtype),
+        jnp.zeros((nc,), g_dtype),
+        jnp.asarray(-jnp.inf, g_dtype),
+        jnp.ones((), dtype),
+        0,
+    )
+    z, g = zs.reshape(nc * L, dim), np.asarray(gs).reshape(-1)
+    levels, thresholds, betas, accs = [g], [], [], []
+    beta = float(o.beta0)
+    if progress is not None:
+        progress(0, -math.inf, math.nan, math.nan)
+    while len(levels) < o.max_levels and np.count_nonzero(g > target) < nc:
+        j = len(levels)
+        order = np.argsort(-g, kind="stable")
+        b = (g[order[nc - 1]] + g[order[nc]]) / 2  # in g's dtype: the host and device compare alike
+        seeds = jnp.asarray(order[:nc])
+        zs, gs, acc = run(
+            jax.random.fold_in(key, j),
+            z[seeds],
+            jnp.asarray(g[order[:nc]], g_dtype),
+            jnp.asarray(b, g_dtype),
+            jnp.asarray(beta, dtype),
+            1,
+        )
+        a = float(np.asarray(acc)[1:].mean())
+        G = np.asarray(gs).T  # (chains, L): chain c's states in order
+        thresholds.append(float(b))
+        betas.append(beta)
+        accs.append(a)
+        levels.append(G)
+        z = jnp.swapaxes(zs, 0, 1).reshape(nc * L, dim)
+        g = G.reshape(-1)
+        if progress is not None:
+            progress(j, float(b), beta, a)
+        beta = float(np.clip(beta * math.exp(a - TARGET_ACCEPTANCE), BETA_MIN, BETA_MAX))
+    sims = o.n + (len(levels) - 1) * (o.n - nc)
+    return SubsetRun(
+        options=o,
+        g=tuple(levels),
+        thresholds=tuple(thresholds),
+        betas=tuple(betas),
+        acceptance=tuple(accs),
+        simulations=sims,
+    )

@@ -1,0 +1,55 @@
+"""The given-inputs path of :mod:`hovercraft_jax.mc.inputs`: a vehicle's own inputs reproduce
+its Monte Carlo run bit for bit; the standard-normal map gives the Monte Carlo's laws."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from scipy import stats
+
+from hovercraft_jax.core import vehicle_key
+from hovercraft_jax.mc import input_dim, inputs_from_keys, inputs_from_normal, run_chunk, run_inputs
+from hovercraft_jax.study import parse_study
+from hovercraft_jax.study.build import build_cell
+
+# every random group in use: vehicle and gain spreads, fans, sinusoid disturbance, start
+DOC = {
+    "study": {"name": "inputs", "seed": 11, "vehicles": 8, "chunk": 8, "duration": 3.0, "transient": 1.0},
+    "scenario": {
+        "reference": {"kind": "circle", "speed": 0.5, "radius": 1.5},
+        "noise": {"level": 0.05},
+        "disturbance": {"level": 0.05, "model": "sinusoid"},
+        "spread": {"gains": 0.2, "vehicle": 0.1, "fan_tau": 0.3, "fan_gain": 0.1},
+        "actuator": {"tau": 0.05},
+        "init": {"offset": 0.5, "heading": 0.5},
+    },
+}
+
+
+def _cell():
+    study = parse_study(DOC, "inputs.toml")
+    return study, build_cell(study.cells()[0], study.settings)
+
+
+def test_inputs_of_a_vehicle_key_reproduce_its_monte_carlo_run_bit_for_bit():
+    study, cell = _cell()
+    n_samples = cell.run.n_samples()
+    idx = jnp.arange(8)
+    mc = run_chunk(cell, study.settings.seed, 3, idx, n_samples=n_samples)
+    keys = jax.vmap(lambda i: vehicle_key(study.settings.seed, 3, i))(idx)
+    given = run_inputs(cell, inputs_from_keys(keys, n_samples), n_samples=n_samples)
+    for name in ("ult", "sum_e2", "theta_max", "last_exceed", "switches", "diverged", "X0", "fan.tau", "gains.k"):
+        np.testing.assert_array_equal(np.asarray(given[name]), np.asarray(mc[name]), err_msg=name)
+    assert np.all(np.asarray(mc["ult"]) > 0)
+
+
+def test_normal_map_gives_uniform_inputs_and_admissible_noise():
+    n_samples = 4
+    z = jax.random.normal(jax.random.key(0), (4000, input_dim(n_samples)))
+    inp = inputs_from_normal(z, n_samples)
+    noise = np.asarray(inp.noise)
+    assert noise.shape == (4000, n_samples, 6) and np.all(np.abs(noise) <= 1)
+    # Phi(z) of a standard normal is uniform: Kolmogorov-Smirnov at the 1e-3 level, per group
+    for f in (np.asarray(inp.uniforms.init[:, 0]), (noise[:, 2, 3] + 1) / 2, np.asarray(inp.uniforms.fans[:, 2])):
+        assert stats.kstest(f, "uniform").pvalue > 1e-3
+    # the noise's first column is z's first column mapped
+    np.testing.assert_allclose(noise[:, 0, 0], 2 * stats.norm.cdf(np.asarray(z[:, 0])) - 1, atol=2e-6)
