@@ -54,7 +54,7 @@ def test_one_run_answers_every_threshold_within_its_interval():
     run = subset_simulation(
         linear_performance, a, jax.random.key(3), dim=dim, target=float(cs[-1]), options=SubsetOptions(n=1000)
     )
-    for c, p in zip(cs, (1e-2, 1e-4, 1e-6)):
+    for c, p in zip(cs, (1e-2, 1e-4, 1e-6), strict=True):
         e = tail_estimate(run, float(c))
         assert e.ci_low <= p <= e.ci_high, e
         assert e.levels == round(-math.log10(p)) or e.levels == round(-math.log10(p)) + 1

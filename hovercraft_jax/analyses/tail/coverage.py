@@ -53,13 +53,14 @@ def gaussian_coverage(
     reps: int,
     p: float = 1e-6,
     dim: int = 50,
-    options: SubsetOptions = SubsetOptions(),
+    options: SubsetOptions | None = None,
     seed: int = 0,
     progress: Callable[[int, int], None] | None = None,
 ) -> Coverage:
     """Coverage of :func:`~hovercraft_jax.analyses.tail.subset.tail_estimate`'s interval on
     the linear Gaussian case (module docstring); repetition ``r`` uses
     ``fold_in(key(seed), r)``.  ``progress(done, reps)`` every 10 repetitions."""
+    options = options or SubsetOptions()
     dtype = jnp.result_type(float)
     a = jnp.full((dim,), 1.0 / math.sqrt(dim), dtype)
     c = float(sps.norm.isf(p))

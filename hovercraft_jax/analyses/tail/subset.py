@@ -234,7 +234,7 @@ def subset_simulation(
     *,
     dim: int,
     target: float,
-    options: SubsetOptions = SubsetOptions(),
+    options: SubsetOptions | None = None,
     progress: Callable[[int, float, float, float], None] | None = None,
 ) -> SubsetRun:
     """Run subset simulation (module docstring) of ``perf(params, z)``: a batch of
@@ -242,7 +242,7 @@ def subset_simulation(
     has ``options.chains`` rows and ``perf`` (hashable, e.g. a module-level function) is
     compiled once, inside the chains' loop.  ``target``: the largest threshold of interest.
     ``progress(level, b_j, beta, acceptance)`` after each level (level 0: ``b = -inf``)."""
-    o = options
+    o = options or SubsetOptions()
     nc, L = o.chains, o.length
     dtype = jnp.result_type(float)
     g_dtype = jax.eval_shape(perf, params, jax.ShapeDtypeStruct((nc, dim), dtype)).dtype
