@@ -8,10 +8,13 @@ from typing import Any
 
 import jax
 
-__all__ = ["STREAMS", "vehicle_key", "stream"]
+__all__ = ["STREAMS", "ANALYSES", "vehicle_key", "stream", "analysis_key"]
 
 #: Fixed tags of the independent random streams of one vehicle.
 STREAMS = {"noise": 0, "disturbance": 1, "init": 2, "gains": 3, "vehicle": 4, "fans": 5}
+#: Tags of analyses that draw their own randomness per cell (beyond any cell index, so an
+#: analysis key never equals a vehicle key)
+ANALYSES = {"tail": 0xFFFF0001}
 
 
 def vehicle_key(seed: int, cell: Any, vehicle: Any) -> jax.Array:
@@ -22,3 +25,8 @@ def vehicle_key(seed: int, cell: Any, vehicle: Any) -> jax.Array:
 def stream(key: jax.Array, name: str) -> jax.Array:
     """Independent sub-key ``name`` (one of :data:`STREAMS`) of a vehicle key."""
     return jax.random.fold_in(key, STREAMS[name])
+
+
+def analysis_key(seed: int, name: str, cell: Any) -> jax.Array:
+    """Key of analysis ``name`` (one of :data:`ANALYSES`) for cell ``cell`` of a study seeded with ``seed``."""
+    return jax.random.fold_in(jax.random.fold_in(jax.random.key(seed), ANALYSES[name]), cell)

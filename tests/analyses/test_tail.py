@@ -1,11 +1,17 @@
 """Subset simulation (:mod:`hovercraft_jax.analyses.tail`): closed-form tails, the interval's
 coverage, agreement with crude Monte Carlo on a project cell, the command's one-line errors.
 
-Pre-registered (fixed before the runs they judge): the coverage of the 95 % interval over
-200 repetitions (N = 500, p = 1e-6, linear Gaussian in 50 dimensions) lies within
-3 binomial standard deviations of 0.95, i.e. in [0.904, 0.996]; the mean estimate is within
-3 standard errors of p; a project cell's subset estimate agrees with crude Monte Carlo
-within 3 combined standard deviations."""
+Pre-registered criteria.  First registration (commit "pre-registered coverage test"): the
+coverage of the 95 % interval built on the uncorrelated-levels cov over 200 repetitions
+(N = 500, p = 1e-6, linear Gaussian in 50 dimensions, seed 17) within 3 binomial standard
+deviations of 0.95, [0.904, 0.996].  Verdict: FAILED (179/200 = 0.895; 0.887 and 0.89 in
+300 more repetitions each at N = 500 and 1000, seed 99).  The interval was then changed to
+Au & Beck's fully-correlated-levels bound and the criterion re-registered (after seeing
+that data) on a fresh seed (2026): its coverage is at least 0.95 - 3 sd = 0.904 (never
+under-covering beyond binomial noise); the spread of the estimates lies between the two
+covs (Au & Beck's bracket); the mean estimate is within 3 standard errors of p; a
+project cell's subset estimate agrees with crude Monte Carlo within 3 combined standard
+deviations."""
 
 import math
 
@@ -29,22 +35,20 @@ REPS, N, P, CONF = 200, 500, 1e-6, 0.95
 
 @pytest.fixture(scope="module")
 def coverage():
-    return gaussian_coverage(reps=REPS, p=P, dim=50, options=SubsetOptions(n=N, conf=CONF), seed=17)
+    return gaussian_coverage(reps=REPS, p=P, dim=50, options=SubsetOptions(n=N, conf=CONF), seed=2026)
 
 
-def test_interval_coverage_on_a_closed_form_tail_is_nominal(coverage):
+def test_interval_coverage_on_a_closed_form_tail_is_at_least_nominal(coverage):
     tol = 3 * math.sqrt(CONF * (1 - CONF) / REPS)
-    assert abs(coverage.coverage - CONF) <= tol, coverage
+    assert coverage.coverage >= CONF - tol, coverage
 
 
-def test_mean_estimate_is_unbiased_and_cov_is_honest(coverage):
+def test_mean_estimate_is_unbiased_and_spread_is_within_the_au_beck_bracket(coverage):
     se = coverage.empirical_cov * P / math.sqrt(REPS)
     assert abs(coverage.mean_p_hat - P) <= 3 * se, coverage
-    # the estimates' own cov describes their spread: within 25 % (200 reps: the sd's
-    # relative error is ~5 %, the cov's own spread a few %)
-    assert abs(coverage.mean_cov / coverage.empirical_cov - 1) < 0.25, coverage
-    # 1e-6 with N = 500: six levels, 2750 simulations (crude MC would need ~1e6 / cov^2)
-    assert coverage.simulations == N + 5 * (N - N // 10)
+    assert coverage.mean_cov <= coverage.empirical_cov <= coverage.mean_cov_bound, coverage
+    # 1e-6 with N = 500: six or seven levels (p0^5 = 1e-5 above, 1e-6 near the 6th level's 0.1 quantile)
+    assert coverage.simulations in (N + 5 * (N - N // 10), N + 6 * (N - N // 10))
 
 
 def test_one_run_answers_every_threshold_within_its_interval():

@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from scipy import stats as sps
 
-from .subset import SubsetOptions, subset_simulation, tail_estimate
+from .subset import SubsetOptions, lognormal_interval, subset_simulation, tail_estimate
 
 __all__ = ["Coverage", "linear_performance", "gaussian_coverage"]
 
@@ -26,18 +26,23 @@ __all__ = ["Coverage", "linear_performance", "gaussian_coverage"]
 @dataclass(frozen=True)
 class Coverage:
     """reps repetitions at true probability p: ``covered`` of them had p in their interval
-    (``coverage = covered / reps``, nominal ``conf``); mean_p_hat and empirical_cov: the
-    mean and relative standard deviation of the estimates; mean_cov: the mean of their
-    own cov; simulations: per repetition (the most used); n, dim."""
+    (``coverage = covered / reps``, nominal ``conf``), ``covered_independent`` in the
+    interval built on the uncorrelated-levels cov instead; mean_p_hat and empirical_cov:
+    the mean and relative standard deviation of the estimates; mean_cov, mean_cov_bound:
+    the means of their own cov and cov_bound; simulations: per repetition (the most
+    used); n, dim."""
 
     p: float
     conf: float
     reps: int
     covered: int
     coverage: float
+    covered_independent: int
+    coverage_independent: float
     mean_p_hat: float
     empirical_cov: float
     mean_cov: float
+    mean_cov_bound: float
     simulations: int
     n: int
     dim: int
@@ -74,15 +79,20 @@ def gaussian_coverage(
             progress(r + 1, reps)
     p_hat = np.asarray([e.p_hat for e in est])
     covered = sum(1 for e in est if e.ci_low <= p <= e.ci_high)
+    indep = [lognormal_interval(e.p_hat, e.cov, options.conf) for e in est]
+    covered_ind = sum(1 for lo, hi in indep if lo <= p <= hi)
     return Coverage(
         p=p,
         conf=options.conf,
         reps=reps,
         covered=covered,
         coverage=covered / reps,
+        covered_independent=covered_ind,
+        coverage_independent=covered_ind / reps,
         mean_p_hat=float(p_hat.mean()),
         empirical_cov=float(p_hat.std(ddof=1) / p) if reps > 1 else math.nan,
         mean_cov=float(np.mean([e.cov for e in est])),
+        mean_cov_bound=float(np.mean([e.cov_bound for e in est])),
         simulations=max(e.simulations for e in est),
         n=options.n,
         dim=dim,

@@ -22,15 +22,19 @@ Estimate (:func:`tail_estimate`) for a threshold ``b``: with ``j`` the last leve
 intermediate threshold is ``<= b``, ``p_hat = prod_{l=1..j} P_l * P_b`` where ``P_l`` is the
 fraction of level ``l - 1`` above ``b_l`` (``= p0`` without ties) and ``P_b`` the fraction of
 level ``j`` above ``b`` (so one run answers every ``b``).  Coefficient of variation (Au &
-Beck 2001, eqs. 27-30): ``cov^2 = sum_factors (1 - P)/(N P) (1 + gamma)``, with
-``gamma = 0`` at level 0 and, at an MCMC level, ``gamma = 2 sum_{k=1}^{L-1} (1 - k/L) rho(k)``,
-``rho(k)`` the lag-``k`` autocorrelation of the chains' indicators (levels taken as
-uncorrelated).  Interval (``conf``): ``p_hat`` taken lognormal with mean ``p`` and that
-cov, ``s^2 = log(1 + cov^2)``: ``[p_hat exp(s^2/2 - z s), p_hat exp(s^2/2 + z s)]``,
-``z = Phi^-1((1 + conf)/2)``.  Where no sample of level ``j`` exceeds ``b``: ``p_hat = 0``,
-``cov = inf``, the interval ``[0, prod P_l * CP]`` with ``CP`` the Clopper–Pearson upper
-bound of 0 in ``N`` at ``(1 + conf)/2``.  The interval's coverage is measured, not assumed
-(``tests/analyses/test_tail.py``, ``results/tail/coverage.json``).
+Beck 2001, eqs. 27-30): ``cov^2 = sum_factors delta_f^2``, ``delta_f^2 = (1 - P)/(N P) (1 + gamma)``,
+with ``gamma = 0`` at level 0 and, at an MCMC level, ``gamma = 2 sum_{k=1}^{L-1} (1 - k/L)
+rho(k)``, ``rho(k)`` the lag-``k`` autocorrelation of the chains' indicators: the levels
+taken as uncorrelated, which under-states the spread (measured: about 0.77 of it, and the
+interval built on it covered 0.89 instead of 0.95).  The interval therefore uses Au &
+Beck's bound for fully correlated levels, ``cov_bound = sum_f delta_f`` (the true cov lies
+between the two): ``p_hat`` taken lognormal with mean ``p`` and that cov,
+``s^2 = log(1 + cov_bound^2)``: ``[p_hat exp(s^2/2 - z s), p_hat exp(s^2/2 + z s)]``,
+``z = Phi^-1((1 + conf)/2)`` (conservative: measured coverage about 0.99 at 0.95).  Where
+no sample of level ``j`` exceeds ``b``: ``p_hat = 0``, ``cov = inf``, the interval
+``[0, prod P_l * CP]`` with ``CP`` the Clopper–Pearson upper bound of 0 in ``N`` at
+``(1 + conf)/2``.  The coverage is measured, not assumed
+(:mod:`hovercraft_jax.analyses.tail.coverage`, ``tests/analyses/test_tail.py``, ``tail.json``).
 """
 
 from __future__ import annotations
@@ -121,12 +125,13 @@ class SubsetRun:
 
 @dataclass(frozen=True)
 class TailEstimate:
-    """The estimate of ``P(g > threshold)`` (module docstring): p_hat, cov, the interval,
-    levels used (``j + 1``) and the simulations of those levels (``n + j (n - chains)``)."""
+    """The estimate of ``P(g > threshold)`` (module docstring): p_hat, cov (levels
+    uncorrelated), cov_bound (fully correlated), the interval (from cov_bound), levels used (``j + 1``) and the simulations of those levels (``n + j (n - chains)``)."""
 
     threshold: float
     p_hat: float
     cov: float
+    cov_bound: float
     ci_low: float
     ci_high: float
     levels: int
@@ -164,24 +169,25 @@ def tail_estimate(run: SubsetRun, threshold: float) -> TailEstimate:
     o = run.options
     b = float(threshold)
     j = sum(1 for t in run.thresholds if t <= b)
-    prefix, delta2 = 1.0, 0.0
+    prefix, deltas = 1.0, []
     for level in range(1, j + 1):  # factor P_l from level l - 1 above b_l
         g = run.g[level - 1]
         ind = g > run.thresholds[level - 1]
         frac = float(ind.mean())
         prefix *= frac
-        delta2 += _factor_delta2(frac, o.n, 0.0 if level == 1 else chain_gamma(ind))
+        deltas.append(_factor_delta2(frac, o.n, 0.0 if level == 1 else chain_gamma(ind)))
     ind = run.g[j] > b
     frac = float(ind.mean())
     sims = o.n + j * (o.n - o.chains)
     if frac == 0:
         upper = prefix * clopper_pearson_upper(0, o.n, conf=0.5 + o.conf / 2)
-        return TailEstimate(b, 0.0, math.inf, 0.0, upper, j + 1, sims)
-    delta2 += _factor_delta2(frac, o.n, 0.0 if j == 0 else chain_gamma(ind))
+        return TailEstimate(b, 0.0, math.inf, math.inf, 0.0, upper, j + 1, sims)
+    deltas.append(_factor_delta2(frac, o.n, 0.0 if j == 0 else chain_gamma(ind)))
     p_hat = prefix * frac
-    cov = math.sqrt(delta2)
-    lo, hi = lognormal_interval(p_hat, cov, o.conf)
-    return TailEstimate(b, p_hat, cov, lo, min(hi, 1.0), j + 1, sims)
+    cov = math.sqrt(sum(deltas))
+    cov_bound = sum(math.sqrt(d) for d in deltas)
+    lo, hi = lognormal_interval(p_hat, cov_bound, o.conf)
+    return TailEstimate(b, p_hat, cov, cov_bound, lo, min(hi, 1.0), j + 1, sims)
 
 
 @partial(jax.jit, static_argnames=("perf", "length"))

@@ -1,0 +1,207 @@
+"""The ``tail`` command's work: per study cell, ``P(window-max ||e|| > B)`` by subset
+simulation over the standard-normal representation of all of a vehicle's random inputs
+(:mod:`hovercraft_jax.mc.inputs`), crude Monte Carlo of the cell's own vehicles where it
+reaches, typed results and their files (``tail.csv``, ``crude.csv``, ``tail.json``).
+
+Performance of a vehicle: its Monte Carlo ``ult`` (max ||e|| over ``[transient,
+duration)``, :func:`hovercraft_jax.mc.update_metrics`), or the cell's ``cap`` if it
+diverged (so a diverged vehicle exceeds every threshold ``B < cap``).  One subset run per
+cell answers all thresholds (it stops once ``p0 N`` samples exceed the largest); its key is
+``analysis_key(seed, "tail", cell)``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from functools import cache, partial
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ...core.keys import analysis_key
+from ...mc import Cell, input_dim, inputs_from_normal, run_cell, run_inputs
+from ...mc.stats import clopper_pearson_lower, clopper_pearson_upper
+from ...study.build import build_cell
+from ...study.parse import Study
+from .subset import SubsetOptions, TailEstimate, subset_simulation, tail_estimate
+
+__all__ = [
+    "TAIL_MODELS",
+    "CrudeEstimate",
+    "TailResult",
+    "cell_performance",
+    "crude_tail",
+    "tail_cell",
+    "csv_tables",
+    "TAIL_COLUMNS",
+]
+
+#: disturbance models whose every random input is in :class:`~hovercraft_jax.mc.VehicleInputs`
+#: (``piecewise`` draws its pieces from a key during the run)
+TAIL_MODELS = ("none", "constant", "sinusoid")
+TAIL_COLUMNS = ("threshold", "p_hat", "ci_low", "ci_high", "cov", "simulations", "levels")
+CRUDE_COLUMNS = ("threshold", "vehicles", "exceed", "p_crude", "ci_low", "ci_high")
+
+
+def _performance(cell: Cell, z: jax.Array, *, n_samples: int) -> jax.Array:
+    out = run_inputs(cell, inputs_from_normal(z, n_samples), n_samples=n_samples)
+    return jnp.where(out["diverged"], jnp.asarray(cell.cap, out["ult"].dtype), out["ult"])
+
+
+@cache
+def cell_performance(n_samples: int) -> Callable[[Cell, jax.Array], jax.Array]:
+    """The performance function ``g(cell, z)`` (module docstring) of standard-normal
+    vectors ``z`` (n, ``input_dim(n_samples)``) [m] (one object per ``n_samples``, so it compiles once)."""
+    return partial(_performance, n_samples=n_samples)
+
+
+@dataclass(frozen=True)
+class CrudeEstimate:
+    """Crude Monte Carlo of ``P(g > threshold)``: ``exceed`` of ``vehicles`` vehicles,
+    ``p_crude = exceed / vehicles`` and its two-sided Clopper–Pearson interval at ``conf``."""
+
+    threshold: float
+    vehicles: int
+    exceed: int
+    p_crude: float
+    ci_low: float
+    ci_high: float
+
+
+def crude_tail(
+    cell: Cell, *, seed: int, cell_index: int, vehicles: int, chunk: int, thresholds: Sequence[float], conf: float
+) -> tuple[CrudeEstimate, ...]:
+    """Crude Monte Carlo with the cell's own vehicles ``0 .. vehicles - 1`` (the study's keys)."""
+    res = run_cell(cell, seed=seed, cell_index=cell_index, vehicles=vehicles, chunk=chunk)
+    g = np.where(np.asarray(res["diverged"], bool), float(cell.cap), np.asarray(res["ult"], float))
+    side = 0.5 + conf / 2
+    out = []
+    for b in thresholds:
+        x = int(np.count_nonzero(g > b))
+        out.append(
+            CrudeEstimate(
+                threshold=float(b),
+                vehicles=int(vehicles),
+                exceed=x,
+                p_crude=x / vehicles,
+                ci_low=clopper_pearson_lower(x, vehicles, conf=side),
+                ci_high=clopper_pearson_upper(x, vehicles, conf=side),
+            )
+        )
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class TailResult:
+    """One cell: ``values`` (swept name -> value), ``label``; ``estimates`` per threshold;
+    ``crude`` per threshold (empty: none run); the run's intermediate ``thresholds`` b_j [m],
+    ``betas``, ``acceptance``, ``simulations`` (all levels), ``dim`` (of z), ``wall_s`` [s]
+    of the subset run and ``crude_wall_s`` of the crude one."""
+
+    cell: int
+    values: dict[str, Any]
+    label: str
+    estimates: tuple[TailEstimate, ...]
+    crude: tuple[CrudeEstimate, ...]
+    thresholds: tuple[float, ...]
+    betas: tuple[float, ...]
+    acceptance: tuple[float, ...]
+    simulations: int
+    dim: int
+    wall_s: float
+    crude_wall_s: float
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["estimates"] = [asdict(e) for e in self.estimates]
+        d["crude"] = [asdict(c) for c in self.crude]
+        return d
+
+
+def tail_cell(
+    study: Study,
+    i: int,
+    thresholds: Sequence[float],
+    *,
+    options: SubsetOptions,
+    crude_vehicles: int = 0,
+    progress: Callable[[int, float, float, float], None] | None = None,
+) -> TailResult:
+    """Cell ``i`` of ``study``: subset simulation at ``thresholds`` [m] and (``crude_vehicles``
+    > 0) crude Monte Carlo of that many of the cell's vehicles."""
+    s = study.settings
+    cfg = study.cells()[i]
+    cell = build_cell(cfg, s)
+    n_samples = cell.run.n_samples()
+    dim = input_dim(n_samples)
+    t0 = time.perf_counter()
+    run = subset_simulation(
+        cell_performance(n_samples),
+        cell,
+        analysis_key(s.seed, "tail", i),
+        dim=dim,
+        target=max(thresholds),
+        options=options,
+        progress=progress,
+    )
+    wall = time.perf_counter() - t0
+    crude: tuple[CrudeEstimate, ...] = ()
+    t1 = time.perf_counter()
+    if crude_vehicles:
+        crude = crude_tail(
+            cell,
+            seed=s.seed,
+            cell_index=i,
+            vehicles=crude_vehicles,
+            chunk=s.chunk,
+            thresholds=thresholds,
+            conf=options.conf,
+        )
+    return TailResult(
+        cell=i,
+        values=study.cell_values()[i],
+        label=study.cell_label(i),
+        estimates=tuple(tail_estimate(run, b) for b in thresholds),
+        crude=crude,
+        thresholds=run.thresholds,
+        betas=run.betas,
+        acceptance=run.acceptance,
+        simulations=run.simulations,
+        dim=dim,
+        wall_s=wall,
+        crude_wall_s=time.perf_counter() - t1,
+    )
+
+
+def _csv(rows: list[dict[str, Any]]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def csv_tables(results: Sequence[TailResult]) -> dict[str, str]:
+    """``tail.csv`` (the swept values, then :data:`TAIL_COLUMNS`) and, where crude Monte
+    Carlo ran, ``crude.csv`` (the swept values, then the crude columns), as text."""
+    tail = [{**r.values, **{k: getattr(e, k) for k in TAIL_COLUMNS}} for r in results for e in r.estimates]
+    out = {"tail.csv": _csv(tail)}
+    crude = [{**r.values, **{k: getattr(c, k) for k in CRUDE_COLUMNS}} for r in results for c in r.crude]
+    if crude:
+        out["crude.csv"] = _csv(crude)
+    return out
+
+
+def crude_needed(p: float, cov: float) -> float:
+    """Vehicles crude Monte Carlo needs for coefficient of variation ``cov`` at ``p``:
+    ``(1 - p) / (p cov^2)`` (inf where p = 0 or cov is not finite)."""
+    if p <= 0 or not math.isfinite(cov) or cov <= 0:
+        return math.inf
+    return (1 - p) / (p * cov * cov)
