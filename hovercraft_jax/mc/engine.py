@@ -74,11 +74,21 @@ def _chunk(
 
 
 def _scenario_metrics(
-    cell: Cell, sc: Scenario, X0: jax.Array, noise_keys: Any, noise: Any, *, n_samples: int, trace_every: int = 0
+    cell: Cell,
+    sc: Scenario,
+    X0: jax.Array,
+    noise_keys: Any,
+    noise: Any,
+    *,
+    n_samples: int,
+    trace_every: int = 0,
+    level: Any = None,
 ) -> dict[str, Any]:
     """The closed loops of a batch of drawn vehicles (``sc`` batched, ``X0`` (n, 6)) with the
     streaming metrics: their noise from ``noise_keys`` (n,) or, where ``noise_keys`` is
-    ``None``, the unit noise ``noise`` (n_samples, n, 6) given (no trace then)."""
+    ``None``, the unit noise ``noise`` (n_samples, n, 6) given (no trace then).  ``level``
+    (n,) [m], if given: also ``first_exceed``, the first sample index of the window at which
+    a live vehicle's ||e|| exceeds its level (-1: none)."""
     dtype = jnp.result_type(float)
     veh, gains, dist = sc.vehicle, sc.gains, sc.disturbance
     axes = scenario_axes()
@@ -91,12 +101,15 @@ def _scenario_metrics(
     transient = jnp.asarray(cell.transient, dtype)
     cap = jnp.asarray(cell.cap, dtype)
 
-    def body(carry: tuple[SimState, Metrics], xs: Any) -> tuple[tuple[SimState, Metrics], Any]:
-        state, m = carry
+    def body(carry: tuple[SimState, Metrics, Any], xs: Any) -> tuple[tuple[SimState, Metrics, Any], Any]:
+        state, m, first = carry
         k, u = xs
         new, out = vstep(noise_keys, state, k, sc, u)
         t = k.astype(dtype) * jnp.asarray(cell.run.Ts, dtype)  # the same as out.t, unbatched
         e = jnp.sqrt(jnp.sum((out.X[:2] - out.p_ref[:, None]) ** 2, axis=0))
+        if level is not None:
+            crossed = (first < 0) & ~m.diverged & (t >= transient) & (e > level)
+            first = jnp.where(crossed, k.astype(jnp.int32), first)
         th = jnp.abs(wrap(out.X[2] - out.theta_d))
         flip1 = (state.held1 != 0) & (new.held1 != state.held1)
         flip2 = (state.held2 != 0) & (new.held2 != state.held2)
@@ -115,10 +128,11 @@ def _scenario_metrics(
         keep = ~m.diverged  # a diverged vehicle is frozen
         state = jax.tree.map(lambda a, b: jnp.where(keep, a, b), new, state)  # (n,) broadcasts on the last axis
         rec = jnp.where(m.diverged, jnp.nan, e) if trace_every else None
-        return (state, m), rec
+        return (state, m, first), rec
 
     states = jax.vmap(lambda x: initial_state(x, dtype), out_axes=_STATE_AXES)(X0)
-    carry = (states, init_metrics(n, thr.shape[0], athr.shape[0], dtype))
+    first0 = None if level is None else jnp.full((n,), -1, jnp.int32)
+    carry = (states, init_metrics(n, thr.shape[0], athr.shape[0], dtype), first0)
     if trace_every:
         if noise_keys is None:
             raise ValueError("trace_every: allowed is 0 with given noise")
@@ -137,7 +151,7 @@ def _scenario_metrics(
     else:
         carry, _ = jax.lax.scan(body, carry, (jnp.arange(n_samples), noise))
         trace = None
-    _, m = carry
+    _, m, first = carry
     out = {
         "ult": m.ult,
         "sum_e": m.sum_e,
@@ -161,20 +175,24 @@ def _scenario_metrics(
         out["fan.tau"], out["fan.gain_s"], out["fan.gain_p"] = sc.actuator.tau, sc.actuator.gain_s, sc.actuator.gain_p
     if trace is not None:
         out["trace"] = trace
+    if first is not None:
+        out["first_exceed"] = first
     return out
 
 
 @partial(jax.jit, static_argnames=("n_samples",))
-def run_inputs(cell: Cell, inputs: VehicleInputs, *, n_samples: int) -> dict[str, Any]:
+def run_inputs(cell: Cell, inputs: VehicleInputs, *, n_samples: int, level: Any = None) -> dict[str, Any]:
     """The closed loops of vehicles given by their random inputs (a batched
     :class:`~hovercraft_jax.mc.inputs.VehicleInputs`, leading axis vehicle: uniforms and
     unit noise (n, n_samples, 6)) with the Monte Carlo's metrics; the inputs a vehicle
     key draws (:func:`~hovercraft_jax.mc.inputs.inputs_from_keys`) give that vehicle's
-    :func:`run_chunk` numbers bit for bit."""
+    :func:`run_chunk` numbers bit for bit.  ``level`` (n,) [m]: also ``first_exceed``, the
+    first sample index of the metric window with ||e|| above it (-1: none)."""
     dtype = jnp.result_type(float)
     sc, X0 = uniforms_scenario(inputs.uniforms, cell)
     noise = jnp.swapaxes(jnp.asarray(inputs.noise, dtype), 0, 1)
-    return _scenario_metrics(cell, sc, X0, None, noise, n_samples=n_samples)
+    lv = None if level is None else jnp.asarray(level, dtype)
+    return _scenario_metrics(cell, sc, X0, None, noise, n_samples=n_samples, level=lv)
 
 
 VEHICLE_AXIS = "vehicles"

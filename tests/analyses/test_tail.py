@@ -52,11 +52,11 @@ def test_mean_estimate_is_unbiased_and_spread_is_within_the_au_beck_bracket(cove
 
 
 def test_one_run_answers_every_threshold_within_its_interval():
-    dim = 20
+    dim = 50  # the coverage runs' shapes: no new compilation
     a = jnp.full((dim,), 1 / math.sqrt(dim))
     cs = stats.norm.isf([1e-2, 1e-4, 1e-6])
     run = subset_simulation(
-        linear_performance, a, jax.random.key(3), dim=dim, target=float(cs[-1]), options=SubsetOptions(n=1000)
+        linear_performance, a, jax.random.key(3), dim=dim, target=float(cs[-1]), options=SubsetOptions(n=N)
     )
     for c, p in zip(cs, (1e-2, 1e-4, 1e-6), strict=True):
         e = tail_estimate(run, float(c))

@@ -48,9 +48,9 @@ class Coverage:
     dim: int
 
 
-def linear_performance(a: Any, z: jax.Array) -> jax.Array:
-    """``g(z) = z . a`` for a batch ``z`` (chains, dim)."""
-    return z @ a
+def linear_performance(a: Any, z: jax.Array, level: Any = None) -> tuple[jax.Array, None]:
+    """``g(z) = z . a`` for a batch ``z`` (chains, dim) (no auxiliary output; ``level`` unused)."""
+    return z @ a, None
 
 
 def gaussian_coverage(

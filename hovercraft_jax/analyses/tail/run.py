@@ -50,16 +50,31 @@ TAIL_COLUMNS = ("threshold", "p_hat", "ci_low", "ci_high", "cov", "simulations",
 CRUDE_COLUMNS = ("threshold", "vehicles", "exceed", "p_crude", "ci_low", "ci_high")
 
 
-def _performance(cell: Cell, z: jax.Array, *, n_samples: int) -> jax.Array:
-    out = run_inputs(cell, inputs_from_normal(z, n_samples), n_samples=n_samples)
-    return jnp.where(out["diverged"], jnp.asarray(cell.cap, out["ult"].dtype), out["ult"])
+def _performance(cell: Cell, z: jax.Array, level: Any, *, n_samples: int) -> tuple[jax.Array, jax.Array]:
+    out = run_inputs(cell, inputs_from_normal(z, n_samples), n_samples=n_samples, level=level)
+    g = jnp.where(out["diverged"], jnp.asarray(cell.cap, out["ult"].dtype), out["ult"])
+    return g, out["first_exceed"]
+
+
+def _refresh(cell: Cell, z: jax.Array, first: jax.Array, xi: jax.Array, *, n_samples: int) -> jax.Array:
+    sample = jnp.arange(z.shape[1]) // 6  # the noise sample of each coordinate (>= n_samples: not noise)
+    fresh = (sample[None, :] > first[:, None]) & (first[:, None] >= 0) & (sample[None, :] < n_samples)
+    return jnp.where(fresh, xi, z)
 
 
 @cache
-def cell_performance(n_samples: int) -> Callable[[Cell, jax.Array], jax.Array]:
-    """The performance function ``g(cell, z)`` (module docstring) of standard-normal
-    vectors ``z`` (n, ``input_dim(n_samples)``) [m] (one object per ``n_samples``, so it compiles once)."""
-    return partial(_performance, n_samples=n_samples)
+def cell_performance(n_samples: int) -> tuple[Callable[..., Any], Callable[..., Any]]:
+    """The performance ``g(cell, z, level) -> (g, first)`` of standard-normal vectors ``z``
+    (n, ``input_dim(n_samples)``): g [m] (module docstring) and the first sample index of the
+    window with ||e|| above ``level`` (-1: none); and the causal refresh move
+    ``refresh(cell, z, first, xi)``: the noise of every sample after ``first`` redrawn from
+    ``xi``, the rest kept.  The closed loop is causal (the error at sample ``k`` depends on
+    the inputs before ``k`` only), so the refreshed vehicle still exceeds ``level`` at
+    ``first`` and its first crossing is unchanged: the move keeps the conditional law
+    ``N(0, I) | g > level`` (it is a Gibbs step on the noise after the first crossing),
+    whatever the chaos of the loop makes of small pCN moves.  One object per ``n_samples``,
+    so each compiles once."""
+    return partial(_performance, n_samples=n_samples), partial(_refresh, n_samples=n_samples)
 
 
 @dataclass(frozen=True)
@@ -142,13 +157,15 @@ def tail_cell(
     n_samples = cell.run.n_samples()
     dim = input_dim(n_samples)
     t0 = time.perf_counter()
+    perf, refresh = cell_performance(n_samples)
     run = subset_simulation(
-        cell_performance(n_samples),
+        perf,
         cell,
         analysis_key(s.seed, "tail", i),
         dim=dim,
         target=max(thresholds),
         options=options,
+        refresh=refresh,
         progress=progress,
     )
     wall = time.perf_counter() - t0

@@ -7,14 +7,18 @@ Algorithm (:func:`subset_simulation`, with ``N`` samples per level and ``p0 = 0.
   ``normal(fold_in(fold_in(key, 0), i))``) and their performances;
 - level ``j >= 1``: the intermediate threshold ``b_j`` is the ``(1 - p0)`` quantile of
   level ``j - 1``'s performances (the midpoint of its ``p0 N``-th and ``p0 N + 1``-th largest
-  values); its ``Nc = p0 N`` largest samples seed ``Nc`` Markov chains of length
+  values, or of the ``p0 N``-th and the next smaller distinct value where they tie: the
+  fraction above is then ``>= p0`` and enters the estimate as counted); its ``Nc = p0 N``
+  largest samples seed ``Nc`` Markov chains of length
   ``L = 1/p0`` (the seed first), which all move at once (one batched call of ``g`` per
   step): the preconditioned Crank–Nicolson proposal ``z' = sqrt(1 - beta^2) z + beta xi``,
   ``xi ~ N(0, I)`` (from ``fold_in(fold_in(fold_in(key, j), step), chain)``), is reversible
   for ``N(0, I)``, so it is accepted iff ``g(z') > b_j``;
-- ``beta`` per level: ``beta_1 = beta0``, ``beta_{j+1} = clip(beta_j exp(a_j - a*), 0.05, 1)``
-  with ``a_j`` level ``j``'s acceptance rate and ``a* = 0.44`` (fixed within a level, so
-  each level's chains are time-homogeneous Markov chains);
+- ``beta`` adapted after every step of the chains (the population's acceptance rate
+  ``a`` of that step, ``a* = 0.44``): ``beta <- clip(beta exp(2 (a - a*)), 0.001, 1)``,
+  starting from ``beta0`` at level 1 and from the previous level's last value after that
+  (each step is a valid move for the conditional law whatever beta; the rate of the
+  high-dimensional noise sequences falls fast with the level, so it must follow quickly);
 - stop after the level at which at least ``p0 N`` samples exceed ``target`` (the largest
   threshold asked), or after ``max_levels`` levels.
 
@@ -65,7 +69,7 @@ __all__ = [
 
 #: the acceptance rate the per-level rule for beta steers toward
 TARGET_ACCEPTANCE = 0.44
-BETA_MIN, BETA_MAX = 0.05, 1.0
+BETA_MIN, BETA_MAX = 1e-3, 1.0
 
 
 @dataclass(frozen=True)
@@ -108,8 +112,9 @@ class SubsetOptions:
 class SubsetRun:
     """One subset simulation: ``g[0]`` (n,) the level-0 performances, ``g[j]`` (chains,
     length) level ``j``'s chains; ``thresholds[j-1]`` = ``b_j``; ``betas[j-1]``,
-    ``acceptance[j-1]``: level ``j``'s pCN step and acceptance rate; ``simulations``:
-    performance evaluations in all."""
+    ``acceptance[j-1]``: level ``j``'s first pCN step and its acceptance rate; ``simulations``:
+    performance evaluations in all; ``seed_evaluations``: the extra ones per MCMC level
+    (the seeds' ``aux`` where a ``refresh`` move is used)."""
 
     options: SubsetOptions
     g: tuple[np.ndarray, ...]
@@ -117,6 +122,7 @@ class SubsetRun:
     betas: tuple[float, ...]
     acceptance: tuple[float, ...]
     simulations: int
+    seed_evaluations: int = 0
 
     @property
     def levels(self) -> int:
@@ -126,7 +132,8 @@ class SubsetRun:
 @dataclass(frozen=True)
 class TailEstimate:
     """The estimate of ``P(g > threshold)`` (module docstring): p_hat, cov (levels
-    uncorrelated), cov_bound (fully correlated), the interval (from cov_bound), levels used (``j + 1``) and the simulations of those levels (``n + j (n - chains)``)."""
+    uncorrelated), cov_bound (fully correlated), the interval (from cov_bound), levels used
+    (``j + 1``) and the simulations of those levels (``n + j (n - chains)``)."""
 
     threshold: float
     p_hat: float
@@ -178,7 +185,7 @@ def tail_estimate(run: SubsetRun, threshold: float) -> TailEstimate:
         deltas.append(_factor_delta2(frac, o.n, 0.0 if level == 1 else chain_gamma(ind)))
     ind = run.g[j] > b
     frac = float(ind.mean())
-    sims = o.n + j * (o.n - o.chains)
+    sims = o.n + j * (o.n - o.chains + run.seed_evaluations)
     if frac == 0:
         upper = prefix * clopper_pearson_upper(0, o.n, conf=0.5 + o.conf / 2)
         return TailEstimate(b, 0.0, math.inf, math.inf, 0.0, upper, j + 1, sims)
@@ -190,9 +197,10 @@ def tail_estimate(run: SubsetRun, threshold: float) -> TailEstimate:
     return TailEstimate(b, p_hat, cov, cov_bound, lo, min(hi, 1.0), j + 1, sims)
 
 
-@partial(jax.jit, static_argnames=("perf", "length"))
+@partial(jax.jit, static_argnames=("perf", "refresh", "length"))
 def _chains(
-    perf: Callable[[Any, jax.Array], Any],
+    perf: Callable[..., Any],
+    refresh: Callable[..., Any] | None,
     params: Any,
     key: jax.Array,
     z0: jax.Array,
@@ -202,58 +210,86 @@ def _chains(
     first: Any,
     *,
     length: int,
-) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """All chains at once: state 0 is ``(z0, g0)``; steps ``first .. length - 1`` each propose
-    ``sqrt(1 - beta^2) z + beta xi`` from the previous state (state 0 for step 0; row ``c``
-    of ``xi`` from ``fold_in(fold_in(key, step), c)``), accepted where the performance is
-    ``> b``.  Returns the states (length, chains, dim), performances and acceptances
-    (length, chains).  With ``beta = 1``, ``b = -inf`` and ``first = 0`` the states are
-    ``length`` batches of fresh independent samples (level 0)."""
+) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+    """All chains at once: state 0 is ``(z0, g0)``; steps ``first .. length - 1`` each move
+    every chain from its previous state (state 0 for step 0; row ``c`` of the normals
+    ``xi`` from ``fold_in(fold_in(key, step), c)``), accepted where the performance is
+    ``> b``: a pCN proposal ``sqrt(1 - beta^2) z + beta xi`` (then beta adapts, module
+    docstring) or, on odd steps where ``refresh`` is given, ``refresh(params, z, aux, xi)``.
+    Returns the states (length, chains, dim), performances and acceptances (length,
+    chains) and the last beta.  With ``beta = 1``, ``b = -inf`` and ``first = 0`` the states
+    are ``length`` batches of fresh independent samples (level 0)."""
     nc, dim = z0.shape
-    beta = jnp.asarray(beta, z0.dtype)
     zs = jnp.broadcast_to(z0, (length, nc, dim))
     gs = jnp.broadcast_to(g0, (length, nc))
     accs = jnp.zeros((length, nc), jnp.bool_)
+    b = jnp.asarray(b, g0.dtype)
+    aux0 = None
+    if refresh is not None:  # the seeds' aux at this level (not at level 0, first = 0)
+        shape = jax.eval_shape(perf, params, z0, jnp.broadcast_to(b, (nc,)))[1]
+        aux0 = jax.lax.cond(
+            first == 1,
+            lambda: perf(params, z0, jnp.broadcast_to(b, (nc,)))[1],
+            lambda: jnp.zeros(shape.shape, shape.dtype),
+        )
 
     def body(i: Any, carry: Any) -> Any:
-        zs, gs, accs = carry
+        zs, gs, accs, beta, aux = carry
         prev = jnp.maximum(i - 1, 0)
         z, g = zs[prev], gs[prev]
         k = jax.random.fold_in(key, i)
         xi = jax.vmap(lambda c: jax.random.normal(jax.random.fold_in(k, c), (dim,), z.dtype))(jnp.arange(nc))
-        zp = jnp.sqrt(1 - beta * beta) * z + beta * xi
-        gp = perf(params, zp).astype(g.dtype)
+        pcn = jnp.sqrt(1 - beta * beta) * z + beta * xi
+        use_refresh = (i % 2 == 1) & (refresh is not None) & (first == 1)
+        zp = jnp.where(use_refresh, refresh(params, z, aux, xi), pcn) if refresh is not None else pcn
+        gp, auxp = perf(params, zp, jnp.broadcast_to(b, (nc,)))
+        gp = gp.astype(g.dtype)
         acc = gp > b
+        rate = jnp.mean(acc.astype(z.dtype))
+        adapted = jnp.clip(beta * jnp.exp(2 * (rate - TARGET_ACCEPTANCE)), BETA_MIN, BETA_MAX).astype(z.dtype)
+        beta = jnp.where(use_refresh, beta, adapted)
+        if refresh is not None:
+            aux = jnp.where(acc, auxp, aux)
         return (
             zs.at[i].set(jnp.where(acc[:, None], zp, z)),
             gs.at[i].set(jnp.where(acc, gp, g)),
             accs.at[i].set(acc),
+            beta,
+            aux,
         )
 
-    return jax.lax.fori_loop(first, length, body, (zs, gs, accs))
+    zs, gs, accs, beta, _ = jax.lax.fori_loop(first, length, body, (zs, gs, accs, jnp.asarray(beta, z0.dtype), aux0))
+    return zs, gs, accs, beta
 
 
 def subset_simulation(
-    perf: Callable[[Any, jax.Array], Any],
+    perf: Callable[..., Any],
     params: Any,
     key: jax.Array,
     *,
     dim: int,
     target: float,
     options: SubsetOptions | None = None,
+    refresh: Callable[..., Any] | None = None,
     progress: Callable[[int, float, float, float], None] | None = None,
 ) -> SubsetRun:
-    """Run subset simulation (module docstring) of ``perf(params, z)``: a batch of
-    standard-normal vectors ``z`` (chains, dim) -> their performances (chains,); every call
-    has ``options.chains`` rows and ``perf`` (hashable, e.g. a module-level function) is
-    compiled once, inside the chains' loop.  ``target``: the largest threshold of interest.
+    """Run subset simulation (module docstring) of ``perf(params, z, b) -> (g, aux)``: a batch
+    of standard-normal vectors ``z`` (chains, dim) and the current level (chains,) -> their
+    performances (chains,) and whatever ``refresh`` needs (e.g. a first-crossing time);
+    every call has ``options.chains`` rows; ``perf`` and ``refresh`` (hashable, e.g.
+    module-level functions) compile once, inside the chains' loop.  ``refresh(params, z,
+    aux, xi) -> z'`` (optional): a move that keeps ``g > b`` by construction, used on
+    the odd steps of every MCMC level (costing one more simulation of the seeds per level,
+    for their ``aux``).  ``target``: the largest threshold of interest.
     ``progress(level, b_j, beta, acceptance)`` after each level (level 0: ``b = -inf``)."""
     o = options or SubsetOptions()
     nc, L = o.chains, o.length
     dtype = jnp.result_type(float)
-    g_dtype = jax.eval_shape(perf, params, jax.ShapeDtypeStruct((nc, dim), dtype)).dtype
-    run = partial(_chains, perf, params, length=L)
-    zs, gs, _ = run(
+    g_dtype = jax.eval_shape(perf, params, jax.ShapeDtypeStruct((nc, dim), dtype), jax.ShapeDtypeStruct((nc,), dtype))[
+        0
+    ].dtype
+    run = partial(_chains, perf, refresh, params, length=L)
+    zs, gs, _, _ = run(
         jax.random.fold_in(key, 0),
         jnp.zeros((nc, dim), dtype),
         jnp.zeros((nc,), g_dtype),
@@ -264,14 +300,19 @@ def subset_simulation(
     z, g = zs.reshape(nc * L, dim), np.asarray(gs).reshape(-1)
     levels, thresholds, betas, accs = [g], [], [], []
     beta = float(o.beta0)
+    extra = 0
     if progress is not None:
         progress(0, -math.inf, math.nan, math.nan)
     while len(levels) < o.max_levels and np.count_nonzero(g > target) < nc:
         j = len(levels)
         order = np.argsort(-g, kind="stable")
-        b = (g[order[nc - 1]] + g[order[nc]]) / 2  # in g's dtype: the host and device compare alike
+        top, rest = g[order[nc - 1]], g[order[nc:]]
+        lower = rest[rest < top]  # ties (repeated chain states): the next distinct value below
+        if lower.size == 0:
+            break
+        b = (top + lower.max()) / 2  # in g's dtype: the host and device compare alike
         seeds = jnp.asarray(order[:nc])
-        zs, gs, acc = run(
+        zs, gs, acc, beta_end = run(
             jax.random.fold_in(key, j),
             z[seeds],
             jnp.asarray(g[order[:nc]], g_dtype),
@@ -279,6 +320,7 @@ def subset_simulation(
             jnp.asarray(beta, dtype),
             1,
         )
+        extra += nc if refresh is not None else 0
         a = float(np.asarray(acc)[1:].mean())
         G = np.asarray(gs).T  # (chains, L): chain c's states in order
         thresholds.append(float(b))
@@ -289,8 +331,8 @@ def subset_simulation(
         g = G.reshape(-1)
         if progress is not None:
             progress(j, float(b), beta, a)
-        beta = float(np.clip(beta * math.exp(a - TARGET_ACCEPTANCE), BETA_MIN, BETA_MAX))
-    sims = o.n + (len(levels) - 1) * (o.n - nc)
+        beta = float(beta_end)
+    sims = o.n + (len(levels) - 1) * (o.n - nc) + extra
     return SubsetRun(
         options=o,
         g=tuple(levels),
@@ -298,4 +340,5 @@ def subset_simulation(
         betas=tuple(betas),
         acceptance=tuple(accs),
         simulations=sims,
+        seed_evaluations=nc if refresh is not None else 0,
     )

@@ -1,0 +1,58 @@
+"""Rare-event tail figure: ``P(window-max ||e|| > B)`` against the threshold ``B``, log scale,
+per cell: the subset-simulation estimate with its interval, and crude Monte Carlo where it
+has at least one exceedance."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .common import plt, save
+
+__all__ = ["TailCurve", "tail_figure"]
+
+
+@dataclass(frozen=True)
+class TailCurve:
+    """One cell: label; threshold (T,) [m]; p_hat, ci_low, ci_high (T,) the subset estimate
+    and interval; crude_threshold, p_crude, crude_low, crude_high (C,) crude Monte Carlo
+    (empty: none) with its Clopper–Pearson interval; crude_vehicles."""
+
+    label: str
+    threshold: np.ndarray
+    p_hat: np.ndarray
+    ci_low: np.ndarray
+    ci_high: np.ndarray
+    crude_threshold: np.ndarray
+    p_crude: np.ndarray
+    crude_low: np.ndarray
+    crude_high: np.ndarray
+    crude_vehicles: int = 0
+
+
+def tail_figure(curves: Sequence[TailCurve], out: str | Path, *, title: str = "") -> Path:
+    """log P against B for every curve (one colour per cell); write ``out`` (PNG)."""
+    fig, ax = plt.subplots(figsize=(7.5, 5.0))
+    cmap = plt.get_cmap("viridis")
+    for i, c in enumerate(curves):
+        col = cmap(i / max(len(curves) - 1, 1))
+        ok = c.p_hat > 0
+        ax.plot(c.threshold[ok], c.p_hat[ok], "-", color=col, lw=1.4, label=c.label)
+        ax.fill_between(c.threshold[ok], c.ci_low[ok], c.ci_high[ok], color=col, alpha=0.15, lw=0)
+        hit = c.p_crude > 0
+        if hit.any():
+            x, p = c.crude_threshold[hit], c.p_crude[hit]
+            err = np.vstack([p - c.crude_low[hit], c.crude_high[hit] - p])
+            ax.errorbar(x, p, yerr=err, fmt="o", ms=3, color=col, mfc="white", elinewidth=0.8, capsize=2)
+    ax.set_yscale("log")
+    ax.set_xlabel("threshold B on the window-max position error [m]")
+    ax.set_ylabel("P(max ||e|| over the window > B)")
+    n = max((c.crude_vehicles for c in curves), default=0)
+    note = f"; circles: crude Monte Carlo ({n} vehicles) with Clopper–Pearson intervals" if n else ""
+    ax.set_title((title + "\n" if title else "") + "lines: subset simulation with its interval" + note, fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, ncol=2, loc="lower left")
+    return save(fig, out)
