@@ -74,3 +74,39 @@ def test_chain_gamma_closed_forms():
     assert abs(chain_gamma(rng.random((2000, 10)) < 0.3)) < 0.1
     frozen = np.repeat(rng.random((200, 1)) < 0.3, 10, axis=1)
     assert chain_gamma(frozen) == pytest.approx(9.0)
+
+
+def _short_radius_study(tmp_path=None):
+    import tomllib
+    from pathlib import Path
+
+    from hovercraft_jax.study import parse_study
+
+    path = Path(__file__).parents[2] / "studies" / "radius.toml"
+    doc = tomllib.loads(path.read_text())
+    doc["study"].update(duration=2.0, transient=1.0, vehicles=10000, chunk=2000)
+    doc["sweep"] = {"reference.radius": [0.8]}
+    for k in ("figures", "quick", "tune"):
+        doc.pop(k, None)
+    return parse_study(doc, "radius.toml")
+
+
+def test_subset_matches_crude_monte_carlo_on_a_project_cell_at_p_1e_3():
+    from hovercraft_jax.analyses.tail.run import tail_cell
+    from hovercraft_jax.mc import run_cell
+    from hovercraft_jax.study.build import build_cell
+
+    study = _short_radius_study()
+    cell = build_cell(study.cells()[0], study.settings)
+    n = 10000
+    res = run_cell(cell, seed=study.settings.seed, cell_index=0, vehicles=n, chunk=2000)
+    g = np.where(res["diverged"], float(cell.cap), np.asarray(res["ult"], float))
+    B = float(np.sort(g)[-21])  # 20 of the 10000 crude vehicles above: p_crude = 2e-3
+    p_crude = np.count_nonzero(g > B) / n
+    assert p_crude == 2e-3
+    r = tail_cell(study, 0, [B], options=SubsetOptions(n=300))
+    e = r.estimates[0]
+    assert e.levels == 3 or e.levels == 4  # 2e-3 is beyond two levels of 0.1
+    tol = 3 * math.sqrt((e.cov_bound * e.p_hat) ** 2 + p_crude * (1 - p_crude) / n)
+    assert abs(e.p_hat - p_crude) <= tol, (e, p_crude)
+    assert e.simulations < n / 5

@@ -58,7 +58,8 @@ def _performance(cell: Cell, z: jax.Array, level: Any, *, n_samples: int) -> tup
 
 def _refresh(cell: Cell, z: jax.Array, first: jax.Array, xi: jax.Array, *, n_samples: int) -> jax.Array:
     sample = jnp.arange(z.shape[1]) // 6  # the noise sample of each coordinate (>= n_samples: not noise)
-    fresh = (sample[None, :] > first[:, None]) & (first[:, None] >= 0) & (sample[None, :] < n_samples)
+    first = first.astype(sample.dtype)[:, None]
+    fresh = (sample[None, :] > first) & (first >= 0) & (sample[None, :] < n_samples)
     return jnp.where(fresh, xi, z)
 
 
