@@ -22,7 +22,7 @@ from .common import StopOnSignal, UsageError, add_output_options, check_output_d
 
 ORDER = 75
 
-QUICK = {"samples": 200, "coverage_reps": 20}
+QUICK = {"samples": 200, "coverage_reps": 20, "replicates": 2}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -43,6 +43,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--samples", type=int, default=None, metavar="N", help="samples per level (default 1000)")
     p.add_argument("--max-levels", type=int, default=8, metavar="M", help="at most M levels (default 8)")
+    p.add_argument(
+        "--replicates",
+        type=int,
+        default=None,
+        metavar="K",
+        help="independent subset runs per cell, their spread the cov and interval (default 4, >= 2)",
+    )
     p.add_argument(
         "--crude-vehicles",
         type=int,
@@ -65,8 +72,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def _options(args: argparse.Namespace) -> tuple[SubsetOptions, int]:
+def _options(args: argparse.Namespace) -> tuple[SubsetOptions, int, int]:
     n = args.samples if args.samples is not None else (QUICK["samples"] if args.quick else 1000)
+    k = args.replicates if args.replicates is not None else (QUICK["replicates"] if args.quick else 4)
+    if k < 2:
+        raise UsageError(f"--replicates = {k}: allowed is an integer >= 2")
     reps = args.coverage_reps if args.coverage_reps is not None else (QUICK["coverage_reps"] if args.quick else 200)
     if n < 20 or n % 10:
         raise UsageError(f"--samples = {n}: allowed is a multiple of 10, at least 20")
@@ -74,7 +84,7 @@ def _options(args: argparse.Namespace) -> tuple[SubsetOptions, int]:
         raise UsageError(f"--max-levels = {args.max_levels}: allowed is an integer >= 1")
     if reps < 0:
         raise UsageError(f"--coverage-reps = {reps}: allowed is an integer >= 0")
-    return SubsetOptions(n=n, max_levels=args.max_levels), reps
+    return SubsetOptions(n=n, max_levels=args.max_levels), reps, k
 
 
 def _cells(args: argparse.Namespace, n_cells: int) -> list[int]:
@@ -117,7 +127,7 @@ def _figure(results: list[TailResult], out: Path, title: str) -> Path:
 def run(args: argparse.Namespace) -> int:
     enable_x64(args.x64)
     out: Path = args.out
-    opts, reps = _options(args)
+    opts, reps, k_rep = _options(args)
     study = load_study(args.study, quick=args.quick, overrides={"seed": args.seed})
     s = study.settings
     chosen = _cells(args, len(study.cells()))
@@ -144,16 +154,18 @@ def run(args: argparse.Namespace) -> int:
         for k, i in enumerate(chosen):
             where = f"cell {i} ({k + 1}/{len(chosen)})"
 
-            def level(j: int, b: float, beta: float, acc: float, where: str = where) -> None:
+            def level(rep: int, j: int, b: float, beta: float, acc: float, where: str = where) -> None:
+                head = f"{where} run {rep + 1}/{k_rep} level {j}"
                 if j == 0:
-                    print(f"{where} level 0: {opts.n} independent samples", flush=True)
+                    print(f"{head}: {opts.n} independent samples", flush=True)
                 else:
-                    print(f"{where} level {j}: b = {b:.4f} m, beta = {beta:.3f}, acceptance = {acc:.2f}", flush=True)
+                    print(f"{head}: b = {b:.4f} m, beta = {beta:.3f}, acceptance = {acc:.2f}", flush=True)
 
-            r = tail_cell(study, i, thresholds, options=opts, crude_vehicles=crude_n, progress=level)
+            r = tail_cell(study, i, thresholds, options=opts, replicates=k_rep, crude_vehicles=crude_n, progress=level)
             results.append(r)
             print(
-                f"{where}: {len(r.thresholds) + 1} levels, {r.simulations} simulations in {r.wall_s:.1f} s"
+                f"{where}: {k_rep} runs, {max(len(t) for t in r.thresholds) + 1} levels at most, "
+                f"{r.simulations} simulations in {r.wall_s:.1f} s"
                 + (f"; crude Monte Carlo {crude_n} vehicles in {r.crude_wall_s:.1f} s" if crude_n else ""),
                 flush=True,
             )
@@ -164,6 +176,7 @@ def run(args: argparse.Namespace) -> int:
             reps=reps,
             options=opts,
             seed=s.seed,
+            replicates=k_rep,
             progress=lambda d, n: print(f"coverage check: {d}/{n} repetitions", flush=True) if d % 50 == 0 else None,
         )
         coverage = {**cov.__dict__, "wall_s": time.perf_counter() - t1}
@@ -174,6 +187,7 @@ def run(args: argparse.Namespace) -> int:
         "study": str(args.study),
         "seed": s.seed,
         "options": opts.__dict__,
+        "replicates": k_rep,
         "crude_vehicles": crude_n,
         "thresholds": thresholds,
         "wall_s": time.perf_counter() - t0,
@@ -195,8 +209,9 @@ def run(args: argparse.Namespace) -> int:
     if coverage is not None:
         print(
             f"coverage check (p = 1e-6, N = {opts.n}, {reps} repetitions): {coverage['covered']}/{reps} = "
-            f"{coverage['coverage']:.3f} at nominal {opts.conf} (uncorrelated-levels interval: "
-            f"{coverage['coverage_independent']:.3f})"
+            f"{coverage['coverage']:.3f} at nominal {opts.conf} for one run's interval (uncorrelated-levels "
+            f"interval: {coverage['coverage_independent']:.3f}); {k_rep} replicates combined: "
+            f"{coverage['covered_replicates']}/{coverage['groups']} = {coverage['coverage_replicates']:.3f}"
         )
     for w in written:
         print(f"wrote {w}")

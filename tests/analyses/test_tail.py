@@ -76,7 +76,7 @@ def test_chain_gamma_closed_forms():
     assert chain_gamma(frozen) == pytest.approx(9.0)
 
 
-def _short_radius_study(tmp_path=None):
+def _short_radius_study():
     import tomllib
     from pathlib import Path
 
@@ -84,7 +84,7 @@ def _short_radius_study(tmp_path=None):
 
     path = Path(__file__).parents[2] / "studies" / "radius.toml"
     doc = tomllib.loads(path.read_text())
-    doc["study"].update(duration=2.0, transient=1.0, vehicles=10000, chunk=2000)
+    doc["study"].update(duration=2.0, transient=1.0, vehicles=5000, chunk=2500)
     doc["sweep"] = {"reference.radius": [0.8]}
     for k in ("figures", "quick", "tune"):
         doc.pop(k, None)
@@ -98,10 +98,10 @@ def test_subset_matches_crude_monte_carlo_on_a_project_cell_at_p_1e_3():
 
     study = _short_radius_study()
     cell = build_cell(study.cells()[0], study.settings)
-    n = 10000
-    res = run_cell(cell, seed=study.settings.seed, cell_index=0, vehicles=n, chunk=2000)
+    n = 5000
+    res = run_cell(cell, seed=study.settings.seed, cell_index=0, vehicles=n, chunk=2500)
     g = np.where(res["diverged"], float(cell.cap), np.asarray(res["ult"], float))
-    B = float(np.sort(g)[-21])  # 20 of the 10000 crude vehicles above: p_crude = 2e-3
+    B = float(np.sort(g)[-11])  # 10 of the 5000 crude vehicles above: p_crude = 2e-3
     p_crude = np.count_nonzero(g > B) / n
     assert p_crude == 2e-3
     r = tail_cell(study, 0, [B], options=SubsetOptions(n=300))

@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from scipy import stats as sps
 
-from .subset import SubsetOptions, lognormal_interval, subset_simulation, tail_estimate
+from .subset import SubsetOptions, lognormal_interval, replicate_estimate, subset_simulation, tail_estimate
 
 __all__ = ["Coverage", "linear_performance", "gaussian_coverage"]
 
@@ -30,7 +30,9 @@ class Coverage:
     interval built on the uncorrelated-levels cov instead; mean_p_hat and empirical_cov:
     the mean and relative standard deviation of the estimates; mean_cov, mean_cov_bound:
     the means of their own cov and cov_bound; simulations: per repetition (the most
-    used); n, dim."""
+    used); n, dim; replicates: K, and ``covered_replicates`` of the ``groups = reps // K``
+    groups of K consecutive repetitions had p in their combined interval
+    (:func:`~hovercraft_jax.analyses.tail.subset.replicate_estimate`)."""
 
     p: float
     conf: float
@@ -46,6 +48,10 @@ class Coverage:
     simulations: int
     n: int
     dim: int
+    replicates: int = 0
+    groups: int = 0
+    covered_replicates: int = 0
+    coverage_replicates: float = math.nan
 
 
 def linear_performance(a: Any, z: jax.Array, level: Any = None) -> tuple[jax.Array, None]:
@@ -60,6 +66,7 @@ def gaussian_coverage(
     dim: int = 50,
     options: SubsetOptions | None = None,
     seed: int = 0,
+    replicates: int = 4,
     progress: Callable[[int, int], None] | None = None,
 ) -> Coverage:
     """Coverage of :func:`~hovercraft_jax.analyses.tail.subset.tail_estimate`'s interval on
@@ -81,6 +88,9 @@ def gaussian_coverage(
     covered = sum(1 for e in est if e.ci_low <= p <= e.ci_high)
     indep = [lognormal_interval(e.p_hat, e.cov, options.conf) for e in est]
     covered_ind = sum(1 for lo, hi in indep if lo <= p <= hi)
+    groups = reps // replicates if replicates >= 2 else 0
+    combined = [replicate_estimate(est[g * replicates : (g + 1) * replicates], options.conf) for g in range(groups)]
+    covered_rep = sum(1 for e in combined if e.ci_low <= p <= e.ci_high)
     return Coverage(
         p=p,
         conf=options.conf,
@@ -96,4 +106,8 @@ def gaussian_coverage(
         simulations=max(e.simulations for e in est),
         n=options.n,
         dim=dim,
+        replicates=replicates,
+        groups=groups,
+        covered_replicates=covered_rep,
+        coverage_replicates=covered_rep / groups if groups else math.nan,
     )

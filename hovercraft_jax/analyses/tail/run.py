@@ -6,8 +6,11 @@ reaches, typed results and their files (``tail.csv``, ``crude.csv``, ``tail.json
 Performance of a vehicle: its Monte Carlo ``ult`` (max ||e|| over ``[transient,
 duration)``, :func:`hovercraft_jax.mc.update_metrics`), or the cell's ``cap`` if it
 diverged (so a diverged vehicle exceeds every threshold ``B < cap``).  One subset run per
-cell answers all thresholds (it stops once ``p0 N`` samples exceed the largest); its key is
-``analysis_key(seed, "tail", cell)``.
+cell answers all thresholds (it stops once ``p0 N`` samples exceed the largest); each cell
+gets ``K`` independent runs (keys ``fold_in(analysis_key(seed, "tail", cell), r)``) whose
+spread gives the reported cov and interval: the closed loop is chaotic in its inputs (a
+small move of the noise re-draws the error's peak), the chains of one run then share
+ancestors across levels, and the Au–Beck cov of one run under-states its spread.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from ...mc import Cell, input_dim, inputs_from_normal, run_cell, run_inputs
 from ...mc.stats import clopper_pearson_lower, clopper_pearson_upper
 from ...study.build import build_cell
 from ...study.parse import Study
-from .subset import SubsetOptions, TailEstimate, subset_simulation, tail_estimate
+from .subset import SubsetOptions, TailEstimate, replicate_estimate, subset_simulation, tail_estimate
 
 __all__ = [
     "TAIL_MODELS",
@@ -56,10 +59,10 @@ def _performance(cell: Cell, z: jax.Array, level: Any, *, n_samples: int) -> tup
     return g, out["first_exceed"]
 
 
-def _refresh(cell: Cell, z: jax.Array, first: jax.Array, xi: jax.Array, *, n_samples: int) -> jax.Array:
+def _refresh(cell: Cell, z: jax.Array, cut: jax.Array, xi: jax.Array, *, n_samples: int) -> jax.Array:
     sample = jnp.arange(z.shape[1]) // 6  # the noise sample of each coordinate (>= n_samples: not noise)
-    first = first.astype(sample.dtype)[:, None]
-    fresh = (sample[None, :] > first) & (first >= 0) & (sample[None, :] < n_samples)
+    cut = cut.astype(sample.dtype)[:, None]
+    fresh = (sample[None, :] > cut) & (sample[None, :] < n_samples)
     return jnp.where(fresh, xi, z)
 
 
@@ -68,12 +71,14 @@ def cell_performance(n_samples: int) -> tuple[Callable[..., Any], Callable[..., 
     """The performance ``g(cell, z, level) -> (g, first)`` of standard-normal vectors ``z``
     (n, ``input_dim(n_samples)``): g [m] (module docstring) and the first sample index of the
     window with ||e|| above ``level`` (-1: none); and the causal refresh move
-    ``refresh(cell, z, first, xi)``: the noise of every sample after ``first`` redrawn from
-    ``xi``, the rest kept.  The closed loop is causal (the error at sample ``k`` depends on
-    the inputs before ``k`` only), so the refreshed vehicle still exceeds ``level`` at
-    ``first`` and its first crossing is unchanged: the move keeps the conditional law
-    ``N(0, I) | g > level`` (it is a Gibbs step on the noise after the first crossing),
-    whatever the chaos of the loop makes of small pCN moves.  One object per ``n_samples``,
+    ``refresh(cell, z, cut, xi)``: the noise of every sample after ``cut`` redrawn from
+    ``xi``, the rest kept (``cut = -1``: all the noise).  The closed loop is causal (the
+    error at sample ``k`` depends on the inputs before ``k`` only), so with the vehicle's
+    own first crossing as the cut it still exceeds ``level`` there and its first crossing
+    is unchanged: the move keeps the conditional law ``N(0, I) | g > level`` (a Gibbs step
+    on the noise after the first crossing), whatever the chaos of the loop makes of small
+    pCN moves; with a random cut it is a block proposal from the prior, accepted iff the
+    vehicle still exceeds (it moves the noise before the crossing).  One object per ``n_samples``,
     so each compiles once."""
     return partial(_performance, n_samples=n_samples), partial(_refresh, n_samples=n_samples)
 
@@ -116,19 +121,22 @@ def crude_tail(
 
 @dataclass(frozen=True)
 class TailResult:
-    """One cell: ``values`` (swept name -> value), ``label``; ``estimates`` per threshold;
-    ``crude`` per threshold (empty: none run); the run's intermediate ``thresholds`` b_j [m],
-    ``betas``, ``acceptance``, ``simulations`` (all levels), ``dim`` (of z), ``wall_s`` [s]
-    of the subset run and ``crude_wall_s`` of the crude one."""
+    """One cell: ``values`` (swept name -> value), ``label``; ``estimates`` per threshold
+    (the replicates combined, :func:`~hovercraft_jax.analyses.tail.subset.replicate_estimate`);
+    ``runs``: per replicate, its estimates per threshold; ``crude`` per threshold (empty:
+    none run); per replicate its intermediate ``thresholds`` b_j [m], ``betas``,
+    ``acceptance``; ``simulations`` (all replicates, all levels), ``dim`` (of z), ``wall_s``
+    [s] of the subset runs and ``crude_wall_s`` of the crude one."""
 
     cell: int
     values: dict[str, Any]
     label: str
     estimates: tuple[TailEstimate, ...]
+    runs: tuple[tuple[TailEstimate, ...], ...]
     crude: tuple[CrudeEstimate, ...]
-    thresholds: tuple[float, ...]
-    betas: tuple[float, ...]
-    acceptance: tuple[float, ...]
+    thresholds: tuple[tuple[float, ...], ...]
+    betas: tuple[tuple[float, ...], ...]
+    acceptance: tuple[tuple[float, ...], ...]
     simulations: int
     dim: int
     wall_s: float
@@ -137,6 +145,7 @@ class TailResult:
     def as_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["estimates"] = [asdict(e) for e in self.estimates]
+        d["runs"] = [[asdict(e) for e in r] for r in self.runs]
         d["crude"] = [asdict(c) for c in self.crude]
         return d
 
@@ -147,11 +156,14 @@ def tail_cell(
     thresholds: Sequence[float],
     *,
     options: SubsetOptions,
+    replicates: int = 4,
     crude_vehicles: int = 0,
-    progress: Callable[[int, float, float, float], None] | None = None,
+    progress: Callable[[int, int, float, float, float], None] | None = None,
 ) -> TailResult:
-    """Cell ``i`` of ``study``: subset simulation at ``thresholds`` [m] and (``crude_vehicles``
-    > 0) crude Monte Carlo of that many of the cell's vehicles."""
+    """Cell ``i`` of ``study``: ``replicates`` independent subset runs (run ``r`` keyed
+    ``fold_in(analysis_key(seed, "tail", i), r)``) at ``thresholds`` [m], combined; and
+    (``crude_vehicles`` > 0) crude Monte Carlo of that many of the cell's vehicles.
+    ``progress(replicate, level, b_j, beta, acceptance)`` after each level."""
     s = study.settings
     cfg = study.cells()[i]
     cell = build_cell(cfg, s)
@@ -159,16 +171,21 @@ def tail_cell(
     dim = input_dim(n_samples)
     t0 = time.perf_counter()
     perf, refresh = cell_performance(n_samples)
-    run = subset_simulation(
-        perf,
-        cell,
-        analysis_key(s.seed, "tail", i),
-        dim=dim,
-        target=max(thresholds),
-        options=options,
-        refresh=refresh,
-        progress=progress,
-    )
+    runs = []
+    for r in range(replicates):
+        runs.append(
+            subset_simulation(
+                perf,
+                cell,
+                jax.random.fold_in(analysis_key(s.seed, "tail", i), r),
+                dim=dim,
+                target=max(thresholds),
+                options=options,
+                refresh=refresh,
+                cuts=n_samples,
+                progress=None if progress is None else partial(progress, r),
+            )
+        )
     wall = time.perf_counter() - t0
     crude: tuple[CrudeEstimate, ...] = ()
     t1 = time.perf_counter()
@@ -182,16 +199,18 @@ def tail_cell(
             thresholds=thresholds,
             conf=options.conf,
         )
+    per_run = tuple(tuple(tail_estimate(run, b) for b in thresholds) for run in runs)
     return TailResult(
         cell=i,
         values=study.cell_values()[i],
         label=study.cell_label(i),
-        estimates=tuple(tail_estimate(run, b) for b in thresholds),
+        estimates=tuple(replicate_estimate([pr[t] for pr in per_run], options.conf) for t in range(len(thresholds))),
+        runs=per_run,
         crude=crude,
-        thresholds=run.thresholds,
-        betas=run.betas,
-        acceptance=run.acceptance,
-        simulations=run.simulations,
+        thresholds=tuple(run.thresholds for run in runs),
+        betas=tuple(run.betas for run in runs),
+        acceptance=tuple(run.acceptance for run in runs),
+        simulations=sum(run.simulations for run in runs),
         dim=dim,
         wall_s=wall,
         crude_wall_s=time.perf_counter() - t1,

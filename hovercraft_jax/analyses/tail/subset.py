@@ -62,6 +62,7 @@ __all__ = [
     "TailEstimate",
     "subset_simulation",
     "tail_estimate",
+    "replicate_estimate",
     "chain_gamma",
     "lognormal_interval",
     "TARGET_ACCEPTANCE",
@@ -197,7 +198,7 @@ def tail_estimate(run: SubsetRun, threshold: float) -> TailEstimate:
     return TailEstimate(b, p_hat, cov, cov_bound, lo, min(hi, 1.0), j + 1, sims)
 
 
-@partial(jax.jit, static_argnames=("perf", "refresh", "length"))
+@partial(jax.jit, static_argnames=("perf", "refresh", "length", "cuts"))
 def _chains(
     perf: Callable[..., Any],
     refresh: Callable[..., Any] | None,
@@ -210,12 +211,16 @@ def _chains(
     first: Any,
     *,
     length: int,
+    cuts: int = 0,
 ) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
     """All chains at once: state 0 is ``(z0, g0)``; steps ``first .. length - 1`` each move
     every chain from its previous state (state 0 for step 0; row ``c`` of the normals
     ``xi`` from ``fold_in(fold_in(key, step), c)``), accepted where the performance is
     ``> b``: a pCN proposal ``sqrt(1 - beta^2) z + beta xi`` (then beta adapts, module
-    docstring) or, on odd steps where ``refresh`` is given, ``refresh(params, z, aux, xi)``.
+    docstring) or, where ``refresh`` is given, on steps ``1, 4, 7, ...`` ``refresh(params, z,
+    aux, xi)`` (aux: the state's own cut, e.g. its first crossing) and on steps ``2, 5, 8,
+    ...`` ``refresh(params, z, s, xi)`` with a cut ``s`` uniform on ``-1 .. cuts - 1``
+    drawn independently of the state (so the block proposal is symmetric).
     Returns the states (length, chains, dim), performances and acceptances (length,
     chains) and the last beta.  With ``beta = 1``, ``b = -inf`` and ``first = 0`` the states
     are ``length`` batches of fresh independent samples (level 0)."""
@@ -240,8 +245,12 @@ def _chains(
         k = jax.random.fold_in(key, i)
         xi = jax.vmap(lambda c: jax.random.normal(jax.random.fold_in(k, c), (dim,), z.dtype))(jnp.arange(nc))
         pcn = jnp.sqrt(1 - beta * beta) * z + beta * xi
-        use_refresh = (i % 2 == 1) & (refresh is not None) & (first == 1)
-        zp = jnp.where(use_refresh, refresh(params, z, aux, xi), pcn) if refresh is not None else pcn
+        use_refresh = (i % 3 != 0) & (refresh is not None) & (first == 1)
+        zp = pcn
+        if refresh is not None:
+            cut = jax.random.randint(jax.random.fold_in(k, nc), (nc,), -1, max(cuts, 1)).astype(aux.dtype)
+            own = jnp.where(aux >= 0, aux, cuts)  # no crossing recorded: nothing redrawn
+            zp = jnp.where(use_refresh, refresh(params, z, jnp.where(i % 3 == 1, own, cut), xi), pcn)
         gp, auxp = perf(params, zp, jnp.broadcast_to(b, (nc,)))
         gp = gp.astype(g.dtype)
         acc = gp > b
@@ -271,6 +280,7 @@ def subset_simulation(
     target: float,
     options: SubsetOptions | None = None,
     refresh: Callable[..., Any] | None = None,
+    cuts: int = 0,
     progress: Callable[[int, float, float, float], None] | None = None,
 ) -> SubsetRun:
     """Run subset simulation (module docstring) of ``perf(params, z, b) -> (g, aux)``: a batch
@@ -278,9 +288,11 @@ def subset_simulation(
     performances (chains,) and whatever ``refresh`` needs (e.g. a first-crossing time);
     every call has ``options.chains`` rows; ``perf`` and ``refresh`` (hashable, e.g.
     module-level functions) compile once, inside the chains' loop.  ``refresh(params, z,
-    aux, xi) -> z'`` (optional): a move that keeps ``g > b`` by construction, used on
-    the odd steps of every MCMC level (costing one more simulation of the seeds per level,
-    for their ``aux``).  ``target``: the largest threshold of interest.
+    cut, xi) -> z'`` (optional): redraw from ``xi`` the coordinates after ``cut``; with the
+    state's own ``aux`` as the cut it keeps ``g > b`` by construction, with a random cut
+    (``-1 .. cuts - 1``) it is a symmetric block proposal; see :func:`_chains` for the
+    schedule (the seeds' ``aux`` cost one more simulation of them per level).  ``target``:
+    the largest threshold of interest.
     ``progress(level, b_j, beta, acceptance)`` after each level (level 0: ``b = -inf``)."""
     o = options or SubsetOptions()
     nc, L = o.chains, o.length
@@ -288,7 +300,7 @@ def subset_simulation(
     g_dtype = jax.eval_shape(perf, params, jax.ShapeDtypeStruct((nc, dim), dtype), jax.ShapeDtypeStruct((nc,), dtype))[
         0
     ].dtype
-    run = partial(_chains, perf, refresh, params, length=L)
+    run = partial(_chains, perf, refresh, params, length=L, cuts=cuts)
     zs, gs, _, _ = run(
         jax.random.fold_in(key, 0),
         jnp.zeros((nc, dim), dtype),
@@ -341,4 +353,32 @@ def subset_simulation(
         acceptance=tuple(accs),
         simulations=sims,
         seed_evaluations=nc if refresh is not None else 0,
+    )
+
+
+def replicate_estimate(estimates: list[TailEstimate], conf: float) -> TailEstimate:
+    """Combine ``K >= 2`` independent runs' estimates of one threshold: ``p_hat`` their mean,
+    ``cov = sd / (p_hat sqrt(K))`` from their spread (every correlation included, none
+    modelled), the interval ``p_hat +- t_{K-1} sd / sqrt(K)`` (t quantile at ``(1 + conf)/2``,
+    clipped to [0, 1]); ``cov_bound``: the runs' Au–Beck bounds combined as for a mean
+    (``sqrt(sum (p_k cov_bound_k)^2) / (K p_hat)``); levels: the most any run used;
+    simulations: all runs'."""
+    k = len(estimates)
+    if k < 2:
+        raise ValueError(f"replicates: got {k}; allowed is >= 2")
+    p = np.asarray([e.p_hat for e in estimates])
+    mean = float(p.mean())
+    sd = float(p.std(ddof=1))
+    half = float(sps.t.ppf(0.5 + conf / 2, k - 1)) * sd / math.sqrt(k)
+    finite = [e.p_hat * e.cov_bound for e in estimates if math.isfinite(e.cov_bound)]
+    bound = math.sqrt(sum(x * x for x in finite)) / (k * mean) if mean > 0 and finite else math.inf
+    return TailEstimate(
+        threshold=estimates[0].threshold,
+        p_hat=mean,
+        cov=sd / (mean * math.sqrt(k)) if mean > 0 else math.inf,
+        cov_bound=bound,
+        ci_low=max(mean - half, 0.0),
+        ci_high=min(mean + half, 1.0) if mean > 0 else max(e.ci_high for e in estimates),
+        levels=max(e.levels for e in estimates),
+        simulations=sum(e.simulations for e in estimates),
     )
