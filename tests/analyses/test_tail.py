@@ -23,9 +23,11 @@ from scipy import stats
 
 from hovercraft_jax.analyses.tail import (
     SubsetOptions,
+    TailEstimate,
     chain_gamma,
     gaussian_coverage,
     linear_performance,
+    replicate_estimate,
     subset_simulation,
     tail_estimate,
 )
@@ -41,6 +43,20 @@ def coverage():
 def test_interval_coverage_on_a_closed_form_tail_is_at_least_nominal(coverage):
     tol = 3 * math.sqrt(CONF * (1 - CONF) / REPS)
     assert coverage.coverage >= CONF - tol, coverage
+    assert coverage.groups == REPS // 4
+    assert coverage.coverage_replicates >= CONF - 3 * math.sqrt(CONF * (1 - CONF) / coverage.groups), coverage
+
+
+def test_replicate_estimate_closed_form():
+    est = [TailEstimate(1.0, p, 0.5, 1.0, 0.0, 1.0, 3, 100) for p in (1e-6, 2e-6, 3e-6, 6e-6)]
+    e = replicate_estimate(est, 0.95)
+    sd = float(np.std([1e-6, 2e-6, 3e-6, 6e-6], ddof=1))
+    assert e.p_hat == pytest.approx(3e-6) and e.cov == pytest.approx(sd / (3e-6 * 2))
+    half = stats.t.ppf(0.975, 3) * sd / 2
+    assert e.ci_low == pytest.approx(max(3e-6 - half, 0)) and e.ci_high == pytest.approx(3e-6 + half)
+    assert e.simulations == 400 and e.levels == 3
+    # the bound of a mean: sqrt(sum (p_k * 1.0)^2) / (4 p_hat)
+    assert e.cov_bound == pytest.approx(math.sqrt(1 + 4 + 9 + 36) * 1e-6 / 12e-6)
 
 
 def test_mean_estimate_is_unbiased_and_spread_is_within_the_au_beck_bracket(coverage):
@@ -104,9 +120,34 @@ def test_subset_matches_crude_monte_carlo_on_a_project_cell_at_p_1e_3():
     B = float(np.sort(g)[-11])  # 10 of the 5000 crude vehicles above: p_crude = 2e-3
     p_crude = np.count_nonzero(g > B) / n
     assert p_crude == 2e-3
-    r = tail_cell(study, 0, [B], options=SubsetOptions(n=300))
+    r = tail_cell(study, 0, [B], options=SubsetOptions(n=300), replicates=2)
     e = r.estimates[0]
     assert e.levels == 3 or e.levels == 4  # 2e-3 is beyond two levels of 0.1
     tol = 3 * math.sqrt((e.cov_bound * e.p_hat) ** 2 + p_crude * (1 - p_crude) / n)
     assert abs(e.p_hat - p_crude) <= tol, (e, p_crude)
-    assert e.simulations < n / 5
+    assert e.simulations < n / 2
+
+
+def test_refresh_after_the_first_crossing_keeps_the_exceedance_and_the_crossing():
+    from hovercraft_jax.analyses.tail.run import cell_performance
+    from hovercraft_jax.mc import input_dim
+    from hovercraft_jax.study.build import build_cell
+
+    study = _short_radius_study()
+    cell = build_cell(study.cells()[0], study.settings)
+    n_samples = cell.run.n_samples()
+    perf, refresh = cell_performance(n_samples)
+    z = jax.random.normal(jax.random.key(5), (16, input_dim(n_samples)))
+    g0, _ = perf(cell, z, jnp.zeros(16))
+    b = jnp.full(16, float(np.median(np.asarray(g0))))
+    g, first = perf(cell, z, b)
+    up = np.asarray(g > b)
+    assert 4 <= up.sum() <= 12
+    np.testing.assert_array_equal(np.asarray(first) >= 0, up)  # crossed iff exceeded
+    xi = jax.random.normal(jax.random.key(6), z.shape)
+    z2 = refresh(cell, z, first, xi)
+    g2, first2 = perf(cell, z2, b)
+    assert np.all(np.asarray(g2 > b)[up]) and np.array_equal(np.asarray(first2)[up], np.asarray(first)[up])
+    changed = np.any(np.asarray(z2 != z), axis=1)
+    assert np.all(changed[up])  # the noise after the crossing was redrawn
+    assert not np.any(np.asarray(g2 != g)[up] & ~changed[up])

@@ -13,6 +13,7 @@ from .subset import (
     TailEstimate,
     chain_gamma,
     lognormal_interval,
+    replicate_estimate,
     subset_simulation,
     tail_estimate,
 )
@@ -26,6 +27,7 @@ __all__ = [
     "TailEstimate",
     "chain_gamma",
     "lognormal_interval",
+    "replicate_estimate",
     "subset_simulation",
     "tail_estimate",
 ]
