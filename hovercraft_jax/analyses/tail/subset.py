@@ -14,7 +14,11 @@ Algorithm (:func:`subset_simulation`, with ``N`` samples per level and ``p0 = 0.
   step): the preconditioned Crank–Nicolson proposal ``z' = sqrt(1 - beta^2) z + beta xi``,
   ``xi ~ N(0, I)`` (from ``fold_in(fold_in(fold_in(key, j), step), chain)``), is reversible
   for ``N(0, I)``, so it is accepted iff ``g(z') > b_j``;
-- ``beta`` adapted after every step of the chains (the population's acceptance rate
+- with a ``refresh`` move (study cells: :mod:`hovercraft_jax.analyses.tail.run`), steps
+  ``1, 4, 7`` redraw the coordinates after the state's own cut (its first crossing: a
+  Gibbs step that keeps ``g > b_j``) and steps ``2, 5, 8`` those after a random cut (a
+  symmetric block proposal); the other steps are pCN;
+- ``beta`` adapted after every pCN step of the chains (the population's acceptance rate
   ``a`` of that step, ``a* = 0.44``): ``beta <- clip(beta exp(2 (a - a*)), 0.001, 1)``,
   starting from ``beta0`` at level 1 and from the previous level's last value after that
   (each step is a valid move for the conditional law whatever beta; the rate of the
