@@ -20,7 +20,7 @@ run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase --fo
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise --force
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise_box --bound box --force
 run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase/box --bound box --force
-run hovercraft-mc tail studies/radius.toml --threshold 0.15 0.16 0.17 0.18 0.19 0.2 0.21 0.22 0.23 0.24 0.25 0.26 0.28 0.3 \
+run hovercraft-mc tail studies/radius.toml --threshold 0.15 0.155 0.16 0.165 0.17 0.175 0.18 0.185 0.19 0.195 0.2 0.205 0.21 0.215 0.22 0.225 0.23 0.235 0.24 0.245 0.25 0.255 0.26 0.265 0.27 0.275 0.28 0.285 0.29 0.295 0.3 \
     --out results/tail --samples 500 --replicates 4 --crude-vehicles 1000 --coverage-reps 200 --force
 run hovercraft-mc tune studies/experiment.toml --out results/tune/experiment --force
 run hovercraft-mc tune studies/radius.toml --out results/tune/radius --force

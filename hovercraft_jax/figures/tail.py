@@ -41,7 +41,9 @@ def tail_figure(curves: Sequence[TailCurve], out: str | Path, *, title: str = ""
         col = cmap(i / max(len(curves) - 1, 1))
         ok = c.p_hat > 0
         ax.plot(c.threshold[ok], c.p_hat[ok], "-", color=col, lw=1.4, label=c.label)
-        ax.fill_between(c.threshold[ok], c.ci_low[ok], c.ci_high[ok], color=col, alpha=0.15, lw=0)
+        ax.plot(c.threshold[ok], c.ci_high[ok], ":", color=col, lw=0.9)  # the upper end, also where the lower is 0
+        both = ok & (c.ci_low > 0)
+        ax.fill_between(c.threshold, c.ci_low, c.ci_high, where=both, color=col, alpha=0.15, lw=0)
         hit = c.p_crude > 0
         if hit.any():
             x, p = c.crude_threshold[hit], c.p_crude[hit]
@@ -52,7 +54,12 @@ def tail_figure(curves: Sequence[TailCurve], out: str | Path, *, title: str = ""
     ax.set_ylabel("P(max ||e|| over the window > B)")
     n = max((c.crude_vehicles for c in curves), default=0)
     note = f"; circles: crude Monte Carlo ({n} vehicles) with Clopper–Pearson intervals" if n else ""
-    ax.set_title((title + "\n" if title else "") + "lines: subset simulation with its interval" + note, fontsize=9)
+    ax.set_title(
+        (title + "\n" if title else "")
+        + "lines: subset simulation; dotted: its upper 95 % limit (band where the lower one is > 0)"
+        + note,
+        fontsize=8,
+    )
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, ncol=2, loc="lower left")
     return save(fig, out)
