@@ -13,6 +13,7 @@ from ..study.build import check_references
 from ..study.estimate import combine, extrapolate, probe
 from .common import (
     StopOnSignal,
+    UsageError,
     add_dry_run,
     add_output_options,
     check_output_dir,
@@ -39,6 +40,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="keep finished sub-sweeps in DIR/sweeps whose study.toml matches (implies --force)",
     )
+    p.add_argument(
+        "--worst-case",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="a worst-case run folder (hovercraft-mc worst-case) for the report's section on the bound's supremum",
+    )
+    p.add_argument(
+        "--tail",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="a tail run folder (hovercraft-mc tail) for the same section (needs --worst-case)",
+    )
     add_dry_run(p)
     p.set_defaults(run=run)
 
@@ -55,8 +70,18 @@ def _estimate_lines(quick: bool, vehicles: int | None) -> list[str]:
     return estimate_lines(est, what=f"{len(studies)} sub-studies: ")
 
 
+def _check_section_folders(worstcase: Path | None, tail: Path | None) -> None:
+    """Refuse a --worst-case / --tail folder without its table, and --tail alone (exit 2)."""
+    if tail is not None and worstcase is None:
+        raise UsageError(f"--tail = {tail}: allowed only with --worst-case DIR (the section compares the two)")
+    for option, folder, table in (("--worst-case", worstcase, "worstcase.csv"), ("--tail", tail, "tail.csv")):
+        if folder is not None and not (folder / table).is_file():
+            raise UsageError(f"{option} = {folder}: allowed is a run folder with {table} (none there)")
+
+
 def run(args: argparse.Namespace) -> int:
     positive_count("vehicles", args.vehicles)
+    _check_section_folders(args.worst_case, args.tail)
     out: Path = args.out
     check_output_dir(out, force=args.force or args.reuse, keep=(".gitignore",))
     enable_x64(args.x64)
@@ -77,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
             vehicles=args.vehicles,
             log=lambda m: print(m, file=sys.stderr, flush=True),
             reuse=args.reuse,
+            worstcase=args.worst_case,
+            tail=args.tail,
         )
         theorem6.theorem6_figures(report.plot, out, {c.number: c.figure for c in CLAIMS})
     for r in report.results:

@@ -22,6 +22,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from functools import cache, partial
+from pathlib import Path
 from typing import Any
 
 import jax
@@ -44,6 +45,7 @@ __all__ = [
     "tail_cell",
     "csv_tables",
     "TAIL_COLUMNS",
+    "read_tail_rows",
 ]
 
 #: disturbance models whose every random input is in :class:`~hovercraft_jax.mc.VehicleInputs`
@@ -242,3 +244,14 @@ def crude_needed(p: float, cov: float) -> float:
     if p <= 0 or not math.isfinite(cov) or cov <= 0:
         return math.inf
     return (1 - p) / (p * cov * cov)
+
+
+def read_tail_rows(out: str | Path) -> list[dict[str, str]]:
+    """The rows of ``out/tail.csv`` as :func:`csv_tables` writes them (column -> text); a missing
+    or unreadable file raises ``ValueError`` in one line."""
+    path = Path(out) / "tail.csv"
+    try:
+        with open(path, newline="") as f:
+            return list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ValueError(f"{path}: cannot be read ({exc}): allowed is a tail run folder") from None

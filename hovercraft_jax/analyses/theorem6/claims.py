@@ -13,6 +13,7 @@ from .claim import Claim, ClaimOutcome
 from .data import SweepData
 from .region_claims import DFEASIBILITY, TRADEOFF, TRANSIENT
 from .rules import Verdict
+from .supremum import Supremum
 
 __all__ = ["CLAIMS", "claim_by_number", "ClaimResult", "Theorem6Report", "evaluate"]
 
@@ -61,11 +62,12 @@ class ClaimResult:
 
 @dataclass(frozen=True)
 class Theorem6Report:
-    """The evaluated claims (registry order) and the run's metadata (``meta``: timings [s],
-    sizes, provenance)."""
+    """The evaluated claims (registry order), the run's metadata (``meta``: timings [s],
+    sizes, provenance) and the section on the bound's supremum and tail (``None``: not given)."""
 
     results: tuple[ClaimResult, ...]
     meta: dict[str, Any] = field(default_factory=dict)
+    supremum: Supremum | None = None
 
     @property
     def plot(self) -> dict[int, Any]:
@@ -90,11 +92,14 @@ class Theorem6Report:
 
     def to_dict(self) -> dict[str, Any]:
         """The content of ``theorem6.json`` (before JSON cleaning): ``claims``, ``notes``, ``meta``."""
-        return {
+        out = {
             "claims": {str(r.claim.number): r.to_dict() for r in self.results},
             "notes": self.notes,
             "meta": self.meta,
         }
+        if self.supremum is not None:
+            out["supremum"] = self.supremum.to_dict()
+        return out
 
 
 def evaluate(data: Mapping[str, SweepData], claims: tuple[Claim, ...] = CLAIMS) -> Theorem6Report:

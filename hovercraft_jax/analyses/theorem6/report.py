@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,7 @@ from .claims import Theorem6Report, claim_by_number, evaluate
 from .data import run_sweeps
 from .definitions import CONVERGED_REL, CONVERGED_ULT
 from .rules import json_float
+from .supremum import load_supremum, supremum_markdown
 
 __all__ = ["json_clean", "render_markdown", "write_report", "check_theorem6"]
 
@@ -75,6 +77,8 @@ def render_markdown(report: Theorem6Report) -> str:
     for num, c in js["claims"].items():
         L.append(f"| {num} | {c['title']} | **{c['verdict']}** | {c['key']} |")
     L.append("")
+    if report.supremum is not None:
+        L += supremum_markdown(report.supremum)
     for num, c in js["claims"].items():
         claim = claim_by_number(int(num))
         L += [
@@ -141,11 +145,15 @@ def check_theorem6(
     studies_dir: str | Path | None = None,
     log: Callable[[str], None] | None = None,
     reuse: bool = False,
+    worstcase: str | Path | None = None,
+    tail: str | Path | None = None,
 ) -> Theorem6Report:
     """Run the sweeps into ``out/sweeps``, evaluate the claims, write ``theorem6.json`` and
     ``theorem6.md`` into ``out``; returns the report (with the figures' data, see
     :attr:`~.claims.Theorem6Report.plot`; no figure is drawn).  ``meta`` holds the wall
-    times [s] and the provenance."""
+    times [s] and the provenance.  ``worstcase`` / ``tail``: run folders of ``worst-case`` and
+    ``tail`` for the section on the bound's supremum and tail (:mod:`.supremum`; a tail folder
+    needs a worst-case folder)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -162,6 +170,8 @@ def check_theorem6(
         "float": "float64" if jax.config.read("jax_enable_x64") else "float32",
     }
     report = evaluate(data).with_meta(**meta)
+    if worstcase is not None:
+        report = replace(report, supremum=load_supremum(worstcase, tail))
     report = report.with_meta(wall_s=time.perf_counter() - t0)
     write_report(report, out)
     return report

@@ -43,6 +43,7 @@ __all__ = [
     "write_cell",
     "write_tables",
     "csv_text",
+    "read_worstcase_rows",
 ]
 
 
@@ -473,3 +474,14 @@ def write_tables(out: Path, results: Sequence[CellResult]) -> list[Path]:
         atomic_write_text(paths[2], csv_text(runs))
         atomic_write_text(paths[3], csv_text([row for r in results for row in r.curve_rows()]))
     return paths
+
+
+def read_worstcase_rows(out: str | Path) -> list[dict[str, str]]:
+    """The rows of ``out/worstcase.csv`` as written by :func:`write_tables` (column -> text);
+    a missing or unreadable file raises ``ValueError`` in one line."""
+    path = Path(out) / "worstcase.csv"
+    try:
+        with open(path, newline="") as f:
+            return list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ValueError(f"{path}: cannot be read ({exc}): allowed is a worst-case run folder") from None
