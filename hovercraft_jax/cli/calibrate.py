@@ -25,7 +25,15 @@ from ..analyses.calibrate.files import calibration_record, vehicle_toml
 from ..study.flightlog import read_log
 from ..util.io import atomic_write_text
 from ..util.provenance import environment
-from .common import StopOnSignal, add_output_options, check_output_dir, enable_x64, eprint, positive_float
+from .common import (
+    StopOnSignal,
+    add_output_options,
+    check_output_dir,
+    enable_x64,
+    eprint,
+    figure_module,
+    positive_float,
+)
 
 ORDER = 85
 
@@ -163,10 +171,7 @@ def run(args: argparse.Namespace) -> int:
     atomic_write_text(out / "calibration.json", json.dumps(record, indent=2) + "\n")
     written = [out / "vehicle.toml", out / "calibration.json"]
     if not args.no_figures:
-        from ..figures import calibrate as figures  # matplotlib: only when drawing
-        from ..figures import common
-
-        common.use_agg()
+        figures = figure_module("calibrate")
         data = [
             figures.LogFigureData(
                 name=lf.log.stem,

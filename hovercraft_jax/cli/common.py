@@ -5,6 +5,7 @@ check (with a write probe), the signal handling of long runs and the text of an 
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import os
 import shutil
@@ -12,10 +13,11 @@ import signal
 import sys
 import threading
 from pathlib import Path
-from types import TracebackType
+from types import ModuleType, TracebackType
 from typing import Any, NoReturn
 
 __all__ = [
+    "figure_module",
     "UsageError",
     "OneLineParser",
     "positive_float",
@@ -80,6 +82,13 @@ def float_triple(text: str) -> tuple[float, float, float]:
     if len(parts) != 3:
         raise argparse.ArgumentTypeError(f"expected x,y,theta (three numbers), got {text!r}")
     return tuple(_float(p) for p in parts)  # type: ignore[return-value]
+
+
+def figure_module(name: str) -> ModuleType:
+    """``hovercraft_jax.figures.<name>``, imported on first use with the Agg backend set (matplotlib
+    loads slowly: a command pays for it only when it draws)."""
+    importlib.import_module("hovercraft_jax.figures.common").use_agg()
+    return importlib.import_module(f"hovercraft_jax.figures.{name}")
 
 
 def enable_x64(on: bool) -> None:

@@ -14,7 +14,16 @@ import numpy as np
 from ..analyses.replay import MIN_INSIDE, SWITCH_WINDOW, TYPICAL_RANGE, Replay, ReplayOptions, replay, write_replay
 from ..study.flightlog import read_log
 from ..study.parse import load_study
-from .common import StopOnSignal, UsageError, add_output_options, check_output_dir, enable_x64, eprint, nonneg_float
+from .common import (
+    StopOnSignal,
+    UsageError,
+    add_output_options,
+    check_output_dir,
+    enable_x64,
+    eprint,
+    figure_module,
+    nonneg_float,
+)
 
 ORDER = 80
 
@@ -132,10 +141,7 @@ def run(args: argparse.Namespace) -> int:
         r = replay(log, study, options, progress=_progress(header))
     written = write_replay(r, out)
     if not args.no_figures:
-        from ..figures import common  # matplotlib: only when drawing
-        from ..figures import replay as figures
-
-        common.use_agg()
+        figures = figure_module("replay")
         c = r.comparison
         title = f"{Path(r.log).name} vs {Path(r.study).name} cell {r.cell} ({r.vehicles} runs)"
         written.append(
