@@ -1,26 +1,10 @@
 """Test configuration: float64 strict dtype promotion and rank promotion that raises, for every test (as
-diffrax/equinox do), the hypothesis profiles (``ci`` default, ``thorough``), and one JAX compilation
-cache per test session.
+diffrax/equinox do), and the hypothesis profiles (``ci`` default, ``thorough``)."""
 
-The cache (JAX's persistent compilation cache in a fresh temporary folder, removed at the end) is
-shared by this process and every command-line subprocess a test starts (they inherit the environment):
-a program compiled once in the session is not compiled again by the next process that needs it.  It
-starts empty, so every program is still compiled once per session; what it saves are the repeats.
-"""
-
-import atexit
 import os
-import shutil
 import sys
-import tempfile
 
 import pytest
-
-_CACHE = tempfile.mkdtemp(prefix="hovercraft-jax-test-cache-")
-atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)
-os.environ["JAX_COMPILATION_CACHE_DIR"] = _CACHE
-os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0.2"
-os.environ["JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES"] = "-1"
 
 try:
     import jax

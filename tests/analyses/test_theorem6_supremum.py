@@ -4,12 +4,10 @@ ratios, and the closing sentence's condition (every deepest tail level below the
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
 
 from hovercraft_jax.analyses.theorem6.supremum import load_supremum, supremum_markdown
+from hovercraft_jax.cli import main
 from hovercraft_jax.study.parse import parse_study, to_toml
 
 STUDY = {
@@ -82,14 +80,10 @@ def test_without_a_tail_folder_the_section_says_so(folders) -> None:
         (["--worst-case", "."], "--worst-case = .: allowed is a run folder with worstcase.csv"),
     ],
 )
-def test_check_theorem6_refuses_section_folders_in_one_line(tmp_path, args, message) -> None:
+def test_check_theorem6_refuses_section_folders_in_one_line(tmp_path, monkeypatch, capsys, args, message) -> None:
+    monkeypatch.chdir(tmp_path)
     out = tmp_path / "out"
-    p = subprocess.run(
-        [sys.executable, "-m", "hovercraft_jax.cli", "check-theorem6", "--out", str(out), *args],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-    )
-    assert p.returncode == 2
-    assert message in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert main(["check-theorem6", "--out", str(out), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
