@@ -184,10 +184,8 @@ def draw_disturbance(
     dtype: Any = None,
 ) -> Disturbance:
     """Draw one vehicle's disturbance realisation from ``key``."""
-    if model not in DISTURBANCE_MODELS:
-        raise ValueError(f"disturbance.model: got {model!r}; allowed: {', '.join(DISTURBANCE_MODELS)}")
     dtype = dtype or jnp.result_type(float)
-    f, piece_key = disturbance_uniforms(key, dtype)
+    f, piece_key = disturbance_uniforms(key, dtype)  # the model is checked there
     return disturbance_from_uniforms(f, piece_key, level, model=model, hold=hold, f_min=f_min, f_max=f_max, dtype=dtype)
 
 

@@ -34,6 +34,7 @@ from ...mc import Cell, input_dim, inputs_from_normal, run_cell, run_inputs
 from ...mc.stats import clopper_pearson_lower, clopper_pearson_upper
 from ...study.build import build_cell
 from ...study.parse import Study
+from ...util.io import read_csv_rows
 from .subset import SubsetOptions, TailEstimate, replicate_estimate, subset_simulation, tail_estimate
 
 __all__ = [
@@ -247,11 +248,6 @@ def crude_needed(p: float, cov: float) -> float:
 
 
 def read_tail_rows(out: str | Path) -> list[dict[str, str]]:
-    """The rows of ``out/tail.csv`` as :func:`csv_tables` writes them (column -> text); a missing
-    or unreadable file raises ``ValueError`` in one line."""
-    path = Path(out) / "tail.csv"
-    try:
-        with open(path, newline="") as f:
-            return list(csv.DictReader(f))
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise ValueError(f"{path}: cannot be read ({exc}): allowed is a tail run folder") from None
+    """The rows of ``out/tail.csv`` as this module writes them (column -> text); a missing or
+    unreadable file raises ``ValueError`` in one line."""
+    return read_csv_rows(Path(out) / "tail.csv", "a tail run folder")

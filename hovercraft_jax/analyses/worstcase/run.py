@@ -25,7 +25,7 @@ from ...mc import draw_vehicles
 from ...study.build import build_cell
 from ...study.parse import Study
 from ...study.sweep import run_cell_config
-from ...util.io import atomic_write_bytes, atomic_write_text
+from ...util.io import atomic_write_bytes, atomic_write_text, read_csv_rows
 from .cem import Generation, cem
 from .compare import METHODS, REQUIREMENT_FACTOR, REQUIREMENTS, Comparison, compare_methods, true_objective
 from .options import WorstCaseOptions
@@ -477,11 +477,6 @@ def write_tables(out: Path, results: Sequence[CellResult]) -> list[Path]:
 
 
 def read_worstcase_rows(out: str | Path) -> list[dict[str, str]]:
-    """The rows of ``out/worstcase.csv`` as written by :func:`write_tables` (column -> text);
-    a missing or unreadable file raises ``ValueError`` in one line."""
-    path = Path(out) / "worstcase.csv"
-    try:
-        with open(path, newline="") as f:
-            return list(csv.DictReader(f))
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise ValueError(f"{path}: cannot be read ({exc}): allowed is a worst-case run folder") from None
+    """The rows of ``out/worstcase.csv`` as this module writes them (column -> text); a missing or
+    unreadable file raises ``ValueError`` in one line."""
+    return read_csv_rows(Path(out) / "worstcase.csv", "a worst-case run folder")
