@@ -54,7 +54,6 @@ __all__ = [
     "scenario_axes",
     "broadcast_tree",
     "single_run",
-    "sample_noise",
 ]
 
 
@@ -150,12 +149,6 @@ def initial_state(X0: Any, dtype: Any = None) -> SimState:
         pending=jnp.zeros((2,), X0.dtype),
         force=jnp.zeros((2,), X0.dtype),
     )
-
-
-def sample_noise(key: jax.Array, k: Any, noise: Any, dtype: Any) -> jax.Array:
-    """The measurement noise nu_k (6,) of sample ``k`` for a vehicle's noise ``key``: the camera's
-    error that :func:`step` adds to the state (``X-hat = X + nu``), amplitudes ``noise``."""
-    return jnp.asarray(noise, dtype) * unit_noise(jax.random.fold_in(key, k), dtype)
 
 
 def step(

@@ -19,9 +19,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ...core.disturbances import noise_sequence
 from ...core.keys import vehicle_key
 from ...core.reference import Shifted, flat_reference
-from ...core.simulate import sample_noise, simulate_batch
+from ...core.simulate import simulate_batch
 from ...mc import Cell, cell_scenario
 from ...study.build import build_cell
 from ...study.flightlog import PERIOD_TOLERANCE, FlightLog, LogError, commands_of_forces
@@ -94,23 +95,24 @@ def check_period(log: FlightLog, cell: Cell, study: Study) -> None:
 @partial(jax.jit, static_argnames=("n_samples",))
 def _draws(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int) -> Any:
     """The Scenario and noise keys of vehicles ``idx`` (their Monte Carlo draws; the drawn
-    start, from the init spread, is not used) and their camera noise on x, y (N, n, 2) [m]:
-    the nu_k that :func:`~hovercraft_jax.core.simulate.step` adds at each sample."""
+    start, from the init spread, is not used), their unit measurement noise (N, n, 6) (the
+    key's own sequence, :func:`~hovercraft_jax.core.disturbances.noise_sequence`) and its
+    x, y part nu (N, n, 2) [m]: what :func:`~hovercraft_jax.core.simulate.step` adds."""
     dtype = jnp.result_type(float)
     keys = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(idx)
     sc, _, noise_keys = cell_scenario(keys, cell)
-    ks = jnp.arange(n_samples)
-    nu = jax.vmap(lambda key: jax.vmap(lambda k: sample_noise(key, k, sc.noise, dtype)[:2])(ks))(noise_keys)
-    return sc, noise_keys, nu
+    unit = jax.vmap(lambda key: noise_sequence(key, n_samples, dtype))(noise_keys)
+    return sc, noise_keys, unit, jnp.asarray(sc.noise, dtype)[None, None, :2] * unit[..., :2]
 
 
 def _chunk(cell: Cell, seed: int, cell_index: int, idx: jax.Array, X0: np.ndarray, *, n_samples: int) -> Any:
     """Measured position error (N, n) [m] and fan forces (N, n) [N] of vehicles ``idx``.  The
-    draws and the closed loop are two compiled functions (one fused program compiles about
-    twice as long)."""
-    sc, noise_keys, nu = _draws(cell, seed, cell_index, idx, n_samples=n_samples)
+    noise is drawn once and given to the closed loop (bit for bit the key's own draw), so the
+    camera's view below is the measurement the controller used.  The draws and the closed loop
+    are two compiled functions (one fused program compiles about twice as long)."""
+    sc, noise_keys, unit, nu = _draws(cell, seed, cell_index, idx, n_samples=n_samples)
     X0s = jnp.broadcast_to(jnp.asarray(X0, jnp.result_type(float)), (idx.shape[0], 6))
-    out = simulate_batch(noise_keys, X0s, sc, n_samples=n_samples)
+    out = simulate_batch(noise_keys, X0s, sc, n_samples=n_samples, noise=unit)
     # the error the camera saw: measured position X-hat = X + nu against p_r, as a log's is
     d = np.asarray(out.X[..., :2], float) + np.asarray(nu, float) - np.asarray(out.p_ref, float)
     return np.hypot(d[..., 0], d[..., 1]), np.asarray(out.Fs), np.asarray(out.Fp)
