@@ -18,6 +18,7 @@ from .feasibility import fan_forces_needed
 from .params import Gains, VehicleParams
 from .plant import fan_forces, normalised_inputs
 from .reference import FlatReference
+from .trig import cos
 
 __all__ = [
     "BASELINE_MODES",
@@ -68,7 +69,7 @@ def baseline_inputs(
     a1 = -jnp.clip(out.s1 / eps1, -1.0, 1.0)
     a2 = -jnp.clip(out.s_theta / eps2, -1.0, 1.0)
     U1 = _mag(a1 > 0, model.U1_fwd, model.U1_rev)
-    ff1 = ref.u1r * jnp.cos(out.theta_d + out.theta_err - ref.theta_r)
+    ff1 = ref.u1r * cos(out.theta_d + out.theta_err - ref.theta_r)
     return ff1 + a1 * U1, ref.u2r + a2 * model.U2
 
 

@@ -19,6 +19,7 @@ import jax.numpy as jnp
 
 from .params import Gains, VehicleParams
 from .reference import FlatReference, wrap
+from .trig import sin, sincos
 
 __all__ = [
     "hysteresis_sign",
@@ -102,7 +103,7 @@ def cascade_control(
     each hysteresis sign replaced by :func:`smooth_hysteresis_sign` and the indicator
     ``|k s2| < theta_max`` of (21) by ``sigmoid((theta_max - |k s2|) / width)``."""
     th = pose[2]
-    c, s = jnp.cos(th), jnp.sin(th)
+    s, c = sincos(th)
     e = pose[0:2] - ref.p  # (11)
     de = vel[0:2] - ref.dp  # (11)
     sv = de + gains.lam * e  # (13)
@@ -118,7 +119,7 @@ def cascade_control(
     theta_d = ref.theta_r - sgn_u1r * jnp.clip(ks2, -gains.theta_max, gains.theta_max)  # (20)
     omega = vel[2]
     ds2 = (
-        ref.u1r * jnp.sin(th - ref.theta_r) + (gains.lam - model.beta) * (-s * de[0] + c * de[1]) - omega * s1
+        ref.u1r * sin(th - ref.theta_r) + (gains.lam - model.beta) * (-s * de[0] + c * de[1]) - omega * s1
     )  # (17), delta = 0
     if width is None:
         unsat = (jnp.abs(ks2) < gains.theta_max).astype(s1.dtype)

@@ -33,6 +33,8 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
+from . import threefry, trig
+
 __all__ = [
     "DISTURBANCE_MODELS",
     "Disturbance",
@@ -66,14 +68,23 @@ def uniform_from_unit(f: Any, lo: Any, hi: Any, dtype: Any) -> jax.Array:
 
 def unit_noise(key: jax.Array, dtype: Any) -> jax.Array:
     """One sample of *unit* measurement noise, uniform in ``[-1, 1]`` per component, shape (6,)
-    (the noise is ``nu = amplitude * unit``)."""
-    return jax.random.uniform(key, (6,), dtype, -1.0, 1.0)
+    (the noise is ``nu = amplitude * unit``): ``jax.random.uniform(key, (6,), dtype, -1, 1)``
+    bit for bit, through the unrolled hash of :mod:`~hovercraft_jax.core.threefry`."""
+    return threefry.uniform(key, 6, dtype, -1.0, 1.0)
+
+
+def sample_noise_words(k1: Any, k2: Any, k: Any, dtype: Any) -> jax.Array:
+    """The unit noise of sample ``k`` for noise keys given by their two uint32 words ``(k1, k2)``
+    (any shape ``S``), component first: shape ``(6,) + S``; for one key it is
+    ``unit_noise(fold_in(key, k))``, bit for bit.  (The Monte Carlo engine draws a whole batch
+    this way, one contiguous vector per component.)"""
+    return threefry.uniform_words(*threefry.fold_in_words(k1, k2, k), 6, dtype, -1.0, 1.0)
 
 
 def noise_sequence(key: jax.Array, n_samples: int, dtype: Any) -> jax.Array:
     """The unit noise a vehicle's noise key draws at samples ``0 .. n_samples - 1``, shape
     (n_samples, 6): what :func:`hovercraft_jax.core.simulate.step` draws from ``fold_in(key, k)``."""
-    return jax.vmap(lambda k: unit_noise(jax.random.fold_in(key, k), dtype))(jnp.arange(n_samples))
+    return jax.vmap(lambda k: unit_noise(threefry.fold_in(key, k), dtype))(jnp.arange(n_samples))
 
 
 def draw_noise(key: jax.Array, amplitude: Any, dtype: Any) -> jax.Array:
@@ -206,7 +217,7 @@ def disturbance_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:
         return _parametric_fn(d, t_sample)
     # sinusoid
     two_pi = jnp.asarray(2 * jnp.pi, d.value.dtype)
-    return lambda t: d.level * jnp.sin(two_pi * d.freq * t + d.phase)
+    return lambda t: d.level * trig.sin(two_pi * d.freq * t + d.phase)
 
 
 def parametric_disturbance(
@@ -252,7 +263,7 @@ def _parametric_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:
     two_pi = jnp.asarray(2 * jnp.pi, dtype)
 
     def fn(t: Any) -> jax.Array:
-        raw = base + jnp.sum(d.amp * jnp.sin(two_pi * d.freq * t + d.phase), axis=-1)
+        raw = base + jnp.sum(d.amp * trig.sin(two_pi * d.freq * t + d.phase), axis=-1)
         u = jnp.clip(raw, -1.0, 1.0)
         if d.bound == "disk":
             r = jnp.sqrt(u[0] ** 2 + u[1] ** 2)

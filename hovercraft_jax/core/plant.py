@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 
 from .params import VehicleParams
+from .trig import sincos
 
 __all__ = [
     "Actuator",
@@ -97,13 +98,14 @@ def dynamics(X: jax.Array, u1: Any, u2: Any, delta: jax.Array, vehicle: VehicleP
     """Right-hand side of (1)-(6); ``delta = (dx, dy, dtheta)`` [m/s^2, m/s^2, rad/s^2]."""
     _, _, th, vx, vy, om = X[0], X[1], X[2], X[3], X[4], X[5]
     beta, gamma = vehicle.beta, vehicle.gamma
+    s, c = sincos(th)
     return jnp.stack(
         [
             vx,  # (1)
             vy,  # (2)
             om,  # (3)
-            -beta * vx + u1 * jnp.cos(th) + delta[0],  # (4)
-            -beta * vy + u1 * jnp.sin(th) + delta[1],  # (5)
+            -beta * vx + u1 * c + delta[0],  # (4)
+            -beta * vy + u1 * s + delta[1],  # (5)
             -gamma * om + u2 + delta[2],  # (6)
         ]
     )
@@ -176,7 +178,7 @@ def integrate_inputs(
                 om_s = om + step_h * k_om[-1]
         th, om = _materialise((comb(th, k_th), comb(om, k_om)))
     angles = jnp.stack(stage_th)
-    cos_all, sin_all = jnp.cos(angles), jnp.sin(angles)
+    sin_all, cos_all = sincos(angles)  # vectorised (core.trig)
     # pass 2: x, y, vx, vy (eqs. 1, 2, 4, 5) with the stage headings' cos and sin
     for i in range(substeps):
         j = 4 * i

@@ -22,6 +22,7 @@ import jax.numpy as jnp
 
 from .checks import param, validate_fields
 from .params import POSITIVE, REAL, VehicleParams
+from .trig import wrap_angle
 
 __all__ = [
     "Circle",
@@ -42,10 +43,7 @@ Trajectory = Callable[[Any], jax.Array]
 
 def wrap(angle: Any) -> jax.Array:
     """Map an angle [rad] into (-pi, pi] (used by (22))."""
-    a = jnp.asarray(angle)
-    pi = jnp.asarray(jnp.pi, a.dtype)
-    w = jnp.remainder(a + pi, 2 * pi) - pi  # in [-pi, pi)
-    return jnp.where(w == -pi, pi, w)
+    return wrap_angle(angle)  # arithmetic only (core.trig)
 
 
 @jax.tree_util.register_dataclass

@@ -27,6 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import threefry
 from .baselines import baseline_commands
 from .controller import cascade_control, velocity_estimate
 from .disturbances import Disturbance, disturbance_fn, draw_disturbance, unit_noise
@@ -165,7 +166,7 @@ def step(
     dtype = state.X.dtype
     Ts = jnp.asarray(sc.run.Ts, dtype)
     t = jnp.asarray(k, dtype) * Ts
-    u = unit_noise(jax.random.fold_in(key, k), dtype) if noise is None else jnp.asarray(noise, dtype)
+    u = unit_noise(threefry.fold_in(key, k), dtype) if noise is None else jnp.asarray(noise, dtype)
     meas = state.X + jnp.asarray(sc.noise, dtype) * u  # X-hat = X + nu
     prev = jnp.where(k == 0, meas[:3], state.prev_pose)
     vel = velocity_estimate(meas, prev, Ts, sc.run.velocity)

@@ -21,12 +21,14 @@ from jax.experimental import multihost_utils
 from jax.sharding import NamedSharding
 from jax.sharding import PartitionSpec as P
 
+from ..core.disturbances import sample_noise_words
 from ..core.keys import vehicle_key
 from ..core.reference import as_trajectory, wrap
 from ..core.simulate import Scenario, SimState, StepOutput, initial_state, scenario_axes, simulate_batch, step
+from ..core.threefry import key_words
 from .draws import GAIN_FIELDS, VEHICLE_FIELDS, Cell, cell_scenario, uniforms_scenario
 from .inputs import VehicleInputs
-from .metrics import Metrics, init_metrics, update_metrics
+from .metrics import Metrics, init_metrics, last_exceed_update, sample_live, update_metrics
 
 __all__ = [
     "run_chunk",
@@ -42,6 +44,10 @@ __all__ = [
 ]
 
 _TRACES = {"run_chunk": 0}
+
+#: samples per block of the last-exceedance grids (folded in once per block: the grid is
+#: read and written once per block instead of once per sample; results do not depend on it)
+GRID_BLOCK = 25
 
 #: vmap axes of the carried state and of the per-sample output in :func:`run_chunk`:
 #: the vehicle axis last, so every component is one contiguous vector
@@ -103,18 +109,29 @@ def _scenario_metrics(
     axes = scenario_axes()
     # component-major layout: X (6, n), prev_pose (3, n), ... so each state component
     # is a contiguous vector (see results/benchmarks.md, "layout")
-    vstep = jax.vmap(step, in_axes=(0, _STATE_AXES, None, axes, 0), out_axes=(_STATE_AXES, _OUT_AXES))
+    # the unit noise comes in through the step's noise door: given (n, 6) per sample, or drawn
+    # here for the whole batch from the keys' words, component first (6, n): the same bits
+    # as the step's own draw, but one vectorised kernel; drawn one sample ahead and carried,
+    # so it is stored once (XLA:CPU would otherwise copy the hash into every consumer kernel)
+    vstep = jax.vmap(
+        step, in_axes=(0, _STATE_AXES, None, axes, 0 if noise_keys is None else 1), out_axes=(_STATE_AXES, _OUT_AXES)
+    )
+    words = None if noise_keys is None else key_words(noise_keys)
     thr = jnp.asarray(cell.thresholds, dtype)
     athr = jnp.asarray(cell.angle_thresholds, dtype)
     n = X0.shape[0]
     transient = jnp.asarray(cell.transient, dtype)
     cap = jnp.asarray(cell.cap, dtype)
 
-    def body(carry: tuple[SimState, Metrics, Any], xs: Any) -> tuple[tuple[SimState, Metrics, Any], Any]:
-        state, m, first = carry
+    Ts = jnp.asarray(cell.run.Ts, dtype)
+
+    def body(carry: tuple[SimState, Metrics, Any, Any], xs: Any) -> tuple[tuple[SimState, Metrics, Any, Any], Any]:
+        state, m, first, u_next = carry
         k, u = xs
+        if words is not None:
+            u, u_next = u_next, sample_noise_words(*words, k + 1, dtype)
         new, out = vstep(noise_keys, state, k, sc, u)
-        t = k.astype(dtype) * jnp.asarray(cell.run.Ts, dtype)  # the same as out.t, unbatched
+        t = k.astype(dtype) * Ts  # the same as out.t, unbatched
         e = jnp.sqrt(jnp.sum((out.X[:2] - out.p_ref[:, None]) ** 2, axis=0))
         if level is not None:
             crossed = (first < 0) & ~m.diverged & (t >= transient) & (e > level)
@@ -122,45 +139,59 @@ def _scenario_metrics(
         th = jnp.abs(wrap(out.X[2] - out.theta_d))
         flip1 = (state.held1 != 0) & (new.held1 != state.held1)
         flip2 = (state.held2 != 0) & (new.held2 != state.held2)
-        m = update_metrics(
+        ok = jnp.all(jnp.isfinite(new.X), axis=0)
+        live = sample_live(m, e=e, state_ok=ok, cap=cap)
+        m = update_metrics(  # the threshold grids per block, below
             m,
             t=t,
             e=e,
             th=th,
-            state_ok=jnp.all(jnp.isfinite(new.X), axis=0),
+            state_ok=ok,
             flips=jnp.stack([flip1, flip2], axis=-1),
-            thresholds=thr,
-            angle_thresholds=athr,
+            thresholds=None,
+            angle_thresholds=None,
             transient=transient,
             cap=cap,
         )
         keep = ~m.diverged  # a diverged vehicle is frozen
         state = jax.tree.map(lambda a, b: jnp.where(keep, a, b), new, state)  # (n,) broadcasts on the last axis
         rec = jnp.where(m.diverged, jnp.nan, e) if trace_every else None
-        return (state, m, first), rec
+        return (state, m, first, u_next), (e, th, live, rec)
+
+    def run_block(c: Any, ks: jax.Array, us: Any) -> tuple[Any, Any]:
+        """The samples ``ks`` (B,), then the last-exceedance grids folded in once for the block."""
+        c, (E, TH, LIVE, rec) = jax.lax.scan(body, c, (ks, us))
+        t = ks.astype(dtype) * Ts
+        m = dataclasses.replace(
+            c[1],
+            last_exceed=last_exceed_update(c[1].last_exceed, t, E, LIVE, thr),
+            last_exceed_theta=last_exceed_update(c[1].last_exceed_theta, t, TH, LIVE, athr),
+        )
+        return (c[0], m, c[2], c[3]), rec
 
     states = jax.vmap(lambda x: initial_state(x, dtype), out_axes=_STATE_AXES)(X0)
     first0 = None if level is None else jnp.full((n,), -1, jnp.int32)
-    carry = (states, init_metrics(n, thr.shape[0], athr.shape[0], dtype), first0)
-    if trace_every:
-        if noise_keys is None:
-            raise ValueError("trace_every: allowed is 0 with given noise")
-        # outer scan over decimation blocks, inner over the samples of a block
-        n_blocks = n_samples // trace_every
+    u0 = None if words is None else sample_noise_words(*words, 0, dtype)
+    carry = (states, init_metrics(n, thr.shape[0], athr.shape[0], dtype), first0, u0)
+    if trace_every and noise_keys is None:
+        raise ValueError("trace_every: allowed is 0 with given noise")
+    # outer scan over blocks (with a trace: its decimation blocks), inner over a block's samples
+    B = int(trace_every) if trace_every else min(GRID_BLOCK, n_samples)
+    n_blocks, rest = divmod(n_samples, B)
+    ks = jnp.arange(n_samples)
 
-        def block(c: Any, b: jax.Array) -> tuple[Any, jax.Array]:
-            c, recs = jax.lax.scan(body, c, (b * trace_every + jnp.arange(trace_every), None))
-            return c, recs[0]
+    def blocked(a: Any, lo: int, hi: int) -> Any:
+        return None if a is None else a[lo:hi].reshape((-1, B) + a.shape[1:])
 
-        carry, trace = jax.lax.scan(block, carry, jnp.arange(n_blocks))
-        rest = n_samples - n_blocks * trace_every
-        if rest:
-            carry, _ = jax.lax.scan(body, carry, (n_blocks * trace_every + jnp.arange(rest), None))
-        trace = trace.T
-    else:
-        carry, _ = jax.lax.scan(body, carry, (jnp.arange(n_samples), noise))
-        trace = None
-    _, m, first = carry
+    def outer(c: Any, xs: Any) -> tuple[Any, Any]:
+        c, rec = run_block(c, *xs)
+        return c, (rec[0] if trace_every else None)
+
+    carry, trace = jax.lax.scan(outer, carry, (blocked(ks, 0, n_blocks * B), blocked(noise, 0, n_blocks * B)))
+    if rest:
+        carry, _ = run_block(carry, ks[n_blocks * B :], None if noise is None else noise[n_blocks * B :])
+    trace = trace.T if trace_every else None
+    _, m, first, _ = carry
     out = {
         "ult": m.ult,
         "sum_e": m.sum_e,

@@ -13,7 +13,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-__all__ = ["Metrics", "init_metrics", "update_metrics"]
+__all__ = ["Metrics", "init_metrics", "update_metrics", "sample_live", "last_exceed_update"]
 
 
 @jax.tree_util.register_dataclass
@@ -55,6 +55,28 @@ def init_metrics(n: int, n_thr: int, n_ang: int, dtype: Any) -> Metrics:
     )
 
 
+def sample_live(m: Metrics, *, e: jax.Array, state_ok: jax.Array, cap: Any) -> jax.Array:
+    """(n,) whether each vehicle is live at this sample: not diverged before, its next state
+    finite and ``||e|| = e`` finite and at most ``cap`` [m]."""
+    return ~m.diverged & state_ok & jnp.isfinite(e) & ~(e > cap)
+
+
+def last_exceed_update(
+    last: jax.Array, t: jax.Array, values: jax.Array, live: jax.Array, thresholds: jax.Array
+) -> jax.Array:
+    """A last-exceedance grid ``last`` (n, T) after a block of samples at times ``t`` (B,)
+    [s], later than every time already in ``last``: for each threshold the latest ``t`` at
+    which a live ``values`` (B, n) exceeded it (``live`` (B, n)), else unchanged.
+
+    Exact for any block length (``B = 1``: the per-sample update); a longer block touches
+    the grid once per block instead of once per sample, which is what makes it cheap."""
+    out = last
+    for b in range(values.shape[0]):  # B is static: one fused elementwise kernel over (n, T)
+        hit = live[b][:, None] & (values[b][:, None] > thresholds[None, :])
+        out = jnp.where(hit, t[b], out)  # later samples overwrite earlier ones
+    return out
+
+
 def update_metrics(
     m: Metrics,
     *,
@@ -63,8 +85,8 @@ def update_metrics(
     th: jax.Array,
     state_ok: jax.Array,
     flips: jax.Array,
-    thresholds: jax.Array,
-    angle_thresholds: jax.Array,
+    thresholds: jax.Array | None,
+    angle_thresholds: jax.Array | None,
     transient: Any,
     cap: Any,
 ) -> Metrics:
@@ -72,22 +94,29 @@ def update_metrics(
 
     e (n,): ||e|| [m] and th (n,): |wrap(theta - theta_d)| [rad] at ``t``; state_ok (n,):
     the next state is finite; flips (n, 2): the held signs of (19)/(30) changed;
-    thresholds (T,) [m], angle_thresholds (A,) [rad]; the window is ``t >= transient``;
-    ``e > cap`` [m] or a non-finite state marks the vehicle diverged from ``t`` on.
+    thresholds (T,) [m], angle_thresholds (A,) [rad] (``None``: the grids are left as they
+    are, for a caller that updates them per block with :func:`last_exceed_update`); the
+    window is ``t >= transient``; ``e > cap`` [m] or a non-finite state marks the vehicle
+    diverged from ``t`` on.
     """
-    bad = ~state_ok | ~jnp.isfinite(e) | (e > cap)
     alive = ~m.diverged
-    live = alive & ~bad
+    live = sample_live(m, e=e, state_ok=state_ok, cap=cap)
     win = (t >= transient) & live
-    newly = alive & bad
+    newly = alive & ~live
+    t_arr = jnp.asarray(t, e.dtype)[None]
+    last, last_th = m.last_exceed, m.last_exceed_theta
+    if thresholds is not None:
+        last = last_exceed_update(last, t_arr, e[None], live[None], thresholds)
+    if angle_thresholds is not None:
+        last_th = last_exceed_update(last_th, t_arr, th[None], live[None], angle_thresholds)
     return Metrics(
         ult=jnp.where(win, jnp.maximum(m.ult, e), m.ult),
         sum_e=jnp.where(win, m.sum_e + e, m.sum_e),
         sum_e2=jnp.where(win, m.sum_e2 + e * e, m.sum_e2),
         theta_max=jnp.where(win, jnp.maximum(m.theta_max, th), m.theta_max),
-        last_exceed=jnp.where(live[:, None] & (e[:, None] > thresholds[None, :]), t, m.last_exceed),
-        last_exceed_theta=jnp.where(live[:, None] & (th[:, None] > angle_thresholds[None, :]), t, m.last_exceed_theta),
+        last_exceed=last,
+        last_exceed_theta=last_th,
         switches=m.switches + (win[:, None] & flips).astype(jnp.int32),
-        diverged=m.diverged | bad,
+        diverged=m.diverged | ~live,
         t_diverged=jnp.where(newly, t, m.t_diverged),
     )
