@@ -27,6 +27,7 @@ fewer samples (``samples_timed``), which is fine for a rate.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import os
@@ -124,7 +125,7 @@ def configurations(spec: dict[str, Any], devices: int) -> list[dict[str, Any]]:
     """The child configurations of a benchmark ``spec`` (:data:`FULL` or :data:`QUICK`)."""
     out = []
     T = float(spec["horizon_s"])
-    for impl in ("jax-f32", "jax-f64", "numpy"):
+    for impl in ("jax-f32", "jax-f64", "numpy", "numba-f32", "numba-f64"):
         for n in spec["vehicles"]:
             out.append({"impl": impl, "vehicles": n, "horizon_s": T})
     if spec["horizon_check"]:
@@ -137,7 +138,7 @@ def configurations(spec: dict[str, Any], devices: int) -> list[dict[str, Any]]:
         if c["impl"] == "numpy":
             n_samples = int(round(c["horizon_s"] / 0.04))
             c["samples"] = max(10, min(n_samples, spec["numpy_max_steps"] // c["vehicles"]))
-        else:
+        elif not c["impl"].startswith("numba"):  # JAX: chunks over devices (Numba: its own threads)
             c["chunk"] = min(spec["chunk"], c["vehicles"])
             c["devices"] = devices
     if devices > 1:  # the same engine on one device, to show what sharding buys
@@ -299,13 +300,26 @@ def measure(cfg: dict[str, Any]) -> dict[str, Any]:
 
 
 def _child(cfg: dict[str, Any], timeout: float | None) -> dict[str, Any]:
+    numba_row = cfg["impl"].startswith("numba")  # the compiled baseline: its own child, the `bench` extra
+    module = "hovercraft_jax.analyses.numba_loop" if numba_row else CHILD_MODULE
+    if numba_row and importlib.util.find_spec("numba") is None:  # a row that says why it has no numbers
+        nan = float("nan")
+        keys = ("steps_per_s", "wall_s", "cpu_s", "cpu_us_per_step", "compile_s", "first_call_s", "peak_rss_mb")
+        return {
+            **{k: nan for k in keys},
+            "impl": cfg["impl"],
+            "vehicles": cfg["vehicles"],
+            "horizon_s": cfg["horizon_s"],
+            "samples_timed": 0,
+            "skipped": 'numba is not installed: pip install -e ".[bench]"',
+        }
     env = dict(os.environ)
     if cfg.get("devices"):
         flag = "--xla_force_host_platform_device_count"
         flags = [f for f in env.get("XLA_FLAGS", "").split() if not f.startswith(flag)]
         env["XLA_FLAGS"] = " ".join(flags + [f"{flag}={int(cfg['devices'])}"])
     proc = subprocess.run(
-        [sys.executable, "-m", CHILD_MODULE, json.dumps(cfg)],
+        [sys.executable, "-m", module, json.dumps(cfg)],
         capture_output=True,
         text=True,
         env=env,

@@ -1,6 +1,8 @@
 """``hovercraft-mc bench --quick``: the report's structure (not its speed)."""
 
+import importlib.util
 import json
+import math
 
 import hovercraft_jax.analyses.bench as bench
 from hovercraft_jax.cli import main
@@ -15,7 +17,7 @@ def test_bench_quick_json_structure(tmp_path, capsys):
         assert key in m, key
     assert m["cpu_count"] >= 1 and m["device_count"] == len(m["devices"]) >= 1
     rows = report["results"]
-    assert {r["impl"] for r in rows} == {"jax-f32", "jax-f64", "numpy"}
+    assert {r["impl"] for r in rows} == {"jax-f32", "jax-f64", "numpy", "numba-f32", "numba-f64"}
     for r in rows:
         for key in ("impl", "vehicles", "horizon_s", "steps_per_s", "compile_s", "peak_rss_mb"):
             assert key in r, key
@@ -23,7 +25,9 @@ def test_bench_quick_json_structure(tmp_path, capsys):
         assert r["vehicles"] >= 1 and r["horizon_s"] > 0
         if r["impl"] != "numpy":
             assert r["compilations"] <= 1  # one compiled chunk function per child (0 if cached)
-            assert r["dtype"] == ("float64" if r["impl"] == "jax-f64" else "float32")
+            assert r["dtype"] == ("float64" if r["impl"].endswith("f64") else "float32")
+        if r["impl"].startswith("numba"):
+            assert r["threads"] >= 1 and r["samples_timed"] == round(r["horizon_s"] / 0.04)
     # the files hold the same report and the table
     assert json.loads((tmp_path / "benchmarks.json").read_text())["results"] == rows
     md = (tmp_path / "benchmarks.md").read_text()
@@ -48,3 +52,15 @@ def test_bench_writes_nothing_without_out(tmp_path, capsys, monkeypatch):
     assert main(["bench"]) == 0
     assert "table" in capsys.readouterr().out
     assert list(tmp_path.rglob("*")) == [tmp_path / "results"]
+
+
+def test_bench_without_numba_reports_skipped_rows(monkeypatch):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "numba" else real(name, *a))
+    numba_rows = [c for c in bench.configurations(bench.QUICK, 1) if c["impl"].startswith("numba")]
+    monkeypatch.setattr(bench, "configurations", lambda spec, devices: numba_rows)
+    report = bench.run_benchmark(quick=True, devices=1)
+    rows = report["results"]
+    assert [r["impl"] for r in rows] == [c["impl"] for c in numba_rows] and len(rows) == 2
+    assert all("numba is not installed" in r["skipped"] and math.isnan(r["steps_per_s"]) for r in rows)
+    assert "| numba-f32 |" in bench.markdown_table(report)  # the table still renders
