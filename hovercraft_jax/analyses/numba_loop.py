@@ -65,6 +65,10 @@ FASTMATH_SETS: dict[str, Any] = {
     "on": True,  # = {"fast"}: includes nnan/ninf, so isfinite may be assumed true
 }
 
+#: vehicles per block handed to a thread (``numba.parallel_chunksize``; a vehicle's 500 samples
+#: take about 0.3 ms, so a block is about 20 ms of work)
+CHUNK = 64
+
 _U64 = np.uint64
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -465,11 +469,13 @@ def run_loop(
     out = {name: np.empty(n, dt) for name in ("ult", "sum_e", "sum_e2", "theta_max", "t_diverged")}
     last, last_th = np.empty((n, thr.shape[0]), dt), np.empty((n, athr.shape[0]), dt)
     switches, diverged, X_final = np.empty((n, 2), np.int32), np.empty(n, np.bool_), np.empty((n, 6), dt)
-    _loop_kernel(dt.name, _fastmath_key(fastmath))(
-        np.uint64(seed), X0, dist, nu, amp, ref, plant, gains, dt.type(cell.run.Ts), int(cell.run.substeps),
-        thr, athr, dt.type(cell.transient), dt.type(cell.cap), rec, out["ult"], out["sum_e"], out["sum_e2"],
-        out["theta_max"], last, last_th, switches, diverged, out["t_diverged"], X_final,
-    )  # fmt: skip
+    kernel = _loop_kernel(dt.name, _fastmath_key(fastmath))
+    with numba.parallel_chunksize(CHUNK):  # dynamic blocks of vehicles: a busy core takes fewer
+        kernel(
+            np.uint64(seed), X0, dist, nu, amp, ref, plant, gains, dt.type(cell.run.Ts), int(cell.run.substeps),
+            thr, athr, dt.type(cell.transient), dt.type(cell.cap), rec, out["ult"], out["sum_e"], out["sum_e2"],
+            out["theta_max"], last, last_th, switches, diverged, out["t_diverged"], X_final,
+        )  # fmt: skip
     return LoopResult(
         last_exceed=last,
         last_exceed_theta=last_th,
