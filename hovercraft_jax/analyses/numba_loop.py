@@ -54,9 +54,12 @@ __all__ = [
 ]
 
 #: the default ``fastmath`` of each implementation (Numba's flag sets; ``False``: strict IEEE,
-#: the oracle's arithmetic).  Every set keeps NaN/inf semantics (no ``nnan``/``ninf``): the
-#: divergence test ``isfinite`` must not be folded away.
-FASTMATH: dict[str, Any] = {"numba-f32": False, "numba-f64": False}
+#: the oracle's arithmetic).  A default must keep NaN/inf semantics (no ``nnan``/``ninf``, so
+#: not ``True``): the divergence test ``isfinite`` must not be folded away.
+#: ``contract`` (fused multiply-adds, as XLA:CPU forms them in the JAX path): about 10-15 % less CPU
+#: time per step than ``False`` in float32 and float64 (results/benchmarks.md), and float64 still
+#: matches the oracle to 1e-8 m (tests/analyses/test_numba_loop.py runs this default).
+FASTMATH: dict[str, Any] = {"numba-f32": {"contract"}, "numba-f64": {"contract"}}
 #: named flag sets a benchmark configuration may ask for (``"fastmath": NAME``)
 FASTMATH_SETS: dict[str, Any] = {
     "off": False,
@@ -429,7 +432,7 @@ def run_loop(
     seed: int = 0,
     vehicles: int | None = None,
     dtype: Any = np.float64,
-    fastmath: Any = False,
+    fastmath: Any = None,
     X0: Any = None,
     disturbance: Any = None,
     noise: Any = None,
@@ -438,7 +441,8 @@ def run_loop(
     """The closed loops of ``vehicles`` vehicles of a bench-like ``cell`` (a
     :class:`~hovercraft_jax.mc.Cell`, see the module docstring for its scope) with the Monte
     Carlo's streaming metrics, in ``dtype`` (float32 or float64) under Numba ``fastmath``
-    (``False``, ``True``, a flag set or a name of :data:`FASTMATH_SETS`).
+    (``False``, ``True``, a flag set or a name of :data:`FASTMATH_SETS`; ``None``: the
+    benchmark's default for the dtype, :data:`FASTMATH`).
 
     Without inputs the starts, disturbances and noise come from the hash of ``seed``; ``X0``
     (n, 6), ``disturbance`` (n, 3) and ``noise`` nu (n_samples, n, 6), if given, replace them
@@ -446,6 +450,8 @@ def run_loop(
     every sample (``trajectory``)."""
     _check_scope(cell)
     dt = np.dtype(dtype)
+    if fastmath is None:
+        fastmath = FASTMATH["numba-f32" if dt == np.float32 else "numba-f64"]
     n_samples = cell.run.n_samples()
     if X0 is None or disturbance is None:
         if vehicles is None:
