@@ -20,6 +20,10 @@ and the constant disturbance of each vehicle come from the same hash (counters 0
 :func:`~hovercraft_jax.mc.draws.vehicle_from_uniforms`.  Alternatively the noise nu
 (n_samples, n, 6), the starts and the disturbances are inputs (the oracle's convention).
 
+Arithmetic: float32 or float64 throughout (no float64 constant in the float32 loop), Numba
+``fastmath`` per :data:`FASTMATH` (``{"contract"}``: fused multiply-adds; ``False`` makes the
+float64 loop bit-identical to the oracle's).
+
 Scope: the bench cell's features only -- the paper's law with measured-state velocities,
 ideal fans, a constant disturbance, no spreads of the vehicle or gains; anything else raises.
 

@@ -134,3 +134,20 @@ def test_drawn_loop_is_the_loop_given_its_hash_draws():
     np.testing.assert_array_equal(X0[:, 3:], np.broadcast_to(r0[[2, 3, 6]], (5, 3)))
     np.testing.assert_allclose(np.hypot(dist[:, 0], dist[:, 1]), d.dist_level[0], rtol=1e-14)
     assert np.all(np.abs(dist[:, 2]) <= d.dist_level[2])
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"run": "velocity"},
+        {"draws": "dist_model"},
+        {"draws": "gains"},
+    ],
+)
+def test_cells_beyond_the_bench_features_are_refused(change):
+    cell = bench_cell(2.0)
+    ((field, sub),) = change.items()
+    bad = {"velocity": "fd", "dist_model": "sinusoid", "gains": (0.1, 0.0, 0.0, 0.0, 0.0)}[sub]
+    cell = dataclasses.replace(cell, **{field: dataclasses.replace(getattr(cell, field), **{sub: bad})})
+    with pytest.raises(ValueError, match="bench cell's features only"):
+        run_loop(cell, vehicles=2)
