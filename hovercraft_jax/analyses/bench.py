@@ -53,6 +53,7 @@ from ..util.provenance import package_version
 
 __all__ = [
     "CHILD_MODULE",
+    "CHILD_MODULES",
     "SCENARIO",
     "FULL",
     "QUICK",
@@ -66,6 +67,8 @@ __all__ = [
 
 #: the module each child runs (``python -m CHILD_MODULE CONFIG-JSON``)
 CHILD_MODULE = "hovercraft_jax.analyses.bench"
+#: children of another module, by ``impl`` (the rest run :data:`CHILD_MODULE`)
+CHILD_MODULES = {"roofline": "hovercraft_jax.analyses.roofline"}
 
 #: the study text of the benchmark scenario (the radius study's defaults at R = 2 m)
 SCENARIO = """
@@ -305,7 +308,7 @@ def _child(cfg: dict[str, Any], timeout: float | None) -> dict[str, Any]:
         flags = [f for f in env.get("XLA_FLAGS", "").split() if not f.startswith(flag)]
         env["XLA_FLAGS"] = " ".join(flags + [f"{flag}={int(cfg['devices'])}"])
     proc = subprocess.run(
-        [sys.executable, "-m", CHILD_MODULE, json.dumps(cfg)],
+        [sys.executable, "-m", CHILD_MODULES.get(cfg["impl"], CHILD_MODULE), json.dumps(cfg)],
         capture_output=True,
         text=True,
         env=env,
@@ -326,7 +329,8 @@ def run_benchmark(
     """Run every configuration of :data:`QUICK` or :data:`FULL` in its own child process.
 
     devices: JAX devices of the JAX children (CPU: forced host devices; default: the
-    calling process's ``jax.device_count()``).  Returns ``{"machine": ..., "results": [...]}``.
+    calling process's ``jax.device_count()``).  Returns ``{"machine": ..., "results": [...],
+    "roofline": ...}`` (the roofline child's counts and peaks, :mod:`hovercraft_jax.analyses.roofline`).
     """
     spec = QUICK if quick else FULL
     nd = int(devices or jax.device_count())
@@ -341,6 +345,14 @@ def run_benchmark(
         results.append(res)
         if progress:
             progress(res)
+    # the roofline child: per-step counts of the compiled float32 chunk and this machine's peaks
+    # (hovercraft_jax.analyses.roofline), at N = 8192 (the quick run: its size)
+    n_roof = 8192 if 8192 in spec["vehicles"] else spec["vehicles"][0]
+    roof_cfg = {"impl": "roofline", "vehicles": n_roof, "horizon_s": float(spec["horizon_s"])}
+    roof_cfg.update(chunk=min(spec["chunk"], n_roof), devices=nd, quick=quick)
+    roofline = _child(roof_cfg, timeout)
+    if progress:
+        progress(roofline)
     if machine is None:
         machine = machine_info()
     machine = dict(machine)
@@ -351,6 +363,7 @@ def run_benchmark(
         "wall_s": time.perf_counter() - t0,
         "command": "hovercraft-mc bench" + (" --quick" if quick else ""),
         "results": results,
+        "roofline": roofline,
     }
 
 

@@ -22,7 +22,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "constant disturbance 0.05) for N = 1024, 8192, 65536 vehicles over 20 s (500 samples x 4 RK4 "
         "substeps), plus N = 8192 over 80 s; each configuration runs in its own child process (median of 3 "
         "after a warm-up; compile time apart; peak RSS of that child). Prints vehicle-control-steps per "
-        "second, the JAX/NumPy ratios and the machine; with --out DIR it also writes DIR/benchmarks.md and "
+        "second, the JAX/NumPy ratios, a roofline (FLOPs, transcendentals and bytes per step counted from the "
+        "compiled chunk, this machine's FMA, sin and memory peaks, the fraction of each reached) and the machine; "
+        "with --out DIR it also writes DIR/benchmarks.md and "
         "DIR/benchmarks.json (the committed ones: --out results).",
     )
     p.add_argument("--json", action="store_true", help="print the JSON report instead of the table")
@@ -46,6 +48,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _line(r: dict) -> str:
+    if r["impl"] == "roofline":
+        ps, fma = r["per_step"], r["peaks"]["fma"]
+        return (
+            f"roofline N={r['vehicles']:6d}: {ps['flops']:.0f} FLOPs, {ps['transcendentals']:.1f} transcendentals, "
+            f"{ps['bytes']:.0f} bytes per step; FMA peak {fma['process'] / 1e9:.1f} GFLOP/s"
+        )
     return (
         f"{r['impl']:8s} devices={r.get('devices', '-')!s:2s} N={r['vehicles']:6d} T={r['horizon_s']:5g}s "
         f"{r['steps_per_s'] / 1e6:8.3f} M steps/s  compile {r['compile_s']:5.2f}s  "
@@ -57,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
     if args.devices is not None and args.devices < 1:
         raise UsageError(f"--devices = {args.devices}: allowed is an integer >= 1")
     from ..analyses.bench import markdown_table, run_benchmark  # the engine, only when running
+    from ..analyses.roofline import roofline_markdown
 
     def progress(r: dict) -> None:
         print(_line(r), file=sys.stderr, flush=True)
@@ -64,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
     report = run_benchmark(quick=args.quick, devices=args.devices, progress=None if args.json else progress)
     out = args.out
     text = markdown_table(report)
+    if report.get("roofline"):
+        text += "\n" + roofline_markdown(report)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out / "benchmarks.json", json.dumps(report, indent=2) + "\n")

@@ -1,8 +1,12 @@
 """``hovercraft-mc bench --quick``: the report's structure (not its speed)."""
 
 import json
+import math
+
+import pytest
 
 import hovercraft_jax.analyses.bench as bench
+from hovercraft_jax.analyses.roofline import roofline_rows
 from hovercraft_jax.cli import main
 
 
@@ -28,6 +32,27 @@ def test_bench_quick_json_structure(tmp_path, capsys):
     assert json.loads((tmp_path / "benchmarks.json").read_text())["results"] == rows
     md = (tmp_path / "benchmarks.md").read_text()
     assert "hovercraft-mc bench --quick" in md and "| jax-f32 |" in md and "| numpy |" in md
+    # the roofline: per-step counts of the compiled chunk, the peaks, the fractions of the f32 rows
+    roof = report["roofline"]
+    assert roof["vehicles"] == 256 and roof["devices"] == m["device_count"]
+    for key in ("flops", "transcendentals", "bytes"):
+        assert math.isfinite(roof["per_step"][key]) and roof["per_step"][key] > 0, key
+        # XLA counts each loop body once: the loops at their trip counts are far more
+        assert roof["per_step"][key] > 10 * roof["as_reported_per_step"][key], key
+    assert roof["hlo_ops_per_step"]["flops"] == pytest.approx(roof["per_step"]["flops"], rel=1e-9)
+    for p in roof["peaks"].values():
+        for key in ("one_device", "process", "per_core"):
+            assert math.isfinite(p[key]) and p[key] > 0, key
+    fr = roofline_rows(report)
+    assert [r["vehicles"] for r, _, _ in fr] == [256]
+    for _, wall, cpu in fr:
+        for f in (wall.fraction, cpu.fraction):
+            assert all(math.isfinite(x) and x > 0 for x in (f.flops, f.transcendentals, f.bytes))
+    assert (
+        "### Roofline" in md
+        and "| FMA chain x*a+b [FLOP/s], 4 KiB per device |" in md
+        and md.count("| jax-f32 | ") == 2
+    )
 
 
 def test_bench_writes_nothing_without_out(tmp_path, capsys, monkeypatch):
