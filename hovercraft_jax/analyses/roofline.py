@@ -13,7 +13,8 @@ per device times the samples (a sharded program is the per-device program).
 **Peaks** (:func:`measure_peaks`), measured in the same process set-up as the engine rows
 (float32, the same forced host devices): a chain of ``x * a + b`` on arrays that fit in L1
 (FLOP/s, contracted to FMAs by the CPU back end), a chain of ``jnp.sin`` (calls/s) and
-``y = a * y + b`` over an array larger than the last-level cache (bytes/s), each on one device
+``y = a * y + b`` over an array larger than the last-level cache and over one that fits in L3
+(bytes/s), each on one device
 and on all devices at once (``shard_map``); each peak's work is counted by the same
 :func:`loop_cost`, so peak and engine use one convention.
 
@@ -47,6 +48,7 @@ __all__ = [
     "PEAK_SIZES",
     "Peak",
     "Fractions",
+    "RooflineRow",
     "measure_peaks",
     "roofline_fractions",
     "measure",
@@ -82,8 +84,20 @@ class Peak:
 #: core several elements' chains to overlap; an array of 4096 elements is split over XLA's
 #: thread pool and ran slower per CPU-second
 PEAK_SIZES = {
-    "full": {"fma": (1024, 2**18, 8), "sin": (1024, 12288, 4), "mem": (2**24, 16, 1), "reps": 3},
-    "quick": {"fma": (1024, 2**13, 8), "sin": (1024, 512, 4), "mem": (2**20, 8, 1), "reps": 2},
+    "full": {
+        "fma": (1024, 2**18, 8),
+        "sin": (1024, 12288, 4),
+        "memory": (2**24, 16, 1),  # 64 MiB: beyond the 32 MiB L3, main memory
+        "memory_cache": (2**19, 1024, 1),  # 2 MiB: beyond L2, in L3, like the engine's arrays
+        "reps": 3,
+    },
+    "quick": {
+        "fma": (1024, 2**13, 8),
+        "sin": (1024, 512, 4),
+        "memory": (2**20, 8, 1),
+        "memory_cache": (2**17, 64, 1),
+        "reps": 2,
+    },
 }
 
 
@@ -152,8 +166,9 @@ def measure_peaks(devices: list[Any] | None = None, *, quick: bool = False) -> d
         ("fma", _fma_kernel, "flops", "FLOP"),
         ("sin", _sin_kernel, "transcendentals", "sin calls"),
         ("memory", _mem_kernel, "bytes", "bytes"),
+        ("memory_cache", _mem_kernel, "bytes", "bytes"),
     ):
-        size = sizes["mem" if name == "memory" else name]
+        size = sizes[name]
         rates = []
         for ds in (devs[:1], devs):
             work, wall, cpu = _run_kernel(make, size, ds, sizes["reps"])
@@ -192,14 +207,26 @@ def roofline_fractions(
     return Fractions(achieved, peak, frac, name if best >= threshold else "overhead")
 
 
-def _peak_cost(peaks: Mapping[str, Mapping[str, float]], key: str) -> Cost:
-    return Cost(peaks["fma"][key], peaks["sin"][key], peaks["memory"][key])
+def _peak_cost(peaks: Mapping[str, Mapping[str, float]], key: str, memory: str) -> Cost:
+    return Cost(peaks["fma"][key], peaks["sin"][key], peaks[memory][key])
 
 
-def roofline_rows(report: Mapping[str, Any]) -> list[tuple[dict[str, Any], Fractions, Fractions]]:
-    """For each float32 JAX row of a benchmark report at the roofline's horizon: (row, its
-    wall-clock fractions of the process peaks — of the one-device peaks for a one-device row —,
-    its CPU-time fractions of the per-core peaks)."""
+@dataclass(frozen=True)
+class RooflineRow:
+    """One float32 engine row of a benchmark report against the peaks: wall-clock rates against
+    the process peaks (one-device peaks for a one-device row), rates per CPU-second against the
+    per-core peaks; bytes against main memory (``memory``) and against L3 (``*_cache``)."""
+
+    row: dict[str, Any]
+    wall: Fractions
+    cpu: Fractions
+    wall_cache: Fractions
+    cpu_cache: Fractions
+
+
+def roofline_rows(report: Mapping[str, Any]) -> list[RooflineRow]:
+    """A :class:`RooflineRow` for each float32 JAX row of a benchmark report at the
+    roofline's horizon and device count (or one device)."""
     roof = report["roofline"]
     per_step = Cost(**roof["per_step"])
     peaks = roof["peaks"]
@@ -208,14 +235,18 @@ def roofline_rows(report: Mapping[str, Any]) -> list[tuple[dict[str, Any], Fract
         if r["impl"] != "jax-f32" or r["horizon_s"] != roof["horizon_s"]:
             continue
         if r.get("devices") == roof["devices"]:
-            peak = _peak_cost(peaks, "process")
+            key = "process"
         elif r.get("devices") == 1:
-            peak = _peak_cost(peaks, "one_device")
+            key = "one_device"
         else:
             continue
-        wall = roofline_fractions(per_step, r["steps_per_s"], peak)
-        cpu = roofline_fractions(per_step, 1e6 / r["cpu_us_per_step"], _peak_cost(peaks, "per_core"))
-        out.append((r, wall, cpu))
+        rate, cpu_rate = r["steps_per_s"], 1e6 / r["cpu_us_per_step"]
+        f = [
+            roofline_fractions(per_step, x, _peak_cost(peaks, k, mem))
+            for mem in ("memory", "memory_cache")
+            for x, k in ((rate, key), (cpu_rate, "per_core"))
+        ]
+        out.append(RooflineRow(r, *f))
     return out
 
 
@@ -292,7 +323,8 @@ def roofline_markdown(report: Mapping[str, Any]) -> str:
     for name, label in (
         ("fma", "FMA chain x*a+b [FLOP/s]"),
         ("sin", "jnp.sin [calls/s]"),
-        ("memory", "a*y+b [bytes/s]"),
+        ("memory", "a*y+b, main memory [bytes/s]"),
+        ("memory_cache", "a*y+b, L3 [bytes/s]"),
     ):
         p = peaks[name]
         size = p["array_bytes"]
@@ -304,24 +336,28 @@ def roofline_markdown(report: Mapping[str, Any]) -> str:
     lines += [
         "",
         "| impl | devices | vehicles | steps/s (wall) | FLOP/s (of peak) | transcendentals/s (of peak) | "
-        "bytes/s (of peak) | bound (wall) | per CPU-second: FLOPs / transc. / bytes of per-core peak | bound (CPU) |",
+        "bytes/s (of main memory / of L3 peak) | bound: main memory / L3 peak | per CPU-second: FLOPs / "
+        "transc. / bytes (memory, L3) of the per-core peaks | bound (CPU): main memory / L3 |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r, w, c in roofline_rows(report):
-        a, f = w.achieved, w.fraction
+    for x in roofline_rows(report):
+        r, a, f, c = x.row, x.wall.achieved, x.wall.fraction, x.cpu.fraction
         lines.append(
             f"| {r['impl']} | {r['devices']} | {r['vehicles']} | {_si(r['steps_per_s'])} | "
             f"{_si(a.flops)} ({100 * f.flops:.1f} %) | {_si(a.transcendentals)} ({100 * f.transcendentals:.1f} %) | "
-            f"{_si(a.bytes)} ({100 * f.bytes:.1f} %) | {w.bound} | "
-            f"{100 * c.fraction.flops:.1f} % / {100 * c.fraction.transcendentals:.1f} % / "
-            f"{100 * c.fraction.bytes:.1f} % | {c.bound} |"
+            f"{_si(a.bytes)} ({100 * f.bytes:.1f} % / {100 * x.wall_cache.fraction.bytes:.1f} %) | "
+            f"{x.wall.bound} / {x.wall_cache.bound} | {100 * c.flops:.1f} % / {100 * c.transcendentals:.1f} % / "
+            f"{100 * c.bytes:.1f} %, {100 * x.cpu_cache.fraction.bytes:.1f} % | {x.cpu.bound} / {x.cpu_cache.bound} |"
         )
     lines += [
         "",
         f"Bound: the resource with the largest fraction of its peak if that is at least {BOUND_THRESHOLD:g}, "
-        "else `overhead`. FLOPs in XLA's convention (every non-transcendental elementwise operation of any "
-        "dtype, threefry's integer operations included; a multiply-add = 2); the FMA peak is counted the same "
-        "way. Bytes: operands + results of each kernel (fusion), not the traffic inside it.",
+        "else `overhead`; with the bytes against main-memory bandwidth, then against L3 bandwidth (the engine's "
+        "per-device arrays, about 2-3 MB, live in L3). FLOPs in XLA's convention (every non-transcendental "
+        "elementwise operation of any dtype, threefry's integer operations included; a multiply-add = 2); the "
+        "FMA peak is counted the same way. Bytes: operands + results of each kernel (fusion), not the traffic "
+        "inside it. Cores busy: process CPU time / wall time during the peak's run (below 1: other jobs held "
+        "the cores); per core = the one-device rate per CPU-second.",
     ]
     return "\n".join(lines) + "\n"
 

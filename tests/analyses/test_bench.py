@@ -44,9 +44,9 @@ def test_bench_quick_json_structure(tmp_path, capsys):
         for key in ("one_device", "process", "per_core"):
             assert math.isfinite(p[key]) and p[key] > 0, key
     fr = roofline_rows(report)
-    assert [r["vehicles"] for r, _, _ in fr] == [256]
-    for _, wall, cpu in fr:
-        for f in (wall.fraction, cpu.fraction):
+    assert [x.row["vehicles"] for x in fr] == [256]
+    for x in fr:
+        for f in (x.wall.fraction, x.cpu.fraction, x.wall_cache.fraction, x.cpu_cache.fraction):
             assert all(math.isfinite(x) and x > 0 for x in (f.flops, f.transcendentals, f.bytes))
     assert (
         "### Roofline" in md

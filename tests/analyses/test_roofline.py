@@ -102,7 +102,7 @@ def test_roofline_rows_pick_the_matching_peak():
     peak = {"one_device": 1e9, "process": 2e9, "per_core": 1.25e9}
     roof = {
         "per_step": {"flops": 1000.0, "transcendentals": 10.0, "bytes": 1000.0},
-        "peaks": {"fma": peak, "sin": peak, "memory": peak},
+        "peaks": {"fma": peak, "sin": peak, "memory": peak, "memory_cache": {k: 4 * v for k, v in peak.items()}},
         "devices": 2,
         "horizon_s": 20.0,
     }
@@ -141,9 +141,11 @@ def test_roofline_rows_pick_the_matching_peak():
         },
     ]
     out = roofline_rows({"roofline": roof, "results": rows})
-    assert [r["devices"] for r, _, _ in out] == [2, 1]
-    (_, w2, c2), (_, w1, _) = out
+    assert [x.row["devices"] for x in out] == [2, 1]
+    w2, c2, w1 = out[0].wall, out[0].cpu, out[1].wall
     assert w2.fraction.flops == pytest.approx(1e9 / 2e9)  # 1000 FLOPs x 1e6 steps/s vs the process peak
     assert w1.fraction.flops == pytest.approx(1e9 / 1e9)  # a one-device row vs the one-device peak
     assert c2.fraction.flops == pytest.approx(1000 / 2e-6 / 1.25e9)  # per CPU-second vs per core
+    assert out[0].wall_cache.fraction.bytes == pytest.approx(w2.fraction.bytes / 4)  # against the L3 peak
+    assert out[0].wall_cache.fraction.flops == w2.fraction.flops
     assert all(math.isfinite(x) for x in (w2.fraction.bytes, c2.fraction.transcendentals))
