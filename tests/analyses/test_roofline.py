@@ -65,6 +65,19 @@ def test_transcendentals_of_a_sin_cos_scan():
     assert ops["transcendentals"] == 2 * N * T
 
 
+def test_bytes_of_a_streaming_scan():
+    n = 4096  # y <- a y + b in a loop: each trip reads and writes the n float32 elements once
+
+    def fn(x):
+        return jax.lax.fori_loop(0, T, lambda _, y: y * jnp.float32(0.999) + jnp.float32(0.001), x)
+
+    got = loop_cost(_compiled(fn, n).as_text())
+    # + one copy of the argument into the loop's buffer (the loop works in place and the argument
+    # is not donated), + the loop counter's and condition's scalars (at most 100 bytes a trip)
+    assert 8 * n * (T + 1) <= got.bytes <= 8 * n * (T + 1) + 100 * T
+    assert got.flops == T * (2 * n + 1) + (T + 1)
+
+
 def test_step_counts_divide_by_vehicles_and_samples():
     compiled = _compiled(_fma_scan)
     c = step_counts(compiled, vehicles=N, samples=T)
