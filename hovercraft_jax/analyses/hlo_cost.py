@@ -14,12 +14,12 @@ count, recursively for nested loops.
 
 :func:`hlo_op_counts` reads the HLO text itself: each elementwise opcode's elements times the
 executions of its computation (trip counts, fusions, reductions).  Its non-transcendental total
-is XLA's ``flops`` convention; :func:`op_summary` says what the flops are.
+is XLA's ``flops`` convention; :func:`op_summary` says what the flops are.  :func:`step_counts`
+divides both by the vehicle-control-steps of a compiled chunk program.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import re
 from collections.abc import Callable, Mapping
@@ -39,7 +39,9 @@ __all__ = [
     "xla_cost",
     "loop_cost",
     "hlo_op_counts",
+    "OpSummary",
     "op_summary",
+    "StepCounts",
     "step_counts",
 ]
 
@@ -76,6 +78,8 @@ class Cost:
     def scaled(self, k: float) -> Cost:
         return Cost(self.flops * k, self.transcendentals * k, self.bytes * k)
 
+
+_FIELDS = ("flops", "transcendentals", "bytes")
 
 # ----------------------------------------------------------------------------- HLO text
 
@@ -241,9 +245,12 @@ def loop_cost(text: str, *, cost: Callable[[str], Cost] = xla_cost) -> Cost:
     raises ``ValueError``."""
     preamble, comps = parse_hlo(text)
     memo: dict[str, Cost] = {}
+    memo_once: dict[str, Cost] = {}
 
     def once(name: str) -> Cost:
-        return cost(module_text(preamble, comps, name))
+        if name not in memo_once:
+            memo_once[name] = cost(module_text(preamble, comps, name))
+        return memo_once[name]
 
     def true(name: str) -> Cost:
         if name in memo:
@@ -305,10 +312,32 @@ def hlo_op_counts(text: str) -> dict[str, float]:
     return out
 
 
-def op_summary(counts: Mapping[str, float]) -> dict[str, float]:
-    """:func:`hlo_op_counts` grouped: floating-point arithmetic, integer arithmetic and bitwise
-    operations, compare/select, conversions, transcendentals; their non-transcendental total
-    (``flops``, XLA's convention); and the single opcodes a reader asks for."""
+@dataclass(frozen=True)
+class OpSummary:
+    """:func:`hlo_op_counts` grouped (elements computed): floating-point arithmetic, integer
+    arithmetic and bitwise operations, compare/select, conversions, transcendentals; ``flops``
+    = the non-transcendental total (XLA's convention); ``by_opcode``: the floating-point
+    add/subtract/multiply/divide and each transcendental opcode."""
+
+    float_arith: float
+    int_bitwise: float
+    compare_select: float
+    convert: float
+    transcendentals: float
+    flops: float
+    by_opcode: dict[str, float]
+
+    def scaled(self, k: float) -> OpSummary:
+        return OpSummary(
+            *(getattr(self, f) * k for f in ("float_arith", "int_bitwise", "compare_select", "convert")),
+            self.transcendentals * k,
+            self.flops * k,
+            {op: n * k for op, n in self.by_opcode.items()},
+        )
+
+
+def op_summary(counts: Mapping[str, float]) -> OpSummary:
+    """The :class:`OpSummary` of :func:`hlo_op_counts`."""
     g = dict.fromkeys(("float_arith", "int_bitwise", "compare_select", "convert", "transcendentals"), 0.0)
     single: dict[str, float] = {}
     for key, n in counts.items():
@@ -325,8 +354,8 @@ def op_summary(counts: Mapping[str, float]) -> dict[str, float]:
             g["float_arith"] += n
         if op in TRANSCENDENTAL_OPS or (op in ("divide", "multiply", "add", "subtract") and dtype.startswith("f")):
             single[op] = single.get(op, 0.0) + n
-    g["flops"] = g["float_arith"] + g["int_bitwise"] + g["compare_select"] + g["convert"]
-    return {**g, **{f"op.{k}": v for k, v in sorted(single.items())}}
+    flops = g["float_arith"] + g["int_bitwise"] + g["compare_select"] + g["convert"]
+    return OpSummary(**g, flops=flops, by_opcode=dict(sorted(single.items())))
 
 
 def _main_scan(comps: Mapping[str, Computation], samples: int) -> Instruction | None:
@@ -335,11 +364,24 @@ def _main_scan(comps: Mapping[str, Computation], samples: int) -> Instruction | 
     return loops[0] if len(loops) == 1 else None
 
 
-def step_counts(compiled: Any, *, vehicles: int, samples: int) -> dict[str, Any]:
-    """Per vehicle-control-step counts of a compiled chunk program of ``vehicles`` vehicles (per
-    device) over ``samples`` control samples: XLA's cost with loops at their trip counts
-    (``per_step``), XLA's number as ``cost_analysis()`` returns it (``as_reported``), the scan
-    body's share of the total, and the HLO op counts (:func:`op_summary`)."""
+@dataclass(frozen=True)
+class StepCounts:
+    """Per vehicle-control-step counts of a compiled chunk program: XLA's cost with the loops at
+    their trip counts (``per_step``), as ``cost_analysis()`` returns it (``as_reported_per_step``:
+    each loop body once), the share of ``per_step`` inside the scan over the samples
+    (``scan_share``, as fractions; ``None`` if that loop is not found) and the HLO op count."""
+
+    per_step: Cost
+    as_reported_per_step: Cost
+    scan_share: Cost | None
+    hlo_ops_per_step: OpSummary
+    vehicles_per_device: int
+    samples: int
+
+
+def step_counts(compiled: Any, *, vehicles: int, samples: int) -> StepCounts:
+    """The :class:`StepCounts` of a compiled chunk program of ``vehicles`` vehicles (per device)
+    over ``samples`` control samples."""
     text = compiled.as_text()
     steps = float(vehicles * samples)
     total = loop_cost(text)
@@ -351,16 +393,12 @@ def step_counts(compiled: Any, *, vehicles: int, samples: int) -> dict[str, Any]
     share = None
     if scan is not None:
         body = loop_cost(module_text(preamble, comps, scan.body)).scaled(scan.trip)
-        share = {
-            f: getattr(body, f) / getattr(total, f) if getattr(total, f) else 0.0
-            for f in ("flops", "transcendentals", "bytes")
-        }
-    ops = {k: v / steps for k, v in op_summary(hlo_op_counts(text)).items()}
-    return {
-        "per_step": dataclasses.asdict(total.scaled(1 / steps)),
-        "as_reported_per_step": dataclasses.asdict(reported.scaled(1 / steps)),
-        "scan_share": share,
-        "hlo_ops_per_step": ops,
-        "vehicles_per_device": vehicles,
-        "samples": samples,
-    }
+        share = Cost(*(getattr(body, f) / getattr(total, f) if getattr(total, f) else 0.0 for f in _FIELDS))
+    return StepCounts(
+        per_step=total.scaled(1 / steps),
+        as_reported_per_step=reported.scaled(1 / steps),
+        scan_share=share,
+        hlo_ops_per_step=op_summary(hlo_op_counts(text)).scaled(1 / steps),
+        vehicles_per_device=vehicles,
+        samples=samples,
+    )

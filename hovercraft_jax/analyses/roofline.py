@@ -270,7 +270,7 @@ def measure(cfg: dict[str, Any]) -> dict[str, Any]:
         "horizon_s": float(cfg["horizon_s"]),
         "chunk": chunk,
         "devices": len(devices),
-        **counts,
+        **dataclasses.asdict(counts),
         "peaks": {k: dataclasses.asdict(p) for k, p in peaks.items()},
         "count_s": t1 - t0,
         "peaks_s": time.perf_counter() - t1,
@@ -299,7 +299,10 @@ def roofline_markdown(report: Mapping[str, Any]) -> str:
         f"{roof['horizon_s']:g} s = {roof['samples']} samples)",
         "",
         "Per vehicle-control-step, counted from the compiled chunk program (one device's program, "
-        f"{roof['vehicles_per_device']} vehicles x {roof['samples']} samples).",
+        f"{roof['vehicles_per_device']} vehicles x {roof['samples']} samples). Used below: XLA's cost analysis "
+        "with every while loop (the scan over the samples, threefry's rolled loops) counted at its trip count; "
+        "`cost_analysis()` as returned counts each loop body once. The HLO op count (each elementwise op of "
+        "the optimised HLO x how often its computation runs) is the cross-check and the break-down (no bytes).",
         "",
         "| per step | XLA cost_analysis, loops x trip count (used below) | XLA cost_analysis as returned "
         "(while bodies once) | HLO op count | in the scan body |",
@@ -314,7 +317,7 @@ def roofline_markdown(report: Mapping[str, Any]) -> str:
             f"{k} {ops[k]:.1f}" for k in ("float_arith", "int_bitwise", "compare_select", "convert") if k in ops
         )
         + "; "
-        + ", ".join(f"{k[3:]} {v:.2f}" for k, v in ops.items() if k.startswith("op.")),
+        + ", ".join(f"{k} {v:.2f}" for k, v in ops["by_opcode"].items()),
         "",
         f"| peak (float32) | one device | its cores busy | per core (per CPU-second) | "
         f"process ({roof['devices']} devices) | its cores busy |",

@@ -45,11 +45,11 @@ def test_loop_cost_counts_every_trip_of_nested_scans():
     assert once == (2 * K * N + 1) + 1 + 1 + 1
     # the HLO op count agrees and says what the flops are
     ops = op_summary(hlo_op_counts(compiled.as_text()))
-    assert ops["flops"] == want
-    assert ops["op.multiply"] == ops["op.add"] == T * M * K * N  # float32 only
-    assert ops["float_arith"] == 2 * T * M * K * N
-    assert ops["int_bitwise"] == T * M + T  # the loop counters
-    assert ops["compare_select"] == T * (M + 1) + (T + 1)  # the loop conditions
+    assert ops.flops == want
+    assert ops.by_opcode["multiply"] == ops.by_opcode["add"] == T * M * K * N  # float32 only
+    assert ops.float_arith == 2 * T * M * K * N
+    assert ops.int_bitwise == T * M + T  # the loop counters
+    assert ops.compare_select == T * (M + 1) + (T + 1)  # the loop conditions
 
 
 def test_transcendentals_of_a_sin_cos_scan():
@@ -61,8 +61,8 @@ def test_transcendentals_of_a_sin_cos_scan():
     assert got.transcendentals == 2 * N * T
     assert got.flops == T * (N + 1) + (T + 1)  # the product, the counter, the condition
     ops = op_summary(hlo_op_counts(compiled.as_text()))
-    assert ops["op.sine"] == ops["op.cosine"] == N * T
-    assert ops["transcendentals"] == 2 * N * T
+    assert ops.by_opcode["sine"] == ops.by_opcode["cosine"] == N * T
+    assert ops.transcendentals == 2 * N * T
 
 
 def test_bytes_of_a_streaming_scan():
@@ -82,10 +82,10 @@ def test_step_counts_divide_by_vehicles_and_samples():
     compiled = _compiled(_fma_scan)
     c = step_counts(compiled, vehicles=N, samples=T)
     total = T * (M * (2 * K * N + 1) + (M + 1) + 1) + (T + 1)
-    assert c["per_step"]["flops"] == pytest.approx(total / (N * T), rel=1e-12)
+    assert c.per_step.flops == pytest.approx(total / (N * T), rel=1e-12)
     # everything but the outer loop's condition is inside the scan over the T samples
-    assert c["scan_share"]["flops"] == pytest.approx(1 - (T + 1) / total, rel=1e-12)
-    assert c["hlo_ops_per_step"]["op.multiply"] == pytest.approx(M * K, rel=1e-12)
+    assert c.scan_share.flops == pytest.approx(1 - (T + 1) / total, rel=1e-12)
+    assert c.hlo_ops_per_step.by_opcode["multiply"] == pytest.approx(M * K, rel=1e-12)
 
 
 def test_loop_cost_refuses_a_loop_of_unknown_length():
