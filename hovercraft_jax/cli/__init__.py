@@ -12,6 +12,9 @@ JAX starts).  Results are bit-identical whatever the count.  Set
 ``HOVERCRAFT_CPU_DEVICES=K`` to choose K, or put your own
 ``--xla_force_host_platform_device_count`` in ``XLA_FLAGS`` (then it is left alone).
 On a GPU machine the GPUs are the devices and this setting does nothing.
+
+Several processes (hosts): ``HOVERCRAFT_COORDINATOR``, ``HOVERCRAFT_NUM_PROCESSES`` and
+``HOVERCRAFT_PROCESS_ID`` make ``sweep`` one process of a group (:mod:`.processes`).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from collections.abc import Sequence
 
 from ..util.provenance import package_version
 from .common import OneLineParser, UsageError
+from .processes import PROCESS_VARS, ProcessStartError, process_group, start_processes
 
 __all__ = ["main", "UsageError", "build_parser"]
 
@@ -84,10 +88,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        group = process_group(os.environ)
+        if group is not None:
+            if not getattr(args, "multiprocess", False):
+                raise UsageError(
+                    f"{PROCESS_VARS[1]} = {group.num_processes}: a multi-process run is made by sweep only; "
+                    f"allowed is none of {', '.join(PROCESS_VARS)} for {args.command}"
+                )
+            start_processes(group)
         return int(args.run(args) or 0)
     except (UsageError, ValueError) as exc:
         print(f"hovercraft-mc {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except ProcessStartError as exc:
+        print(f"hovercraft-mc {args.command}: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"hovercraft-mc {args.command}: interrupted", file=sys.stderr)
         return 130

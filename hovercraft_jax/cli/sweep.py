@@ -51,7 +51,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides the study)")
     add_output_options(p, resume=True, quick="apply the study's [quick] table (small, for CI)")
     add_dry_run(p)
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, multiprocess=True)  # may run as one process of a group (cli/processes.py)
 
 
 def _bar(done: int, total: int, width: int = 24) -> str:
