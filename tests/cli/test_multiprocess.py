@@ -34,10 +34,11 @@ run.substeps = 1
 [sweep]
 "reference.radius" = [1.5, 3.0]
 """
-#: three sweeps at once on a 2-core machine take ~30 s (one RK4 step per period and no disturbance
-#: compile faster; the noise and the drawn initial states still differ per vehicle); a stuck run is
-#: killed after
-DEADLINE_S = 180
+#: the three sweeps (run at once) take ~55 CPU-seconds, ~30 s on an idle 2-core machine (one RK4
+#: step per period and no disturbance compile faster; the noise and the drawn initial states still
+#: differ per vehicle); a run still going after this is killed (a shared machine's load has
+#: stretched the test to 100 s)
+DEADLINE_S = 300
 
 
 def _free_port() -> int:
