@@ -34,7 +34,7 @@ run.substeps = 1
 [sweep]
 "reference.radius" = [1.5, 3.0]
 """
-#: the three sweeps (run at once) take ~55 CPU-seconds, ~30 s on an idle 2-core machine (one RK4
+#: the three sweeps (run at once) take ~55 CPU-seconds, so >= ~28 s on two idle cores (one RK4
 #: step per period and no disturbance compile faster; the noise and the drawn initial states still
 #: differ per vehicle); a run still going after this is killed (a shared machine's load has
 #: stretched the test to 100 s)
