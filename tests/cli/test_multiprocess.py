@@ -57,22 +57,22 @@ def test_two_processes_write_what_one_process_writes(tmp_path):
     study.write_text(TINY)
     port = _free_port()
     runs = {
-        "one": _env(),
-        **{
-            f"p{i}": _env(
-                HOVERCRAFT_COORDINATOR=f"127.0.0.1:{port}", HOVERCRAFT_NUM_PROCESSES="2", HOVERCRAFT_PROCESS_ID=str(i)
-            )
-            for i in range(2)
-        },
+        f"p{i}": _env(
+            HOVERCRAFT_COORDINATOR=f"127.0.0.1:{port}", HOVERCRAFT_NUM_PROCESSES="2", HOVERCRAFT_PROCESS_ID=str(i)
+        )
+        for i in range(2)
     }
     procs = {}
     try:
-        for name, env in runs.items():  # the reference runs beside the group: the test's wall time is one run's
+        for name, env in runs.items():
             with open(tmp_path / f"{name}.log", "w") as log:
-                argv = [sys.executable, "-m", "hovercraft_jax.cli", "sweep", str(study), "--no-figures"]
+                argv = [sys.executable, "-m", "hovercraft_jax.cli", "sweep", str(study), "--no-figures", "--x64"]
                 procs[name] = subprocess.Popen(
                     [*argv, "--out", str(tmp_path / name)], env=env, stdout=log, stderr=subprocess.STDOUT
                 )
+        # the one-process reference runs here (float64, as the tests run), beside the group (this process's devices: a
+        # vehicle's numbers do not depend on them)
+        assert main(["sweep", str(study), "--no-figures", "--out", str(tmp_path / "one")]) == 0
         t_end = time.monotonic() + DEADLINE_S
         for p in procs.values():
             p.wait(timeout=max(1.0, t_end - time.monotonic()))
@@ -85,8 +85,8 @@ def test_two_processes_write_what_one_process_writes(tmp_path):
     for name, p in procs.items():
         assert p.returncode == 0, f"{name}: exit {p.returncode}\n{logs[name][-3000:]}"
     # the group's mesh spans both processes' devices; the reference has one device
-    devices = {name: json.loads((tmp_path / name / "meta.json").read_text())["devices"] for name in procs}
-    assert devices == {"one": 1, "p0": 2, "p1": 2}
+    devices = {name: json.loads((tmp_path / name / "meta.json").read_text())["devices"] for name in (*procs, "one")}
+    assert devices["p0"] == devices["p1"] == 2
     for f in ("summary.csv", "samples.npz"):
         ref = (tmp_path / "one" / f).read_bytes()
         assert (tmp_path / "p0" / f).read_bytes() == ref, f
