@@ -105,6 +105,7 @@ FULL = {
     "reps": 3,
     "chunk": 16384,
     "one_device": (65536,),
+    "impls": ("jax-f32", "jax-f64", "numpy", "numba-f32", "numba-f64"),
 }
 #: quick benchmark (CI): tiny sizes and horizon, no horizon check
 QUICK = {
@@ -115,6 +116,9 @@ QUICK = {
     "reps": 3,
     "chunk": 256,
     "one_device": (),
+    # float32 only: a smoke test of every kind of child (the float64 paths are tested on their
+    # own: tests/analyses/test_numba_loop.py, tests/test_oracle.py), each child costs a compile
+    "impls": ("jax-f32", "numpy", "numba-f32"),
 }
 
 
@@ -132,7 +136,7 @@ def configurations(spec: dict[str, Any], devices: int) -> list[dict[str, Any]]:
     """The child configurations of a benchmark ``spec`` (:data:`FULL` or :data:`QUICK`)."""
     out = []
     T = float(spec["horizon_s"])
-    for impl in ("jax-f32", "jax-f64", "numpy", "numba-f32", "numba-f64"):
+    for impl in spec["impls"]:
         for n in spec["vehicles"]:
             out.append({"impl": impl, "vehicles": n, "horizon_s": T})
     if spec["horizon_check"]:
@@ -343,8 +347,10 @@ def run_benchmark(
     devices: int | None = None,
     progress: Callable[[dict[str, Any]], None] | None = None,
     timeout: float | None = None,
+    roofline: bool = True,
 ) -> dict[str, Any]:
-    """Run every configuration of :data:`QUICK` or :data:`FULL` in its own child process.
+    """Run every configuration of :data:`QUICK` or :data:`FULL` in its own child process
+    (and, with ``roofline``, the roofline child).
 
     devices: JAX devices of the JAX children (CPU: forced host devices; default: the
     calling process's ``jax.device_count()``).  Returns ``{"machine": ..., "results": [...],
@@ -368,9 +374,9 @@ def run_benchmark(
     n_roof = 8192 if 8192 in spec["vehicles"] else spec["vehicles"][0]
     roof_cfg = {"impl": "roofline", "vehicles": n_roof, "horizon_s": float(spec["horizon_s"])}
     roof_cfg.update(chunk=min(spec["chunk"], n_roof), devices=nd, quick=quick)
-    roofline = _child(roof_cfg, timeout)
-    if progress:
-        progress(roofline)
+    roof = _child(roof_cfg, timeout) if roofline else None
+    if progress and roof is not None:
+        progress(roof)
     if machine is None:
         machine = machine_info()
     machine = dict(machine)
@@ -381,7 +387,7 @@ def run_benchmark(
         "wall_s": time.perf_counter() - t0,
         "command": "hovercraft-mc bench" + (" --quick" if quick else ""),
         "results": results,
-        "roofline": roofline,
+        "roofline": roof,
     }
 
 

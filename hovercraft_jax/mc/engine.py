@@ -45,8 +45,9 @@ __all__ = [
 
 _TRACES = {"run_chunk": 0}
 
-#: samples per block of the last-exceedance grids (folded in once per block: the grid is
-#: read and written once per block instead of once per sample; results do not depend on it)
+#: most samples per block of the last-exceedance grids (folded in once per block: the grid is
+#: read and written once per block instead of once per sample; results do not depend on it);
+#: the block is the largest divisor of the run's samples up to this
 GRID_BLOCK = 25
 
 #: vmap axes of the carried state and of the per-sample output in :func:`run_chunk`:
@@ -176,7 +177,8 @@ def _scenario_metrics(
     if trace_every and noise_keys is None:
         raise ValueError("trace_every: allowed is 0 with given noise")
     # outer scan over blocks (with a trace: its decimation blocks), inner over a block's samples
-    B = int(trace_every) if trace_every else min(GRID_BLOCK, n_samples)
+    # without a trace the block divides the run (no second copy of the loop body to compile)
+    B = int(trace_every) if trace_every else max(d for d in range(1, GRID_BLOCK + 1) if n_samples % d == 0)
     n_blocks, rest = divmod(n_samples, B)
     ks = jnp.arange(n_samples)
 

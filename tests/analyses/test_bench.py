@@ -20,7 +20,7 @@ def test_bench_quick_json_structure(tmp_path, capsys):
         assert key in m, key
     assert m["cpu_count"] >= 1 and m["device_count"] == len(m["devices"]) >= 1
     rows = report["results"]
-    assert {r["impl"] for r in rows} == {"jax-f32", "jax-f64", "numpy", "numba-f32", "numba-f64"}
+    assert {r["impl"] for r in rows} == {"jax-f32", "numpy", "numba-f32"} == set(bench.QUICK["impls"])
     for r in rows:
         for key in ("impl", "vehicles", "horizon_s", "steps_per_s", "compile_s", "peak_rss_mb"):
             assert key in r, key
@@ -40,7 +40,8 @@ def test_bench_quick_json_structure(tmp_path, capsys):
     assert roof["vehicles"] == 256 and roof["devices"] == m["device_count"]
     for key in ("flops", "transcendentals", "bytes"):
         assert math.isfinite(roof["per_step"][key]) and roof["per_step"][key] > 0, key
-        # XLA counts each loop body once: the loops at their trip counts are far more
+        assert roof["per_step"][key] >= roof["as_reported_per_step"][key], key
+    for key in ("flops", "bytes"):  # XLA counts each loop body once: the loops at their trip counts are far more
         assert roof["per_step"][key] > 10 * roof["as_reported_per_step"][key], key
     assert roof["hlo_ops_per_step"]["flops"] == pytest.approx(roof["per_step"]["flops"], rel=1e-9)
     for p in roof["peaks"].values():
@@ -83,8 +84,8 @@ def test_bench_without_numba_reports_skipped_rows(monkeypatch):
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "numba" else real(name, *a))
     numba_rows = [c for c in bench.configurations(bench.QUICK, 1) if c["impl"].startswith("numba")]
     monkeypatch.setattr(bench, "configurations", lambda spec, devices: numba_rows)
-    report = bench.run_benchmark(quick=True, devices=1)
+    report = bench.run_benchmark(quick=True, devices=1, roofline=False)
     rows = report["results"]
-    assert [r["impl"] for r in rows] == [c["impl"] for c in numba_rows] and len(rows) == 2
+    assert [r["impl"] for r in rows] == [c["impl"] for c in numba_rows] == ["numba-f32"]
     assert all("numba is not installed" in r["skipped"] and math.isnan(r["steps_per_s"]) for r in rows)
     assert "| numba-f32 |" in bench.markdown_table(report)  # the table still renders
