@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate every committed output under results/ (full size) with the installed
-# package: `bash results/reproduce.sh`.  About 25 minutes on a 2-core machine.
-# The benchmark (results/benchmarks.*) is separate: `hovercraft-mc bench --out results`.
+# package: `bash results/reproduce.sh`.  About 35 minutes on a 2-core machine, the benchmark
+# (results/benchmarks.*, last, on a quiet machine; needs the `bench` extra for its Numba rows) included.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 run() { echo "+ $*" >&2; "$@"; }
@@ -32,3 +32,4 @@ run hovercraft-mc tune studies/radius.toml --out results/tune/radius --force
 run hovercraft-mc tune studies/tune_pareto.toml --pareto --out results/tune/pareto --force
 run hovercraft-mc check-theorem6 --out results/theorem6 --worst-case results/worstcase --tail results/tail --force
 for d in results/radius results/noise; do run hovercraft-mc verify "$d"; done
+run hovercraft-mc bench --out results

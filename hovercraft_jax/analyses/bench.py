@@ -64,6 +64,7 @@ __all__ = [
     "machine_info",
     "markdown_table",
     "bench_cell",
+    "rate_record",
 ]
 
 #: the module each child runs (``python -m CHILD_MODULE CONFIG-JSON``)
@@ -209,6 +210,29 @@ def _timed(fn: Callable[[], Any], reps: int) -> tuple[float, float, list[float],
     return first, statistics.median(walls), walls, statistics.median(cpus), first_cpu
 
 
+def rate_record(
+    cfg: dict[str, Any], samples: int, timed: tuple, compile_s: float, compile_cpu: float
+) -> dict[str, Any]:
+    """The common keys of a benchmark row from ``timed`` = :func:`_timed`'s (first call, median
+    wall, all walls, median CPU, first CPU) [s]: size, horizon, samples timed, the rate from the
+    median wall time [steps/s], CPU time per step [µs], the compile and first-call times [s]."""
+    first, med, walls, cpu, _ = timed
+    steps = int(cfg["vehicles"]) * int(samples)
+    return {
+        "vehicles": int(cfg["vehicles"]),
+        "horizon_s": cfg["horizon_s"],
+        "samples_timed": int(samples),
+        "steps_per_s": steps / med,
+        "wall_s": med,
+        "wall_all_s": walls,
+        "cpu_s": cpu,
+        "cpu_us_per_step": cpu / steps * 1e6,
+        "compile_s": compile_s,
+        "compile_cpu_s": compile_cpu,
+        "first_call_s": first,
+    }
+
+
 def _measure_jax(cfg: dict[str, Any]) -> dict[str, Any]:
     if cfg["impl"] == "jax-f64":
         jax.config.update("jax_enable_x64", True)
@@ -225,20 +249,9 @@ def _measure_jax(cfg: dict[str, Any]) -> dict[str, Any]:
     def once() -> Any:
         return run_cell(cell, seed=2013, cell_index=0, vehicles=n, chunk=int(cfg["chunk"]), devices=devices)
 
-    first, med, walls, cpu, first_cpu = _timed(once, int(cfg["reps"]))  # the first call compiles (again)
-    steps = n * n_samples
+    timed = _timed(once, int(cfg["reps"]))  # the first call compiles (again)
     return {
-        "vehicles": n,
-        "horizon_s": cfg["horizon_s"],
-        "samples_timed": n_samples,
-        "steps_per_s": steps / med,
-        "wall_s": med,
-        "wall_all_s": walls,
-        "cpu_s": cpu,
-        "cpu_us_per_step": cpu / steps * 1e6,
-        "compile_s": compile_s,
-        "compile_cpu_s": compile_cpu,
-        "first_call_s": first,
+        **rate_record(cfg, n_samples, timed, compile_s, compile_cpu),
         "compilations": trace_count() - traces0,
         "chunk": int(cfg["chunk"]),
         "devices": len(devices),
@@ -281,22 +294,8 @@ def _measure_numpy(cfg: dict[str, Any]) -> dict[str, Any]:
         once(ns)
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
-    med = statistics.median(walls)
-    steps = n * ns
-    return {
-        "vehicles": n,
-        "horizon_s": cfg["horizon_s"],
-        "samples_timed": ns,
-        "steps_per_s": steps / med,
-        "wall_s": med,
-        "wall_all_s": walls,
-        "cpu_s": statistics.median(cpus),
-        "cpu_us_per_step": statistics.median(cpus) / steps * 1e6,
-        "compile_s": 0.0,
-        "compile_cpu_s": 0.0,
-        "first_call_s": warm,
-        "dtype": "float64",
-    }
+    timed = (warm, statistics.median(walls), walls, statistics.median(cpus), 0.0)
+    return {**rate_record(cfg, ns, timed, 0.0, 0.0), "dtype": "float64"}
 
 
 def measure(cfg: dict[str, Any]) -> dict[str, Any]:
@@ -396,24 +395,32 @@ def _fmt_rate(x: float) -> str:
 
 
 def markdown_table(report: dict[str, Any]) -> str:
-    """The results as a Markdown table, with the JAX/NumPy ratios per size."""
+    """The results as a Markdown table, with the ratios to the NumPy oracle and to the
+    float32 Numba loop of the same size and horizon (wall and CPU time)."""
     rows = report["results"]
-    numpy_rate = {r["vehicles"]: r["steps_per_s"] for r in rows if r["impl"] == "numpy"}
-    numpy_cpu = {r["vehicles"]: r["cpu_us_per_step"] for r in rows if r["impl"] == "numpy"}
+
+    def by_size(impl: str, key: str) -> dict[tuple[int, float], float]:
+        return {(r["vehicles"], r["horizon_s"]): r[key] for r in rows if r["impl"] == impl}
+
+    numpy_rate, numpy_cpu = by_size("numpy", "steps_per_s"), by_size("numpy", "cpu_us_per_step")
+    numba_rate, numba_cpu = by_size("numba-f32", "steps_per_s"), by_size("numba-f32", "cpu_us_per_step")
     lines = [
         "| impl | devices | vehicles | horizon [s] | samples timed | steps/s (wall) | × NumPy (wall) | "
-        "CPU µs/step | × NumPy (CPU) | compile [s] wall / CPU | compilations | peak RSS [MB] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "× numba-f32 (wall) | CPU µs/step | × NumPy (CPU) | × numba-f32 (CPU) | compile [s] wall / CPU | "
+        "compilations | peak RSS [MB] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     nan = float("nan")
     for r in rows:
-        n = r["vehicles"]
+        n = (r["vehicles"], r["horizon_s"])
         ratio = r["steps_per_s"] / numpy_rate[n] if n in numpy_rate else nan
         cratio = numpy_cpu[n] / r["cpu_us_per_step"] if n in numpy_cpu else nan
+        nratio = r["steps_per_s"] / numba_rate[n] if n in numba_rate else nan
+        ncratio = numba_cpu[n] / r["cpu_us_per_step"] if n in numba_cpu else nan
         lines.append(
-            f"| {r['impl']} | {r.get('devices', '-')} | {n} | {r['horizon_s']:g} | "
-            f"{r['samples_timed']} | {_fmt_rate(r['steps_per_s'])} | {ratio:.2f} | "
-            f"{r['cpu_us_per_step']:.3f} | {cratio:.2f} | "
+            f"| {r['impl']} | {r.get('devices', r.get('threads', '-'))} | {r['vehicles']} | {r['horizon_s']:g} | "
+            f"{r['samples_timed']} | {_fmt_rate(r['steps_per_s'])} | {ratio:.2f} | {nratio:.2f} | "
+            f"{r['cpu_us_per_step']:.3f} | {cratio:.2f} | {ncratio:.2f} | "
             f"{r['compile_s']:.2f} / {r.get('compile_cpu_s', nan):.2f} | "
             f"{r.get('compilations', '-')} | {r['peak_rss_mb']:.0f} |"
         )

@@ -45,7 +45,7 @@ import numba
 import numpy as np
 
 from ..oracle import np_flat_reference, reference_derivatives
-from .bench import _peak_rss_mb, _timed, bench_cell
+from .bench import _peak_rss_mb, _timed, bench_cell, rate_record
 
 __all__ = [
     "FASTMATH",
@@ -514,24 +514,11 @@ def measure(cfg: dict[str, Any]) -> dict[str, Any]:
     c0, t0 = time.process_time(), time.perf_counter()
     run_loop(cell, seed=2013, vehicles=2, dtype=dt, fastmath=fastmath)
     compile_s, compile_cpu = time.perf_counter() - t0, time.process_time() - c0
-    first, med, walls, cpu, _ = _timed(
-        lambda: run_loop(cell, seed=2013, vehicles=n, dtype=dt, fastmath=fastmath), int(cfg["reps"])
-    )
-    steps = n * n_samples
+    timed = _timed(lambda: run_loop(cell, seed=2013, vehicles=n, dtype=dt, fastmath=fastmath), int(cfg["reps"]))
     kernel = _loop_kernel(dt.name, _fastmath_key(fastmath))
     return {
         "impl": impl,
-        "vehicles": n,
-        "horizon_s": cfg["horizon_s"],
-        "samples_timed": n_samples,
-        "steps_per_s": steps / med,
-        "wall_s": med,
-        "wall_all_s": walls,
-        "cpu_s": cpu,
-        "cpu_us_per_step": cpu / steps * 1e6,
-        "compile_s": compile_s,
-        "compile_cpu_s": compile_cpu,
-        "first_call_s": first,
+        **rate_record(cfg, n_samples, timed, compile_s, compile_cpu),
         "compilations": len(kernel.signatures),
         "dtype": dt.name,
         "threads": numba.get_num_threads(),
