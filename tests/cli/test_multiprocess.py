@@ -1,6 +1,6 @@
 """A multi-process sweep (README.md, "Devices and clusters"): two processes on 127.0.0.1, one CPU
 device each, joined by the HOVERCRAFT_COORDINATOR / _NUM_PROCESSES / _PROCESS_ID variables, write
-the same summary.csv and samples.npz, byte for byte, as a one-process one-device run of the same
+the same summary.csv and samples.npz, byte for byte, as a one-process run (the test's own) of the same
 study (a vehicle's numbers do not depend on the device that runs it, nor on the chunk, which the
 engine rounds to a multiple of the global device count); bad variables are refused before anything
 runs."""
