@@ -65,6 +65,8 @@ __all__ = [
     "markdown_table",
     "bench_cell",
     "rate_record",
+    "timed_calls",
+    "peak_rss_mb",
 ]
 
 #: the module each child runs (``python -m CHILD_MODULE CONFIG-JSON``)
@@ -190,12 +192,12 @@ def machine_info() -> dict[str, Any]:
     }
 
 
-def _peak_rss_mb() -> float:
+def peak_rss_mb() -> float:
     kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kilobytes on Linux
     return kb / 1024.0 if sys.platform != "darwin" else kb / 2**20
 
 
-def _timed(fn: Callable[[], Any], reps: int) -> tuple[float, float, list[float], float, float]:
+def timed_calls(fn: Callable[[], Any], reps: int) -> tuple[float, float, list[float], float, float]:
     """(first call wall s, median wall s, all wall s, median cpu s, first call cpu s) of ``fn``."""
     c0, t0 = time.process_time(), time.perf_counter()
     fn()
@@ -213,7 +215,7 @@ def _timed(fn: Callable[[], Any], reps: int) -> tuple[float, float, list[float],
 def rate_record(
     cfg: dict[str, Any], samples: int, timed: tuple, compile_s: float, compile_cpu: float
 ) -> dict[str, Any]:
-    """The common keys of a benchmark row from ``timed`` = :func:`_timed`'s (first call, median
+    """The common keys of a benchmark row from ``timed`` = :func:`timed_calls`'s (first call, median
     wall, all walls, median CPU, first CPU) [s]: size, horizon, samples timed, the rate from the
     median wall time [steps/s], CPU time per step [µs], the compile and first-call times [s]."""
     first, med, walls, cpu, _ = timed
@@ -249,7 +251,7 @@ def _measure_jax(cfg: dict[str, Any]) -> dict[str, Any]:
     def once() -> Any:
         return run_cell(cell, seed=2013, cell_index=0, vehicles=n, chunk=int(cfg["chunk"]), devices=devices)
 
-    timed = _timed(once, int(cfg["reps"]))  # the first call compiles (again)
+    timed = timed_calls(once, int(cfg["reps"]))  # the first call compiles (again)
     return {
         **rate_record(cfg, n_samples, timed, compile_s, compile_cpu),
         "compilations": trace_count() - traces0,
@@ -303,7 +305,7 @@ def measure(cfg: dict[str, Any]) -> dict[str, Any]:
     precision and device count are fixed at start)."""
     res = _measure_numpy(cfg) if cfg["impl"] == "numpy" else _measure_jax(cfg)
     res["impl"] = cfg["impl"]
-    res["peak_rss_mb"] = _peak_rss_mb()
+    res["peak_rss_mb"] = peak_rss_mb()
     if cfg["impl"] != "numpy":
         res["machine"] = machine_info()
     return res

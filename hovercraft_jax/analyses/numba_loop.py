@@ -45,7 +45,7 @@ import numba
 import numpy as np
 
 from ..oracle import np_flat_reference, reference_derivatives
-from .bench import _peak_rss_mb, _timed, bench_cell, rate_record
+from .bench import bench_cell, peak_rss_mb, rate_record, timed_calls
 
 __all__ = [
     "FASTMATH",
@@ -514,7 +514,7 @@ def measure(cfg: dict[str, Any]) -> dict[str, Any]:
     c0, t0 = time.process_time(), time.perf_counter()
     run_loop(cell, seed=2013, vehicles=2, dtype=dt, fastmath=fastmath)
     compile_s, compile_cpu = time.perf_counter() - t0, time.process_time() - c0
-    timed = _timed(lambda: run_loop(cell, seed=2013, vehicles=n, dtype=dt, fastmath=fastmath), int(cfg["reps"]))
+    timed = timed_calls(lambda: run_loop(cell, seed=2013, vehicles=n, dtype=dt, fastmath=fastmath), int(cfg["reps"]))
     kernel = _loop_kernel(dt.name, _fastmath_key(fastmath))
     return {
         "impl": impl,
@@ -525,7 +525,7 @@ def measure(cfg: dict[str, Any]) -> dict[str, Any]:
         "threading_layer": numba.threading_layer(),
         "fastmath": fastmath if isinstance(fastmath, (bool, str)) else sorted(fastmath),
         "numba": numba.__version__,
-        "peak_rss_mb": _peak_rss_mb(),
+        "peak_rss_mb": peak_rss_mb(),
     }
 
 

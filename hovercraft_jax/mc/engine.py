@@ -28,7 +28,7 @@ from ..core.simulate import Scenario, SimState, StepOutput, initial_state, scena
 from ..core.threefry import key_words
 from .draws import GAIN_FIELDS, VEHICLE_FIELDS, Cell, cell_scenario, uniforms_scenario
 from .inputs import VehicleInputs
-from .metrics import Metrics, init_metrics, last_exceed_update, sample_live, update_metrics
+from .metrics import Metrics, init_metrics, last_exceed_update, update_metrics
 
 __all__ = [
     "run_chunk",
@@ -140,29 +140,26 @@ def _scenario_metrics(
         th = jnp.abs(wrap(out.X[2] - out.theta_d))
         flip1 = (state.held1 != 0) & (new.held1 != state.held1)
         flip2 = (state.held2 != 0) & (new.held2 != state.held2)
-        ok = jnp.all(jnp.isfinite(new.X), axis=0)
-        live = sample_live(m, e=e, state_ok=ok, cap=cap)
         m = update_metrics(  # the threshold grids per block, below
             m,
             t=t,
             e=e,
             th=th,
-            state_ok=ok,
+            state_ok=jnp.all(jnp.isfinite(new.X), axis=0),
             flips=jnp.stack([flip1, flip2], axis=-1),
             thresholds=None,
             angle_thresholds=None,
             transient=transient,
             cap=cap,
         )
-        keep = ~m.diverged  # a diverged vehicle is frozen
-        state = jax.tree.map(lambda a, b: jnp.where(keep, a, b), new, state)  # (n,) broadcasts on the last axis
-        rec = jnp.where(m.diverged, jnp.nan, e) if trace_every else None
-        return (state, m, first, u_next), (e, th, live, rec)
+        live = ~m.diverged  # live at this sample (not diverged before, nor now); a diverged vehicle is frozen
+        state = jax.tree.map(lambda a, b: jnp.where(live, a, b), new, state)  # (n,) broadcasts on the last axis
+        rec = jnp.where(live, e, jnp.nan) if trace_every else None
+        return (state, m, first, u_next), (t, e, th, live, rec)
 
     def run_block(c: Any, ks: jax.Array, us: Any) -> tuple[Any, Any]:
         """The samples ``ks`` (B,), then the last-exceedance grids folded in once for the block."""
-        c, (E, TH, LIVE, rec) = jax.lax.scan(body, c, (ks, us))
-        t = ks.astype(dtype) * Ts
+        c, (t, E, TH, LIVE, rec) = jax.lax.scan(body, c, (ks, us))
         m = dataclasses.replace(
             c[1],
             last_exceed=last_exceed_update(c[1].last_exceed, t, E, LIVE, thr),

@@ -13,7 +13,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-__all__ = ["Metrics", "init_metrics", "update_metrics", "sample_live", "last_exceed_update"]
+__all__ = ["Metrics", "init_metrics", "update_metrics", "last_exceed_update"]
 
 
 @jax.tree_util.register_dataclass
@@ -55,12 +55,6 @@ def init_metrics(n: int, n_thr: int, n_ang: int, dtype: Any) -> Metrics:
     )
 
 
-def sample_live(m: Metrics, *, e: jax.Array, state_ok: jax.Array, cap: Any) -> jax.Array:
-    """(n,) whether each vehicle is live at this sample: not diverged before, its next state
-    finite and ``||e|| = e`` finite and at most ``cap`` [m]."""
-    return ~m.diverged & state_ok & jnp.isfinite(e) & ~(e > cap)
-
-
 def last_exceed_update(
     last: jax.Array, t: jax.Array, values: jax.Array, live: jax.Array, thresholds: jax.Array
 ) -> jax.Array:
@@ -100,7 +94,7 @@ def update_metrics(
     diverged from ``t`` on.
     """
     alive = ~m.diverged
-    live = sample_live(m, e=e, state_ok=state_ok, cap=cap)
+    live = alive & state_ok & jnp.isfinite(e) & ~(e > cap)  # not diverged before, nor at this sample
     win = (t >= transient) & live
     newly = alive & ~live
     t_arr = jnp.asarray(t, e.dtype)[None]
@@ -117,6 +111,6 @@ def update_metrics(
         last_exceed=last,
         last_exceed_theta=last_th,
         switches=m.switches + (win[:, None] & flips).astype(jnp.int32),
-        diverged=m.diverged | ~live,
+        diverged=~live,  # = diverged before, or at this sample
         t_diverged=jnp.where(newly, t, m.t_diverged),
     )
