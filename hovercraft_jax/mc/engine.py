@@ -267,10 +267,10 @@ def _fetch(tree: Any) -> Any:
 
 
 def _chunk_launcher(
-    cell: Cell, *, seed: Any, cell_index: Any, chunk: int, trace_every: int, devices: Any
+    cell: Cell, *, seed: Any, cell_index: Any, chunk: int, trace_every: int, devices: Any, start: int = 0
 ) -> tuple[int, Any, Any]:
-    """(rounded chunk, ``launch(c)`` that queues chunk ``c``, ``lower()`` of the chunk
-    function) for the devices of :func:`run_cell`."""
+    """(rounded chunk, ``launch(c)`` that queues chunk ``c`` (vehicles ``start + c chunk ..``),
+    ``lower()`` of the chunk function) for the devices of :func:`run_cell`."""
     cell = with_trajectory(cell)
     n_samples = cell.run.n_samples()
     devs = list(jax.devices() if devices is None else devices)
@@ -281,7 +281,7 @@ def _chunk_launcher(
         sharding = NamedSharding(mesh, P(VEHICLE_AXIS))
 
         def args(c: int) -> tuple[Any, ...]:
-            host = np.arange(c * chunk, (c + 1) * chunk, dtype=np.int32)
+            host = np.arange(start + c * chunk, start + (c + 1) * chunk, dtype=np.int32)
             return (cell, seed, cell_index, jax.make_array_from_callback(host.shape, sharding, lambda i: host[i]))
 
         fn = partial(_run_chunk_sharded, n_samples=n_samples, trace_every=trace_every, mesh=mesh)
@@ -293,7 +293,7 @@ def _chunk_launcher(
                 cell,
                 seed,
                 cell_index,
-                jax.device_put(jnp.arange(c * chunk, (c + 1) * chunk, dtype=jnp.int32), devs[0]),
+                jax.device_put(jnp.arange(start + c * chunk, start + (c + 1) * chunk, dtype=jnp.int32), devs[0]),
             )
 
         fn = partial(run_chunk, n_samples=n_samples, trace_every=trace_every)
@@ -324,10 +324,13 @@ def run_cell(
     stop: Any = None,
     devices: Any = None,
     on_chunk: Any = None,
+    start: int = 0,
 ) -> dict[str, np.ndarray] | None:
-    """Run all ``vehicles`` of one cell in chunks of ``chunk`` (the last one padded, so
-    every chunk has the same shape and nothing is re-traced).  Returns NumPy arrays
-    with a leading vehicle axis, or ``None`` if ``stop()`` became true between chunks.
+    """Run vehicles ``start .. start + vehicles - 1`` of one cell in chunks of ``chunk`` (the
+    last one padded, so every chunk has the same shape and nothing is re-traced).  Returns
+    NumPy arrays with a leading vehicle axis, or ``None`` if ``stop()`` became true between
+    chunks.  Vehicle ``i`` gets the same results whatever ``start`` and ``chunk`` are (so a
+    cell can be extended in rounds: ``start = 0, n1, n2, ...``).
 
     ``devices``: the devices a chunk is split over (default ``jax.devices()``: every
     local device, and every process's after ``jax.distributed.initialize``); with more
@@ -344,8 +347,10 @@ def run_cell(
     # would differ from the same vehicle in a larger batch)
     n_dev = len(devices) if devices is not None else jax.device_count()
     chunk = max(2 * n_dev, min(int(chunk), int(vehicles)))
+    if int(start) < 0:
+        raise ValueError(f"start: got {start!r}; allowed is a vehicle index >= 0")
     chunk, launch, _ = _chunk_launcher(
-        cell, seed=seed, cell_index=cell_index, chunk=chunk, trace_every=trace_every, devices=devices
+        cell, seed=seed, cell_index=cell_index, chunk=chunk, trace_every=trace_every, devices=devices, start=int(start)
     )
     n_chunks = math.ceil(vehicles / chunk)
     parts: list[dict[str, Any]] = []

@@ -22,6 +22,9 @@ arrays = {}
 for c, vehicles in enumerate([100, 37]):  # padded last chunks, odd sizes, one chunk shape
     res = run_cell(cell, seed=5, cell_index=c, vehicles=vehicles, chunk=32, trace_every=5)
     arrays.update({f"{c}:{k}": v for k, v in res.items()})
+# a later round of cell 0: vehicles 40 .. 76 on their own (the way adaptive sweeps extend a cell)
+res = run_cell(cell, seed=5, cell_index=0, vehicles=37, chunk=32, trace_every=5, start=40)
+arrays.update({f"round:{k}": v for k, v in res.items()})
 np.savez(out, **arrays)
 print(json.dumps({"devices": jax.device_count(), "compilations": trace_count() - t0}))
 """
@@ -51,3 +54,7 @@ def test_two_devices_bit_identical_to_one(tmp_path):
     for k in one:
         assert one[k].dtype == two[k].dtype and np.array_equal(one[k], two[k], equal_nan=True), k
     assert one["0:ult"].shape == (100,) and one["1:ult"].shape == (37,)
+    # vehicles 40 .. 76 run as a round starting at 40 equal the same vehicles of the whole cell
+    for k in [k for k in one if k.startswith("round:")]:
+        whole = one["0:" + k.split(":", 1)[1]][40:77]
+        assert np.array_equal(one[k], whole, equal_nan=True) and np.array_equal(two[k], whole, equal_nan=True), k
