@@ -105,10 +105,14 @@ def run_cell_config(
     chunk: int | None = None,
     stop: Callable[[], bool] | None = None,
     on_chunk: Callable[[int, int, int], None] | None = None,
+    vehicles: int | None = None,
+    start: int = 0,
 ) -> dict[str, np.ndarray] | None:
     """Run cell ``i`` of ``study`` (config ``cfg``) and return its per-vehicle results
     (``None`` if ``stop()`` turned true between chunks); ``chunk`` overrides the study's;
-    ``on_chunk``: see :func:`~hovercraft_jax.mc.run_cell`."""
+    ``on_chunk``: see :func:`~hovercraft_jax.mc.run_cell`.  ``vehicles`` (default the
+    study's) vehicles from index ``start``: a cell run in rounds gets the same vehicles as
+    one run of them all."""
     s = study.settings
     cell = build_cell(cfg, s)
     trace_every = int(round(s.trace_dt / cfg.run.Ts)) if s.trace_dt else 0
@@ -116,11 +120,12 @@ def run_cell_config(
         cell,
         seed=s.seed,
         cell_index=i,
-        vehicles=s.vehicles,
+        vehicles=s.vehicles if vehicles is None else int(vehicles),
         chunk=chunk or s.chunk,
         trace_every=trace_every,
         stop=stop,
         on_chunk=on_chunk,
+        start=start,
     )
 
 
