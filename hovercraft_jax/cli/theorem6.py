@@ -7,8 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..analyses.theorem6 import CLAIMS, check_theorem6
-from ..analyses.theorem6.data import load_sub_studies
+from ..analyses.theorem6 import CLAIMS, QUICK_PLAN, check_theorem6, load_sub_studies
 from ..study.build import check_references
 from ..study.estimate import combine, extrapolate, probe
 from .common import (
@@ -33,8 +32,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "DIR/theorem6.json and DIR/theorem6_*.png: one verdict (supported, violated, inconclusive) per claim "
         "of MODEL.md §6, each computed by a stated rule. Sub-sweeps go to DIR/sweeps/NAME (cells/ removed).",
     )
-    add_output_options(p, quick="small sweeps (the studies' [quick] tables), < 3 min", figures=False)
+    add_output_options(
+        p,
+        quick="sequential check: the full run's cells, durations and windows with at most "
+        f"{QUICK_PLAN.fractions[-1]:.0%} of its vehicles, each claim decided at spent confidence (< 3 min)",
+        figures=False,
+    )
     p.add_argument("--vehicles", type=int, default=None, metavar="N", help="vehicles per cell in every sub-study")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        metavar="S",
+        help="reseed every sub-study (its seed derived from S and its own seed): a held-out seed check",
+    )
     p.add_argument(
         "--reuse",
         action="store_true",
@@ -59,15 +70,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _estimate_lines(quick: bool, vehicles: int | None) -> list[str]:
-    """The estimate of the sub-sweeps: one probe of the largest sub-study, its rates for all."""
-    studies = load_sub_studies(quick=quick, vehicles=vehicles)
+    """The estimate of the sub-sweeps (the full run's; ``--quick`` uses at most its plan's last
+    fraction of the vehicles): one probe of the largest sub-study, its rates for all."""
+    studies = load_sub_studies(vehicles=vehicles)
     for study in studies.values():
         check_references(study)
     work = {n: len(st.cells()) * st.settings.vehicles * st.settings.duration for n, st in studies.items()}
     biggest = max(work, key=work.__getitem__)
     rates = probe(studies[biggest])
     est = combine([extrapolate(st, rates) for st in studies.values()])
-    return estimate_lines(est, what=f"{len(studies)} sub-studies: ")
+    what = f"{len(studies)} sub-studies" + (
+        f" (full run; --quick uses at most {QUICK_PLAN.fractions[-1]:.0%} of its vehicle-runs): " if quick else ": "
+    )
+    return estimate_lines(est, what=what)
 
 
 def _check_section_folders(worstcase: Path | None, tail: Path | None) -> None:
@@ -81,6 +96,8 @@ def _check_section_folders(worstcase: Path | None, tail: Path | None) -> None:
 
 def run(args: argparse.Namespace) -> int:
     positive_count("vehicles", args.vehicles)
+    if args.seed is not None and not 0 <= args.seed < 2**31:
+        raise UsageError(f"--seed = {args.seed}: allowed is an integer in [0, 2**31)")
     _check_section_folders(args.worst_case, args.tail)
     out: Path = args.out
     check_output_dir(out, force=args.force or args.reuse, keep=(".gitignore",))
@@ -100,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
             out,
             quick=args.quick,
             vehicles=args.vehicles,
+            seed=args.seed,
             log=lambda m: print(m, file=sys.stderr, flush=True),
             reuse=args.reuse,
             worstcase=args.worst_case,
@@ -107,6 +125,13 @@ def run(args: argparse.Namespace) -> int:
         )
         theorem6.theorem6_figures(report.plot, out, {c.number: c.figure for c in CLAIMS})
     for r in report.results:
-        print(f"claim {r.claim.number} ({r.claim.title}): {r.verdict.verdict} -- {r.outcome.key}")
+        fragile = f" [fragile: {', '.join(r.fragile)}]" if r.fragile else ""
+        print(f"claim {r.claim.number} ({r.claim.title}): {r.verdict.label}{fragile} -- {r.outcome.key}")
+        if r.sequential is not None:
+            q = r.sequential
+            print(f"  {q['runs']:,} of {q['runs_full']:,} vehicle-runs; {q['why']}")
+    if report.meta.get("quick"):
+        m = report.meta
+        print(f"quick: {m['runs_used']:,} of {m['runs_full']:,} vehicle-runs ({m['runs_used'] / m['runs_full']:.1%})")
     print(f"wrote {out / 'theorem6.md'} and {out / 'theorem6.json'} in {time.perf_counter() - t0:.1f} s")
     return 0

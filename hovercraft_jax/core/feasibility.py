@@ -92,6 +92,21 @@ def feasibility_margin(
     return _smallest(feasibility_slack, traj, vehicle, horizon, n_points, family)
 
 
+def _smallest_eager(
+    slack: Callable[..., jax.Array],
+    traj: Callable[[Any], jax.Array],
+    vehicle: VehicleParams,
+    horizon: Any,
+    n_points: int,
+    family: Any,
+) -> jax.Array:
+    _, u1r, u2r = reference_inputs(traj, vehicle, horizon=horizon, n_points=n_points, family=family)
+    return jnp.min(slack(u1r, u2r, vehicle))
+
+
+_smallest_jit = jax.jit(_smallest_eager, static_argnums=(0, 4))
+
+
 def _smallest(
     slack: Callable[..., jax.Array],
     traj: Callable[[Any], jax.Array],
@@ -100,6 +115,9 @@ def _smallest(
     n_points: int,
     family: Any,
 ) -> jax.Array:
-    """The smallest pointwise ``slack`` of the reference inputs on the horizon grid."""
-    _, u1r, u2r = reference_inputs(traj, vehicle, horizon=horizon, n_points=n_points, family=family)
-    return jnp.min(slack(u1r, u2r, vehicle))
+    """The smallest pointwise ``slack`` of the reference inputs on the horizon grid: compiled once
+    per reference type and grid size when ``traj`` is a pytree (the package's references), op by
+    op for a plain function (a user's ``reference.function``)."""
+    if jax.tree_util.treedef_is_leaf(jax.tree_util.tree_structure(traj)):
+        return _smallest_eager(slack, traj, vehicle, horizon, n_points, family)
+    return _smallest_jit(slack, traj, vehicle, horizon, n_points, family)

@@ -109,11 +109,13 @@ def fig_floor(ev: Mapping[str, Any], path: str | Path) -> Path:
     ):
         p, lo_, hi_ = _arr(row), _arr(lo), _arr(hi)
         axs[0].errorbar(eps, p, yerr=[p - lo_, hi_ - p], fmt="o-", ms=3, capsize=2, color=f"C{j}", label=f"Ts={t:g} s")
+        if "envelope" in ev:
+            axs[0].plot(eps, _arr(ev["envelope"][j]), ":", color=f"C{j}", lw=1)
     axs[0].set_xscale("log")
     axs[0].set_yscale("log")
     axs[0].set_xlabel("hysteresis half-width ε [m/s]")
     axs[0].set_ylabel("noise-free ultimate bound p90 [m]")
-    axs[0].set_title("floor vs ε and Ts (level 0)")
+    axs[0].set_title("floor vs ε and Ts (level 0; dotted: envelope (ε + U1·Ts)/λ)")
     axs[0].legend(fontsize=7)
     lv = _arr(ev["levels"])
     x, zero_x = _level_x(lv)
@@ -132,65 +134,57 @@ def fig_floor(ev: Mapping[str, Any], path: str | Path) -> Path:
 
 
 def fig_smallness(per_radius: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
-    """Claim 4: p90 and lost fraction vs level per radius, with a* and U1 marked."""
+    """Claim 4: p90 (all vehicles) and converged fraction vs level per radius, with a*, the
+    predicted range [c_lo, c_hi]·U1 and U1 marked."""
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
     for j, e in enumerate(per_radius):
         lv = _arr(e["levels"])
         axs[0].plot(lv, _arr(e["p90"]), "o-", ms=3, color=f"C{j}", label=e["label"])
-        axs[1].plot(lv, _arr(e["lost_frac"]), "o-", ms=3, color=f"C{j}", label=e["label"])
+        axs[1].plot(lv, _arr(e["converged_frac"]), "o-", ms=3, color=f"C{j}", label=e["label"])
         if e["a_star"] is not None:
             for ax in axs:
                 ax.axvline(e["a_star"], color=f"C{j}", ls="--", lw=1)
-    U1 = per_radius[0]["U1"] if per_radius else 0.5
-    for ax in axs:
-        ax.axvline(U1, color="k", ls=":", lw=1)
-        ax.set_xlabel("level a (noise amplitude = disturbance)")
-    axs[0].annotate("U1", (U1, 0.02), xycoords=("data", "axes fraction"), fontsize=8)
+    if per_radius:
+        e0 = per_radius[0]
+        for ax in axs:
+            ax.axvspan(e0["c_lo_U1"], e0["c_hi_U1"], color="0.9", zorder=0, label="predicted range of a*")
+            ax.axvline(e0["U1"], color="k", ls=":", lw=1)
+            ax.set_xlabel("level a (noise amplitude = disturbance)")
+        axs[0].annotate("U1", (e0["U1"], 0.02), xycoords=("data", "axes fraction"), fontsize=8)
+    axs[1].axhline(0.9, color="k", ls=":", lw=1)
     axs[0].set_yscale("log")
-    axs[0].set_ylabel("p90 of window-max ‖e‖ [m]")
-    axs[1].set_ylabel("lost fraction")
+    axs[0].set_ylabel("p90 of window-max ‖e‖, all vehicles [m]")
+    axs[1].set_ylabel("converged fraction (broken below 0.9)")
     axs[0].legend(fontsize=7)
     axs[0].set_title("bound (dashed: a*)")
-    axs[1].set_title("lost (diverged or escaped)")
+    axs[1].set_title("converged (window-max ‖e‖ < study.converge_bound)")
     fig.suptitle("Claim 4: smallness condition")
     return save(fig, path)
 
 
 def fig_tradeoff(ev: Mapping[str, Any], path: str | Path) -> Path:
-    """Claim 5: ROA vs k (per λ), bound vs k (per λ), convergence probability vs r0 (λ = 1)."""
-    K, L, R0 = _arr(ev["k"]), _arr(ev["lam"]), _arr(ev["r0"])
-    roa = np.array(ev["roa"], dtype=float)
-    b = np.array([[np.nan if v is None else v for v in r] for r in ev["bound_p90"]], dtype=float)
-    blo = np.array([[np.nan if v is None else v for v in r] for r in ev["bound_ci_low"]], dtype=float)
-    bhi = np.array([[np.nan if v is None else v for v in r] for r in ev["bound_ci_high"]], dtype=float)
-    cp = np.array(ev["conv_prob"], dtype=float)
-    fig, axs = plt.subplots(1, 3, figsize=(14, 4.2))
-    for j, lam in enumerate(L):
-        axs[0].plot(K, roa[:, j], "o-", color=f"C{j}", label=f"λ={lam:g}")
-        axs[1].errorbar(
-            K,
-            b[:, j],
-            yerr=[b[:, j] - blo[:, j], bhi[:, j] - b[:, j]],
-            fmt="o-",
-            capsize=2,
-            color=f"C{j}",
-            label=f"λ={lam:g}",
-        )
-    axs[0].axhline(R0.max(), color="0.6", ls=":", lw=1)
-    axs[0].set_ylabel(f"ROA: largest r0 with ≥ {ev['roa_prob']:.0%} converged [m]")
-    axs[1].set_ylabel("bound p90, converged, smallest r0 [m]")
-    for ax in axs[:2]:
+    """Claim 5: bound and ROA vs k, one line per slice (λ, noise, Ts); solid: inside the committed
+    domain, dashed: outside."""
+    K = _arr(ev["k"])
+    fig, axs = plt.subplots(1, 2, figsize=(12, 4.4))
+    lams = sorted({s["lam"] for s in ev["slices"]})
+    for s in ev["slices"]:
+        col = f"C{lams.index(s['lam'])}"
+        ls = "-" if s["in_domain"] else "--"
+        mk = "o" if s["noise"] == 0 else "s"
+        lab = f"λ={s['lam']:g} noise={s['noise']:g} Ts={s['Ts']:g}: {s['result']}"
+        b = _arr(s["bound_p90"])
+        axs[0].plot(K, b, ls=ls, marker=mk, color=col, ms=4, lw=1, label=lab)
+        axs[1].plot(K, _arr(s["roa"]), ls=ls, marker=mk, color=col, ms=4, lw=1)
+    axs[0].set_ylabel("bound: p90 of all vehicles from the smallest r0 [m]")
+    axs[1].set_ylabel(f"ROA: largest r0 with ≥ {ev['roa_prob']:.0%} converged [m]")
+    axs[1].axhline(max(ev["r0"]), color="0.6", ls=":", lw=1)
+    for ax in axs:
         ax.set_xscale("log", base=2)
         ax.set_xlabel("k [s/m]")
-        ax.legend(fontsize=7)
-    jl = int(np.argmin(np.abs(L - 1.0)))
-    for i, k in enumerate(K):
-        axs[2].plot(R0, cp[i, jl], "o-", color=f"C{i}", label=f"k={k:g}")
-    axs[2].axhline(ev["roa_prob"], color="k", ls=":", lw=1)
-    axs[2].set_xlabel("initial-offset radius r0 [m]")
-    axs[2].set_ylabel(f"P(converged), λ={L[jl]:g}")
-    axs[2].legend(fontsize=7)
-    fig.suptitle("Claim 5: Remark 7 trade-off (level 0.05, R = 2 m)")
+    axs[0].set_yscale("log")
+    axs[0].legend(fontsize=6, ncol=1)
+    fig.suptitle(f"Claim 5: Remark 7 trade-off (solid: {ev['domain']}; circles: noise-free)")
     return save(fig, path)
 
 

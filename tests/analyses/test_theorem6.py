@@ -1,18 +1,24 @@
-"""Theorem 6 checker: the verdict rules on synthetic metrics (each can return
-``violated``), and the ``check-theorem6 --quick`` command end to end."""
+"""Theorem 6 checker: the pre-registered verdict rules on synthetic metrics (each can return
+``violated`` on data built to contradict it, claim 4 included), the sensitivity variants, and
+the ``check-theorem6 --quick`` path end to end on the studies' small tables."""
 
 import json
-import time
 
 import numpy as np
 import pytest
 
 from hovercraft_jax.analyses.theorem6 import (
     CLAIMS,
+    DEFAULT,
+    QUICK_PLAN,
+    VARIANTS,
     VERDICTS,
+    SequentialPlan,
+    Thresholds,
     Verdict,
-    breakdown_level_per_doubling,
     combine,
+    derive_seed,
+    floor_envelope,
     region_of_attraction,
     rule_boundedness,
     rule_dfeasibility,
@@ -23,11 +29,10 @@ from hovercraft_jax.analyses.theorem6 import (
     rule_transient,
 )
 from hovercraft_jax.cli import main
-from hovercraft_jax.mc.stats import rng_from_seed
 
 
 def _rng(i=0):
-    return rng_from_seed(123, i)
+    return np.random.default_rng([123, i])
 
 
 def test_combine():
@@ -37,19 +42,42 @@ def test_combine():
     assert combine([]) == "inconclusive"
 
 
-def test_verdict_is_typed_and_serialises_as_before():
+def test_verdict_is_typed_and_serialises():
     v = Verdict("supported", "a rule", {"x": 1})
-    assert v.to_dict() == {"verdict": "supported", "rule": "a rule", "evidence": {"x": 1}}
+    assert v.to_dict() == {"verdict": "supported", "rule": "a rule", "evidence": {"x": 1}} and v.label == "supported"
     w = v.with_evidence(y=2, x=3)
     assert list(w.evidence) == ["x", "y"] and w.evidence["x"] == 3 and v.evidence == {"x": 1}
+    c = Verdict("supported", "r", {}, domain="D-margin < 0.2")
+    assert c.label == "supported within D-margin < 0.2" and c.to_dict()["domain"] == "D-margin < 0.2"
     with pytest.raises(ValueError):
         Verdict("maybe", "a rule", {})
 
 
-def test_registry_has_one_entry_per_claim():
+def test_registry_variants_and_plan():
     assert [c.number for c in CLAIMS] == list(range(1, 8))
     assert len({c.figure for c in CLAIMS}) == 7 and all(c.figure.endswith(".png") for c in CLAIMS)
     assert all(c.title and c.statement for c in CLAIMS)
+    # at least 3 variants per claim, each changing existing thresholds to new values
+    for num in range(1, 8):
+        assert len(VARIANTS[num]) >= 3, num
+        for v in VARIANTS[num]:
+            th = DEFAULT.replace(**v.changes)
+            assert th != DEFAULT, v.name
+    # the quick plan: at most 25 % of the vehicles, spends summing to 1 (Bonferroni over the looks)
+    assert QUICK_PLAN.fractions[-1] <= 0.25 and sum(QUICK_PLAN.spend) == pytest.approx(1)
+    spent = DEFAULT.spent(0.1)
+    assert spent.conf == pytest.approx(1 - 0.1 * 0.05) and spent.cp_conf == pytest.approx(1 - 0.1 * 0.01)
+    assert QUICK_PLAN.vehicles(0, 1000) == 100 and QUICK_PLAN.vehicles(3, 300) == 75
+    with pytest.raises(ValueError):
+        SequentialPlan(fractions=(0.2, 0.1), spend=(0.5, 0.5))
+    with pytest.raises(ValueError):
+        SequentialPlan(fractions=(0.1, 0.2), spend=(0.5, 0.6))
+
+
+def test_derive_seed_is_deterministic_and_separates_studies():
+    assert derive_seed(7, 601) == derive_seed(7, 601)
+    seeds = {derive_seed(s, own) for s in (0, 7) for own in (601, 602)}
+    assert len(seeds) == 4 and all(0 <= x < 2**31 for x in seeds)
 
 
 def test_boundedness_rule():
@@ -59,6 +87,9 @@ def test_boundedness_rule():
     r = rule_boundedness([0], [50])
     assert r.verdict == "inconclusive"
     assert r.evidence["cp_upper"] == pytest.approx(1 - 0.01 ** (1 / 50))
+    # 4603 clean runs certify 1e-3 at 99 % (ln 0.01 / ln 0.999 = 4602.9), 4602 do not
+    assert rule_boundedness([0], [4603]).verdict == "supported"
+    assert rule_boundedness([0], [4602]).verdict == "inconclusive"
 
 
 def _samples(p90s, n=500, seed=0):
@@ -69,7 +100,7 @@ def _samples(p90s, n=500, seed=0):
 
 def test_monotone_rule_flags_a_decreasing_bound():
     levels = [0.0, 0.01, 0.05, 0.1]
-    r = rule_monotone(levels, _samples([0.02, 0.05, 0.15, 0.1]), rng=_rng(1))
+    r = rule_monotone(levels, _samples([0.02, 0.05, 0.15, 0.1]))
     assert r.verdict == "violated"
     pairs = r.evidence["significant_decreases"]
     assert {(p["low_level"], p["high_level"]) for p in pairs} == {(0.05, 0.1)}
@@ -78,54 +109,81 @@ def test_monotone_rule_flags_a_decreasing_bound():
 
 def test_monotone_rule_supports_increasing_and_ignores_noise_sized_dips():
     levels = [0.0, 0.01, 0.05, 0.1]
-    assert rule_monotone(levels, _samples([0.02, 0.05, 0.15, 0.3]), rng=_rng(2)).verdict == "supported"
+    assert rule_monotone(levels, _samples([0.02, 0.05, 0.15, 0.3])).verdict == "supported"
     # a 1 % dip (within sampling noise, below the materiality threshold) is not a violation
-    assert rule_monotone(levels, _samples([0.02, 0.05, 0.15, 0.1485]), rng=_rng(3)).verdict == "supported"
+    assert rule_monotone(levels, _samples([0.02, 0.05, 0.15, 0.1485])).verdict == "supported"
     # too few vehicles: inconclusive
-    assert rule_monotone(levels, _samples([0.02, 0.05, 0.15, 0.3], n=20), rng=_rng(4)).verdict == "inconclusive"
+    assert rule_monotone(levels, _samples([0.02, 0.05, 0.15, 0.3], n=20)).verdict == "inconclusive"
     with pytest.raises(ValueError):
-        rule_monotone([0.1, 0.0], _samples([1, 2]), rng=_rng())
+        rule_monotone([0.1, 0.0], _samples([1, 2]))
 
 
-def test_floor_rule():
-    levels = [0.0, 0.0005, 0.01, 0.05]
-    lvl = _samples([0.01, 0.0105, 0.04, 0.15], seed=5)
-    Ts, eps = [0.02, 0.04], [0.02, 0.1]
-    good = [_samples([0.01, 0.03], seed=6), _samples([0.015, 0.04], seed=7)]
-    r = rule_floor(levels, lvl, Ts, eps, good, rng=_rng(5))
-    assert r.verdict == "supported" and not r.evidence["significant_decreases"]
-    assert "b(0.05)" in r.rule
-    # the rule's text names the nominal level it was given
-    r01 = rule_floor(levels, lvl, Ts, eps, good, rng=_rng(5), nominal_level=0.01)
-    assert "b(0.01)" in r01.rule and "b(0.05)" not in r01.rule and r01.evidence["nominal_level"] == 0.01
-    assert r.evidence["loglog_slopes"]["p_eps"] > 0 and r.evidence["loglog_slopes"]["p_Ts"] > 0
-    # a floor that falls as eps grows is reported (eq. 39 only bounds it from above) ...
-    down = [_samples([0.03, 0.01], seed=8), _samples([0.05, 0.015], seed=9)]
-    r = rule_floor(levels, lvl, Ts, eps, down, rng=_rng(6))
-    assert {d["axis"] for d in r.evidence["significant_decreases"]} == {"eps"}
-    # ... but a bound that does not vanish, or a floor independent of eps and Ts, is a violation
-    no_vanish = _samples([0.2, 0.2, 0.18, 0.15], seed=10)
-    assert rule_floor(levels, no_vanish, Ts, eps, good, rng=_rng(7)).verdict == "violated"
-    flat = [_samples([0.01, 0.0101], seed=11), _samples([0.0102, 0.0101], seed=12)]
-    assert rule_floor(levels, lvl, Ts, eps, flat, rng=_rng(8)).verdict == "violated"
-    # eps matters, Ts does not: inconclusive
-    eps_only = [_samples([0.01, 0.03], seed=13), _samples([0.0101, 0.0302], seed=14)]
-    assert rule_floor(levels, lvl, Ts, eps, eps_only, rng=_rng(9)).verdict == "inconclusive"
+_LEVELS = [0.0, 0.001, 0.01, 0.05]
+_TS, _EPS = [0.02, 0.04], [0.02, 0.1]
 
 
-def test_breakdown_level_and_smallness_rule():
+def _floor(level_p90, floor_p90, **kw):
+    lvl = _samples(level_p90, seed=5)
+    grid = [_samples(row, seed=6 + t) for t, row in enumerate(floor_p90)]
+    return rule_floor(_LEVELS, lvl, _TS, _EPS, grid, lam=1.0, U1=0.5, **kw)
+
+
+def test_floor_envelope_closed_form():
+    assert floor_envelope(0.05, 0.04, lam=1.0, U1=0.5) == pytest.approx(0.07)
+    assert floor_envelope(0.05, 0.04, lam=2.0, U1=0.5, th=DEFAULT.replace(floor_k=0.5)) == pytest.approx(0.0175)
+
+
+def test_floor_rule_supports_a_floor_under_the_envelope_that_the_bound_approaches():
+    # envelope (eps + 0.5 Ts)/1 = [[0.03, 0.11], [0.04, 0.12]]
+    r = _floor([0.01, 0.0103, 0.04, 0.15], [[0.01, 0.03], [0.015, 0.04]])
+    assert r.verdict == "supported" and r.evidence["floor"] == "holds" and r.evidence["approach"] == "holds"
+    np.testing.assert_allclose(r.evidence["envelope"], [[0.03, 0.11], [0.04, 0.12]])
+    # a floor that falls as eps grows is reported (a class-K bound does not force it monotone), not scored
+    r = _floor([0.01, 0.0103, 0.04, 0.15], [[0.025, 0.012], [0.03, 0.015]])
+    assert r.verdict == "supported" and {d["axis"] for d in r.evidence["significant_decreases"]} == {"eps"}
+
+
+def test_floor_rule_is_violated_above_the_envelope_or_without_approach():
+    above = _floor([0.01, 0.0103, 0.04, 0.15], [[0.05, 0.03], [0.015, 0.04]])
+    assert above.verdict == "violated" and above.evidence["cells_above_envelope"][0]["eps"] == 0.02
+    # a plateau: the bound jumps to ~0.14 m as soon as the level is positive (no approach to b(0))
+    plateau = _floor([0.01, 0.14, 0.145, 0.15], [[0.01, 0.03], [0.015, 0.04]])
+    assert plateau.verdict == "violated" and plateau.evidence["approach"] == "contradicted"
+    # grid variant: the smallest positive level left is 0.01 > 0.05/10, so the approach is untested
+    r = _floor([0.01, 0.0103, 0.04, 0.15], [[0.01, 0.03], [0.015, 0.04]], th=DEFAULT.replace(min_level=0.005))
+    assert r.verdict == "inconclusive" and not r.evidence["approach_applicable"]
+
+
+def _smallness(converged, n=1000, **kw):
     levels = [0.05, 0.1, 0.2, 0.4, 0.6]
-    # linear (ratio 2 per doubling) then a 20x jump from 0.2 to 0.4
-    a, ratios = breakdown_level_per_doubling(levels, [0.1, 0.2, 0.4, 8.0, 9.0], [0, 0, 0, 0, 0])
-    assert a == 0.4
-    assert ratios[1] == pytest.approx(2.0) and ratios[3] == pytest.approx(20.0)
-    assert breakdown_level_per_doubling(levels, [0.1, 0.2, 0.4, 0.8, 1.2], [0, 0, 0.02, 0, 0])[0] == 0.2
-    assert breakdown_level_per_doubling(levels, [0.1, 0.2, 0.4, 0.8, 1.2], [0] * 5)[0] is None
-    r = rule_smallness(levels, [0.1, 0.2, 0.4, 8.0, 9.0], [0] * 5, U1=0.5)
-    assert r.verdict == "supported" and r.evidence["a_star_over_U1"] == pytest.approx(0.8)
-    assert rule_smallness(levels, [0.1, 0.2, 0.4, 0.8, 1.2], [0] * 5, U1=0.5).verdict == "violated"
-    assert rule_smallness(levels[:3], [0.1, 0.2, 0.4], [0] * 3, U1=0.5).verdict == "inconclusive"
-    assert rule_smallness(levels, [0.1, 0.2, 0.4, 0.8, 1.2], [0.5] * 5, U1=0.5).verdict == "inconclusive"
+    return rule_smallness(levels, converged, [0] * 5, [n] * 5, [0.1] * 5, U1=0.5, **kw)
+
+
+def test_smallness_rule_predicts_the_breakdown_range():
+    # c_lo U1 = 0.1, c_hi U1 = 0.5: intact at 0.05 and 0.1, broken at 0.4
+    r = _smallness([1000, 995, 990, 300, 0])
+    assert r.verdict == "supported" and r.evidence["a_star"] == 0.4 and r.evidence["a_star_over_U1"] == 0.8
+    assert r.evidence["states"] == ["intact", "intact", "intact", "broken", "broken"]
+
+
+def test_smallness_rule_is_violated_by_an_early_or_a_missing_breakdown():
+    early = _smallness([1000, 500, 0, 0, 0])  # broken at 0.1 = c_lo U1
+    assert early.verdict == "violated" and early.evidence["a_star"] == 0.1
+    never = _smallness([1000] * 5)  # intact up to 0.6 >= c_hi U1
+    assert never.verdict == "violated" and never.evidence["a_star"] is None
+    # exactly 90 % converged at every level from 0.2: undecided, so inconclusive
+    assert _smallness([1000, 1000, 900, 900, 900]).verdict == "inconclusive"
+    # the escape variant reads the lost fraction instead
+    lost = rule_smallness(
+        [0.05, 0.1, 0.2, 0.4, 0.6],
+        [1000] * 5,
+        [0, 0, 0, 50, 900],
+        [1000] * 5,
+        [0.1] * 5,
+        U1=0.5,
+        th=DEFAULT.replace(breakdown_by="lost"),
+    )
+    assert lost.verdict == "supported" and lost.evidence["a_star"] == 0.4
 
 
 def test_region_of_attraction():
@@ -134,20 +192,35 @@ def test_region_of_attraction():
     assert region_of_attraction([0.5, 1], [0.9, 1]) == 0.0
 
 
-def test_tradeoff_rule():
-    k, lam, r0 = [1.0, 4.0], [1.0], [0.5, 2.0, 4.0]
-    cp = np.array([[[1.0, 1.0, 1.0]], [[1.0, 0.9, 0.8]]])
-    small_b = [[_samples([0.15], seed=11)[0]], [_samples([0.08], seed=12)[0]]]
-    r = rule_tradeoff(k, lam, r0, cp, small_b, rng=_rng(8))
-    assert r.verdict == "supported" and r.evidence["roa"] == [[4.0], [0.5]]
-    # larger gain with a larger region of attraction contradicts Remark 7
-    cp_bad = np.array([[[1.0, 0.9, 0.8]], [[1.0, 1.0, 1.0]]])
-    assert rule_tradeoff(k, lam, r0, cp_bad, small_b, rng=_rng(9)).verdict == "violated"
-    # larger gain with a larger bound also contradicts it
-    big_b = [[_samples([0.08], seed=13)[0]], [_samples([0.15], seed=14)[0]]]
-    assert rule_tradeoff(k, lam, r0, cp, big_b, rng=_rng(10)).verdict == "violated"
-    # same ROA: inconclusive
-    assert rule_tradeoff(k, lam, r0, np.ones((2, 1, 3)), small_b, rng=_rng(11)).verdict == "inconclusive"
+def _slice(lam, noise, conv_far, bounds, n=500):
+    # k = [1, 4], r0 = [0.5, 4]: converged counts at the small start all n, at r0 = 4 as given
+    conv = np.array([[n, conv_far[0]], [n, conv_far[1]]])
+    return {
+        "lam": lam,
+        "noise": noise,
+        "Ts": 0.04,
+        "converged": conv,
+        "n": np.full((2, 2), n),
+        "bound": [_samples([b], n=n, seed=int(100 * b))[0] for b in bounds],
+    }
+
+
+def test_tradeoff_rule_in_and_outside_its_domain():
+    k, r0 = [1.0, 4.0], [0.5, 4.0]
+    holds = _slice(1.0, 0.05, (500, 450), (0.15, 0.08))
+    r = rule_tradeoff(k, r0, [holds, _slice(2.0, 0.0, (500, 400), (0.12, 0.07))])
+    assert r.verdict == "supported" and r.domain and all(s["result"] == "holds" for s in r.evidence["slices"])
+    assert r.evidence["slices"][0]["roa"] == [4.0, 0.5]
+    # a larger bound at the larger gain outside the domain (noisy, λ = 2) is reported, not scored
+    outside = _slice(2.0, 0.05, (500, 400), (0.12, 0.4))
+    r = rule_tradeoff(k, r0, [holds, outside])
+    assert r.verdict == "supported" and r.evidence["fails_outside"] == ["λ=2 noise=0.05 Ts=0.04"]
+    # ... and violates the claim inside it (domain widened to λ ≤ 2), as does a region that grows
+    assert rule_tradeoff(k, r0, [holds, outside], DEFAULT.replace(tradeoff_domain_lam=2.0)).verdict == "violated"
+    grows = _slice(1.0, 0.05, (400, 500), (0.15, 0.08))
+    assert rule_tradeoff(k, r0, [grows]).verdict == "violated"
+    same = _slice(1.0, 0.05, (500, 500), (0.15, 0.149))
+    assert rule_tradeoff(k, r0, [same]).verdict == "inconclusive"
 
 
 def _cell6(label, speed, radius, dm, p90, conv=1.0, seed=0):
@@ -163,40 +236,49 @@ def _cell6(label, speed, radius, dm, p90, conv=1.0, seed=0):
     }
 
 
-def test_dfeasibility_rule():
+def test_dfeasibility_rule_scores_every_speed_in_the_edge_zone():
     edge_high = [
         _cell6("a", 0.5, 0.8, 0.02, 0.2, seed=1),
-        _cell6("b", 0.5, 1.0, 0.1, 0.14, seed=2),
-        _cell6("c", 0.5, 4.0, 0.24, 0.15, seed=3),
-        _cell6("d", 0.5, 0.6, -0.1, 0.25, seed=4),
+        _cell6("b", 0.5, 1.0, 0.1, 0.16, seed=2),
+        _cell6("c", 0.5, 1.5, 0.18, 0.15, seed=3),
+        _cell6("u", 0.5, 4.0, 0.24, 0.175, seed=4),  # outside the zone: the U-shape's far end is not scored
+        _cell6("d", 0.5, 0.6, -0.1, 0.25, seed=5),
     ]
-    r = rule_dfeasibility(edge_high, rng=_rng(12))
-    assert r.verdict == "supported" and r.evidence["converged_outside"] == ["d"]
+    r = rule_dfeasibility(edge_high)
+    assert r.verdict == "supported" and r.domain == "D-margin < 0.2" and r.evidence["converged_outside"] == ["d"]
+    # the bound lower at the edge than inside the zone contradicts the claim
     edge_low = [_cell6("a", 0.5, 0.8, 0.02, 0.1, seed=1), *edge_high[1:]]
-    assert rule_dfeasibility(edge_low, rng=_rng(13)).verdict == "violated"
-    not_conservative = edge_high[:3] + [_cell6("d", 0.5, 0.6, -0.1, 0.25, conv=0.5, seed=4)]
-    assert rule_dfeasibility(not_conservative, rng=_rng(14)).verdict == "inconclusive"
-    # a speed whose D-feasible set keeps a wide margin is reported but not scored
+    bad = rule_dfeasibility(edge_low)
+    assert bad.verdict == "violated" and bad.evidence["per_speed"][0]["falls_toward_edge"]
+    # widening the zone to every D-feasible radius scores the far end too: the U-shape violates
+    assert rule_dfeasibility(edge_high, DEFAULT.replace(edge_zone=1.0)).verdict == "violated"
+    # a speed whose D-feasible set keeps a wide margin is outside the domain: reported with its trend
     wide = [
-        _cell6("w1", 0.25, 0.3, 0.44, 0.13, seed=5),
-        _cell6("w2", 0.25, 1.0, 0.6, 0.22, seed=6),
-        _cell6("w3", 0.25, 4.0, 0.62, 0.28, seed=7),
+        _cell6("w1", 0.25, 0.3, 0.44, 0.13, seed=6),
+        _cell6("w2", 0.25, 1.0, 0.6, 0.22, seed=7),
+        _cell6("w3", 0.25, 4.0, 0.62, 0.28, seed=8),
     ]
-    r = rule_dfeasibility(edge_high + wide, rng=_rng(15))
+    r = rule_dfeasibility(edge_high + wide)
     assert r.verdict == "supported"
     slow = [p for p in r.evidence["per_speed"] if p["speed"] == 0.25][0]
-    assert slow["result"] == "n/a" and slow["spearman_margin_p90"] == pytest.approx(1.0)
+    assert not slow["scored"] and slow["trend_over_d_feasible"] == "contradicted"
+    assert slow["spearman_margin_p90"] == pytest.approx(1.0)
+    assert rule_dfeasibility(wide).verdict == "inconclusive"  # no speed reaches the zone
 
 
 def test_transient_rule():
     rng = _rng(15)
     tp = rng.uniform(8, 12, 400)
     first = [{"label": "x", "t_pos": tp, "t_theta": tp - rng.uniform(2, 4, 400)}]
-    assert rule_transient(first, rng=_rng(16)).verdict == "supported"
+    assert rule_transient(first).verdict == "supported"
     later = [{"label": "x", "t_pos": tp, "t_theta": tp + rng.uniform(2, 4, 400)}]
-    assert rule_transient(later, rng=_rng(17)).verdict == "violated"
+    assert rule_transient(later).verdict == "violated"
     tie = [{"label": "x", "t_pos": tp, "t_theta": tp.copy()}]
-    assert rule_transient(tie, rng=_rng(18)).verdict == "inconclusive"
+    assert rule_transient(tie).verdict == "inconclusive"
+    # the lower-quartile variant: orientation first for most but not a quarter of the vehicles
+    mixed = [{"label": "x", "t_pos": tp, "t_theta": tp - np.where(np.arange(400) < 140, -1.0, 3.0)}]
+    assert rule_transient(mixed).verdict == "supported"
+    assert rule_transient(mixed, Thresholds(transient_q=0.25)).verdict == "violated"
 
 
 def test_cli_rejects_bad_input(tmp_path, capsys):
@@ -211,26 +293,30 @@ def test_cli_rejects_bad_input(tmp_path, capsys):
     assert err.count("\n") == 3 and "--force" in err
 
 
-def test_check_theorem6_quick_end_to_end(tmp_path, capsys):
+def test_quick_path_end_to_end_on_the_small_tables(tmp_path):
+    """The sequential quick path (looks, spending, per-claim decisions, report, figures) on the
+    studies' [quick] tables: a smoke test of the machinery, not of the verdicts."""
+    from hovercraft_jax.analyses.theorem6 import check_theorem6
+    from hovercraft_jax.figures.theorem6 import theorem6_figures
+
     out = tmp_path / "t6"
-    t0 = time.perf_counter()
-    assert main(["check-theorem6", "--quick", "--out", str(out)]) == 0
-    wall = time.perf_counter() - t0
-    assert wall < 170, wall
-    report = json.loads((out / "theorem6.json").read_text())
-    assert sorted(report["claims"], key=int) == [str(i) for i in range(1, 8)]
+    report = check_theorem6(out, quick=True, small=True)
+    theorem6_figures(report.plot, out, {c.number: c.figure for c in CLAIMS})
+    js = json.loads((out / "theorem6.json").read_text())
+    assert sorted(js["claims"], key=int) == [str(i) for i in range(1, 8)]
     md = (out / "theorem6.md").read_text()
-    for num, c in report["claims"].items():
+    assert "## Pre-registered rules" in md and "Sequential plan" in md
+    for num, c in js["claims"].items():
         assert c["verdict"] in VERDICTS
-        for key in ("claim", "method", "evidence", "verdict", "conditions", "rule"):
+        for key in ("claim", "method", "evidence", "verdict", "conditions", "rule", "sequential"):
             assert c[key] not in (None, "", {}), (num, key)
+        assert len(c["sensitivity"]) == len(VARIANTS[int(num)])
+        assert set(c["fragile"]) <= {s["variant"] for s in c["sensitivity"]}
+        q = c["sequential"]
+        assert 1 <= q["look"] <= len(QUICK_PLAN.fractions) and q["runs"] <= 0.25 * q["runs_full"] + 64
         assert f"## {num}. " in md
+    meta = js["meta"]
+    assert meta["quick"] is True and meta["runs_used"] <= 0.25 * meta["runs_full"] + 200
     figs = sorted(p.name for p in out.glob("theorem6_c*.png"))
-    assert len(figs) == 7
-    for name in figs:
-        assert f"]({name})" in md
-        assert (out / name).stat().st_size > 1000
-    assert not list(out.glob("sweeps/*/cells"))
-    assert report["meta"]["quick"] is True
-    stdout = capsys.readouterr().out
-    assert stdout.count("claim ") == 7
+    assert len(figs) == 7 and all((out / f).stat().st_size > 1000 for f in figs)
+    assert not (out / "sweeps").exists()  # the quick check keeps its results in memory

@@ -1,83 +1,65 @@
 """Theorem 6 checker: run the sweeps of ``studies/theorem6/``, turn per-vehicle results
 into evidence for the seven claims of MODEL.md §6 and a verdict for each.
 
-* :mod:`.definitions`: thresholds, constants and the per-vehicle definitions (lost,
-  converged, bound, settling).
-* :mod:`.rules`: the pure verdict rules (NumPy in, :class:`Verdict` out) and :func:`combine`.
-* :mod:`.data`: :class:`SweepData` and :func:`run_sweeps`.
+* :mod:`.definitions`: the pre-registered rules — every threshold (:class:`Thresholds`), the
+  committed domains, the sensitivity :data:`VARIANTS` and the sequential :data:`QUICK_PLAN`.
+* :mod:`.rules`, :mod:`.rules_bound`, :mod:`.rules_region`: the pure verdict rules (NumPy in,
+  :class:`Verdict` out).
+* :mod:`.data`: :class:`SweepData` and :func:`run_sweeps`; :mod:`.sequential`: the quick check.
 * :mod:`.claims`: the registry :data:`CLAIMS` (one :class:`Claim` per claim, defined in
   :mod:`.bound_claims` and :mod:`.region_claims`) and :func:`evaluate`.
 * :mod:`.report`: ``theorem6.json`` / ``theorem6.md`` and :func:`check_theorem6`.
 """
 
 from .claim import Claim, ClaimOutcome
-from .claims import CLAIMS, ClaimResult, Theorem6Report, claim_by_number, evaluate
-from .data import SweepData, default_studies_dir, run_sweeps
+from .claims import CLAIMS, ClaimResult, Sensitivity, Theorem6Report, claim_by_number, evaluate, evaluate_claim
+from .data import SweepData, default_studies_dir, derive_seed, load_sub_studies, run_sweeps, sweep_data
 from .definitions import (
-    BOUNDED_TOL,
-    BREAK_JUMP,
-    BREAK_LOST,
-    CONF,
-    CONVERGED_REL,
-    CONVERGED_ULT,
-    CP_CONF,
-    EDGE_MARGIN,
-    MATERIAL,
-    MIN_N,
-    N_BOOT,
-    NOMINAL_LEVEL,
-    Q_BOUND,
-    ROA_PROB,
-    SETTLE_FACTOR,
+    CLAIM_STUDIES,
+    DEFAULT,
+    QUICK_PLAN,
     STUDY_NAMES,
+    VARIANTS,
     VERDICTS,
+    SequentialPlan,
+    Thresholds,
+    Variant,
 )
 from .report import check_theorem6, render_markdown, write_report
-from .rules import (
-    Verdict,
-    breakdown_level_per_doubling,
-    combine,
-    region_of_attraction,
-    rule_boundedness,
-    rule_dfeasibility,
-    rule_floor,
-    rule_monotone,
-    rule_smallness,
-    rule_tradeoff,
-    rule_transient,
-)
+from .rules import Verdict, bound_ci, combine, rule_boundedness, rule_monotone, rule_transient
+from .rules_bound import floor_envelope, rule_floor, rule_smallness
+from .rules_region import region_of_attraction, rule_dfeasibility, rule_tradeoff
+from .sequential import SequentialRun, run_sequential
 
 __all__ = [
-    "BOUNDED_TOL",
-    "BREAK_JUMP",
-    "BREAK_LOST",
     "CLAIMS",
-    "CONF",
-    "CONVERGED_REL",
-    "CONVERGED_ULT",
-    "CP_CONF",
-    "EDGE_MARGIN",
-    "MATERIAL",
-    "MIN_N",
-    "N_BOOT",
-    "NOMINAL_LEVEL",
-    "Q_BOUND",
-    "ROA_PROB",
-    "SETTLE_FACTOR",
+    "CLAIM_STUDIES",
+    "DEFAULT",
+    "QUICK_PLAN",
     "STUDY_NAMES",
+    "VARIANTS",
     "VERDICTS",
     "Claim",
     "ClaimOutcome",
     "ClaimResult",
+    "Sensitivity",
+    "SequentialPlan",
+    "SequentialRun",
     "SweepData",
     "Theorem6Report",
+    "Thresholds",
+    "Variant",
     "Verdict",
-    "breakdown_level_per_doubling",
+    "bound_ci",
     "check_theorem6",
     "claim_by_number",
     "combine",
     "default_studies_dir",
+    "derive_seed",
     "evaluate",
+    "evaluate_claim",
+    "floor_envelope",
+    "load_sub_studies",
     "region_of_attraction",
     "render_markdown",
     "rule_boundedness",
@@ -87,6 +69,8 @@ __all__ = [
     "rule_smallness",
     "rule_tradeoff",
     "rule_transient",
+    "run_sequential",
     "run_sweeps",
+    "sweep_data",
     "write_report",
 ]

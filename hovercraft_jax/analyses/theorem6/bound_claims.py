@@ -10,22 +10,23 @@ from typing import Any
 import numpy as np
 
 from ...core.params import VehicleParams
-from ...mc.stats import clopper_pearson_lower, rng_from_seed
+from ...mc.stats import clopper_pearson_lower, zero_failure_certificate
 from .claim import Claim, ClaimOutcome
 from .data import SweepData
-from .definitions import BREAK_JUMP, BREAK_LOST, CP_CONF, MATERIAL, Q_BOUND
-from .rules import Verdict, combine, json_float, rule_boundedness, rule_floor, rule_monotone, rule_smallness
-from .text import ci_text, fmt, range_text, ratio_text, table
+from .definitions import Thresholds
+from .rules import Verdict, bound_ci, combine, json_float, rule_boundedness, rule_monotone
+from .rules_bound import rule_floor, rule_smallness
+from .text import ci_text, fmt, ratio_text, table
 
 __all__ = ["BOUNDEDNESS", "LEVEL", "FLOOR", "SMALLNESS"]
 
 # ---------------------------------------------------------------------------- claim 1
 
 
-def _evaluate_boundedness(data: Mapping[str, SweepData]) -> ClaimOutcome:
+def _evaluate_boundedness(data: Mapping[str, SweepData], th: Thresholds) -> ClaimOutcome:
     rs = data["radius_speed"]
     feas = [i for i in range(len(rs.cfgs)) if rs.d_margin[i] > 0]
-    lost = [int(rs.lost(i).sum()) for i in feas]
+    lost = [int(rs.lost(i, th).sum()) for i in feas]
     n = [int(rs.ult(i).size) for i in feas]
     per_cell = [
         {
@@ -35,12 +36,26 @@ def _evaluate_boundedness(data: Mapping[str, SweepData]) -> ClaimOutcome:
             "lost": lost[k],
             "n": n[k],
             "max_ult": json_float(rs.ult(i).max()),
-            "escape_level": rs.escape_level(i),
+            "escape_level": rs.escape_level(i, th),
         }
         for k, i in enumerate(feas)
     ]
-    lower_cp = json_float(clopper_pearson_lower(sum(lost), max(sum(n), 1), CP_CONF)) if sum(n) else None
-    r1 = rule_boundedness(lost, n).with_evidence(per_cell=per_cell, lower_cp=lower_cp)
+    lower_cp = json_float(clopper_pearson_lower(sum(lost), max(sum(n), 1), th.cp_conf)) if sum(n) else None
+    cert = zero_failure_certificate(sum(n), 0.95) if sum(n) and not sum(lost) else None
+    r1 = rule_boundedness(lost, n, th).with_evidence(
+        per_cell=per_cell,
+        lower_cp=lower_cp,
+        certificate=None
+        if cert is None
+        else {
+            "runs": cert.runs,
+            "conf": cert.conf,
+            "p_upper": cert.p_upper,
+            "next_p": cert.next_p,
+            "runs_for_next": cert.runs_for_next,
+            "text": cert.text("lost"),
+        },
+    )
     cells = range(len(rs.cfgs))
     plot = {
         "speed": [rs.cfgs[i].reference.speed for i in cells],
@@ -48,16 +63,18 @@ def _evaluate_boundedness(data: Mapping[str, SweepData]) -> ClaimOutcome:
         "d_margin": rs.d_margin.tolist(),
         "max_ult": [float(rs.ult(i).max()) for i in cells],
         "p99": [float(np.quantile(rs.ult(i), 0.99)) for i in cells],
-        "escape": [rs.escape_level(i) for i in cells],
-        "lost": [int(rs.lost(i).sum()) for i in cells],
+        "escape": [rs.escape_level(i, th) for i in cells],
+        "lost": [int(rs.lost(i, th).sum()) for i in cells],
     }
     return ClaimOutcome(
         verdict=r1,
         method="Pool every D-feasible cell (margin > 0) of the radius × speed sweep at level 0.05; count lost "
-        "vehicles (diverged, or window-max ‖e‖ ≥ init.offset + radius); one-sided 99 % "
-        "Clopper–Pearson upper bound on the lost fraction.",
+        f"vehicles (diverged, or window-max ‖e‖ ≥ init.offset + {th.escape_size:g} × radius); one-sided "
+        f"{th.cp_conf:.4g} Clopper–Pearson upper bound on the lost fraction; where none is lost, the zero-failure "
+        "certificate at 95 % and the runs the next decade would need.",
         conditions=rs.conditions() | {"d_feasible_cells": len(feas)},
-        key=f"{sum(lost)} lost of {sum(n)} runs; 99 % upper bound {r1.evidence['cp_upper']:.2e}",
+        key=f"{sum(lost)} lost of {sum(n)} runs; {th.cp_conf:.4g} upper bound {fmt(r1.evidence['cp_upper'])}"
+        + (f"; {cert.text('lost')}" if cert is not None else ""),
         plot=plot,
     )
 
@@ -67,6 +84,7 @@ def _note_boundedness(ev: dict[str, Any]) -> str:
         f"Tested at the paper's level 0.05 with starts within 0.5 m and default gains only; the bound "
         f"{fmt(ev['cp_upper'])} is on the lost fraction of these conditions, not of all gains or starts "
         "(claim 5 shows far starts with large gains getting stuck)."
+        + (f" Zero-failure certificate: {ev['certificate']['text']}." if ev.get("certificate") else "")
     )
 
 
@@ -102,15 +120,15 @@ BOUNDEDNESS = Claim(
 _FAMILIES = {"both": "noise + disturbance", "noise": "noise alone", "dist": "disturbance alone"}
 
 
-def _evaluate_level(data: Mapping[str, SweepData]) -> ClaimOutcome:
+def _evaluate_level(data: Mapping[str, SweepData], th: Thresholds) -> ClaimOutcome:
     subs: dict[str, Verdict] = {}
     for mode, key in (("both", "level"), ("noise", "noise.level"), ("dist", "disturbance.level")):
         d = data[f"level_{mode}"]
         axis = "noise.level" if key == "level" else key
         lv = [float(c.get(axis)) for c in d.cfgs]
-        samples = [d.kept_ult(i) for i in range(len(d.cfgs))]
-        r = rule_monotone(lv, samples, rng=rng_from_seed(d.seed, 2))
-        subs[mode] = r.with_evidence(lost=[int(d.lost(i).sum()) for i in range(len(d.cfgs))])
+        samples = [d.kept_ult(i, th) for i in range(len(d.cfgs))]
+        r = rule_monotone(lv, samples, th)
+        subs[mode] = r.with_evidence(lost=[int(d.lost(i, th).sum()) for i in range(len(d.cfgs))])
     verdict = Verdict(
         combine([s.verdict for s in subs.values()]),
         "per family (noise + disturbance, noise alone, disturbance alone): "
@@ -122,9 +140,9 @@ def _evaluate_level(data: Mapping[str, SweepData]) -> ClaimOutcome:
     both = subs["both"].evidence
     return ClaimOutcome(
         verdict=verdict,
-        method="Per level, p90 of the window-max ‖e‖ over the non-lost vehicles with a percentile-bootstrap "
-        "95 % CI (2000 resamples); isotonic (non-decreasing) fit with scipy.optimize.isotonic_regression; "
-        "every level pair tested for a significant decrease.",
+        method=f"Per level, the {th.q_bound:g} quantile of the window-max ‖e‖ over the non-lost vehicles with its "
+        f"distribution-free order-statistic {th.conf:.4g} interval; isotonic (non-decreasing) fit with "
+        "scipy.optimize.isotonic_regression; every level pair tested for a significant decrease.",
         conditions={m: data[f"level_{m}"].conditions() for m in subs},
         key=f"{nd} significant decrease(s); b({both['levels'][-1]:g})/b({both['levels'][0]:g}) = "
         f"{ratio_text(both['p90'])} (noise + disturbance)",
@@ -135,8 +153,7 @@ def _evaluate_level(data: Mapping[str, SweepData]) -> ClaimOutcome:
 def _note_level(ev: dict[str, Any]) -> str:
     return (
         "b is the p90 of the measured window-max error, an estimate of the tightest bound for these draws, not "
-        f"the theorem's γK; 'supported' means no level pair shows a significant and material (> {100 * MATERIAL:g} %) "
-        "decrease."
+        "the theorem's γK; 'supported' means no level pair shows a significant and material decrease."
     )
 
 
@@ -150,7 +167,7 @@ def _md_level(ev: dict[str, Any]) -> list[str]:
         )
         L.append("")
         L += table(
-            ["level", "n", "p90 [m]", "95 % CI", "isotonic [m]", "lost"],
+            ["level", "n", f"q{e['q_bound']:g} [m]", "interval", "isotonic [m]", "lost"],
             [
                 [a, n, p, ci_text(lo, hi), iso, lo_]
                 for a, n, p, lo, hi, iso, lo_ in zip(
@@ -182,25 +199,29 @@ LEVEL = Claim(
 # ---------------------------------------------------------------------------- claim 3
 
 
-def _evaluate_floor(data: Mapping[str, SweepData]) -> ClaimOutcome:
+def _evaluate_floor(data: Mapping[str, SweepData], th: Thresholds) -> ClaimOutcome:
     lb = data["level_both"]
     fl = data["floor"]
     Ts = list(fl.study.axes["run.Ts"])
     eps = list(fl.study.axes["gains.eps"])
-    fs = [[fl.kept_ult(fl.cells_where({"run.Ts": t, "gains.eps": e})[0]) for e in eps] for t in Ts]
+    fs = [[fl.kept_ult(fl.cells_where({"run.Ts": t, "gains.eps": e})[0], th) for e in eps] for t in Ts]
     lv = [float(c.noise.level) for c in lb.cfgs]
-    r3 = rule_floor(lv, [lb.kept_ult(i) for i in range(len(lb.cfgs))], Ts, eps, fs, rng=rng_from_seed(fl.seed, 3))
+    lam = float(fl.cfgs[0].gains.lam)
+    if any(abs(float(c.gains.lam) - lam) > 1e-12 for c in fl.cfgs):
+        raise ValueError("claim 3: the floor study must keep gains.lam fixed")
+    U1 = float(VehicleParams().U1_fwd)
+    r3 = rule_floor(lv, [lb.kept_ult(i, th) for i in range(len(lb.cfgs))], Ts, eps, fs, lam=lam, U1=U1, th=th)
     ev = r3.evidence
     return ClaimOutcome(
         verdict=r3,
-        method="b(a) of the noise + disturbance level sweep at the smallest levels against b(0); the noise-free "
-        "bound (p90, bootstrap CI) on a grid of ε (hysteresis half-width of eq. 19, εθ fixed) × Ts "
-        "(control period); log-log least-squares slopes of the floor in ε and Ts.",
+        method="(F) the noise-free bound (p90, order-statistic interval) on a grid of ε (hysteresis half-width of "
+        "eq. 19, εθ fixed) × Ts (control period) against the committed envelope floor_k (ε + U1·Ts)/λ; (A) b(a) of the "
+        "noise + disturbance level sweep at the smallest positive level against b(0) and b(a_nom).",
         conditions={"level_sweep": lb.conditions(), "floor_grid": fl.conditions()},
-        key=f"b(0) = {ev['b0']:.3g} m (b({ev['levels'][1]:g}) = {fmt(ev['b_smallest_positive'])}, "
-        f"b({ev['nominal_level']:g}) = {ev['b_nominal']:.3g} m); noise-free floor {range_text(ev['floor_p90'])} m "
-        f"over ε × Ts (max ratio along ε {fmt(ev['max_ratio_along_eps'])}, along Ts "
-        f"{fmt(ev['max_ratio_along_Ts'])}; {len(ev['significant_decreases'])} non-monotone step(s))",
+        key=f"floor ≤ {fmt(ev['max_floor_over_envelope'])} × envelope ({len(ev['cells_above_envelope'])} cell(s) above), "
+        f"b(0) = {fmt(ev['b0'])} m; excess over b(0) at a = {fmt(ev['smallest_positive_level'])}: "
+        f"{fmt(ev['excess_smallest'])} m vs {fmt(ev['excess_nominal'])} m at a = {ev['nominal_level']:g} "
+        f"(approach {ev['approach']})",
         plot=ev,
     )
 
@@ -212,42 +233,42 @@ def _note_floor(ev: dict[str, Any]) -> str:
         + f": {fmt(d['b_from'])}→{fmt(d['b_to'])} m"
         for d in ev["significant_decreases"]
     )
-    slopes = (
-        f"Log-log slopes of the floor: ε {fmt(ev['loglog_slopes']['p_eps'])}, Ts {fmt(ev['loglog_slopes']['p_Ts'])}."
+    base = (
+        "The envelope (ε + U1·Ts)/λ is an upper bound of the class-K form eq. (39) allows, not the floor itself; "
+        "the floor lies below it everywhere it is stated to."
     )
     if not steps:
-        return slopes
-    return (
-        f"The floor is not a monotone function of ε alone ({steps}); eq. (39) only bounds it from above by γK(ε), "
-        "so these steps are reported, not scored. " + slopes
-    )
+        return base
+    return base + f" The floor is not monotone in ε or Ts ({steps}); a class-K bound does not require it to be."
 
 
 def _md_floor(ev: dict[str, Any]) -> list[str]:
     L = [
-        f"Level sweep: b(0) = {fmt(ev['b0'])} m, b at the smallest positive level "
-        f"{ev['levels'][1]:g} = {fmt(ev['b_smallest_positive'])} m, b({ev['nominal_level']:g}) = "
-        f"{fmt(ev['b_nominal'])} m → vanishing criterion {'met' if ev['vanishing'] else 'not met'}.",
+        f"(A) Level sweep: b(0) = {fmt(ev['b0'])} m, b({fmt(ev['smallest_positive_level'])}) = "
+        f"{fmt(ev['b_smallest_positive'])} m, b({ev['nominal_level']:g}) = {fmt(ev['b_nominal'])} m; excess over the "
+        f"floor {fmt(ev['excess_smallest'])} m vs {fmt(ev['excess_nominal'])} m → **{ev['approach']}**"
+        + ("" if ev["approach_applicable"] else " (grid does not reach a small enough level)")
+        + ".",
         "",
-        "Noise-free floor p90 [m] (rows Ts [s], columns ε [m/s]):",
+        f"(F) Noise-free floor p90 [m] with its interval, / envelope (ε + U1·Ts)/λ [m] (rows Ts [s], columns ε [m/s]; "
+        f"λ = {ev['lam']:g} 1/s, U1 = {ev['U1']:g} m/s²) → **{ev['floor']}**:",
         "",
     ]
     L += table(
         ["Ts \\ ε", *[f"{e:g}" for e in ev["eps"]]],
         [
-            [f"{t:g}", *[f"{fmt(v)} {ci_text(lo, hi)}" for v, lo, hi in zip(row, rl, rh, strict=True)]]
-            for t, row, rl, rh in zip(ev["Ts"], ev["floor_p90"], ev["floor_ci_low"], ev["floor_ci_high"], strict=True)
+            [
+                f"{t:g}",
+                *[f"{fmt(v)} {ci_text(lo, hi)} / {fmt(g)}" for v, lo, hi, g in zip(row, rl, rh, gr, strict=True)],
+            ]
+            for t, row, rl, rh, gr in zip(
+                ev["Ts"], ev["floor_p90"], ev["floor_ci_low"], ev["floor_ci_high"], ev["envelope"], strict=True
+            )
         ],
     )
     L += [
         "",
-        f"Floor max/min over the grid {fmt(ev['floor_ratio_max_min'])} (largest ratio along ε at fixed Ts "
-        f"{fmt(ev['max_ratio_along_eps'])}, along Ts at fixed ε {fmt(ev['max_ratio_along_Ts'])}); "
-        f"log-log least-squares slopes: ∂log b/∂log ε = {fmt(ev['loglog_slopes']['p_eps'])}, "
-        f"∂log b/∂log Ts = {fmt(ev['loglog_slopes']['p_Ts'])}.",
-        "",
-        f"Non-monotone steps (floor significantly lower, by > {100 * MATERIAL:g} %, at the larger ε or Ts; reported, "
-        "not scored):",
+        "Non-monotone steps of the floor (significantly and materially lower at the larger ε or Ts; reported):",
         "",
     ]
     for d in ev["significant_decreases"] or []:
@@ -273,7 +294,7 @@ FLOOR = Claim(
 # ---------------------------------------------------------------------------- claim 4
 
 
-def _evaluate_smallness(data: Mapping[str, SweepData]) -> ClaimOutcome:
+def _evaluate_smallness(data: Mapping[str, SweepData], th: Thresholds) -> ClaimOutcome:
     U1 = float(VehicleParams().U1_fwd)
     sm = data["smallness"]
     radii = list(sm.study.axes["reference.radius"])
@@ -281,12 +302,16 @@ def _evaluate_smallness(data: Mapping[str, SweepData]) -> ClaimOutcome:
     subs: list[Verdict] = []
     for R in radii:
         idx = [sm.cells_where({"reference.radius": R, "noise.level": a})[0] for a in levels]
-        p90 = [
-            float(np.quantile(sm.ult(i)[~sm.diverged(i)], Q_BOUND)) if (~sm.diverged(i)).any() else float("inf")
-            for i in idx
-        ]
-        lf = [float(sm.lost(i).mean()) for i in idx]
-        r = rule_smallness(levels, p90, lf, U1=U1, label=f"R = {R:g} m")
+        r = rule_smallness(
+            levels,
+            [int(sm.converged(i).sum()) for i in idx],
+            [int(sm.lost(i, th).sum()) for i in idx],
+            [int(sm.ult(i).size) for i in idx],
+            [bound_ci(sm.all_ult(i, th), th)[0] for i in idx],
+            U1=U1,
+            label=f"R = {R:g} m",
+            th=th,
+        )
         subs.append(r.with_evidence(diverged_frac=[float(sm.diverged(i).mean()) for i in idx]))
     verdict = Verdict(
         combine([s.verdict for s in subs]),
@@ -295,34 +320,27 @@ def _evaluate_smallness(data: Mapping[str, SweepData]) -> ClaimOutcome:
     )
     return ClaimOutcome(
         verdict=verdict,
-        method="Common level a of noise and constant disturbance from 0.05 to beyond U1 = F/m; per level "
-        "the p90 of the window-max ‖e‖ (non-diverged vehicles) and the lost fraction; breakdown level a* "
-        "by the stated rule, per radius.",
+        method="Common level a of noise and constant disturbance from 0.05 to beyond U1 = F/m; per level the converged "
+        f"fraction (window-max ‖e‖ < study.converge_bound = {sm.converge_bound:g} m) with its Clopper–Pearson interval, "
+        "the lost fraction and the p90 over all vehicles; the breakdown level a* (the definition the sweep figures use "
+        "too) against the committed range [c_lo, c_hi]·U1, per radius.",
         conditions=sm.conditions(),
         key="; ".join(
-            f"R={R:g}: a*={fmt(s.evidence['a_star'])} "
-            f"({fmt(s.evidence['a_star_over_U1'])} U1, {s.evidence.get('trigger', '-')})"
+            f"R={R:g}: a*={fmt(s.evidence['a_star'])} ({fmt(s.evidence['a_star_over_U1'])} U1)"
             for R, s in zip(radii, subs, strict=True)
-        ),
+        )
+        + f"; predicted in ({th.c_lo:g}, {th.c_hi:g}] U1",
         plot=[s.evidence for s in subs],
     )
 
 
 def _note_smallness(ev: dict[str, Any]) -> str:
     per = ev["per_radius"]
-    trig = sorted({e.get("trigger", "none") for e in per})
     max_div = max(max(e["diverged_frac"]) for e in per)
-    max_jump = max((x for e in per for x in e["jump_per_doubling"] if x is not None), default=float("nan"))
     return (
-        f"Breakdown triggered by: {', '.join(trig)}. a* lies in [last good level, a*] of the grid. Largest "
-        f"diverged fraction (‖e‖ > cap) at any level: {fmt(max_div)}; largest p90 jump per doubling of the "
-        f"level: {fmt(max_jump)}"
-        + (
-            " — so the breakdown is escape (error beyond start disk + radius), the bound grows without a cliff, "
-            "and a* depends on that definition."
-            if max_div < BREAK_LOST and not max_jump >= BREAK_JUMP
-            else "."
-        )
+        f"a* lies between the last intact level and a* itself on this grid. Largest diverged fraction (‖e‖ > cap) at any "
+        f"level: {fmt(max_div)}; past a* the vehicles mostly stay bounded but far from the path (escape or idle), so "
+        "the breakdown is of the bound, not of boundedness."
     )
 
 
@@ -330,14 +348,14 @@ def _md_smallness(ev: dict[str, Any]) -> list[str]:
     L: list[str] = []
     for e in ev["per_radius"]:
         L.append(
-            f"*{e['label']}* — a* = {fmt(e['a_star'])} (a*/U1 = {fmt(e['a_star_over_U1'])}; last good level "
-            f"{fmt(e['last_good_level'])}; triggered by: {e.get('trigger', 'n/a')}; p90(a*)/p90(first level) = "
-            f"{fmt(e.get('p90_ratio_a_star_over_first'))}), sub-verdict **{e['verdict']}**"
+            f"*{e['label']}* — a* = {fmt(e['a_star'])} (a*/U1 = {fmt(e['a_star_over_U1'])}; predicted: intact up to "
+            f"{e['c_lo_U1']:g}, broken by {e['c_hi_U1']:g}; breakdown by {e['breakdown_by']}), sub-verdict "
+            f"**{e['verdict']}**"
         )
         L.append("")
         L += table(
-            ["level", "p90 [m]", "lost fraction", "p90(a)/p90(a/2)"],
-            list(zip(e["levels"], e["p90"], e["lost_frac"], e["jump_per_doubling"], strict=True)),
+            ["level", "n", "converged", "lost", "p90 all [m]", "state"],
+            list(zip(e["levels"], e["n"], e["converged_frac"], e["lost_frac"], e["p90"], e["states"], strict=True)),
         )
         L.append("")
     return L

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .data import SweepData
+from .definitions import Thresholds
 from .rules import Verdict
 
 __all__ = ["Claim", "ClaimOutcome"]
@@ -29,14 +30,14 @@ class ClaimOutcome:
 @dataclass(frozen=True)
 class Claim:
     """One claim of MODEL.md §6: its number, title and statement; ``evaluate`` (the sweeps
-    by sub-study name -> :class:`ClaimOutcome`), ``note`` (the outcome's evidence -> a caveat,
+    by sub-study name and the :class:`~.definitions.Thresholds` -> :class:`ClaimOutcome`), ``note`` (the outcome's evidence -> a caveat,
     '' for none), ``evidence_md`` (the JSON-cleaned evidence -> Markdown lines) and the file
     name of its figure."""
 
     number: int
     title: str
     statement: str
-    evaluate: Callable[[Mapping[str, SweepData]], ClaimOutcome]
+    evaluate: Callable[[Mapping[str, SweepData], Thresholds], ClaimOutcome]
     note: Callable[[dict[str, Any]], str]
     evidence_md: Callable[[dict[str, Any]], list[str]]
     figure: str

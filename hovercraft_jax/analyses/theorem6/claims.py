@@ -11,11 +11,12 @@ from typing import Any
 from .bound_claims import BOUNDEDNESS, FLOOR, LEVEL, SMALLNESS
 from .claim import Claim, ClaimOutcome
 from .data import SweepData
+from .definitions import DEFAULT, VARIANTS, Thresholds
 from .region_claims import DFEASIBILITY, TRADEOFF, TRANSIENT
 from .rules import Verdict
 from .supremum import Supremum
 
-__all__ = ["CLAIMS", "claim_by_number", "ClaimResult", "Theorem6Report", "evaluate"]
+__all__ = ["CLAIMS", "claim_by_number", "Sensitivity", "ClaimResult", "Theorem6Report", "evaluate", "evaluate_claim"]
 
 #: the registry, in report order
 CLAIMS: tuple[Claim, ...] = (BOUNDEDNESS, LEVEL, FLOOR, SMALLNESS, TRADEOFF, DFEASIBILITY, TRANSIENT)
@@ -33,12 +34,37 @@ def claim_by_number(number: int) -> Claim:
 
 
 @dataclass(frozen=True)
+class Sensitivity:
+    """A claim's verdict under one sensitivity variant (:data:`~.definitions.VARIANTS`): its name,
+    what it changes, the verdict and its label (with the domain, :attr:`~.rules.Verdict.label`)."""
+
+    variant: str
+    why: str
+    verdict: str
+    label: str
+
+    def to_dict(self) -> dict[str, str]:
+        """``{variant, verdict, label, why}`` (the entry of ``theorem6.json``'s ``sensitivity`` list)."""
+        return {"variant": self.variant, "verdict": self.verdict, "label": self.label, "why": self.why}
+
+
+@dataclass(frozen=True)
 class ClaimResult:
-    """One evaluated claim: the registry entry, its outcome and its note ('' for none)."""
+    """One evaluated claim: the registry entry, its outcome, its note ('' for none), its
+    verdicts under the sensitivity variants and, for the sequential ``--quick``, how it was
+    decided (``sequential``: look, vehicle-runs, why it stopped; None for a full run)."""
 
     claim: Claim
     outcome: ClaimOutcome
     note: str
+    sensitivity: tuple[Sensitivity, ...] = ()
+    sequential: dict[str, Any] | None = None
+
+    @property
+    def fragile(self) -> tuple[str, ...]:
+        """The variants whose verdict (supported, violated, inconclusive) differs from the claim's
+        (empty: robust); a variant that only moves a conditional verdict's domain does not count."""
+        return tuple(s.variant for s in self.sensitivity if s.verdict != self.outcome.verdict.verdict)
 
     @property
     def verdict(self) -> Verdict:
@@ -55,8 +81,13 @@ class ClaimResult:
             "conditions": self.outcome.conditions,
             "evidence": v.evidence,
             "verdict": v.verdict,
+            "domain": v.domain or None,
+            "label": v.label,
             "rule": v.rule,
             "key": self.outcome.key,
+            "sensitivity": [s.to_dict() for s in self.sensitivity],
+            "fragile": list(self.fragile),
+            **({"sequential": self.sequential} if self.sequential is not None else {}),
         }
 
 
@@ -102,10 +133,37 @@ class Theorem6Report:
         return out
 
 
-def evaluate(data: Mapping[str, SweepData], claims: tuple[Claim, ...] = CLAIMS) -> Theorem6Report:
-    """Apply every claim of ``claims`` to the sweeps (by sub-study name); ``meta`` is left empty."""
-    results = []
-    for c in claims:
-        outcome = c.evaluate(data)
-        results.append(ClaimResult(claim=c, outcome=outcome, note=c.note(outcome.verdict.evidence)))
-    return Theorem6Report(results=tuple(results))
+def _sensitivity(name: str, why: str, v: Verdict) -> Sensitivity:
+    return Sensitivity(variant=name, why=why, verdict=v.verdict, label=v.label)
+
+
+def evaluate_claim(
+    claim: Claim,
+    data: Mapping[str, SweepData],
+    *,
+    base: Thresholds = DEFAULT,
+    spend: float = 1.0,
+    sensitivity: bool = True,
+) -> ClaimResult:
+    """Evaluate ``claim`` at the thresholds ``base.spent(spend)`` and, with ``sensitivity``, under each
+    of its :data:`~.definitions.VARIANTS` (``base`` with the variant's changes, spent alike)."""
+    outcome = claim.evaluate(data, base.spent(spend))
+    sens = ()
+    if sensitivity:
+        sens = tuple(
+            _sensitivity(v.name, v.why, claim.evaluate(data, base.replace(**v.changes).spent(spend)).verdict)
+            for v in VARIANTS.get(claim.number, ())
+        )
+    return ClaimResult(claim=claim, outcome=outcome, note=claim.note(outcome.verdict.evidence), sensitivity=sens)
+
+
+def evaluate(
+    data: Mapping[str, SweepData],
+    claims: tuple[Claim, ...] = CLAIMS,
+    *,
+    base: Thresholds = DEFAULT,
+    sensitivity: bool = True,
+) -> Theorem6Report:
+    """Apply every claim of ``claims`` to the sweeps (by sub-study name) at the pre-registered
+    thresholds ``base``, with the sensitivity variants; ``meta`` is left empty."""
+    return Theorem6Report(results=tuple(evaluate_claim(c, data, base=base, sensitivity=sensitivity) for c in claims))

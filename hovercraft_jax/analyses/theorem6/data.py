@@ -1,34 +1,35 @@
 """Theorem 6 checker: run the sub-studies of ``studies/theorem6/`` and hold their
-per-vehicle results (:class:`SweepData`)."""
+per-vehicle results (:class:`SweepData`); ``--seed`` reseeding (:func:`derive_seed`)."""
 
 from __future__ import annotations
 
 import shutil
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ...mc import settling_times
+from ...mc import DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, settling_times
 from ...study.build import cell_feasibility_margin, cell_margin
 from ...study.parse import Study, load_study
 from ...study.schema import CellConfig
 from ...study.store import same_study
 from ...study.sweep import run_study
-from .definitions import (
-    SETTLE_FACTOR,
-    STUDY_NAMES,
-    converge_level,
-    converged_mask,
-    escape_level,
-    grid_ratio,
-    lost_mask,
-)
+from .definitions import DEFAULT, STUDY_NAMES, Thresholds, converged_mask, escape_level, grid_ratio, lost_mask
 
-__all__ = ["SweepData", "run_sweeps", "load_sub_studies", "default_studies_dir", "FIXED_KEYS"]
+__all__ = [
+    "SweepData",
+    "run_sweeps",
+    "load_sub_studies",
+    "default_studies_dir",
+    "derive_seed",
+    "split_cells",
+    "sweep_data",
+    "FIXED_KEYS",
+]
 
 #: parameters reported under a claim's conditions when the sub-study does not sweep them
 FIXED_KEYS = (
@@ -49,77 +50,107 @@ FIXED_KEYS = (
 )
 
 
+def derive_seed(seed: int, own: int) -> int:
+    """The seed of a sub-study under ``check-theorem6 --seed seed``: derived from ``seed`` and the
+    sub-study's ``own`` seed (NumPy ``SeedSequence([seed, own])``; in [0, 2³¹))."""
+    return int(np.random.SeedSequence([int(seed) & 0xFFFFFFFF, int(own) & 0xFFFFFFFF]).generate_state(1)[0] >> 1)
+
+
+def split_cells(arrays: Mapping[str, np.ndarray], n_cells: int) -> list[dict[str, np.ndarray]]:
+    """The per-vehicle arrays of each cell of a ``samples.npz`` (stacked (cells, vehicles, ...)): its
+    first ``cell_vehicles[i]`` vehicles (all of them when the file has no ``cell_vehicles``)."""
+    per = [k for k, v in arrays.items() if np.ndim(v) >= 2 and np.shape(v)[0] == n_cells and k != "trace"]
+    used = np.asarray(arrays["cell_vehicles"]) if "cell_vehicles" in arrays else None
+    out = []
+    for i in range(n_cells):
+        n = int(used[i]) if used is not None else None
+        out.append({k: np.asarray(arrays[k][i][:n]) for k in per})
+    return out
+
+
 @dataclass(frozen=True)
 class SweepData:
-    """One finished sub-sweep: its study, resolved cell configs, per-vehicle arrays
-    (cells, vehicles[, ...]) of ``samples.npz`` and per-cell margins (D-feasibility,
-    feasibility; dimensionless), the wall time [s], compilations and whether it was reused."""
+    """One sub-sweep's results: its study, resolved cell configs, each cell's per-vehicle arrays
+    (``cells[i][name]``, vehicles first; cells may hold different numbers of vehicles) and
+    per-cell margins (D-feasibility, feasibility; dimensionless), the wall time [s],
+    compilations and whether it was reused."""
 
     name: str
     study: Study
     cfgs: list[CellConfig]
-    arrays: dict[str, np.ndarray]
+    cells: list[dict[str, np.ndarray]]
     d_margin: np.ndarray
     f_margin: np.ndarray
     wall_s: float = 0.0
     compilations: int = 0
     reused: bool = False
+    thresholds: np.ndarray = field(default_factory=lambda: np.asarray(DEFAULT_THRESHOLDS))
+    angle_thresholds: np.ndarray = field(default_factory=lambda: np.asarray(DEFAULT_ANGLE_THRESHOLDS))
 
     @property
     def seed(self) -> int:
         """The study's seed."""
         return int(self.study.settings.seed)
 
+    @property
+    def vehicles(self) -> list[int]:
+        """Vehicles per cell."""
+        return [int(np.size(c["diverged"])) for c in self.cells]
+
+    @property
+    def runs(self) -> int:
+        """Vehicle-runs in all cells."""
+        return int(sum(self.vehicles))
+
     def ult(self, i: int) -> np.ndarray:
         """Window-max ‖e‖ [m] per vehicle of cell ``i``."""
-        return np.asarray(self.arrays["ult"][i], float)
+        return np.asarray(self.cells[i]["ult"], float)
 
     def diverged(self, i: int) -> np.ndarray:
         """Diverged flag per vehicle of cell ``i``."""
-        return np.asarray(self.arrays["diverged"][i], bool)
+        return np.asarray(self.cells[i]["diverged"], bool)
 
-    def escape_level(self, i: int) -> float:
+    def escape_level(self, i: int, th: Thresholds = DEFAULT) -> float:
         """:func:`~.definitions.escape_level` [m] of cell ``i``."""
-        return escape_level(self.cfgs[i])
+        return escape_level(self.cfgs[i], th)
 
-    def lost(self, i: int) -> np.ndarray:
+    def lost(self, i: int, th: Thresholds = DEFAULT) -> np.ndarray:
         """Lost flag per vehicle of cell ``i`` (:func:`~.definitions.lost_mask`)."""
-        return lost_mask(self.diverged(i), self.ult(i), self.escape_level(i))
+        return lost_mask(self.diverged(i), self.ult(i), self.escape_level(i, th))
 
-    def converge_level(self, i: int) -> float:
-        """:func:`~.definitions.converge_level` [m] of cell ``i``."""
-        return converge_level(self.cfgs[i])
+    @property
+    def converge_bound(self) -> float:
+        """``study.converge_bound`` [m] of the sub-study."""
+        return float(self.study.settings.converge_bound)
 
     def converged(self, i: int) -> np.ndarray:
         """Converged flag per vehicle of cell ``i`` (:func:`~.definitions.converged_mask`)."""
-        return converged_mask(self.diverged(i), self.ult(i), self.converge_level(i))
+        return converged_mask(self.diverged(i), self.ult(i), self.converge_bound)
 
-    def kept_ult(self, i: int) -> np.ndarray:
+    def kept_ult(self, i: int, th: Thresholds = DEFAULT) -> np.ndarray:
         """Window-max ‖e‖ [m] of the non-lost vehicles of cell ``i``."""
-        return self.ult(i)[~self.lost(i)]
+        return self.ult(i)[~self.lost(i, th)]
 
-    def settling(self, i: int, *, engine: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    def all_ult(self, i: int, th: Thresholds = DEFAULT) -> np.ndarray:
+        """Window-max ‖e‖ [m] of every vehicle of cell ``i``, lost ones as +inf (all vehicles counted)."""
+        return np.where(self.lost(i, th), np.inf, self.ult(i))
+
+    def settling(self, i: int, *, engine: bool = False, th: Thresholds = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
         """Per-vehicle settling times [s] of ‖e‖ and of the orientation error (non-diverged).
 
         The last-exceedance grids are geometric (ratio r ≈ 1.12 for ‖e‖, ≈ 1.26 for θ̃) and
-        ``settling_times`` reads the largest grid level ≤ factor × bound; with factor 1.1 < r
+        ``settling_times`` reads the largest grid level ≤ factor × bound; with a factor below r
         that level can fall *below* the vehicle's own bound, which it then exceeds inside the
         window, giving a spurious late settling time (``engine=True`` reproduces that).  By
-        default the factor is 1.1 r, i.e. the smallest grid level ≥ 1.1 × the bound: the time
-        after which the error stays below a level in [1.1, 1.1 r] × its own bound."""
+        default the factor is ``settle_factor`` × r, i.e. the smallest grid level ≥
+        ``settle_factor`` × the bound."""
         ok = ~self.diverged(i)
-        a = self.arrays
-        if engine:
-            fp = fa = SETTLE_FACTOR
-        else:
-            fp, fa = SETTLE_FACTOR * grid_ratio(a["thresholds"]), SETTLE_FACTOR * grid_ratio(a["angle_thresholds"])
-        tp = settling_times(
-            {"ult": a["ult"][i][ok], "last_exceed": a["last_exceed"][i][ok]}, a["thresholds"], factor=fp
-        )
+        c = self.cells[i]
+        f = th.settle_factor
+        fp, fa = (f, f) if engine else (f * grid_ratio(self.thresholds), f * grid_ratio(self.angle_thresholds))
+        tp = settling_times({"ult": c["ult"][ok], "last_exceed": c["last_exceed"][ok]}, self.thresholds, factor=fp)
         tt = settling_times(
-            {"ult": a["theta_max"][i][ok], "last_exceed": a["last_exceed_theta"][i][ok]},
-            a["angle_thresholds"],
-            factor=fa,
+            {"ult": c["theta_max"][ok], "last_exceed": c["last_exceed_theta"][ok]}, self.angle_thresholds, factor=fa
         )
         return tp, tt
 
@@ -142,7 +173,9 @@ class SweepData:
         s = self.study.settings
         cond = {
             "study": f"studies/theorem6/{self.name}.toml",
-            "vehicles_per_cell": s.vehicles,
+            "vehicles_per_cell": s.vehicles
+            if len(set(self.vehicles)) <= 1 and self.vehicles[:1] == [s.vehicles]
+            else f"{min(self.vehicles)}–{max(self.vehicles)} (of {s.vehicles})",
             "cells": len(self.cfgs),
             "duration_s": s.duration,
             "window_s": [s.transient, s.duration],
@@ -162,23 +195,43 @@ def default_studies_dir() -> Path:
 
 def load_sub_studies(
     *,
-    quick: bool = False,
+    small: bool = False,
     vehicles: int | None = None,
+    seed: int | None = None,
     studies_dir: str | Path | None = None,
     names: Sequence[str] = STUDY_NAMES,
 ) -> dict[str, Study]:
-    """The sub-studies :func:`run_sweeps` runs, by name (parsed and validated, nothing run)."""
+    """The sub-studies by name (parsed and validated, nothing run): the full studies, or with
+    ``small`` their ``[quick]`` tables (smaller grids and runs, for smoke tests; not what
+    ``check-theorem6 --quick`` runs).  ``vehicles`` overrides every study's; ``seed`` reseeds each
+    study with :func:`derive_seed` of it and the study's own seed."""
     sdir = Path(studies_dir) if studies_dir is not None else default_studies_dir()
-    return {name: load_study(sdir / f"{name}.toml", quick=quick, overrides={"vehicles": vehicles}) for name in names}
+    out = {}
+    for name in names:
+        path = sdir / f"{name}.toml"
+        st = load_study(path, quick=small, overrides={"vehicles": vehicles})
+        if seed is not None:
+            own = int(st.settings.seed)
+            st = load_study(path, quick=small, overrides={"vehicles": vehicles, "seed": derive_seed(seed, own)})
+        out[name] = st
+    return out
+
+
+def sweep_data(
+    name: str, study: Study, cells: list[dict[str, np.ndarray]], d_margin: np.ndarray | None = None, **info: Any
+) -> SweepData:
+    """A :class:`SweepData` of ``study``'s per-cell results (margins computed when not given)."""
+    cfgs = study.cells()
+    if d_margin is None:
+        d_margin = np.array([cell_margin(c, study.settings) for c in cfgs])
+    f_margin = np.array([cell_feasibility_margin(c, study.settings) for c in cfgs])
+    return SweepData(name=name, study=study, cfgs=cfgs, cells=cells, d_margin=d_margin, f_margin=f_margin, **info)
 
 
 def run_sweeps(
     out: str | Path,
+    studies: Mapping[str, Study],
     *,
-    quick: bool = False,
-    vehicles: int | None = None,
-    studies_dir: str | Path | None = None,
-    names: Sequence[str] = STUDY_NAMES,
     log: Callable[[str], None] | None = None,
     keep_cells: bool = False,
     reuse: bool = False,
@@ -189,19 +242,18 @@ def run_sweeps(
     finished sub-sweep whose ``study.toml`` matches the study exactly."""
     out = Path(out)
     data: dict[str, SweepData] = {}
-    studies = load_sub_studies(quick=quick, vehicles=vehicles, studies_dir=studies_dir, names=names)
     for name, study in studies.items():
         folder = out / "sweeps" / name
         cfgs = study.cells()
         t0 = time.perf_counter()
         compilations = 0
+        d_margin = None
         if (
             reuse
             and (folder / "samples.npz").exists()
             and (folder / "study.toml").exists()
             and same_study((folder / "study.toml").read_text(encoding="utf-8"), study)
         ):
-            d_margin = np.array([cell_margin(c, study.settings) for c in cfgs])
             reused = True
         else:
             if folder.exists():
@@ -217,17 +269,8 @@ def run_sweeps(
             arrays = {k: z[k] for k in z.files}
         if not keep_cells:
             shutil.rmtree(folder / "cells", ignore_errors=True)
-        f_margin = np.array([cell_feasibility_margin(c, study.settings) for c in cfgs])
-        data[name] = SweepData(
-            name=name,
-            study=study,
-            cfgs=cfgs,
-            arrays=arrays,
-            d_margin=d_margin,
-            f_margin=f_margin,
-            wall_s=wall,
-            compilations=compilations,
-            reused=reused,
+        data[name] = sweep_data(
+            name, study, split_cells(arrays, len(cfgs)), d_margin, wall_s=wall, compilations=compilations, reused=reused
         )
         if log:
             log(

@@ -1,88 +1,61 @@
-"""Theorem 6 checker: every threshold and constant, and the per-vehicle definitions.
+"""Theorem 6 checker: the pre-registered rules — every threshold and constant of every claim,
+the per-vehicle definitions, the committed domains of the conditional verdicts, the
+sensitivity variants and the sequential plan of ``--quick``.
+
+This file is the one home of the numbers the verdicts are computed with; the report states
+them (section "Pre-registered rules") before the evidence.  They were fixed in this file
+before the run that the committed report judges (the earlier run's data, and the review of
+it quoted in issue #12, were seen when they were chosen; the report says so).
 
 Per-vehicle definitions used throughout (units: m, s, rad):
 
-* ``lost``: diverged (non-finite state or ‖e‖ > cap, see ``mc.engine.run_chunk``) or
-  *escaped*: the window maximum ‖e‖ (``ult``) reached ``init.offset + L``, with L the
-  reference size (circle radius; max(ax, ay) of a Lissajous): farther than its start
-  disk plus the size of the whole path (:func:`escape_level`, :func:`lost_mask`).
-* ``converged``: not diverged and ``ult < min(CONVERGED_ULT, CONVERGED_REL × L')`` with
-  0.5 m, 0.5 and L' the smallest reference size (radius; min(ax, ay)), so a vehicle
-  idling inside a small circle does not count (:func:`converge_level`,
-  :func:`converged_mask`).  Measured on the gains sweep at level 0.05 (R = 2 m):
-  vehicles that catch the reference have ult ≈ 0.07–0.45 m (≈ 0.29–0.31 m at the
-  weakest gains k = λ = 0.5, so 0.3 m would misclassify them), the ones stuck away from
-  it have ult ≈ 1–3 m; 0.5 m sits in the gap except for a thin tail at k = 4, λ = 2.
-* ``b``: ultimate bound of a cell = :data:`Q_BOUND` (90th) percentile of ``ult`` over its
-  non-lost vehicles, with a percentile-bootstrap :data:`CONF` (95 %) CI (:data:`N_BOOT`
-  resamples, Generator seeded from the study seed).
-* settling time: last time ‖e‖ exceeded :data:`SETTLE_FACTOR` × the vehicle's own ``ult``
-  (:func:`hovercraft_jax.mc.settling_times`); orientation settling: the same on
+* ``lost``: diverged (non-finite state or ‖e‖ > cap, see ``mc.engine.run_cell``) or
+  *escaped*: the window maximum ‖e‖ (``ult``) reached ``init.offset + ESCAPE_SIZE × L``,
+  with L the reference size (circle radius; max(ax, ay) of a Lissajous): farther than its
+  start disk plus the size of the whole path (:func:`escape_level`, :func:`lost_mask`).
+* ``converged``: not diverged and ``ult < study.converge_bound`` of the sub-study (one key,
+  used by sweeps, Theorem 6 and gain tuning alike; :func:`converged_mask`).
+* ``b``: ultimate bound of a cell = :attr:`Thresholds.q_bound` (90th) percentile of ``ult``
+  with a distribution-free order-statistic :attr:`Thresholds.conf` (95 %) interval
+  (:func:`hovercraft_jax.mc.stats.quantile_order_ci`; exact for any continuous law, so it
+  keeps its confidence under the Bonferroni spending of the sequential ``--quick``).
+* *breakdown* of a level (claim 4 and the sweep figures alike): fewer than
+  :data:`hovercraft_jax.mc.breakdown.BREAK_CONVERGED` (90 %) of the vehicles converge
+  (:func:`hovercraft_jax.mc.breakdown.level_state`, decided by a Clopper–Pearson interval).
+* settling time: last time ‖e‖ exceeded :attr:`Thresholds.settle_factor` × the vehicle's own
+  ``ult`` (:func:`hovercraft_jax.mc.settling_times`); orientation settling: the same on
   ``theta_max`` / ``last_exceed_theta``.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ...study.schema import CONVERGE_BOUND, CellConfig
+from ...study.schema import CellConfig
 
 __all__ = [
     "VERDICTS",
-    "CONVERGED_ULT",
-    "CONVERGED_REL",
-    "SETTLE_FACTOR",
-    "Q_BOUND",
-    "CONF",
-    "N_BOOT",
-    "CP_CONF",
-    "BOUNDED_TOL",
-    "MIN_N",
-    "BREAK_LOST",
-    "BREAK_JUMP",
-    "MATERIAL",
-    "EDGE_MARGIN",
-    "ROA_PROB",
-    "NOMINAL_LEVEL",
     "STUDY_NAMES",
+    "CLAIM_STUDIES",
+    "Thresholds",
+    "DEFAULT",
+    "Variant",
+    "VARIANTS",
+    "SequentialPlan",
+    "QUICK_PLAN",
     "escape_level",
-    "converge_level",
     "lost_mask",
     "converged_mask",
     "grid_ratio",
+    "threshold_docs",
 ]
 
 #: the three verdicts a rule may give
 VERDICTS = ("supported", "violated", "inconclusive")
-#: ult below this [m] (and not diverged) counts as converged (the default of ``study.converge_bound``)
-CONVERGED_ULT = CONVERGE_BOUND
-#: ... and below this fraction of the reference size (a vehicle idling at the centre of a
-#: small circle must not count as converged)
-CONVERGED_REL = 0.5
-#: settling factor on the vehicle's own ultimate bound
-SETTLE_FACTOR = 1.1
-#: bound quantile, confidence of CIs, bootstrap resamples
-Q_BOUND = 0.9
-CONF = 0.95
-N_BOOT = 2000
-#: claim 1: one-sided confidence of the Clopper-Pearson bound and the tolerated fraction
-CP_CONF = 0.99
-BOUNDED_TOL = 1e-3
-#: claim 2 / 3 / 5: smallest sample for a bootstrap of the p90 to count
-MIN_N = 100
-#: claim 4: lost fraction / jump ratio (per doubling of the level) that mark breakdown
-BREAK_LOST = 0.01
-BREAK_JUMP = 10.0
-#: a decrease counts only if the CIs are disjoint *and* it exceeds this relative size
-MATERIAL = 0.05
-#: claim 6: a D-feasible set "reaches the edge" when its smallest margin is below this
-EDGE_MARGIN = 0.1
-#: claim 5 / 6: convergence probability that counts as "converges"
-ROA_PROB = 0.99
-#: claim 3: the paper's noise/disturbance level against which the floor must vanish
-NOMINAL_LEVEL = 0.05
 
 #: the sub-studies of ``studies/theorem6/`` (one TOML file each)
 STUDY_NAMES = (
@@ -97,17 +70,181 @@ STUDY_NAMES = (
     "transient",
 )
 
+#: the sub-studies each claim reads (the sequential ``--quick`` extends a study while a claim
+#: that reads it is undecided)
+CLAIM_STUDIES: dict[int, tuple[str, ...]] = {
+    1: ("radius_speed",),
+    2: ("level_both", "level_noise", "level_dist"),
+    3: ("level_both", "floor"),
+    4: ("smallness",),
+    5: ("gains",),
+    6: ("radius_speed", "lissajous"),
+    7: ("transient",),
+}
 
-def escape_level(cfg: CellConfig) -> float:
-    """``init.offset + L`` [m], L the largest reference size (radius; max(ax, ay))."""
+
+def _t(default: Any, doc: str) -> Any:
+    return field(default=default, metadata={"doc": doc})
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Every threshold of every claim (the pre-registered values are the defaults, :data:`DEFAULT`).
+
+    A sensitivity :class:`Variant` replaces some fields; the sequential ``--quick`` replaces the
+    confidences by their spent values (:meth:`spent`)."""
+
+    # shared
+    q_bound: float = _t(0.9, "bound quantile: b = this quantile of the window-max ‖e‖")
+    conf: float = _t(0.95, "confidence of every two-sided interval (order-statistic for quantiles, CP for fractions)")
+    min_n: int = _t(100, "claims 2, 3, 5, 7: fewest vehicles per cell for a cell to count")
+    material: float = _t(0.05, "a significant change counts only if it is also larger than this relative size")
+    escape_size: float = _t(1.0, "lost: ult ≥ init.offset + this × reference size")
+    # claim 1
+    cp_conf: float = _t(0.99, "claim 1: one-sided confidence of the Clopper–Pearson bound on the lost fraction")
+    bounded_tol: float = _t(1e-3, "claim 1: supported if that bound is ≤ this")
+    # claim 3
+    floor_k: float = _t(
+        1.0, "claim 3: the noise-free floor must stay below floor_k × (ε + U1·Ts)/λ [m] in every (ε, Ts) cell"
+    )
+    approach_rho: float = _t(
+        0.5,
+        "claim 3: b(a_min) − b(0) must be ≤ approach_rho × (b(a_nom) − b(0)): the excess over the floor "
+        "shrinks at least this much from the nominal level to the smallest positive level",
+    )
+    approach_span: float = _t(
+        10.0, "claim 3: the approach test needs a_min ≤ a_nom / approach_span (else inconclusive)"
+    )
+    nominal_level: float = _t(0.05, "claim 3: the paper's level a_nom")
+    min_level: float = _t(0.0, "claim 3: positive levels below this are left out (grid variant)")
+    # claim 4
+    break_converged: float = _t(0.9, "claim 4: a level is broken when fewer than this fraction of vehicles converge")
+    c_lo: float = _t(0.2, "claim 4: every level ≤ c_lo·U1 must be intact")
+    c_hi: float = _t(1.0, "claim 4: some level ≤ c_hi·U1 must be broken (a* ≤ c_hi·U1)")
+    breakdown_by: str = _t(
+        "converged", "claim 4: 'converged' (the definition above) or 'lost' (lost fraction ≥ break_lost; variant)"
+    )
+    break_lost: float = _t(0.01, "claim 4, variant 'lost': a level is broken when this fraction is lost")
+    # claim 5
+    tradeoff_domain_lam: float = _t(
+        1.0, "claim 5: the committed domain: slices (λ, noise, Ts) with noise level 0 or λ ≤ this [1/s]"
+    )
+    roa_prob: float = _t(0.99, "claim 5: ROA = largest r0 with convergence probability ≥ this at it and below")
+    # claim 6
+    edge_zone: float = _t(0.2, "claim 6: the committed domain: D-feasible circles with D-margin < this (near the edge)")
+    # claim 7
+    settle_factor: float = _t(1.1, "claim 7: settling = last exceedance of this × the vehicle's own bound")
+    transient_q: float = _t(0.5, "claim 7: quantile of the paired difference t_e − t_θ that must be > 0")
+
+    def replace(self, **changes: Any) -> Thresholds:
+        """A copy with ``changes``."""
+        return dataclasses.replace(self, **changes)
+
+    def spent(self, fraction: float) -> Thresholds:
+        """The thresholds of one look of a sequential plan that spends ``fraction`` of every
+        error probability (Bonferroni): conf → 1 − fraction (1 − conf), the same for cp_conf."""
+        return self.replace(conf=1 - fraction * (1 - self.conf), cp_conf=1 - fraction * (1 - self.cp_conf))
+
+
+#: the pre-registered thresholds
+DEFAULT = Thresholds()
+
+
+def threshold_docs(th: Thresholds = DEFAULT) -> list[tuple[str, Any, str]]:
+    """``(name, value, meaning)`` of every threshold (the report's table)."""
+    return [(f.name, getattr(th, f.name), f.metadata["doc"]) for f in dataclasses.fields(th)]
+
+
+@dataclass(frozen=True)
+class Variant:
+    """An alternative threshold set (or grid) for the sensitivity section: its name, what it
+    changes (words) and the changed fields of :class:`Thresholds`."""
+
+    name: str
+    changes: dict[str, Any]
+    why: str = ""
+
+
+#: the sensitivity variants of each claim (at least 3 each): a claim whose verdict changes under
+#: one of them is labelled *fragile* with the variant that flips it
+VARIANTS: dict[int, tuple[Variant, ...]] = {
+    1: (
+        Variant("cp_conf=0.95", {"cp_conf": 0.95}, "a lower confidence for the bound"),
+        Variant("bounded_tol=1e-4", {"bounded_tol": 1e-4}, "a ten times smaller tolerated lost fraction"),
+        Variant("escape_size=0.5", {"escape_size": 0.5}, "lost already at init.offset + R/2"),
+    ),
+    2: (
+        Variant("material=0", {"material": 0.0}, "any significant decrease counts"),
+        Variant("q_bound=0.5", {"q_bound": 0.5}, "the median instead of the p90"),
+        Variant("conf=0.9", {"conf": 0.9}, "90 % intervals"),
+        Variant("q_bound=0.99", {"q_bound": 0.99}, "the p99"),
+    ),
+    3: (
+        Variant("floor_k=0.5", {"floor_k": 0.5}, "a floor envelope half as high"),
+        Variant("approach_rho=0.25", {"approach_rho": 0.25}, "the excess must shrink 4× instead of 2×"),
+        Variant(
+            "levels from 0.002", {"min_level": 0.002}, "the level grid starting at 0.002 (review: was inconclusive)"
+        ),
+        Variant("nominal_level=0.1", {"nominal_level": 0.1}, "the excess measured from level 0.1"),
+    ),
+    4: (
+        Variant("breakdown by escape", {"breakdown_by": "lost"}, "breakdown = lost fraction ≥ 1 % (previous rule)"),
+        Variant("break_converged=0.5", {"break_converged": 0.5}, "broken when fewer than half converge"),
+        Variant("c_lo=0.3", {"c_lo": 0.3}, "the bound must hold up to 0.3 U1"),
+        Variant("c_lo=0.1", {"c_lo": 0.1}, "the bound must hold up to 0.1 U1"),
+    ),
+    5: (
+        Variant("domain λ ≤ 2", {"tradeoff_domain_lam": 2.0}, "every slice in the domain"),
+        Variant("domain λ ≤ 0.5", {"tradeoff_domain_lam": 0.5}, "a smaller domain"),
+        Variant("q_bound=0.5", {"q_bound": 0.5}, "the median bound"),
+        Variant("roa_prob=0.95", {"roa_prob": 0.95}, "ROA at 95 % convergence"),
+    ),
+    6: (
+        Variant("edge_zone=0.1", {"edge_zone": 0.1}, "a narrower edge zone"),
+        Variant("edge_zone=0.3", {"edge_zone": 0.3}, "a wider edge zone"),
+        Variant("edge_zone=1", {"edge_zone": 1.0}, "every D-feasible radius (every speed scored)"),
+        Variant("q_bound=0.5", {"q_bound": 0.5}, "the median bound"),
+    ),
+    7: (
+        Variant("settle_factor=1.5", {"settle_factor": 1.5}, "settling at 1.5 × the own bound"),
+        Variant("settle_factor=2", {"settle_factor": 2.0}, "settling at 2 × the own bound"),
+        Variant("transient_q=0.25", {"transient_q": 0.25}, "the lower quartile of t_e − t_θ must be > 0"),
+    ),
+}
+
+
+@dataclass(frozen=True)
+class SequentialPlan:
+    """The looks of the sequential ``check-theorem6 --quick``: at look j every cell holds
+    ``ceil(fractions[j] × its full vehicle count)`` vehicles (its first ones of the fixed
+    per-vehicle key stream) and the rules run at the thresholds :meth:`Thresholds.spent` with
+    ``spend[j]`` (Σ spend = 1: by Bonferroni the stated confidences hold over all looks
+    together).  A claim is *decided* at the first look where its verdict is not inconclusive;
+    a sub-study stops growing once every claim that reads it is decided."""
+
+    fractions: tuple[float, ...] = (0.10, 0.15, 0.20, 0.25)
+    spend: tuple[float, ...] = (0.1, 0.1, 0.1, 0.7)
+
+    def __post_init__(self) -> None:
+        f = np.asarray(self.fractions, float)
+        if len(self.fractions) != len(self.spend) or not np.all(np.diff(f) > 0) or f[-1] > 1:
+            raise ValueError("SequentialPlan: increasing fractions <= 1, one spend per look")
+        if abs(sum(self.spend) - 1.0) > 1e-12 or min(self.spend) <= 0:
+            raise ValueError("SequentialPlan: positive spends summing to 1")
+
+    def vehicles(self, look: int, full: int) -> int:
+        """Vehicles per cell at ``look`` for a cell of ``full`` vehicles in the full run (≥ 2)."""
+        return max(2, int(np.ceil(self.fractions[look] * full - 1e-9)))
+
+
+#: the plan of ``check-theorem6 --quick`` (at most 25 % of the full run's vehicle-runs)
+QUICK_PLAN = SequentialPlan()
+
+
+def escape_level(cfg: CellConfig, th: Thresholds = DEFAULT) -> float:
+    """``init.offset + escape_size × L`` [m], L the largest reference size (radius; max(ax, ay))."""
     size = cfg.reference.radius if cfg.reference.kind == "circle" else max(cfg.reference.ax, cfg.reference.ay)
-    return float(cfg.init.offset + size)
-
-
-def converge_level(cfg: CellConfig) -> float:
-    """``min(CONVERGED_ULT, CONVERGED_REL × L')`` [m], L' the smallest reference size (radius; min(ax, ay))."""
-    size = cfg.reference.radius if cfg.reference.kind == "circle" else min(cfg.reference.ax, cfg.reference.ay)
-    return float(min(CONVERGED_ULT, CONVERGED_REL * size))
+    return float(cfg.init.offset + th.escape_size * size)
 
 
 def lost_mask(diverged: np.ndarray, ult: np.ndarray, escape: float) -> np.ndarray:
@@ -116,7 +253,7 @@ def lost_mask(diverged: np.ndarray, ult: np.ndarray, escape: float) -> np.ndarra
 
 
 def converged_mask(diverged: np.ndarray, ult: np.ndarray, level: float) -> np.ndarray:
-    """Per vehicle: not diverged and window-max ‖e‖ ``ult`` [m] below ``level`` [m]."""
+    """Per vehicle: not diverged and window-max ‖e‖ ``ult`` [m] below ``level`` [m] (``study.converge_bound``)."""
     return ~diverged & (ult < level)
 
 

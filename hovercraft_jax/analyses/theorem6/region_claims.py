@@ -9,11 +9,11 @@ from typing import Any
 
 import numpy as np
 
-from ...mc.stats import rng_from_seed
 from .claim import Claim, ClaimOutcome
 from .data import SweepData
-from .definitions import CONVERGED_REL, CONVERGED_ULT, EDGE_MARGIN, ROA_PROB, SETTLE_FACTOR, grid_ratio
-from .rules import json_float, rule_dfeasibility, rule_tradeoff, rule_transient
+from .definitions import Thresholds, grid_ratio
+from .rules import json_float, rule_transient
+from .rules_region import edge_domain, rule_dfeasibility, rule_tradeoff
 from .text import ci_text, fmt, table
 
 __all__ = ["TRADEOFF", "DFEASIBILITY", "TRANSIENT"]
@@ -21,83 +21,92 @@ __all__ = ["TRADEOFF", "DFEASIBILITY", "TRANSIENT"]
 # ---------------------------------------------------------------------------- claim 5
 
 
-def _evaluate_tradeoff(data: Mapping[str, SweepData]) -> ClaimOutcome:
+def _slice_axes(g: SweepData) -> tuple[list[float], list[float]]:
+    """The noise levels and control periods of the gains study (swept or fixed)."""
+    noise = list(g.study.axes.get("noise.level", [float(g.cfgs[0].noise.level)]))
+    Ts = list(g.study.axes.get("run.Ts", [float(g.cfgs[0].run.Ts)]))
+    return noise, Ts
+
+
+def _evaluate_tradeoff(data: Mapping[str, SweepData], th: Thresholds) -> ClaimOutcome:
     g = data["gains"]
     K, Lm, R0 = (list(g.study.axes[a]) for a in ("gains.k", "gains.lam", "init.offset"))
-    cp = np.zeros((len(K), len(Lm), len(R0)))
-    bs: list[list[np.ndarray]] = []
-    for a, kk in enumerate(K):
-        row = []
-        for b, ll in enumerate(Lm):
-            for c, rr in enumerate(R0):
-                i = g.cells_where({"gains.k": kk, "gains.lam": ll, "init.offset": rr})[0]
-                cp[a, b, c] = g.converged(i).mean()
-            i0 = g.cells_where({"gains.k": kk, "gains.lam": ll, "init.offset": min(R0)})[0]
-            row.append(g.ult(i0)[g.converged(i0)])
-        bs.append(row)
-    r5 = rule_tradeoff(K, Lm, R0, cp, bs, rng=rng_from_seed(g.seed, 5))
+    noise, Ts = _slice_axes(g)
+    slices = []
+    for lam in Lm:
+        for nz in noise:
+            for ts in Ts:
+                conv = np.zeros((len(K), len(R0)), int)
+                n = np.zeros((len(K), len(R0)), int)
+                bound = []
+                for a, kk in enumerate(K):
+                    for c, rr in enumerate(R0):
+                        i = g.cells_where(
+                            {"gains.k": kk, "gains.lam": lam, "init.offset": rr, "noise.level": nz, "run.Ts": ts}
+                        )[0]
+                        conv[a, c], n[a, c] = int(g.converged(i).sum()), int(g.ult(i).size)
+                        if c == int(np.argmin(R0)):
+                            bound.append(g.all_ult(i, th))
+                slices.append({"lam": lam, "noise": nz, "Ts": ts, "converged": conv, "n": n, "bound": bound})
+    r5 = rule_tradeoff(K, R0, slices, th)
     ev = r5.evidence
-    key = "; ".join(
-        f"λ={ll:g} {res}: k {K[0]:g}→{K[-1]:g}: ROA {ev['roa'][0][j]:g}→{ev['roa'][-1][j]:g} m, b "
-        f"{fmt(ev['bound_p90'][0][j])}→{fmt(ev['bound_p90'][-1][j])} m"
-        for j, (ll, res) in enumerate(zip(Lm, ev["tradeoff_in_k_per_lam"], strict=False))
-    )
-    # convergence of the untrimmed ult distribution (bimodality evidence for the threshold)
-    allult = np.concatenate([g.ult(i)[~g.diverged(i)] for i in range(len(g.cfgs))])
-    r5 = r5.with_evidence(
-        ult_histogram_counts={
-            "<0.2": int((allult < 0.2).sum()),
-            "0.2-0.3": int(((allult >= 0.2) & (allult < 0.3)).sum()),
-            "0.3-0.5": int(((allult >= 0.3) & (allult < 0.5)).sum()),
-            ">=0.5": int((allult >= 0.5).sum()),
-        }
+    dom = [x for x in ev["slices"] if x["in_domain"]]
+    key = (
+        f"in the domain ({ev['domain']}): "
+        + ", ".join(f"{x['result']} {sum(1 for y in dom if y['result'] == x['result'])}" for x in _unique(dom))
+        + f"; outside: holds at {', '.join(ev['holds_outside']) or 'none'}; fails at {', '.join(ev['fails_outside']) or 'none'}"
     )
     return ClaimOutcome(
         verdict=r5,
-        method=f"Grid k × λ × r0 (start uniform in a disk of radius r0 about p_r(0)); converged = not diverged "
-        f"and window-max ‖e‖ < {CONVERGED_ULT} m (= min(0.5 m, R/2) at R = 2 m); convergence probability per cell; "
-        f"ROA = largest r0 with probability ≥ {ROA_PROB:.0%}; bound = p90 of converged vehicles at the smallest r0.",
+        method=f"Grid k × λ × r0 × noise level × Ts (start uniform in a disk of radius r0 about p_r(0)); converged = "
+        f"not diverged and window-max ‖e‖ < study.converge_bound = {g.converge_bound:g} m; per slice (λ, noise, Ts) "
+        f"the p90 of all vehicles (lost ones counted as +inf) from the smallest r0 and the converged fraction at the "
+        f"largest r0, at the smallest against the largest k; ROA = largest r0 with ≥ {th.roa_prob:.0%} converged.",
         conditions=g.conditions(),
         key=key,
         plot=r5.evidence,
     )
 
 
+def _unique(slices: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    seen: dict[str, dict[str, Any]] = {}
+    for x in slices:
+        seen.setdefault(x["result"], x)
+    return list(seen.values())
+
+
 def _note_tradeoff(ev: dict[str, Any]) -> str:
-    parts = [f"λ={lam:g}: {r}" for lam, r in zip(ev["lam"], ev["tradeoff_in_k_per_lam"], strict=False)]
     return (
-        "Per-λ outcome of the k test: " + ", ".join(parts) + ". The rule compares only the smallest and largest "
-        "k of the grid; the ROA is censored at the largest r0 of the grid and uses disk-radius cells, not the "
-        "exact initial distance."
+        "The rule compares the smallest and largest k of the grid in each slice; the ROA is censored at the largest "
+        "r0 of the grid and uses disk-radius cells, not the exact initial distance. Where it fails outside the "
+        f"domain ({', '.join(ev['fails_outside']) or 'nowhere'}) the larger gains raise the bound: high-gain "
+        "amplification of position/velocity noise through the sampled inner loop."
     )
 
 
 def _md_tradeoff(ev: dict[str, Any]) -> list[str]:
-    K, Lm, R0 = ev["k"], ev["lam"], ev["r0"]
-    L = [
-        f"Convergence probability (rows k, λ; columns r0 [m]); ROA = largest r0 with ≥ {ev['roa_prob']:.0%}; "
-        "bound = p90 of converged vehicles at the smallest r0.",
-        "",
-    ]
+    K, R0 = ev["k"], ev["r0"]
     rows = []
-    for a, kk in enumerate(K):
-        for b, ll in enumerate(Lm):
+    for x in ev["slices"]:
+        for a, kk in enumerate(K):
             rows.append(
                 [
+                    f"{x['lam']:g}",
+                    f"{x['noise']:g}",
+                    f"{x['Ts']:g}",
                     kk,
-                    ll,
-                    *[f"{p:.3f}" for p in ev["conv_prob"][a][b]],
-                    ev["roa"][a][b],
-                    f"{fmt(ev['bound_p90'][a][b])} {ci_text(ev['bound_ci_low'][a][b], ev['bound_ci_high'][a][b])}",
+                    *[f"{p:.3f}" for p in x["conv_prob"][a]],
+                    x["roa"][a],
+                    f"{fmt(x['bound_p90'][a])} {ci_text(x['bound_ci_low'][a], x['bound_ci_high'][a])}",
+                    (x["result"] + (" (domain)" if x["in_domain"] else "")) if a == len(K) - 1 else "",
                 ]
             )
-    L += table(["k", "λ", *[f"r0={r:g}" for r in R0], "ROA [m]", "bound [m]"], rows)
-    L.append("")
-    L.append(
-        f"Trade-off in k per λ ({', '.join(f'{x:g}' for x in Lm)}): {ev['tradeoff_in_k_per_lam']}; "
-        f"in λ per k: {ev['tradeoff_in_lam_per_k']}. Distribution of window-max ‖e‖ of all non-diverged "
-        f"vehicles (threshold check): {ev['ult_histogram_counts']}."
-    )
+    L = [
+        f"Converged fraction (columns r0 [m]), ROA (≥ {ev['roa_prob']:.0%}) and bound (p90 of all vehicles from the "
+        "smallest r0) per slice (λ, noise level, Ts) and k; the result of the slice on its last row.",
+        "",
+    ]
+    L += table(["λ", "noise", "Ts", "k", *[f"r0={r:g}" for r in R0], "ROA [m]", "bound [m]", "trade-off"], rows)
     return L
 
 
@@ -114,36 +123,38 @@ TRADEOFF = Claim(
 # ---------------------------------------------------------------------------- claim 6
 
 
-def _cell6(d: SweepData, i: int, label: str, speed: float | None, radius: float | None) -> dict[str, Any]:
+def _cell6(
+    d: SweepData, i: int, label: str, speed: float | None, radius: float | None, th: Thresholds
+) -> dict[str, Any]:
     return {
         "label": label,
         "speed": speed,
         "radius": radius,
         "d_margin": float(d.d_margin[i]),
         "f_margin": float(d.f_margin[i]),
-        "ult": d.kept_ult(i),
+        "ult": d.all_ult(i, th),
         "conv": float(d.converged(i).mean()),
-        "lost": float(d.lost(i).mean()),
+        "lost": float(d.lost(i, th).mean()),
     }
 
 
-def _evaluate_dfeasibility(data: Mapping[str, SweepData]) -> ClaimOutcome:
+def _evaluate_dfeasibility(data: Mapping[str, SweepData], th: Thresholds) -> ClaimOutcome:
     rs, li = data["radius_speed"], data["lissajous"]
     cells = [
-        _cell6(rs, i, f"circle R={c.reference.radius:g} v={c.reference.speed:g}", c.reference.speed, c.reference.radius)
+        _cell6(
+            rs, i, f"circle R={c.reference.radius:g} v={c.reference.speed:g}", c.reference.speed, c.reference.radius, th
+        )
         for i, c in enumerate(rs.cfgs)
     ] + [
-        _cell6(li, i, f"figure-eight wx={c.reference.wx:g} wy={c.reference.wy:g}", None, None)
+        _cell6(li, i, f"figure-eight wx={c.reference.wx:g} wy={c.reference.wy:g}", None, None, th)
         for i, c in enumerate(li.cfgs)
     ]
-    r6 = rule_dfeasibility(cells, rng=rng_from_seed(rs.seed, 6))
+    r6 = rule_dfeasibility(cells, th)
     ev = r6.evidence
     key = (
-        f"{len(ev['converged_outside'])} of {ev['not_d_feasible']} non-D-feasible cells converge "
-        f"≥ {100 * ROA_PROB:g} %; edge test: "
-        + "; ".join(
-            f"v={p['speed']:g}: {p['result']}"
-            + (f" (edge p90 {fmt(p['edge_p90'])} vs {fmt(p['far_p90'])} m)" if "edge_p90" in p else "")
+        "; ".join(
+            f"v={p['speed']:g}: "
+            + (p["result"] if p["scored"] else f"outside ({p['in_zone']} in zone; trend {p['trend_over_d_feasible']})")
             + (
                 f", ρ(margin, p90) = {fmt(p['spearman_margin_p90'])}"
                 if p.get("spearman_margin_p90") is not None
@@ -151,13 +162,14 @@ def _evaluate_dfeasibility(data: Mapping[str, SweepData]) -> ClaimOutcome:
             )
             for p in ev["per_speed"]
         )
+        + f"; {len(ev['converged_outside'])} of {ev['not_d_feasible']} non-D-feasible cells converge ≥ {th.roa_prob:.0%}"
     )
     return ClaimOutcome(
         verdict=r6,
         method="Circles over radius × speed and the figure-eight of Sec. 7.1.3 (and faster variants) at level 0.05; "
-        "per cell the D-feasibility margin (eq. 10) and feasibility margin of the nominal reference, the "
-        "p90 bound (bootstrap CI), the convergence probability (window-max ‖e‖ < "
-        f"min({CONVERGED_ULT} m, {CONVERGED_REL:g} R)) and the lost fraction.",
+        "per cell the D-feasibility margin (eq. 10) and feasibility margin of the nominal reference, the p90 of all "
+        "vehicles (order-statistic interval), the converged fraction (window-max ‖e‖ < study.converge_bound = "
+        f"{rs.converge_bound:g} m) and the lost fraction; every speed scored in the committed domain {edge_domain(th)}.",
         conditions={"circles": rs.conditions(), "figure_eight": li.conditions()},
         key=key,
         plot=ev["cells"],
@@ -165,19 +177,20 @@ def _evaluate_dfeasibility(data: Mapping[str, SweepData]) -> ClaimOutcome:
 
 
 def _note_dfeasibility(ev: dict[str, Any]) -> str:
-    ns = [p for p in ev["per_speed"] if p["result"] == "n/a" and p.get("spearman_margin_p90") is not None]
-    return f"The edge test is scored only where the D-feasible set reaches margin < {EDGE_MARGIN:g}. " + " ".join(
-        f"At v={p['speed']:g} m/s (smallest margin {fmt(p['edge_margin'])}) the bound moves with "
-        f"the margin with Spearman ρ = {fmt(p['spearman_margin_p90'])} (p90 "
-        f"{fmt(p['edge_p90'])} m at R={p['edge_radius']:g} vs {fmt(p['far_p90'])} m at "
-        f"R={p['far_radius']:g}), i.e. far from the edge a smaller radius does not raise the bound."
-        for p in ns
+    out = [p for p in ev["per_speed"] if not p["scored"] and p.get("edge_p90") is not None]
+    return f"Scored only inside {ev['domain']}. " + " ".join(
+        f"At v={p['speed']:g} m/s (smallest margin {fmt(p['edge_margin'])}) the bound "
+        + ("falls" if p["falls_toward_edge"] else "does not fall")
+        + f" as the radius shrinks (p90 {fmt(p['edge_p90'])} m at R={p['edge_radius']:g} vs {fmt(p['far_p90'])} m at "
+        f"R={p['far_radius']:g}; Spearman ρ(margin, p90) = {fmt(p['spearman_margin_p90'])}): far from the edge a smaller "
+        "radius does not raise the bound."
+        for p in out
     )
 
 
 def _md_dfeasibility(ev: dict[str, Any]) -> list[str]:
     L = table(
-        ["cell", "D-margin", "feas. margin", "p90 [m]", "95 % CI", "converged", "lost"],
+        ["cell", "D-margin", "feas. margin", "p90 [m]", "interval", "converged", "lost"],
         [
             [c["label"], c["d_margin"], c["f_margin"], c["p90"], ci_text(*c["ci"]), c["conv"], c["lost"]]
             for c in ev["cells"]
@@ -185,28 +198,30 @@ def _md_dfeasibility(ev: dict[str, Any]) -> list[str]:
     )
     L.append("")
     for p in ev["per_speed"]:
-        if p["result"] == "n/a" and "edge_radius" not in p:
-            L.append(f"- v = {p['speed']:g} m/s: {p['cells']} D-feasible radii: not tested ({p['why']})")
-        elif p["result"] == "n/a":
-            L.append(
-                f"- v = {p['speed']:g} m/s: not scored ({p['why']}): R = {p['edge_radius']:g} m (margin "
-                f"{fmt(p['edge_margin'])}) p90 {fmt(p['edge_p90'])} m vs R = {p['far_radius']:g} m (margin "
-                f"{fmt(p['far_margin'])}) p90 {fmt(p['far_p90'])} m; Spearman(margin, p90) = "
-                f"{fmt(p['spearman_margin_p90'])}"
-            )
+        head = f"- v = {p['speed']:g} m/s: {p['d_feasible']} D-feasible radii, {p['in_zone']} in {ev['domain']}"
+        if p["scored"]:
+            L.append(f"{head}: **{p['result']}**" + _falls(p))
         else:
             L.append(
-                f"- v = {p['speed']:g} m/s: edge R = {p['edge_radius']:g} m (margin {fmt(p['edge_margin'])}) "
-                f"p90 {fmt(p['edge_p90'])} m vs far R = {p['far_radius']:g} m (margin {fmt(p['far_margin'])}) "
-                f"p90 {fmt(p['far_p90'])} m → {p['result']}; Spearman(margin, p90) = "
-                f"{fmt(p['spearman_margin_p90'])}"
+                f"{head}: outside the domain; trend over its D-feasible radii: {p['trend_over_d_feasible']}" + _falls(p)
             )
     L.append(
-        f"- not D-feasible cells: {ev['not_d_feasible']}; converging ≥ {100 * ROA_PROB:g} % outside the "
-        "D-feasible set: "
-        f"{', '.join(ev['converged_outside']) or 'none'}"
+        f"- not D-feasible cells: {ev['not_d_feasible']}; converging ≥ 99 % outside the D-feasible set: "
+        f"{', '.join(ev['converged_outside']) or 'none'} (reported: D-feasibility is sufficient, not necessary)"
     )
     return L
+
+
+def _falls(p: dict[str, Any]) -> str:
+    f = p["falls_toward_edge"]
+    if not f:
+        return ""
+    return (
+        " (bound lower at the smaller margin: "
+        + ", ".join(f"R={x['edge']:g} {fmt(x['p90_edge'])} m < R={x['far']:g} {fmt(x['p90_far'])} m" for x in f[:4])
+        + (", ..." if len(f) > 4 else "")
+        + ")"
+    )
 
 
 DFEASIBILITY = Claim(
@@ -224,37 +239,37 @@ DFEASIBILITY = Claim(
 # ---------------------------------------------------------------------------- claim 7
 
 
-def _evaluate_transient(data: Mapping[str, SweepData]) -> ClaimOutcome:
+def _evaluate_transient(data: Mapping[str, SweepData], th: Thresholds) -> ClaimOutcome:
     tr = data["transient"]
     cells, plot = [], []
     for i, c in enumerate(tr.cfgs):
-        tp, tt = tr.settling(i)
+        tp, tt = tr.settling(i, th=th)
         lab = f"level {c.noise.level:g}, r0 {c.init.offset:g} m"
         cells.append({"label": lab, "t_pos": tp, "t_theta": tt})
         plot.append({"label": lab, "t_pos": tp.tolist(), "t_theta": tt.tolist()})
-    r7 = rule_transient(cells, rng=rng_from_seed(tr.seed, 7))
+    r7 = rule_transient(cells, th)
     with_engine = []
     for i, c in enumerate(r7.evidence["cells"]):
-        tp_e, tt_e = tr.settling(i, engine=True)
+        tp_e, tt_e = tr.settling(i, engine=True, th=th)
         with_engine.append(
             c
             | {
-                "engine_factor_1.1_median_t_pos": json_float(np.median(tp_e)) if tp_e.size else None,
-                "engine_factor_1.1_median_t_theta": json_float(np.median(tt_e)) if tt_e.size else None,
+                "engine_factor_median_t_pos": json_float(np.median(tp_e)) if tp_e.size else None,
+                "engine_factor_median_t_theta": json_float(np.median(tt_e)) if tt_e.size else None,
             }
         )
     r7 = r7.with_evidence(
         cells=with_engine,
-        grid_ratio_pos=grid_ratio(tr.arrays["thresholds"]),
-        grid_ratio_theta=grid_ratio(tr.arrays["angle_thresholds"]),
+        grid_ratio_pos=grid_ratio(tr.thresholds),
+        grid_ratio_theta=grid_ratio(tr.angle_thresholds),
     )
     return ClaimOutcome(
         verdict=r7,
         method=f"Per vehicle, the settling time of ‖e‖: the last time it exceeded the smallest grid level ≥ "
-        f"{SETTLE_FACTOR} × its own window max (montecarlo.settling_times with factor {SETTLE_FACTOR} × grid "
+        f"{th.settle_factor:g} × its own window max (mc.settling_times with factor {th.settle_factor:g} × grid "
         "ratio, on the last-exceedance grid), and the same for the orientation error θ̃ on theta_max / "
         "last_exceed_theta over DEFAULT_ANGLE_THRESHOLDS; paired difference per vehicle. The engine's "
-        f"plain factor {SETTLE_FACTOR} (largest grid level ≤ 1.1 × bound, which can lie below the bound "
+        f"plain factor {th.settle_factor:g} (largest grid level ≤ that × bound, which can lie below the bound "
         "itself) is reported alongside.",
         conditions=tr.conditions(),
         key="; ".join(
@@ -267,11 +282,11 @@ def _evaluate_transient(data: Mapping[str, SweepData]) -> ClaimOutcome:
 
 def _note_transient(ev: dict[str, Any]) -> str:
     return (
-        f"With the engine's plain factor {SETTLE_FACTOR} (grid level at or below {SETTLE_FACTOR} × bound) the "
+        f"With the engine's plain factor {ev['settle_factor']:g} (grid level at or below it × bound) the "
         "medians would be "
         + "; ".join(
-            f"{c['label']}: t_e {fmt(c['engine_factor_1.1_median_t_pos'])} s, t_θ "
-            f"{fmt(c['engine_factor_1.1_median_t_theta'])} s"
+            f"{c['label']}: t_e {fmt(c['engine_factor_median_t_pos'])} s, t_θ "
+            f"{fmt(c['engine_factor_median_t_theta'])} s"
             for c in ev["cells"]
         )
         + " — inflated by grid levels below the vehicle's own bound (the angle grid's ratio is larger), hence "
