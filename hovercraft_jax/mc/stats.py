@@ -1,5 +1,6 @@
-"""Statistics for the Theorem 6 checker (MODEL.md §6): exact binomial bounds,
-bootstrap confidence intervals of quantiles, isotonic fits.
+"""Statistics of the summaries and the Theorem 6 checker (MODEL.md §6): exact binomial
+bounds and intervals, zero-failure certificates, order-statistic and bootstrap confidence
+intervals of quantiles, isotonic fits.
 
 Everything here is host-side NumPy/SciPy in float64, with explicit
 ``numpy.random.Generator`` objects (no global random state), so every number in a
@@ -8,7 +9,9 @@ report is reproducible from the study seed.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -18,6 +21,10 @@ from scipy.optimize import isotonic_regression
 __all__ = [
     "clopper_pearson_upper",
     "clopper_pearson_lower",
+    "clopper_pearson_interval",
+    "ZeroFailureCertificate",
+    "zero_failure_certificate",
+    "runs_to_certify",
     "bootstrap_quantile_ci",
     "quantile_order_ci",
     "bootstrap_quantile_diff_ci",
@@ -64,6 +71,76 @@ def clopper_pearson_lower(x: int, n: int, conf: float = 0.99) -> float:
     return float(_sps.beta.ppf(1.0 - conf, x, n - x + 1))
 
 
+def clopper_pearson_interval(x: int, n: int, conf: float = 0.95) -> tuple[float, float]:
+    """Two-sided (equal-tailed) Clopper–Pearson interval ``(low, high)`` of a binomial proportion
+    from ``x`` successes in ``n`` trials: the one-sided bounds at confidence ``(1 + conf) / 2``
+    each, so it covers with probability ``>= conf``.  At ``x = 0``: ``(0, 1 - ((1-conf)/2)^(1/n))``;
+    at ``x = n``: ``(((1-conf)/2)^(1/n), 1)``."""
+    if not 0.0 < conf < 1.0:
+        raise ValueError(f"conf: got {conf!r}; allowed (0, 1)")
+    side = (1.0 + conf) / 2
+    return clopper_pearson_lower(x, n, side), clopper_pearson_upper(x, n, side)
+
+
+def runs_to_certify(p: float, conf: float = 0.95) -> int:
+    """The fewest runs ``n`` that, all clean (0 failures), certify ``P(failure) <= p`` at
+    confidence ``conf`` (one-sided Clopper–Pearson, ``1 - (1-conf)^(1/n) <= p``):
+    ``ceil(ln(1-conf) / ln(1-p))``; 2,995 for ``p = 1e-3`` at 95 %."""
+    if not 0.0 < p < 1.0:
+        raise ValueError(f"p: got {p!r}; allowed (0, 1)")
+    if not 0.0 < conf < 1.0:
+        raise ValueError(f"conf: got {conf!r}; allowed (0, 1)")
+    n = max(1, math.ceil(math.log1p(-conf) / math.log1p(-p)))
+    # the closed form in floating point: step to the exact smallest n (at most one step either way)
+    while clopper_pearson_upper(0, n, conf) > p:
+        n += 1
+    while n > 1 and clopper_pearson_upper(0, n - 1, conf) <= p:
+        n -= 1
+    return n
+
+
+@dataclass(frozen=True)
+class ZeroFailureCertificate:
+    """What ``runs`` runs without a failure certify at confidence ``conf``: ``P(failure) <=
+    p_upper`` (exact one-sided Clopper–Pearson for 0 failures, ``1 - (1-conf)^(1/runs)``);
+    ``next_p``: the next power of ten below ``p_upper``; ``runs_for_next``: the total clean runs
+    (these included) that would certify ``next_p`` (:func:`runs_to_certify`)."""
+
+    runs: int
+    conf: float
+    p_upper: float
+    next_p: float
+    runs_for_next: int
+
+    def text(self, event: str = "failure") -> str:
+        """One line, e.g. ``1,000 clean runs: P(lost) <= 0.00299 at 95 %; P(lost) <= 1e-3 at 95 %:
+        2,995 clean runs (1,995 more)`` for ``event = "lost"`` (clean: without that event)."""
+        conf = f"{100 * self.conf:g} %"
+        more = self.runs_for_next - self.runs
+        return (
+            f"{self.runs:,} clean runs: P({event}) <= {self.p_upper:.3g} at {conf}; "
+            f"P({event}) <= 1e{round(math.log10(self.next_p))} at {conf}: {self.runs_for_next:,} clean runs "
+            f"({more:,} more)"
+        )
+
+
+def zero_failure_certificate(runs: int, conf: float = 0.95) -> ZeroFailureCertificate:
+    """The :class:`ZeroFailureCertificate` of ``runs`` (>= 1) runs with no failure at confidence
+    ``conf``: ``p_upper = 1 - (1-conf)^(1/runs)``; ``next_p = 10^floor(log10 p_upper)`` (one decade
+    lower when ``p_upper`` is itself a power of ten) and the clean runs that certify it."""
+    runs = int(runs)
+    p_upper = clopper_pearson_upper(0, runs, conf)  # validates runs >= 1 and conf
+    k = math.floor(math.log10(p_upper))
+    if 10.0 ** (k + 1) <= p_upper:  # log10 rounded down across a power of ten
+        k += 1
+    if 10.0**k >= p_upper:  # p_upper is a power of ten (or log10 rounded up): the decade below
+        k -= 1
+    next_p = 10.0**k
+    return ZeroFailureCertificate(
+        runs=runs, conf=float(conf), p_upper=p_upper, next_p=next_p, runs_for_next=runs_to_certify(next_p, conf)
+    )
+
+
 def _resampled_quantiles(data: np.ndarray, q: float, rng: np.random.Generator, n_boot: int) -> np.ndarray:
     n = data.size
     out = np.empty(n_boot)
@@ -96,25 +173,39 @@ def bootstrap_quantile_ci(
     return est, float(lo), float(hi)
 
 
-def quantile_order_ci(data: Any, q: float, *, conf: float = 0.95) -> tuple[float, float]:
+def quantile_order_ci(data: Any, q: float, *, conf: float = 0.95, axis: int | None = None) -> tuple[Any, Any]:
     """Distribution-free confidence interval ``(low, high)`` of the ``q`` quantile from order
     statistics: with ``B ~ Binomial(n, q)`` the number of values below the quantile,
     ``[x_(l), x_(u)]`` (1-based order statistics) covers it with probability
     ``P(l <= B < u) >= conf``, ``l`` and ``u`` taken symmetric in probability
     (``l = F^{-1}((1-conf)/2)``, ``u = F^{-1}((1+conf)/2) + 1``).  An end beyond the sample
-    is NaN (too few values for that confidence); ``(nan, nan)`` for empty data."""
-    x = np.sort(np.asarray(data, dtype=float).ravel())
-    n = x.size
+    is NaN (too few values for that confidence); ``(nan, nan)`` for empty data.  The ends are
+    values of the data (units of ``data``).  ``axis`` None: over all values, two floats; an
+    axis: one interval per slice along it, two arrays (the data's shape without that axis)."""
     if not 0.0 < q < 1.0:
         raise ValueError(f"q: got {q!r}; allowed (0, 1)")
-    if n == 0:
-        return float("nan"), float("nan")
-    a = (1.0 - conf) / 2
-    lo = int(_sps.binom.ppf(a, n, q))
-    hi = int(_sps.binom.ppf(1.0 - a, n, q)) + 1
-    low = float(x[lo - 1]) if lo >= 1 else float("nan")
-    high = float(x[hi - 1]) if hi <= n else float("nan")
-    return low, high
+    if not 0.0 < conf < 1.0:
+        raise ValueError(f"conf: got {conf!r}; allowed (0, 1)")
+    arr = np.asarray(data, dtype=float)
+    if axis is None:
+        arr, axis_ = arr.ravel(), 0
+    else:
+        axis_ = axis
+    x = np.moveaxis(np.sort(arr, axis=axis_), axis_, -1)
+    n = x.shape[-1]
+    nan = np.full(x.shape[:-1], np.nan)
+    low, high = nan, nan.copy()
+    if n:
+        a = (1.0 - conf) / 2
+        lo = int(_sps.binom.ppf(a, n, q))
+        hi = int(_sps.binom.ppf(1.0 - a, n, q)) + 1
+        if lo >= 1:
+            low = x[..., lo - 1]
+        if hi <= n:
+            high = x[..., hi - 1]
+    if axis is None:
+        return float(low), float(high)
+    return np.asarray(low, float), np.asarray(high, float)
 
 
 def bootstrap_median_ci(
