@@ -31,7 +31,7 @@ from .engine import (
 )
 from .inputs import VehicleInputs, input_dim, inputs_from_keys, inputs_from_normal
 from .metrics import Metrics, init_metrics, update_metrics
-from .summary import SUMMARY_COLUMNS, CellHealth, CellSummary, cell_health, settling_times, summarise_cell
+from .summary import SUMMARY_COLUMNS, SUMMARY_CONF, CellHealth, CellSummary, cell_health, settling_times, summarise_cell
 
 __all__ = [
     "DEFAULT_ANGLE_THRESHOLDS",
@@ -61,6 +61,7 @@ __all__ = [
     "init_metrics",
     "update_metrics",
     "SUMMARY_COLUMNS",
+    "SUMMARY_CONF",
     "cell_health",
     "CellHealth",
     "CellSummary",

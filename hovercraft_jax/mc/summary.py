@@ -9,15 +9,34 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SUMMARY_COLUMNS", "CellSummary", "CellHealth", "settling_times", "summarise_cell", "cell_health"]
+from .stats import clopper_pearson_interval, quantile_order_ci
 
+__all__ = [
+    "SUMMARY_COLUMNS",
+    "SUMMARY_CONF",
+    "CellSummary",
+    "CellHealth",
+    "settling_times",
+    "summarise_cell",
+    "cell_health",
+]
+
+#: confidence of the intervals in ``summary.csv`` (the ``*_ci_low``/``*_ci_high`` columns)
+SUMMARY_CONF = 0.95
 
 SUMMARY_COLUMNS = (
     "vehicles",
     "diverged_frac",
+    "converged_frac",
+    "converged_ci_low",
+    "converged_ci_high",
     "ultimate_mean",
     "ultimate_p50",
+    "ultimate_p50_ci_low",
+    "ultimate_p50_ci_high",
     "ultimate_p90",
+    "ultimate_p90_ci_low",
+    "ultimate_p90_ci_high",
     "ultimate_p99",
     "ultimate_max",
     "exceed_eps99",
@@ -31,14 +50,24 @@ SUMMARY_COLUMNS = (
 @dataclass(frozen=True)
 class CellSummary:
     """One ``summary.csv`` row of a cell (the columns of :data:`SUMMARY_COLUMNS`):
-    vehicles, diverged fraction, ultimate-bound statistics [m], exceedance bound, settling
-    times [s], switching rate [1/s] and the D-feasibility margin of the nominal reference."""
+    vehicles, diverged fraction, converged fraction (of all vehicles: not diverged and window-max
+    ``||e||`` below the study's ``converge_bound``) with its two-sided Clopper–Pearson interval,
+    ultimate-bound statistics [m] (p50 and p90 with distribution-free order-statistic
+    intervals, at confidence :data:`SUMMARY_CONF`), exceedance bound, settling times [s],
+    switching rate [1/s] and the D-feasibility margin of the nominal reference."""
 
     vehicles: int
     diverged_frac: float
+    converged_frac: float
+    converged_ci_low: float
+    converged_ci_high: float
     ultimate_mean: float
     ultimate_p50: float
+    ultimate_p50_ci_low: float
+    ultimate_p50_ci_high: float
     ultimate_p90: float
+    ultimate_p90_ci_low: float
+    ultimate_p90_ci_high: float
     ultimate_p99: float
     ultimate_max: float
     exceed_eps99: float
@@ -82,19 +111,40 @@ def settling_times(res: dict[str, np.ndarray], thresholds: Any, factor: float = 
     return np.maximum(last, 0.0)
 
 
+#: the columns that are statistics of the non-diverged vehicles (NaN when every vehicle diverged)
+_OK_COLUMNS = tuple(
+    c for c in SUMMARY_COLUMNS if c.startswith(("ultimate_", "settling_")) or c in ("exceed_eps99", "switch_rate")
+)
+
+
 def summarise_cell(
-    res: dict[str, np.ndarray], *, thresholds: Any, duration: float, transient: float, d_margin: float
+    res: dict[str, np.ndarray],
+    *,
+    thresholds: Any,
+    duration: float,
+    transient: float,
+    d_margin: float,
+    converge_bound: float,
 ) -> CellSummary:
-    """The summary.csv metrics of one cell from its per-vehicle results (float64)."""
+    """The summary.csv metrics of one cell from its per-vehicle results (float64).
+
+    ``ultimate_*`` are over the non-diverged vehicles' window-max error ``ult`` [m], the
+    p50/p90 with :func:`~.stats.quantile_order_ci` intervals (NaN ends: too few vehicles);
+    ``converged_frac`` is over all vehicles: not diverged and ``ult < converge_bound`` [m]
+    (the study's ``converge_bound``), with :func:`~.stats.clopper_pearson_interval`.  Times
+    ``duration``, ``transient`` [s]; ``d_margin`` is stored as given."""
     div = np.asarray(res["diverged"], dtype=bool)
     n = div.size
     ok = ~div
     n_ok = int(ok.sum())
-    ult = np.asarray(res["ult"], dtype=float)[ok]
+    ult_all = np.asarray(res["ult"], dtype=float)
+    ult = ult_all[ok]
     window = duration - transient
     nan = float("nan")
     if n_ok:
         q = np.quantile(ult, [0.5, 0.9, 0.99])
+        p50_lo, p50_hi = quantile_order_ci(ult, 0.5, conf=SUMMARY_CONF)
+        p90_lo, p90_hi = quantile_order_ci(ult, 0.9, conf=SUMMARY_CONF)
         settle = settling_times(
             {k: np.asarray(v)[ok] for k, v in res.items() if k in ("ult", "last_exceed")}, thresholds
         )
@@ -103,7 +153,11 @@ def summarise_cell(
         row = {
             "ultimate_mean": float(ult.mean()),
             "ultimate_p50": float(q[0]),
+            "ultimate_p50_ci_low": p50_lo,
+            "ultimate_p50_ci_high": p50_hi,
             "ultimate_p90": float(q[1]),
+            "ultimate_p90_ci_low": p90_lo,
+            "ultimate_p90_ci_high": p90_hi,
             "ultimate_p99": float(q[2]),
             "ultimate_max": float(ult.max()),
             "exceed_eps99": float(1 - 0.01 ** (1 / n_ok)),
@@ -112,7 +166,13 @@ def summarise_cell(
             "switch_rate": float(sw.mean()),
         }
     else:
-        row = {k: nan for k in SUMMARY_COLUMNS[2:-1]}  # the statistics of the non-diverged vehicles
+        row = dict.fromkeys(_OK_COLUMNS, nan)
+    if n:
+        n_conv = int(np.count_nonzero(ok & (ult_all < float(converge_bound))))
+        conv_lo, conv_hi = clopper_pearson_interval(n_conv, n, SUMMARY_CONF)
+        row.update(converged_frac=n_conv / n, converged_ci_low=conv_lo, converged_ci_high=conv_hi)
+    else:
+        row.update(converged_frac=nan, converged_ci_low=nan, converged_ci_high=nan)
     row.update({"vehicles": n, "diverged_frac": float(div.mean()) if n else nan, "d_margin": float(d_margin)})
     dtype = np.asarray(res["ult"]).dtype
     return CellSummary.from_mapping({k: _in_dtype(v, dtype) for k, v in row.items()})

@@ -21,6 +21,7 @@ import numpy as np
 from ..mc import (
     DEFAULT_ANGLE_THRESHOLDS,
     DEFAULT_THRESHOLDS,
+    SUMMARY_CONF,
     CellHealth,
     CellSummary,
     cell_health,
@@ -87,13 +88,15 @@ class SweepResult:
 
 def cell_summary(res: dict[str, np.ndarray], settings: StudySettings, margin: float) -> CellSummary:
     """The ``summary.csv`` row of one cell from its per-vehicle results (``margin``: the
-    D-feasibility margin of its nominal reference, from :func:`~.build.cell_margin`)."""
+    D-feasibility margin of its nominal reference, from :func:`~.build.cell_margin`; converged:
+    window-max ``||e||`` below ``settings.converge_bound``)."""
     return summarise_cell(
         res,
         thresholds=DEFAULT_THRESHOLDS,
         duration=float(settings.duration),
         transient=float(settings.transient),
         d_margin=margin,
+        converge_bound=float(settings.converge_bound),
     )
 
 
@@ -410,7 +413,9 @@ class UltimateSeries:
     x axis (label: the other swept values).  ``x``: the swept values of the last group;
     ``xs``: each group's; ``series``: label -> ``{"p50", "p90", "max"}`` ultimate bound [m];
     ``margin``: label -> D-feasibility margins (None: not shown); ``diverged``: label ->
-    diverged fractions; ``breakdown``: mark each series' breakdown level."""
+    diverged fractions; ``breakdown``: mark each series' breakdown level; ``ci``: label ->
+    ``{"p50", "p90"}`` -> (low, high) [m], the ``summary.csv`` intervals of those quantiles
+    (confidence ``ci_conf``; NaN ends: too few vehicles), None: not shown."""
 
     x: np.ndarray
     xlabel: str
@@ -421,6 +426,8 @@ class UltimateSeries:
     log_x: bool
     log_y: bool
     breakdown: bool
+    ci: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] | None = None
+    ci_conf: float = SUMMARY_CONF
 
 
 @dataclass(frozen=True)
@@ -454,13 +461,17 @@ def _ultimate_series(study: Study, rows: dict[int, CellSummary]) -> UltimateSeri
     groups: dict[str, list[int]] = {}
     for i, v in enumerate(values):
         groups.setdefault(_label(v, x_axis), []).append(i)
-    series, margin, diverged, xs_of = {}, {}, {}, {}
+    series, margin, diverged, xs_of, ci = {}, {}, {}, {}, {}
     xs = None
     for label, idx in groups.items():
         idx = sorted(idx, key=lambda i: values[i][x_axis])
         xs = np.asarray([values[i][x_axis] for i in idx], float)
         xs_of[label] = xs
         series[label] = {q: np.asarray([getattr(rows[i], f"ultimate_{q}") for i in idx]) for q in ("p50", "p90", "max")}
+        ci[label] = {
+            q: tuple(np.asarray([getattr(rows[i], f"ultimate_{q}_ci_{end}") for i in idx]) for end in ("low", "high"))
+            for q in ("p50", "p90")
+        }
         margin[label] = np.asarray([rows[i].d_margin for i in idx])
         diverged[label] = np.asarray([rows[i].diverged_frac for i in idx])
     show_margin = x_axis.startswith("reference.") or x_axis.startswith("vehicle.")
@@ -474,6 +485,7 @@ def _ultimate_series(study: Study, rows: dict[int, CellSummary]) -> UltimateSeri
         log_x=study.figures.log_x,
         log_y=study.figures.log_y,
         breakdown=bool(study.figures.breakdown),
+        ci=ci,
     )
 
 

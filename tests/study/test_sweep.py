@@ -73,9 +73,16 @@ def test_cli_sweep_two_cells_writes_exact_columns(tmp_path):
     assert list(SUMMARY_COLUMNS) == [
         "vehicles",
         "diverged_frac",
+        "converged_frac",
+        "converged_ci_low",
+        "converged_ci_high",
         "ultimate_mean",
         "ultimate_p50",
+        "ultimate_p50_ci_low",
+        "ultimate_p50_ci_high",
         "ultimate_p90",
+        "ultimate_p90_ci_low",
+        "ultimate_p90_ci_high",
         "ultimate_p99",
         "ultimate_max",
         "exceed_eps99",
@@ -121,7 +128,7 @@ def test_summary_statistics_from_synthetic_metrics():
     thr = np.geomspace(1e-3, 20.0, 88)
     last = np.where(thr[None, :] < 3 * ult[:, None], 5.0, -1.0)  # exceeded until t = 5 s below 3 ult
     res = {"ult": ult, "last_exceed": last, "diverged": np.zeros(n, bool), "switches": np.ones((n, 2), int) * 10}
-    row = summarise_cell(res, thresholds=thr, duration=80.0, transient=40.0, d_margin=0.2)
+    row = summarise_cell(res, thresholds=thr, duration=80.0, transient=40.0, d_margin=0.2, converge_bound=0.5)
     assert row.vehicles == n and row.diverged_frac == 0.0
     assert row.ultimate_max == pytest.approx(0.2)
     assert row.ultimate_p50 == pytest.approx(np.median(ult))
@@ -132,7 +139,7 @@ def test_summary_statistics_from_synthetic_metrics():
     res["diverged"] = np.arange(n) == 0
     res["ult"] = ult.copy()
     res["ult"][0] = 1e9
-    row = summarise_cell(res, thresholds=thr, duration=80.0, transient=40.0, d_margin=0.2)
+    row = summarise_cell(res, thresholds=thr, duration=80.0, transient=40.0, d_margin=0.2, converge_bound=0.5)
     assert row.diverged_frac == pytest.approx(1 / n) and row.ultimate_max == pytest.approx(0.2)
     assert row.exceed_eps99 == pytest.approx(1 - 0.01 ** (1 / (n - 1)))
 

@@ -92,7 +92,7 @@ def test_swept_values_are_written_as_the_parsed_text():
     doc = _doc(extra="")
     doc["sweep"] = {"reference.radius": [1.4, 2.0], "gains.k": [0.3]}
     study = parse_study(doc, "v.toml")
-    row = _cell([4] + [0.5] * 11)
+    row = _cell([4] + [0.5] * (len(SUMMARY_COLUMNS) - 1))
     lines = summary_csv(study, {0: row, 1: row}).splitlines()
     assert [line.split(",")[:2] for line in lines[1:]] == [["1.4", "0.3"], ["2.0", "0.3"]]
 
@@ -106,7 +106,12 @@ def test_float32_metrics_are_written_in_their_shortest_float32_text():
         "diverged": np.zeros(n, bool),
     }
     row = summarise_cell(
-        res, thresholds=DEFAULT_THRESHOLDS, duration=2.0, transient=1.0, d_margin=float(np.float32(0.3))
+        res,
+        thresholds=DEFAULT_THRESHOLDS,
+        duration=2.0,
+        transient=1.0,
+        d_margin=float(np.float32(0.3)),
+        converge_bound=0.5,
     )
     text = dict(zip(SUMMARY_COLUMNS, (fmt_value(v) for v in row.values()), strict=True))
     assert (text["settling_p50"], text["ultimate_max"], text["d_margin"]) == ("1.4", "0.2501", "0.3")
