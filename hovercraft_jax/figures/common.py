@@ -93,6 +93,8 @@ def ultimate_vs_axis(
     title: str = "",
     breakdown: Mapping[str, float] | None = None,
     xs: Mapping[str, np.ndarray] | None = None,
+    ci: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]] | None = None,
+    ci_conf: float = 0.95,
 ) -> Path:
     """Ultimate-bound quantiles (p50 solid, p90 dashed, max dotted) against a swept value.
 
@@ -101,7 +103,9 @@ def ultimate_vs_axis(
     its own panel below (zero: the D-feasibility edge), and cells with margin <= 0 are shaded
     on both panels; ``diverged``: label -> diverged fraction, cells with any divergence are
     marked with a red cross and annotated; ``breakdown``: label -> x value of the breakdown,
-    drawn as a vertical dash-dot line.
+    drawn as a vertical dash-dot line; ``ci``: label -> {"p50", "p90"} -> (low, high) arrays
+    [m], confidence intervals (level ``ci_conf``) drawn as shaded bands in the series' colour
+    (p50 darker; a NaN end leaves a gap: too few vehicles for the interval).
     """
     if margin is not None:
         fig, (ax, axm) = plt.subplots(
@@ -117,6 +121,12 @@ def ultimate_vs_axis(
         ax.plot(xj, q["p50"], "-o", color=c, ms=3, label=f"p50 {label}".strip())
         ax.plot(xj, q["p90"], "--", color=c, label=f"p90 {label}".strip())
         ax.plot(xj, q["max"], ":", color=c, label=f"max {label}".strip())
+        for name, alpha in (("p50", 0.3), ("p90", 0.15)):
+            if ci is not None and name in ci.get(label, {}):
+                low, high = (np.asarray(v, float) for v in ci[label][name])
+                # one legend entry per quantile (the colours already name the families)
+                tag = f"{name} {100 * ci_conf:g} % CI (shaded)" if j == 0 else "_nolegend_"
+                ax.fill_between(xj, low, high, color=c, alpha=alpha, lw=0, label=tag)
         if diverged is not None:
             d = np.asarray(diverged[label])
             hit = d > 0

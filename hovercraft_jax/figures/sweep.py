@@ -39,6 +39,10 @@ class UltimateData(Protocol):
     def log_y(self) -> bool: ...
     @property
     def breakdown(self) -> bool: ...
+    @property
+    def ci(self) -> Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]] | None: ...
+    @property
+    def ci_conf(self) -> float: ...
 
 
 class SweepFigures(Protocol):
@@ -95,6 +99,8 @@ def study_figures(data: SweepFigures, out: str | Path) -> list[Path]:
                 title=f"{name}: ultimate error bound ({data.vehicles} vehicles per cell)",
                 breakdown=brk,
                 xs=u.xs,
+                ci=u.ci,
+                ci_conf=u.ci_conf,
             )
         )
     if data.traces and data.trace_t is not None:

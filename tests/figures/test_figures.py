@@ -12,6 +12,8 @@ import pytest
 from matplotlib.patches import Polygon, Rectangle
 
 from hovercraft_jax.figures import common, compare, general, runs, theorem6, worstcase
+from hovercraft_jax.figures import sweep as sweep_figures
+from hovercraft_jax.study import UltimateSeries
 
 
 @pytest.fixture
@@ -75,6 +77,49 @@ def test_bound_plot_shades_non_d_feasible_cells_and_has_a_margin_panel(drawn, tm
     )
     labels = [t.get_text() for t in drawn[-1].axes[0].get_legend().get_texts()]
     assert sum("not D-feasible" in t for t in labels) == 2
+
+
+def _band_y(ax):
+    """The y range of each shaded band (fill_between) on ``ax``, in drawing order."""
+    out = []
+    for coll in ax.collections:
+        verts = np.concatenate([p.vertices for p in coll.get_paths()]) if coll.get_paths() else np.empty((0, 2))
+        if len(verts):
+            out.append((float(verts[:, 1].min()), float(verts[:, 1].max())))
+    return out
+
+
+def test_sweep_bound_figure_draws_the_p50_and_p90_intervals(drawn, tmp_path):
+    x = np.asarray([1.0, 2.0, 4.0])
+    q = {"p50": np.asarray([0.2, 0.15, 0.1]), "p90": np.asarray([0.3, 0.2, 0.15]), "max": np.asarray([0.5, 0.3, 0.2])}
+    ci = {
+        "p50": (np.asarray([0.18, 0.14, 0.09]), np.asarray([0.22, 0.16, 0.11])),
+        "p90": (np.asarray([0.27, 0.19, np.nan]), np.asarray([0.33, 0.21, np.nan])),  # NaN: too few vehicles
+    }
+    u = UltimateSeries(
+        x=x,
+        xlabel="reference.radius [m]",
+        xs={"": x},
+        series={"": q},
+        margin=None,
+        diverged={"": np.zeros(3)},
+        log_x=False,
+        log_y=False,
+        breakdown=False,
+        ci={"": ci},
+    )
+    data = type("Data", (), {"name": "t", "vehicles": 9, "ultimate": u, "trace_t": None, "traces": {}, "paths": {}})
+    (path,) = sweep_figures.study_figures(data, tmp_path)
+    assert path.name == "t_ultimate.png" and path.stat().st_size > 0
+    (fig,) = drawn
+    _assert_labelled(fig)
+    ax = fig.axes[0]
+    assert _band_y(ax) == [(0.09, 0.22), (0.19, 0.33)]  # p50 band, then p90 band (its NaN cell left out)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "p50 95 % CI (shaded)" in labels and "p90 95 % CI (shaded)" in labels
+    # without intervals (e.g. an older UltimateSeries): no band
+    common.ultimate_vs_axis(x, {"": q}, tmp_path / "n.png", xlabel="x [m]")
+    assert _band_y(drawn[-1].axes[0]) == []
 
 
 def test_bands_are_small_multiples_and_paths_are_labelled(drawn, tmp_path):
