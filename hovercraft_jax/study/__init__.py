@@ -3,12 +3,13 @@
 ``schema`` (the keys, defaults and validators; typed :class:`CellConfig`), ``parse``
 (:class:`Study`, reading and writing study files), ``build`` (cells for the Monte Carlo
 layer), ``paths`` (waypoint, CSV and Python references), ``store`` (the only code that
-reads or writes a run folder), ``sweep`` (running, resuming, figure data) and ``verify``
-(re-running stored cells).  Imports only
+reads or writes a run folder), ``sweep`` (running, resuming, figure data), ``verify``
+(re-running stored cells) and ``dataset`` (a finished sweep as an ``xarray.Dataset``).  Imports only
 :mod:`hovercraft_jax.util`, :mod:`hovercraft_jax.core` and :mod:`hovercraft_jax.mc`.
 """
 
 from .build import build_cell, cell_feasibility_margin, cell_margin, check_references, reference_from
+from .dataset import load_sweep
 from .parse import Study, load_study, parse_study, read_toml, to_toml
 from .schema import CellConfig, FigureSettings, StudyError, StudySettings
 from .store import (
@@ -68,4 +69,5 @@ __all__ = [
     "VerifyReport",
     "select_cells",
     "verify_output",
+    "load_sweep",
 ]
