@@ -15,7 +15,7 @@ import numpy as np
 
 from . import common as plots
 
-__all__ = ["UltimateData", "SweepFigures", "study_figures", "breakdown_level_tenfold"]
+__all__ = ["UltimateData", "SweepFigures", "study_figures"]
 
 
 class UltimateData(Protocol):
@@ -38,7 +38,7 @@ class UltimateData(Protocol):
     @property
     def log_y(self) -> bool: ...
     @property
-    def breakdown(self) -> bool: ...
+    def breakdown(self) -> Mapping[str, float] | None: ...
     @property
     def ci(self) -> Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]] | None: ...
     @property
@@ -62,16 +62,6 @@ class SweepFigures(Protocol):
     def paths(self) -> Mapping[str, tuple[np.ndarray, np.ndarray]]: ...
 
 
-def breakdown_level_tenfold(x: np.ndarray, p90: np.ndarray, diverged: np.ndarray) -> float:
-    """Smallest swept value at which the bound breaks down: some vehicle diverged, or
-    the p90 ultimate bound reached 10x its value at the smallest swept value (an
-    order-of-magnitude jump).  ``inf`` if it never does."""
-    order = np.argsort(x)
-    x, p90, diverged = np.asarray(x)[order], np.asarray(p90)[order], np.asarray(diverged)[order]
-    hit = (diverged > 0) | (p90 >= 10 * p90[0])
-    return float(x[np.argmax(hit)]) if np.any(hit) else float("inf")
-
-
 def study_figures(data: SweepFigures, out: str | Path) -> list[Path]:
     """Write the figures ``data`` holds into folder ``out`` (``NAME_ultimate.png``,
     ``NAME_bands.png``, ``NAME_paths.png``, each only when it has data); returns their paths."""
@@ -80,12 +70,6 @@ def study_figures(data: SweepFigures, out: str | Path) -> list[Path]:
     written: list[Path] = []
     u = data.ultimate
     if u is not None:
-        brk = None
-        if u.breakdown:
-            brk = {
-                label: breakdown_level_tenfold(u.xs[label], u.series[label]["p90"], u.diverged[label])
-                for label in u.series
-            }
         written.append(
             plots.ultimate_vs_axis(
                 u.x,
@@ -97,7 +81,7 @@ def study_figures(data: SweepFigures, out: str | Path) -> list[Path]:
                 log_x=u.log_x,
                 log_y=u.log_y,
                 title=f"{name}: ultimate error bound ({data.vehicles} vehicles per cell)",
-                breakdown=brk,
+                breakdown=u.breakdown,
                 xs=u.xs,
                 ci=u.ci,
                 ci_conf=u.ci_conf,

@@ -3,9 +3,10 @@
 ``draws`` (cells and per-vehicle draws), ``inputs`` (a vehicle's random inputs and their
 standard-normal representation), ``metrics`` (streaming per-vehicle summaries),
 ``engine`` (chunked, sharded runs), ``summary`` (cell summaries), ``stats`` (intervals and
-fits).  Imports only :mod:`hovercraft_jax.core`.
+fits), ``breakdown`` (the breakdown level of a series of levels).  Imports only :mod:`hovercraft_jax.core`.
 """
 
+from .breakdown import BREAK_CONVERGED, Breakdown, breakdown_level, level_state
 from .draws import (
     DEFAULT_ANGLE_THRESHOLDS,
     DEFAULT_THRESHOLDS,
@@ -31,9 +32,23 @@ from .engine import (
 )
 from .inputs import VehicleInputs, input_dim, inputs_from_keys, inputs_from_normal
 from .metrics import Metrics, init_metrics, update_metrics
-from .summary import SUMMARY_COLUMNS, SUMMARY_CONF, CellHealth, CellSummary, cell_health, settling_times, summarise_cell
+from .summary import (
+    SUMMARY_COLUMNS,
+    SUMMARY_CONF,
+    CellHealth,
+    CellSummary,
+    cell_health,
+    converged_mask,
+    settling_times,
+    summarise_cell,
+)
 
 __all__ = [
+    "BREAK_CONVERGED",
+    "Breakdown",
+    "breakdown_level",
+    "level_state",
+    "converged_mask",
     "DEFAULT_ANGLE_THRESHOLDS",
     "DEFAULT_THRESHOLDS",
     "GAIN_FIELDS",

@@ -16,6 +16,7 @@ __all__ = [
     "SUMMARY_CONF",
     "CellSummary",
     "CellHealth",
+    "converged_mask",
     "settling_times",
     "summarise_cell",
     "cell_health",
@@ -100,6 +101,13 @@ class CellHealth:
         return dataclasses.asdict(self)
 
 
+def converged_mask(diverged: Any, ult: Any, bound: float) -> np.ndarray:
+    """Per vehicle: converged — not diverged and window-max ``||e||`` ``ult`` [m] below ``bound`` [m]
+    (the study's ``converge_bound``; NaN never converges).  The one definition of sweeps, the
+    Theorem 6 checker and gain tuning."""
+    return ~np.asarray(diverged, bool) & (np.asarray(ult, float) < float(bound))
+
+
 def settling_times(res: dict[str, np.ndarray], thresholds: Any, factor: float = 1.5) -> np.ndarray:
     """Per-vehicle settling time [s]: the last time ||e|| exceeded ``factor`` x the vehicle's
     own ultimate bound, read off the threshold grid at the largest threshold <= that
@@ -168,7 +176,7 @@ def summarise_cell(
     else:
         row = dict.fromkeys(_OK_COLUMNS, nan)
     if n:
-        n_conv = int(np.count_nonzero(ok & (ult_all < float(converge_bound))))
+        n_conv = int(np.count_nonzero(converged_mask(div, ult_all, converge_bound)))
         conv_lo, conv_hi = clopper_pearson_interval(n_conv, n, SUMMARY_CONF)
         row.update(converged_frac=n_conv / n, converged_ci_low=conv_lo, converged_ci_high=conv_hi)
     else:

@@ -24,6 +24,7 @@ from ..mc import (
     SUMMARY_CONF,
     CellHealth,
     CellSummary,
+    breakdown_level,
     cell_health,
     run_cell,
     simulate_vehicles,
@@ -413,7 +414,9 @@ class UltimateSeries:
     x axis (label: the other swept values).  ``x``: the swept values of the last group;
     ``xs``: each group's; ``series``: label -> ``{"p50", "p90", "max"}`` ultimate bound [m];
     ``margin``: label -> D-feasibility margins (None: not shown); ``diverged``: label ->
-    diverged fractions; ``breakdown``: mark each series' breakdown level; ``ci``: label ->
+    diverged fractions; ``breakdown``: label -> the series' breakdown level (smallest x at which
+    fewer than 90 % of the vehicles converge, :func:`hovercraft_jax.mc.breakdown_level`, the
+    definition of the Theorem 6 claim 4; NaN: none), None: not marked; ``ci``: label ->
     ``{"p50", "p90"}`` -> (low, high) [m], the ``summary.csv`` intervals of those quantiles
     (confidence ``ci_conf``; NaN ends: too few vehicles), None: not shown."""
 
@@ -425,7 +428,7 @@ class UltimateSeries:
     diverged: dict[str, np.ndarray]
     log_x: bool
     log_y: bool
-    breakdown: bool
+    breakdown: dict[str, float] | None
     ci: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] | None = None
     ci_conf: float = SUMMARY_CONF
 
@@ -461,7 +464,7 @@ def _ultimate_series(study: Study, rows: dict[int, CellSummary]) -> UltimateSeri
     groups: dict[str, list[int]] = {}
     for i, v in enumerate(values):
         groups.setdefault(_label(v, x_axis), []).append(i)
-    series, margin, diverged, xs_of, ci = {}, {}, {}, {}, {}
+    series, margin, diverged, xs_of, ci, brk = {}, {}, {}, {}, {}, {}
     xs = None
     for label, idx in groups.items():
         idx = sorted(idx, key=lambda i: values[i][x_axis])
@@ -474,6 +477,10 @@ def _ultimate_series(study: Study, rows: dict[int, CellSummary]) -> UltimateSeri
         }
         margin[label] = np.asarray([rows[i].d_margin for i in idx])
         diverged[label] = np.asarray([rows[i].diverged_frac for i in idx])
+        n = [int(rows[i].vehicles) for i in idx]
+        conv = [int(round(float(rows[i].converged_frac) * m)) if m else 0 for i, m in zip(idx, n, strict=True)]
+        a_star = breakdown_level(xs, conv, n).a_star
+        brk[label] = float("nan") if a_star is None else a_star
     show_margin = x_axis.startswith("reference.") or x_axis.startswith("vehicle.")
     return UltimateSeries(
         x=xs,
@@ -484,7 +491,7 @@ def _ultimate_series(study: Study, rows: dict[int, CellSummary]) -> UltimateSeri
         diverged=diverged,
         log_x=study.figures.log_x,
         log_y=study.figures.log_y,
-        breakdown=bool(study.figures.breakdown),
+        breakdown=brk if study.figures.breakdown else None,
         ci=ci,
     )
 

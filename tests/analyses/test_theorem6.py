@@ -67,7 +67,7 @@ def test_registry_variants_and_plan():
     assert QUICK_PLAN.fractions[-1] <= 0.25 and sum(QUICK_PLAN.spend) == pytest.approx(1)
     spent = DEFAULT.spent(0.1)
     assert spent.conf == pytest.approx(1 - 0.1 * 0.05) and spent.cp_conf == pytest.approx(1 - 0.1 * 0.01)
-    assert QUICK_PLAN.vehicles(0, 1000) == 100 and QUICK_PLAN.vehicles(3, 300) == 75
+    assert QUICK_PLAN.vehicles(0, 1000) == 100 and QUICK_PLAN.vehicles(3, 400) == 100
     with pytest.raises(ValueError):
         SequentialPlan(fractions=(0.2, 0.1), spend=(0.5, 0.5))
     with pytest.raises(ValueError):
@@ -289,8 +289,9 @@ def test_cli_rejects_bad_input(tmp_path, capsys):
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "x").write_text("x")
     assert main(["check-theorem6", "--out", str(tmp_path / "full")]) == 2
+    assert main(["check-theorem6", "--out", str(tmp_path / "s"), "--seed", "-1"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 3 and "--force" in err
+    assert err.count("\n") == 4 and "--force" in err and "--seed = -1" in err
 
 
 def test_quick_path_end_to_end_on_the_small_tables(tmp_path):

@@ -105,7 +105,7 @@ def test_sweep_bound_figure_draws_the_p50_and_p90_intervals(drawn, tmp_path):
         diverged={"": np.zeros(3)},
         log_x=False,
         log_y=False,
-        breakdown=False,
+        breakdown=None,
         ci={"": ci},
     )
     data = type("Data", (), {"name": "t", "vehicles": 9, "ultimate": u, "trace_t": None, "traces": {}, "paths": {}})

@@ -218,7 +218,8 @@ def _evaluate_floor(data: Mapping[str, SweepData], th: Thresholds) -> ClaimOutco
         "eq. 19, εθ fixed) × Ts (control period) against the committed envelope floor_k (ε + U1·Ts)/λ; (A) b(a) of the "
         "noise + disturbance level sweep at the smallest positive level against b(0) and b(a_nom).",
         conditions={"level_sweep": lb.conditions(), "floor_grid": fl.conditions()},
-        key=f"floor ≤ {fmt(ev['max_floor_over_envelope'])} × envelope ({len(ev['cells_above_envelope'])} cell(s) above), "
+        key=f"floor ≤ {fmt(ev['max_floor_over_envelope'])} × envelope "
+        f"({len(ev['cells_above_envelope'])} cell(s) above), "
         f"b(0) = {fmt(ev['b0'])} m; excess over b(0) at a = {fmt(ev['smallest_positive_level'])}: "
         f"{fmt(ev['excess_smallest'])} m vs {fmt(ev['excess_nominal'])} m at a = {ev['nominal_level']:g} "
         f"(approach {ev['approach']})",
@@ -321,7 +322,8 @@ def _evaluate_smallness(data: Mapping[str, SweepData], th: Thresholds) -> ClaimO
     return ClaimOutcome(
         verdict=verdict,
         method="Common level a of noise and constant disturbance from 0.05 to beyond U1 = F/m; per level the converged "
-        f"fraction (window-max ‖e‖ < study.converge_bound = {sm.converge_bound:g} m) with its Clopper–Pearson interval, "
+        f"fraction (window-max ‖e‖ < study.converge_bound = {sm.converge_bound:g} m) with its Clopper–Pearson "
+        "interval, "
         "the lost fraction and the p90 over all vehicles; the breakdown level a* (the definition the sweep figures use "
         "too) against the committed range [c_lo, c_hi]·U1, per radius.",
         conditions=sm.conditions(),
@@ -338,7 +340,8 @@ def _note_smallness(ev: dict[str, Any]) -> str:
     per = ev["per_radius"]
     max_div = max(max(e["diverged_frac"]) for e in per)
     return (
-        f"a* lies between the last intact level and a* itself on this grid. Largest diverged fraction (‖e‖ > cap) at any "
+        "a* lies between the last intact level and a* itself on this grid. Largest diverged fraction (‖e‖ > cap) "
+        "at any "
         f"level: {fmt(max_div)}; past a* the vehicles mostly stay bounded but far from the path (escape or idle), so "
         "the breakdown is of the bound, not of boundedness."
     )

@@ -30,7 +30,8 @@ class ClaimOutcome:
 @dataclass(frozen=True)
 class Claim:
     """One claim of MODEL.md §6: its number, title and statement; ``evaluate`` (the sweeps
-    by sub-study name and the :class:`~.definitions.Thresholds` -> :class:`ClaimOutcome`), ``note`` (the outcome's evidence -> a caveat,
+    by sub-study name and the :class:`~.definitions.Thresholds` -> :class:`ClaimOutcome`), ``note``
+    (the outcome's evidence -> a caveat,
     '' for none), ``evidence_md`` (the JSON-cleaned evidence -> Markdown lines) and the file
     name of its figure."""
 

@@ -12,13 +12,13 @@ from typing import Any
 
 import numpy as np
 
-from ...mc import DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, settling_times
+from ...mc import DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, converged_mask, settling_times
 from ...study.build import cell_feasibility_margin, cell_margin
 from ...study.parse import Study, load_study
 from ...study.schema import CellConfig
 from ...study.store import same_study
 from ...study.sweep import run_study
-from .definitions import DEFAULT, STUDY_NAMES, Thresholds, converged_mask, escape_level, grid_ratio, lost_mask
+from .definitions import DEFAULT, STUDY_NAMES, Thresholds, escape_level, grid_ratio, lost_mask
 
 __all__ = [
     "SweepData",
@@ -124,7 +124,7 @@ class SweepData:
         return float(self.study.settings.converge_bound)
 
     def converged(self, i: int) -> np.ndarray:
-        """Converged flag per vehicle of cell ``i`` (:func:`~.definitions.converged_mask`)."""
+        """Converged flag per vehicle of cell ``i`` (:func:`hovercraft_jax.mc.converged_mask`)."""
         return converged_mask(self.diverged(i), self.ult(i), self.converge_bound)
 
     def kept_ult(self, i: int, th: Thresholds = DEFAULT) -> np.ndarray:

@@ -49,7 +49,6 @@ __all__ = [
     "QUICK_PLAN",
     "escape_level",
     "lost_mask",
-    "converged_mask",
     "grid_ratio",
     "threshold_docs",
 ]
@@ -250,11 +249,6 @@ def escape_level(cfg: CellConfig, th: Thresholds = DEFAULT) -> float:
 def lost_mask(diverged: np.ndarray, ult: np.ndarray, escape: float) -> np.ndarray:
     """Per vehicle: diverged, or window-max ‖e‖ ``ult`` [m] not below ``escape`` [m] (NaN counts as lost)."""
     return diverged | ~(ult < escape)
-
-
-def converged_mask(diverged: np.ndarray, ult: np.ndarray, level: float) -> np.ndarray:
-    """Per vehicle: not diverged and window-max ‖e‖ ``ult`` [m] below ``level`` [m] (``study.converge_bound``)."""
-    return ~diverged & (ult < level)
 
 
 def grid_ratio(thresholds: Any) -> float:

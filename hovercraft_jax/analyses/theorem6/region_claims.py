@@ -54,7 +54,8 @@ def _evaluate_tradeoff(data: Mapping[str, SweepData], th: Thresholds) -> ClaimOu
     key = (
         f"in the domain ({ev['domain']}): "
         + ", ".join(f"{x['result']} {sum(1 for y in dom if y['result'] == x['result'])}" for x in _unique(dom))
-        + f"; outside: holds at {', '.join(ev['holds_outside']) or 'none'}; fails at {', '.join(ev['fails_outside']) or 'none'}"
+        + f"; outside: holds at {', '.join(ev['holds_outside']) or 'none'}; "
+        f"fails at {', '.join(ev['fails_outside']) or 'none'}"
     )
     return ClaimOutcome(
         verdict=r5,
@@ -162,14 +163,16 @@ def _evaluate_dfeasibility(data: Mapping[str, SweepData], th: Thresholds) -> Cla
             )
             for p in ev["per_speed"]
         )
-        + f"; {len(ev['converged_outside'])} of {ev['not_d_feasible']} non-D-feasible cells converge ≥ {th.roa_prob:.0%}"
+        + f"; {len(ev['converged_outside'])} of {ev['not_d_feasible']} non-D-feasible cells converge "
+        f"≥ {th.roa_prob:.0%}"
     )
     return ClaimOutcome(
         verdict=r6,
         method="Circles over radius × speed and the figure-eight of Sec. 7.1.3 (and faster variants) at level 0.05; "
         "per cell the D-feasibility margin (eq. 10) and feasibility margin of the nominal reference, the p90 of all "
         "vehicles (order-statistic interval), the converged fraction (window-max ‖e‖ < study.converge_bound = "
-        f"{rs.converge_bound:g} m) and the lost fraction; every speed scored in the committed domain {edge_domain(th)}.",
+        f"{rs.converge_bound:g} m) and the lost fraction; every speed scored in the committed domain "
+        f"{edge_domain(th)}.",
         conditions={"circles": rs.conditions(), "figure_eight": li.conditions()},
         key=key,
         plot=ev["cells"],
@@ -182,7 +185,8 @@ def _note_dfeasibility(ev: dict[str, Any]) -> str:
         f"At v={p['speed']:g} m/s (smallest margin {fmt(p['edge_margin'])}) the bound "
         + ("falls" if p["falls_toward_edge"] else "does not fall")
         + f" as the radius shrinks (p90 {fmt(p['edge_p90'])} m at R={p['edge_radius']:g} vs {fmt(p['far_p90'])} m at "
-        f"R={p['far_radius']:g}; Spearman ρ(margin, p90) = {fmt(p['spearman_margin_p90'])}): far from the edge a smaller "
+        f"R={p['far_radius']:g}; Spearman ρ(margin, p90) = {fmt(p['spearman_margin_p90'])}): far from the edge a "
+        "smaller "
         "radius does not raise the bound."
         for p in out
     )

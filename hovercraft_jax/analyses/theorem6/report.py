@@ -72,7 +72,8 @@ def render_markdown(report: Theorem6Report) -> str:
     if quick:
         L += [
             f"Sequential quick check: {meta['runs_used']:,} of the full run's {meta['runs_full']:,} vehicle-runs "
-            f"({meta['runs_used'] / meta['runs_full']:.1%}); looks at {meta['plan_fractions']} of each cell's vehicles, "
+            f"({meta['runs_used'] / meta['runs_full']:.1%}); looks at {meta['plan_fractions']} of each cell's "
+            "vehicles, "
             f"error probabilities spent {meta['plan_spend']} (Bonferroni over the looks).",
             "",
         ]
@@ -148,7 +149,8 @@ def _rules_md(quick: bool) -> list[str]:
             "",
             f"Sequential plan of `--quick`: looks at {list(QUICK_PLAN.fractions)} of each cell's full vehicle count, "
             f"spending {list(QUICK_PLAN.spend)} of every error probability (so at look j the intervals are at "
-            f"1 − spend_j × {1 - DEFAULT.conf:g} and the Clopper–Pearson bound at 1 − spend_j × {1 - DEFAULT.cp_conf:g}).",
+            f"1 − spend_j × {1 - DEFAULT.conf:g} and the Clopper–Pearson bound at 1 − spend_j × "
+            f"{1 - DEFAULT.cp_conf:g}).",
         ]
     return [*L, ""]
 

@@ -10,7 +10,7 @@ import numpy as np
 from ...mc.breakdown import breakdown_level
 from ...mc.stats import clopper_pearson_interval
 from .definitions import DEFAULT, Thresholds
-from .rules import Verdict, significantly_below, bound_ci, json_float
+from .rules import Verdict, bound_ci, json_float, significantly_below
 
 __all__ = ["floor_envelope", "rule_floor", "lost_state", "rule_smallness"]
 

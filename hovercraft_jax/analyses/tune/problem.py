@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ...core.params import Gains
-from ...mc import DEFAULT_THRESHOLDS, GAIN_FIELDS, Cell, run_candidates, settling_times
+from ...mc import DEFAULT_THRESHOLDS, GAIN_FIELDS, Cell, converged_mask, run_candidates, settling_times
 from ...study.build import build_cell, cell_margin
 from ...study.parse import Study
 from ...study.sweep import cell_summary
@@ -174,7 +174,7 @@ def evaluate(
             r = {k: v[p] for k, v in res.items()}
             obj[p, c] = getattr(cell_summary(r, s, pb.margins[c]), pb.objective)
             d = np.asarray(r["diverged"], bool)
-            conv[p, c] = float(np.mean(~d & (np.asarray(r["ult"], float) < pb.converge_bound)))
+            conv[p, c] = float(np.mean(converged_mask(d, r["ult"], pb.converge_bound)))
             div[p, c] = float(np.mean(d))
             if keep_values:
                 values[p].append(vehicle_values(r, pb.objective, window))
