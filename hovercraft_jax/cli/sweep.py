@@ -15,6 +15,7 @@ from ..study import (
     load_study,
     run_study,
 )
+from ..study.adaptive import AdaptiveRule
 from ..study.build import cell_warning, reference_note
 from ..study.estimate import extrapolate, probe
 from ..study.store import FolderLock, check_resumable, missing_figures, record_figures
@@ -30,6 +31,7 @@ from .common import (
     estimate_lines,
     human_seconds,
     positive_count,
+    positive_float,
 )
 
 ORDER = 30
@@ -46,7 +48,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "are kept in DIR/cells/; --resume continues an interrupted run.",
     )
     p.add_argument("study", type=Path, metavar="STUDY.toml", help="study file")
-    p.add_argument("--vehicles", type=int, default=None, metavar="N", help="vehicles per cell (overrides the study)")
+    p.add_argument(
+        "--vehicles",
+        type=int,
+        default=None,
+        metavar="N",
+        help="vehicles per cell (overrides the study; with --target-ci the most per cell, MAX)",
+    )
+    p.add_argument(
+        "--target-ci",
+        type=positive_float,
+        default=None,
+        metavar="W",
+        help="adaptive: each cell adds rounds of study.round_vehicles vehicles until the 95%% interval of "
+        "its p90 window-max ||e|| is narrower than W [m], or MAX vehicles (overrides study.target_ci)",
+    )
     p.add_argument("--chunk", type=int, default=None, metavar="C", help="vehicles per compiled chunk")
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides the study)")
     add_output_options(p, resume=True, quick="apply the study's [quick] table (small, for CI)")
@@ -105,9 +121,12 @@ class _Bar:
                 self.line(f"{_bar(p.cells_done, p.cells_total)} cells {p.cells_done}/{p.cells_total} | compiling ...")
             return
         speed = f"{p.rate:,.0f} vehicles/s | ETA {human_seconds(p.eta or 0.0)}" if p.rate else "measuring speed"
+        if p.upto:
+            speed = speed.replace("ETA", "ETA at most")
         text = (
             f"{_bar(p.vehicles_done, p.vehicles_total)} cells {p.cells_done}/{p.cells_total}, vehicles "
-            f"{p.vehicles_done:,}/{p.vehicles_total:,} | {speed}" + (f" | {comp}" if comp else "")
+            f"{p.vehicles_done:,}/{'up to ' if p.upto else ''}{p.vehicles_total:,} | {speed}"
+            + (f" | {comp}" if comp else "")
         )
         if self.tty or p.cells_done != self._cells:
             self.line(text)  # not a terminal: one line per finished cell
@@ -119,9 +138,9 @@ def run(args: argparse.Namespace) -> int:
     positive_count("chunk", args.chunk)
     if args.seed is not None and args.seed < 0:
         raise UsageError(f"--seed = {args.seed}: allowed is an integer >= 0")
-    study = load_study(
-        args.study, quick=args.quick, overrides={"vehicles": args.vehicles, "chunk": args.chunk, "seed": args.seed}
-    )
+    overrides = {"vehicles": args.vehicles, "chunk": args.chunk, "seed": args.seed, "target_ci": args.target_ci}
+    study = load_study(args.study, quick=args.quick, overrides=overrides)
+    rule = AdaptiveRule.of(study.settings)
     check_output_dir(args.out, resume=args.resume, force=args.force, resumable=True)
     if study.analysis_tables:
         tables = ", ".join(f"[{t}]" for t in study.analysis_tables)
@@ -135,6 +154,8 @@ def run(args: argparse.Namespace) -> int:
         warn_d_infeasible(study)
         if args.dry_run:
             est = extrapolate(study, probe(study, chunk=args.chunk), chunk=args.chunk)
+            if rule is not None:
+                print(f"{args.study}: adaptive: {rule.describe()}; the estimate is for the most")
             print("\n".join(estimate_lines(est, what=f"{args.study}: ")))
             print(f"dry run: nothing written to {args.out}")
             return 0
@@ -201,8 +222,13 @@ def _sweep(args: argparse.Namespace, study: Study, stopper: StopOnSignal) -> int
     else:
         figs = ""
     reused = f", {len(res.reused)} reused" if args.resume else ""
+    if AdaptiveRule.of(study.settings) is None:
+        size = f"{study.settings.vehicles} vehicles"
+    else:
+        used = sum(r.vehicles for r in res.rows.values())
+        size = f"up to {study.settings.vehicles} vehicles ({used} in all, adaptive)"
     print(
-        f"{n_cells} cells x {study.settings.vehicles} vehicles: {len(res.computed)} cells computed{reused} in "
+        f"{n_cells} cells x {size}: {len(res.computed)} cells computed{reused} in "
         f"{wall:.1f} s ({res.compilations} compilation(s)), {n_div} diverged vehicle(s){figs}; wrote "
         f"{args.out / 'summary.csv'}"
     )

@@ -31,6 +31,7 @@ from .engine import (
 )
 from .inputs import VehicleInputs, input_dim, inputs_from_keys, inputs_from_normal
 from .metrics import Metrics, init_metrics, update_metrics
+from .paired import PairedDifference, paired_quantile_diff
 from .summary import SUMMARY_COLUMNS, CellHealth, CellSummary, cell_health, settling_times, summarise_cell
 
 __all__ = [
@@ -66,4 +67,6 @@ __all__ = [
     "CellSummary",
     "settling_times",
     "summarise_cell",
+    "PairedDifference",
+    "paired_quantile_diff",
 ]

@@ -27,11 +27,21 @@ from dataclasses import dataclass
 import jax
 import numpy as np
 
-from ..mc import run_cell
+from ..mc import run_cell, trace_count
+from .adaptive import AdaptiveRule
 from .build import build_cell
 from .parse import Study
 
-__all__ = ["Rates", "Estimate", "probe", "rates_from_run", "extrapolate", "combine", "PROBE_VEHICLE_SAMPLES"]
+__all__ = [
+    "Rates",
+    "Estimate",
+    "probe",
+    "rates_from_run",
+    "extrapolate",
+    "combine",
+    "SweepClock",
+    "PROBE_VEHICLE_SAMPLES",
+]
 
 #: the work of a probe: about this many vehicle-samples per chunk (a second or two on 2 cores)
 PROBE_VEHICLE_SAMPLES = 400_000
@@ -164,16 +174,19 @@ def extrapolate(
     cells: Sequence[int] | None = None,
 ) -> Estimate:
     """The estimate of running ``cells`` (default: all) of ``study`` at ``rates`` over ``devices``
-    (default: every device; the chunk is rounded as :func:`~hovercraft_jax.mc.run_cell` does);
+    (default: every device; the chunk is rounded as :func:`~hovercraft_jax.mc.run_cell` does; an
+    adaptive study, ``study.target_ci``, at its most vehicles ``study.vehicles``, in its rounds);
     ``extra_vehicle_samples``: further work at the same rate, ``extra_compilations`` further
     functions compiled once each (e.g. a worst-case search's)."""
     s = study.settings
     cfgs = study.cells()
     idx = range(len(cfgs)) if cells is None else list(cells)
     devices = jax.device_count() if devices is None else int(devices)
-    size = max(2 * devices, min(int(chunk or s.chunk), int(s.vehicles)))
+    rule = AdaptiveRule.of(s)  # an adaptive sweep: estimated at its most vehicles, round by round
+    calls = [int(s.vehicles)] if rule is None else rule.requests(int(chunk or s.chunk))
+    size = max(2 * devices, min(int(chunk or s.chunk), calls[0]))
     size = -(-size // devices) * devices
-    padded = math.ceil(s.vehicles / size) * size
+    padded = sum(math.ceil(n / size) * size for n in calls)
     samples, vseconds, trace_points, shapes = 0, 0.0, 0, set()
     for i in idx:
         n = int(round(float(s.duration) / float(cfgs[i].run.Ts)))
@@ -229,3 +242,59 @@ def combine(estimates: Sequence[Estimate]) -> Estimate:
         disk_bytes=sum(e.disk_bytes for e in estimates),
         rates=e0.rates,
     )
+
+
+class SweepClock:
+    """Chunk timing of a sweep: compile time apart, the steady-state rate (vehicles/s) from the
+    chunks that compiled nothing, and the run's estimate once (after its first steady chunk) for
+    the cells ``todo``; ``done_vehicles``: the vehicles of the finished cells."""
+
+    def __init__(self, study: Study, todo: list[int], done_vehicles: int, chunk: int | None) -> None:
+        self.study, self.todo, self.chunk = study, todo, chunk
+        self.t0 = time.perf_counter()
+        self.compile_s = 0.0
+        self.steady_s = 0.0
+        self.steady_vehicles = 0
+        self.steady_samples = 0
+        self.done_vehicles = done_vehicles
+        self.estimated = False
+        self.cell_start = self.t0
+        self.last = self.t0
+        self.traces = trace_count()
+
+    def start_cell(self) -> None:
+        self.cell_start = self.last = time.perf_counter()
+        self.traces = trace_count()
+
+    def chunk_done(self, done: int, size: int, n_samples: int) -> float:
+        """Record a chunk event (``done = 0``: chunk 0 queued, i.e. compiled); returns its time."""
+        now = time.perf_counter()
+        if done == 0:
+            if trace_count() != self.traces:  # this cell compiled the chunk function
+                self.compile_s += now - self.cell_start
+                self.traces = trace_count()
+                self.last = now
+            return now
+        dt = now - self.last
+        self.last = now
+        self.steady_s += dt
+        self.steady_vehicles += size
+        self.steady_samples += size * n_samples
+        return now
+
+    @property
+    def rate(self) -> float | None:
+        return self.steady_vehicles / self.steady_s if self.steady_vehicles and self.steady_s > 0 else None
+
+    def estimate(self, arrays: dict[str, np.ndarray] | None) -> Estimate | None:
+        if self.estimated or arrays is None or not self.steady_samples:
+            return None
+        self.estimated = True
+        rates = rates_from_run(
+            arrays,
+            steady_s=self.steady_s,
+            vehicle_samples=self.steady_samples,
+            compile_s=self.compile_s,
+            basis="the run's first chunks",
+        )
+        return extrapolate(self.study, rates, chunk=self.chunk, cells=self.todo)

@@ -30,6 +30,7 @@ from .schema import (
     STUDY_KEYS,
     TOP_KEYS,
     VEHICLE_FILE,
+    WHEN_SET_KEYS,
     CellConfig,
     FigureSettings,
     StudyError,
@@ -127,6 +128,45 @@ class Study:
             for values in self.cell_values()
         ]
 
+    def _grid(self) -> list[tuple[int, ...]]:
+        """Each cell's value index on every axis (grid mode, sweep order)."""
+        return list(itertools.product(*(range(len(v)) for v in self.axes.values())))
+
+    def key_indices(self) -> list[int]:
+        """The vehicle-key index of each cell (the ``cell`` of
+        :func:`~hovercraft_jax.core.keys.vehicle_key`): the cell's own index, or with
+        ``study.paired`` its index in the grid of the other axes (mixed radix over them in
+        their order), so cells that differ only on the paired axes draw the same vehicles."""
+        paired = set(self.settings.paired)
+        if not paired:
+            return list(range(len(self.cell_values())))
+        if self.settings.sweep_mode != "grid":
+            raise ValueError("study.paired: allowed only with study.sweep_mode = 'grid'")
+        sizes = [len(v) for v in self.axes.values()]
+        rest = [j for j, name in enumerate(self.axes) if name not in paired]
+        out = []
+        for combo in self._grid():
+            k = 0
+            for j in rest:
+                k = k * sizes[j] + combo[j]
+            out.append(k)
+        return out
+
+    def key_index(self, i: int) -> int:
+        """The vehicle-key index of cell ``i`` (:meth:`key_indices`)."""
+        return self.key_indices()[i]
+
+    def paired_reference(self, i: int) -> int | None:
+        """The reference cell of cell ``i`` under ``study.paired``: the same values on the other
+        axes and the first value of every paired axis (None: ``i`` is a reference cell, or the
+        study pairs nothing)."""
+        paired = set(self.settings.paired)
+        if not paired:
+            return None
+        grid = self._grid()
+        ref = tuple(0 if name in paired else c for name, c in zip(self.axes, grid[i], strict=True))
+        return None if ref == grid[i] else grid.index(ref)
+
     def cell_label(self, i: int) -> str:
         """``cell i (name = value, ...)`` for messages."""
         vals = self.cell_values()[i]
@@ -135,7 +175,7 @@ class Study:
 
 
 #: option names for values given on the command line
-_CLI_NAMES = {"vehicles": "--vehicles", "chunk": "--chunk", "seed": "--seed"}
+_CLI_NAMES = {"vehicles": "--vehicles", "chunk": "--chunk", "seed": "--seed", "target_ci": "--target-ci"}
 
 
 def quick_applies(data: dict[str, Any], quick: bool, analysis_quick: dict[str, Any]) -> bool:
@@ -199,6 +239,7 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
         if v is not None:
             _check(path, f"study.{k} (from {_CLI_NAMES.get(k, k)})", v, STUDY_KEYS[k][1])
             sv[k] = v
+    sv["paired"] = tuple(sv["paired"])
     settings = StudySettings(**sv)
     where = "quick" if quick and "transient" in quick_table else "study"
     if settings.transient >= settings.duration:
@@ -275,6 +316,9 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
             f"[{sweep_name}] axis of the same length (or sweep_mode = 'grid')"
         )
 
+    _check_paired(path, settings, axes, sweep_name)
+    _check_adaptive(path, settings, overrides or {})
+
     fv = {k: v[0] for k, v in FIGURE_KEYS.items()}
     for k, v in data.get("figures", {}).items():
         if k not in FIGURE_KEYS:
@@ -313,6 +357,38 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
     for i, cfg in enumerate(cells):
         _check_cell(path, study, i, cfg, settings)
     return study
+
+
+def _check_paired(path: str, settings: StudySettings, axes: dict[str, list[Any]], sweep_name: str) -> None:
+    """``study.paired``: distinct swept names, in grid mode."""
+    names = list(settings.paired)
+    shown = f"{path}: study.paired = {_show(names)}"
+    if names and settings.sweep_mode != "grid":
+        raise StudyError(
+            f"{shown}: allowed is [] with study.sweep_mode = {settings.sweep_mode!r} (pairing needs a grid: "
+            "cells that differ only on the paired axes)"
+        )
+    for name in names:
+        if name not in axes:
+            close = difflib.get_close_matches(name, list(axes), n=1, cutoff=0.6)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            raise StudyError(
+                f"{shown}: {_key(name)} is not swept; {hint}allowed is a list of swept names "
+                f"(the [{sweep_name}] axes {list(axes)})"
+            )
+    if len(set(names)) < len(names):
+        raise StudyError(f"{shown}: allowed is a list without repeated names")
+
+
+def _check_adaptive(path: str, settings: StudySettings, overrides: dict[str, Any]) -> None:
+    """With ``study.target_ci`` > 0 the maximum ``study.vehicles`` holds at least one round."""
+    if settings.target_ci > 0 and settings.vehicles < settings.round_vehicles:
+        key = "study.vehicles" + (" (from --vehicles)" if overrides.get("vehicles") is not None else "")
+        raise StudyError(
+            f"{path}: {key} = {settings.vehicles!r}: allowed is at least study.round_vehicles = "
+            f"{settings.round_vehicles!r} when study.target_ci = {settings.target_ci!r} > 0 (the adaptive "
+            "sweep's most vehicles per cell; lower study.round_vehicles or raise the maximum)"
+        )
 
 
 def input_path(study_path: str | Path, value: str) -> Path:
@@ -483,14 +559,27 @@ def _portable(study: Study, key: str, value: Any) -> Any:
     return value
 
 
+def _written(key: str, value: Any) -> bool:
+    """Whether ``to_toml`` writes ``[study]`` key ``key``: every key, but those of
+    :data:`~.schema.WHEN_SET_KEYS` only when they differ from their default."""
+    if key not in WHEN_SET_KEYS:
+        return True
+    return (list(value) if isinstance(value, tuple) else value) != STUDY_KEYS[key][0]
+
+
 def to_toml(study: Study) -> str:
-    """The resolved study (every setting explicit, quick overrides applied) as TOML."""
+    """The resolved study (every setting explicit but the :data:`~.schema.WHEN_SET_KEYS` left at
+    their defaults, quick overrides applied) as TOML."""
     lines = ["# resolved study written by hovercraft-mc sweep"]
     lines += [
         f"# {k} = {_toml_value(v)} was read into the vehicle.* and stderr.* values below" for k, v in study.inputs
     ]
     lines += ["[study]"]
-    lines += [f"{k} = {_toml_value(v)}" for k, v in _items(study.settings)]
+    lines += [
+        f"{k} = {_toml_value(list(v) if isinstance(v, tuple) else v)}"
+        for k, v in _items(study.settings)
+        if _written(k, v)
+    ]
     lines += ["", "[scenario]"]
     lines += [f'"{k}" = {_toml_value(_portable(study, k, v))}' for k, v in sorted(study.scenario.items())]
     lines += ["", "[sweep]"]

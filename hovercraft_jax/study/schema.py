@@ -43,6 +43,7 @@ __all__ = [
     "FigureSettings",
     "PARAMETERS",
     "STUDY_KEYS",
+    "WHEN_SET_KEYS",
     "FIGURE_KEYS",
     "TOP_KEYS",
     "ANALYSIS_TABLES",
@@ -377,6 +378,10 @@ def _is_str(v: Any) -> bool:
     return isinstance(v, str)
 
 
+def _names(v: Any) -> bool:
+    return isinstance(v, (list, tuple)) and all(isinstance(n, str) for n in v)
+
+
 def _cells(v: Any) -> bool:
     return isinstance(v, list) and all(isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in v)
 
@@ -409,6 +414,15 @@ class StudySettings:
     converge_bound: Any = param(
         CONVERGE_BOUND, POSITIVE, doc="a vehicle converged: not diverged and window-max ||e|| below this [m]"
     )
+    target_ci: Any = param(
+        0.0,
+        NONNEGATIVE,
+        doc="adaptive: a cell stops once the 95 % interval of its p90 window-max ||e|| is narrower [m] (0: off)",
+    )
+    round_vehicles: int = param(250, Interval(1, 10**9, integer=True), doc="adaptive: vehicles per round")
+    paired: Any = param(
+        (), Predicate(_names, "a list of swept names (strings)"), doc="swept names whose cells share vehicle keys"
+    )
 
 
 @dataclass(frozen=True)
@@ -433,6 +447,9 @@ def _keys(cls: Any) -> dict[str, tuple[Any, Any]]:
 
 #: the [study] table: key -> (default, validator)
 STUDY_KEYS = _keys(StudySettings)
+#: [study] keys a run folder's study.toml records only when set (so the studies that do not use
+#: them keep their study.toml, and --resume, as before they existed)
+WHEN_SET_KEYS = ("target_ci", "round_vehicles", "paired")
 #: the [figures] table: key -> (default, validator)
 FIGURE_KEYS = _keys(FigureSettings)
 TOP_KEYS = ("study", "scenario", "sweep", "figures", "quick")

@@ -9,7 +9,9 @@ Layout::
     DIR/.lock            the advisory lock (``fcntl.flock``) of the process writing DIR, with its pid
                          (removed when the writer ends normally)
     DIR/summary.csv      one row per finished cell: swept values + SUMMARY_COLUMNS
-    DIR/samples.npz      all cells' per-vehicle metrics and draws (written at the end)
+    DIR/samples.npz      all cells' per-vehicle metrics and draws (written at the end; cells with
+                         fewer vehicles padded, ``cell_vehicles`` gives each cell's count)
+    DIR/paired.csv       with ``study.paired``: each cell vs its reference cell (:mod:`.pairing`)
     DIR/meta.json        versions, device, seed, git commit, wall time, compilations, and ``inputs``:
                          the SHA-256 of every file the study reads (:func:`input_hashes`)
     DIR/*.png            the study's figures (written by the caller)
@@ -42,12 +44,14 @@ import numpy as np
 
 from ..mc import SUMMARY_COLUMNS, CellHealth, CellSummary
 from ..util.io import atomic_write_bytes, atomic_write_text
+from .pairing import PAIRED_COLUMNS, PairedRow
 from .parse import Study, load_study, to_toml
 
 __all__ = [
     "STUDY_FILE",
     "SUMMARY_FILE",
     "SAMPLES_FILE",
+    "PAIRED_FILE",
     "META_FILE",
     "CELLS_DIR",
     "INDEX_FILE",
@@ -79,6 +83,7 @@ __all__ = [
     "write_summary",
     "read_summary",
     "write_samples",
+    "write_paired",
     "read_samples",
     "write_meta",
     "read_meta",
@@ -91,6 +96,7 @@ __all__ = [
 STUDY_FILE = "study.toml"
 SUMMARY_FILE = "summary.csv"
 SAMPLES_FILE = "samples.npz"
+PAIRED_FILE = "paired.csv"
 META_FILE = "meta.json"
 CELLS_DIR = "cells"
 INDEX_FILE = "index.json"
@@ -170,7 +176,7 @@ def check_resumable(out: str | Path, study: Study, x64: bool) -> None:
     if stored is not None and not same_study(stored, study):
         raise RunFolderError(
             f"--resume: {out / STUDY_FILE} holds a different study (or different --quick, --vehicles, "
-            "--seed); allowed is the same study file and options (--chunk may differ)"
+            "--seed, --target-ci); allowed is the same study file and options (--chunk may differ)"
         )
     was = stored_x64(out)
     if was is not None and was != x64:
@@ -391,6 +397,7 @@ def prepare_folder(out: str | Path, *, resume: bool) -> None:
         if tmp.is_file():
             tmp.unlink(missing_ok=True)
     own = [out / STUDY_FILE, out / SUMMARY_FILE, out / SAMPLES_FILE, out / META_FILE, cells / INDEX_FILE]
+    own.append(out / PAIRED_FILE)
     if resume:
         _refuse_folders(out, own)
         return
@@ -463,6 +470,18 @@ def read_summary(out: str | Path, study: Study) -> dict[int, list[str]]:
 def write_samples(out: str | Path, arrays: Mapping[str, np.ndarray]) -> None:
     """Write ``DIR/samples.npz`` (compressed, atomically)."""
     atomic_write_bytes(Path(out) / SAMPLES_FILE, _npz_bytes(arrays))
+
+
+def write_paired(out: str | Path, study: Study, rows: list[PairedRow]) -> None:
+    """Write ``DIR/paired.csv`` (atomically): the swept values of each compared cell, then
+    :data:`~.pairing.PAIRED_COLUMNS` (values as in ``summary.csv``)."""
+    values = study.cell_values()
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow([*study.axes, *PAIRED_COLUMNS])
+    for row in rows:
+        w.writerow([fmt_value(values[row.cell][a]) for a in study.axes] + [fmt_value(v) for v in row.values()])
+    atomic_write_text(Path(out) / PAIRED_FILE, buf.getvalue())
 
 
 def read_samples(out: str | Path) -> dict[str, np.ndarray]:

@@ -31,8 +31,10 @@ from ..mc import (
 )
 from ..util.provenance import environment
 from . import store
+from .adaptive import AdaptiveRule, Stopping, run_rounds, stack_padded, stopping_point
 from .build import build_cell, cell_margin
-from .estimate import Estimate, extrapolate, rates_from_run
+from .estimate import Estimate, SweepClock
+from .pairing import paired_rows
 from .parse import Study, input_files
 from .schema import CellConfig, StudyError, StudySettings, axis_label
 
@@ -43,6 +45,7 @@ __all__ = [
     "SweepFigureData",
     "cell_summary",
     "run_cell_config",
+    "run_cell_rounds",
     "run_study",
     "figure_data",
 ]
@@ -55,7 +58,8 @@ class Progress:
     the start, the running cell; ``compile_s``: seconds spent compiling so far; ``rate``: vehicles
     per second over the steady-state chunks only (None until one has finished) and ``eta`` [s]
     from it; ``compiling``: the chunk function is being compiled now; ``estimate``: the run's
-    :class:`~.estimate.Estimate`, reported once, after the first steady-state chunk."""
+    :class:`~.estimate.Estimate`, reported once, after the first steady-state chunk; ``upto``:
+    an adaptive sweep (``vehicles_total`` counts the unfinished cells at their maximum)."""
 
     cells_done: int
     cells_total: int
@@ -68,6 +72,7 @@ class Progress:
     eta: float | None = None
     compiling: bool = False
     estimate: Estimate | None = None
+    upto: bool = False
 
 
 @dataclass(frozen=True)
@@ -110,16 +115,23 @@ def run_cell_config(
 ) -> dict[str, np.ndarray] | None:
     """Run cell ``i`` of ``study`` (config ``cfg``) and return its per-vehicle results
     (``None`` if ``stop()`` turned true between chunks); ``chunk`` overrides the study's;
-    ``on_chunk``: see :func:`~hovercraft_jax.mc.run_cell`.  ``vehicles`` (default the
-    study's) vehicles from index ``start``: a cell run in rounds gets the same vehicles as
-    one run of them all."""
+    ``on_chunk``: see :func:`~hovercraft_jax.mc.run_cell`.  ``vehicles`` vehicles from index
+    ``start``: a cell run in rounds gets the same vehicles as one run of them all.  Without
+    ``vehicles`` (and ``start = 0``): the cell as the sweep runs it, the study's vehicles or, with
+    ``study.target_ci``, the rounds of :func:`run_cell_rounds` (``on_chunk`` then per round).
+    The vehicle keys are those of the cell's :meth:`~.parse.Study.key_index`."""
     s = study.settings
+    if vehicles is None and start == 0 and AdaptiveRule.of(s) is not None:
+        got = run_cell_rounds(
+            study, i, cfg, chunk=chunk, stop=stop, on_part=None if on_chunk is None else lambda *_: on_chunk
+        )
+        return None if got is None else got[0]
     cell = build_cell(cfg, s)
     trace_every = int(round(s.trace_dt / cfg.run.Ts)) if s.trace_dt else 0
     return run_cell(
         cell,
         seed=s.seed,
-        cell_index=i,
+        cell_index=study.key_index(i),
         vehicles=s.vehicles if vehicles is None else int(vehicles),
         chunk=chunk or s.chunk,
         trace_every=trace_every,
@@ -127,6 +139,41 @@ def run_cell_config(
         on_chunk=on_chunk,
         start=start,
     )
+
+
+def run_cell_rounds(
+    study: Study,
+    i: int,
+    cfg: CellConfig,
+    *,
+    chunk: int | None = None,
+    stop: Callable[[], bool] | None = None,
+    on_part: Callable[[int, int], Callable[[int, int, int], None]] | None = None,
+) -> tuple[dict[str, np.ndarray], Stopping | None] | None:
+    """Cell ``i`` as the sweep runs it: the study's vehicles in one run, or with
+    ``study.target_ci`` in the rounds of :mod:`.adaptive` until it stops (its
+    :class:`~.adaptive.Stopping`; None for a one-run cell).  ``on_part(done, used)`` gives the
+    ``on_chunk`` of the run of each part (``done``: the cell's vehicles before it, ``used``: the
+    vehicles of it the cell keeps).  None if ``stop()`` turned true between chunks."""
+    s = study.settings
+    rule = AdaptiveRule.of(s)
+    if rule is None:
+        res = run_cell_config(
+            study,
+            i,
+            cfg,
+            chunk=chunk,
+            stop=stop,
+            on_chunk=None if on_part is None else on_part(0, s.vehicles),
+            vehicles=s.vehicles,
+        )
+        return None if res is None else (res, None)
+
+    def part(start: int, n: int, done: int, used: int) -> dict[str, np.ndarray] | None:
+        on_chunk = None if on_part is None else on_part(done, used)
+        return run_cell_config(study, i, cfg, chunk=chunk, stop=stop, on_chunk=on_chunk, vehicles=n, start=start)
+
+    return run_rounds(part, rule, chunk=int(chunk or s.chunk))
 
 
 def _load_finished(out: Path, n_cells: int, log: Callable[[str], None] | None) -> dict[int, dict[str, np.ndarray]]:
@@ -157,61 +204,6 @@ def _load_finished(out: Path, n_cells: int, log: Callable[[str], None] | None) -
     if kept != index:
         store.write_cell_index(out, kept)
     return results
-
-
-class _Clock:
-    """Chunk timing of a sweep: compile time apart, the steady-state rate (vehicles/s) from the
-    chunks that compiled nothing, and the run's estimate once (after its first steady chunk)."""
-
-    def __init__(self, study: Study, out: Path, todo: list[int], done_vehicles: int, chunk: int | None) -> None:
-        self.study, self.out, self.todo, self.chunk = study, out, todo, chunk
-        self.t0 = time.perf_counter()
-        self.compile_s = 0.0
-        self.steady_s = 0.0
-        self.steady_vehicles = 0
-        self.steady_samples = 0
-        self.done_vehicles = done_vehicles
-        self.estimated = False
-        self.cell_start = self.t0
-        self.last = self.t0
-        self.traces = trace_count()
-
-    def start_cell(self) -> None:
-        self.cell_start = self.last = time.perf_counter()
-        self.traces = trace_count()
-
-    def chunk_done(self, done: int, size: int, n_samples: int) -> float:
-        """Record a chunk event (``done = 0``: chunk 0 queued, i.e. compiled); returns its time."""
-        now = time.perf_counter()
-        if done == 0:
-            if trace_count() != self.traces:  # this cell compiled the chunk function
-                self.compile_s += now - self.cell_start
-                self.traces = trace_count()
-                self.last = now
-            return now
-        dt = now - self.last
-        self.last = now
-        self.steady_s += dt
-        self.steady_vehicles += size
-        self.steady_samples += size * n_samples
-        return now
-
-    @property
-    def rate(self) -> float | None:
-        return self.steady_vehicles / self.steady_s if self.steady_vehicles and self.steady_s > 0 else None
-
-    def estimate(self, arrays: dict[str, np.ndarray] | None) -> Estimate | None:
-        if self.estimated or arrays is None or not self.steady_samples:
-            return None
-        self.estimated = True
-        rates = rates_from_run(
-            arrays,
-            steady_s=self.steady_s,
-            vehicle_samples=self.steady_samples,
-            compile_s=self.compile_s,
-            basis="the run's first chunks",
-        )
-        return extrapolate(self.study, rates, chunk=self.chunk, cells=self.todo)
 
 
 def run_study(
@@ -271,19 +263,25 @@ def _run(
     s = study.settings
     cells = study.cells()
     n_cells = len(cells)
+    rule = AdaptiveRule.of(s)
     t0 = time.perf_counter()
     compiles0 = trace_count()
     rows: dict[int, CellSummary] = {}
     cell_times: dict[int, float] = {}
     results = _load_finished(out, n_cells, log)
     reused = tuple(sorted(results))
+    stops: dict[int, Stopping] = {i: stopping_point(results[i], rule) for i in results} if rule else {}
     index = store.read_cell_index(out)
     margins = [cell_margin(cfg, s) for cfg in cells]
     for i in results:
         rows[i] = cell_summary(results[i], s, margins[i])
-    total_vehicles = n_cells * s.vehicles
     todo = [i for i in range(n_cells) if i not in results]
-    clock = _Clock(study, out, todo, len(results) * s.vehicles, chunk)
+    clock = SweepClock(study, todo, sum(len(results[i]["ult"]) for i in results), chunk)
+    upto = rule is not None
+
+    def total() -> int:  # finished cells at their count, the others at the most (adaptive: up to)
+        return clock.done_vehicles + (n_cells - len(results)) * s.vehicles
+
     complete = True
     for i, cfg in enumerate(cells):
         if i in results:
@@ -291,40 +289,47 @@ def _run(
         n_samples = int(round(float(s.duration) / float(cfg.run.Ts)))
         clock.start_cell()
 
-        def on_chunk(done: int, total: int, size: int, i: int = i, n_samples: int = n_samples) -> None:
-            now = clock.chunk_done(done, size, n_samples)
-            if progress is None:
-                return
-            vdone = clock.done_vehicles + min(done * size, s.vehicles)
-            rate = clock.rate
-            eta = (total_vehicles - vdone) / rate if rate else None
-            progress(
-                Progress(
-                    len(results),
-                    n_cells,
-                    vdone,
-                    total_vehicles,
-                    now - t0,
-                    i,
-                    compile_s=clock.compile_s,
-                    rate=rate,
-                    eta=eta,
+        def on_part(offset: int, used: int, i: int = i, n_samples: int = n_samples) -> Callable[[int, int, int], None]:
+            def on_chunk(done: int, total_chunks: int, size: int) -> None:
+                now = clock.chunk_done(done, size, n_samples)
+                if progress is None:
+                    return
+                vdone = clock.done_vehicles + offset + min(done * size, used)
+                rate = clock.rate
+                eta = (total() - vdone) / rate if rate else None
+                progress(
+                    Progress(
+                        len(results),
+                        n_cells,
+                        vdone,
+                        total(),
+                        now - t0,
+                        i,
+                        compile_s=clock.compile_s,
+                        rate=rate,
+                        eta=eta,
+                        upto=upto,
+                    )
                 )
-            )
+
+            return on_chunk
 
         if progress is not None and clock.steady_vehicles == 0:
-            progress(Progress(len(results), n_cells, clock.done_vehicles, total_vehicles, 0.0, i, compiling=True))
+            progress(Progress(len(results), n_cells, clock.done_vehicles, total(), 0.0, i, compiling=True, upto=upto))
         tc = time.perf_counter()
-        res = run_cell_config(study, i, cfg, chunk=chunk, stop=stop, on_chunk=on_chunk)
-        if res is None:
+        got = run_cell_rounds(study, i, cfg, chunk=chunk, stop=stop, on_part=on_part)
+        if got is None:
             complete = False
             break
+        res, stopping = got
         cell_times[i] = time.perf_counter() - tc
         store.write_cell(out, i, res, index)
         results[i] = res
+        if stopping is not None:
+            stops[i] = stopping
         rows[i] = cell_summary(res, s, margins[i])
         store.write_summary(out, study, rows)
-        clock.done_vehicles += s.vehicles
+        clock.done_vehicles += len(res["ult"])
         est = clock.estimate(res)
         if progress is not None:
             rate = clock.rate
@@ -333,13 +338,14 @@ def _run(
                     len(results),
                     n_cells,
                     clock.done_vehicles,
-                    total_vehicles,
+                    total(),
                     time.perf_counter() - t0,
                     i,
                     compile_s=clock.compile_s,
                     rate=rate,
-                    eta=(total_vehicles - clock.done_vehicles) / rate if rate else None,
+                    eta=(total() - clock.done_vehicles) / rate if rate else None,
                     estimate=est,
+                    upto=upto,
                 )
             )
         if stop is not None and stop():
@@ -350,6 +356,7 @@ def _run(
     compilations = trace_count() - compiles0
     health = {i: cell_health(results[i]) for i in sorted(results)}
     cells_complete = complete and len(results) == n_cells
+    paired = bool(s.paired) and cells_complete
     # figures: those of an earlier run stay recorded when no cell changed; otherwise they are due
     fig_names = old if (old is not None and not cell_times) else None
     meta = {
@@ -364,9 +371,14 @@ def _run(
         "cells_reused": list(reused),
         "cell_wall_s": {str(k): v for k, v in cell_times.items()},
         "vehicles": s.vehicles,
+        "adaptive": None if rule is None else rule.record(stops),
         "chunk": chunk or s.chunk,
         "cells_complete": cells_complete,
-        "outputs": [store.SUMMARY_FILE, *([store.SAMPLES_FILE] if cells_complete else [])],
+        "outputs": [
+            store.SUMMARY_FILE,
+            *([store.SAMPLES_FILE] if cells_complete else []),
+            *([store.PAIRED_FILE] if paired else []),
+        ],
         "figures": fig_names if figures else None,
         "complete": cells_complete and (not figures or fig_names is not None),
         "health": {str(i): h.as_dict() for i, h in health.items()},
@@ -374,6 +386,8 @@ def _run(
     }
     if cells_complete:
         store.write_samples(out, _stack_samples(study, results))
+    if paired:
+        store.write_paired(out, study, paired_rows(study, results))
     store.write_meta(out, meta)
     return SweepResult(
         complete=cells_complete,
@@ -387,11 +401,16 @@ def _run(
 
 
 def _stack_samples(study: Study, results: dict[int, dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """``samples.npz``: every cell's per-vehicle arrays stacked (cell, vehicle, ...), padded to the
+    largest cell (:func:`~.adaptive.stack_padded`), with ``cell_vehicles`` (cells,) int64: each
+    cell's own count (read cell ``i`` as ``a[i, :cell_vehicles[i]]``)."""
+    n = len(results)
     keys = [k for k in results[0] if k != "trace"]
-    arrays = {k: np.stack([results[i][k] for i in range(len(results))]) for k in keys}
+    arrays = {k: stack_padded([results[i][k] for i in range(n)]) for k in keys}
+    arrays["cell_vehicles"] = np.asarray([len(results[i]["ult"]) for i in range(n)], dtype=np.int64)
     bands = [i for i in study.figures.bands if "trace" in results[i]]
     if bands:  # error traces only for the cells the band figure shows (they dominate the size)
-        arrays["trace"] = np.stack([results[i]["trace"] for i in bands])
+        arrays["trace"] = stack_padded([results[i]["trace"] for i in bands])
         arrays["trace_cells"] = np.asarray(bands)
     columns = zip(*[[cv[a] for a in study.axes] for cv in study.cell_values()], strict=True)
     for name, vals in zip(study.axes, columns, strict=True):
@@ -495,7 +514,10 @@ def figure_data(study: Study, out: str | Path, rows: dict[int, CellSummary]) -> 
         for i in study.figures.paths:
             cell = build_cell(cells[i], study.settings)
             rec = simulate_vehicles(
-                cell, seed=study.settings.seed, cell_index=i, idx=np.arange(study.figures.paths_vehicles)
+                cell,
+                seed=study.settings.seed,
+                cell_index=study.key_index(i),
+                idx=np.arange(study.figures.paths_vehicles),
             )
             paths[_label(values[i], "") or f"cell {i}"] = (np.asarray(rec.X[..., :2]), np.asarray(rec.p_ref[0]))
     return SweepFigureData(
