@@ -114,7 +114,8 @@ class _Bar:
 
     def __call__(self, p: Progress) -> None:
         if p.estimate is not None:
-            self.note("\n".join(estimate_lines(p.estimate, what="to compute: ")))
+            what = "to compute (adaptive, at most): " if p.upto else "to compute: "
+            self.note("\n".join(estimate_lines(p.estimate, what=what)))
         comp = f"compiled in {p.compile_s:.1f} s" if p.compile_s else ""
         if p.compiling:
             if self.tty or p.vehicles_done == 0:

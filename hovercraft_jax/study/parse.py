@@ -373,7 +373,7 @@ def _check_paired(path: str, settings: StudySettings, axes: dict[str, list[Any]]
             close = difflib.get_close_matches(name, list(axes), n=1, cutoff=0.6)
             hint = f"did you mean {close[0]!r}? " if close else ""
             raise StudyError(
-                f"{shown}: {_key(name)} is not swept; {hint}allowed is a list of swept names "
+                f"{shown}: {_show(name)} is not swept; {hint}allowed is a list of swept names "
                 f"(the [{sweep_name}] axes {list(axes)})"
             )
     if len(set(names)) < len(names):
