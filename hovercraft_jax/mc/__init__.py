@@ -32,6 +32,7 @@ from .engine import (
 )
 from .inputs import VehicleInputs, input_dim, inputs_from_keys, inputs_from_normal
 from .metrics import Metrics, init_metrics, update_metrics
+from .paired import PairedDifference, paired_quantile_diff
 from .summary import (
     SUMMARY_COLUMNS,
     SUMMARY_CONF,
@@ -82,4 +83,6 @@ __all__ = [
     "CellSummary",
     "settling_times",
     "summarise_cell",
+    "PairedDifference",
+    "paired_quantile_diff",
 ]
