@@ -107,17 +107,10 @@ def _smallest_eager(
 _smallest_jit = jax.jit(_smallest_eager, static_argnums=(0, 4))
 
 
-def _smallest(
-    slack: Callable[..., jax.Array],
-    traj: Callable[[Any], jax.Array],
-    vehicle: VehicleParams,
-    horizon: Any,
-    n_points: int,
-    family: Any,
-) -> jax.Array:
-    """The smallest pointwise ``slack`` of the reference inputs on the horizon grid: compiled once
-    per reference type and grid size when ``traj`` is a pytree (the package's references), op by
-    op for a plain function (a user's ``reference.function``)."""
-    if jax.tree_util.treedef_is_leaf(jax.tree_util.tree_structure(traj)):
-        return _smallest_eager(slack, traj, vehicle, horizon, n_points, family)
-    return _smallest_jit(slack, traj, vehicle, horizon, n_points, family)
+def _smallest(slack: Callable[..., jax.Array], traj: Callable[[Any], jax.Array], *grid: Any) -> jax.Array:
+    """The smallest pointwise ``slack`` of the reference inputs on the horizon grid (``grid``:
+    vehicle, horizon, n_points, family as :func:`_smallest_eager` takes them): compiled once per
+    reference type and grid size when ``traj`` is a pytree (the package's references), op by op
+    for a plain function (a user's ``reference.function``)."""
+    leaf = jax.tree_util.treedef_is_leaf(jax.tree_util.tree_structure(traj))
+    return (_smallest_eager if leaf else _smallest_jit)(slack, traj, *grid)
