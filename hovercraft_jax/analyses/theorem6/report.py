@@ -96,7 +96,7 @@ def render_markdown(report: Theorem6Report) -> str:
     for num, c in js["claims"].items():
         claim = claim_by_number(int(num))
         L += [
-            f"## {num}. {c['title']} — {c['verdict']}",
+            f"## {num}. {c['title']} — {c['label']}",
             "",
             f"**Claim.** {c['claim']}",
             "",
