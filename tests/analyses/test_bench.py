@@ -11,7 +11,10 @@ from hovercraft_jax.analyses.roofline import roofline_rows
 from hovercraft_jax.cli import main
 
 
-def test_bench_quick_json_structure(tmp_path, capsys):
+def test_bench_quick_json_structure(tmp_path, capsys, monkeypatch):
+    # the children share a persistent compilation cache (the roofline child counts the chunk
+    # program the jax-f32 child compiled: one compilation less); the parent's JAX is set up already
+    monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(tmp_path / "jax-cache"))
     assert main(["bench", "--quick", "--json", "--out", str(tmp_path)]) == 0
     report = json.loads(capsys.readouterr().out)
     assert set(report) >= {"machine", "results"}

@@ -69,7 +69,7 @@ def test_mean_estimate_is_unbiased_and_spread_is_within_the_au_beck_bracket(cove
 
 def test_one_run_answers_every_threshold_within_its_interval():
     dim = 50  # the coverage runs' shapes: no new compilation
-    a = jnp.full((dim,), 1 / math.sqrt(dim))
+    a = jnp.full((dim,), 1 / math.sqrt(dim), jnp.float64)  # not weakly typed: the coverage runs' compiled chains
     cs = stats.norm.isf([1e-2, 1e-4, 1e-6])
     run = subset_simulation(
         linear_performance, a, jax.random.key(3), dim=dim, target=float(cs[-1]), options=SubsetOptions(n=N)
@@ -139,7 +139,7 @@ def test_refresh_after_the_first_crossing_keeps_the_exceedance_and_the_crossing(
     perf, refresh = cell_performance(n_samples)
     z = jax.random.normal(jax.random.key(5), (16, input_dim(n_samples)))
     g0, _ = perf(cell, z, jnp.zeros(16))
-    b = jnp.full(16, float(np.median(np.asarray(g0))))
+    b = jnp.full(16, float(np.median(np.asarray(g0))), jnp.float64)  # the dtype of the zeros above: no recompile
     g, first = perf(cell, z, b)
     up = np.asarray(g > b)
     assert 4 <= up.sum() <= 12

@@ -51,14 +51,15 @@ def _score(pb, space):
 
 
 def _dense_deltas(space, z, level, duration, Ts=0.04, sub=7):
-    dist = space.decode(jnp.asarray(z), level)
     ts = jnp.arange(int(round(duration / Ts)) + 1, dtype=jnp.float64) * Ts
     frac = jnp.linspace(0.0, 1.0, sub)
 
     def member(d):
         return jax.vmap(lambda t0: jax.vmap(lambda f: disturbance_fn(d, t0)(t0 + f * Ts))(frac))(ts)
 
-    return np.asarray(jax.vmap(member)(dist))  # (P, samples, sub, 3)
+    # one compiled program (decode and evaluate), not op by op: the same delta(t), far fewer compilations
+    deltas = jax.jit(lambda zz, lv: jax.vmap(member)(space.decode(zz, lv)))
+    return np.asarray(deltas(jnp.asarray(z), jnp.asarray(level)))  # (P, samples, sub, 3)
 
 
 def test_search_never_proposes_beyond_the_bound():

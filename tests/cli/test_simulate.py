@@ -10,13 +10,51 @@ from hovercraft_jax.cli import main
 
 HEADER = "t,x,y,theta,vx,vy,omega,x_ref,y_ref,theta_d,Fs,Fp"
 
+#: the fresh-process cases (argv, before ``--out``): bad arguments, one line on stderr, exit 2
+BAD_ARGV = [
+    ["simulate", "--radius", "-1"],
+    ["simulate", "--speed", "0"],
+    ["simulate", "--noise", "nan"],
+    ["simulate", "--start", "1,2"],
+]
+NOT_A_MULTIPLE = ["simulate", "--duration", "10.01"]
+
+
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory):
+    """The fresh processes of the tests below, started at once (each is a whole interpreter and
+    its imports; they run side by side), keyed by their argv; each test reads its own."""
+    d = tmp_path_factory.mktemp("fresh")
+    procs = {}
+    for k, argv in enumerate([*BAD_ARGV, NOT_A_MULTIPLE]):
+        out = d / f"bad{k}"
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "hovercraft_jax.cli", *argv, "--out", str(out)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        procs[tuple(argv)] = (proc, out)
+    yield procs
+    for proc, _ in procs.values():
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate()
+
+
+def _finished(fresh, argv):
+    proc, out = fresh[tuple(argv)]
+    _, err = proc.communicate(timeout=120)
+    return proc.returncode, err, out
+
 
 def test_simulate_writes_exact_header_and_figures(tmp_path):
     out = tmp_path / "demo"
-    assert main(["simulate", "--duration", "4", "--noise", "0.01", "--disturbance", "0.01", "--out", str(out)]) == 0
+    # 0.4 s: the length of the other runs here (one compiled run serves them all)
+    assert main(["simulate", "--duration", "0.4", "--noise", "0.01", "--disturbance", "0.01", "--out", str(out)]) == 0
     lines = (out / "trajectory.csv").read_text().splitlines()
     assert lines[0] == HEADER
-    assert len(lines) == 1 + 100  # one row per control sample: 4 s / 0.04 s
+    assert len(lines) == 1 + 10  # one row per control sample: 0.4 s / 0.04 s
     rows = list(csv.DictReader(lines))
     assert float(rows[0]["x"]) == 0.0 and float(rows[1]["t"]) == pytest.approx(0.04)
     for name in ("path", "position", "velocities", "orientation", "fans"):
@@ -25,40 +63,24 @@ def test_simulate_writes_exact_header_and_figures(tmp_path):
 
 def test_simulate_start_option(tmp_path):
     out = tmp_path / "s"
-    assert main(["simulate", "--duration", "1", "--start", "1,2,0.5", "--no-figures", "--out", str(out)]) == 0
+    assert main(["simulate", "--duration", "0.4", "--start", "1,2,0.5", "--no-figures", "--out", str(out)]) == 0
     row = next(csv.DictReader((out / "trajectory.csv").read_text().splitlines()))
     assert (float(row["x"]), float(row["y"]), float(row["theta"])) == (1.0, 2.0, 0.5)
 
 
-@pytest.mark.parametrize(
-    "argv",
-    [
-        ["simulate", "--radius", "-1"],
-        ["simulate", "--speed", "0"],
-        ["simulate", "--noise", "nan"],
-        ["simulate", "--start", "1,2"],
-    ],
-)
-def test_bad_arguments_exit_2_with_one_line(tmp_path, argv):
-    out = tmp_path / "bad"
-    proc = subprocess.run(
-        [sys.executable, "-m", "hovercraft_jax.cli", *argv, "--out", str(out)], capture_output=True, text=True
-    )
-    assert proc.returncode == 2
-    assert len(proc.stderr.strip().splitlines()) == 1
-    assert "Traceback" not in proc.stderr
+@pytest.mark.parametrize("argv", BAD_ARGV)
+def test_bad_arguments_exit_2_with_one_line(fresh, argv):
+    returncode, err, out = _finished(fresh, argv)
+    assert returncode == 2
+    assert len(err.strip().splitlines()) == 1
+    assert "Traceback" not in err
     assert not out.exists()
 
 
-def test_duration_not_a_multiple_of_ts_exits_2_with_one_line(tmp_path):
-    out = tmp_path / "bad"
-    proc = subprocess.run(
-        [sys.executable, "-m", "hovercraft_jax.cli", "simulate", "--duration", "10.01", "--out", str(out)],
-        capture_output=True,
-        text=True,
-    )
-    assert proc.returncode == 2, proc.stderr
-    assert proc.stderr.strip().splitlines() == [
+def test_duration_not_a_multiple_of_ts_exits_2_with_one_line(fresh):
+    returncode, err, out = _finished(fresh, NOT_A_MULTIPLE)
+    assert returncode == 2, err
+    assert err.strip().splitlines() == [
         "hovercraft-mc simulate: error: --duration = 10.01: allowed is a positive multiple of run.Ts = 0.04 s"
     ]
     assert not out.exists()

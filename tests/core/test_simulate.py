@@ -56,20 +56,21 @@ def test_remark7_large_k_loses_far_starts():
     X0[:, 0] = 2 + 2.0 * np.cos(ang)
     X0[:, 1] = 2.0 * np.sin(ang)
     X0[:, 2] = np.roll(ang, 7)
-    run = RunSettings(duration=50.0)
-    ult = {}
-    for k in (1.0, 4.0):
-        e = position_error(batch_run(X0, reference=Circle(2.0, 0.5), gains=Gains(k=k), run=run))
-        ult[k] = e[:, -250:].max(axis=1)  # last 10 s
-    assert np.all(ult[1.0] < 0.05)
-    assert np.mean(ult[4.0] < 0.05) <= 0.6  # at least 40 % of the starts are lost (measured: 50 %)
-    # from near starts k = 4 converges too
+    # and 4 near starts, run in the same batch (noise- and disturbance-free: each vehicle runs alone;
+    # one batch shape, so one compilation serves both gains)
     near = np.zeros((4, 6))
     near[:, 0] = [2.1, 1.9, 2.0, 2.0]
     near[:, 1] = [0.0, 0.0, 0.1, -0.1]
     near[:, 2] = np.pi / 2
-    e4 = position_error(batch_run(near, reference=Circle(2.0, 0.5), gains=Gains(k=4.0), run=run))
-    assert np.all(e4[:, -250:].max(axis=1) < 0.05)
+    run = RunSettings(duration=50.0)
+    ult = {}
+    for k in (1.0, 4.0):
+        e = position_error(batch_run(np.concatenate([X0, near]), reference=Circle(2.0, 0.5), gains=Gains(k=k), run=run))
+        ult[k] = e[:, -250:].max(axis=1)  # last 10 s
+    assert np.all(ult[1.0][:n] < 0.05)
+    assert np.mean(ult[4.0][:n] < 0.05) <= 0.6  # at least 40 % of the starts are lost (measured: 50 %)
+    # from near starts k = 4 converges too
+    assert np.all(ult[4.0][n:] < 0.05)
 
 
 @pytest.mark.parametrize(

@@ -30,23 +30,36 @@ print(json.dumps({"devices": jax.device_count(), "compilations": trace_count() -
 """
 
 
-def _run(tmp_path, n_devices, name):
+def _start(tmp_path, n_devices, name):
     env = dict(os.environ)
     env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={n_devices}"
     env.pop("HOVERCRAFT_CPU_DEVICES", None)
     path = tmp_path / f"{name}.npz"
-    proc = subprocess.run(
-        [sys.executable, "-c", CHILD, str(path)], capture_output=True, text=True, env=env, timeout=600
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CHILD, str(path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
     )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    info = json.loads(proc.stdout.strip().splitlines()[-1])
+    return proc, path
+
+
+def _result(proc, path):
+    out, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err[-3000:]
+    info = json.loads(out.strip().splitlines()[-1])
     with np.load(path) as z:
         return info, {k: z[k] for k in z.files}
 
 
 def test_two_devices_bit_identical_to_one(tmp_path):
-    one_info, one = _run(tmp_path, 1, "one")
-    two_info, two = _run(tmp_path, 2, "two")
+    # the two children are independent processes: they run at the same time
+    one_proc, two_proc = _start(tmp_path, 1, "one"), _start(tmp_path, 2, "two")
+    try:
+        one_info, one = _result(*one_proc)
+        two_info, two = _result(*two_proc)
+    finally:
+        for p, _ in (one_proc, two_proc):
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
     assert one_info["devices"] == 1 and two_info["devices"] == 2
     # both cells and all their chunks (the last ones padded) reuse one compiled function
     assert one_info["compilations"] == 1 and two_info["compilations"] == 1

@@ -54,10 +54,11 @@ def test_resume_after_stop_gives_identical_files(tmp_path):
         calls["n"] += 1
         return calls["n"] >= 5  # polled after each of 3 chunks and after each cell: stop inside cell 1
 
-    part = run_study(_study(chunk=100), tmp_path / "r", stop=stop_after_first_cell)
+    # chunk 128: 3 chunks per cell (the last padded), and the chunk function of the test above
+    part = run_study(_study(chunk=128), tmp_path / "r", stop=stop_after_first_cell)
     assert not part.complete
     assert len((tmp_path / "r" / "summary.csv").read_text().splitlines()) == 2  # header + cell 0
-    done = run_study(_study(chunk=100), tmp_path / "r", resume=True)
+    done = run_study(_study(chunk=128), tmp_path / "r", resume=True)
     assert done.complete
     assert (tmp_path / "r" / "summary.csv").read_bytes() == (tmp_path / "ref" / "summary.csv").read_bytes()
     del ref
@@ -65,7 +66,8 @@ def test_resume_after_stop_gives_identical_files(tmp_path):
 
 def test_cli_sweep_two_cells_writes_exact_columns(tmp_path):
     study = tmp_path / "s.toml"
-    study.write_text(STUDY.replace("vehicles = 300", "vehicles = 64").replace("chunk = 300", "chunk = 64"))
+    # 128 vehicles in one chunk of 128: the chunk function the tests above compiled
+    study.write_text(STUDY.replace("vehicles = 300", "vehicles = 128").replace("chunk = 300", "chunk = 128"))
     out = tmp_path / "out"
     assert main(["sweep", str(study), "--out", str(out)]) == 0
     header = (out / "summary.csv").read_text().splitlines()[0].split(",")
@@ -96,7 +98,7 @@ def test_cli_sweep_two_cells_writes_exact_columns(tmp_path):
     for name in ("samples.npz", "study.toml", "meta.json", "t_ultimate.png"):
         assert (out / name).exists(), name
     z = np.load(out / "samples.npz")
-    assert z["ult"].shape == (2, 64) and z["vehicle.m"].shape == (2, 64) and z["X0"].shape == (2, 64, 6)
+    assert z["ult"].shape == (2, 128) and z["vehicle.m"].shape == (2, 128) and z["X0"].shape == (2, 128, 6)
     # non-empty output folder without --resume/--force: exit 2
     assert main(["sweep", str(study), "--out", str(out)]) == 2
     # --resume with another chunk size is the same study (the chunk changes no number; tests run in float64)
