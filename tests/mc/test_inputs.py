@@ -20,6 +20,7 @@ DOC = {
         "disturbance": {"level": 0.05, "model": "sinusoid"},
         "spread": {"gains": 0.2, "vehicle": 0.1, "fan_tau": 0.3, "fan_gain": 0.1},
         "actuator": {"tau": 0.05},
+        "run": {"substeps": 1},  # one RK4 step per period: the same paths, a shorter compilation
         "init": {"offset": 0.5, "heading": 0.5},
     },
 }

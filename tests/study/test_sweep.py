@@ -21,6 +21,7 @@ transient = 3.0
 [scenario]
 noise.level = 0.02
 disturbance.level = 0.02
+run.substeps = 1  # one RK4 step per period: a shorter compilation (no number here depends on it)
 
 [sweep]
 "reference.radius" = [1.0, 2.0]
