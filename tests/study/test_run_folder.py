@@ -32,6 +32,7 @@ transient = 1.0
 [scenario]
 noise.level = 0.02
 disturbance.level = 0.02
+run.substeps = 1  # one RK4 step per period: a shorter compilation (no check here depends on it)
 
 [sweep]
 "reference.radius" = [1.5, 3.0]
