@@ -85,6 +85,19 @@ def _estimate_lines(quick: bool, vehicles: int | None) -> list[str]:
     return estimate_lines(est, what=what)
 
 
+def _quick_plan_line(vehicles: int | None) -> str:
+    """What ``--quick`` will do, in one line (no probe: the estimate is ``--quick --dry-run``'s)."""
+    studies = load_sub_studies(vehicles=vehicles)
+    for study in studies.values():
+        check_references(study)
+    runs = sum(len(st.cells()) * int(st.settings.vehicles) for st in studies.values())
+    looks = ", ".join(f"{f:.0%}" for f in QUICK_PLAN.fractions)
+    return (
+        f"quick: sequential check of {len(studies)} sub-studies, looks at {looks} of each cell's vehicles, "
+        f"at most {QUICK_PLAN.fractions[-1]:.0%} of the full run's {runs:,} vehicle-runs"
+    )
+
+
 def _check_section_folders(worstcase: Path | None, tail: Path | None) -> None:
     """Refuse a --worst-case / --tail folder without its table, and --tail alone (exit 2)."""
     if tail is not None and worstcase is None:
@@ -102,7 +115,10 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     check_output_dir(out, force=args.force or args.reuse, keep=(".gitignore",))
     enable_x64(args.x64)
-    lines = "\n".join(_estimate_lines(args.quick, args.vehicles))
+    if args.quick and not args.dry_run:  # the probe would cost the quick check a compilation; --dry-run estimates
+        lines = _quick_plan_line(args.vehicles)
+    else:
+        lines = "\n".join(_estimate_lines(args.quick, args.vehicles))
     if args.dry_run:
         print(f"{lines}\ndry run: nothing written to {out}")
         return 0
