@@ -10,6 +10,7 @@ from pathlib import Path
 from ..analyses.theorem6 import CLAIMS, QUICK_PLAN, check_theorem6, load_sub_studies
 from ..study.build import check_references
 from ..study.estimate import combine, extrapolate, probe
+from ..study.parse import Study
 from .common import (
     StopOnSignal,
     UsageError,
@@ -69,12 +70,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def _estimate_lines(quick: bool, vehicles: int | None) -> list[str]:
-    """The estimate of the sub-sweeps (the full run's; ``--quick`` uses at most its plan's last
-    fraction of the vehicles): one probe of the largest sub-study, its rates for all."""
+def _checked_studies(vehicles: int | None) -> dict[str, Study]:
+    """The full run's sub-studies, their references checked (a bad one is a one-line error)."""
     studies = load_sub_studies(vehicles=vehicles)
     for study in studies.values():
         check_references(study)
+    return studies
+
+
+def _estimate_lines(quick: bool, vehicles: int | None) -> list[str]:
+    """The estimate of the sub-sweeps (the full run's; ``--quick`` uses at most its plan's last
+    fraction of the vehicles): one probe of the largest sub-study, its rates for all."""
+    studies = _checked_studies(vehicles)
     work = {n: len(st.cells()) * st.settings.vehicles * st.settings.duration for n, st in studies.items()}
     biggest = max(work, key=work.__getitem__)
     rates = probe(studies[biggest])
@@ -87,9 +94,7 @@ def _estimate_lines(quick: bool, vehicles: int | None) -> list[str]:
 
 def _quick_plan_line(vehicles: int | None) -> str:
     """What ``--quick`` will do, in one line (no probe: the estimate is ``--quick --dry-run``'s)."""
-    studies = load_sub_studies(vehicles=vehicles)
-    for study in studies.values():
-        check_references(study)
+    studies = _checked_studies(vehicles)
     runs = sum(len(st.cells()) * int(st.settings.vehicles) for st in studies.values())
     looks = ", ".join(f"{f:.0%}" for f in QUICK_PLAN.fractions)
     return (

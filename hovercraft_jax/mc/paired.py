@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from .stats import bootstrap_index_blocks
+
 __all__ = ["PairedDifference", "paired_quantile_diff"]
 
 
@@ -63,11 +65,8 @@ def paired_quantile_diff(
         return PairedDifference(q, nan, nan.copy(), nan.copy(), 0)
     est = np.quantile(xb, q) - np.quantile(xa, q)
     boots = np.empty((int(n_boot), q.size))
-    block = max(1, int(4_000_000 // m))  # bound memory: ~32 MB of indices at a time
-    for start in range(0, int(n_boot), block):
-        nb = min(block, int(n_boot) - start)
-        idx = rng.integers(0, m, size=(nb, m))
-        boots[start : start + nb] = (np.quantile(xb[idx], q, axis=1) - np.quantile(xa[idx], q, axis=1)).T
+    for start, idx in bootstrap_index_blocks(m, int(n_boot), rng):
+        boots[start : start + idx.shape[0]] = (np.quantile(xb[idx], q, axis=1) - np.quantile(xa[idx], q, axis=1)).T
     al = (1.0 - conf) / 2
     lo, hi = np.quantile(boots, [al, 1 - al], axis=0)
     return PairedDifference(q, est, lo, hi, int(m))

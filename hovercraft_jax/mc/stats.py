@@ -10,7 +10,7 @@ report is reproducible from the study seed.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,6 +25,7 @@ __all__ = [
     "ZeroFailureCertificate",
     "zero_failure_certificate",
     "runs_to_certify",
+    "bootstrap_index_blocks",
     "bootstrap_quantile_ci",
     "quantile_order_ci",
     "bootstrap_quantile_diff_ci",
@@ -141,14 +142,19 @@ def zero_failure_certificate(runs: int, conf: float = 0.95) -> ZeroFailureCertif
     )
 
 
-def _resampled_quantiles(data: np.ndarray, q: float, rng: np.random.Generator, n_boot: int) -> np.ndarray:
-    n = data.size
-    out = np.empty(n_boot)
-    block = max(1, int(4_000_000 // max(n, 1)))  # bound memory: ~32 MB of indices at a time
+def bootstrap_index_blocks(n: int, n_boot: int, rng: np.random.Generator) -> Iterator[tuple[int, np.ndarray]]:
+    """The indices of ``n_boot`` bootstrap resamples of ``n`` values (with replacement), in blocks
+    that bound memory (~32 MB of indices at a time): ``(first resample, indices (block, n))``.
+    Paired data index both samples with the same block (one vehicle index picks both values)."""
+    block = max(1, int(4_000_000 // max(n, 1)))
     for start in range(0, n_boot, block):
-        b = min(block, n_boot - start)
-        idx = rng.integers(0, n, size=(b, n))
-        out[start : start + b] = np.quantile(data[idx], q, axis=1)
+        yield start, rng.integers(0, n, size=(min(block, n_boot - start), n))
+
+
+def _resampled_quantiles(data: np.ndarray, q: float, rng: np.random.Generator, n_boot: int) -> np.ndarray:
+    out = np.empty(n_boot)
+    for start, idx in bootstrap_index_blocks(data.size, n_boot, rng):
+        out[start : start + idx.shape[0]] = np.quantile(data[idx], q, axis=1)
     return out
 
 

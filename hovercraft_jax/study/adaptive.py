@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..mc.stats import quantile_order_ci
+from ..mc.summary import SUMMARY_CONF
 from .schema import StudySettings
 
 __all__ = [
@@ -35,9 +36,10 @@ __all__ = [
     "stack_padded",
 ]
 
-#: the quantile whose interval decides, and the interval's confidence
+#: the quantile whose interval decides, and the interval's confidence: summary.csv's
+#: ``ultimate_p90_ci_low``/``_high`` (:data:`~hovercraft_jax.mc.SUMMARY_CONF`)
 QUANTILE = 0.9
-CONFIDENCE = 0.95
+CONFIDENCE = SUMMARY_CONF
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ note, Markdown evidence, figure name), collected by :mod:`.claims`."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
@@ -45,16 +46,7 @@ def _evaluate_boundedness(data: Mapping[str, SweepData], th: Thresholds) -> Clai
     r1 = rule_boundedness(lost, n, th).with_evidence(
         per_cell=per_cell,
         lower_cp=lower_cp,
-        certificate=None
-        if cert is None
-        else {
-            "runs": cert.runs,
-            "conf": cert.conf,
-            "p_upper": cert.p_upper,
-            "next_p": cert.next_p,
-            "runs_for_next": cert.runs_for_next,
-            "text": cert.text("lost"),
-        },
+        certificate=None if cert is None else dataclasses.asdict(cert) | {"text": cert.text("lost")},
     )
     cells = range(len(rs.cfgs))
     plot = {

@@ -4,6 +4,7 @@ trade-off, radius and D-feasibility, the transient.  One :class:`~.claim.Claim` 
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Mapping
 from typing import Any
 
@@ -53,7 +54,7 @@ def _evaluate_tradeoff(data: Mapping[str, SweepData], th: Thresholds) -> ClaimOu
     dom = [x for x in ev["slices"] if x["in_domain"]]
     key = (
         f"in the domain ({ev['domain']}): "
-        + ", ".join(f"{x['result']} {sum(1 for y in dom if y['result'] == x['result'])}" for x in _unique(dom))
+        + ", ".join(f"{r} {c}" for r, c in Counter(x["result"] for x in dom).items())
         + f"; outside: holds at {', '.join(ev['holds_outside']) or 'none'}; "
         f"fails at {', '.join(ev['fails_outside']) or 'none'}"
     )
@@ -67,13 +68,6 @@ def _evaluate_tradeoff(data: Mapping[str, SweepData], th: Thresholds) -> ClaimOu
         key=key,
         plot=r5.evidence,
     )
-
-
-def _unique(slices: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    seen: dict[str, dict[str, Any]] = {}
-    for x in slices:
-        seen.setdefault(x["result"], x)
-    return list(seen.values())
 
 
 def _note_tradeoff(ev: dict[str, Any]) -> str:

@@ -8,11 +8,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from ...mc.breakdown import breakdown_level
-from ...mc.stats import clopper_pearson_interval
 from .definitions import DEFAULT, Thresholds
 from .rules import Verdict, bound_ci, json_float, significantly_below
 
-__all__ = ["floor_envelope", "rule_floor", "lost_state", "rule_smallness"]
+__all__ = ["floor_envelope", "rule_floor", "rule_smallness"]
 
 
 def floor_envelope(eps: float, Ts: float, *, lam: float, U1: float, th: Thresholds = DEFAULT) -> float:
@@ -147,19 +146,6 @@ def rule_floor(
     return Verdict(v, rule, ev)
 
 
-def lost_state(lost: int, n: int, *, tol: float, conf: float) -> str:
-    """``intact`` / ``broken`` / ``undecided`` by the lost fraction against ``tol`` (two-sided
-    ``conf`` Clopper–Pearson; the breakdown-by-escape variant of claim 4)."""
-    if n < 1:
-        return "undecided"
-    low, high = clopper_pearson_interval(int(lost), int(n), conf)
-    if high < tol:
-        return "intact"
-    if low >= tol:
-        return "broken"
-    return "undecided"
-
-
 def rule_smallness(
     levels: Sequence[float],
     converged: Sequence[int],
@@ -177,21 +163,19 @@ def rule_smallness(
     ``converged``, ``lost`` of ``n`` vehicles and the p90 [m] of the window-max error over all
     vehicles (reported).  Each level is *intact*, *broken* or *undecided* by
     :func:`hovercraft_jax.mc.breakdown.level_state` (fewer than ``break_converged`` converge;
-    the ``lost`` variant: :func:`lost_state`); a* = the smallest broken level.  Prediction:
+    the ``lost`` variant: the same with the vehicles not lost against
+    ``1 − break_lost``); a* = the smallest broken level.  Prediction:
     every level ≤ ``c_lo``·U1 is intact and a* ≤ ``c_hi``·U1.  Rule: *violated* if a level ≤
     ``c_lo``·U1 is broken, or every level ≤ ``c_hi``·U1 is intact while the grid reaches
     ``c_hi``·U1; *supported* if the prediction holds; else inconclusive (undecided levels, or
     a grid that reaches neither bound)."""
     lv = np.asarray(levels, float)
-    if th.breakdown_by == "lost":
-        states = tuple(
-            lost_state(int(x), int(m), tol=th.break_lost, conf=th.conf) for x, m in zip(lost, n, strict=True)
-        )
-        order = np.argsort(lv)
-        a_star = next((float(lv[i]) for i in order if states[i] == "broken"), None)
+    if th.breakdown_by == "lost":  # broken when at least break_lost are lost: fewer than 1 - break_lost kept
+        kept = [int(m) - int(x) for x, m in zip(lost, n, strict=True)]
+        bd = breakdown_level(lv, kept, n, prob=1.0 - th.break_lost, conf=th.conf)
     else:
         bd = breakdown_level(lv, converged, n, prob=th.break_converged, conf=th.conf)
-        states, a_star = bd.states, bd.a_star
+    states, a_star = bd.states, bd.a_star
     tol = 1 + 1e-9
     low = [i for i in range(lv.size) if lv[i] <= th.c_lo * U1 * tol]
     high = [i for i in range(lv.size) if lv[i] <= th.c_hi * U1 * tol]

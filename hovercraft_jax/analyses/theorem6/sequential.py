@@ -131,8 +131,6 @@ def run_sequential(
             break
     used = sum(have[n] * len(studies[n].cells()) for n in studies)
     full_total = sum(int(s.settings.vehicles) * len(s.cells()) for s in studies.values())
-    if used > math.ceil(plan.fractions[-1] * full_total) + 2 * sum(len(s.cells()) for s in studies.values()):
-        raise RuntimeError("sequential plan exceeded its budget")  # pragma: no cover - guaranteed by the plan
     return SequentialRun(
         results={c.number: results[c.number] for c in claims},
         data=data,

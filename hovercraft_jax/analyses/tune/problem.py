@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ...core.params import Gains
-from ...mc import DEFAULT_THRESHOLDS, GAIN_FIELDS, Cell, converged_mask, run_candidates, settling_times
+from ...mc import DEFAULT_THRESHOLDS, GAIN_FIELDS, Cell, run_candidates, settling_times
 from ...study.build import build_cell, cell_margin
 from ...study.parse import Study
 from ...study.sweep import cell_summary
@@ -172,10 +172,10 @@ def evaluate(
         res = run_candidates(cell, _gains_batch(pb, c, gains), seed=seed, cell_index=c, vehicles=vehicles)
         for p in range(n_cand):
             r = {k: v[p] for k, v in res.items()}
-            obj[p, c] = getattr(cell_summary(r, s, pb.margins[c]), pb.objective)
-            d = np.asarray(r["diverged"], bool)
-            conv[p, c] = float(np.mean(converged_mask(d, r["ult"], pb.converge_bound)))
-            div[p, c] = float(np.mean(d))
+            row = cell_summary(r, s, pb.margins[c])  # converged_frac: study.converge_bound, as pb's
+            obj[p, c] = getattr(row, pb.objective)
+            conv[p, c] = float(row.converged_frac)
+            div[p, c] = float(np.mean(np.asarray(r["diverged"], bool)))
             if keep_values:
                 values[p].append(vehicle_values(r, pb.objective, window))
     worst = np.max(obj, axis=1)  # NaN if any cell's is
