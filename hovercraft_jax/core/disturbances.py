@@ -45,7 +45,11 @@ __all__ = [
     "draw_constant",
     "constant_from_uniforms",
     "DISTURBANCE_UNIFORMS",
+    "DISTURBANCE_PATHS",
+    "PIECE_PATH",
+    "CONSTANT_PATHS",
     "disturbance_uniforms",
+    "disturbance_uniforms_from_words",
     "disturbance_from_uniforms",
     "draw_disturbance",
     "disturbance_fn",
@@ -105,8 +109,8 @@ def draw_constant(key: jax.Array, level: Any, dtype: Any) -> jax.Array:
     """MODEL.md §7 constant draw: ``(dx, dy)`` of norm ``level[0]`` (planar level; the
     ``level[1]`` entry scales y, equal to ``level[0]`` by default) in a random
     direction, ``dtheta`` uniform in ``[-level[2], level[2]]``."""
-    ka, kb = jax.random.split(key)
-    return constant_from_uniforms(jax.random.uniform(ka, (), dtype), jax.random.uniform(kb, (), dtype), level, dtype)
+    f = threefry.words_to_uniform(*threefry.derive_words(*threefry.key_words(key), CONSTANT_PATHS), dtype)
+    return constant_from_uniforms(f[0], f[1], level, dtype)
 
 
 @jax.tree_util.register_dataclass
@@ -133,23 +137,33 @@ class Disturbance:
     bound: str = field(default="box", metadata={"static": True})
 
 
+#: the counter paths (:func:`~hovercraft_jax.core.threefry.derive_words`) of the disturbance
+#: uniforms under a disturbance key: ``k_const, k_freq, k_phase, k_piece = split(key, 4)``,
+#: ``ka, kb = split(k_const)``; (constant angle, constant yaw) = ``uniform(ka, ())``,
+#: ``uniform(kb, ())``, then ``uniform(k_freq, (3,))`` and ``uniform(k_phase, (3,))``
+DISTURBANCE_PATHS = ((0, 0, 0), (0, 1, 0), (1, 0), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2))
+#: the path of the key of the ``piecewise`` pieces (``k_piece``)
+PIECE_PATH = (3,)
+#: the paths of the two uniforms of :func:`draw_constant`: ``uniform(ka, ())``, ``uniform(kb, ())``
+#: for ``ka, kb = split(key)``
+CONSTANT_PATHS = ((0, 0), (1, 0))
 #: how many uniforms in [0, 1) one drawn disturbance takes (:func:`disturbance_uniforms`)
-DISTURBANCE_UNIFORMS = 8
+DISTURBANCE_UNIFORMS = len(DISTURBANCE_PATHS)
 
 
 def disturbance_uniforms(key: jax.Array, dtype: Any) -> tuple[jax.Array, jax.Array]:
     """The uniforms in ``[0, 1)`` a disturbance key draws, (8,) = (constant angle, constant
-    yaw, 3 frequencies, 3 phases), and the key data of the ``piecewise`` pieces."""
-    k_const, k_freq, k_phase, k_piece = jax.random.split(key, 4)
-    ka, kb = jax.random.split(k_const)
-    f = jnp.concatenate(
-        [
-            jnp.stack([jax.random.uniform(ka, (), dtype), jax.random.uniform(kb, (), dtype)]),
-            jax.random.uniform(k_freq, (3,), dtype),
-            jax.random.uniform(k_phase, (3,), dtype),
-        ]
-    )
-    return f, jax.random.key_data(k_piece)
+    yaw, 3 frequencies, 3 phases), and the key data of the ``piecewise`` pieces: the draws of
+    :data:`DISTURBANCE_PATHS` (``jax.random``'s bits, one hash per depth of the key tree)."""
+    words = threefry.derive_words(*threefry.key_words(key), DISTURBANCE_PATHS + (PIECE_PATH,))
+    return disturbance_uniforms_from_words(*words, dtype)
+
+
+def disturbance_uniforms_from_words(y1: Any, y2: Any, dtype: Any) -> tuple[jax.Array, jax.Array]:
+    """:func:`disturbance_uniforms` from the hash words of :data:`DISTURBANCE_PATHS` followed by
+    :data:`PIECE_PATH` (leading axis; a caller that derives them within a larger key tree)."""
+    n = DISTURBANCE_UNIFORMS
+    return threefry.words_to_uniform(y1[:n], y2[:n], dtype), jnp.stack([y1[n], y2[n]], axis=-1)
 
 
 def disturbance_from_uniforms(
@@ -210,7 +224,7 @@ def disturbance_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:
         return lambda t: d.value
     if d.model == "piecewise":
         piece = jnp.floor(t_sample / d.hold + 1e-6).astype(jnp.int32)
-        key = jax.random.fold_in(jax.random.wrap_key_data(d.key), piece)
+        key = threefry.fold_in(jax.random.wrap_key_data(d.key), piece)
         value = draw_constant(key, d.level, d.value.dtype)
         return lambda t: value
     if d.model == "parametric":

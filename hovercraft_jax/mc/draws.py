@@ -16,12 +16,20 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..core.disturbances import Disturbance, disturbance_from_uniforms, disturbance_uniforms, uniform_from_unit
-from ..core.keys import stream
+from ..core.disturbances import (
+    DISTURBANCE_PATHS,
+    PIECE_PATH,
+    Disturbance,
+    disturbance_from_uniforms,
+    disturbance_uniforms_from_words,
+    uniform_from_unit,
+)
+from ..core.keys import STREAMS, stream
 from ..core.params import Gains, RunSettings, VehicleParams
 from ..core.plant import Actuator
 from ..core.reference import flat_reference
 from ..core.simulate import Scenario
+from ..core.threefry import derive_words, key_words, words_to_uniform
 
 __all__ = [
     "DrawSpec",
@@ -143,17 +151,33 @@ def _spread(nominal: Any, spread: Any, u: jax.Array, log: bool) -> jax.Array:
     return nominal * (1 + spread * u)
 
 
+#: the uniforms of :class:`VehicleUniforms` drawn from a stream of :data:`~hovercraft_jax.core.keys.STREAMS`
+#: by ``jax.random.uniform(stream(key, name), (n,))``: (field, stream, n)
+_STREAM_UNIFORMS = (("vehicle", "vehicle", 8), ("gains", "gains", 5), ("init", "init", 6), ("fans", "fans", 3))
+
+
+def _uniform_paths() -> list[tuple[int, ...]]:
+    """The counter paths (:func:`~hovercraft_jax.core.threefry.derive_words`) of a vehicle's
+    uniforms under its key: word ``j`` of each stream of :data:`_STREAM_UNIFORMS`, then the
+    disturbance stream's :data:`~hovercraft_jax.core.disturbances.DISTURBANCE_PATHS` and piece key."""
+    paths = [(STREAMS[s], j) for _, s, n in _STREAM_UNIFORMS for j in range(n)]
+    return paths + [(STREAMS["disturbance"],) + p for p in DISTURBANCE_PATHS + (PIECE_PATH,)]
+
+
 def vehicle_uniforms(key: jax.Array, dtype: Any) -> VehicleUniforms:
-    """The uniforms vehicle key ``key`` draws (one vehicle; its streams of :mod:`hovercraft_jax.core.keys`)."""
-    f_dist, piece_key = disturbance_uniforms(stream(key, "disturbance"), dtype)
-    return VehicleUniforms(
-        vehicle=jax.random.uniform(stream(key, "vehicle"), (8,), dtype),
-        gains=jax.random.uniform(stream(key, "gains"), (5,), dtype),
-        disturbance=f_dist,
-        init=jax.random.uniform(stream(key, "init"), (6,), dtype),
-        fans=jax.random.uniform(stream(key, "fans"), (3,), dtype),
-        piece_key=piece_key,
-    )
+    """The uniforms vehicle key ``key`` draws (one vehicle; its streams of :mod:`hovercraft_jax.core.keys`):
+    ``jax.random.uniform(stream(key, "vehicle"), (8,))`` and so on, bit for bit, derived as one
+    key tree (one hash per depth; ``jax.random``'s calls would be a dozen rolled loops, each
+    kernels of its own to compile)."""
+    y1, y2 = derive_words(*key_words(key), _uniform_paths())
+    n = sum(n for _, _, n in _STREAM_UNIFORMS)
+    f = words_to_uniform(y1[:n], y2[:n], dtype)
+    out, i = {}, 0
+    for field_name, _, m in _STREAM_UNIFORMS:
+        out[field_name] = f[i : i + m]
+        i += m
+    f_dist, piece_key = disturbance_uniforms_from_words(y1[n:], y2[n:], dtype)
+    return VehicleUniforms(disturbance=f_dist, piece_key=piece_key, **out)
 
 
 def vehicle_from_uniforms(f: VehicleUniforms, cell: Cell) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:

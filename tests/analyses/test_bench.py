@@ -44,8 +44,10 @@ def test_bench_quick_json_structure(tmp_path, capsys, monkeypatch):
     for key in ("flops", "transcendentals", "bytes"):
         assert math.isfinite(roof["per_step"][key]) and roof["per_step"][key] > 0, key
         assert roof["per_step"][key] >= roof["as_reported_per_step"][key], key
-    for key in ("flops", "bytes"):  # XLA counts each loop body once: the loops at their trip counts are far more
-        assert roof["per_step"][key] > 10 * roof["as_reported_per_step"][key], key
+    # XLA counts each loop body once: the loops at their trip counts are several times more, even in
+    # this 50-sample run whose per-vehicle draws (outside the loops, counted alike) weigh 1/50 per step
+    for key in ("flops", "bytes"):
+        assert roof["per_step"][key] > 2 * roof["as_reported_per_step"][key], key
     assert roof["hlo_ops_per_step"]["flops"] == pytest.approx(roof["per_step"]["flops"], rel=1e-9)
     for p in roof["peaks"].values():
         for key in ("one_device", "process", "per_core"):

@@ -57,3 +57,48 @@ def test_uniform_and_sample_noise_are_jax_random_bit_for_bit(dtype):
     )
     np.testing.assert_array_equal(seq, np.asarray(jax.vmap(lambda k: ref(keys[3], k))(jnp.arange(60))))
     assert want.min() >= -1.0 and want.max() < 1.0
+
+
+def _jax_random_path(key: jax.Array, path: tuple[int, ...]) -> jax.Array:
+    """The key ``jax.random`` reaches along a counter path: ``fold_in`` at every step."""
+    for c in path:
+        key = jax.random.fold_in(key, c)
+    return jax.random.key_data(key)
+
+
+def test_derive_words_is_a_chain_of_jax_random_fold_ins():
+    keys = _keys(40)
+    paths = [(3,), (1, 0, 2), (1, 0), (0, 0, 0), (2, 5), (1, 0, 2)]  # mixed depths, shared prefixes, a repeat
+    y1, y2 = threefry.derive_words(*threefry.key_words(keys), paths)
+    assert y1.shape == y2.shape == (len(paths), 40)
+    for i, p in enumerate(paths):
+        want = np.asarray(jax.vmap(lambda k, p=p: _jax_random_path(k, p))(keys))
+        np.testing.assert_array_equal(np.asarray(y1[i]), want[:, 0])
+        np.testing.assert_array_equal(np.asarray(y2[i]), want[:, 1])
+
+
+@pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
+def test_split_and_uniform_are_paths_of_the_tree(dtype):
+    # the identities derive_words rests on: entry j of split(key, n) and word j of uniform(key, (n,))
+    # (and the one word of uniform(key, ())) are the hash of the counter (0, j)
+    key = _keys(3)[2]
+    k1, k2 = threefry.key_words(key)
+    split = np.asarray(jax.random.key_data(jax.random.split(key, 4)))
+    y1, y2 = threefry.derive_words(k1, k2, [(j,) for j in range(4)])
+    np.testing.assert_array_equal(np.stack([y1, y2], -1), split)
+    sub = jax.random.split(key, 4)[1]
+    want = np.asarray(jax.random.uniform(sub, (5,), dtype))
+    # [0, 1) as the draws use it: (f - 1) * 1 + 0 is exact whether or not XLA fuses the multiply-add
+    tree = jax.jit(
+        lambda a, b: threefry.words_to_uniform(*threefry.derive_words(a, b, [(1, j) for j in range(5)]), dtype)
+    )
+    got = np.asarray(tree(k1, k2))
+    np.testing.assert_array_equal(got.view(np.uint8), want.view(np.uint8))
+    scalar = threefry.words_to_uniform(*threefry.derive_words(k1, k2, [(0,)]), dtype)[0]
+    assert np.asarray(scalar).tobytes() == np.asarray(jax.random.uniform(key, (), dtype)).tobytes()
+
+
+def test_derive_words_rejects_bad_paths():
+    for bad in ([], [()], [(1, -1)], [(2**32,)]):
+        with pytest.raises(ValueError, match="paths"):
+            threefry.derive_words(np.uint32(1), np.uint32(2), bad)

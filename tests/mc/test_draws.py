@@ -1,0 +1,67 @@
+"""A vehicle's uniforms, derived as one key tree, are the bits of the jax.random calls they stand for."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hovercraft_jax.core.disturbances import disturbance_uniforms, draw_constant
+from hovercraft_jax.core.keys import STREAMS, vehicle_key
+from hovercraft_jax.mc.draws import vehicle_uniforms
+
+
+def _jax_random_uniforms(key: jax.Array, dtype: object) -> dict[str, np.ndarray]:
+    """The draws written with jax.random, as the first release made them (the definition)."""
+
+    def stream(name: str) -> jax.Array:
+        return jax.random.fold_in(key, STREAMS[name])
+
+    k_const, k_freq, k_phase, k_piece = jax.random.split(stream("disturbance"), 4)
+    ka, kb = jax.random.split(k_const)
+    dist = jnp.concatenate(
+        [
+            jnp.stack([jax.random.uniform(ka, (), dtype), jax.random.uniform(kb, (), dtype)]),
+            jax.random.uniform(k_freq, (3,), dtype),
+            jax.random.uniform(k_phase, (3,), dtype),
+        ]
+    )
+    return {
+        "vehicle": jax.random.uniform(stream("vehicle"), (8,), dtype),
+        "gains": jax.random.uniform(stream("gains"), (5,), dtype),
+        "init": jax.random.uniform(stream("init"), (6,), dtype),
+        "fans": jax.random.uniform(stream("fans"), (3,), dtype),
+        "disturbance": dist,
+        "piece_key": jax.random.key_data(k_piece),
+    }
+
+
+@pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
+def test_vehicle_uniforms_are_the_jax_random_draws(dtype):
+    keys = jax.vmap(lambda i: vehicle_key(2013, 5, i))(jnp.arange(64))
+    want = jax.jit(jax.vmap(lambda k: _jax_random_uniforms(k, dtype)))(keys)
+    got = jax.jit(jax.vmap(lambda k: vehicle_uniforms(k, dtype)))(keys)
+    for name, w in want.items():
+        g = np.asarray(getattr(got, name))
+        assert g.dtype == np.asarray(w).dtype, name
+        np.testing.assert_array_equal(g.view(np.uint8), np.asarray(w).view(np.uint8), err_msg=name)
+    # the stand-alone disturbance draw is the same sub-tree
+    f, piece = jax.vmap(lambda k: disturbance_uniforms(jax.random.fold_in(k, STREAMS["disturbance"]), dtype))(keys)
+    np.testing.assert_array_equal(np.asarray(f), np.asarray(want["disturbance"]))
+    np.testing.assert_array_equal(np.asarray(piece), np.asarray(want["piece_key"]))
+
+
+def test_vehicle_key_is_two_jax_random_fold_ins():
+    want = jax.random.key_data(jax.random.fold_in(jax.random.fold_in(jax.random.key(77), 3), 1234))
+    np.testing.assert_array_equal(np.asarray(jax.random.key_data(vehicle_key(77, 3, 1234))), np.asarray(want))
+
+
+def test_draw_constant_is_its_jax_random_definition():
+    key = jax.random.fold_in(jax.random.key(9), 4)
+    ka, kb = jax.random.split(key)
+    level = jnp.asarray([0.05, 0.04, 0.1], jnp.float64)
+    fa, fb = jax.random.uniform(ka, (), jnp.float64), jax.random.uniform(kb, (), jnp.float64)
+    ang, yaw = 2 * jnp.pi * fa, 2 * fb - 1
+    want = np.asarray([0.05 * jnp.cos(ang), 0.04 * jnp.sin(ang), 0.1 * yaw])
+    np.testing.assert_allclose(np.asarray(draw_constant(key, level, jnp.float64)), want, rtol=0, atol=1e-15)
