@@ -39,10 +39,23 @@ def reference_inputs(
     n_points: int = 601,
     family: Any = 1.0,
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
-    """``(t, u1r(t), u2r(t))`` on ``n_points`` times over ``[0, horizon]`` [s]."""
+    """``(t, u1r(t), u2r(t))`` on ``n_points`` times over ``[0, horizon]`` [s]: compiled once per
+    reference type and grid size when ``traj`` is a pytree (the package's references; op by op
+    the flat reference's derivatives are a few hundred dispatches, each a compilation the first
+    time), op by op for a plain function (a user's ``reference.function``)."""
+    leaf = jax.tree_util.treedef_is_leaf(jax.tree_util.tree_structure(traj))
+    return (_reference_inputs if leaf else _reference_inputs_jit)(traj, vehicle, horizon, n_points, family)
+
+
+def _reference_inputs(
+    traj: Callable[[Any], jax.Array], vehicle: VehicleParams, horizon: Any, n_points: int, family: Any
+) -> tuple[jax.Array, jax.Array, jax.Array]:
     t = _grid(horizon, n_points)
     fr = jax.vmap(lambda tt: flat_reference(traj, tt, vehicle, family))(t)
     return t, fr.u1r, fr.u2r
+
+
+_reference_inputs_jit = jax.jit(_reference_inputs, static_argnums=(3,))
 
 
 def d_feasibility_slack(u1r: Any, u2r: Any, vehicle: VehicleParams) -> jax.Array:
