@@ -315,6 +315,13 @@ def broadcast_tree(tree: Any, n: int) -> Any:
     return jax.tree.map(lambda a: jnp.broadcast_to(jnp.asarray(a), (n,) + jnp.shape(a)), tree)
 
 
+@jax.jit
+def _reference_velocity(reference: Any, ts: jax.Array) -> jax.Array:
+    """``dp_r/dt`` [m/s] of a trajectory pytree at the times ``ts`` (n,): shape (n, 2); one
+    compiled program (op by op, the forward-mode derivative is a compilation per operation)."""
+    return jax.vmap(jax.jacfwd(reference))(ts)
+
+
 def single_run(
     *,
     reference: Any,
@@ -381,7 +388,7 @@ def single_run(
     pr = np.asarray(out.p_ref[0])
     t = np.asarray(out.t[0])
     ts = jnp.asarray(t)
-    dref = np.asarray(jax.vmap(jax.jacfwd(reference))(ts))
+    dref = np.asarray(_reference_velocity(reference, ts))
     return {
         "t": t,
         "x": X[:, 0],
