@@ -43,8 +43,13 @@ def reference_inputs(
     reference type and grid size when ``traj`` is a pytree (the package's references; op by op
     the flat reference's derivatives are a few hundred dispatches, each a compilation the first
     time), op by op for a plain function (a user's ``reference.function``)."""
-    leaf = jax.tree_util.treedef_is_leaf(jax.tree_util.tree_structure(traj))
-    return (_reference_inputs if leaf else _reference_inputs_jit)(traj, vehicle, horizon, n_points, family)
+    return (_reference_inputs if _op_by_op(traj) else _reference_inputs_jit)(traj, vehicle, horizon, n_points, family)
+
+
+def _op_by_op(traj: Any) -> bool:
+    """Whether ``traj`` runs op by op: a plain function (a pytree leaf) cannot be a jit argument;
+    a trajectory pytree (the package's references) is compiled."""
+    return jax.tree_util.treedef_is_leaf(jax.tree_util.tree_structure(traj))
 
 
 def _reference_inputs(
@@ -125,5 +130,4 @@ def _smallest(slack: Callable[..., jax.Array], traj: Callable[[Any], jax.Array],
     vehicle, horizon, n_points, family as :func:`_smallest_eager` takes them): compiled once per
     reference type and grid size when ``traj`` is a pytree (the package's references), op by op
     for a plain function (a user's ``reference.function``)."""
-    leaf = jax.tree_util.treedef_is_leaf(jax.tree_util.tree_structure(traj))
-    return (_smallest_eager if leaf else _smallest_jit)(slack, traj, *grid)
+    return (_smallest_eager if _op_by_op(traj) else _smallest_jit)(slack, traj, *grid)

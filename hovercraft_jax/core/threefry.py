@@ -29,7 +29,6 @@ from jax import lax
 __all__ = [
     "threefry2x32",
     "fold_in_words",
-    "random_words",
     "uniform_words",
     "words_to_uniform",
     "derive_words",
@@ -89,18 +88,14 @@ def _combine(y1: jax.Array, y2: jax.Array, bits: int) -> jax.Array:
     return lax.bitwise_or(lax.shift_left(y1.astype(u), np.uint64(32)), y2.astype(u))
 
 
-def random_words(k1: Any, k2: Any, n: int, bits: int) -> jax.Array:
-    """``n`` words of ``bits`` (32 or 64) random bits of the key of words ``(k1, k2)`` (any
-    shape ``S``), as ``jax.random.bits(key, (n,))`` gives them, shape ``(n,) + S``: word ``j``
-    from the hash of the counter ``(0, j)`` (32 bits: the xor of the two output words; 64:
-    their concatenation).  One elementwise array operation (the counters broadcast along the
-    leading axis), which XLA vectorises; a stack of ``n`` separate words would not."""
-    if bits not in (32, 64):
-        raise ValueError(f"bits = {bits}: allowed is 32 or 64")
+def _counter_words(k1: Any, k2: Any, n: int) -> tuple[jax.Array, jax.Array]:
+    """The hashes of the counters ``(0, j)``, ``j < n``, under the key ``(k1, k2)`` (any shape
+    ``S``), shape ``(n,) + S``, as ``jax.random.bits(key, (n,))`` hashes them: one elementwise
+    array operation (the counters broadcast along the leading axis), which XLA vectorises; a
+    stack of ``n`` separate words would not."""
     k1, k2 = jnp.asarray(k1, jnp.uint32), jnp.asarray(k2, jnp.uint32)
     j = lax.broadcasted_iota(jnp.uint32, (n,) + k1.shape, 0)
-    y1, y2 = threefry2x32(k1[None], k2[None], np.uint32(0), j)
-    return _combine(y1, y2, bits)
+    return threefry2x32(k1[None], k2[None], np.uint32(0), j)
 
 
 def words_to_uniform(y1: Any, y2: Any, dtype: Any, minval: float = 0.0, maxval: float = 1.0) -> jax.Array:
@@ -121,10 +116,7 @@ def uniform_words(k1: Any, k2: Any, n: int, dtype: Any, minval: float, maxval: f
     """``jax.random.uniform(key, (n,), dtype, minval, maxval)`` bit for bit (float32 or
     float64) for the key of words ``(k1, k2)`` (any shape ``S``), entry axis first: shape
     ``(n,) + S``."""
-    k1, k2 = jnp.asarray(k1, jnp.uint32), jnp.asarray(k2, jnp.uint32)
-    j = lax.broadcasted_iota(jnp.uint32, (n,) + k1.shape, 0)
-    y1, y2 = threefry2x32(k1[None], k2[None], np.uint32(0), j)
-    return words_to_uniform(y1, y2, dtype, minval, maxval)
+    return words_to_uniform(*_counter_words(k1, k2, n), dtype, minval, maxval)
 
 
 def derive_words(k1: Any, k2: Any, paths: Sequence[tuple[int, ...]]) -> tuple[jax.Array, jax.Array]:

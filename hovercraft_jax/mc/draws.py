@@ -18,6 +18,7 @@ import numpy as np
 
 from ..core.disturbances import (
     DISTURBANCE_PATHS,
+    DISTURBANCE_UNIFORMS,
     PIECE_PATH,
     Disturbance,
     disturbance_from_uniforms,
@@ -40,6 +41,7 @@ __all__ = [
     "DEFAULT_ANGLE_THRESHOLDS",
     "VehicleUniforms",
     "vehicle_uniforms",
+    "UNIFORM_SIZES",
     "vehicle_from_uniforms",
     "actuator_from_uniforms",
     "draw_vehicles",
@@ -151,16 +153,18 @@ def _spread(nominal: Any, spread: Any, u: jax.Array, log: bool) -> jax.Array:
     return nominal * (1 + spread * u)
 
 
-#: the uniforms of :class:`VehicleUniforms` drawn from a stream of :data:`~hovercraft_jax.core.keys.STREAMS`
-#: by ``jax.random.uniform(stream(key, name), (n,))``: (field, stream, n)
-_STREAM_UNIFORMS = (("vehicle", "vehicle", 8), ("gains", "gains", 5), ("init", "init", 6), ("fans", "fans", 3))
+#: sizes of the uniform groups of :class:`VehicleUniforms`, in the order of ``z``
+#: (:mod:`hovercraft_jax.mc.inputs`); every group but ``disturbance`` is
+#: ``jax.random.uniform(stream(key, name), (size,))`` of the stream of that name
+UNIFORM_SIZES = (("vehicle", 8), ("gains", 5), ("disturbance", DISTURBANCE_UNIFORMS), ("init", 6), ("fans", 3))
+_STREAM_GROUPS = tuple((name, n) for name, n in UNIFORM_SIZES if name != "disturbance")
 
 
 def _uniform_paths() -> list[tuple[int, ...]]:
     """The counter paths (:func:`~hovercraft_jax.core.threefry.derive_words`) of a vehicle's
-    uniforms under its key: word ``j`` of each stream of :data:`_STREAM_UNIFORMS`, then the
-    disturbance stream's :data:`~hovercraft_jax.core.disturbances.DISTURBANCE_PATHS` and piece key."""
-    paths = [(STREAMS[s], j) for _, s, n in _STREAM_UNIFORMS for j in range(n)]
+    uniforms under its key: word ``j`` of each stream group, then the disturbance stream's
+    :data:`~hovercraft_jax.core.disturbances.DISTURBANCE_PATHS` and piece key."""
+    paths = [(STREAMS[name], j) for name, n in _STREAM_GROUPS for j in range(n)]
     return paths + [(STREAMS["disturbance"],) + p for p in DISTURBANCE_PATHS + (PIECE_PATH,)]
 
 
@@ -170,14 +174,15 @@ def vehicle_uniforms(key: jax.Array, dtype: Any) -> VehicleUniforms:
     key tree (one hash per depth; ``jax.random``'s calls would be a dozen rolled loops, each
     kernels of its own to compile)."""
     y1, y2 = derive_words(*key_words(key), _uniform_paths())
-    n = sum(n for _, _, n in _STREAM_UNIFORMS)
-    f = words_to_uniform(y1[:n], y2[:n], dtype)
-    out, i = {}, 0
-    for field_name, _, m in _STREAM_UNIFORMS:
-        out[field_name] = f[i : i + m]
-        i += m
+    sizes = [n for _, n in _STREAM_GROUPS]
+    n = sum(sizes)
+    groups = jnp.split(words_to_uniform(y1[:n], y2[:n], dtype), np.cumsum(sizes)[:-1])
     f_dist, piece_key = disturbance_uniforms_from_words(y1[n:], y2[n:], dtype)
-    return VehicleUniforms(disturbance=f_dist, piece_key=piece_key, **out)
+    return VehicleUniforms(
+        disturbance=f_dist,
+        piece_key=piece_key,
+        **{name: g for (name, _), g in zip(_STREAM_GROUPS, groups, strict=True)},
+    )
 
 
 def vehicle_from_uniforms(f: VehicleUniforms, cell: Cell) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:

@@ -24,9 +24,9 @@ import jax
 import jax.numpy as jnp
 from jax.scipy.special import ndtr
 
-from ..core.disturbances import DISTURBANCE_UNIFORMS, noise_sequence, uniform_from_unit
+from ..core.disturbances import noise_sequence, uniform_from_unit
 from ..core.keys import stream
-from .draws import VehicleUniforms, vehicle_uniforms
+from .draws import UNIFORM_SIZES, VehicleUniforms, vehicle_uniforms
 
 __all__ = [
     "UNIFORM_SIZES",
@@ -35,9 +35,6 @@ __all__ = [
     "inputs_from_keys",
     "inputs_from_normal",
 ]
-
-#: sizes of the uniform groups of :class:`~hovercraft_jax.mc.draws.VehicleUniforms`, in ``z`` order
-UNIFORM_SIZES = (("vehicle", 8), ("gains", 5), ("disturbance", DISTURBANCE_UNIFORMS), ("init", 6), ("fans", 3))
 
 
 @jax.tree_util.register_dataclass
