@@ -51,6 +51,7 @@ from ..oracle import oracle_rollout
 from ..study.build import build_cell
 from ..study.parse import parse_study
 from ..util.provenance import package_version
+from ..util.xla_flags import DEVICE_FLAG, VECTOR_FLAG, vector_width
 
 __all__ = [
     "CHILD_MODULE",
@@ -64,6 +65,8 @@ __all__ = [
     "machine_info",
     "markdown_table",
     "bench_cell",
+    "vector_label",
+    "child_env",
     "rate_record",
     "timed_calls",
     "peak_rss_mb",
@@ -108,6 +111,9 @@ FULL = {
     "reps": 3,
     "chunk": 16384,
     "one_device": (65536,),
+    # where the run asks XLA:CPU for 512-bit vectors (the CLI's default on AVX-512 CPUs): the same
+    # engine with XLA's default 256 bits, to show what the wider vectors buy in the same run
+    "narrow_vectors": (8192, 65536),
     "impls": ("jax-f32", "jax-f64", "numpy", "numba-f32", "numba-f64"),
 }
 #: quick benchmark (CI): tiny sizes and horizon, no horizon check
@@ -119,6 +125,7 @@ QUICK = {
     "reps": 3,
     "chunk": 256,
     "one_device": (),
+    "narrow_vectors": (),
     # float32 only: a smoke test of every kind of child (the float64 paths are tested on their
     # own: tests/analyses/test_numba_loop.py, tests/test_oracle.py), each child costs a compile
     "impls": ("jax-f32", "numpy", "numba-f32"),
@@ -155,18 +162,21 @@ def configurations(spec: dict[str, Any], devices: int) -> list[dict[str, Any]]:
         elif not c["impl"].startswith("numba"):  # JAX: chunks over devices (Numba: its own threads)
             c["chunk"] = min(spec["chunk"], c["vehicles"])
             c["devices"] = devices
+
+    def extra(n: int, **kw: Any) -> dict[str, Any]:  # one more jax-f32 row of the same horizon
+        return {
+            "impl": "jax-f32",
+            "vehicles": n,
+            "horizon_s": T,
+            "reps": spec["reps"],
+            "chunk": min(spec["chunk"], n),
+            **kw,
+        }
+
     if devices > 1:  # the same engine on one device, to show what sharding buys
-        for n in spec["one_device"]:
-            out.append(
-                {
-                    "impl": "jax-f32",
-                    "vehicles": n,
-                    "horizon_s": T,
-                    "reps": spec["reps"],
-                    "chunk": min(spec["chunk"], n),
-                    "devices": 1,
-                }
-            )
+        out += [extra(n, devices=1) for n in spec["one_device"]]
+    if vector_width(os.environ.get("XLA_FLAGS", "")) == 512:  # and with XLA's default vector width
+        out += [extra(n, devices=devices, vector_width=256) for n in spec["narrow_vectors"]]
     return out
 
 
@@ -259,6 +269,7 @@ def _measure_jax(cfg: dict[str, Any]) -> dict[str, Any]:
         "devices": len(devices),
         "dtype": "float64" if cfg["impl"] == "jax-f64" else "float32",
         "backend": jax.default_backend(),
+        "vector_width": vector_width(os.environ.get("XLA_FLAGS", "")),
     }
 
 
@@ -311,6 +322,18 @@ def measure(cfg: dict[str, Any]) -> dict[str, Any]:
     return res
 
 
+def child_env(cfg: dict[str, Any], environ: Any) -> dict[str, str]:
+    """The environment of the child process of ``cfg``: ``environ`` with the row's device count
+    (``cfg["devices"]``) and, for a 256-bit row, its vector width put in ``XLA_FLAGS`` in place of
+    the run's."""
+    env = dict(environ)
+    for key, flag in (("devices", DEVICE_FLAG), ("vector_width", VECTOR_FLAG)):
+        if cfg.get(key):
+            flags = [f for f in env.get("XLA_FLAGS", "").split() if not f.startswith(flag)]
+            env["XLA_FLAGS"] = " ".join(flags + [f"{flag}={int(cfg[key])}"])
+    return env
+
+
 def _child(cfg: dict[str, Any], timeout: float | None) -> dict[str, Any]:
     numba_row = cfg["impl"].startswith("numba")  # the compiled baseline: its own child, the `bench` extra
     module = CHILD_MODULES.get(cfg["impl"], CHILD_MODULE)
@@ -325,11 +348,7 @@ def _child(cfg: dict[str, Any], timeout: float | None) -> dict[str, Any]:
             "samples_timed": 0,
             "skipped": 'numba is not installed: pip install -e ".[bench]"',
         }
-    env = dict(os.environ)
-    if cfg.get("devices"):
-        flag = "--xla_force_host_platform_device_count"
-        flags = [f for f in env.get("XLA_FLAGS", "").split() if not f.startswith(flag)]
-        env["XLA_FLAGS"] = " ".join(flags + [f"{flag}={int(cfg['devices'])}"])
+    env = child_env(cfg, os.environ)
     proc = subprocess.run(
         [sys.executable, "-m", module, json.dumps(cfg)],
         capture_output=True,
@@ -396,6 +415,14 @@ def _fmt_rate(x: float) -> str:
     return f"{x / 1e6:.3f} M"
 
 
+def vector_label(row: dict[str, Any]) -> str:
+    """The XLA vector-width cell of a row: the bits asked for, "default" (XLA's: 256 on x86),
+    "-" for a row that is not JAX."""
+    if not row["impl"].startswith("jax"):
+        return "-"
+    return str(row["vector_width"]) if row.get("vector_width") else "default"
+
+
 def markdown_table(report: dict[str, Any]) -> str:
     """The results as a Markdown table, with the ratios to the NumPy oracle and to the
     float32 Numba loop of the same size and horizon (wall and CPU time)."""
@@ -407,10 +434,10 @@ def markdown_table(report: dict[str, Any]) -> str:
     numpy_rate, numpy_cpu = by_size("numpy", "steps_per_s"), by_size("numpy", "cpu_us_per_step")
     numba_rate, numba_cpu = by_size("numba-f32", "steps_per_s"), by_size("numba-f32", "cpu_us_per_step")
     lines = [
-        "| impl | devices | vehicles | horizon [s] | samples timed | steps/s (wall) | × NumPy (wall) | "
-        "× numba-f32 (wall) | CPU µs/step | × NumPy (CPU) | × numba-f32 (CPU) | compile [s] wall / CPU | "
-        "compilations | peak RSS [MB] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| impl | devices | XLA vectors [bits] | vehicles | horizon [s] | samples timed | steps/s (wall) | "
+        "× NumPy (wall) | × numba-f32 (wall) | CPU µs/step | × NumPy (CPU) | × numba-f32 (CPU) | "
+        "compile [s] wall / CPU | compilations | peak RSS [MB] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     nan = float("nan")
     for r in rows:
@@ -420,7 +447,8 @@ def markdown_table(report: dict[str, Any]) -> str:
         nratio = r["steps_per_s"] / numba_rate[n] if n in numba_rate else nan
         ncratio = numba_cpu[n] / r["cpu_us_per_step"] if n in numba_cpu else nan
         lines.append(
-            f"| {r['impl']} | {r.get('devices', r.get('threads', '-'))} | {r['vehicles']} | {r['horizon_s']:g} | "
+            f"| {r['impl']} | {r.get('devices', r.get('threads', '-'))} | {vector_label(r)} | {r['vehicles']} | "
+            f"{r['horizon_s']:g} | "
             f"{r['samples_timed']} | {_fmt_rate(r['steps_per_s'])} | {ratio:.2f} | {nratio:.2f} | "
             f"{r['cpu_us_per_step']:.3f} | {cratio:.2f} | {ncratio:.2f} | "
             f"{r['compile_s']:.2f} / {r.get('compile_cpu_s', nan):.2f} | "

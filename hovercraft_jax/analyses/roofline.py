@@ -40,7 +40,7 @@ import numpy as np
 from jax.sharding import PartitionSpec as P
 
 from ..mc import compile_chunk
-from .bench import bench_cell, machine_info
+from .bench import bench_cell, machine_info, vector_label
 from .hlo_cost import Cost, loop_cost, step_counts
 
 __all__ = [
@@ -338,15 +338,16 @@ def roofline_markdown(report: Mapping[str, Any]) -> str:
         )
     lines += [
         "",
-        "| impl | devices | vehicles | steps/s (wall) | FLOP/s (of peak) | transcendentals/s (of peak) | "
-        "bytes/s (of main memory / of L3 peak) | bound: main memory / L3 peak | per CPU-second: FLOPs / "
+        "| impl | devices | XLA vectors [bits] | vehicles | steps/s (wall) | FLOP/s (of peak) | "
+        "transcendentals/s (of peak) | bytes/s (of main memory / of L3 peak) | bound: main memory / L3 peak | "
+        "per CPU-second: FLOPs / "
         "transc. / bytes (memory, L3) of the per-core peaks | bound (CPU): main memory / L3 |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for x in roofline_rows(report):
         r, a, f, c = x.row, x.wall.achieved, x.wall.fraction, x.cpu.fraction
         lines.append(
-            f"| {r['impl']} | {r['devices']} | {r['vehicles']} | {_si(r['steps_per_s'])} | "
+            f"| {r['impl']} | {r['devices']} | {vector_label(r)} | {r['vehicles']} | {_si(r['steps_per_s'])} | "
             f"{_si(a.flops)} ({100 * f.flops:.1f} %) | {_si(a.transcendentals)} ({100 * f.transcendentals:.1f} %) | "
             f"{_si(a.bytes)} ({100 * f.bytes:.1f} % / {100 * x.wall_cache.fraction.bytes:.1f} %) | "
             f"{x.wall.bound} / {x.wall_cache.bound} | {100 * c.flops:.1f} % / {100 * c.transcendentals:.1f} % / "

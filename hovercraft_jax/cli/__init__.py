@@ -11,7 +11,10 @@ host devices (``XLA_FLAGS=--xla_force_host_platform_device_count=N``, set before
 JAX starts).  Results are bit-identical whatever the count.  Set
 ``HOVERCRAFT_CPU_DEVICES=K`` to choose K, or put your own
 ``--xla_force_host_platform_device_count`` in ``XLA_FLAGS`` (then it is left alone).
-On a GPU machine the GPUs are the devices and this setting does nothing.
+On a CPU with AVX-512 it also asks XLA for 512-bit vectors
+(``--xla_cpu_prefer_vector_width=512``; XLA's default is 256): the same results bit for bit,
+about 1.3-1.6x the rate here (results/benchmarks.md); your own value of that flag is left alone.
+On a GPU machine the GPUs are the devices and these settings do nothing.
 
 Several processes (hosts): ``HOVERCRAFT_COORDINATOR``, ``HOVERCRAFT_NUM_PROCESSES`` and
 ``HOVERCRAFT_PROCESS_ID`` make ``sweep`` one process of a group (:mod:`.processes`).
@@ -27,6 +30,7 @@ import sys
 from collections.abc import Sequence
 
 from ..util.provenance import package_version
+from ..util.xla_flags import cpu_has_avx512, cpu_xla_flags
 from .common import OneLineParser, UsageError
 from .processes import PROCESS_VARS, ProcessStartError, process_group, start_processes
 
@@ -60,15 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-DEVICE_FLAG = "--xla_force_host_platform_device_count"
-
-
-def default_cpu_devices() -> None:
-    """Give the CPU backend one device per core (see the module docstring), unless the
-    user set the count or JAX has already started (then nothing changes)."""
-    flags = os.environ.get("XLA_FLAGS", "")
-    if DEVICE_FLAG in flags:
-        return
+def default_cpu_flags() -> None:
+    """Set :func:`cpu_xla_flags` in ``XLA_FLAGS`` for this process and its children (see the
+    module docstring), unless JAX has already started (then nothing changes)."""
     try:
         from jax._src import xla_bridge
 
@@ -76,15 +74,20 @@ def default_cpu_devices() -> None:
             return
     except (ImportError, AttributeError):  # pragma: no cover - private API moved
         return
-    want = os.environ.get("HOVERCRAFT_CPU_DEVICES", "").strip()
-    n = int(want) if want.isdigit() and int(want) >= 1 else (os.cpu_count() or 1)
-    if n > 1:
-        os.environ["XLA_FLAGS"] = f"{flags} {DEVICE_FLAG}={n}".strip()
+    flags = os.environ.get("XLA_FLAGS", "")
+    new = cpu_xla_flags(
+        flags,
+        cpu_devices=os.environ.get("HOVERCRAFT_CPU_DEVICES", ""),
+        cpu_count=os.cpu_count() or 1,
+        avx512=cpu_has_avx512(),
+    )
+    if new != " ".join(flags.split()):
+        os.environ["XLA_FLAGS"] = new
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status (2 for bad input)."""
-    default_cpu_devices()
+    default_cpu_flags()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -101,5 +101,7 @@ def _machine_md(report: dict) -> str:
     return (
         f"Machine: {m['cpu_count']} CPUs ({m['platform']}), JAX {m['jax']} backend `{m['backend']}` with "
         f"{m['device_count']} device(s) {', '.join(m['devices'])}; NumPy {m['numpy']}; load average at the "
-        f"last JAX child {m['load_average']}; total {report['wall_s']:.0f} s.\n"
+        f"last JAX child {m['load_average']}; XLA_FLAGS of the run `{m.get('parent_xla_flags', '')}` "
+        f"(each JAX child sets its own device count, the 256-bit rows their vector width); "
+        f"total {report['wall_s']:.0f} s.\n"
     )

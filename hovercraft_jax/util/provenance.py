@@ -60,6 +60,7 @@ def environment() -> dict[str, Any]:
         "devices": len(jax.devices()),
         "x64": bool(jax.config.read("jax_enable_x64")),
         "cpu_count": os.cpu_count(),
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),  # device count, vector width (results do not depend on them)
         "git_commit": git_commit(),
         "git_dirty": git_dirty(),
     }

@@ -9,6 +9,7 @@ import pytest
 import hovercraft_jax.analyses.bench as bench
 from hovercraft_jax.analyses.roofline import roofline_rows
 from hovercraft_jax.cli import main
+from hovercraft_jax.util.xla_flags import DEVICE_FLAG, VECTOR_FLAG
 
 
 def test_bench_quick_json_structure(tmp_path, capsys, monkeypatch):
@@ -94,3 +95,27 @@ def test_bench_without_numba_reports_skipped_rows(monkeypatch):
     assert [r["impl"] for r in rows] == [c["impl"] for c in numba_rows] == ["numba-f32"]
     assert all("numba is not installed" in r["skipped"] and math.isnan(r["steps_per_s"]) for r in rows)
     assert "| numba-f32 |" in bench.markdown_table(report)  # the table still renders
+
+
+def test_rows_with_xla_default_vectors_only_where_the_run_asks_for_512(monkeypatch):
+    monkeypatch.setenv("XLA_FLAGS", f"{VECTOR_FLAG}=512")
+    narrow = [c for c in bench.configurations(bench.FULL, 2) if c.get("vector_width")]
+    assert [(c["impl"], c["vehicles"], c["vector_width"], c["devices"]) for c in narrow] == [
+        ("jax-f32", 8192, 256, 2),
+        ("jax-f32", 65536, 256, 2),
+    ]
+    assert not any(c.get("vector_width") for c in bench.configurations(bench.QUICK, 2))
+    monkeypatch.setenv("XLA_FLAGS", f"{DEVICE_FLAG}=2")
+    assert not any(c.get("vector_width") for c in bench.configurations(bench.FULL, 2))
+    assert bench.vector_label({"impl": "jax-f32", "vector_width": 256}) == "256"
+    assert bench.vector_label({"impl": "jax-f64", "vector_width": None}) == "default"
+    assert bench.vector_label({"impl": "numba-f32"}) == "-"
+
+
+def test_child_env_puts_the_rows_device_count_and_vector_width_in_place_of_the_runs():
+    run = {"XLA_FLAGS": f"--xla_dump_to=/d {VECTOR_FLAG}=512 {DEVICE_FLAG}=8", "OTHER": "1"}
+    env = bench.child_env({"impl": "jax-f32", "devices": 2, "vector_width": 256}, run)
+    assert env["XLA_FLAGS"] == f"--xla_dump_to=/d {DEVICE_FLAG}=2 {VECTOR_FLAG}=256" and env["OTHER"] == "1"
+    env = bench.child_env({"impl": "jax-f32", "devices": 1}, run)
+    assert env["XLA_FLAGS"] == f"--xla_dump_to=/d {VECTOR_FLAG}=512 {DEVICE_FLAG}=1"
+    assert bench.child_env({"impl": "numba-f32"}, run) == run and run["XLA_FLAGS"].endswith("=8")
