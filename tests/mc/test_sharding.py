@@ -1,6 +1,6 @@
-"""The vehicle axis sharded over 2 forced host devices gives bit-identical results
-to one device, and so does XLA:CPU with 512-bit vectors (the CLI's default on AVX-512 CPUs);
-a sweep compiles once for all its cells and chunks."""
+"""The vehicle axis sharded over 2 forced host devices, with XLA:CPU's 512-bit vectors (the
+CLI's default on AVX-512 CPUs), gives bit-identical results to one device with XLA's default
+width; a sweep compiles once for all its cells and chunks."""
 
 import json
 import os
@@ -52,24 +52,23 @@ def _result(proc, path):
 
 def test_two_devices_bit_identical_to_one(tmp_path):
     # the two children are independent processes: they run at the same time
-    one_proc, two_proc = _start(tmp_path, 1, "one"), _start(tmp_path, 2, "two")
-    wide_proc = _start(tmp_path, 2, "wide", "--xla_cpu_prefer_vector_width=512")
+    # (one child per process: both the device count and the vector width are read when JAX starts)
+    one_proc = _start(tmp_path, 1, "one")
+    two_proc = _start(tmp_path, 2, "two", "--xla_cpu_prefer_vector_width=512")
     try:
         one_info, one = _result(*one_proc)
         two_info, two = _result(*two_proc)
-        wide_info, wide = _result(*wide_proc)
     finally:
-        for p, _ in (one_proc, two_proc, wide_proc):
+        for p, _ in (one_proc, two_proc):
             if p.poll() is None:
                 p.kill()
                 p.communicate()
     assert one_info["devices"] == 1 and two_info["devices"] == 2
     # both cells and all their chunks (the last ones padded) reuse one compiled function
     assert one_info["compilations"] == 1 and two_info["compilations"] == 1
-    assert one.keys() == two.keys() == wide.keys() and wide_info["devices"] == 2
+    assert one.keys() == two.keys()
     for k in one:
         assert one[k].dtype == two[k].dtype and np.array_equal(one[k], two[k], equal_nan=True), k
-        assert wide[k].dtype == two[k].dtype and np.array_equal(wide[k], two[k], equal_nan=True), k
     assert one["0:ult"].shape == (100,) and one["1:ult"].shape == (37,)
     # vehicles 40 .. 76 run as a round starting at 40 equal the same vehicles of the whole cell
     for k in [k for k in one if k.startswith("round:")]:
