@@ -51,7 +51,7 @@ from ..oracle import oracle_rollout
 from ..study.build import build_cell
 from ..study.parse import parse_study
 from ..util.provenance import package_version
-from ..util.xla_flags import DEVICE_FLAG, VECTOR_FLAG, vector_width
+from ..util.xla_flags import DEVICE_FLAG, VECTOR_FLAG, set_flag, vector_width
 
 __all__ = [
     "CHILD_MODULE",
@@ -329,8 +329,7 @@ def child_env(cfg: dict[str, Any], environ: Any) -> dict[str, str]:
     env = dict(environ)
     for key, flag in (("devices", DEVICE_FLAG), ("vector_width", VECTOR_FLAG)):
         if cfg.get(key):
-            flags = [f for f in env.get("XLA_FLAGS", "").split() if not f.startswith(flag)]
-            env["XLA_FLAGS"] = " ".join(flags + [f"{flag}={int(cfg[key])}"])
+            env["XLA_FLAGS"] = set_flag(env.get("XLA_FLAGS", ""), flag, int(cfg[key]))
     return env
 
 

@@ -74,15 +74,14 @@ def default_cpu_flags() -> None:
             return
     except (ImportError, AttributeError):  # pragma: no cover - private API moved
         return
-    flags = os.environ.get("XLA_FLAGS", "")
-    new = cpu_xla_flags(
-        flags,
+    flags = cpu_xla_flags(
+        os.environ.get("XLA_FLAGS", ""),
         cpu_devices=os.environ.get("HOVERCRAFT_CPU_DEVICES", ""),
         cpu_count=os.cpu_count() or 1,
         avx512=cpu_has_avx512(),
     )
-    if new != " ".join(flags.split()):
-        os.environ["XLA_FLAGS"] = new
+    if flags:
+        os.environ["XLA_FLAGS"] = flags
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,7 +1,15 @@
 """The CLI's CPU defaults in XLA_FLAGS: one device per core, 512-bit vectors on AVX-512,
 and a value the user set left alone."""
 
-from hovercraft_jax.util.xla_flags import DEVICE_FLAG, VECTOR_FLAG, cpu_has_avx512, cpu_xla_flags, vector_width
+from hovercraft_jax.util.xla_flags import (
+    DEVICE_FLAG,
+    VECTOR_FLAG,
+    cpu_has_avx512,
+    cpu_xla_flags,
+    flag_value,
+    set_flag,
+    vector_width,
+)
 
 ZEN4 = "processor\t: 0\nflags\t\t: fpu sse2 avx avx2 fma avx512f avx512dq avx512vl\n\nprocessor\t: 1\n"
 AVX2 = "processor\t: 0\nflags\t\t: fpu sse2 avx avx2 fma\nbugs\t\t: avx512f_like\n"
@@ -43,3 +51,12 @@ def test_vector_width_reads_the_last_value():
     assert vector_width(f"{DEVICE_FLAG}=2 {VECTOR_FLAG}=512") == 512
     assert vector_width(f"{VECTOR_FLAG}=512 {VECTOR_FLAG}=256") == 256
     assert vector_width(f"{VECTOR_FLAG}=wide") is None
+
+
+def test_set_flag_replaces_every_earlier_setting_and_flag_value_reads_it_back():
+    flags = f"{VECTOR_FLAG}=256 --xla_dump_to=/d {VECTOR_FLAG}=128"
+    assert flag_value(flags, VECTOR_FLAG) == "128" and flag_value(flags, DEVICE_FLAG) is None
+    assert set_flag(flags, VECTOR_FLAG, 512) == f"--xla_dump_to=/d {VECTOR_FLAG}=512"
+    assert set_flag("", DEVICE_FLAG, 2) == f"{DEVICE_FLAG}=2"
+    # a flag that merely starts with another's name is another flag
+    assert flag_value(f"{VECTOR_FLAG}_other=1", VECTOR_FLAG) is None
