@@ -163,10 +163,20 @@ def key_words(key: jax.Array) -> tuple[jax.Array, jax.Array]:
     return kd[..., 0], kd[..., 1]
 
 
-@jax.jit
 def fold_in(key: jax.Array, data: Any) -> jax.Array:
     """``jax.random.fold_in(key, data)`` for a typed threefry key: a typed key (jitted, as
-    :func:`threefry2x32`)."""
+    :func:`threefry2x32`).  A Python ``int`` ``data`` (0 <= data < 2**32) is made a uint32
+    first, as ``jax.random.fold_in`` makes it: passed to a jitted function as it is, an int of
+    2**31 or more overflows the int32 that a Python int becomes without x64."""
+    if isinstance(data, int):
+        if not 0 <= data < 2**32:
+            raise ValueError(f"data = {data}: allowed is an integer in [0, 2**32)")
+        data = np.uint32(data)
+    return _fold_in(key, data)
+
+
+@jax.jit
+def _fold_in(key: jax.Array, data: Any) -> jax.Array:
     y1, y2 = fold_in_words(*key_words(key), data)
     return jax.random.wrap_key_data(jnp.stack([y1, y2], axis=-1))
 

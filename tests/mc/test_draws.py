@@ -37,8 +37,15 @@ def _jax_random_uniforms(key: jax.Array, dtype: object) -> dict[str, np.ndarray]
     }
 
 
-@pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
-def test_vehicle_uniforms_are_the_jax_random_draws(dtype):
+@pytest.mark.parametrize(
+    ("dtype", "x64"), [(jnp.float32, False), (jnp.float32, True), (jnp.float64, True)], ids=["f32", "f32-x64", "f64"]
+)
+def test_vehicle_uniforms_are_the_jax_random_draws(dtype, x64):
+    with jax.enable_x64(x64):
+        _check_vehicle_uniforms(dtype)
+
+
+def _check_vehicle_uniforms(dtype: object) -> None:
     keys = jax.vmap(lambda i: vehicle_key(2013, 5, i))(jnp.arange(64))
     want = jax.jit(jax.vmap(lambda k: _jax_random_uniforms(k, dtype)))(keys)
     got = jax.jit(jax.vmap(lambda k: vehicle_uniforms(k, dtype)))(keys)
