@@ -27,14 +27,19 @@ import importlib
 import os
 import pkgutil
 import sys
+import traceback
 from collections.abc import Sequence
+from pathlib import Path
 
 from ..util.provenance import package_version
 from ..util.xla_flags import cpu_has_avx512, cpu_xla_flags
 from .common import OneLineParser, UsageError
 from .processes import PROCESS_VARS, ProcessStartError, process_group, start_processes
 
-__all__ = ["main", "UsageError", "build_parser"]
+__all__ = ["main", "UsageError", "build_parser", "internal_error_line", "DEBUG_VAR"]
+
+#: set (to anything but 0) to see the traceback of an internal error
+DEBUG_VAR = "HOVERCRAFT_DEBUG"
 
 
 def _command_modules() -> list[object]:
@@ -108,6 +113,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"hovercraft-mc {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug: one line for the user, the traceback on request
+        if os.environ.get(DEBUG_VAR, "") not in ("", "0"):
+            traceback.print_exc()
+        print(internal_error_line(args, exc), file=sys.stderr)
+        return 1
+
+
+def internal_error_line(args: argparse.Namespace, exc: BaseException) -> str:
+    """The one line an unexpected exception of command ``args.command`` becomes: its type and
+    message, a request to report it, how to see the traceback, and what to do with the output
+    folder it may have left (``--force`` replaces it; a command with ``--resume`` continues it)."""
+    cause = f"{type(exc).__name__}: {exc}".strip().splitlines()[0] if str(exc) else type(exc).__name__
+    line = (
+        f"hovercraft-mc {args.command}: internal error: {cause} -- please report it "
+        f"(rerun with {DEBUG_VAR}=1 for the traceback)"
+    )
+    out = getattr(args, "out", None)
+    if out is not None and Path(out).is_dir() and any(Path(out).iterdir()):
+        again = (
+            "--resume to continue it or --force to replace it" if hasattr(args, "resume") else "--force to replace it"
+        )
+        line += f"; {str(out)!r} holds an unfinished run: rerun with {again}"
+    return line
 
 
 if __name__ == "__main__":  # pragma: no cover
