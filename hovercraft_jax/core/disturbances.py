@@ -22,6 +22,10 @@ A :class:`Disturbance` is one vehicle's *realisation* of the input disturbance
   with ``bound = "disk"`` the planar part is further scaled into the disk
   ``||(dx/level_x, dy/level_y)|| <= 1`` (the set the ``constant`` model draws from the
   edge of).  So ``|delta_i(t)| <= level_i`` at every t, whatever the parameters.
+
+Any model's signal may be shifted by a pinned ``offset`` (3,) (a study's
+``disturbance.vector``: e.g. the constant disturbance a calibration fitted), the same for
+every vehicle: then ``|delta_i - offset_i| <= level_i``.
 """
 
 from __future__ import annotations
@@ -122,7 +126,8 @@ class Disturbance:
     phase (3,) [rad]; key: key data for ``piecewise``; hold [s].  ``parametric``
     only: value (3,) the raw constant, freq/phase/amp (3, M) the sinusoids, pieces
     (3, K) the raw piecewise values, hold the piece length [s], bound ``"box"`` or
-    ``"disk"`` (static).
+    ``"disk"`` (static).  offset (3,) [m/s^2, m/s^2, rad/s^2]: a pinned value added to the
+    model's signal (None: none).
     """
 
     level: Any
@@ -135,6 +140,7 @@ class Disturbance:
     amp: Any = None
     pieces: Any = None
     bound: str = field(default="box", metadata={"static": True})
+    offset: Any = None
 
 
 #: the counter paths (:func:`~hovercraft_jax.core.threefry.derive_words`) of the disturbance
@@ -175,10 +181,12 @@ def disturbance_from_uniforms(
     hold: Any = 2.0,
     f_min: Any = 0.05,
     f_max: Any = 0.5,
+    offset: Any = None,
     dtype: Any = None,
 ) -> Disturbance:
     """One vehicle's disturbance from its uniforms ``f`` (8,) in ``[0, 1)`` and the key data
-    ``piece_key`` of the ``piecewise`` pieces (see :func:`disturbance_uniforms`)."""
+    ``piece_key`` of the ``piecewise`` pieces (see :func:`disturbance_uniforms`), shifted by
+    ``offset`` (3,) when given."""
     if model not in DISTURBANCE_MODELS:
         raise ValueError(f"disturbance.model: got {model!r}; allowed: {', '.join(DISTURBANCE_MODELS)}")
     dtype = dtype or jnp.result_type(float)
@@ -195,6 +203,7 @@ def disturbance_from_uniforms(
         key=piece_key,
         hold=jnp.asarray(hold, dtype),
         model=model,
+        offset=None if offset is None else jnp.asarray(offset, dtype),
     )
 
 
@@ -206,17 +215,29 @@ def draw_disturbance(
     hold: Any = 2.0,
     f_min: Any = 0.05,
     f_max: Any = 0.5,
+    offset: Any = None,
     dtype: Any = None,
 ) -> Disturbance:
-    """Draw one vehicle's disturbance realisation from ``key``."""
+    """Draw one vehicle's disturbance realisation from ``key`` (shifted by ``offset``, see
+    :func:`disturbance_from_uniforms`)."""
     dtype = dtype or jnp.result_type(float)
     f, piece_key = disturbance_uniforms(key, dtype)  # the model is checked there
-    return disturbance_from_uniforms(f, piece_key, level, model=model, hold=hold, f_min=f_min, f_max=f_max, dtype=dtype)
+    return disturbance_from_uniforms(
+        f, piece_key, level, model=model, hold=hold, f_min=f_min, f_max=f_max, offset=offset, dtype=dtype
+    )
 
 
 def disturbance_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:
     """The disturbance over the control period that starts at ``t_sample`` [s], as a
-    function of time (evaluated at the RK4 stages)."""
+    function of time (evaluated at the RK4 stages): the model's signal plus ``d.offset``."""
+    fn = _model_fn(d, t_sample)
+    if d.offset is None:
+        return fn
+    offset = d.offset
+    return lambda t: fn(t) + offset
+
+
+def _model_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:
     if d.model == "none":
         zero = jnp.zeros_like(d.value)
         return lambda t: zero

@@ -337,6 +337,7 @@ def single_run(
     disturbance_hold: Any = 2.0,
     disturbance_f_min: Any = 0.05,
     disturbance_f_max: Any = 0.5,
+    disturbance_offset: Any = None,
     actuator: Actuator | None = None,
 ) -> dict[str, Any]:
     """One vehicle's full run as NumPy columns (the ``simulate`` command's CSV).
@@ -347,7 +348,8 @@ def single_run(
 
     noise: amplitude(s) of nu, scalar or (6,); disturbance: level(s), scalar or (3,),
     drawn from ``seed`` with the given model and its options (piecewise hold [s], sinusoid
-    frequency range [Hz]); actuator: the fans (``None``: ideal).  Returns ``t, x, y, theta, vx, vy, omega,
+    frequency range [Hz]), shifted by the pinned ``disturbance_offset`` (3,) when given;
+    actuator: the fans (``None``: ideal).  Returns ``t, x, y, theta, vx, vy, omega,
     x_ref, y_ref, theta_d, Fs, Fp`` and ``vx_ref, vy_ref, theta_r, theta_err``.
     A negative or non-finite ``noise`` or ``disturbance`` raises ``ValueError`` naming it.
     """
@@ -370,6 +372,7 @@ def single_run(
         hold=disturbance_hold,
         f_min=disturbance_f_min,
         f_max=disturbance_f_max,
+        offset=disturbance_offset,
         dtype=dtype,
     )
     sc = Scenario(

@@ -73,7 +73,8 @@ class DrawSpec:
     gains (5,): relative spreads of :data:`GAIN_FIELDS`; vehicle (7,): of
     :data:`VEHICLE_FIELDS`; rev_ratio: relative spread of F_rev/F_fwd on top;
     fan_tau: relative spread of the fan time constant; fan_gain: per-fan thrust
-    magnitude error (each fan's force scaled by 1 + fan_gain u, u uniform in [-1, 1]).
+    magnitude error (each fan's force scaled by 1 + fan_gain u, u uniform in [-1, 1]);
+    dist_offset (3,): the pinned disturbance added to every vehicle's (None: none).
     """
 
     noise: Any
@@ -89,6 +90,7 @@ class DrawSpec:
     rev_ratio: Any = 0.0
     fan_tau: Any = 0.0
     fan_gain: Any = 0.0
+    dist_offset: Any = None
     dist_model: str = field(default="constant", metadata={"static": True})
     gains_log: bool = field(default=False, metadata={"static": True})
 
@@ -214,6 +216,7 @@ def vehicle_from_uniforms(f: VehicleUniforms, cell: Cell) -> tuple[VehicleParams
         hold=d.dist_hold,
         f_min=d.f_min,
         f_max=d.f_max,
+        offset=d.dist_offset,
         dtype=dtype,
     )
     ui = jnp.asarray(f.init, dtype)

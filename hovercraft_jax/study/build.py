@@ -159,6 +159,7 @@ def build_cell(cfg: CellConfig, settings: StudySettings) -> Cell:
         rev_ratio=float(cfg.spread.rev_ratio),
         fan_tau=float(cfg.spread.fan_tau),
         fan_gain=float(cfg.spread.fan_gain),
+        dist_offset=None if cfg.disturbance.vector is None else np.asarray(cfg.disturbance.vector, float),
         dist_model=cfg.disturbance.model,
         gains_log=cfg.spread.gains_distribution == "loguniform",
     )
@@ -206,6 +207,7 @@ def nominal_run(cfg: CellConfig, settings: StudySettings, *, seed: int, X0: Any 
         disturbance_hold=d.dist_hold,
         disturbance_f_min=d.f_min,
         disturbance_f_max=d.f_max,
+        disturbance_offset=d.dist_offset,
         actuator=cell.actuator,
     )
 

@@ -26,6 +26,7 @@ from .schema import (
     ANALYSIS_TABLES,
     FIGURE_KEYS,
     FILE_KEYS,
+    FROM_VEHICLE_FILE,
     PARAMETERS,
     STUDY_KEYS,
     TOP_KEYS,
@@ -47,6 +48,8 @@ __all__ = [
     "input_files",
     "input_path",
     "read_vehicle_file",
+    "VehicleFile",
+    "from_vehicle_file",
 ]
 
 
@@ -252,6 +255,13 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
     for k, v in scenario.items():
         if k not in PARAMETERS:
             raise _unknown(path, "scenario", k, v, list(PARAMETERS))
+        if from_vehicle_file(k, v):
+            if VEHICLE_FILE not in scenario:
+                raise StudyError(
+                    f"{path}: scenario.{k} = {v!r}: names a table of the calibrated vehicle file; allowed only "
+                    f"with scenario.{VEHICLE_FILE}"
+                )
+            continue
         _check(path, f"scenario.{k}", v, PARAMETERS[k][1])
 
     if quick and "sweep" in quick_table:
@@ -397,16 +407,64 @@ def input_path(study_path: str | Path, value: str) -> Path:
     return Path(study_path).parent / Path(value).expanduser()
 
 
-def read_vehicle_file(path: str | Path) -> dict[str, Any]:
-    """The dotted values of a calibrated vehicle file (``hovercraft-mc calibrate``'s
-    ``vehicle.toml``): its ``[vehicle]`` table as ``vehicle.*`` and its ``[vehicle.stderr]``
-    sub-table as ``stderr.*``, checked by the validators of those study keys (errors name the
-    file and the key); every other table (``[disturbance.*]``, ...) is not read."""
+#: the tables of a calibrated vehicle file: name -> the study keys its entries set
+_FILE_TABLES = {"actuator": ("actuator", ("tau", "delay")), "noise": ("noise", ("level", "weights"))}
+#: tables a vehicle file may hold that no study key reads (the calibration's own record)
+_FILE_NOTES = ("calibration",)
+
+
+@dataclass(frozen=True)
+class VehicleFile:
+    """A calibrated vehicle file (``hovercraft-mc calibrate``'s ``vehicle.toml``), checked.
+
+    ``values``: dotted study values it sets by default (``vehicle.*``, ``stderr.*``,
+    ``actuator.*``); ``noise``: its ``[noise]`` values (``noise.level``, ``noise.weights``: the
+    camera noise as a uniform half-width), taken by ``noise.level = "file"``; ``disturbances``:
+    stem -> ``[dx, dy, dtheta]`` of its ``[disturbance.<stem>]`` tables, taken by
+    ``disturbance.vector = "file:<stem>"``."""
+
+    values: dict[str, Any]
+    noise: dict[str, Any]
+    disturbances: dict[str, list[float]]
+
+
+def read_vehicle_file(path: str | Path) -> VehicleFile:
+    """Read and check a calibrated vehicle file: its ``[vehicle]`` table as ``vehicle.*``, its
+    ``[vehicle.stderr]`` as ``stderr.*``, ``[actuator]`` as ``actuator.*``, ``[noise]`` and
+    ``[disturbance.<stem>]`` (see :class:`VehicleFile`), each entry by the validator of its study
+    key (errors name the file and the key)."""
     path = str(path)
     data = read_toml(path)
     table = data.get("vehicle")
     if not isinstance(table, dict):
         raise StudyError(f"{path}: vehicle = {_show(table)}: allowed is a [vehicle] table (a calibrate output)")
+    for k, v in data.items():
+        if k not in ("vehicle", "disturbance", *_FILE_TABLES, *_FILE_NOTES):
+            raise _unknown(path, "", k, v, ["vehicle", "disturbance", *_FILE_TABLES, *_FILE_NOTES])
+        if not isinstance(v, dict):
+            raise StudyError(f"{path}: {k} = {_show(v)}: allowed is a table ([{k}])")
+    out = _vehicle_table(path, table)
+    tables = {}
+    for name, (section, keys) in _FILE_TABLES.items():
+        tables[name] = {}
+        for k, v in data.get(name, {}).items():
+            if k not in keys:
+                raise _unknown(path, name, k, v, list(keys))
+            _check(path, f"{name}.{k}", v, PARAMETERS[f"{section}.{k}"][1])
+            tables[name][f"{section}.{k}"] = v
+    dist = {}
+    for stem, d in data.get("disturbance", {}).items():
+        vec = [d.get(c) for c in ("dx", "dy", "dtheta")] if isinstance(d, dict) else d
+        if not isinstance(d, dict) or set(d) != {"dx", "dy", "dtheta"} or PARAMETERS["disturbance.vector"][1](vec):
+            raise StudyError(
+                f"{path}: disturbance.{_key(stem)} = {_show(d)}: allowed is a table of finite dx, dy, dtheta"
+            )
+        dist[stem] = [float(x) for x in vec]
+    return VehicleFile(values={**out, **tables["actuator"]}, noise=tables["noise"], disturbances=dist)
+
+
+def _vehicle_table(path: str, table: dict[str, Any]) -> dict[str, Any]:
+    """The ``vehicle.*`` and ``stderr.*`` values of a vehicle file's ``[vehicle]`` table."""
     out: dict[str, Any] = {}
     stderr = table.get("stderr", {})
     if not isinstance(stderr, dict):
@@ -431,17 +489,47 @@ def read_vehicle_file(path: str | Path) -> dict[str, Any]:
     return out
 
 
+def from_vehicle_file(key: str, value: Any) -> bool:
+    """Whether the scenario value ``value`` of ``key`` names a table of the vehicle file
+    (:data:`~.schema.FROM_VEHICLE_FILE`) rather than being a value."""
+    marker = FROM_VEHICLE_FILE.get(key)
+    if marker is None or not isinstance(value, str):
+        return False
+    return value == marker if not marker.endswith(":") else value.startswith(marker) and len(value) > len(marker)
+
+
 def _with_vehicle_file(path: str, value: str, scenario: dict[str, Any], axes: dict[str, Any]) -> dict[str, Any]:
     """``scenario`` with the values of ``vehicle.file = value`` under it: a ``vehicle.NAME`` the study
     sets ([scenario] or [sweep]) overrides the file's value and drops its standard error; an
-    explicit ``stderr.NAME`` overrides the file's."""
+    explicit ``stderr.NAME`` or ``actuator.NAME`` overrides the file's; ``noise.level = "file"`` and
+    ``disturbance.vector = "file:<stem>"`` are replaced by the file's tables."""
     try:
-        values = read_vehicle_file(input_path(path, value))
+        vf = read_vehicle_file(input_path(path, value))
     except StudyError as exc:
         raise StudyError(f"{path}: {VEHICLE_FILE} = {value!r}: {exc}") from None
-    explicit = {k.split(".", 1)[1] for k in (*scenario, *axes) if k.startswith("vehicle.")}
-    kept = {k: v for k, v in values.items() if k.split(".", 1)[1] not in explicit}
-    return {**kept, **scenario}
+    explicit = {*scenario, *axes}
+    named = {k.split(".", 1)[1] for k in explicit if k.startswith("vehicle.")}
+    kept = {
+        k: v
+        for k, v in vf.values.items()
+        if k not in explicit and not (k.split(".")[0] in ("vehicle", "stderr") and k.split(".", 1)[1] in named)
+    }
+    out = {**kept, **scenario}
+    for key, v in scenario.items():
+        if not from_vehicle_file(key, v):
+            continue
+        where = f"{path}: scenario.{key} = {v!r}"
+        if key == "noise.level":
+            if "noise.level" not in vf.noise:
+                raise StudyError(f"{where}: allowed only with a {VEHICLE_FILE} that has a [noise] table ({value})")
+            out.update({k: x for k, x in vf.noise.items() if k == "noise.level" or k not in explicit})
+        else:
+            stem = v.split(":", 1)[1]
+            if stem not in vf.disturbances:
+                known = ", ".join(f"'file:{s}'" for s in vf.disturbances) or "none: it has no [disturbance.*] table"
+                raise StudyError(f"{where}: {value} has no [disturbance.{stem}]; allowed is {known}")
+            out[key] = vf.disturbances[stem]
+    return out
 
 
 def _values(study: Study, key: str) -> list[Any]:

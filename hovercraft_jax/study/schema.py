@@ -50,6 +50,7 @@ __all__ = [
     "CONVERGE_BOUND",
     "SECTIONS",
     "VEHICLE_FILE",
+    "FROM_VEHICLE_FILE",
     "defaults_of",
 ]
 
@@ -72,6 +73,16 @@ def _same(cls: Any, name: str, doc: str = "") -> Any:
 
 
 BOOL = Predicate(lambda v: isinstance(v, bool), "true or false")
+
+
+def _finite_triple(v: Any) -> bool:
+    return (
+        isinstance(v, (list, tuple))
+        and len(v) == 3
+        and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+    )
+
+
 #: the reference kinds: closed forms, then the paths of :mod:`.paths`
 REFERENCE_KINDS = ("circle", "lissajous", "waypoints", "csv", "python")
 _DOTTED = r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*"
@@ -154,6 +165,11 @@ class DisturbanceSpec:
     level: Any = param(0.0, NONNEGATIVE, doc="disturbance level")
     weights: Any = param((1.0,) * 3, Vector(3, NONNEGATIVE), doc="per-component weights")
     model: str = param("constant", Choice(DISTURBANCE_MODELS), doc="disturbance model")
+    vector: Any = param(
+        None,
+        Predicate(_finite_triple, "a list of 3 finite numbers [dx, dy, dtheta] (or 'file:<stem>' in [scenario])"),
+        doc="pinned disturbance [m/s^2, m/s^2, rad/s^2] added to every vehicle's drawn one",
+    )
     hold: Any = param(_default(DrawSpec, "dist_hold"), POSITIVE, doc="piecewise hold [s]")
     f_min: Any = param(_default(DrawSpec, "f_min"), NONNEGATIVE, doc="sinusoid lowest frequency [Hz]")
     f_max: Any = param(_default(DrawSpec, "f_max"), NONNEGATIVE, doc="sinusoid highest frequency [Hz]")
@@ -285,6 +301,10 @@ SECTIONS: dict[str, Any] = {
 #: the key of a calibrated vehicle file (a path relative to the study file): read at parse time into
 #: ``vehicle.*`` and ``stderr.*`` (:func:`~.parse.parse_study`), never a value of a cell
 VEHICLE_FILE = "vehicle.file"
+#: scenario keys that may name a table of the ``vehicle.file`` instead of a value (resolved at
+#: parse time): ``noise.level = "file"`` takes its ``[noise]`` level and weights,
+#: ``disturbance.vector = "file:<stem>"`` its ``[disturbance.<stem>]`` (dx, dy, dtheta)
+FROM_VEHICLE_FILE = {"noise.level": "file", "disturbance.vector": "file:"}
 #: keys whose value is a path relative to the study file (their SHA-256 goes into ``meta.json``)
 FILE_KEYS: tuple[str, ...] = (VEHICLE_FILE, "reference.file")
 _CONTROLLER_CHECK = field_check(RunSettings, "controller")

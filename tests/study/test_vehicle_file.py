@@ -70,7 +70,7 @@ def test_spreads_from_stderr_of_one_or_more_are_refused(tmp_path):
         (("m = 0.93", "m = -1.0"), r"vehicle\.toml: vehicle\.m = -1\.0: allowed is"),
         (("J = 0.011", "inertia = 0.011"), r"vehicle\.toml: vehicle\.inertia = 0\.011: unknown key"),
         (("b_lin = 0.05", "b_rot = nan"), r"vehicle\.toml: vehicle\.stderr\.b_rot = nan: must be finite"),
-        (("[vehicle]", "[vehicles]"), r"vehicle\.toml: vehicle\.stderr\.m = 0\.0186: allowed is a standard error of"),
+        (("[vehicle]", "[vehicles]"), r"vehicle\.toml: vehicles = \{'m': 0\.93.*unknown key; did you mean 'vehicle'\?"),
         (
             (CALIBRATED, "[disturbance.log1]\ndx = 0.0\n"),
             r"vehicle\.toml: vehicle = None: allowed is a \[vehicle\] table",
@@ -119,3 +119,79 @@ def test_the_run_folder_records_the_values_and_the_files_hash(tmp_path, capsys):
     path.unlink()
     assert main(["verify", str(out)]) == 2
     assert f"{path}: is missing or unreadable since the run" in capsys.readouterr().err
+
+
+FULL = (
+    CALIBRATED
+    + """
+[actuator]
+tau = 0.12
+delay = 1
+
+[noise]
+level = 0.0034641016151377548
+weights = [1.0, 1.0, 2.5, 0.0, 0.0, 0.0]
+
+[calibration]
+quality = "good"
+reasons = []
+
+[disturbance.log2]
+dx = -0.03
+dy = 0.0
+dtheta = 0.25
+"""
+)
+
+
+def test_the_file_sets_the_actuator_and_the_noise_and_pins_a_disturbance(tmp_path):
+    study = _study(tmp_path, {"noise.level": "file", "disturbance.vector": "file:log2"}, text=FULL)
+    cfg = study.cells()[0]
+    assert (cfg.actuator.tau, cfg.actuator.delay) == (0.12, 1)
+    assert cfg.noise.level == 0.0034641016151377548 and cfg.noise.weights == (1.0, 1.0, 2.5, 0.0, 0.0, 0.0)
+    assert cfg.disturbance.vector == (-0.03, 0.0, 0.25) and cfg.disturbance.level == 0.0
+    # the run folder's study.toml holds the values, so it reruns without the file
+    again = parse_study(tomllib.loads(to_toml(study)), "again.toml")
+    assert again.cells() == study.cells()
+    # explicit study keys win over the file's: actuator.delay and noise.weights
+    cfg = _study(tmp_path, {"noise.level": "file", "noise.weights": [1.0] * 6, "actuator.delay": 0}, text=FULL).cells()[
+        0
+    ]
+    assert (cfg.actuator.tau, cfg.actuator.delay, cfg.noise.weights) == (0.12, 0, (1.0,) * 6)
+    # without noise.level = "file" the camera noise is not taken; without [actuator] ideal fans
+    cfg = _study(tmp_path, {}, text=CALIBRATED).cells()[0]
+    assert (cfg.noise.level, cfg.actuator.tau, cfg.disturbance.vector) == (0.0, 0.0, None)
+
+
+@pytest.mark.parametrize(
+    ("scenario", "text", "message"),
+    [
+        (
+            {"disturbance.vector": "file:log3"},
+            FULL,
+            r"has no \[disturbance\.log3\]; allowed is 'file:log1', 'file:l",
+        ),
+        ({"noise.level": "file"}, CALIBRATED, r"allowed only with a vehicle\.file that has a \[noise\] table"),
+        ({}, FULL.replace("tau = 0.12", "tau = -0.1"), r"vehicle\.toml: actuator\.tau = -0\.1: allowed is"),
+        (
+            {},
+            FULL.replace("weights = [", "weight = ["),
+            r"noise\.weight = .*did you mean 'noise\.weights'",
+        ),
+        ({}, FULL.replace("dtheta = 0.25", "dtheta = 'x'"), r"disturbance\.log2 = .*allowed is a table of finite dx"),
+        ({}, FULL + "[camera]\nfps = 30\n", r"vehicle\.toml: camera = \{'fps': 30\}: unknown key"),
+    ],
+)
+def test_a_bad_table_or_reference_names_the_file_and_the_key(tmp_path, scenario, text, message):
+    with pytest.raises(StudyError, match=message) as exc:
+        _study(tmp_path, scenario, text=text)
+    assert "\n" not in str(exc.value)
+
+
+def test_a_file_reference_needs_the_vehicle_file(tmp_path):
+    data = {"study": SETTINGS, "scenario": {"disturbance.vector": "file:log1"}}
+    with pytest.raises(StudyError, match=r"scenario\.disturbance\.vector = 'file:log1': .*only with scenario\.vehicle"):
+        parse_study(data, str(tmp_path / "s.toml"))
+    data = {"study": SETTINGS, "scenario": {"disturbance.vector": [0.1, 0.0]}}
+    with pytest.raises(StudyError, match=r"disturbance\.vector = \[0\.1, 0\.0\]: allowed is a list of 3 finite"):
+        parse_study(data, str(tmp_path / "s.toml"))
