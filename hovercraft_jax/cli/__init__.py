@@ -28,15 +28,17 @@ import os
 import pkgutil
 import sys
 import traceback
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from ..util.provenance import package_version
 from ..util.xla_flags import cpu_has_avx512, cpu_xla_flags
 from .common import OneLineParser, UsageError
 from .processes import PROCESS_VARS, ProcessStartError, process_group, start_processes
 
-__all__ = ["main", "UsageError", "build_parser", "internal_error_line", "DEBUG_VAR"]
+__all__ = ["main", "UsageError", "build_parser", "internal_error_line", "one_line_warnings", "DEBUG_VAR"]
 
 #: set (to anything but 0) to see the traceback of an internal error
 DEBUG_VAR = "HOVERCRAFT_DEBUG"
@@ -89,9 +91,26 @@ def default_cpu_flags() -> None:
         os.environ["XLA_FLAGS"] = flags
 
 
+def one_line_warnings(previous: Any) -> Any:
+    """A ``warnings.showwarning`` that prints a warning whose category has ``one_line`` (a study's
+    plausibility warning) as ``warning: MESSAGE`` on stderr, and passes any other to ``previous``."""
+    if getattr(previous, "one_line", False):
+        return previous
+
+    def show(message: Any, category: Any, filename: str, lineno: int, file: Any = None, line: Any = None) -> None:
+        if getattr(category, "one_line", False):
+            print(f"warning: {message}", file=sys.stderr if file is None else file)
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    show.one_line = True  # type: ignore[attr-defined]
+    return show
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status (2 for bad input)."""
     default_cpu_flags()
+    warnings.showwarning = one_line_warnings(warnings.showwarning)
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -13,12 +13,17 @@ metadata), and :func:`flat_reference`, ``single_run`` and the Monte Carlo engine
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from .checks import param, validate_fields
 from .params import POSITIVE, REAL, VehicleParams
@@ -36,6 +41,16 @@ __all__ = [
     "derivatives",
     "flat_reference",
     "wrap",
+    "LISSAJOUS_MAX_HARMONIC",
+    "lissajous_harmonics",
+    "lissajous_period",
+    "lissajous_mean_speed",
+    "lissajous_at_mean_speed",
+    "period",
+    "speed_along",
+    "SPEED_POINTS",
+    "PathSpeeds",
+    "path_speeds",
 ]
 
 Trajectory = Callable[[Any], jax.Array]
@@ -277,3 +292,124 @@ def flat_reference(traj: Trajectory, t: Any, model: VehicleParams, family: Any =
     dth, ddth = jax.jvp(dtheta, (t,), (jnp.ones_like(t),))
     u2r = ddth + gamma * dth  # (9)
     return FlatReference(p=p, dp=dp, ddp=ddp, f=f, u1r=u1r, theta_r=theta_r, dtheta_r=dth, ddtheta_r=ddth, u2r=u2r)
+
+
+# ----------------------------------------------------------------------------- speeds
+
+#: the largest integers ``p, q`` of a Lissajous rate ratio ``wx : wy = p : q`` taken as a
+#: periodic path: the float ratio of two rates written with a few digits (0.3 / 0.7) is
+#: recognised as its small fraction (3 : 7), and a path that needs more oscillations to close
+#: has no useful one-period mean
+LISSAJOUS_MAX_HARMONIC = 64
+#: relative tolerance of ``wx / wy = p / q``
+_RATIO_RTOL = 1e-9
+#: samples per period and per harmonic of the Lissajous mean-speed quadrature: the rectangle
+#: rule on a smooth periodic integrand converges faster than any power of the step (a path
+#: that stops somewhere, where ``||p'||`` has a kink, still gets O(step^2) ~ 1e-8)
+_SAMPLES_PER_HARMONIC = 4096
+#: points of the grid on which :func:`path_speeds` samples ``||p'(t)||``
+SPEED_POINTS = 4001
+
+
+def lissajous_harmonics(ref: Lissajous) -> tuple[int, int] | None:
+    """``(p, q)``, coprime, with ``wx : wy = p : q`` (relative tolerance 1e-9, ``p, q <=``
+    :data:`LISSAJOUS_MAX_HARMONIC`): the x and y oscillations in one period of the path; None
+    when the rates are no such ratio (the path does not close).  Host floats, not traced."""
+    ratio = float(ref.wx) / float(ref.wy)
+    if not math.isfinite(ratio):  # rates 1e300 : 1e-300
+        return None
+    f = Fraction(ratio).limit_denominator(LISSAJOUS_MAX_HARMONIC)
+    p, q = f.numerator, f.denominator
+    if p == 0 or p > LISSAJOUS_MAX_HARMONIC or abs(p / q - ratio) > _RATIO_RTOL * ratio:
+        return None
+    return p, q
+
+
+def lissajous_period(ref: Lissajous) -> float | None:
+    """The period [s] of a Lissajous path, ``T = 2 pi p / wx = 2 pi q / wy``
+    (:func:`lissajous_harmonics`); None when it is not periodic."""
+    pq = lissajous_harmonics(ref)
+    return None if pq is None else 2 * math.pi * pq[0] / float(ref.wx)
+
+
+@functools.lru_cache(maxsize=256)
+def _lissajous_mean(ax: float, ay: float, wx: float, wy: float, px: float, py: float, p: int, q: int) -> float:
+    n = _SAMPLES_PER_HARMONIC * max(p, q)
+    phase = 2 * np.pi * np.arange(n) / n  # omega0 t over one period, omega0 = wx / p = wy / q
+    vx = ax * wx * np.cos(p * phase + px)
+    vy = ay * wy * np.cos(q * phase + py)
+    return float(np.mean(np.hypot(vx, vy)))
+
+
+def lissajous_mean_speed(ref: Lissajous) -> float:
+    """The mean speed [m/s] of a periodic Lissajous path over one period,
+    ``(1/T) int_0^T ||p'(t)|| dt`` (float64 quadrature on the host, whatever JAX's precision);
+    ``ValueError`` when the path is not periodic (:func:`lissajous_harmonics`)."""
+    pq = lissajous_harmonics(ref)
+    if pq is None:
+        raise ValueError(
+            f"reference.wx = {float(ref.wx)!r}, reference.wy = {float(ref.wy)!r}: allowed is wx : wy a ratio "
+            f"p : q of integers up to {LISSAJOUS_MAX_HARMONIC} (a periodic path) for a mean speed"
+        )
+    vals = (float(getattr(ref, n)) for n in ("ax", "ay", "wx", "wy", "px", "py"))
+    return _lissajous_mean(*vals, *pq)
+
+
+def lissajous_at_mean_speed(ref: Lissajous, speed: float) -> Lissajous:
+    """``ref`` with ``wx`` and ``wy`` scaled by one common factor so that its mean speed over a
+    period (:func:`lissajous_mean_speed`) is ``speed`` [m/s]: ``p_c(t) = p(c t)``, the same
+    curve (the ratio ``wx : wy`` and the phases kept) traversed ``c`` times as fast."""
+    c = float(speed) / lissajous_mean_speed(ref)
+    return dataclasses.replace(ref, wx=float(ref.wx) * c, wy=float(ref.wy) * c)
+
+
+def period(traj: Any) -> float | None:
+    """The period [s] of a trajectory pytree with concrete numbers: a :class:`Circle`'s lap
+    ``2 pi R / v``, a periodic :class:`Lissajous`'s (:func:`lissajous_period`), a closed
+    :class:`Spline`'s ``(breaks[-1] - breaks[0]) / rate``, a :class:`Shifted` one's base's;
+    None for an open path or a function (no period known)."""
+    if isinstance(traj, Circle):
+        return 2 * math.pi * float(traj.radius) / float(traj.speed)
+    if isinstance(traj, Lissajous):
+        return lissajous_period(traj)
+    if isinstance(traj, Spline) and traj.closed:
+        breaks = np.asarray(traj.breaks, float)
+        return float(breaks[-1] - breaks[0]) / float(traj.rate)
+    if isinstance(traj, Shifted):
+        return period(traj.base)
+    return None
+
+
+def speed_along(traj: Trajectory, t: Any) -> jax.Array:
+    """``||p'(t)||`` [m/s] of ``traj`` at each of the times ``t`` [s] (1-D), by forward-mode
+    autodiff."""
+    d1 = _d(as_trajectory(traj))
+    return jax.vmap(lambda tt: jnp.sqrt(jnp.sum(d1(tt) ** 2)))(jnp.asarray(t))
+
+
+@functools.partial(jax.jit, static_argnames=("n_points",))
+def _mean_and_peak(traj: Any, span: Any, n_points: int) -> tuple[jax.Array, jax.Array]:
+    t = jnp.linspace(0.0, span, n_points)
+    s = speed_along(traj, t)
+    return jnp.trapezoid(s, t) / span, jnp.max(s)
+
+
+@dataclass(frozen=True)
+class PathSpeeds:
+    """The mean ``(1/span) int ||p'|| dt`` and the peak of ``||p'||`` [m/s] of a reference over
+    ``[0, span]`` [s]: one period when ``periodic``, else the horizon it was asked for."""
+
+    mean: float
+    peak: float
+    span: float
+    periodic: bool
+
+
+def path_speeds(traj: Trajectory, *, horizon: float, n_points: int = SPEED_POINTS) -> PathSpeeds:
+    """The mean and peak speed of ``traj`` over one period (:func:`period`), or over
+    ``[0, horizon]`` [s] when it has none: trapezoidal mean and sampled maximum of
+    ``||p'(t)||`` on ``n_points`` equally spaced times (at JAX's precision)."""
+    T = period(traj)
+    span = float(horizon) if T is None else T
+    mean, peak = _mean_and_peak(as_trajectory(traj), span, n_points=n_points)
+    return PathSpeeds(mean=float(mean), peak=float(peak), span=span, periodic=T is not None)

@@ -6,16 +6,26 @@ from __future__ import annotations
 import dataclasses
 import functools
 import re
+import warnings
 from pathlib import Path
 from typing import Any
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ..core.feasibility import d_feasibility_margin, feasibility_margin, reference_inputs
 from ..core.params import Gains, RunSettings, VehicleParams
 from ..core.plant import Actuator
-from ..core.reference import Circle, Lissajous, flat_reference
+from ..core.reference import (
+    Circle,
+    Lissajous,
+    PathSpeeds,
+    as_trajectory,
+    flat_reference,
+    lissajous_at_mean_speed,
+    path_speeds,
+)
 from ..core.simulate import single_run
 from ..mc import (
     DEFAULT_ANGLE_THRESHOLDS,
@@ -26,7 +36,7 @@ from ..mc import (
     DrawSpec,
 )
 from .parse import Study
-from .paths import csv_path, largest_feasible_speed, load_function, waypoint_path
+from .paths import at_mean_speed, csv_path, largest_feasible_speed, load_function, waypoint_path
 from .schema import PARAMETERS, SECTIONS, CellConfig, StudyError, StudySettings
 
 __all__ = [
@@ -46,6 +56,12 @@ __all__ = [
     "cell_warning",
     "cell_feasibility_margin",
     "check_references",
+    "StudyWarning",
+    "NOISE_EXTENT_FRACTION",
+    "DISTURBANCE_FAN_FRACTION",
+    "reference_extent",
+    "plausibility_warnings",
+    "cell_speeds",
     "axis_label",
 ]
 
@@ -90,7 +106,11 @@ def fitted_speed(cfg: CellConfig) -> float:
 def reference_from(cfg: CellConfig) -> Any:
     """The reference pytree of a resolved cell config (:meth:`~.parse.Study.cells`): a closed
     form, a waypoint path at ``reference.speed`` (or at :func:`fitted_speed`), the smoothed CSV
-    samples, or the user's function (imported now; a failure is one :class:`StudyError` line)."""
+    samples, or the user's function (imported now; a failure is one :class:`StudyError` line).
+    A set ``reference.speed`` is the mean speed over a period of a Lissajous (``wx`` and ``wy``
+    scaled by one factor, :func:`~hovercraft_jax.core.reference.lissajous_at_mean_speed`) and of
+    a closed CSV path (its time axis scaled, :func:`~.paths.at_mean_speed`); unset, they keep
+    their own timing (the same pytree as without the key)."""
     ref = cfg.reference
     if ref.kind == "waypoints":
         speed = fitted_speed(cfg) if ref.fit_speed else float(ref.speed)
@@ -102,7 +122,8 @@ def reference_from(cfg: CellConfig) -> Any:
             )
         return dataclasses.replace(waypoint_path(_points(cfg), closed=ref.closed), rate=speed)
     if ref.kind == "csv":
-        return csv_path(ref.file, closed=ref.closed, smoothing=float(ref.smoothing))
+        path = csv_path(ref.file, closed=ref.closed, smoothing=float(ref.smoothing))
+        return path if ref.speed is None else at_mean_speed(path, float(ref.speed))
     if ref.kind == "python":
         spec, _, study = ref.function.partition("@")
         base = Path(study).parent if study else Path.cwd()
@@ -115,7 +136,7 @@ def reference_from(cfg: CellConfig) -> Any:
             cy=cfg.reference.cy,
             phase=cfg.reference.phase,
         )
-    return Lissajous(
+    curve = Lissajous(
         ax=cfg.reference.ax,
         ay=cfg.reference.ay,
         wx=cfg.reference.wx,
@@ -125,6 +146,7 @@ def reference_from(cfg: CellConfig) -> Any:
         cx=cfg.reference.cx,
         cy=cfg.reference.cy,
     )
+    return curve if ref.speed is None else lissajous_at_mean_speed(curve, float(ref.speed))
 
 
 def build_cell(cfg: CellConfig, settings: StudySettings) -> Cell:
@@ -252,8 +274,10 @@ def check_references(study: Study) -> list[float]:
     """The smallest ``||f_r||`` [m/s^2] of each cell's reference on the horizon grid
     (that of the D-feasibility margin: 20 points per second, 201 to 4001 points over
     ``[0, duration]``); raises :class:`StudyError` where it falls
-    below :data:`FR_TOL` (theta_r, eq. 8, is undefined there).  Uses JAX, so call it
-    after the precision (x64) has been chosen."""
+    below :data:`FR_TOL` (theta_r, eq. 8, is undefined there).  Then warns
+    (:class:`StudyWarning`, one line each) of what :func:`plausibility_warnings` finds: the one
+    check every command that runs a study makes.  Uses JAX, so call it after the precision
+    (x64) has been chosen."""
     ref_keys = sorted(k for k in PARAMETERS if k.startswith("reference."))
     cache: dict[tuple[Any, ...], tuple[float, float]] = {}
     out = []
@@ -286,6 +310,8 @@ def check_references(study: Study) -> list[float]:
                 f"allowed is a reference with ||f_r|| >= {FR_TOL:g} m/s^2 on the horizon grid "
                 "of [0, duration] (theta_r is undefined where it vanishes)"
             )
+    for line in plausibility_warnings(study):
+        warnings.warn(line, StudyWarning, stacklevel=1)  # one registry: each line once per process
     return out
 
 
@@ -305,6 +331,131 @@ def _check_path_length(study: Study, i: int, cfg: CellConfig) -> None:
             f"{study.path}: reference.closed = false{cell}: {what} {span:.4g} s; allowed is a path that lasts "
             f"study.duration = {duration!r} s (longer, slower, or reference.closed = true)"
         )
+
+
+class StudyWarning(UserWarning):
+    """A study value that is allowed but probably a mistake (one line: file, key, value, why).
+    The CLI prints each as ``warning: MESSAGE`` alone (``one_line``); Python shows each
+    distinct one once per process."""
+
+    one_line = True
+
+
+#: position noise (``noise.level`` x the larger of the x, y weights) above this fraction of the
+#: reference's smallest extent warns: a quarter of the path's half-width is already noise that
+#: blurs the path's shape, and more is the usual sign of a unit slip (mm written as m)
+NOISE_EXTENT_FRACTION = 0.25
+#: a disturbance above this multiple of what the fans make warns (U1 = F_fwd/m for the planar
+#: part dx, dy [m/s^2]; U2 = min(F_fwd, F_rev) l/J for dtheta [rad/s^2], docs/model.md §2):
+#: one fan at full thrust cannot hold the craft against it
+DISTURBANCE_FAN_FRACTION = 1.0
+
+
+def _positions(reference: Any, t: Any) -> jax.Array:
+    return jax.vmap(reference)(t)
+
+
+_positions_jit = jax.jit(_positions)
+
+
+def reference_extent(reference: Any, duration: float) -> float:
+    """The smallest extent [m] of ``reference``: half the smaller side of its bounding box, a
+    circle's radius and a Lissajous's ``min(ax, ay)`` exactly, any other reference's over
+    ``[0, duration]`` [s] on the horizon grid (:func:`horizon_points`)."""
+    if isinstance(reference, Circle):
+        return float(reference.radius)
+    if isinstance(reference, Lissajous):
+        return min(float(reference.ax), float(reference.ay))
+    t = jnp.linspace(0.0, float(duration), horizon_points(duration))
+    p = np.asarray(_positions_jit(as_trajectory(reference), t), float)
+    return 0.5 * float(np.min(np.ptp(p, axis=0)))
+
+
+def _level_key(study: Study, name: str) -> str:
+    """The key a level comes from in ``study``: ``level`` when the study sets it, else ``name``."""
+    return "level" if "level" in study.scenario or "level" in study.axes else name
+
+
+def _where(study: Study, cells: list[int]) -> str:
+    """`` in cell i (...)`` (and how many more cells) for a swept study; empty for one cell."""
+    if not study.axes:
+        return ""
+    more = len(cells) - 1
+    return f" in {study.cell_label(cells[0])}" + (f" and {more} other cell{'s' * (more != 1)}" if more else "")
+
+
+def _position_noise(cfg: CellConfig) -> tuple[float, float]:
+    """The cell's position noise amplitude [m] and the larger of its x, y weights."""
+    w = max(float(cfg.noise.weights[0]), float(cfg.noise.weights[1]))
+    return float(cfg.noise.level) * w, w
+
+
+def _noise_warning(study: Study, cfgs: list[CellConfig], extents: dict[str, float]) -> str | None:
+    hits = [
+        i
+        for i, cfg in enumerate(cfgs)
+        if cfg.noise.level > 0 and _position_noise(cfg)[0] > NOISE_EXTENT_FRACTION * extents[_ref_key(cfg)]
+    ]
+    if not hits:
+        return None
+    cfg = cfgs[hits[0]]
+    (amp, w), extent = _position_noise(cfg), extents[_ref_key(cfg)]
+    scaled = "" if w == 1 else f" (x noise.weights {w:g}: {amp:.3g} m)"
+    return (
+        f"{study.path}: {_level_key(study, 'noise.level')} = {cfg.noise.level!r}{scaled}{_where(study, hits)}: "
+        f"position noise exceeds 1/4 of the reference's smallest extent ({extent:.3g} m: half the smaller side of "
+        f"its bounding box): {amp:.3g} m of noise on a {extent:.3g} m path; allowed, but check the units"
+    )
+
+
+def _fan_excess(cfg: CellConfig) -> list[str]:
+    """What the cell's disturbance exceeds of its nominal true plant's fans (empty: nothing)."""
+    v = plant_of(cfg) or vehicle_of(cfg)
+    d = cfg.disturbance
+    level, w = (0.0 if d.model == "none" else float(d.level)), [float(x) for x in d.weights]
+    pinned = (0.0, 0.0, 0.0) if d.vector is None else tuple(float(x) for x in d.vector)
+    planar = level * max(w[0], w[1]) + float(np.hypot(pinned[0], pinned[1]))  # the pinned vector adds to the draw
+    yaw = level * w[2] + abs(pinned[2])
+    u1, u2 = v.F_fwd / v.m, min(v.F_fwd, v.F_rev) * v.l / v.J
+    out = []
+    if planar > DISTURBANCE_FAN_FRACTION * u1:
+        out.append(f"dx, dy up to {planar:.3g} m/s^2 exceed U1 = F_fwd/m = {u1:.3g} m/s^2")
+    if yaw > DISTURBANCE_FAN_FRACTION * u2:
+        out.append(f"dtheta up to {yaw:.3g} rad/s^2 exceeds U2 = min(F_fwd, F_rev) l/J = {u2:.3g} rad/s^2")
+    return out
+
+
+def _disturbance_warning(study: Study, cfgs: list[CellConfig]) -> str | None:
+    hits = [i for i, cfg in enumerate(cfgs) if _fan_excess(cfg)]
+    if not hits:
+        return None
+    cfg = cfgs[hits[0]]
+    whose = "plant" if plant_of(cfg) is not None else "vehicle"
+    vector = "" if cfg.disturbance.vector is None else f" (with disturbance.vector = {list(cfg.disturbance.vector)!r})"
+    return (
+        f"{study.path}: {_level_key(study, 'disturbance.level')} = {cfg.disturbance.level!r}{vector}"
+        f"{_where(study, hits)}: "
+        f"{'; '.join(_fan_excess(cfg))} (the nominal {whose}): the fans cannot reject it; allowed, but check the "
+        "units (an acceleration, not a force)"
+    )
+
+
+def _ref_key(cfg: CellConfig) -> str:
+    return repr([cfg.get(k) for k in sorted(k for k in PARAMETERS if k.startswith("reference."))])
+
+
+def plausibility_warnings(study: Study) -> list[str]:
+    """The plausibility lines of ``study`` (no ``warning:`` prefix; at most one per rule, naming
+    the first cell it fires in): position noise above :data:`NOISE_EXTENT_FRACTION` of the
+    reference's smallest extent (:func:`reference_extent`), and a disturbance above what the
+    fans make (:data:`DISTURBANCE_FAN_FRACTION`).  Evaluates the references (JAX)."""
+    cfgs = study.cells()
+    extents: dict[str, float] = {}
+    for cfg in cfgs:
+        key = _ref_key(cfg)
+        if key not in extents and cfg.noise.level > 0:  # no noise: no extent needed
+            extents[key] = reference_extent(reference_from(cfg), float(study.settings.duration))
+    return [w for w in (_noise_warning(study, cfgs, extents), _disturbance_warning(study, cfgs)) if w]
 
 
 def reference_note(cfg: CellConfig) -> str | None:
@@ -334,6 +485,12 @@ def cell_feasibility_margin(cfg: CellConfig, settings: StudySettings) -> float:
             family=float(cfg.run.family),
         )
     )
+
+
+def cell_speeds(cfg: CellConfig, settings: StudySettings) -> PathSpeeds:
+    """The mean and peak speed [m/s] of the cell's reference over one period, or over
+    ``[0, study.duration]`` when it has none (:func:`~hovercraft_jax.core.reference.path_speeds`)."""
+    return path_speeds(reference_from(cfg), horizon=float(settings.duration))
 
 
 def axis_label(name: str) -> str:

@@ -32,12 +32,14 @@ from scipy.interpolate import BSpline, PPoly, make_interp_spline, make_splprep
 
 from ..core.feasibility import d_feasibility_slack, reference_inputs
 from ..core.params import VehicleParams
-from ..core.reference import Spline, as_trajectory
+from ..core.reference import LISSAJOUS_MAX_HARMONIC, Lissajous, Spline, as_trajectory, lissajous_harmonics
 from .schema import FUNCTION_SPEC, CellConfig, StudyError
 
 __all__ = [
     "DEGREE",
     "spline_pytree",
+    "spline_length",
+    "at_mean_speed",
     "waypoint_path",
     "csv_samples",
     "csv_path",
@@ -135,6 +137,27 @@ def speed_deviation(spline: Spline, *, n: int = 20001) -> float:
     float64): the relative deviation from constant speed of ``P(v t)``, whatever ``v``."""
     s = np.linspace(float(spline.breaks[0]), float(spline.breaks[-1]), n)
     return float(np.max(np.abs(np.linalg.norm(as_ppoly(spline).derivative()(s), axis=-1) - 1.0)))
+
+
+def spline_length(spline: Spline, *, parts: int = 4) -> float:
+    """The length [m] of a :class:`Spline`'s curve ``P`` over ``[breaks[0], breaks[-1]]`` (one
+    lap of a closed one), in float64: 8-node Gauss-Legendre on ``parts`` equal parts of
+    every piece."""
+    b = np.asarray(spline.breaks, float)
+    lo = (b[:-1, None] + (b[1:] - b[:-1])[:, None] * np.arange(parts) / parts).ravel()
+    hi = np.append(lo[1:], b[-1])
+    return float(np.sum(_arc_lengths(as_ppoly(spline), lo, hi)))
+
+
+def at_mean_speed(spline: Spline, speed: float) -> Spline:
+    """A closed :class:`Spline` with its ``rate`` set so that its mean speed over one lap is
+    ``speed`` [m/s]: a lap of length ``L`` (:func:`spline_length`) over the parameter period
+    ``T`` takes ``T / rate`` seconds, so ``rate = speed T / L`` (the time axis rescaled; the
+    curve and its start point kept)."""
+    if not spline.closed:
+        raise ValueError("at_mean_speed: allowed is a closed spline (an open path has no lap)")
+    b = np.asarray(spline.breaks, float)
+    return dataclasses.replace(spline, rate=float(speed) * float(b[-1] - b[0]) / spline_length(spline))
 
 
 def csv_samples(path: str | Path, *, where: str) -> np.ndarray:
@@ -341,9 +364,11 @@ def resolve_files(cfg: CellConfig, study_path: str | Path) -> CellConfig:
 
 def check_reference(path: str, cfg: CellConfig, cell: str, given: dict[str, Any]) -> None:
     """The parse-time checks of a cell's reference (no user code runs): each kind has the keys
-    it needs; ``fit_speed`` only with waypoints and not with a swept speed; a CSV file is read
-    and checked (:func:`csv_samples`).  ``cfg`` is resolved (:func:`resolve_files`); ``given``:
-    where each key the file sets is (dotted name -> ``"scenario"`` or ``"sweep"``)."""
+    it needs; ``fit_speed`` only with waypoints and not with a swept speed; ``speed`` (a mean
+    speed over one period) not for a function or an open CSV path, and for a Lissajous only
+    with a periodic ``wx : wy``; a CSV file is read and checked (:func:`csv_samples`).
+    ``cfg`` is resolved (:func:`resolve_files`); ``given``: where each key the file sets is
+    (dotted name -> ``"scenario"`` or ``"sweep"``)."""
     ref = cfg.reference
 
     def need(key: str, allowed: str) -> None:
@@ -370,4 +395,21 @@ def check_reference(path: str, cfg: CellConfig, cell: str, given: dict[str, Any]
         raise StudyError(
             f"{path}: {given['reference.speed']}.reference.speed: allowed is no reference.speed with "
             "reference.fit_speed = true (the fitted speed replaces it)"
+        )
+    if "reference.speed" in given:
+        _check_mean_speed(f"{path}: {given['reference.speed']}.reference.speed = {ref.speed!r}{cell}", ref)
+
+
+def _check_mean_speed(where: str, ref: Any) -> None:
+    """``reference.speed`` is a mean speed over one period: refused for a kind without one."""
+    if ref.kind == "python" or (ref.kind == "csv" and not ref.closed):
+        what = "reference.kind = 'python'" if ref.kind == "python" else "an open CSV path (reference.closed = false)"
+        raise StudyError(
+            f"{where}: allowed is no reference.speed with {what}: it has no period to take a mean speed over "
+            "(its own times are used)"
+        )
+    if ref.kind == "lissajous" and lissajous_harmonics(Lissajous(wx=ref.wx, wy=ref.wy)) is None:
+        raise StudyError(
+            f"{where}: reference.wx : reference.wy = {ref.wx!r} : {ref.wy!r}; allowed is a ratio p : q of integers "
+            f"up to {LISSAJOUS_MAX_HARMONIC} with reference.speed (a periodic path has a mean speed)"
         )

@@ -103,11 +103,20 @@ def _points(v: Any) -> bool:
 @dataclass(frozen=True)
 class ReferenceSpec:
     """``reference.*``: the kind and the numbers of every reference family (each kind reads its
-    own keys; ``speed`` is shared by the circle and the waypoint path)."""
+    own keys).  ``speed`` is the mean speed over one period of every periodic kind: the circle's
+    and the waypoint path's speed (the circle's default when unset), a Lissajous's (``wx`` and
+    ``wy`` scaled by one factor) and a closed CSV path's (its time axis scaled); unset (None)
+    for those two, their own ``wx, wy`` or times are kept.  An open CSV path or a function has
+    no period: a study may not set it for them (:func:`~.paths.check_reference`)."""
 
     kind: str = param("circle", Choice(REFERENCE_KINDS), doc="reference family")
     radius: Any = _same(Circle, "radius")
-    speed: Any = _same(Circle, "speed")
+    speed: Any = param(
+        None,
+        field_check(Circle, "speed"),
+        doc="mean speed over one period [m/s] (circle, waypoints: 0.5 when unset; lissajous, closed csv: "
+        "unset keeps their own timing)",
+    )
     cx: Any = _same(Circle, "cx")
     cy: Any = _same(Circle, "cy")
     phase: Any = _same(Circle, "phase")
@@ -135,6 +144,12 @@ class ReferenceSpec:
         Predicate(lambda v: isinstance(v, str) and FUNCTION_SPEC.match(v), "'module:attr' (dotted names)"),
         doc="python: a JAX function or pytree t -> (x, y) [m]",
     )
+
+    def __post_init__(self) -> None:
+        # a circle and a waypoint path have no timing of their own: unset, they run at the
+        # circle's default speed (so every reader of their cells sees a number)
+        if self.speed is None and self.kind in ("circle", "waypoints"):
+            object.__setattr__(self, "speed", _default(Circle, "speed"))
 
 
 #: the keys whose value names an input file (relative to the study file), hashed into meta.json

@@ -6,8 +6,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from scipy.integrate import quad
 
 from hovercraft_jax import Circle, Lissajous, VehicleParams, derivatives, flat_reference, wrap
+from hovercraft_jax.core.reference import (
+    lissajous_at_mean_speed,
+    lissajous_harmonics,
+    lissajous_mean_speed,
+    lissajous_period,
+    path_speeds,
+    period,
+)
 
 VEH = VehicleParams()
 
@@ -197,3 +206,75 @@ def test_single_run_of_a_plain_function_circle_is_bit_identical_to_circle():
     assert set(got) == set(want)
     for k in want:
         assert np.array_equal(got[k], want[k]), k
+
+
+# ----------------------------------------------------------------------------- mean speed
+
+
+def _lissajous_mean_by_quad(ref: Lissajous, period: float) -> float:
+    """(1/T) int_0^T ||p'(t)|| dt of the closed-form derivative, by adaptive quadrature (SciPy):
+    a computation independent of the one under test."""
+
+    def speed(t: float) -> float:
+        return math.hypot(
+            ref.ax * ref.wx * math.cos(ref.wx * t + ref.px), ref.ay * ref.wy * math.cos(ref.wy * t + ref.py)
+        )
+
+    return quad(speed, 0.0, period, limit=500, epsabs=1e-13, epsrel=1e-13)[0] / period
+
+
+def test_a_lissajous_circle_has_mean_speed_a_w():
+    # ax = ay = a, wx = wy = w, a quarter period apart: the circle of radius a at angular rate w
+    for a, w in [(2.0, 0.25), (0.7, 1.3)]:
+        ref = Lissajous(ax=a, ay=a, wx=w, wy=w, px=math.pi / 2, py=0.0)
+        assert lissajous_harmonics(ref) == (1, 1)
+        assert lissajous_period(ref) == pytest.approx(2 * math.pi / w, rel=1e-15)
+        assert lissajous_mean_speed(ref) == pytest.approx(a * w, rel=1e-13)
+
+
+@pytest.mark.parametrize(
+    ("ref", "pq"),
+    [
+        (Lissajous(), (1, 2)),  # the figure-eight of MODEL.md
+        (Lissajous(ax=1.5, ay=0.8, wx=0.3, wy=0.7, px=0.4, py=-1.1), (3, 7)),
+        (Lissajous(ax=1.0, ay=2.0, wx=0.6, wy=0.4, px=0.0, py=0.5), (3, 2)),
+    ],
+)
+def test_a_rescaled_lissajous_runs_at_the_asked_mean_speed_on_the_same_curve(ref, pq):
+    assert lissajous_harmonics(ref) == pq
+    T = 2 * math.pi * pq[0] / ref.wx  # p x-oscillations per period
+    assert lissajous_mean_speed(ref) == pytest.approx(_lissajous_mean_by_quad(ref, T), rel=1e-10)
+    for speed in (0.2, 0.55):
+        fast = lissajous_at_mean_speed(ref, speed)
+        assert fast.wx / fast.wy == pytest.approx(ref.wx / ref.wy, rel=1e-15)  # the shape
+        c = fast.wx / ref.wx
+        assert _lissajous_mean_by_quad(fast, T / c) == pytest.approx(speed, rel=1e-9)
+        t = jnp.linspace(0.0, T / c, 7)
+        np.testing.assert_allclose(jax.vmap(fast)(t), jax.vmap(ref)(c * t), rtol=0, atol=1e-12)  # p(c t)
+        assert (fast.ax, fast.ay, fast.px, fast.py, fast.cx, fast.cy) == (
+            ref.ax,
+            ref.ay,
+            ref.px,
+            ref.py,
+            ref.cx,
+            ref.cy,
+        )
+
+
+def test_a_lissajous_whose_rates_are_no_small_ratio_has_no_period_and_no_mean_speed():
+    ref = Lissajous(wx=0.25, wy=0.25 * math.sqrt(2))
+    assert lissajous_harmonics(ref) is None and lissajous_period(ref) is None and period(ref) is None
+    with pytest.raises(ValueError, match="ratio p : q of integers"):
+        lissajous_mean_speed(ref)
+
+
+def test_path_speeds_of_a_circle_and_of_an_open_function():
+    got = path_speeds(Circle(radius=2.0, speed=0.5), horizon=1.0)
+    assert got.periodic and got.span == pytest.approx(2 * math.pi * 2.0 / 0.5, rel=1e-15)  # one lap, not 1 s
+    assert got.mean == pytest.approx(0.5, rel=1e-12) and got.peak == pytest.approx(0.5, rel=1e-12)
+    # x = 0.3 t + sin(t), y = 0: speed |0.3 + cos t|, over [0, 2 pi] mean (1/2pi) int |0.3 + cos t| dt
+    line = path_speeds(lambda t: jnp.stack([0.3 * t + jnp.sin(t), 0.0 * t]), horizon=2 * math.pi)
+    t0 = math.acos(-0.3)  # where 0.3 + cos t changes sign
+    want = (0.3 * (2 * t0 - 2 * math.pi + 2 * t0) + 4 * math.sin(t0)) / (2 * math.pi)
+    assert not line.periodic and line.span == 2 * math.pi
+    assert line.mean == pytest.approx(want, rel=1e-5) and line.peak == pytest.approx(1.3, rel=1e-12)

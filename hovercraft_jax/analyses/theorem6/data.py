@@ -184,7 +184,8 @@ class SweepData:
         }
         base = self.cfgs[0]
         for k in self.fixed_keys():
-            cond[k] = base.get(k)
+            if base.get(k) is not None:  # unset: e.g. the speed of a Lissajous that sets its rates
+                cond[k] = base.get(k)
         return cond
 
 
