@@ -13,8 +13,6 @@ import dataclasses
 import difflib
 import itertools
 import math
-import tomllib
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,11 +20,11 @@ from typing import Any
 from ..core.params import is_multiple
 from ..mc.draws import VEHICLE_FIELDS
 from .paths import check_reference, module_file, resolve_files
+from .reading import check_value, input_path, key_text, read_toml, show, unknown_key
 from .schema import (
     ANALYSIS_TABLES,
     FIGURE_KEYS,
     FILE_KEYS,
-    FROM_VEHICLE_FILE,
     PARAMETERS,
     STUDY_KEYS,
     TOP_KEYS,
@@ -37,6 +35,7 @@ from .schema import (
     StudyError,
     StudySettings,
 )
+from .vehicle_file import from_vehicle_file, with_vehicle_file
 
 __all__ = [
     "Study",
@@ -47,9 +46,6 @@ __all__ = [
     "quick_applies",
     "input_files",
     "input_path",
-    "read_vehicle_file",
-    "VehicleFile",
-    "from_vehicle_file",
 ]
 
 
@@ -65,35 +61,6 @@ def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[name] = v
     return out
-
-
-def _show(value: Any, limit: int = 60) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def _key(key: Any) -> str:
-    """A key as written in a message: itself when plain printable text, else its ``repr`` (so a
-    key holding a newline or control character keeps the message on one line)."""
-    return key if isinstance(key, str) and key and key.isprintable() and key.strip() == key else repr(key)
-
-
-def _unknown(path: str, table: str, key: str, value: Any, known: list[str]) -> StudyError:
-    full = f"{table}.{_key(key)}" if table else _key(key)
-    close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
-    if close:
-        hint = f"did you mean {(table + '.' + close[0]) if table else close[0]!r}?"
-    else:
-        shown = sorted(known)
-        hint = "allowed keys: " + ", ".join(shown[:10]) + (", ..." if len(shown) > 10 else "")
-    return StudyError(f"{path}: {full} = {_show(value)}: unknown key; {hint}")
-
-
-def _check(path: str, key: str, value: Any, validator: Callable[[Any], str | None]) -> None:
-    msg = validator(value)
-    if msg is not None:
-        finite = isinstance(value, float) and not math.isfinite(value)
-        raise StudyError(f"{path}: {key} = {_show(value)}: {'must be finite; ' if finite else ''}allowed is {msg}")
 
 
 @dataclass(frozen=True)
@@ -211,22 +178,22 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
     for k, v in data.items():
         if k in ANALYSIS_TABLES:
             if not isinstance(v, dict):
-                raise StudyError(f"{path}: {k} = {_show(v)}: allowed is a table ([{k}])")
+                raise StudyError(f"{path}: {k} = {show(v)}: allowed is a table ([{k}])")
             continue
         if k not in TOP_KEYS:
             if k in STUDY_KEYS:
                 raise StudyError(
-                    f"{path}: {k} = {_show(v)}: unknown top-level key; did you mean 'study.{k}' (put it under [study])?"
+                    f"{path}: {k} = {show(v)}: unknown top-level key; did you mean 'study.{k}' (put it under [study])?"
                 )
             if k in PARAMETERS or k.split(".")[0] in {n.split(".")[0] for n in PARAMETERS}:
                 raise StudyError(
-                    f"{path}: {_key(k)} = {_show(v)}: unknown top-level key; did you mean 'scenario.{_key(k)}' "
+                    f"{path}: {key_text(k)} = {show(v)}: unknown top-level key; did you mean 'scenario.{key_text(k)}' "
                     "(put it under [scenario])?"
                 )
-            raise _unknown(path, "", k, v, [*TOP_KEYS, *ANALYSIS_TABLES])
+            raise unknown_key(path, "", k, v, [*TOP_KEYS, *ANALYSIS_TABLES])
     for k in TOP_KEYS:
         if k in data and not isinstance(data[k], dict):
-            raise StudyError(f"{path}: {k} = {_show(data[k])}: allowed is a table ([{k}])")
+            raise StudyError(f"{path}: {k} = {show(data[k])}: allowed is a table ([{k}])")
     sv = {k: v[0] for k, v in STUDY_KEYS.items()}
     quick_table = dict(data.get("quick", {}))
     layers = [("study", data.get("study", {}))]
@@ -235,12 +202,12 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
     for table, layer in layers:
         for k, v in layer.items():
             if k not in STUDY_KEYS:
-                raise _unknown(path, table, k, v, list(STUDY_KEYS))
-            _check(path, f"{table}.{k}", v, STUDY_KEYS[k][1])
+                raise unknown_key(path, table, k, v, list(STUDY_KEYS))
+            check_value(path, f"{table}.{k}", v, STUDY_KEYS[k][1])
             sv[k] = v
     for k, v in (overrides or {}).items():
         if v is not None:
-            _check(path, f"study.{k} (from {_CLI_NAMES.get(k, k)})", v, STUDY_KEYS[k][1])
+            check_value(path, f"study.{k} (from {_CLI_NAMES.get(k, k)})", v, STUDY_KEYS[k][1])
             sv[k] = v
     sv["paired"] = tuple(sv["paired"])
     settings = StudySettings(**sv)
@@ -254,7 +221,7 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
     scenario = _flatten(data.get("scenario", {}))
     for k, v in scenario.items():
         if k not in PARAMETERS:
-            raise _unknown(path, "scenario", k, v, list(PARAMETERS))
+            raise unknown_key(path, "scenario", k, v, list(PARAMETERS))
         if from_vehicle_file(k, v):
             if VEHICLE_FILE not in scenario:
                 raise StudyError(
@@ -262,22 +229,22 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
                     f"with scenario.{VEHICLE_FILE}"
                 )
             continue
-        _check(path, f"scenario.{k}", v, PARAMETERS[k][1])
+        check_value(path, f"scenario.{k}", v, PARAMETERS[k][1])
 
     if quick and "sweep" in quick_table:
         sweep_name, sweep_table = "quick.sweep", quick_table["sweep"]
         if not isinstance(sweep_table, dict):
-            raise StudyError(f"{path}: quick.sweep = {_show(sweep_table)}: allowed is a table of axes")
+            raise StudyError(f"{path}: quick.sweep = {show(sweep_table)}: allowed is a table of axes")
     else:
         sweep_name, sweep_table = "sweep", data.get("sweep", {})
     axes = {}
     for k, values in _flatten(sweep_table).items():
         if k not in PARAMETERS:
-            raise _unknown(path, sweep_name, k, values, list(PARAMETERS))
+            raise unknown_key(path, sweep_name, k, values, list(PARAMETERS))
         key = f"{sweep_name}.{k}"
         if not isinstance(values, list) or not values:
             raise StudyError(
-                f"{path}: {key} = {_show(values)}: allowed is a non-empty list of values, each "
+                f"{path}: {key} = {show(values)}: allowed is a non-empty list of values, each "
                 f"{getattr(PARAMETERS[k][1], 'allowed', 'valid')}"
             )
         for v in values:
@@ -285,7 +252,7 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
             if msg is not None:
                 finite = isinstance(v, float) and not math.isfinite(v)
                 raise StudyError(
-                    f"{path}: {key} = {_show(values)}: element {_show(v)}"
+                    f"{path}: {key} = {show(values)}: element {show(v)}"
                     f"{' is not finite' if finite else ''}; allowed is a list of values, each {msg}"
                 )
         numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
@@ -293,21 +260,21 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
             d = [b - a for a, b in zip(values, values[1:], strict=False)]
             if not (all(x > 0 for x in d) or all(x < 0 for x in d)):
                 raise StudyError(
-                    f"{path}: {key} = {_show(values)}: allowed is a strictly monotone list "
+                    f"{path}: {key} = {show(values)}: allowed is a strictly monotone list "
                     "(increasing or decreasing, no repeats)"
                 )
         elif len({repr(v) for v in values}) < len(values):
-            raise StudyError(f"{path}: {key} = {_show(values)}: allowed is a list without repeated values")
+            raise StudyError(f"{path}: {key} = {show(values)}: allowed is a list without repeated values")
         axes[k] = list(values)
     inputs: tuple[tuple[str, str], ...] = ()
     if VEHICLE_FILE in axes:
         raise StudyError(
-            f"{path}: {sweep_name}.{VEHICLE_FILE} = {_show(axes[VEHICLE_FILE])}: allowed is {VEHICLE_FILE} in "
+            f"{path}: {sweep_name}.{VEHICLE_FILE} = {show(axes[VEHICLE_FILE])}: allowed is {VEHICLE_FILE} in "
             "[scenario] only (one calibrated vehicle per study; sweep vehicle.* values instead)"
         )
     if VEHICLE_FILE in scenario:
         value = scenario.pop(VEHICLE_FILE)
-        scenario = _with_vehicle_file(path, value, scenario, axes)
+        scenario = with_vehicle_file(path, value, scenario, axes)
         inputs = ((VEHICLE_FILE, value),)
     level_at = "sweep" if "level" in axes else "scenario" if "level" in scenario else None
     for other in ("noise.level", "disturbance.level"):
@@ -315,7 +282,7 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
         if level_at and where_other:
             value = axes[other] if other in axes else scenario[other]
             raise StudyError(
-                f"{path}: {where_other}.{other} = {_show(value)}: would be overridden by "
+                f"{path}: {where_other}.{other} = {show(value)}: would be overridden by "
                 f"{level_at}.level (which sets noise.level and disturbance.level); allowed is "
                 "either 'level' or the separate levels, not both"
             )
@@ -332,14 +299,14 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
     fv = {k: v[0] for k, v in FIGURE_KEYS.items()}
     for k, v in data.get("figures", {}).items():
         if k not in FIGURE_KEYS:
-            raise _unknown(path, "figures", k, v, list(FIGURE_KEYS))
-        _check(path, f"figures.{k}", v, FIGURE_KEYS[k][1])
+            raise unknown_key(path, "figures", k, v, list(FIGURE_KEYS))
+        check_value(path, f"figures.{k}", v, FIGURE_KEYS[k][1])
         fv[k] = v
     figures = FigureSettings(**fv)
     if figures.bands and not settings.trace_dt:
         where = "quick" if quick and "trace_dt" in quick_table else "study"
         raise StudyError(
-            f"{path}: figures.bands = {_show(figures.bands)}: allowed is [] when {where}.trace_dt = "
+            f"{path}: figures.bands = {show(figures.bands)}: allowed is [] when {where}.trace_dt = "
             f"{settings.trace_dt!r} (the band figure needs the error traces: set study.trace_dt > 0)"
         )
     if figures.x is not None and figures.x not in axes:
@@ -372,7 +339,7 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
 def _check_paired(path: str, settings: StudySettings, axes: dict[str, list[Any]], sweep_name: str) -> None:
     """``study.paired``: distinct swept names, in grid mode."""
     names = list(settings.paired)
-    shown = f"{path}: study.paired = {_show(names)}"
+    shown = f"{path}: study.paired = {show(names)}"
     if names and settings.sweep_mode != "grid":
         raise StudyError(
             f"{shown}: allowed is [] with study.sweep_mode = {settings.sweep_mode!r} (pairing needs a grid: "
@@ -383,7 +350,7 @@ def _check_paired(path: str, settings: StudySettings, axes: dict[str, list[Any]]
             close = difflib.get_close_matches(name, list(axes), n=1, cutoff=0.6)
             hint = f"did you mean {close[0]!r}? " if close else ""
             raise StudyError(
-                f"{shown}: {_show(name)} is not swept; {hint}allowed is a list of swept names "
+                f"{shown}: {show(name)} is not swept; {hint}allowed is a list of swept names "
                 f"(the [{sweep_name}] axes {list(axes)})"
             )
     if len(set(names)) < len(names):
@@ -399,137 +366,6 @@ def _check_adaptive(path: str, settings: StudySettings, overrides: dict[str, Any
             f"{settings.round_vehicles!r} when study.target_ci = {settings.target_ci!r} > 0 (the adaptive "
             "sweep's most vehicles per cell; lower study.round_vehicles or raise the maximum)"
         )
-
-
-def input_path(study_path: str | Path, value: str) -> Path:
-    """The file a file-valued key (:data:`~.schema.FILE_KEYS`) names: ``value`` relative to the
-    folder of the study file ``study_path`` (an absolute ``value`` as it is)."""
-    return Path(study_path).parent / Path(value).expanduser()
-
-
-#: the tables of a calibrated vehicle file: name -> the study keys its entries set
-_FILE_TABLES = {"actuator": ("actuator", ("tau", "delay")), "noise": ("noise", ("level", "weights"))}
-#: tables a vehicle file may hold that no study key reads (the calibration's own record)
-_FILE_NOTES = ("calibration",)
-
-
-@dataclass(frozen=True)
-class VehicleFile:
-    """A calibrated vehicle file (``hovercraft-mc calibrate``'s ``vehicle.toml``), checked.
-
-    ``values``: dotted study values it sets by default (``vehicle.*``, ``stderr.*``,
-    ``actuator.*``); ``noise``: its ``[noise]`` values (``noise.level``, ``noise.weights``: the
-    camera noise as a uniform half-width), taken by ``noise.level = "file"``; ``disturbances``:
-    stem -> ``[dx, dy, dtheta]`` of its ``[disturbance.<stem>]`` tables, taken by
-    ``disturbance.vector = "file:<stem>"``."""
-
-    values: dict[str, Any]
-    noise: dict[str, Any]
-    disturbances: dict[str, list[float]]
-
-
-def read_vehicle_file(path: str | Path) -> VehicleFile:
-    """Read and check a calibrated vehicle file: its ``[vehicle]`` table as ``vehicle.*``, its
-    ``[vehicle.stderr]`` as ``stderr.*``, ``[actuator]`` as ``actuator.*``, ``[noise]`` and
-    ``[disturbance.<stem>]`` (see :class:`VehicleFile`), each entry by the validator of its study
-    key (errors name the file and the key)."""
-    path = str(path)
-    data = read_toml(path)
-    table = data.get("vehicle")
-    if not isinstance(table, dict):
-        raise StudyError(f"{path}: vehicle = {_show(table)}: allowed is a [vehicle] table (a calibrate output)")
-    for k, v in data.items():
-        if k not in ("vehicle", "disturbance", *_FILE_TABLES, *_FILE_NOTES):
-            raise _unknown(path, "", k, v, ["vehicle", "disturbance", *_FILE_TABLES, *_FILE_NOTES])
-        if not isinstance(v, dict):
-            raise StudyError(f"{path}: {k} = {_show(v)}: allowed is a table ([{k}])")
-    out = _vehicle_table(path, table)
-    tables = {}
-    for name, (section, keys) in _FILE_TABLES.items():
-        tables[name] = {}
-        for k, v in data.get(name, {}).items():
-            if k not in keys:
-                raise _unknown(path, name, k, v, list(keys))
-            _check(path, f"{name}.{k}", v, PARAMETERS[f"{section}.{k}"][1])
-            tables[name][f"{section}.{k}"] = v
-    dist = {}
-    for stem, d in data.get("disturbance", {}).items():
-        vec = [d.get(c) for c in ("dx", "dy", "dtheta")] if isinstance(d, dict) else d
-        if not isinstance(d, dict) or set(d) != {"dx", "dy", "dtheta"} or PARAMETERS["disturbance.vector"][1](vec):
-            raise StudyError(
-                f"{path}: disturbance.{_key(stem)} = {_show(d)}: allowed is a table of finite dx, dy, dtheta"
-            )
-        dist[stem] = [float(x) for x in vec]
-    return VehicleFile(values={**out, **tables["actuator"]}, noise=tables["noise"], disturbances=dist)
-
-
-def _vehicle_table(path: str, table: dict[str, Any]) -> dict[str, Any]:
-    """The ``vehicle.*`` and ``stderr.*`` values of a vehicle file's ``[vehicle]`` table."""
-    out: dict[str, Any] = {}
-    stderr = table.get("stderr", {})
-    if not isinstance(stderr, dict):
-        raise StudyError(f"{path}: vehicle.stderr = {_show(stderr)}: allowed is a table ([vehicle.stderr])")
-    for k, v in table.items():
-        if k == "stderr":
-            continue
-        if k not in VEHICLE_FIELDS:
-            raise _unknown(path, "vehicle", k, v, [*VEHICLE_FIELDS, "stderr"])
-        _check(path, f"vehicle.{k}", v, PARAMETERS[f"vehicle.{k}"][1])
-        out[f"vehicle.{k}"] = v
-    for k, v in stderr.items():
-        if k not in VEHICLE_FIELDS:
-            raise _unknown(path, "vehicle.stderr", k, v, list(VEHICLE_FIELDS))
-        _check(path, f"vehicle.stderr.{k}", v, PARAMETERS[f"stderr.{k}"][1])
-        if k not in table:
-            raise StudyError(
-                f"{path}: vehicle.stderr.{k} = {_show(v)}: allowed is a standard error of a value the "
-                f"[vehicle] table sets (it has no vehicle.{k})"
-            )
-        out[f"stderr.{k}"] = v
-    return out
-
-
-def from_vehicle_file(key: str, value: Any) -> bool:
-    """Whether the scenario value ``value`` of ``key`` names a table of the vehicle file
-    (:data:`~.schema.FROM_VEHICLE_FILE`) rather than being a value."""
-    marker = FROM_VEHICLE_FILE.get(key)
-    if marker is None or not isinstance(value, str):
-        return False
-    return value == marker if not marker.endswith(":") else value.startswith(marker) and len(value) > len(marker)
-
-
-def _with_vehicle_file(path: str, value: str, scenario: dict[str, Any], axes: dict[str, Any]) -> dict[str, Any]:
-    """``scenario`` with the values of ``vehicle.file = value`` under it: a ``vehicle.NAME`` the study
-    sets ([scenario] or [sweep]) overrides the file's value and drops its standard error; an
-    explicit ``stderr.NAME`` or ``actuator.NAME`` overrides the file's; ``noise.level = "file"`` and
-    ``disturbance.vector = "file:<stem>"`` are replaced by the file's tables."""
-    try:
-        vf = read_vehicle_file(input_path(path, value))
-    except StudyError as exc:
-        raise StudyError(f"{path}: {VEHICLE_FILE} = {value!r}: {exc}") from None
-    explicit = {*scenario, *axes}
-    named = {k.split(".", 1)[1] for k in explicit if k.startswith("vehicle.")}
-    kept = {
-        k: v
-        for k, v in vf.values.items()
-        if k not in explicit and not (k.split(".")[0] in ("vehicle", "stderr") and k.split(".", 1)[1] in named)
-    }
-    out = {**kept, **scenario}
-    for key, v in scenario.items():
-        if not from_vehicle_file(key, v):
-            continue
-        where = f"{path}: scenario.{key} = {v!r}"
-        if key == "noise.level":
-            if "noise.level" not in vf.noise:
-                raise StudyError(f"{where}: allowed only with a {VEHICLE_FILE} that has a [noise] table ({value})")
-            out.update({k: x for k, x in vf.noise.items() if k == "noise.level" or k not in explicit})
-        else:
-            stem = v.split(":", 1)[1]
-            if stem not in vf.disturbances:
-                known = ", ".join(f"'file:{s}'" for s in vf.disturbances) or "none: it has no [disturbance.*] table"
-                raise StudyError(f"{where}: {value} has no [disturbance.{stem}]; allowed is {known}")
-            out[key] = vf.disturbances[stem]
-    return out
 
 
 def _values(study: Study, key: str) -> list[Any]:
@@ -590,26 +426,6 @@ def _check_cell(path: str, study: Study, i: int, cfg: CellConfig, settings: Stud
             f"{path}: disturbance.f_max = {cfg.disturbance.f_max!r}{cell}: allowed is a number "
             f">= disturbance.f_min = {cfg.disturbance.f_min!r}"
         )
-
-
-def read_toml(path: str | Path) -> dict[str, Any]:
-    """Parse a TOML file; every failure is one :class:`StudyError` line (syntax errors
-    carry their line number)."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise StudyError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise StudyError(f"{path}: is a folder; allowed is a study file (TOML)") from None
-    except UnicodeDecodeError as exc:
-        raise StudyError(f"{path}: cannot read: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    except OSError as exc:
-        raise StudyError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise StudyError(f"{path}: malformed TOML: {' '.join(str(exc).split())}") from None
 
 
 def load_study(path: str | Path, *, quick: bool = False, overrides: dict[str, Any] | None = None) -> Study:
