@@ -1,10 +1,13 @@
-"""Replay (issue #13, item 6): a log flown by the study's own model is typical of it, one flown
-by a craft of 1.5x the mass is not; the start state, the reference shift and the statistics.
+"""Replay: a log flown by the study's own model is typical of it, one flown by a craft of 1.5x
+the mass is not; a log of a craft with fan lag contradicts ideal fans; the start state, the
+reference shift, the statistics, the assumption variants and their Bonferroni correction.
 
-The logs come from the independent NumPy closed loop (:mod:`hovercraft_jax.oracle`), not from
-the JAX code replay runs: plant = the study's nominal vehicle (or its mass x 1.5), controller
-model = the nominal vehicle, camera noise of the study's amplitudes from an explicit seed (the
-pose the controller saw is the logged pose), a constant disturbance of the study's level.
+The mass logs come from the independent NumPy closed loop (:mod:`hovercraft_jax.oracle`), not
+from the JAX code replay runs: plant = the study's nominal vehicle (or its mass x 1.5),
+controller model = the nominal vehicle, camera noise of the study's amplitudes from an explicit
+seed (the pose the controller saw is the logged pose), a constant disturbance of the study's
+level.  The oracle has no fans with lag: the lagged log is one run of the nominal craft with
+fan lag through the JAX closed loop, with a seed of its own.
 """
 
 import dataclasses
@@ -12,6 +15,7 @@ import functools
 import tomllib
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -20,15 +24,22 @@ from hovercraft_jax.analyses.replay import (
     START_FIT_ROWS,
     TYPICAL_RANGE,
     ReplayOptions,
+    Variant,
     command_changes,
+    corrected_range,
+    explain,
     percentile_of,
     replay,
     replay_cell,
     start_state,
+    variant_config,
+    variants_of,
     verdict,
     window_rates,
 )
+from hovercraft_jax.analyses.replay.simulate import replay_draws
 from hovercraft_jax.core.params import Gains, RunSettings
+from hovercraft_jax.core.simulate import simulate_batch
 from hovercraft_jax.oracle import oracle_rollout
 from hovercraft_jax.study.build import reference_from, vehicle_of
 from hovercraft_jax.study.flightlog import commands_of_forces, read_log, write_log
@@ -54,7 +65,13 @@ noise.level = 1.0
 noise.weights = [0.005, 0.005, 0.02, 0.0, 0.0, 0.0]
 disturbance.level = 0.05
 spread.vehicle = 0.1
+
+[quick]
+vehicles = 16
+chunk = 16
 """
+#: the replays that test one variant: the study's own assumptions alone (one compilation)
+OWN = ReplayOptions(vary=())
 
 #: rows of every test log (20 s at Ts = 0.04 s): one compiled shape for all replays
 ROWS = 500
@@ -116,8 +133,8 @@ def write_flight(path, mass_factor, seed):
 def test_own_model_logs_lie_in_the_band_and_a_heavier_crafts_outside(tmp_path):
     study = tiny_study()
     lo, hi = TYPICAL_RANGE
-    own = [replay(read_log(write_flight(tmp_path / f"own{s}.csv", 1.0, s)), study) for s in SEEDS]
-    heavy = [replay(read_log(write_flight(tmp_path / f"heavy{s}.csv", 1.5, s)), study) for s in SEEDS]
+    own = [replay(read_log(write_flight(tmp_path / f"own{s}.csv", 1.0, s)), study, OWN) for s in SEEDS]
+    heavy = [replay(read_log(write_flight(tmp_path / f"heavy{s}.csv", 1.5, s)), study, OWN) for s in SEEDS]
     print([r.comparison.verdict for r in own + heavy])  # the numbers of the report (pytest -s)
     typical = [r.comparison.verdict.typical for r in own]
     assert sum(typical) >= len(SEEDS) - 1, [r.comparison.verdict for r in own]
@@ -139,7 +156,8 @@ def test_start_state_is_the_logged_pose_and_the_fitted_velocity(tmp_path):
     cell = replay_cell(study, 0, start=0.0)
     t = np.arange(300) * 0.04  # 12 s: a log holds at least 10 s
     v = np.asarray([0.3, -0.2, 0.7])
-    pose = np.asarray([1.0, 2.0, 0.5]) + t[:, None] * v + 0.4 * t[:, None] ** 2  # exact quadratic
+    acc = np.asarray([0.4, 0.4, 0.05])  # a heading rate of at most 1.9 rad/s: a log in radians
+    pose = np.asarray([1.0, 2.0, 0.5]) + t[:, None] * v + acc * t[:, None] ** 2  # exact quadratic
     # a gap after row 2: segment 0 has 2 rows (no fit), segment 1 the rest
     t2 = np.concatenate([t[:2], t[2:] + 1.0])
     write_log(tmp_path / "q.csv", t2, pose, np.zeros((300, 2)))
@@ -147,7 +165,7 @@ def test_start_state_is_the_logged_pose_and_the_fitted_velocity(tmp_path):
     X0, how = start_state(log, 1, cell)
     assert how == "fit" and START_FIT_ROWS >= 3
     np.testing.assert_allclose(X0[:3], pose[2])
-    np.testing.assert_allclose(X0[3:], v + 2 * 0.4 * t[2], atol=1e-9)  # d/dt of the quadratic at row 2
+    np.testing.assert_allclose(X0[3:], v + 2 * acc * t[2], atol=1e-9)  # d/dt of the quadratic at row 2
     # too short to fit: the reference's velocity at its start, v (-sin 0, cos 0) and w = v/R
     X0, how = start_state(log, 0, cell)
     assert how == "reference"
@@ -169,7 +187,7 @@ def test_offset_reference_log_has_zero_error_and_bad_options_name_the_log(tmp_pa
     p = on_circle(t + 3.0)
     write_log(tmp_path / "ref.csv", t, np.column_stack([p, np.zeros(ROWS)]), np.zeros((ROWS, 2)))
     log = read_log(tmp_path / "ref.csv")
-    r = replay(log, study, ReplayOptions(offset=3.0))
+    r = replay(log, study, ReplayOptions(offset=3.0, vary=()))
     assert r.start == 3.0
     np.testing.assert_allclose(r.comparison.log_error, 0.0, atol=1e-9)
     assert r.comparison.switching_rate == 0.0  # commands never change
@@ -178,7 +196,7 @@ def test_offset_reference_log_has_zero_error_and_bad_options_name_the_log(tmp_pa
     tg = np.concatenate([[0.0, 0.04], 1.0 + t])
     pg = on_circle(tg + 0.5)
     write_log(tmp_path / "gap.csv", tg, np.column_stack([pg, np.zeros(ROWS + 2)]), np.zeros((ROWS + 2, 2)))
-    g = replay(read_log(tmp_path / "gap.csv"), study, ReplayOptions(segment=1, offset=0.5))
+    g = replay(read_log(tmp_path / "gap.csv"), study, ReplayOptions(segment=1, offset=0.5, vary=()))
     assert g.start == 1.5 and g.segments == 2
     np.testing.assert_allclose(g.X0[:2], pg[2], atol=1e-12)
     np.testing.assert_allclose(g.comparison.log_error, 0.0, atol=1e-9)
@@ -216,3 +234,144 @@ def test_command_changes_and_window_rates():
 )
 def test_the_verdict_rule_and_its_edges(err, sw, inside, typical):
     assert verdict(err, sw, inside).typical is typical
+
+
+# ----------------------------------------------------------------------------- assumption variants
+
+#: the fan time constant [s] of the lagged craft and of the lagged study: 3.75 control periods,
+#: so the fans' forces cannot follow a command that flips every few samples
+LAG_TAU = 0.15
+#: the flight seed of the lagged log (its noise and disturbance; not a vehicle key of the study's)
+LAG_SEED = 1001
+
+
+def _lagged_text(spread):
+    return STUDY.replace("spread.vehicle = 0.1", f"spread.vehicle = {spread}\nactuator.tau = {LAG_TAU}")
+
+
+@functools.cache
+def lagged_study():
+    """The tiny study with fan lag ``actuator.tau = LAG_TAU``."""
+    return parse_study(tomllib.loads(_lagged_text(0.1)), "lagged.toml")
+
+
+def write_lagged_flight(path):
+    """A log of the study's nominal craft (no spread) with fans of time constant ``LAG_TAU``:
+    finite-difference velocities, the study's noise amplitudes and disturbance level drawn from
+    the key of vehicle 0 of seed ``LAG_SEED``, started 0.1 m off the reference, heading along it
+    (as :func:`flights`); the logged pose is the camera's.  Flown as a batch of the replay's shape
+    (64 vehicles, ``ROWS`` samples, the shifted reference), so it shares the replay's compiled loop."""
+    truth = parse_study(tomllib.loads(_lagged_text(0.0)), "truth.toml")
+    cell = replay_cell(truth, 0, start=0.0)
+    p0 = np.asarray(cell.reference(0.0))
+    X0 = jnp.tile(jnp.asarray([p0[0] + 0.1, p0[1], np.pi / 2, 0.0, 0.3, 0.0]), (64, 1))
+    sc, keys, unit, _ = replay_draws(cell, LAG_SEED, 0, jnp.arange(64, dtype=jnp.int32), n_samples=ROWS)
+    out = simulate_batch(keys, X0, sc, n_samples=ROWS, noise=unit)
+    amp = np.asarray(sc.noise, float)
+    pose = np.asarray(out.X[0, :, :3]) + amp[:3] * np.asarray(unit[0, :, :3])
+    write_log(path, np.asarray(out.t[0]), pose, commands_of_forces(out.Fs[0], out.Fp[0]))
+    return path
+
+
+def test_a_log_of_a_lagged_craft_is_typical_with_the_lag_and_contradicts_ideal_fans(tmp_path):
+    # lag and disturbance varied (K = 4 variants, the velocity stays the study's fd, as flown)
+    r = replay(
+        read_log(write_lagged_flight(tmp_path / "lagged.csv")),
+        lagged_study(),
+        ReplayOptions(vary=("lag", "disturbance")),
+    )
+    print([(v.variant.label, v.comparison.verdict) for v in r.variants])  # the numbers of the report (pytest -s)
+    assert [(v.variant.lag, v.variant.disturbance) for v in r.variants] == [
+        ("off", "zero"),
+        ("off", "fitted"),
+        ("fitted", "zero"),
+        ("fitted", "fitted"),
+    ]
+    assert all(v.corrected.typical_range == (1.25, 98.75) for v in r.variants)  # [5, 95] for 4 variants
+    # the log's own assumptions (the study's: lag 0.15 s, its disturbance, fd): typical
+    assert r.own.variant == Variant(velocity="fd", lag="fitted", disturbance="fitted", tau=LAG_TAU, own=True)
+    assert r.own.corrected.typical, r.own.corrected
+    for v in r.variants:
+        if v.variant.lag == "off":
+            # ideal fans follow each flip of the command, so their sliding mode switches faster than
+            # the lagged craft's: the log's rate lies below every ideal-fan run's (percentile 0), outside
+            # even the corrected band, by both the corrected and the uncorrected rule
+            assert v.comparison.switching_rate < v.comparison.sim_switching_rate.min(), v.variant
+            assert v.comparison.verdict.switching_percentile == 0.0
+            assert not v.corrected.typical and not v.comparison.verdict.typical
+    assert "it contradicts ideal fans" in r.explanation()
+    assert "it contradicts ideal fans" in r.explanation(corrected=False)
+
+
+def test_bonferroni_divides_each_tail_of_the_band_by_the_number_of_variants():
+    assert corrected_range(1) == TYPICAL_RANGE == (5.0, 95.0)
+    assert corrected_range(4) == (1.25, 98.75)
+    assert corrected_range(8) == (0.625, 99.375)
+    assert corrected_range(5, (10.0, 80.0)) == (2.0, 96.0)
+    with pytest.raises(ValueError, match="comparisons = 0: allowed is an integer >= 1"):
+        corrected_range(0)
+    # made-up percentiles: 1.0 is outside the band of 4 variants (1.25) and inside that of 8 (0.625);
+    # 98.8 outside that of 4 (98.75) and inside that of 5 (99); the inside fraction is not corrected
+    assert not verdict(1.0, 50.0, 1.0, comparisons=4).typical
+    assert verdict(1.0, 50.0, 1.0, comparisons=8).typical
+    assert not verdict(50.0, 98.8, 1.0, comparisons=4).typical
+    assert verdict(50.0, 98.8, 1.0, comparisons=5).typical
+    assert not verdict(50.0, 50.0, MIN_INSIDE - 0.01, comparisons=8).typical
+    # one comparison is the rule as it was, and says nothing of a correction
+    assert verdict(5.0, 95.0, MIN_INSIDE).rule == verdict(5.0, 95.0, MIN_INSIDE, comparisons=1).rule
+    assert "Bonferroni" not in verdict(5.0, 95.0, MIN_INSIDE).rule
+    assert "[0.625, 99.375] ([5, 95] Bonferroni-corrected for 8 variants)" in verdict(50, 50, 1, comparisons=8).rule
+
+
+def test_variants_are_the_distinct_cross_product_and_change_only_their_settings():
+    plain = tiny_study().cells()[0]  # tau = 0: the lag levels coincide
+    vs, notes = variants_of(plain)
+    assert [(v.velocity, v.lag, v.disturbance) for v in vs] == [
+        ("state", "off", "zero"),
+        ("state", "off", "fitted"),
+        ("fd", "off", "zero"),
+        ("fd", "off", "fitted"),
+    ]
+    assert [v.own for v in vs] == [False, False, False, True]
+    assert len(notes) == 1 and notes[0].startswith("fan lag: the cell's actuator.tau is 0")
+    lagged = lagged_study().cells()[0]
+    vs, notes = variants_of(lagged)
+    assert len(vs) == 8 and notes == () and sum(v.own for v in vs) == 1
+    assert {v.tau for v in vs if v.lag == "fitted"} == {LAG_TAU} and {v.tau for v in vs if v.lag == "off"} == {0.0}
+    assert variants_of(lagged, ())[0] == (vs[-1],)  # fd / fitted / fitted: the study's own alone
+    with pytest.raises(ValueError, match="--vary = lag,fans: allowed is a comma-separated subset"):
+        variants_of(lagged, ("lag", "fans"))
+    off = variant_config(lagged, Variant(velocity="state", lag="off", disturbance="zero", tau=0.0, own=False))
+    assert off.run.velocity == "state" and off.actuator.tau == 0.0 and off.disturbance.level == 0.0
+    assert off.disturbance.vector is None
+    assert off.vehicle == lagged.vehicle and off.noise == lagged.noise and off.spread == lagged.spread
+    assert off.disturbance.weights == lagged.disturbance.weights and off.actuator.delay == lagged.actuator.delay
+    assert variant_config(lagged, vs[-1]) is lagged
+    # a pinned disturbance without a drawn one is the cell's disturbance; zero drops the pin too
+    pinned = dataclasses.replace(
+        plain, disturbance=dataclasses.replace(plain.disturbance, level=0.0, vector=(0.01, 0.0, 0.0))
+    )
+    vs, _ = variants_of(pinned, ("disturbance",))
+    assert [(v.disturbance, v.own) for v in vs] == [("zero", False), ("fitted", True)]
+    zero = variant_config(pinned, vs[0])
+    assert zero.disturbance.vector is None and zero.disturbance.level == 0.0
+
+
+def test_explain_names_the_level_no_typical_variant_has():
+    vs = [
+        Variant(velocity="fd", lag=lag, disturbance=d, tau=0.12 if lag == "fitted" else 0.0, own=False)
+        for lag in ("off", "fitted")
+        for d in ("zero", "fitted")
+    ]
+    text = explain(vs, [False, False, True, True])
+    assert text.startswith(
+        "the log is typical with fan lag on (tau = 0.12 s) and NOT typical with fan lag off: it contradicts ideal fans."
+    )
+    assert "Typical under 2 of 4 variants" in text and "disturbance" not in text.split(".")[0]
+    assert explain(vs, [True] * 4).startswith("the log is typical under all 4 variants")
+    assert explain(vs, [False] * 4).startswith("the log is NOT typical under any of the 4 variants")
+    # typical only with lag and without disturbance: both axes named
+    both = explain(vs, [False, False, True, False])
+    assert "it contradicts ideal fans" in both and "it contradicts the study's disturbance" in both
+    # typical at both levels of each axis, but not everywhere: no single assumption
+    assert "no single assumption explains it" in explain(vs, [True, False, False, True])

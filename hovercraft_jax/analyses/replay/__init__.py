@@ -1,13 +1,15 @@
 """Replay a flight: is a real run typical of the model?  A log's tracking error and fan
 switching against the distribution of a study cell's simulated runs started at the log's
-first state (issue #13, item 6).
+first state, under each assumption the log cannot tell apart.
 
-``simulate`` (the cell with its reference shifted to the log's start, the logged start state,
+``variants`` (velocity estimate, fan lag, disturbance: the variants and which one a log
+contradicts), ``simulate`` (the cell with its reference shifted to the log's start, the logged start state,
 the vehicles' measured errors and command changes), ``compare`` (bands, percentiles and the
 pre-registered verdict), ``run`` (the command's work and its files).
 """
 
 from .compare import (
+    CORRECTION,
     MIN_INSIDE,
     QUANTILES,
     SWITCH_WINDOW,
@@ -15,12 +17,13 @@ from .compare import (
     Comparison,
     Verdict,
     compare,
+    corrected_range,
     error_bands,
     percentile_of,
     verdict,
     window_rates,
 )
-from .run import CSV_COLUMNS, Replay, ReplayOptions, replay, replay_csv, replay_json, write_replay
+from .run import CSV_COLUMNS, Replay, ReplayOptions, VariantReplay, replay, replay_csv, replay_json, write_replay
 from .simulate import (
     START_FIT_ROWS,
     SimulatedRuns,
@@ -30,8 +33,11 @@ from .simulate import (
     simulate_runs,
     start_state,
 )
+from .variants import AXES, AXIS_NAMES, VELOCITIES, Variant, explain, own_variant, variant_config, variants_of
 
 __all__ = [
+    "CORRECTION",
+    "corrected_range",
     "MIN_INSIDE",
     "QUANTILES",
     "SWITCH_WINDOW",
@@ -46,6 +52,7 @@ __all__ = [
     "CSV_COLUMNS",
     "Replay",
     "ReplayOptions",
+    "VariantReplay",
     "replay",
     "replay_csv",
     "replay_json",
@@ -57,4 +64,12 @@ __all__ = [
     "replay_cell",
     "simulate_runs",
     "start_state",
+    "AXES",
+    "AXIS_NAMES",
+    "VELOCITIES",
+    "Variant",
+    "explain",
+    "own_variant",
+    "variant_config",
+    "variants_of",
 ]

@@ -9,6 +9,12 @@ percentile among the simulated runs' values.
 The rule, fixed before any data was looked at (:func:`verdict`): the log is *typical* of the
 model when both percentiles lie in :data:`TYPICAL_RANGE` (5 to 95) and at least
 :data:`MIN_INSIDE` of its judged samples lie inside the 5-95 % band.
+
+A replay judges the log under several assumption variants (velocity estimate, fan lag,
+disturbance: :mod:`.variants`), K comparisons of one log.  Their correction, fixed before any
+variant was run (:data:`CORRECTION`): the rule's statistics are percentiles, not p-values, so
+Bonferroni on the percentile band: each tail of :data:`TYPICAL_RANGE` is divided by K
+(:func:`corrected_range`; K = 8 gives [0.625, 99.375]).
 """
 
 from __future__ import annotations
@@ -22,6 +28,8 @@ __all__ = [
     "TYPICAL_RANGE",
     "MIN_INSIDE",
     "SWITCH_WINDOW",
+    "CORRECTION",
+    "corrected_range",
     "percentile_of",
     "error_bands",
     "window_rates",
@@ -41,6 +49,14 @@ TYPICAL_RANGE = (5.0, 95.0)
 MIN_INSIDE = 0.5
 #: length of the windows [s] of the switching-rate figure and bands
 SWITCH_WINDOW = 2.0
+#: the correction of the verdicts of the K variants of one replay for their number, fixed before
+#: any variant was run: a percentile outside the band is the rule's rejection (10 % per statistic
+#: for a log of the model), so Bonferroni on the band: each tail of TYPICAL_RANGE divided by K keeps
+#: the chance that any of the K variants is rejected on a statistic, when each could be the truth
+#: (near-identical variants, e.g. velocity estimates under small noise, are true together), at
+#: most 10 %, whatever the dependence between the variants (they share their vehicles' draws);
+#: Holm would need p-values; MIN_INSIDE is a fraction with no stated error rate and stays
+CORRECTION = "bonferroni"
 
 
 def percentile_of(x: float, sample: np.ndarray) -> float:
@@ -67,26 +83,46 @@ def window_rates(changes: np.ndarray, Ts: float, window: float = SWITCH_WINDOW) 
     return np.arange(w) * rows * Ts, rates
 
 
+def corrected_range(comparisons: int, typical_range: tuple[float, float] = TYPICAL_RANGE) -> tuple[float, float]:
+    """The percentile band [%] of one of ``comparisons`` (K >= 1) judged together, by
+    :data:`CORRECTION` (Bonferroni): each tail of ``typical_range`` divided by K,
+    ``[lo / K, 100 - (100 - hi) / K]``; K = 1 is ``typical_range`` itself."""
+    k = int(comparisons)
+    if k < 1:
+        raise ValueError(f"comparisons = {comparisons}: allowed is an integer >= 1")
+    lo, hi = typical_range
+    return lo / k, 100.0 - (100.0 - hi) / k
+
+
 @dataclass(frozen=True)
 class Verdict:
     """The judgement of a log: ``error_percentile`` and ``switching_percentile`` [%] of its
     judged mean error and switching rate among the simulated runs, ``inside_fraction`` of its
-    judged samples inside the 5-95 % band, and ``typical`` by the rule of :func:`verdict`."""
+    judged samples inside the 5-95 % band, and ``typical`` by the rule of :func:`verdict` with
+    its band ``typical_range`` [%] for one of ``comparisons`` judged together."""
 
     error_percentile: float
     switching_percentile: float
     inside_fraction: float
     typical: bool
     rule: str
+    comparisons: int = 1
+    typical_range: tuple[float, float] = TYPICAL_RANGE
 
 
-def verdict(error_percentile: float, switching_percentile: float, inside_fraction: float) -> Verdict:
-    """The pre-registered rule: typical iff both percentiles lie in :data:`TYPICAL_RANGE` and
+def verdict(
+    error_percentile: float, switching_percentile: float, inside_fraction: float, *, comparisons: int = 1
+) -> Verdict:
+    """The pre-registered rule: typical iff both percentiles lie in :data:`TYPICAL_RANGE` (for
+    one of ``comparisons`` judged together, its :func:`corrected_range`) and
     ``inside_fraction >= MIN_INSIDE``."""
-    lo, hi = TYPICAL_RANGE
+    lo, hi = corrected_range(comparisons)
     ok = lo <= error_percentile <= hi and lo <= switching_percentile <= hi and inside_fraction >= MIN_INSIDE
+    band = f"[{lo:g}, {hi:g}]"
+    if comparisons > 1:
+        band += f" ([{TYPICAL_RANGE[0]:g}, {TYPICAL_RANGE[1]:g}] Bonferroni-corrected for {comparisons} variants)"
     rule = (
-        f"typical iff the mean-error and switching-rate percentiles lie in [{lo:g}, {hi:g}] and at least "
+        f"typical iff the mean-error and switching-rate percentiles lie in {band} and at least "
         f"{MIN_INSIDE:.0%} of the judged samples lie inside the {QUANTILES[0]:g}-{QUANTILES[-1]:g} % band"
     )
     return Verdict(
@@ -95,6 +131,8 @@ def verdict(error_percentile: float, switching_percentile: float, inside_fractio
         inside_fraction=float(inside_fraction),
         typical=bool(ok),
         rule=rule,
+        comparisons=int(comparisons),
+        typical_range=(float(lo), float(hi)),
     )
 
 

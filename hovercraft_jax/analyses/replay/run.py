@@ -8,6 +8,12 @@ the log's first row + ``offset`` (so, by default, the log's first row is the ref
 ``t = 0``).  Every simulated vehicle starts at the logged state (:func:`start_state`), runs as
 many samples as the segment has rows, on the study's ``run.Ts`` grid, and row ``j`` of the
 segment is compared with sample ``j``.
+
+The log is judged under every assumption variant it cannot tell apart (:mod:`.variants`: velocity
+estimate, fan lag, disturbance; :attr:`ReplayOptions.vary`), each variant's vehicles keeping
+their Monte Carlo draws (the same ``vehicle_key(seed, cell, i)``), each verdict corrected for the
+K variants (:data:`~.compare.CORRECTION`).  ``replay.csv`` and the figures are the study's own
+variant; ``replay.json`` holds every variant.
 """
 
 from __future__ import annotations
@@ -27,10 +33,31 @@ from ...study.flightlog import FlightLog, LogError
 from ...study.parse import Study
 from ...util.io import atomic_write_text
 from ...util.provenance import environment
-from .compare import MIN_INSIDE, QUANTILES, SWITCH_WINDOW, TYPICAL_RANGE, Comparison, compare
+from .compare import (
+    CORRECTION,
+    MIN_INSIDE,
+    QUANTILES,
+    SWITCH_WINDOW,
+    TYPICAL_RANGE,
+    Comparison,
+    Verdict,
+    compare,
+    corrected_range,
+    verdict,
+)
 from .simulate import check_period, command_changes, replay_cell, simulate_runs, start_state
+from .variants import AXIS_NAMES, Variant, explain, variants_of
 
-__all__ = ["ReplayOptions", "Replay", "replay", "replay_json", "replay_csv", "write_replay", "CSV_COLUMNS"]
+__all__ = [
+    "ReplayOptions",
+    "VariantReplay",
+    "Replay",
+    "replay",
+    "replay_json",
+    "replay_csv",
+    "write_replay",
+    "CSV_COLUMNS",
+]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -38,7 +65,9 @@ class ReplayOptions:
     """cell: the study cell; segment: the log segment replayed; offset [s]: the reference time of
     the log's first row; vehicles: simulated runs (None: the study's ``vehicles``); transient
     [s]: start of the judged window after the replayed row (None: the study's ``transient``, at
-    most half the replayed stretch); chunk: vehicles per compiled batch (None: the study's)."""
+    most half the replayed stretch); chunk: vehicles per compiled batch (None: the study's);
+    vary: the assumption axes whose variants the log is judged under
+    (:func:`.variants.variants_of`; empty: the cell's own assumptions alone, one comparison)."""
 
     cell: int = 0
     segment: int = 0
@@ -46,6 +75,20 @@ class ReplayOptions:
     vehicles: int | None = None
     transient: float | None = None
     chunk: int | None = None
+    vary: tuple[str, ...] = AXIS_NAMES
+
+
+@dataclass(frozen=True)
+class VariantReplay:
+    """The log under one :class:`~.variants.Variant`: the ``comparison`` with its simulated runs
+    (``comparison.verdict``: the rule for a single comparison, uncorrected), the ``corrected``
+    verdict (one of the replay's K comparisons, :data:`~.compare.CORRECTION`) and ``diverged``:
+    its simulated runs that diverged."""
+
+    variant: Variant
+    comparison: Comparison
+    corrected: Verdict
+    diverged: int
 
 
 @dataclass(frozen=True)
@@ -55,7 +98,9 @@ class Replay:
     state ``X0`` (6,) [m, m, rad, m/s, m/s, rad/s] and where its velocities came from
     (``"fit"`` or ``"reference"``, :func:`start_state`), ``segments``: the log's segment count,
     ``diverged``: simulated runs that diverged (their error counts as the study's cap), and the
-    :class:`~.compare.Comparison`."""
+    :class:`~.compare.Comparison`, both of the study's own variant; ``variants``: the log under
+    each assumption variant judged (table order, the own among them), ``notes``: the axes run
+    at one level because their two coincide in this cell, and ``vary``: the axes varied."""
 
     log: str
     study: str
@@ -71,6 +116,20 @@ class Replay:
     start_velocity: str
     diverged: int
     comparison: Comparison
+    variants: tuple[VariantReplay, ...]
+    notes: tuple[str, ...]
+    vary: tuple[str, ...] = AXIS_NAMES
+
+    @property
+    def own(self) -> VariantReplay:
+        """The study's own variant."""
+        return next(v for v in self.variants if v.variant.own)
+
+    def explanation(self, *, corrected: bool = True) -> str:
+        """Which assumptions the log contradicts (:func:`.variants.explain`), by the corrected
+        verdicts (``corrected = False``: the single-comparison rule's)."""
+        flags = [(v.corrected if corrected else v.comparison.verdict).typical for v in self.variants]
+        return explain([v.variant for v in self.variants], flags)
 
 
 def _segment(log: FlightLog, options: ReplayOptions) -> tuple[int, int]:
@@ -90,6 +149,69 @@ def _positions(reference: Any, t: jax.Array) -> jax.Array:
     return jax.vmap(reference)(t)
 
 
+def _judge(
+    log: FlightLog,
+    study: Study,
+    options: ReplayOptions,
+    variant: Variant,
+    *,
+    X0: np.ndarray,
+    rows: tuple[int, int],
+    start: float,
+    transient: float,
+    vehicles: int,
+    comparisons: int,
+    progress: Callable[[int, int], None] | None,
+) -> VariantReplay:
+    """The log's rows ``rows`` against the cell's vehicles under ``variant``, from ``X0``."""
+    a, b = rows
+    n = b - a
+    settings = study.settings
+    cell = replay_cell(study, options.cell, start=start, variant=None if variant.own else variant)
+    Ts = float(cell.run.Ts)
+    runs = simulate_runs(
+        cell,
+        X0,
+        seed=int(settings.seed),
+        cell_index=options.cell,
+        vehicles=vehicles,
+        n_samples=n,
+        chunk=int(settings.chunk if options.chunk is None else options.chunk),
+        cap=float(settings.cap),
+        progress=progress,
+    )
+    t = log.t[a:b] - log.t[a]
+    p_ref = np.asarray(_positions(cell.reference, jnp.asarray(t)), float)  # p_r(t + start)
+    log_error = np.hypot(*(log.pose[a:b, :2] - p_ref).T)
+    c = compare(
+        np.arange(n) * Ts,
+        log_error,
+        command_changes(log.commands[a:b]),
+        runs.error,
+        runs.changes,
+        Ts=Ts,
+        transient=transient,
+    )
+    v = c.verdict
+    corrected = verdict(v.error_percentile, v.switching_percentile, v.inside_fraction, comparisons=comparisons)
+    return VariantReplay(variant=variant, comparison=c, corrected=corrected, diverged=int(runs.diverged.sum()))
+
+
+def _offset_progress(
+    progress: Callable[[int, int], None] | None, k: int, total: int
+) -> Callable[[int, int], None] | None:
+    """``progress`` counting the runs of variant ``k`` after those of the ones before it (the
+    call before a later variant's first batch is not repeated)."""
+    if progress is None:
+        return None
+
+    def show(done: int, vehicles: int) -> None:
+        if done or not k:
+            progress(k * vehicles + done, total)
+
+    return show
+
+
 def replay(
     log: FlightLog,
     study: Study,
@@ -97,8 +219,9 @@ def replay(
     *,
     progress: Callable[[int, int], None] | None = None,
 ) -> Replay:
-    """Replay ``log`` against cell ``options.cell`` of ``study`` (see module docstring);
-    ``progress(done, total)`` after each batch of vehicles.  Bad options raise a one-line
+    """Replay ``log`` against cell ``options.cell`` of ``study`` under each assumption variant
+    (see module docstring); ``progress(done, total)`` after each batch of vehicles (runs of all
+    variants).  Bad options raise a one-line
     :class:`~hovercraft_jax.study.schema.StudyError` (a :class:`LogError` for the log's)."""
     a, b = _segment(log, options)
     n = b - a
@@ -116,29 +239,26 @@ def replay(
     if vehicles < 2:
         raise LogError(f"{log.path}: --vehicles = {vehicles}: allowed is at least 2 (a distribution to place it in)")
     X0, how = start_state(log, options.segment, cell)
-    runs = simulate_runs(
-        cell,
-        X0,
-        seed=int(settings.seed),
-        cell_index=options.cell,
-        vehicles=vehicles,
-        n_samples=n,
-        chunk=int(settings.chunk if options.chunk is None else options.chunk),
-        cap=float(settings.cap),
-        progress=progress,
+    cfg = study.cells()[options.cell]
+    variants, notes = variants_of(cfg, options.vary)
+    k = len(variants)
+    judged = tuple(
+        _judge(
+            log,
+            study,
+            options,
+            v,
+            X0=X0,
+            rows=(a, b),
+            start=start,
+            transient=transient,
+            vehicles=vehicles,
+            comparisons=k,
+            progress=_offset_progress(progress, i, k * vehicles),
+        )
+        for i, v in enumerate(variants)
     )
-    t = log.t[a:b] - log.t[a]
-    p_ref = np.asarray(_positions(cell.reference, jnp.asarray(t)), float)  # p_r(t + start)
-    log_error = np.hypot(*(log.pose[a:b, :2] - p_ref).T)
-    comparison = compare(
-        np.arange(n) * Ts,
-        log_error,
-        command_changes(log.commands[a:b]),
-        runs.error,
-        runs.changes,
-        Ts=Ts,
-        transient=transient,
-    )
+    own = next(j for j in judged if j.variant.own)
     return Replay(
         log=log.path,
         study=study.path,
@@ -152,8 +272,11 @@ def replay(
         seed=int(settings.seed),
         X0=np.asarray(X0, float),
         start_velocity=how,
-        diverged=int(runs.diverged.sum()),
-        comparison=comparison,
+        diverged=own.diverged,
+        comparison=own.comparison,
+        variants=judged,
+        notes=notes,
+        vary=tuple(options.vary),
     )
 
 
@@ -162,7 +285,9 @@ def _quantiles(x: np.ndarray) -> dict[str, float]:
 
 
 def replay_json(r: Replay) -> dict[str, Any]:
-    """The JSON document of a replay (``replay.json``)."""
+    """The JSON document of a replay (``replay.json``): the top-level statistics and ``verdict``
+    are the study's own variant's under the single-comparison rule (as a replay of one variant
+    gives them); ``variants`` holds every variant with its corrected verdict ``typical``."""
     c, v = r.comparison, r.comparison.verdict
     return {
         "log": r.log,
@@ -194,7 +319,40 @@ def replay_json(r: Replay) -> dict[str, Any]:
         "sim_switching_rate_per_s": _quantiles(c.sim_switching_rate),
         "sim_inside_fraction": _quantiles(c.sim_inside),
         "switch_window_s": SWITCH_WINDOW,
+        "correction": {
+            "method": CORRECTION,
+            "comparisons": len(r.variants),
+            "typical_range": list(corrected_range(len(r.variants))),
+            "uncorrected_range": list(TYPICAL_RANGE),
+        },
+        "vary": list(r.vary),
+        "variants": [_variant_json(v) for v in r.variants],
+        "coinciding": list(r.notes),
+        "explanation": r.explanation(),
+        "explanation_uncorrected": r.explanation(corrected=False),
         "meta": environment(),
+    }
+
+
+def _variant_json(v: VariantReplay) -> dict[str, Any]:
+    """One variant of ``replay.json``: its settings, statistics and both verdicts."""
+    c, u, w = v.comparison, v.comparison.verdict, v.corrected
+    return {
+        "velocity": v.variant.velocity,
+        "lag": v.variant.lag,
+        "tau_s": v.variant.tau,
+        "disturbance": v.variant.disturbance,
+        "own": v.variant.own,
+        "diverged": v.diverged,
+        "error_percentile": u.error_percentile,
+        "switching_percentile": u.switching_percentile,
+        "inside_fraction": u.inside_fraction,
+        "typical": w.typical,
+        "typical_uncorrected": u.typical,
+        "typical_range": list(w.typical_range),
+        "sim_mean_error_m": _quantiles(c.sim_mean_error),
+        "sim_switching_rate_per_s": _quantiles(c.sim_switching_rate),
+        "sim_inside_fraction": _quantiles(c.sim_inside),
     }
 
 

@@ -28,6 +28,7 @@ from ...study.build import build_cell
 from ...study.flightlog import PERIOD_TOLERANCE, FlightLog, LogError, commands_of_forces
 from ...study.parse import Study
 from ...study.schema import StudyError
+from .variants import Variant, variant_config
 
 __all__ = [
     "START_FIT_ROWS",
@@ -36,6 +37,7 @@ __all__ = [
     "check_period",
     "SimulatedRuns",
     "simulate_runs",
+    "replay_draws",
     "command_changes",
 ]
 
@@ -44,13 +46,15 @@ __all__ = [
 START_FIT_ROWS = 9
 
 
-def replay_cell(study: Study, cell: int, *, start: float) -> Cell:
-    """Cell ``cell`` of ``study`` with its reference read ``start`` [s] later (``t = 0`` of the
-    replay is the reference's ``start``).  A bad index raises :class:`StudyError`."""
+def replay_cell(study: Study, cell: int, *, start: float, variant: Variant | None = None) -> Cell:
+    """Cell ``cell`` of ``study`` (under the assumptions of ``variant``, :func:`.variants.variant_config`;
+    None: the cell's own) with its reference read ``start`` [s] later (``t = 0`` of the replay is
+    the reference's ``start``).  A bad index raises :class:`StudyError`."""
     cells = study.cells()
     if not 0 <= cell < len(cells):
         raise StudyError(f"{study.path}: --cell = {cell}: allowed is 0 to {len(cells) - 1} (the study's cells)")
-    c = build_cell(cells[cell], study.settings)
+    cfg = cells[cell] if variant is None else variant_config(cells[cell], variant)
+    c = build_cell(cfg, study.settings)
     return dataclasses.replace(c, reference=Shifted(base=c.reference, offset=float(start)))
 
 
@@ -93,7 +97,7 @@ def check_period(log: FlightLog, cell: Cell, study: Study) -> None:
 
 
 @partial(jax.jit, static_argnames=("n_samples",))
-def _draws(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int) -> Any:
+def replay_draws(cell: Cell, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int) -> Any:
     """The Scenario and noise keys of vehicles ``idx`` (their Monte Carlo draws; the drawn
     start, from the init spread, is not used), their unit measurement noise (N, n, 6) (the
     key's own sequence, :func:`~hovercraft_jax.core.disturbances.noise_sequence`) and its
@@ -110,7 +114,7 @@ def _chunk(cell: Cell, seed: int, cell_index: int, idx: jax.Array, X0: np.ndarra
     noise is drawn once and given to the closed loop (bit for bit the key's own draw), so the
     camera's view below is the measurement the controller used.  The draws and the closed loop
     are two compiled functions (one fused program compiles about twice as long)."""
-    sc, noise_keys, unit, nu = _draws(cell, seed, cell_index, idx, n_samples=n_samples)
+    sc, noise_keys, unit, nu = replay_draws(cell, seed, cell_index, idx, n_samples=n_samples)
     X0s = jnp.broadcast_to(jnp.asarray(X0, jnp.result_type(float)), (idx.shape[0], 6))
     out = simulate_batch(noise_keys, X0s, sc, n_samples=n_samples, noise=unit)
     # the error the camera saw: measured position X-hat = X + nu against p_r, as a log's is
