@@ -13,15 +13,18 @@ from ..analyses.calibrate import (
     CORRELATION_LIMIT,
     HOLDABLE,
     RELATIVE_STDERR_LIMIT,
+    RMS_LIMIT,
     SUBSTEPS,
     VEHICLE_KEYS,
+    WHITENESS_LAGS,
+    WHITENESS_P,
     WINDOW_S,
     Calibration,
     CalibrationOptions,
     calibrate,
     parse_hold,
 )
-from ..analyses.calibrate.files import calibration_record, vehicle_toml
+from ..analyses.calibrate.files import calibration_record, delay_sentence, lag_sentence, study_noise, vehicle_toml
 from ..study.flightlog import read_log
 from ..util.io import atomic_write_text
 from ..util.provenance import environment
@@ -68,9 +71,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "held over [t, t+Ts); a dropped-frame gap splits it into segments. Parameters a log does not excite, "
         f"or that are confounded (|correlation| >= {CORRELATION_LIMIT}) or undetermined (stderr > "
         f"{RELATIVE_STDERR_LIMIT:g} x |value|), are named and held (the weaker one of a pair). Writes "
-        "DIR/vehicle.toml ([vehicle] for a study's vehicle.file, [vehicle.stderr], [disturbance.<log stem>]), "
-        "DIR/calibration.json and figures per log (pose, residuals, residual histogram). A bad log is one line "
-        "naming its row, exit status 2.",
+        "DIR/vehicle.toml ([vehicle] for a study's vehicle.file, [vehicle.stderr], with --fit-lag [actuator], "
+        "the camera noise in a study's units [noise] (level = sqrt(3) x sigma_xy: a uniform half-width), the "
+        "quality verdict [calibration], [disturbance.<log stem>]), DIR/calibration.json and figures per log (pose, "
+        "residuals, residual histogram). The fit is flagged poor when its residuals are not white (Ljung-Box over "
+        f"lags 1-{WHITENESS_LAGS}, p < {WHITENESS_P:g}, per pose component per log) or exceed {RMS_LIMIT:g} x a "
+        "given --camera-noise. A bad log (a heading in degrees too) is one line naming its row, exit status 2.",
     )
     p.add_argument("logs", nargs="+", type=Path, metavar="LOG.csv", help="flight log(s), fitted together")
     p.add_argument("--mass", type=positive_float, required=True, metavar="M", help="the craft's weighed mass m [kg]")
@@ -90,7 +96,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=None,
         metavar="SIGMA_XY,SIGMA_THETA",
         help="standard deviation of the camera's position [m] and heading [rad] noise (default: estimated from "
-        "the residuals)",
+        f"the residuals); when given, a residual RMS above {RMS_LIMIT:g} x it flags the fit poor",
     )
     p.add_argument(
         "--window",
@@ -110,7 +116,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--fit-lag",
         action="store_true",
         help="also fit the fans' first-order lag tau [s] and choose the command delay (0 or 1 samples) by the "
-        "weighted cost; default: ideal fans, no delay",
+        "likelihood; the lag is kept when a likelihood-ratio test detects it, else tau = 0 and the tau it "
+        "excludes is printed; writes [actuator] to vehicle.toml; default: ideal fans, no delay",
     )
     add_output_options(p)
     p.set_defaults(run=run)
@@ -132,15 +139,37 @@ def _summary(cal: Calibration) -> list[str]:
             for k, d, s in zip(("dx", "dy", "dtheta"), lf.disturbance, lf.disturbance_stderr, strict=True)
         ]
         lines.append(f"  disturbance {lf.log.stem}: " + ", ".join(parts))
-    if cal.actuator_fits:
-        lag = "ideal fans" if cal.tau is None else f"fan lag tau = {cal.tau:.4g} +- {cal.tau_stderr:.2g} s"
-        costs = ", ".join(f"delay {f['delay']}: cost {f['cost']:.6g}" for f in cal.actuator_fits)
-        lines.append(f"  actuator: {lag}, command delay {cal.delay} sample(s) ({costs})")
+    if cal.lag_test is not None:
+        lines.append(f"  actuator: {lag_sentence(cal)}")
+        lines.append(f"    {delay_sentence(cal)}")
+        costs = ", ".join(f"{f['fans']}/{f['delay']}: {f['deviance']:.2f}" for f in cal.actuator_fits)
+        lines.append(f"    deviance (-2 log likelihood + const) of each candidate (fans/delay): {costs}")
     how = "estimated" if cal.sigma_estimated else "given"
     lines.append(
         f"  residual RMS {cal.residual_rms[0]:.3g} m, {cal.residual_rms[1]:.3g} rad; camera noise ({how}) "
-        f"{cal.sigma[0]:.3g} m, {cal.sigma[1]:.3g} rad; {cal.windows.count} windows; fit {cal.wall_s:.1f} s"
+        f"{cal.sigma[0]:.3g} m, {cal.sigma[1]:.3g} rad (standard deviations); {cal.windows.count} windows; "
+        f"fit {cal.wall_s:.1f} s"
     )
+    level, weights = study_noise(cal)
+    lines.append(
+        f"  camera noise in a study's units: noise.level = {level:.4g} m (sqrt(3) x sigma_xy: a study's noise is "
+        f"uniform, level is its half-width), noise.weights = [{', '.join(f'{w:.4g}' for w in weights)}]"
+    )
+    return lines
+
+
+def _quality_lines(cal: Calibration) -> list[str]:
+    """The quality verdict: ``good`` with the whiteness p-values, or ``POOR`` with its reasons."""
+    q = cal.quality
+    if q is None:
+        return []
+    ps = "; ".join(
+        f"{stem}: " + ", ".join(f"{t.component} {t.p:.2g}" for t in q.tests if t.log == stem)
+        for stem in dict.fromkeys(t.log for t in q.tests)
+    )
+    ratio = "" if q.rms_ratio is None else f"; residual RMS / given noise {q.rms_ratio[0]:.2f}, {q.rms_ratio[1]:.2f}"
+    lines = [f"quality: {q.verdict if q.verdict == 'good' else 'POOR'} (whiteness p-values {ps}{ratio})"]
+    lines += [f"  - {r}" for r in q.reasons]
     return lines
 
 
@@ -190,6 +219,8 @@ def run(args: argparse.Namespace) -> int:
         print(line)
     for h in cal.held:
         print(f"held {h.name} = {h.value:g}: {h.reason}")
+    for line in _quality_lines(cal):
+        print(line)
     if not cal.converged:
         print("warning: the last fit stopped before its convergence criterion; the estimates may be rough")
     for w in written:

@@ -11,6 +11,17 @@ replayed with its own initial state; a shorter or non-increasing step is an erro
 are a missing column, a non-number, a NaN, a command outside ``{-1, 0, 1}`` and fewer
 than :data:`MIN_DURATION` seconds of segments in total.  Every error is one line
 naming the file and the row (the file's line number, header = line 1).
+
+The heading must be in radians.  Rule: unwrap it within each segment, take its change over
+:data:`YAW_BASELINE` seconds (whole rows, at least one) at every row of every segment, and
+refuse the log when the median of ``|change| / baseline`` exceeds
+:data:`MAX_MEDIAN_YAW_RATE`.  A hovercraft's top yaw rate is ``F l / b_rot`` (6.7 rad/s for
+MODEL.md's defaults), so a flight's median rate lies well below it; a heading in degrees
+turns 180/pi = 57.3 times as fast, less what unwrapping with period 2 pi takes off its
+steps above pi (``studies/logs/eight.csv``: 0.35 rad/s in radians, wrapped or not; 16.6 in
+degrees, 16.2 wrapped to +-180).  The
+baseline averages the camera's heading noise out of the rate (0.02 rad of noise over one
+0.04 s step alone reads as 0.5 rad/s).
 """
 
 from __future__ import annotations
@@ -30,7 +41,10 @@ __all__ = [
     "COLUMNS",
     "PERIOD_TOLERANCE",
     "MIN_DURATION",
+    "YAW_BASELINE",
+    "MAX_MEDIAN_YAW_RATE",
     "LogError",
+    "median_yaw_rate",
     "FlightLog",
     "read_log",
     "log_text",
@@ -44,6 +58,11 @@ COLUMNS = ("t", "x", "y", "theta", "cs", "cp")
 PERIOD_TOLERANCE = 0.10
 #: fewest seconds of segments a log must hold
 MIN_DURATION = 10.0
+#: the heading's rate is taken over this time [s] (module docstring)
+YAW_BASELINE = 0.5
+#: a log whose median heading rate over YAW_BASELINE exceeds this [rad/s] is not in radians
+#: (half a default craft's top yaw rate; a degrees log of the example flight reads 16.6)
+MAX_MEDIAN_YAW_RATE = 3.0
 
 
 class LogError(StudyError):
@@ -142,7 +161,27 @@ def parse_log(text: str, path: str = "<log>") -> FlightLog:
             f"{path}: row {lines[-1]}: {log.duration:g} s of log in {len(segments)} segment(s): "
             f"allowed is at least {MIN_DURATION:g} s"
         )
+    rate = median_yaw_rate(log)
+    if rate > MAX_MEDIAN_YAW_RATE:
+        raise LogError(
+            f"{path}: theta = a median heading rate of {rate:.3g} rad/s: allowed is a heading in radians, "
+            f"median rate at most {MAX_MEDIAN_YAW_RATE:g} rad/s over {YAW_BASELINE:g} s (in degrees? "
+            f"multiply the column by pi/180)"
+        )
     return log
+
+
+def median_yaw_rate(log: FlightLog) -> float:
+    """The median |heading change| over :data:`YAW_BASELINE` (whole rows, at least one) divided by
+    that time, over every row of every segment [rad/s] (0 when no segment has two rows)."""
+    lag = max(1, int(round(YAW_BASELINE / log.Ts)))
+    rates = []
+    for a, b in log.segments:
+        n = min(lag, b - a - 1)
+        if n >= 1:
+            th = log.pose[a:b, 2]
+            rates.append(np.abs(th[n:] - th[:-n]) / (n * log.Ts))
+    return float(np.median(np.concatenate(rates))) if rates else 0.0
 
 
 def read_log(path: str | Path) -> FlightLog:

@@ -5,7 +5,9 @@ a figure-eight alone and together with a circle; a circle alone determines J onl
 few per cent and says so; a log without reverse thrust holds F_rev and names it; the
 steady circle's b_rot / dtheta confounding is flagged and one of them held."""
 
+import importlib.util
 import math
+from pathlib import Path
 
 import jax
 import numpy as np
@@ -13,9 +15,13 @@ import pytest
 
 from hovercraft_jax.analyses.calibrate import (
     CORRELATION_LIMIT,
+    RMS_LIMIT,
+    WHITENESS_LAGS,
+    WHITENESS_P,
     CalibrationOptions,
     calibrate,
     covariance,
+    judge,
     layout,
     levenberg_marquardt,
     make_windows,
@@ -177,12 +183,99 @@ def test_a_log_without_reverse_thrust_holds_F_rev_and_names_it(fits):
 
 def test_fit_lag_recovers_the_fan_lag_and_the_command_delay(logs, fits):
     cal = calibrate([logs["laggy"]], CalibrationOptions(m=0.8, l=0.075, fit_lag=True))
-    assert [f["delay"] for f in cal.actuator_fits] == [0, 1]
-    assert cal.delay == DELAY and [f["chosen"] for f in cal.actuator_fits] == [False, True]
+    fans = [(f["fans"], f["delay"]) for f in cal.actuator_fits]
+    assert fans == [("ideal", 0), ("lag", 0), ("ideal", 1), ("lag", 1)]
+    assert cal.delay == DELAY and [f["chosen"] for f in cal.actuator_fits] == [False, False, False, True]
+    assert cal.lag_test.detected and cal.lag_test.statistic > 100 * cal.lag_test.threshold
+    assert cal.lag_test.bound is None
     assert abs(cal.tau / TAU - 1) < 0.05 and abs(cal.tau - TAU) <= 4 * cal.tau_stderr
     errors = _errors(cal)
     assert all(abs(e) < 0.03 for e in errors.values()), errors
+    assert cal.quality.verdict == "good", cal.quality.reasons
     assert fits["eight"].tau is None and fits["eight"].delay == 0  # without --fit-lag: ideal fans
+    assert fits["eight"].lag_test is None
+
+
+LAG_OPTIONS = CalibrationOptions(m=0.8, l=0.075, fit_lag=True)
+
+
+def _example_log_module():
+    """``studies/logs/make_example_log.py`` (the example flight's script) as a module."""
+    path = Path(__file__).resolve().parents[2] / "studies" / "logs" / "make_example_log.py"
+    spec = importlib.util.spec_from_file_location("make_example_log", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def lag_fits(logs, tmp_path_factory):
+    """``--fit-lag`` on the 60 s figure-eight of the craft with ideal fans, and on the example
+    flight (``make_example_log.py``: 60 s, its craft, uniform camera noise) with fan lags of
+    0.05 and 0.2 s (no command delay)."""
+    d = tmp_path_factory.mktemp("lag")
+    example = _example_log_module()
+    out = {0.0: calibrate([logs["eight"]], LAG_OPTIONS), "truth": example.TRUE}
+    for tau in (0.05, 0.2):
+        example.example_log(d / f"tau{tau}.csv", tau=tau)
+        out[tau] = calibrate([read_log(d / f"tau{tau}.csv")], LAG_OPTIONS)
+    return out
+
+
+def test_fit_lag_on_a_craft_without_lag_detects_none_bounds_it_and_fits_as_without(lag_fits, fits):
+    cal, plain = lag_fits[0.0], fits["eight"]
+    test = cal.lag_test
+    assert cal.tau == 0.0 and cal.tau_stderr is None and not test.detected
+    assert test.statistic <= test.threshold and test.delay_determined
+    # the bound keeps the truth (0) inside and excludes the smallest of the known lags
+    assert 0.0 < test.bound < 0.05
+    assert cal.delay == 0 and cal.vehicle == plain.vehicle  # ideal fans on every row: the plain fit
+    assert cal.quality.verdict == "good" and plain.quality.verdict == "good"
+
+
+@pytest.mark.parametrize("tau", [0.05, 0.2])
+def test_fit_lag_recovers_known_lags_within_10_percent(lag_fits, tau):
+    cal = lag_fits[tau]
+    assert cal.lag_test.detected and cal.delay == 0 and cal.lag_test.delay_determined
+    assert abs(cal.tau / tau - 1) < 0.10, cal.tau
+    assert abs(cal.tau - tau) <= 4 * cal.tau_stderr
+    truth = lag_fits["truth"]
+    errors = {k: getattr(cal.vehicle, k) / getattr(truth, k) - 1 for k in FITTED}
+    assert all(abs(e) < 0.01 for e in errors.values()), errors  # as on the example log without lag
+
+
+def test_commands_shifted_by_5_samples_are_flagged_poor_and_the_log_itself_is_not(logs, fits, tmp_path):
+    eight = logs["eight"]
+    shifted = tmp_path / "shifted.csv"
+    write_log(shifted, eight.t[5:], eight.pose[5:], eight.commands[:-5])  # each command 5 rows late
+    cal = calibrate([read_log(shifted)], OPTIONS)
+    assert cal.quality.verdict == "poor"
+    assert any("shifted: theta residuals are not white" in r for r in cal.quality.reasons), cal.quality.reasons
+    good = fits["eight"].quality
+    assert good.verdict == "good" and good.reasons == ()
+    assert [(t.log, t.component) for t in good.tests] == [("eight", c) for c in ("x", "y", "theta")]
+    assert all(t.p >= WHITENESS_P for t in good.tests)
+
+
+def test_the_correct_models_residuals_are_correlated_by_construction_as_the_hat_matrix_says(fits):
+    # each window's fitted initial state pulls the residuals' autocorrelation below 0 (about
+    # -6 unknowns over 100 rows x 3 channels); the hat matrix predicts it to the sampling error
+    n_sigma = []
+    for t in fits["eight"].quality.tests:
+        assert np.all(t.rho0 < -0.005) and np.all(t.rho0 > -0.1)
+        n_sigma.append(np.mean(t.rho - t.rho0) * np.sqrt(t.n * WHITENESS_LAGS))
+    assert np.mean([np.mean(t.rho) for t in fits["eight"].quality.tests]) < -0.005
+    assert np.all(np.abs(n_sigma) < 4), n_sigma
+
+
+def test_the_rms_rule_judges_only_a_given_camera_noise():
+    white = ()  # no whiteness test fails
+    assert judge(white, (0.01, 0.02), None).verdict == "good"  # an estimated noise is not judged
+    q = judge(white, (0.01, 0.02), (0.005, 0.02))
+    assert q.verdict == "poor" and q.rms_ratio == (2.0, 1.0)
+    assert len(q.reasons) == 1 and "xy residual RMS 0.01 m exceeds 1.5 x" in q.reasons[0]
+    assert judge(white, (0.0075, 0.03), (0.005, 0.02)).verdict == "good"  # 1.5 x exactly: not above
+    assert RMS_LIMIT == 1.5
 
 
 def test_not_excited_names_what_the_commands_never_drive():

@@ -1,10 +1,17 @@
-"""``hovercraft-mc calibrate``: vehicle.toml (parsed with tomllib, every value a valid vehicle),
-calibration.json and the figures are written; a bad log or option exits 2 with one line
-naming the row, and writes nothing."""
+"""``hovercraft-mc calibrate``: vehicle.toml (parsed with tomllib, every value a valid vehicle;
+the camera noise in a study's units; the quality verdict; with ``--fit-lag`` the actuator),
+calibration.json and the figures are written; a bad log or option, a heading in degrees too,
+exits 2 with one line naming the row, and writes nothing; ``--fit-lag`` runs as a user runs it
+(a fresh process, the default float32 mode) to exit 0 without a traceback or a warning."""
 
 import json
+import math
+import os
+import subprocess
+import sys
 import tomllib
 
+import numpy as np
 import pytest
 
 from hovercraft_jax.cli import main
@@ -49,6 +56,17 @@ def test_calibrate_writes_vehicle_toml_json_and_figures(tmp_path, log, capsys):
     assert [s["rows"] for s in lg["segments"]] == [[0, 300], [300, 600]]
     assert all(len(s["initial_state"]) == 6 for s in lg["segments"])
     assert record["camera_noise"] == {"sigma_xy_m": 0.005, "sigma_theta_rad": 0.02, "estimated": False}
+    # the given noise in a study's units: a uniform half-width sqrt(3) sigma, theta's weight the ratio
+    assert doc["noise"] == {"level": math.sqrt(3) * 0.005, "weights": [1.0, 1.0, 4.0, 0.0, 0.0, 0.0]}
+    assert "given by --camera-noise" in (out / "vehicle.toml").read_text()
+    assert "actuator" not in doc and record["actuator"]["lag_test"] is None  # no --fit-lag: ideal fans
+    quality = record["quality"]
+    assert doc["calibration"] == {"quality": quality["verdict"], "reasons": quality["reasons"]}
+    assert quality["rms_ratio"]["xy"] == pytest.approx(record["residual_rms"]["xy_m"] / 0.005)
+    assert [(w["component"], w["passed"]) for w in quality["whiteness"]] == [
+        (c, w["p"] >= 0.01) for c, w in zip(("x", "y", "theta"), quality["whiteness"], strict=True)
+    ]
+    assert f"quality: {quality['verdict'].replace('poor', 'POOR')} (whiteness p-values" in printed
     assert record["residual_rms"]["xy_m"] == pytest.approx(0.005, rel=0.15)
     assert len(record["correlation"]["matrix"]) == len(record["fitted"]) and record["wall_s"] > 0
     assert record["provenance"]["package"]
@@ -81,3 +99,37 @@ def test_a_bad_option_exits_2_with_one_line(tmp_path, log, capsys):
     assert "did you mean b_rot" in _bad(tmp_path, log.read_text(), capsys, "--hold", "b_rott=0.004")
     assert "--hold J" in _bad(tmp_path, log.read_text(), capsys, "--hold", "J=-1")
     assert read_log(log).duration >= 10  # the log itself is good
+
+
+def test_a_log_with_its_heading_in_degrees_exits_2_with_one_line(tmp_path, log, capsys):
+    lines = log.read_text().splitlines()
+    rows = [r.split(",") for r in lines[1:]]
+    # the fixture's heading in degrees (theta is the 4th column of log_text)
+    deg = [",".join([*r[:3], repr(math.degrees(float(r[3]))), *r[4:]]) for r in rows]
+    err = _bad(tmp_path, "\n".join([lines[0], *deg]) + "\n", capsys)
+    assert "bad.csv: theta = a median heading rate of" in err and "allowed is a heading in radians" in err
+
+
+def test_fit_lag_in_a_fresh_process_in_float32_finds_no_lag_and_writes_the_actuator(tmp_path, log):
+    out = tmp_path / "lag"
+    env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"}
+    cmd = [sys.executable, "-m", "hovercraft_jax.cli", "calibrate", str(log), "--mass", "0.8", "--arm", "0.075"]
+    cmd += ["--fit-lag", "--no-figures", "--out", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr and "Warning" not in proc.stderr, proc.stderr
+    record = json.loads((out / "calibration.json").read_text())
+    assert record["provenance"]["x64"] is False  # the user's default mode
+    doc = tomllib.loads((out / "vehicle.toml").read_text())
+    # the craft has ideal fans: no lag detectable, tau 0 and the bound it excludes
+    test = record["actuator"]["lag_test"]
+    assert doc["actuator"] == {"tau": 0.0, "delay": 0} and not test["detected"]
+    assert 0 < test["tau_bound_s"] < 0.05
+    assert f"tau < {test['tau_bound_s']:.3g} s at 95 %" in proc.stdout
+    assert f"tau < {test['tau_bound_s']:.3g} s at 95 %" in (out / "vehicle.toml").read_text()
+    sxy, sth = record["camera_noise"]["sigma_xy_m"], record["camera_noise"]["sigma_theta_rad"]
+    assert doc["noise"]["level"] == pytest.approx(math.sqrt(3) * sxy, rel=1e-12)
+    assert doc["noise"]["weights"] == pytest.approx([1.0, 1.0, sth / sxy, 0.0, 0.0, 0.0], rel=1e-12)
+    assert f"noise.level = {doc['noise']['level']:.4g} m (sqrt(3) x sigma_xy" in proc.stdout
+    assert doc["calibration"]["quality"] in ("good", "poor") and "quality: " in proc.stdout
+    assert np.isfinite(list(doc["vehicle"]["stderr"].values())).all()

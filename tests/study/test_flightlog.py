@@ -2,10 +2,20 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from hovercraft_jax.study.flightlog import LogError, commands_of_forces, log_text, parse_log
+from hovercraft_jax.study.flightlog import (
+    MAX_MEDIAN_YAW_RATE,
+    YAW_BASELINE,
+    LogError,
+    commands_of_forces,
+    log_text,
+    median_yaw_rate,
+    parse_log,
+)
 
 
 def _log(n: int = 400, Ts: float = 0.04) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -68,3 +78,56 @@ def test_a_step_shorter_than_the_period_and_a_short_log_are_refused() -> None:
 
 def test_commands_of_forces_are_the_signs() -> None:
     np.testing.assert_array_equal(commands_of_forces([0.4, -0.3, 0.0], [0.0, 0.4, -0.4]), [[1, 0], [-1, 1], [0, -1]])
+
+
+EIGHT = Path(__file__).resolve().parents[2] / "studies" / "logs" / "eight.csv"
+
+
+def _with_heading(theta_of, name: str) -> str:
+    """The text of ``studies/logs/eight.csv`` with its heading column replaced by ``theta_of(theta)``."""
+    log = parse_log(EIGHT.read_text(), "eight.csv")
+    pose = log.pose.copy()
+    pose[:, 2] = theta_of(pose[:, 2])
+    return log_text(log.t, pose, log.commands)
+
+
+@pytest.mark.parametrize(
+    ("name", "theta_of"),
+    [
+        ("unwrapped", lambda th: th),  # the committed file: radians, beyond -pi (it turns -4.08 rad)
+        ("wrapped", lambda th: np.angle(np.exp(1j * th))),  # radians in (-pi, pi]
+    ],
+)
+def test_a_heading_in_radians_is_accepted_wrapped_or_not(name: str, theta_of: object) -> None:
+    log = parse_log(_with_heading(theta_of, name), f"{name}.csv")
+    assert abs(float(np.min(log.pose[:, 2]))) > np.pi  # read back unwrapped either way
+    rate = median_yaw_rate(log)
+    assert 0.1 < rate < MAX_MEDIAN_YAW_RATE / 5  # the figure-eight's median yaw rate, 0.35 rad/s
+
+
+@pytest.mark.parametrize(
+    ("name", "theta_of"),
+    [
+        ("degrees", np.degrees),
+        ("degrees-wrapped", lambda th: np.degrees(np.angle(np.exp(1j * th)))),  # to (-180, 180]
+    ],
+)
+def test_a_heading_in_degrees_is_refused_in_one_line(name: str, theta_of: object) -> None:
+    with pytest.raises(LogError) as err:
+        parse_log(_with_heading(theta_of, name), f"{name}.csv")
+    msg = str(err.value)
+    assert msg.startswith(f"{name}.csv: theta = ") and "allowed is a heading in radians" in msg and "\n" not in msg
+    # near the radian log's rate times 180/pi (unwrapping with period 2 pi shortens the steps above pi)
+    rate = float(msg.split("rate of ")[1].split(" rad/s")[0])
+    radians = median_yaw_rate(parse_log(EIGHT.read_text(), "e.csv"))
+    assert 0.7 * np.degrees(radians) < rate <= np.degrees(radians)
+
+
+def test_the_yaw_rate_is_taken_over_the_baseline_in_whole_rows() -> None:
+    # a heading turning 1 rad/s with alternating +-0.1 rad camera noise: over 12 rows (0.48 s) the
+    # noise of the two ends cancels, the median rate is the turn rate
+    t = np.arange(400) * 0.04
+    theta = t + 0.1 * (-1.0) ** np.arange(400)
+    log = parse_log(log_text(t, np.stack([0 * t, 0 * t, theta], axis=1), np.zeros((400, 2))), "a.csv")
+    assert YAW_BASELINE == 0.5
+    assert median_yaw_rate(log) == pytest.approx(1.0, rel=1e-9)

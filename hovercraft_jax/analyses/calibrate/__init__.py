@@ -4,7 +4,8 @@ log) to flight logs by least squares through the project's own plant.
 ``problem`` (multiple-shooting windows and their residuals, jitted and vmapped, forward-mode
 Jacobians), ``fit`` (Levenberg-Marquardt on the block-arrow normal equations, Gauss-Newton
 covariance), ``options`` (what is fitted or held; the identifiability thresholds), ``run``
-(the whole calibration, identifiability rounds, :class:`Calibration`), ``files``
+(the whole calibration, identifiability rounds, the fan-lag test, :class:`Calibration`),
+``quality`` (the pre-registered whiteness and noise checks of a fit), ``files``
 (``vehicle.toml`` and ``calibration.json``).
 """
 
@@ -12,6 +13,8 @@ from .fit import FitResult, Layout, Normal, covariance, layout, levenberg_marqua
 from .options import (
     CORRELATION_LIMIT,
     HOLDABLE,
+    LAG_BOUND,
+    LAG_DETECT,
     RELATIVE_STDERR_LIMIT,
     SUBSTEPS,
     WINDOW_S,
@@ -29,9 +32,11 @@ from .problem import (
     replay,
     settled_force,
     vehicle_of,
+    window_jacobians,
     window_terms,
 )
-from .run import INITIAL_SIGMA, Calibration, Held, LogFit, calibrate, not_excited
+from .quality import QUALITY_RULE, RMS_LIMIT, WHITENESS_LAGS, WHITENESS_P, Quality, Whiteness, judge, whiteness
+from .run import INITIAL_SIGMA, Calibration, Held, LagTest, LogFit, calibrate, not_excited
 
 __all__ = [
     "FitResult",
@@ -43,6 +48,8 @@ __all__ = [
     "normal_equations",
     "CORRELATION_LIMIT",
     "HOLDABLE",
+    "LAG_BOUND",
+    "LAG_DETECT",
     "RELATIVE_STDERR_LIMIT",
     "SUBSTEPS",
     "WINDOW_S",
@@ -58,10 +65,20 @@ __all__ = [
     "make_windows",
     "replay",
     "vehicle_of",
+    "window_jacobians",
     "window_terms",
+    "QUALITY_RULE",
+    "RMS_LIMIT",
+    "WHITENESS_LAGS",
+    "WHITENESS_P",
+    "Quality",
+    "Whiteness",
+    "judge",
+    "whiteness",
     "INITIAL_SIGMA",
     "Calibration",
     "Held",
+    "LagTest",
     "LogFit",
     "calibrate",
     "not_excited",

@@ -9,7 +9,8 @@ depend on its own 15 unknowns only (:func:`~.problem.window_terms`), so
 form; held unknowns are dropped from the solve (their columns are left out), the rest
 solve ``(A + mu diag A) step = -g`` (damping ``mu`` adapted on the cost) by eliminating
 each window's 6 x 6 initial-state block (the Schur complement), so the dense part is only
-the few vehicle and disturbance unknowns.
+the few vehicle and disturbance unknowns.  A lower bound (the fan time constant's) is kept by
+projection.
 
 The covariance of the free vehicle and disturbance unknowns is ``S^-1 s^2``, ``S`` the
 Schur complement (their covariance with the initial states marginalised out), with
@@ -170,17 +171,21 @@ def levenberg_marquardt(
     sigma: tuple[float, float],
     substeps: int,
     lag: bool = False,
+    lower: np.ndarray | None = None,
     progress: Callable[[int, float], None] | None = None,
 ) -> FitResult:
     """Minimise the weighted squared residuals over the ``free`` globals (every window's
     initial state is free) from ``theta0``; ``lag``: fans with the lag ``tau`` (else ideal,
-    and ``ln tau`` must be held)."""
+    and ``ln tau`` must be held); ``lower`` (G,): lower bounds of the globals (``-inf``: none),
+    kept by projection: a global at its bound whose gradient points past it is held for that
+    step, any other step that would cross it stops at it."""
     kw = dict(m=m, l=l, sigma=sigma, substeps=substeps, lag=lag)
     theta = np.asarray(theta0, float).copy()
     free = np.asarray(free, bool).copy()
     free[lay.n_global :] = True
-    gfree = free[: lay.n_global]
     G = lay.n_global
+    low = np.full(G, -np.inf) if lower is None else np.asarray(lower, float)
+    theta[:G] = np.maximum(theta[:G], low)
     n_res = int(3 * win.mask.sum())
 
     def terms(th: np.ndarray) -> tuple[float, np.ndarray, Normal]:
@@ -191,12 +196,15 @@ def levenberg_marquardt(
     mu, converged, it = 1e-3, False, 0
     for it in range(1, MAX_ITER + 1):
         improved, predicted = False, 0.0
+        # a global at its lower bound that the gradient pushes further down is held this step
+        gfree = free[:G] & ~((theta[:G] <= low) & (nrm.gg > 0))
         for _ in range(MAX_REJECT):
             dg, dw, predicted = _step(nrm, gfree, mu)
             if predicted < RTOL * cost:
                 break  # the model promises nothing more: converged
             trial = theta.copy()
             trial[:G][gfree] += dg
+            trial[:G] = np.maximum(trial[:G], low)
             trial[G:] += dw.reshape(-1)
             c_t, r_t, n_t = terms(trial)
             if np.isfinite(c_t) and c_t < cost:

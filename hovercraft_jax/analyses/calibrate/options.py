@@ -9,11 +9,18 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from scipy.stats import chi2
+
 from ...core.params import VehicleParams
 from .problem import DISTURBANCE_KEYS, VEHICLE_KEYS
 
 __all__ = [
     "HOLDABLE",
+    "LAG_DETECT",
+    "LAG_BOUND",
+    "TAU_MIN_PERIODS",
+    "TAU_PROFILE_MAX",
+    "PROFILE_BISECTIONS",
     "CORRELATION_LIMIT",
     "RELATIVE_STDERR_LIMIT",
     "WINDOW_S",
@@ -30,6 +37,21 @@ CORRELATION_LIMIT = 0.95
 RELATIVE_STDERR_LIMIT = 1.0
 #: default multiple-shooting window [s]
 WINDOW_S = 4.0
+#: ``--fit-lag``: the lag is *detected* when the ideal-fans cost exceeds the fan-lag fit's by more
+#: than this many variance factors (the likelihood-ratio statistic; chi2(1) at 95 %: one more unknown)
+LAG_DETECT = float(chi2.ppf(0.95, 1))
+#: ``--fit-lag`` without a detected lag: the bound is the tau where the profile cost (every other
+#: unknown refitted) exceeds the lag family's least cost by this many variance factors (chi2(1) at
+#: 90 %: a one-sided 95 % upper bound, as the likelihood ratio at the boundary tau = 0 is half chi2(0),
+#: half chi2(1))
+LAG_BOUND = float(chi2.ppf(0.90, 1))
+#: the fan-lag fit keeps tau at least this many control periods (exp(-400) is 0 in any float: the
+#: fans are settled within every stage, the lag family's limit tau -> 0+)
+TAU_MIN_PERIODS = 0.0025
+#: the bound search gives up above this fan time constant [s] (a lag of 1 s would be no fan)
+TAU_PROFILE_MAX = 1.0
+#: halvings of the bracketing factor 2 in the bound search (2^(1/64): the bound to about 1 %)
+PROFILE_BISECTIONS = 6
 #: default RK4 steps per control period of the fit (RK4's error at h = Ts = 0.04 s is far
 #: below any camera's noise: a 60 s figure-eight fits to the same 5 digits with 1 and 4)
 SUBSTEPS = 1

@@ -16,7 +16,8 @@ The windows of every log are padded to one length and evaluated in fixed-size ch
 window's residuals with respect to its own 15 unknowns (6 initial-state, 5 vehicle, the fan
 time constant ``ln tau`` (inert for ideal fans, the default), 3 disturbance): the full
 Jacobian is block-arrow, so the normal equations are assembled window by window
-(:mod:`.fit`).  With ``--fit-lag`` the fans follow the simulator's first-order lag
+(:mod:`.fit`); the same compiled function hands out the windows' Jacobians themselves for
+the quality checks' hat matrix (:mod:`.quality`).  With ``--fit-lag`` the fans follow the simulator's first-order lag
 (:func:`~hovercraft_jax.core.plant.lagged_force`), each window's fans starting at the force
 the :data:`PRE_ROWS` commands before it leave; a command delay shifts the commands
 (:func:`applied_commands`).
@@ -50,6 +51,7 @@ __all__ = [
     "vehicle_of",
     "replay",
     "settled_force",
+    "window_jacobians",
     "window_terms",
 ]
 
@@ -78,7 +80,8 @@ class Windows:
     pre (K, PRE_ROWS, 2) the commands applied before the window within its segment (padded
     with the earliest, so a fan lag starts settled there); mask (K, W) 1 on valid rows;
     x0 (K, 6): the initial-state guess (logged pose, velocities by a local linear fit of the
-    log); Ts [s]; skipped: (log, segment, rows) of segments too short to fit.
+    log); Ts [s]; skipped: (log, segment, rows) of segments too short to fit; delay: the
+    command delay [samples]; warmup: rows left out at each segment's start.
     """
 
     log: np.ndarray
@@ -93,6 +96,7 @@ class Windows:
     Ts: float
     skipped: tuple[tuple[int, int, int], ...]
     delay: int = 0
+    warmup: int = 0
 
     @property
     def count(self) -> int:
@@ -127,10 +131,13 @@ def applied_commands(log: FlightLog, delay: int) -> np.ndarray:
     return out
 
 
-def make_windows(logs: tuple[FlightLog, ...], *, window_s: float, delay: int = 0) -> Windows:
+def make_windows(logs: tuple[FlightLog, ...], *, window_s: float, delay: int = 0, warmup: int = 0) -> Windows:
     """Split every segment of every log into windows of at most ``window_s`` seconds of
     equal length (a segment of ``n`` rows gets ``ceil(n / W)`` windows).  All logs must share
-    one control period (within 1e-6 relative); ``delay``: the command delay [samples]."""
+    one control period (within 1e-6 relative); ``delay``: the command delay [samples];
+    ``warmup``: rows at the start of each segment left out of the windows (their commands
+    are the first window's fan history: under a fan lag the force a segment starts with is
+    unknown, so its first rows cannot be fitted)."""
     Ts = logs[0].Ts
     for lg in logs[1:]:
         if abs(lg.Ts - Ts) > 1e-6 * Ts:
@@ -138,10 +145,11 @@ def make_windows(logs: tuple[FlightLog, ...], *, window_s: float, delay: int = 0
     W = max(MIN_WINDOW_ROWS, int(round(window_s / Ts)))
     spans, skipped = [], []
     for i, lg in enumerate(logs):
-        for j, (a, b) in enumerate(lg.segments):
+        for j, (a0, b) in enumerate(lg.segments):
+            a = a0 + warmup
             n = b - a
             if n < MIN_WINDOW_ROWS:
-                skipped.append((i, j, n))
+                skipped.append((i, j, b - a0))
                 continue
             k = -(-n // W)
             edges = np.linspace(a, b, k + 1).round().astype(int)
@@ -181,6 +189,7 @@ def make_windows(logs: tuple[FlightLog, ...], *, window_s: float, delay: int = 0
         Ts=float(Ts),
         skipped=tuple(skipped),
         delay=int(delay),
+        warmup=int(warmup),
     )
 
 
@@ -238,10 +247,12 @@ def settled_force(pre: Any, vehicle: VehicleParams, tau: Any, Ts: Any) -> jax.Ar
     with ``a = exp(-Ts/tau)`` (one array expression instead of a scan)."""
     pre = jnp.asarray(pre)
     Fc = jnp.stack(fan_forces(pre[:, 0], pre[:, 1], vehicle), axis=1)  # (P, 2)
-    a = lagged_force(0.0, 1.0, tau, Ts)  # the decay factor over one period, exp(-Ts/tau)
     P = pre.shape[0]
-    w = (1 - a) * a ** jnp.arange(P - 1, -1, -1, dtype=Fc.dtype)
-    return a**P * Fc[0] + jnp.sum(w[:, None] * Fc, axis=0)
+    r = jnp.asarray(Ts, Fc.dtype) / tau  # periods per time constant
+    # a^j as exp(-j Ts/tau): a power a**0 has a NaN derivative where a underflows to 0 (tau << Ts)
+    powers = jnp.exp(-r * jnp.arange(P, -1, -1, dtype=Fc.dtype))  # a^P, a^(P-1), ..., a^0
+    w = -jnp.expm1(-r) * powers[1:]  # (1 - a) a^(P-1-i)
+    return powers[0] * Fc[0] + jnp.sum(w[:, None] * Fc, axis=0)
 
 
 def _residual(
@@ -285,12 +296,13 @@ def _chunk_terms(
         f = lambda zz: _residual(zz, pk, ck, bk, mk, m, l, sigma, Ts, substeps, lag)  # noqa: E731
         r = f(zk)
         Jk = jax.jacfwd(f)(zk)
-        return r, Jk.T @ Jk, Jk.T @ r
+        return r, Jk.T @ Jk, Jk.T @ r, Jk
 
     return jax.vmap(one)(z, pose, cmd, pre, mask)
 
 
-def window_terms(
+def _chunks(
+    keep: slice,
     z: np.ndarray,
     win: Windows,
     *,
@@ -298,13 +310,10 @@ def window_terms(
     l: float,
     sigma: tuple[float, float],
     substeps: int,
-    lag: bool = False,
-) -> tuple[np.ndarray, ...]:
-    """Residuals (K, W*3) of every window at its unknowns ``z`` (K, L) and each window's
-    normal-equation blocks ``J_k^T J_k`` (K, L, L) and ``J_k^T r_k`` (K, L) (one compiled
-    function serves the cost and the step); ``L = 15`` (initial state, vehicle, ``ln tau``,
-    disturbance); ``lag``: fans with the lag ``tau``, else ideal (``ln tau`` inert).  ``sigma = (sigma_xy [m],
-    sigma_theta [rad])`` weights the channels."""
+    lag: bool,
+) -> list[list[np.ndarray]]:
+    """The outputs ``keep`` of the compiled chunk function over the windows in chunks of
+    :data:`CHUNK` (one compiled function serves the fit and the Jacobians)."""
     dtype = jnp.result_type(float)
     K = win.count
     pad = -K % CHUNK
@@ -326,5 +335,41 @@ def window_terms(
             substeps,
             jnp.asarray(1.0 if lag else 0.0, dtype),
         )
-        outs.append([np.asarray(a, float) for a in res])
-    return tuple(np.concatenate(parts)[:K] for parts in zip(*outs, strict=True))
+        outs.append([np.asarray(a, float) for a in res[keep]])
+    return outs
+
+
+def window_jacobians(
+    z: np.ndarray,
+    win: Windows,
+    *,
+    m: float,
+    l: float,
+    sigma: tuple[float, float],
+    substeps: int,
+    lag: bool = False,
+) -> np.ndarray:
+    """The Jacobian (K, W*3, L) of every window's weighted residuals with respect to its
+    ``L = 15`` unknowns at ``z`` (K, L) (arguments as :func:`window_terms`;
+    the same compiled function as the fit's)."""
+    outs = _chunks(slice(3, 4), z, win, m=m, l=l, sigma=sigma, substeps=substeps, lag=lag)
+    return np.concatenate([o[0] for o in outs])[: win.count]
+
+
+def window_terms(
+    z: np.ndarray,
+    win: Windows,
+    *,
+    m: float,
+    l: float,
+    sigma: tuple[float, float],
+    substeps: int,
+    lag: bool = False,
+) -> tuple[np.ndarray, ...]:
+    """Residuals (K, W*3) of every window at its unknowns ``z`` (K, L) and each window's
+    normal-equation blocks ``J_k^T J_k`` (K, L, L) and ``J_k^T r_k`` (K, L) (one compiled
+    function serves the cost and the step); ``L = 15`` (initial state, vehicle, ``ln tau``,
+    disturbance); ``lag``: fans with the lag ``tau``, else ideal (``ln tau`` inert).  ``sigma = (sigma_xy [m],
+    sigma_theta [rad])`` weights the channels."""
+    outs = _chunks(slice(0, 3), z, win, m=m, l=l, sigma=sigma, substeps=substeps, lag=lag)
+    return tuple(np.concatenate(parts)[: win.count] for parts in zip(*outs, strict=True))

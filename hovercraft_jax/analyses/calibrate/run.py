@@ -1,5 +1,6 @@
 """The whole calibration: windows, holds for what the logs do not excite, the fit, the
-camera-noise level, the confounding rounds, and the typed :class:`Calibration` result.
+camera-noise level, the confounding rounds, the fan-lag test, the fit's quality and the typed
+:class:`Calibration` result.
 
 Identifiability, in the order applied:
 
@@ -9,17 +10,35 @@ Identifiability, in the order applied:
 2. *Confounded or undetermined* (from the Gauss-Newton covariance of the fitted vehicle and
    disturbance parameters, initial states marginalised out): a pair with
    ``|correlation| >= CORRELATION_LIMIT``, or a parameter whose standard error exceeds
-   ``RELATIVE_STDERR_LIMIT |value|``, is flagged; of the flagged the one with the largest
-   relative standard error (the weaker determined; a disturbance is held at 0, a vehicle
-   parameter at its nominal value) is held and the fit repeated, until nothing is flagged.
+   ``RELATIVE_STDERR_LIMIT |value|`` (or cannot be computed), is flagged; of the flagged the
+   one with the largest relative standard error (the weaker determined; a disturbance is held
+   at 0, a vehicle parameter at its nominal value) is held and the fit repeated, until
+   nothing is flagged.  The fan time constant is judged by the lag test instead (its
+   curvature says nothing at the boundary tau -> 0).
 
 The camera-noise level weights the residual channels: given, or estimated from a first
 fit's residuals per channel (x and y pooled; theta) and the fit repeated with it.
+
+The fan lag (``--fit-lag``), for each command delay (0, 1): ideal fans, then ``ln tau``
+fitted (tau kept at least :data:`~.options.TAU_MIN_PERIODS` periods), every candidate on the
+same windows, which leave out the first :data:`~.problem.PRE_ROWS` rows of each segment (the
+force the fans start a segment with is unknown; those rows' commands are the first window's
+fan history, as the rows before any other window are its).  The delay whose
+better model has the smaller deviance (-2 log likelihood of Gaussian camera noise, its level
+per channel estimated with each model, or the given one) is chosen; there the lag is
+*detected* when the likelihood ratio (ideal fans' deviance minus the lag fit's) exceeds
+:data:`~.options.LAG_DETECT`.  Otherwise the result has ideal fans
+(``tau = 0``) and the bound: the tau above which the profile cost (every other unknown
+refitted at each tau) exceeds the lag family's least cost by :data:`~.options.LAG_BOUND`
+variance factors (a one-sided 95 % bound; measured from the lag family's own minimum, not
+from the ideal fans', whose cost is lower by the RK4 stage that still sees the period's
+starting force as tau -> 0+, so the bound is on the safe, larger side).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -29,13 +48,25 @@ import numpy as np
 from ...core.params import VehicleParams
 from ...study.flightlog import FlightLog
 from .fit import FitResult, Layout, covariance, layout, levenberg_marquardt
-from .options import CORRELATION_LIMIT, RELATIVE_STDERR_LIMIT, CalibrationOptions
-from .problem import DISTURBANCE_KEYS, TAU0, VEHICLE_KEYS, Windows, make_windows
+from .options import (
+    CORRELATION_LIMIT,
+    LAG_BOUND,
+    LAG_DETECT,
+    PROFILE_BISECTIONS,
+    RELATIVE_STDERR_LIMIT,
+    TAU_MIN_PERIODS,
+    TAU_PROFILE_MAX,
+    CalibrationOptions,
+)
+from .problem import DISTURBANCE_KEYS, PRE_ROWS, TAU0, VEHICLE_KEYS, Windows, make_windows, window_jacobians
+from .quality import Quality, judge, whiteness
 
-__all__ = ["INITIAL_SIGMA", "Held", "LogFit", "Calibration", "calibrate", "not_excited"]
+__all__ = ["INITIAL_SIGMA", "Held", "LogFit", "LagTest", "Calibration", "calibrate", "not_excited"]
 
 #: camera-noise level [m, rad] of the first fit when the level is estimated
 INITIAL_SIGMA = (0.005, 0.02)
+#: index of ``ln tau`` among the global unknowns (after the 5 vehicle parameters)
+TAU = len(VEHICLE_KEYS)
 
 
 @dataclass(frozen=True)
@@ -65,6 +96,34 @@ class LogFit:
 
 
 @dataclass(frozen=True)
+class LagTest:
+    """The fan-lag test of ``--fit-lag`` at the chosen command delay.
+
+    statistic: the likelihood ratio, the ideal fans' deviance minus the lag fit's (NaN when
+    the lag could not be fitted); threshold: :data:`LAG_DETECT`;
+    detected: statistic > threshold; tau_fit [s]: the lag fit's tau (``None``: not fitted);
+    bound [s]: without a detected lag, the tau above which the lag is excluded at 95 %
+    (``None``: detected, or nothing up to ``TAU_PROFILE_MAX`` excluded); bound_threshold:
+    :data:`LAG_BOUND`; delay_margin: how much larger the other delay's least deviance is (below
+    ``threshold`` the delay is weakly determined: a lag and a one-sample delay look alike);
+    note: why the lag could not be fitted ('' when it was)."""
+
+    statistic: float
+    threshold: float
+    detected: bool
+    tau_fit: float | None
+    bound: float | None
+    bound_threshold: float
+    delay_margin: float = math.inf
+    note: str = ""
+
+    @property
+    def delay_determined(self) -> bool:
+        """The chosen delay's deviance beats the other's by more than ``threshold``."""
+        return bool(self.delay_margin > self.threshold)
+
+
+@dataclass(frozen=True)
 class Calibration:
     """A calibration's result.
 
@@ -76,10 +135,12 @@ class Calibration:
     camera-noise level (sigma_xy [m], sigma_theta [rad]) used as weights, and whether it was
     estimated; residual_rms: RMS of the residuals (xy [m], theta [rad]); variance_factor: the
     weighted residual variance s^2; windows: the shooting windows; iterations: per fit;
-    converged: of the last fit; wall_s: wall time [s]; tau: the fitted fan time constant
-    [s] (``None``: ideal fans) and tau_stderr; delay: the command delay [samples];
-    actuator_fits: with ``--fit-lag``, each candidate actuator model (delay, tau, its
-    weighted cost on a common camera-noise level) and which was chosen.
+    converged: of the last fit; wall_s: wall time [s]; tau: the fan time constant [s]
+    (``None``: ideal fans, no ``--fit-lag``; 0.0: ``--fit-lag`` detected no lag) and
+    tau_stderr (``None`` unless fitted); delay: the command delay [samples];
+    actuator_fits: with ``--fit-lag``, each candidate actuator model (delay, fans, tau, its
+    deviance) and which was chosen; lag_test: the lag
+    test at the chosen delay (:class:`LagTest`); quality: the fit's pre-registered verdict.
     """
 
     options: CalibrationOptions
@@ -102,6 +163,8 @@ class Calibration:
     tau_stderr: float | None = None
     delay: int = 0
     actuator_fits: tuple[dict, ...] = ()
+    lag_test: LagTest | None = None
+    quality: Quality | None = None
 
     def held_names(self) -> tuple[str, ...]:
         """Names of the held parameters."""
@@ -113,7 +176,7 @@ def _global_names(logs: Sequence[FlightLog]) -> list[str]:
 
 
 class _LagUndetermined(Exception):
-    """The fan time constant is flagged by the identifiability rules: fit ideal fans instead."""
+    """The fan time constant is confounded with another parameter: no lag fit at this delay."""
 
 
 def not_excited(commands: np.ndarray) -> list[tuple[str, str]]:
@@ -139,91 +202,153 @@ def _estimate_sigma(fit: FitResult, win: Windows, sigma: tuple[float, float]) ->
 
 
 def _global_stats(fit: FitResult, lay: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Values [SI], standard errors and relative standard errors of the global unknowns."""
+    """Values [SI], standard errors and relative standard errors of the global unknowns
+    (NaN or inf where the logs do not determine one: the rules then hold it)."""
     G = lay.n_global
     cov = covariance(fit, lay)
     nv = lay.n_vehicle
     value = fit.theta[:G].copy()
     value[:nv] = np.exp(value[:nv])
-    se_raw = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    se = se_raw.copy()
-    se[:nv] = value[:nv] * se_raw[:nv]  # delta method: se(p) = p se(ln p)
-    rel = np.full(G, np.inf)
-    nz = value != 0
-    rel[nz] = se[nz] / np.abs(value[nz])
+    with np.errstate(invalid="ignore"):
+        se_raw = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        se = se_raw.copy()
+        se[:nv] = value[:nv] * se_raw[:nv]  # delta method: se(p) = p se(ln p)
+        rel = np.full(G, np.inf)
+        nz = value != 0
+        rel[nz] = se[nz] / np.abs(value[nz])
     rel[:nv] = se_raw[:nv]
     return value, se, rel
 
 
 def _correlation(fit: FitResult, lay: Layout, idx: np.ndarray) -> np.ndarray:
     cov = covariance(fit, lay)[np.ix_(idx, idx)]
-    sd = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
-    return cov / np.outer(sd, sd)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sd = np.sqrt(np.clip(np.diag(cov), 1e-300, None))
+        return cov / np.outer(sd, sd)
 
 
-def _fit_model(
-    logs: tuple[FlightLog, ...], options: CalibrationOptions, say: Callable[[str], None], *, lag: bool, delay: int
-) -> Calibration:
-    """One actuator model's calibration (ideal fans, or a fitted fan lag; a command delay)."""
-    t_start = time.perf_counter()
-    win = make_windows(logs, window_s=options.window_s, delay=delay)
-    lay = layout(win, len(logs))
-    names = _global_names(logs)
-    nv, G = lay.n_vehicle, lay.n_global
-    nominal = options.nominal
-    theta = np.zeros(lay.size)
-    theta[: len(VEHICLE_KEYS)] = np.log([float(getattr(nominal, k)) for k in VEHICLE_KEYS])
-    theta[len(VEHICLE_KEYS)] = np.log(TAU0)
-    free = np.ones(lay.size, bool)
-    free[len(VEHICLE_KEYS)] = lag  # ideal fans: tau is inert
-    for k in range(win.count):
-        theta[lay.initial(k)] = win.x0[k]
-    held: list[Held] = []
+def _undetermined(name: str, se: float, value: float) -> str:
+    """Why the stderr rule flags ``name``, in words (a standard error that cannot be computed too)."""
+    if not math.isfinite(se):
+        return f"{name}: the logs do not determine it (its standard error cannot be computed)"
+    return f"{name}: standard error {se:.3g} exceeds |value| {abs(value):.3g}"
 
-    def hold(i: int, value: float, reason: str) -> None:
-        theta[i] = np.log(value) if i < nv else value
-        free[i] = False
-        held.append(Held(names[i], float(value), reason))
 
-    for key, value in options.hold.items():
-        if key in VEHICLE_KEYS:
-            hold(VEHICLE_KEYS.index(key), value, "held by --hold")
-        else:
-            for j in range(len(logs)):
-                hold(lay.disturbance(j).start + DISTURBANCE_KEYS.index(key), value, "held by --hold")
-    if not options.disturbance:
-        for i in range(nv, G):
-            if free[i]:
-                hold(i, 0.0, "disturbance not fitted (--no-disturbance)")
-    commands = win.commands[win.mask.astype(bool)]
-    for key, reason in not_excited(commands):
-        i = VEHICLE_KEYS.index(key)
-        if free[i]:
-            hold(i, float(getattr(nominal, key)), reason + f"; held at its nominal {float(getattr(nominal, key)):g}")
+class _Model:
+    """One actuator model's calibration in progress (ideal fans or a fan lag; a command delay):
+    the windows, the unknowns, what is held and why, the camera-noise level (``sigma``: the
+    first fit's, when it is estimated)."""
 
-    kw = dict(m=options.m, l=options.l, substeps=options.substeps, lag=lag)
-    sigma = options.camera_noise or INITIAL_SIGMA
-    iterations: list[int] = []
+    def __init__(
+        self,
+        logs: tuple[FlightLog, ...],
+        options: CalibrationOptions,
+        say: Callable[[str], None],
+        *,
+        lag: bool,
+        delay: int,
+        sigma: tuple[float, float] | None = None,
+        warmup: int = 0,
+    ) -> None:
+        self.logs, self.options, self.say, self.lag, self.delay = logs, options, say, lag, delay
+        self.t_start = time.perf_counter()
+        self.win = win = make_windows(logs, window_s=options.window_s, delay=delay, warmup=warmup)
+        self.lay = lay = layout(win, len(logs))
+        self.names = _global_names(logs)
+        nominal = options.nominal
+        self.theta = np.zeros(lay.size)
+        self.theta[:TAU] = np.log([float(getattr(nominal, k)) for k in VEHICLE_KEYS])
+        self.theta[TAU] = np.log(TAU0)
+        self.free = np.ones(lay.size, bool)
+        self.free[TAU] = lag  # ideal fans: tau is inert
+        self.lower = np.full(lay.n_global, -np.inf)
+        self.lower[TAU] = np.log(TAU_MIN_PERIODS * win.Ts) if lag else -np.inf
+        for k in range(win.count):
+            self.theta[lay.initial(k)] = win.x0[k]
+        self.held: list[Held] = []
+        self.confounded: list[str] = []
+        self.iterations: list[int] = []
+        self.sigma = options.camera_noise or sigma or INITIAL_SIGMA
+        self.estimate = options.camera_noise is None
+        for key, value in options.hold.items():
+            if key in VEHICLE_KEYS:
+                self.hold(VEHICLE_KEYS.index(key), value, "held by --hold")
+            else:
+                for j in range(len(logs)):
+                    self.hold(lay.disturbance(j).start + DISTURBANCE_KEYS.index(key), value, "held by --hold")
+        if not options.disturbance:
+            for i in range(lay.n_vehicle, lay.n_global):
+                if self.free[i]:
+                    self.hold(i, 0.0, "disturbance not fitted (--no-disturbance)")
+        for key, reason in not_excited(win.commands[win.mask.astype(bool)]):
+            i, v = VEHICLE_KEYS.index(key), float(getattr(nominal, key))
+            if self.free[i]:
+                self.hold(i, v, reason + f"; held at its nominal {v:g}")
 
-    def run_fit(label: str) -> FitResult:
-        say(f"{label}: {int(free.sum())} unknowns, {win.count} windows of up to {win.length} rows")
+    @property
+    def kw(self) -> dict:
+        """The residual's settings (for :func:`levenberg_marquardt` and the Jacobians)."""
+        o = self.options
+        return dict(m=o.m, l=o.l, substeps=o.substeps, lag=self.lag, sigma=self.sigma)
+
+    def hold(self, i: int, value: float, reason: str) -> None:
+        """Hold global unknown ``i`` at ``value`` [SI] and say why."""
+        self.theta[i] = np.log(value) if i < self.lay.n_vehicle else value
+        self.free[i] = False
+        self.held.append(Held(self.names[i], float(value), reason))
+
+    def run_fit(self, label: str, theta: np.ndarray | None = None, free: np.ndarray | None = None) -> FitResult:
+        """One Levenberg-Marquardt fit from ``theta`` (default: the current unknowns, which it
+        updates) with ``free`` (default: the current ones)."""
+        own = theta is None
+        free = self.free if free is None else free
+        if own:
+            self.say(f"{label}: {int(free.sum())} unknowns, {self.win.count} windows of up to {self.win.length} rows")
+        progress = (lambda i, c: self.say(f"  iteration {i}: cost {c:.6g}")) if own else None
         f = levenberg_marquardt(
-            theta, free, win, lay, sigma=sigma, progress=lambda i, c: say(f"  iteration {i}: cost {c:.6g}"), **kw
+            self.theta if own else theta, free, self.win, self.lay, lower=self.lower, progress=progress, **self.kw
         )
-        iterations.append(f.iterations)
-        theta[:] = f.theta
+        if own:
+            self.iterations.append(f.iterations)
+            self.theta[:] = f.theta
         return f
 
-    fit = run_fit("fit")
-    if options.camera_noise is None:
-        sigma = _estimate_sigma(fit, win, sigma)
-        say(f"camera noise estimated: {sigma[0]:.3g} m, {sigma[1]:.3g} rad")
-        fit = run_fit("refit with the estimated camera noise")
-    confounded: list[str] = []
-    while True:
-        value, se, rel = _global_stats(fit, lay)
-        idx = np.flatnonzero(free[:G])
-        C = _correlation(fit, lay, idx)
+    def stats_fit(self, fit: FitResult) -> FitResult:
+        """``fit`` for the statistics: a tau at its lower limit counts as held (no curvature there)."""
+        if self.lag and fit.theta[TAU] <= self.lower[TAU]:
+            free = fit.free.copy()
+            free[TAU] = False
+            return dataclasses.replace(fit, free=free)
+        return fit
+
+    def fit(self) -> FitResult:
+        """The first fit, the camera-noise estimate and refit, then the identifiability rounds."""
+        fit = self.run_fit("fit")
+        if self.estimate:
+            self.sigma = _estimate_sigma(fit, self.win, self.sigma)
+            self.say(f"camera noise estimated: {self.sigma[0]:.3g} m, {self.sigma[1]:.3g} rad")
+            fit = self.run_fit("refit with the estimated camera noise")
+        while True:
+            flagged = self._flagged(self.stats_fit(fit))
+            if not flagged:
+                return fit
+            if TAU in flagged:
+                self.say(f"{flagged[TAU]}: the fan lag is not determined")
+                raise _LagUndetermined(flagged[TAU])
+            nominal = self.options.nominal
+            for i, why in flagged.items():
+                at = float(getattr(nominal, self.names[i])) if i < self.lay.n_vehicle else 0.0
+                self.confounded.append(f"{why}; {self.names[i]} held at {at:g}")
+                self.say(self.confounded[-1])
+                self.hold(i, at, why)
+            fit = self.run_fit(f"refit with {', '.join(self.names[i] for i in flagged)} held")
+
+    def _flagged(self, fit: FitResult) -> dict[int, str]:
+        """The unknowns the confounding and standard-error rules flag (index -> why)."""
+        names, G = self.names, self.lay.n_global
+        value, se, rel = _global_stats(fit, self.lay)
+        idx = np.flatnonzero(fit.free[:G])
+        C = _correlation(fit, self.lay, idx)
         flagged: dict[int, str] = {}
         stronger: set[int] = set()
         for a in range(len(idx)):
@@ -240,73 +365,189 @@ def _fit_model(
                     flagged.setdefault(weak, msg)
                     stronger.add(strong)
         for i in idx:
-            if rel[i] > RELATIVE_STDERR_LIMIT and i not in flagged and i not in stronger:
-                flagged[i] = f"{names[i]}: standard error {se[i]:.3g} exceeds |value| {abs(value[i]):.3g}"
+            bad = not (rel[i] <= RELATIVE_STDERR_LIMIT)  # NaN too: a standard error that cannot be computed
+            if bad and i != TAU and i not in flagged and i not in stronger:
+                flagged[i] = _undetermined(names[i], se[i], value[i])
         for i in list(flagged):
             if i in stronger:  # the weaker of one pair, the stronger of another: hold the other only
                 del flagged[i]
-        if not flagged:
-            break
-        if lag and len(VEHICLE_KEYS) in flagged:
-            say(f"{flagged[len(VEHICLE_KEYS)]}: the fan lag is not determined; ideal fans instead")
-            raise _LagUndetermined(flagged[len(VEHICLE_KEYS)])
-        for i, why in flagged.items():
-            at = float(getattr(nominal, names[i])) if i < nv else 0.0
-            confounded.append(f"{why}; {names[i]} held at {at:g}")
-            say(confounded[-1])
-            hold(i, at, why)
-        which = ", ".join(names[i] for i in flagged)
-        fit = run_fit(f"refit with {which} held")
+        return flagged
 
-    value, se, _ = _global_stats(fit, lay)
-    idx = np.flatnonzero(free[:G])
-    vehicle = VehicleParams(m=options.m, l=options.l, **{k: float(value[i]) for i, k in enumerate(VEHICLE_KEYS)})
-    tau = float(value[len(VEHICLE_KEYS)]) if lag else None
-    tau_se = float(se[len(VEHICLE_KEYS)]) if lag else None
-    stderr = {k: float(se[i]) for i, k in enumerate(VEHICLE_KEYS) if free[i]}
-    e = fit.residuals.reshape(win.count, win.length, 3) * np.asarray([sigma[0], sigma[0], sigma[1]])
-    mask = win.mask.astype(bool)
-    rms = (float(np.sqrt(np.mean(e[mask][:, :2] ** 2))), float(np.sqrt(np.mean(e[mask][:, 2] ** 2))))
-    log_fits = []
-    for j, lg in enumerate(logs):
-        res = np.full(lg.pose.shape, np.nan)
-        X0 = np.full((len(lg.segments), 6), np.nan)
-        for k in np.flatnonzero(win.log == j):
-            s, n = int(win.start[k]), int(win.rows[k])
-            res[s : s + n] = e[k, :n]
-            seg = int(win.segment[k])
-            if np.isnan(X0[seg, 0]):
-                X0[seg] = theta[lay.initial(k)]
-        sl = lay.disturbance(j)
-        dse = np.where(free[sl], se[sl], np.nan)
-        log_fits.append(LogFit(lg, value[sl].copy(), dse, lg.pose + res, res, X0))
-    return Calibration(
-        options=options,
-        vehicle=vehicle,
-        stderr=stderr,
-        logs=tuple(log_fits),
-        names=tuple(names[i] for i in idx),
-        correlation=_correlation(fit, lay, idx),
-        held=tuple(held),
-        confounded=tuple(confounded),
-        sigma=(float(sigma[0]), float(sigma[1])),
-        sigma_estimated=options.camera_noise is None,
-        residual_rms=rms,
-        variance_factor=float(fit.cost / max(fit.n_residuals - int(fit.free.sum()), 1)),
-        windows=win,
-        iterations=tuple(iterations),
-        converged=fit.converged,
-        wall_s=time.perf_counter() - t_start,
-        tau=tau,
-        tau_stderr=tau_se,
-        delay=delay,
-    )
+    def result(self, fit: FitResult) -> Calibration:
+        """The :class:`Calibration` of the final ``fit`` (``tau``: the fitted one when ``lag``)."""
+        win, lay, G = self.win, self.lay, self.lay.n_global
+        sfit = self.stats_fit(fit)
+        value, se, _ = _global_stats(sfit, lay)
+        idx = np.flatnonzero(sfit.free[:G])
+        fitted = {k: float(value[i]) for i, k in enumerate(VEHICLE_KEYS)}
+        vehicle = VehicleParams(m=self.options.m, l=self.options.l, **fitted)
+        tau_se = float(se[TAU]) if self.lag and sfit.free[TAU] and math.isfinite(se[TAU]) else None
+        sigma = self.sigma
+        e = fit.residuals.reshape(win.count, win.length, 3) * np.asarray([sigma[0], sigma[0], sigma[1]])
+        mask = win.mask.astype(bool)
+        rms = (float(np.sqrt(np.mean(e[mask][:, :2] ** 2))), float(np.sqrt(np.mean(e[mask][:, 2] ** 2))))
+        log_fits = []
+        for j, lg in enumerate(self.logs):
+            res = np.full(lg.pose.shape, np.nan)
+            X0 = np.full((len(lg.segments), 6), np.nan)
+            for k in np.flatnonzero(win.log == j):
+                s, n = int(win.start[k]), int(win.rows[k])
+                res[s : s + n] = e[k, :n]
+                seg = int(win.segment[k])
+                if np.isnan(X0[seg, 0]):
+                    X0[seg] = self.theta[lay.initial(k)]
+            sl = lay.disturbance(j)
+            dse = np.where(self.free[sl], se[sl], np.nan)
+            log_fits.append(LogFit(lg, value[sl].copy(), dse, lg.pose + res, res, X0))
+        return Calibration(
+            options=self.options,
+            vehicle=vehicle,
+            stderr={k: float(se[i]) for i, k in enumerate(VEHICLE_KEYS) if self.free[i]},
+            logs=tuple(log_fits),
+            names=tuple(self.names[i] for i in idx),
+            correlation=_correlation(sfit, lay, idx),
+            held=tuple(self.held),
+            confounded=tuple(self.confounded),
+            sigma=(float(sigma[0]), float(sigma[1])),
+            sigma_estimated=self.options.camera_noise is None,
+            residual_rms=rms,
+            variance_factor=_variance_factor(fit),
+            windows=win,
+            iterations=tuple(self.iterations),
+            converged=fit.converged,
+            wall_s=time.perf_counter() - self.t_start,
+            tau=float(value[TAU]) if self.lag else None,
+            tau_stderr=tau_se,
+            delay=self.delay,
+        )
+
+    def quality(self, fit: FitResult, cal: Calibration) -> Quality:
+        """The pre-registered verdict on the final ``fit`` (:mod:`.quality`)."""
+        jac = window_jacobians(fit.theta[self.lay.local], self.win, **self.kw)
+        tests = whiteness(self.stats_fit(fit), self.lay, self.win, jac, [lg.stem for lg in self.logs])
+        return judge(tests, cal.residual_rms, self.options.camera_noise)
+
+    def profile_cost(self, theta: np.ndarray, tau: float) -> FitResult:
+        """The fit with tau held at ``tau`` [s] from ``theta`` (the profile of the cost)."""
+        th = theta.copy()
+        th[TAU] = np.log(tau)
+        free = self.free.copy()
+        free[TAU] = False
+        return self.run_fit("", th, free)
+
+    def tau_bound(self, fit: FitResult) -> float | None:
+        """The tau [s] above which the profile cost exceeds ``fit``'s (the lag family's least)
+        by :data:`LAG_BOUND` variance factors; ``None`` when none up to TAU_PROFILE_MAX does."""
+        target = fit.cost + LAG_BOUND * _variance_factor(fit)
+        lo, theta = float(np.exp(max(fit.theta[TAU], self.lower[TAU]))), fit.theta
+        while True:  # bracket: double tau, each fit starting from the last one below the target
+            hi = 2.0 * lo
+            if hi > TAU_PROFILE_MAX:
+                return None
+            f = self.profile_cost(theta, hi)
+            if f.cost > target:
+                break
+            lo, theta = hi, f.theta
+        for _ in range(PROFILE_BISECTIONS):
+            mid = math.sqrt(lo * hi)
+            f = self.profile_cost(theta, mid)
+            if f.cost > target:
+                hi = mid
+            else:
+                lo, theta = mid, f.theta
+        return hi
 
 
-def _cost(cal: Calibration, sigma: tuple[float, float]) -> float:
-    """Sum of squared residuals weighted by the common camera-noise level ``sigma``."""
+def _variance_factor(fit: FitResult) -> float:
+    """The weighted residual variance ``cost / (N - p)``."""
+    return float(fit.cost / max(fit.n_residuals - int(fit.free.sum()), 1))
+
+
+def _deviance(cal: Calibration) -> float:
+    """-2 log likelihood (up to a constant shared by every model on the same rows) of the
+    Gaussian camera noise: with the noise given, the weighted cost; estimated, its level per
+    channel profiled out, ``n_xy ln(RSS_xy / n_xy) + n_theta ln(RSS_theta / n_theta)``."""
     e = np.concatenate([lf.residual for lf in cal.logs])
-    return float(np.nansum((e[:, :2] / sigma[0]) ** 2) + np.nansum((e[:, 2] / sigma[1]) ** 2))
+    e = e[np.isfinite(e[:, 0])]
+    if not cal.sigma_estimated:
+        sxy, sth = cal.sigma
+        return float(np.sum((e[:, :2] / sxy) ** 2) + np.sum((e[:, 2] / sth) ** 2))
+    rss_xy, rss_th = float(np.sum(e[:, :2] ** 2)), float(np.sum(e[:, 2] ** 2))
+    n = e.shape[0]
+    return 2 * n * math.log(rss_xy / (2 * n)) + n * math.log(rss_th / n)
+
+
+@dataclass(frozen=True)
+class _Candidate:
+    """One actuator model's outcome: its model, final fit and calibration (``None``: the fan
+    lag could not be fitted, ``note`` says why)."""
+
+    model: _Model
+    fit: FitResult | None
+    cal: Calibration | None
+    note: str = ""
+
+
+def _candidate(
+    logs: tuple[FlightLog, ...],
+    options: CalibrationOptions,
+    say: Callable[[str], None],
+    *,
+    lag: bool,
+    delay: int,
+    sigma: tuple[float, float] | None = None,
+    warmup: int = 0,
+) -> _Candidate:
+    model = _Model(logs, options, say, lag=lag, delay=delay, sigma=sigma, warmup=warmup)
+    try:
+        fit = model.fit()
+    except _LagUndetermined as exc:
+        return _Candidate(model, None, None, str(exc))
+    return _Candidate(model, fit, model.result(fit))
+
+
+def _lag_models(
+    logs: tuple[FlightLog, ...], options: CalibrationOptions, say: Callable[[str], None]
+) -> tuple[_Candidate, tuple[dict, ...], LagTest]:
+    """``--fit-lag``: ideal fans and a fitted lag at each delay; the chosen model, every
+    candidate's record and the lag test (module docstring)."""
+    pairs = []
+    for delay in (0, 1):
+        say(f"ideal fans with a command delay of {delay} sample(s)")
+        ideal = _candidate(logs, options, say, lag=False, delay=delay, warmup=PRE_ROWS)
+        say(f"fan-lag fit with a command delay of {delay} sample(s)")
+        lagged = _candidate(logs, options, say, lag=True, delay=delay, sigma=ideal.cal.sigma, warmup=PRE_ROWS)
+        pairs.append((ideal, lagged))
+    costs = [[_deviance(c.cal) if c.cal is not None else math.inf for c in pair] for pair in pairs]
+    best = [min(c) for c in costs]
+    d = int(np.argmin(best))
+    margin = best[1 - d] - best[d]
+    ideal, lagged = pairs[d]
+    if lagged.cal is None:
+        test = LagTest(math.nan, LAG_DETECT, False, None, None, LAG_BOUND, margin, lagged.note)
+    else:
+        stat = costs[d][0] - costs[d][1]
+        detected = bool(stat > LAG_DETECT)
+        bound = None
+        if not detected:
+            say("no fan lag detected: the profile of the cost in tau for the bound")
+            bound = lagged.model.tau_bound(lagged.fit)
+        test = LagTest(float(stat), LAG_DETECT, detected, lagged.cal.tau, bound, LAG_BOUND, margin)
+    chosen = lagged if test.detected else ideal
+    records = tuple(
+        {
+            "delay": delay,
+            "fans": "lag" if c.model.lag else "ideal",
+            "tau": c.cal.tau if c.cal is not None else None,
+            "tau_stderr": c.cal.tau_stderr if c.cal is not None else None,
+            "deviance": cost,
+            "note": c.note,
+            "chosen": c is chosen,
+        }
+        for delay, (pair, cost_pair) in enumerate(zip(pairs, costs, strict=True))
+        for c, cost in zip(pair, cost_pair, strict=True)
+    )
+    return chosen, records, test
 
 
 def calibrate(
@@ -315,11 +556,13 @@ def calibrate(
     """Fit the vehicle (and a disturbance per log) to the logs (module docstring).
 
     With ``options.fit_lag`` the fan lag and the command delay are fitted too: for each
-    delay (0 and 1 samples) the fan time constant ``tau`` is fitted as one more vehicle
+    delay (0 and 1 samples) ideal fans and the fan time constant ``tau`` as one more vehicle
     unknown (``ln tau``, from :data:`~.problem.TAU0`; each window's fans start at the force
-    the :data:`~.problem.PRE_ROWS` commands before it leave); where the rules flag ``tau``
-    that delay gets ideal fans.  The candidate with the least weighted cost (on the first
-    candidate's camera-noise level) is the result."""
+    the :data:`~.problem.PRE_ROWS` commands before it leave); the delay with the least deviance,
+    and there the lag if the likelihood-ratio test detects it, else ideal fans with
+    ``tau = 0`` (refitted on every row: the same fit as without ``--fit-lag`` at that delay)
+    and the bound of the tau it excludes (:class:`LagTest`).  Every result
+    carries its pre-registered quality verdict (:mod:`.quality`)."""
     t_start = time.perf_counter()
     logs = tuple(logs)
     stems = [lg.stem for lg in logs]
@@ -328,19 +571,20 @@ def calibrate(
         raise ValueError(f"two logs are named {dup!r}: allowed is one log per file stem (it names its disturbance)")
     say = progress or (lambda _msg: None)
     if not options.fit_lag:
-        return _fit_model(logs, options, say, lag=False, delay=0)
-    candidates = []
-    for delay in (0, 1):
-        say(f"fan-lag fit with a command delay of {delay} sample(s)")
-        try:
-            candidates.append(_fit_model(logs, options, say, lag=True, delay=delay))
-        except _LagUndetermined:
-            candidates.append(_fit_model(logs, options, say, lag=False, delay=delay))
-    sigma = candidates[0].sigma
-    costs = [_cost(c, sigma) for c in candidates]
-    best = int(np.argmin(costs))
-    fits = tuple(
-        {"delay": c.delay, "tau": c.tau, "tau_stderr": c.tau_stderr, "cost": cost, "chosen": i == best}
-        for i, (c, cost) in enumerate(zip(candidates, costs, strict=True))
+        chosen = _candidate(logs, options, say, lag=False, delay=0)
+        return dataclasses.replace(chosen.cal, quality=chosen.model.quality(chosen.fit, chosen.cal))
+    chosen, records, test = _lag_models(logs, options, say)
+    extra = {}
+    if not test.detected:  # ideal fans: on every row, as without --fit-lag (no fan state to warm up)
+        say(f"ideal fans with a command delay of {chosen.model.delay} sample(s), on every row")
+        chosen = _candidate(logs, options, say, lag=False, delay=chosen.model.delay)
+        extra = {"tau": 0.0, "tau_stderr": None}
+    cal = chosen.cal
+    return dataclasses.replace(
+        cal,
+        actuator_fits=records,
+        lag_test=test,
+        quality=chosen.model.quality(chosen.fit, cal),
+        wall_s=time.perf_counter() - t_start,
+        **extra,
     )
-    return dataclasses.replace(candidates[best], actuator_fits=fits, wall_s=time.perf_counter() - t_start)
