@@ -49,6 +49,12 @@ def tail_figure(curves: Sequence[TailCurve], out: str | Path, *, title: str = ""
             x, p = c.crude_threshold[hit], c.p_crude[hit]
             err = np.vstack([p - c.crude_low[hit], c.crude_high[hit] - p])
             ax.errorbar(x, p, yerr=err, fmt="o", ms=3, color=col, mfc="white", elinewidth=0.8, capsize=2)
+    if not any((c.p_hat > 0).any() or (c.p_crude > 0).any() for c in curves):
+        # nothing to draw on a log axis: say so, on the axis the figure would have had
+        ax.text(0.5, 0.5, "no run exceeded any threshold: p = 0 at every B", transform=ax.transAxes, ha="center")
+        ax.set_ylim(1e-6, 1.0)
+        b = np.concatenate([c.threshold for c in curves]) if curves else np.asarray([0.0, 1.0])
+        ax.set_xlim(float(b.min()) - 0.01, float(b.max()) + 0.01)
     ax.set_yscale("log")
     ax.set_xlabel("threshold B on the window-max position error [m]")
     ax.set_ylabel("P(max ||e|| over the window > B)")

@@ -184,3 +184,15 @@ def test_importing_the_figures_leaves_the_backend_alone():
     env = {**os.environ, "MPLBACKEND": "svg"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
     assert out.stdout.strip() == "svg"
+
+
+def test_tail_figure_with_no_exceedance_at_any_threshold_is_drawn(tmp_path):
+    """A cell whose every threshold is beyond every run (p = 0 everywhere) has nothing for a
+    log axis: the figure says so instead of failing."""
+    from hovercraft_jax.figures.tail import TailCurve, tail_figure
+
+    zero = np.zeros(3)
+    curve = TailCurve("cell 0", np.asarray([0.3, 0.4, 0.5]), zero, zero, zero, np.asarray([0.3]), zero[:1],
+                      zero[:1], zero[:1], crude_vehicles=8)  # fmt: skip
+    out = tail_figure([curve], tmp_path / "tail.png")
+    assert out.stat().st_size > 1000
