@@ -11,6 +11,7 @@ only the streaming metrics of :func:`hovercraft_jax.mc.update_metrics` (the Mont
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -88,8 +89,19 @@ def make_problem(cell: Cell, *, seed: int, cell_index: int, vehicle: int = 0, no
     )
 
 
+def _pinned(pb: Problem, dist: Disturbance) -> Disturbance:
+    """The searched disturbances ``dist`` (batched) shifted by the cell's pinned
+    ``disturbance.vector``, if it has one: the search explores the admissible set about it."""
+    offset = pb.cell.draws.dist_offset
+    if offset is None:
+        return dist
+    n = dist.level.shape[0]
+    return dataclasses.replace(dist, offset=jnp.broadcast_to(jnp.asarray(offset, dist.level.dtype), (n, 3)))
+
+
 def _scenario(pb: Problem, dist: Disturbance, n: int) -> Scenario:
     c = pb.cell
+    dist = _pinned(pb, dist)
     return Scenario(
         vehicle=broadcast_tree(pb.vehicle, n),
         model=c.vehicle,
@@ -250,7 +262,7 @@ def trace_of(pb: Problem, dist: Disturbance, noise: Any = None) -> Trace:
     given = None if noise is None else jnp.asarray(noise, dtype)[None]
     rec = simulate_batch(key[None], jnp.asarray(pb.X0, dtype)[None], sc, noise=given)
     t = np.asarray(rec.t[0])
-    one = jax.tree.map(lambda a: a[0], dist)
+    one = jax.tree.map(lambda a: a[0], _pinned(pb, dist))
     delta = np.asarray(jax.vmap(lambda tt: disturbance_fn(one, tt)(tt))(jnp.asarray(t, dtype)))
     X = np.asarray(rec.X[0])
     pr = np.asarray(rec.p_ref[0])
