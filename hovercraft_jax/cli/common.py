@@ -12,6 +12,7 @@ import shutil
 import signal
 import sys
 import threading
+import time
 from pathlib import Path
 from types import ModuleType, TracebackType
 from typing import Any, NoReturn
@@ -34,12 +35,38 @@ __all__ = [
     "probe_write",
     "StopOnSignal",
     "estimate_lines",
+    "wall_parts",
+    "command_seconds",
     "human_bytes",
     "human_seconds",
 ]
 
 #: names that may be in an output folder without making it "not empty" (the lock file)
 ALWAYS_KEEP = (".lock",)
+
+
+def _process_age() -> float:
+    """Seconds since this process started [s] (Linux, from /proc; 0 where it cannot tell)."""
+    try:
+        with open("/proc/self/stat", encoding="ascii") as fh:
+            start_ticks = float(fh.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime", encoding="ascii") as fh:
+            uptime = float(fh.read().split()[0])
+        return max(uptime - start_ticks / os.sysconf("SC_CLK_TCK"), 0.0)
+    except (OSError, ValueError, IndexError, AttributeError):
+        return 0.0
+
+
+#: when this module was imported: the start where /proc cannot tell the process's
+_IMPORTED = time.perf_counter()
+
+
+def command_seconds() -> float:
+    """Seconds this process has run so far [s] (from /proc; elsewhere since the CLI was imported):
+    what a fresh ``hovercraft-mc`` process spends before its work (the interpreter, the imports,
+    the validation), which an estimate counts as setup.  In a process that ran other work first
+    (a test session) it over-counts."""
+    return _process_age() or time.perf_counter() - _IMPORTED
 
 
 class UsageError(Exception):
@@ -127,12 +154,12 @@ def add_output_options(
 
 
 def add_dry_run(p: argparse.ArgumentParser) -> None:
-    """``--dry-run``: validate, time a short probe, print the estimate, write nothing."""
+    """``--dry-run``: validate, time short probes, print the estimate, write nothing."""
     p.add_argument(
         "--dry-run",
         action="store_true",
         help="validate, then print cells, vehicles, simulated vehicle-seconds and the estimated wall time, "
-        "peak memory and disk (from a short timed probe); writes nothing",
+        "peak memory and disk (from short timed probes, one of each kind of work); writes nothing",
     )
 
 
@@ -340,14 +367,42 @@ def human_seconds(t: float) -> str:
     return f"{t / 86400:.1f} days"
 
 
-def estimate_lines(est: Any, *, what: str = "") -> list[str]:
-    """The text of an :class:`~hovercraft_jax.study.estimate.Estimate` (two lines)."""
+def _per_call(t: float) -> str:
+    """A short time as text (``12 ms``, ``0.25 s``)."""
+    return f"{t * 1000:.0f} ms" if t < 0.1 else f"{t:.2f} s" if t < 10 else human_seconds(t)
+
+
+def wall_parts(est: Any) -> str:
+    """What an :class:`~hovercraft_jax.study.estimate.Estimate`'s wall time is made of, as text:
+    the setup (start, validation, probes), the compilations, the Monte Carlo chunks and each
+    other kind of work (calls x seconds per call)."""
     r = est.rates
-    return [
+    parts = []
+    if est.setup_s > 0:
+        parts.append(f"setup and probes {human_seconds(est.setup_s)}")
+    parts.append(f"{est.compilations} compilation(s) ~ {human_seconds(est.compile_s)}")
+    if r.s_per_vehicle_sample > 0:
+        parts.append(
+            f"Monte Carlo ~ {human_seconds(est.monte_carlo_s)} at "
+            f"{1 / max(r.s_per_vehicle_sample, 1e-30):,.0f} vehicle-samples/s"
+        )
+    for c in est.costs:
+        if c.calls:
+            parts.append(f"{c.label} {c.calls:,.0f} x {_per_call(c.call_s)}")
+    return " + ".join(parts)
+
+
+def estimate_lines(est: Any, *, what: str = "", head: str | None = None) -> list[str]:
+    """The text of an :class:`~hovercraft_jax.study.estimate.Estimate` (two lines; ``head``
+    replaces the first, the work counted in cells and vehicles)."""
+    r = est.rates
+    first = head or (
         f"{what}{est.cells} cells x {est.vehicles:,} vehicles, {est.vehicle_seconds:,.0f} simulated vehicle-seconds "
-        f"({est.vehicle_samples:,} vehicle-samples)",
-        f"estimate: wall ~ {human_seconds(est.wall_s)} ({est.compilations} compilation(s) ~ "
-        f"{human_seconds(est.compile_s)} + {1 / max(r.s_per_vehicle_sample, 1e-30):,.0f} vehicle-samples/s), "
+        f"({est.vehicle_samples:,} vehicle-samples)"
+    )
+    return [
+        first,
+        f"estimate: wall ~ {human_seconds(est.wall_s)} ({wall_parts(est)}), "
         f"peak memory ~ {human_bytes(est.peak_memory_bytes)}, disk ~ {human_bytes(est.disk_bytes)} "
         f"(from {r.basis}; figures not included)",
     ]

@@ -17,7 +17,7 @@ from ..study import (
 )
 from ..study.adaptive import AdaptiveRule
 from ..study.build import cell_warning, reference_note
-from ..study.estimate import extrapolate, probe
+from ..study.estimate import extrapolate, probe, with_costs
 from ..study.store import FolderLock, check_resumable, missing_figures, record_figures
 from ..util.io import DiskFullError
 from .common import (
@@ -26,6 +26,7 @@ from .common import (
     add_dry_run,
     add_output_options,
     check_output_dir,
+    command_seconds,
     enable_x64,
     eprint,
     estimate_lines,
@@ -154,7 +155,8 @@ def run(args: argparse.Namespace) -> int:
         check_references(study)  # the first JAX arrays: after the precision is set
         warn_d_infeasible(study)
         if args.dry_run:
-            est = extrapolate(study, probe(study, chunk=args.chunk), chunk=args.chunk)
+            setup = command_seconds()  # the run repeats the start and the checks, not the probe
+            est = with_costs(extrapolate(study, probe(study, chunk=args.chunk), chunk=args.chunk), setup_s=setup)
             if rule is not None:
                 print(f"{args.study}: adaptive: {rule.describe()}; the estimate is for the most")
             print("\n".join(estimate_lines(est, what=f"{args.study}: ")))

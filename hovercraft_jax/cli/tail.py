@@ -4,6 +4,7 @@ cells by subset simulation, with crude Monte Carlo where it reaches."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -13,12 +14,32 @@ from pathlib import Path
 import numpy as np
 
 from ..analyses.tail import SubsetOptions, gaussian_coverage
+from ..analyses.tail.cost import TailProbe, probe_tail
 from ..analyses.tail.run import TAIL_MODELS, TailResult, crude_needed, csv_tables, tail_cell
-from ..study.build import check_references
-from ..study.parse import load_study, to_toml
+from ..study.build import build_cell, check_references
+from ..study.estimate import (
+    Cost,
+    Estimate,
+    compile_key,
+    extrapolate,
+    probe,
+    with_costs,
+    work_estimate,
+)
+from ..study.parse import Study, load_study, to_toml
 from ..util.io import atomic_write_text
 from ..util.provenance import environment
-from .common import StopOnSignal, UsageError, add_output_options, check_output_dir, enable_x64, positive_float
+from .common import (
+    StopOnSignal,
+    UsageError,
+    add_output_options,
+    check_output_dir,
+    command_seconds,
+    enable_x64,
+    estimate_lines,
+    human_seconds,
+    positive_float,
+)
 
 ORDER = 75
 
@@ -68,6 +89,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=None, help="study seed (overrides the study)")
     add_output_options(
         p, quick=f"apply the study's [quick] table, N = {QUICK['samples']}, R = {QUICK['coverage_reps']}"
+    )
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="validate, then print the cells, samples and simulations and the estimated wall time, peak memory "
+        "and disk (from short timed probes: a subset level, crude Monte Carlo chunks, coverage repetitions); "
+        "writes nothing",
     )
     p.set_defaults(run=run)
 
@@ -124,6 +152,52 @@ def _figure(results: list[TailResult], out: Path, title: str) -> Path:
     return tail.tail_figure(curves, out / "tail.png", title=title)
 
 
+def _estimate(
+    study: Study, chosen: list[int], tp: TailProbe, opts: SubsetOptions, reps: int, k_rep: int, crude: Estimate | None
+) -> Estimate:
+    """The run's estimate at ``tp.levels`` levels per run (module :mod:`~hovercraft_jax.analyses.tail.cost`)."""
+    s = study.settings
+    cells = study.cells()
+    shapes = {compile_key(c, c.run.n_samples(), 0, 0) for c in (build_cell(cells[i], s) for i in chosen)}
+    costs = [Cost("subset levels", len(chosen) * k_rep * tp.levels, tp.level_s, len(shapes), tp.compile_s)]
+    if reps:
+        costs.append(Cost("coverage repetitions", reps, tp.coverage_s, 1, tp.coverage_compile_s))
+    base = crude or work_estimate("probes: a subset level, coverage repetitions", cells=len(chosen))
+    return with_costs(dataclasses.replace(base, disk_bytes=0.0), costs, disk_bytes=600.0 * len(chosen) * k_rep)
+
+
+def _estimate_lines(
+    args: argparse.Namespace,
+    study: Study,
+    chosen: list[int],
+    thresholds: list[float],
+    opts: SubsetOptions,
+    reps: int,
+    k_rep: int,
+    crude_n: int,
+) -> list[str]:
+    """The dry run's estimate: probes of a subset level (cell ``chosen[0]``), of the crude Monte
+    Carlo's chunks and of the coverage check; the run itself probes nothing."""
+    setup = command_seconds()
+    s = study.settings
+    crude = None
+    if crude_n:
+        cs = dataclasses.replace(study, settings=dataclasses.replace(s, vehicles=crude_n))
+        crude = extrapolate(cs, probe(cs, budget=None, traces=False), cells=chosen, traces=False)
+    tp = probe_tail(study, chosen[0], thresholds, options=opts, coverage=bool(reps), replicates=k_rep)
+    est = with_costs(_estimate(study, chosen, tp, opts, reps, k_rep, crude), setup_s=setup)
+    most = _estimate(study, chosen, dataclasses.replace(tp, levels=opts.max_levels), opts, reps, k_rep, crude)
+    most = with_costs(most, setup_s=setup)
+    sims = len(chosen) * k_rep * tp.levels * opts.n
+    head = (
+        f"{args.study}: {len(chosen)} cells x {k_rep} runs x ~{tp.levels} levels x {opts.n} samples = ~{sims:,} "
+        f"simulations (levels from cell {tp.cell}'s probe: P(max ||e|| > {max(thresholds):g} m) ~ {tp.p_target:.2g}; "
+        f"at most {opts.max_levels} levels: wall ~ {human_seconds(most.wall_s)}); crude Monte Carlo "
+        f"{crude_n:,} vehicles per cell; coverage check {reps} repetitions"
+    )
+    return estimate_lines(est, head=head)
+
+
 def run(args: argparse.Namespace) -> int:
     enable_x64(args.x64)
     out: Path = args.out
@@ -146,6 +220,10 @@ def run(args: argparse.Namespace) -> int:
             )
     check_output_dir(out, force=args.force)
     check_references(study)
+    if args.dry_run:
+        print("\n".join(_estimate_lines(args, study, chosen, thresholds, opts, reps, k_rep, crude_n)), flush=True)
+        print(f"dry run: nothing written to {out}")
+        return 0
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "study.toml", to_toml(study))
     t0 = time.perf_counter()

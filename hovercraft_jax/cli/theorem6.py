@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
 import sys
 import time
 from pathlib import Path
 
 from ..analyses.theorem6 import CLAIMS, QUICK_PLAN, check_theorem6, load_sub_studies
 from ..study.build import check_references
-from ..study.estimate import combine, extrapolate, probe
+from ..study.estimate import Estimate, Rates, combine, extrapolate, probe, with_costs
 from ..study.parse import Study
 from .common import (
     StopOnSignal,
@@ -17,6 +19,7 @@ from .common import (
     add_dry_run,
     add_output_options,
     check_output_dir,
+    command_seconds,
     enable_x64,
     estimate_lines,
     positive_count,
@@ -36,7 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_output_options(
         p,
         quick="sequential check: the full run's cells, durations and windows with at most "
-        f"{QUICK_PLAN.fractions[-1]:.0%} of its vehicles, each claim decided at spent confidence (< 3 min)",
+        f"{QUICK_PLAN.fractions[-1]:.0%}% of its vehicles, each claim decided at spent confidence (< 3 min)",
         figures=False,
     )
     p.add_argument("--vehicles", type=int, default=None, metavar="N", help="vehicles per cell in every sub-study")
@@ -78,18 +81,46 @@ def _checked_studies(vehicles: int | None) -> dict[str, Study]:
     return studies
 
 
+def _quick_estimate(studies: dict[str, Study], rates: Rates, looks: int) -> Estimate:
+    """The sub-sweeps of ``--quick``'s first ``looks`` looks (every cell of every sub-study at each
+    look, as :func:`~hovercraft_jax.analyses.theorem6.run_sequential` runs them: the look's new
+    vehicles in chunks of the sub-study's round chunk)."""
+    parts = []
+    for st in studies.values():
+        full = int(st.settings.vehicles)
+        sizes = [min(full, QUICK_PLAN.vehicles(j, full)) for j in range(len(QUICK_PLAN.fractions))]
+        steps = [b - a for a, b in zip([0, *sizes[:-1]], sizes, strict=True)]
+        chunk = math.gcd(*[d for d in steps if d > 0])
+        for d in steps[:looks]:
+            if d > 0:
+                look = dataclasses.replace(st, settings=dataclasses.replace(st.settings, vehicles=d, chunk=chunk))
+                parts.append(extrapolate(look, rates, traces=False))
+    return combine(parts)
+
+
 def _estimate_lines(quick: bool, vehicles: int | None) -> list[str]:
-    """The estimate of the sub-sweeps (the full run's; ``--quick`` uses at most its plan's last
-    fraction of the vehicles): one probe of the largest sub-study, its rates for all."""
+    """The estimate of the sub-sweeps: one probe of the largest sub-study, its rates for all.
+    The full run repeats the probe (it prints this estimate at its start), so its compilation
+    and time are the run's too; ``--quick`` (which does not probe) is estimated for its first
+    look and for all of them (it stops once every claim is decided)."""
     studies = _checked_studies(vehicles)
     work = {n: len(st.cells()) * st.settings.vehicles * st.settings.duration for n, st in studies.items()}
     biggest = max(work, key=work.__getitem__)
+    before = command_seconds()
     rates = probe(studies[biggest])
-    est = combine([extrapolate(st, rates) for st in studies.values()])
-    what = f"{len(studies)} sub-studies" + (
-        f" (full run; --quick uses at most {QUICK_PLAN.fractions[-1]:.0%} of its vehicle-runs): " if quick else ": "
-    )
-    return estimate_lines(est, what=what)
+    if not quick:
+        est = combine([extrapolate(st, rates, compiled={rates.key}) for st in studies.values()])
+        est = with_costs(est, setup_s=command_seconds())
+        return estimate_lines(est, what=f"{len(studies)} sub-studies: ")
+    full = combine([extrapolate(st, rates, compiled={rates.key}) for st in studies.values()])
+    full = estimate_lines(with_costs(full, setup_s=command_seconds()))  # the full run repeats the probe
+    lines = [f"{len(studies)} sub-studies, full run: {full[0]}", f"full run: {full[1]}"]
+    for looks, what in ((1, "if every claim is decided at the first look"), (len(QUICK_PLAN.fractions), "at most")):
+        est = with_costs(_quick_estimate(studies, rates, looks), setup_s=before)
+        est = dataclasses.replace(est, disk_bytes=0.0)  # the quick check writes no sub-sweep
+        head = f"quick, {what} ({looks} look(s), {est.vehicle_samples:,} vehicle-samples)"
+        lines.append(f"{head}: {estimate_lines(est)[1]}")
+    return lines
 
 
 def _quick_plan_line(vehicles: int | None) -> str:

@@ -30,12 +30,21 @@ from ..analyses.tune import (
     validation_rows,
     validation_seed,
 )
+from ..analyses.tune.cost import probe_tune, tune_costs
 from ..study.build import check_references
-from ..study.estimate import extrapolate, probe
+from ..study.estimate import with_costs, work_estimate
 from ..study.parse import Study, to_toml
 from ..util.io import atomic_write_text
 from ..util.provenance import environment
-from .common import UsageError, add_dry_run, add_output_options, check_output_dir, enable_x64, estimate_lines
+from .common import (
+    UsageError,
+    add_dry_run,
+    add_output_options,
+    check_output_dir,
+    command_seconds,
+    enable_x64,
+    estimate_lines,
+)
 
 ORDER = 75
 
@@ -50,7 +59,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "a converged fraction >= min_converged in every cell (converged: not diverged and window-max ||e|| < "
         "study.converge_bound); CMA-ES over log-scaled gains, each generation one vmapped batch with the same "
         "vehicles for every candidate. The default and tuned gains are then re-run on fresh draws (another "
-        "seed) with 95 %% CIs. Writes DIR/tuned.toml (the study with the tuned gains), DIR/candidates.csv, "
+        "seed) with 95 % CIs. Writes DIR/tuned.toml (the study with the tuned gains), DIR/candidates.csv, "
         "DIR/validation.csv, DIR/study.toml, DIR/meta.json and figures; --pareto instead tunes for each start "
         "radius of tune.pareto_r0 and writes DIR/pareto.csv and DIR/pareto.png.",
     )
@@ -180,6 +189,11 @@ def _report(r: TuneResult, prefix: str = "") -> None:
     )
 
 
+def _disk(opts: Any, pareto: bool) -> float:
+    """Bytes of a tuning's tables: about 40 characters per gain and cell column of every candidate."""
+    return 40.0 * int(opts.budget) * (len(opts.gains) + 8) * (len(opts.pareto_r0) if pareto else 1)
+
+
 def run(args: argparse.Namespace) -> int:
     if args.budget is not None and tune_option_error("budget", args.budget) is not None:
         raise UsageError(f"--budget = {args.budget}: allowed is {tune_option_error('budget', args.budget)}")
@@ -192,13 +206,17 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     check_output_dir(out, force=args.force)
     check_references(study)
-    work, compilations = tune_work(study, opts, pareto=args.pareto)
-    est = extrapolate(study, probe(study), cells=[], extra_vehicle_samples=work, extra_compilations=compilations)
-    est = dataclasses.replace(
-        est,
+    work, _ = tune_work(study, opts, pareto=args.pareto)
+    tp = probe_tune(study, opts)  # the run repeats it and reuses its compilation
+    base = work_estimate(
+        f"probe: a candidate batch of {tp.population} x {tp.vehicles} vehicles on cell 0",
         cells=len(study.cells()),
         vehicles=int(opts.vehicles or study.settings.vehicles),
         vehicle_seconds=work * float(study.cells()[0].run.Ts),
+        vehicle_samples=work,
+    )
+    est = with_costs(
+        base, tune_costs(opts, tp, pareto=args.pareto), setup_s=command_seconds(), disk_bytes=_disk(opts, args.pareto)
     )
     runs = f"{len(opts.pareto_r0)} front points x " if args.pareto else ""
     print("\n".join(estimate_lines(est, what=f"{args.study}: {runs}tuning over ")), file=sys.stderr, flush=True)

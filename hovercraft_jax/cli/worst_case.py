@@ -1,4 +1,4 @@
-"""``hovercraft-mc worst-case``: search the admissible disturbance that maximises a
+"""``hovercraft-mc worst-case``: search the admissible disturbance and noise that maximise a
 cell's ultimate error and compare it with the cell's random Monte Carlo."""
 
 from __future__ import annotations
@@ -15,17 +15,19 @@ import numpy as np
 from ..analyses.worstcase import (
     WORSTCASE_KEYS,
     CellResult,
+    WorstCaseOptions,
     npz_path,
     option_error,
     read_worstcase_study,
     run_worst_case,
     write_tables,
 )
+from ..analyses.worstcase.cost import probe_search, search_costs
 from ..analyses.worstcase.options import has_worstcase_table
-from ..analyses.worstcase.run import SEARCH_COMPILATIONS, search_work
+from ..analyses.worstcase.run import cell_search
 from ..study.build import check_references
-from ..study.estimate import extrapolate, probe
-from ..study.parse import to_toml
+from ..study.estimate import Estimate, extrapolate, probe, with_costs
+from ..study.parse import Study, to_toml
 from ..util.io import atomic_write_text
 from ..util.provenance import environment
 from .common import (
@@ -34,6 +36,7 @@ from .common import (
     add_dry_run,
     add_output_options,
     check_output_dir,
+    command_seconds,
     enable_x64,
     eprint,
     estimate_lines,
@@ -48,9 +51,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="search the worst admissible disturbance (and noise) of a study's cells",
         description="For each cell of a study, search the admissible disturbance (parametric: K pieces, a "
         "constant and M sinusoids per component, |delta_i(t)| <= level_i) that maximises the ultimate error, "
-        "with one vehicle's plant, initial state and noise fixed, by the cross-entropy method; compare with "
-        "the cell's random Monte Carlo. With search = disturbance,noise the measurement noise is searched too "
-        "(the same design on the six components, |nu_i| <= amplitude_i), and with seeds > 0 the methods random, "
+        "with one vehicle's plant and initial state fixed, by the cross-entropy method; compare with "
+        "the cell's random Monte Carlo. The measurement noise is searched too (the same design on the six "
+        "components, |nu_i| <= amplitude_i) by default, since Theorem 6 bounds the error for every admissible "
+        "noise and disturbance; in a cell with noise.level = 0, or with search = disturbance, the disturbance "
+        "alone. With seeds > 0 the methods random, "
         "CEM and gradient (smoothed surrogate) + CEM are compared at equal simulation budgets against the "
         "requirement ||e|| <= 1.5 x the random maximum (falsification rate, simulations to the first "
         "violation; DIR/runs.csv, DIR/curves.csv). Search options come from the study's [worstcase] table (keys: "
@@ -68,7 +73,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--search",
         choices=("disturbance", "disturbance,noise"),
         default=None,
-        help="what is searched: the disturbance alone (the vehicle's key noise) or the noise too",
+        metavar="WHAT",
+        help="what is searched: 'disturbance' (the disturbance alone, the vehicle's key noise) or "
+        "'disturbance,noise' (default: the noise too, or the disturbance alone where the cell has noise.level = 0)",
     )
     p.add_argument(
         "--seeds",
@@ -139,6 +146,45 @@ def _figures(results: list[CellResult], out: Path, *, name: str, transient: floa
     return paths
 
 
+def stalled_text(r: CellResult, opts: WorstCaseOptions) -> str:
+    """The line of a search that ended where it started (:attr:`CellResult.stalled`)."""
+    start = (
+        f"generation 0, the {opts.random_fixed} random constant draws"
+        if opts.seeded and opts.random_fixed and not opts.seeds
+        else "its first generation"
+    )
+    return (
+        f"the search ended where it started: no generation improved on the starting point's bound "
+        f"{r.start_best:.4f} m ({start}; worstcase.csv: stalled = True)"
+    )
+
+
+def _resolved_toml(opts: WorstCaseOptions, searches: dict[int, tuple[str, ...]]) -> str:
+    """The resolved ``[worstcase]`` table: the search list the cells used (one for all, or a
+    comment where it differs by cell: worstcase.csv's search column says which)."""
+    kinds = set(searches.values())
+    if opts.search is None and len(kinds) == 1:
+        return dataclasses.replace(opts, search=kinds.pop()).toml()
+    text = opts.toml()
+    if opts.search is None:
+        text += "# search: by cell (noise and disturbance where the cell has noise): see worstcase.csv\n"
+    return text
+
+
+def _estimate(study: Study, opts: WorstCaseOptions, chosen: list[int]) -> Estimate:
+    """The run's estimate: its Monte Carlo from a probe of the study's own chunk and horizon, its
+    searches from their own probes (:mod:`~hovercraft_jax.analyses.worstcase.cost`); a run
+    repeats the probes, and reuses what they compiled."""
+    mc = probe(study, budget=None)
+    sp = probe_search(study, opts, chosen[0])
+    est = dataclasses.replace(extrapolate(study, mc, cells=chosen, compiled={mc.key}), disk_bytes=0.0)
+    n = max(int(round(float(study.settings.duration) / float(c.run.Ts))) for c in study.cells())
+    per_cell = 4.0 * (n * (23 + (18 if opts.seeds else 0)) + study.settings.vehicles)  # the npz arrays, float32
+    return with_costs(
+        est, search_costs(study, opts, chosen, sp), setup_s=command_seconds(), disk_bytes=len(chosen) * per_cell
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     enable_x64(args.x64)
     out: Path = args.out
@@ -169,23 +215,27 @@ def run(args: argparse.Namespace) -> int:
     if opts.vehicle >= max(1, study.settings.vehicles):
         raise UsageError(f"worstcase.vehicle = {opts.vehicle}: allowed is < study.vehicles = {study.settings.vehicles}")
     check_references(study)
+    searches = {i: cell_search(study, opts, i) for i in chosen}
+    no_noise = [i for i, sr in searches.items() if "noise" not in sr]
+    if int(opts.seeds) and no_noise:
+        why = "search = ['disturbance']" if opts.search is not None else "noise.level = 0"
+        raise UsageError(
+            f"seeds = {opts.seeds}: allowed is 0 in cell {no_noise[0]} ({why}): the method comparison's gradient "
+            "searches the noise"
+        )
     if not has_worstcase_table(args.study):
         defaults = ", ".join(f"{k}={v}" for k, v in opts.as_dict().items() if v is not None)
+        if opts.search is None:
+            defaults += ", search=noise and disturbance (the disturbance alone where noise.level = 0)"
         eprint(f"note: {args.study}: no [worstcase] table: using the defaults {defaults} (with the options given here)")
-    est = extrapolate(
-        study,
-        probe(study),
-        cells=chosen,
-        extra_vehicle_samples=search_work(study, opts, chosen),
-        extra_compilations=SEARCH_COMPILATIONS,
-    )
+    est = _estimate(study, opts, chosen)
     print("\n".join(estimate_lines(est, what=f"{args.study}: ")), flush=True)
     if args.dry_run:
         print(f"dry run: nothing written to {out}")
         return 0
 
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "study.toml", to_toml(study) + opts.toml())
+    atomic_write_text(out / "study.toml", to_toml(study) + _resolved_toml(opts, searches))
     t0 = time.perf_counter()
     bar = _GenerationBar(len(chosen), "search run" if opts.seeds else "generation")
     with StopOnSignal("stopping (the cells' npz files written so far are kept) ...", interrupt=True):
@@ -200,14 +250,19 @@ def run(args: argparse.Namespace) -> int:
         "wall_s": time.perf_counter() - t0,
         "options": opts.as_dict(),
         "cells": chosen,
+        "search": {str(r.cell): list(r.search) for r in results},
+        "stalled_cells": [r.cell for r in results if r.stalled],
     }
     atomic_write_text(out / "meta.json", json.dumps(meta, indent=2) + "\n")
     for r in results:
         row = r.row()
         print(
             f"cell {r.cell}: worst found {row['worst_found']:.4f} m, random MC max {row['mc_max']:.4f} m "
-            f"(ratio {row['ratio_mc_max']:.3f}), fixed-noise random max {row['fixed_random_max']:.4f} m"
+            f"(ratio {row['ratio_mc_max']:.3f}), fixed-noise random max {row['fixed_random_max']:.4f} m "
+            f"(searched: {' and '.join(r.search)})"
         )
+        if r.stalled:
+            print(f"cell {r.cell}: {stalled_text(r, opts)}")
     for w in [*tables, *written]:
         print(f"wrote {w}")
     return 0

@@ -35,6 +35,7 @@ import io
 import json
 import os
 import shutil
+import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -174,9 +175,30 @@ def check_resumable(out: str | Path, study: Study, x64: bool) -> None:
     check_inputs(out)
     stored = read_study_text(out)
     if stored is not None and not same_study(stored, study):
+
+        def keys(text: str) -> dict[str, Any]:  # "table.key" -> value; the [study] keys bare
+            flat: dict[str, Any] = {}
+            for table, values in tomllib.loads(text).items():
+                for k, v in values.items() if isinstance(values, dict) else [("", values)]:
+                    flat[k if table == "study" else f"{table}.{k}".rstrip(".")] = v
+            flat.pop("chunk", None)  # the chunk size changes no number
+            return flat
+
+        try:
+            was, now = keys(stored), keys(to_toml(study))
+        except (tomllib.TOMLDecodeError, AttributeError):
+            was = now = {}
+        missing = "(not set)"
+        diff = [
+            f"{k} = {was.get(k, missing)!r}, the run asks {k} = {now.get(k, missing)!r}"
+            for k in [*was, *(k for k in now if k not in was)]
+            if was.get(k, missing) != now.get(k, missing)
+        ]
+        what = "; ".join(diff) if diff else "its comments or layout differ"
         raise RunFolderError(
-            f"--resume: {out / STUDY_FILE} holds a different study (or different --quick, --vehicles, "
-            "--seed, --target-ci); allowed is the same study file and options (--chunk may differ)"
+            f"{out / STUDY_FILE}: {what}: the folder holds a different study; --resume needs the same study file "
+            "and options (--quick, --vehicles, --seed, --target-ci; --chunk may differ); allowed is the same "
+            "study, or a new folder for this one"
         )
     was = stored_x64(out)
     if was is not None and was != x64:

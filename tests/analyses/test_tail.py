@@ -23,6 +23,7 @@ from scipy import stats
 
 from hovercraft_jax.analyses.tail import (
     SubsetOptions,
+    SubsetRun,
     TailEstimate,
     chain_gamma,
     gaussian_coverage,
@@ -31,6 +32,7 @@ from hovercraft_jax.analyses.tail import (
     subset_simulation,
     tail_estimate,
 )
+from hovercraft_jax.analyses.tail.cost import predicted_levels
 
 REPS, N, P, CONF = 200, 500, 1e-6, 0.95
 
@@ -151,3 +153,22 @@ def test_refresh_after_the_first_crossing_keeps_the_exceedance_and_the_crossing(
     changed = np.any(np.asarray(z2 != z), axis=1)
     assert np.all(changed[up])  # the noise after the crossing was redrawn
     assert not np.any(np.asarray(g2 != g)[up] & ~changed[up])
+
+
+def test_levels_a_run_needs_from_its_first_two_levels():
+    """The dry run's level count (analyses/tail/cost.py): ``ceil(log P / log p0)`` for
+    ``P = P(g > target)`` read off level 1, or its exponential tail extrapolated."""
+    o = SubsetOptions(n=100, max_levels=8)
+    g0 = np.arange(100) / 100.0  # level 0: 10 samples above 0.9
+    stopped = SubsetRun(o, (g0,), (), (), (), 100)
+    assert predicted_levels(stopped, 0.5) == (1, 0.49)  # 49 of 100 above 0.5: level 0 answers it
+    g1 = 0.9 + 0.1 * np.arange(100).reshape(10, 10) / 100.0  # level 1, above b1 = 0.9
+    run = SubsetRun(o, (g0, g1), (0.9,), (0.5,), (0.5,), 190)
+    levels, p = predicted_levels(run, 0.995)  # 4 of level 1 above: P = 0.1 x 0.04
+    assert p == pytest.approx(0.004) and levels == math.ceil(math.log(0.004) / math.log(0.1)) == 3
+    # an exponential tail S(g) = exp(-(g - 0.9) / 0.01) above b1, extrapolated to 1.0: P = 0.1 exp(-10)
+    g1 = 0.9 - 0.01 * np.log((np.arange(100) + 1) / 100.0)
+    levels, p = predicted_levels(SubsetRun(o, (g0, g1.reshape(10, 10)), (0.9,), (0.5,), (0.5,), 190), 1.2)
+    assert p == pytest.approx(0.1 * math.exp(-30), rel=1e-6) and levels == 8  # beyond max_levels: capped
+    levels, p = predicted_levels(SubsetRun(o, (g0, g1.reshape(10, 10)), (0.9,), (0.5,), (0.5,), 190), 0.96)
+    assert p == pytest.approx(0.1 * math.exp(-6), rel=1e-6) and levels == math.ceil(math.log(p) / math.log(0.1))

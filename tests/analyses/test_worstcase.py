@@ -8,6 +8,7 @@ import dataclasses
 import math
 import re
 import tomllib
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -247,3 +248,62 @@ def test_noise_search_stores_an_admissible_worst_case_that_replays_exactly(tmp_p
     v0, g = wc.surrogate_gradient(pb, space, z0, width=0.5, temperature=0.005)
     v1, _ = wc.surrogate_gradient(pb, space, z0 + 1e-4 * g / np.abs(g).max(), width=0.5, temperature=0.005)
     assert np.all(np.isfinite(g)) and v1[0] > v0[0]
+
+
+def test_default_search_is_noise_and_disturbance_and_the_disturbance_alone_without_noise(tmp_path):
+    assert wc.WorstCaseOptions().search is None  # unset: resolved per cell
+    assert wc.default_search(np.zeros(6)) == ("disturbance",)
+    assert wc.default_search([0.0, 0.0, 0.0, 0.0, 0.0, 1e-3]) == ("disturbance", "noise")
+    assert wc.resolve_search(("disturbance",), np.full(6, 0.05)) == ("disturbance",)  # as given
+    with pytest.raises(ValueError, match="worstcase.search is unset"):
+        wc.resolve_search(None)
+    for noise, want in ((0.0, ("disturbance",)), (0.02, ("disturbance", "noise"))):
+        path = tmp_path / f"n{noise}.toml"
+        path.write_text(STUDY.format(duration=4.0, transient=2.0, noise=noise))
+        study, opts = wc.read_worstcase_study(path)
+        assert wc.cell_search(study, opts, 0) == want
+        assert (opts.joint(4.0, np.full(6, noise)).noise is not None) == (noise > 0)
+    # the committed runs: the no-noise study keeps its disturbance-only search, worstcase.toml says its own
+    for name, want in (("worstcase_nonoise", ("disturbance",)), ("worstcase", ("disturbance", "noise"))):
+        study, opts = wc.read_worstcase_study(Path(__file__).resolve().parents[2] / "studies" / f"{name}.toml")
+        assert {wc.cell_search(study, opts, i) for i in range(len(study.cells()))} == {want}
+
+
+def _history(bests):
+    return tuple(wc.Generation(g, b, b, b, b, 1.0, 10 * (g + 1)) for g, b in enumerate(bests))
+
+
+def test_a_search_that_never_beat_its_start_is_reported_stalled():
+    assert wc.stalled(_history([0.3, 0.3, 0.3]))  # elitism keeps the start's best: nothing better found
+    assert not wc.stalled(_history([0.3, 0.3, 0.31]))
+    assert not wc.stalled(_history([0.3]))  # nothing followed the start: nothing to judge
+    r = wc.CellResult(
+        **{f.name: None for f in dataclasses.fields(wc.CellResult) if f.default is dataclasses.MISSING}
+        | {"history": _history([0.25, 0.25]), "mc": wc.Quantiles(), "fixed": wc.Quantiles(), "values": {}}
+        | {"worst_found": 0.25, "evals": 2, "search": ("disturbance", "noise")}
+    )
+    row = r.row()
+    assert (row["start_best"], row["stalled"], row["search"]) == (0.25, True, "disturbance+noise")
+
+
+def test_search_costs_count_every_batch_of_the_method_comparison(tmp_path):
+    path = tmp_path / "wc.toml"
+    path.write_text(STUDY.format(duration=4.0, transient=2.0, noise=0.02))
+    study, opts = wc.read_worstcase_study(path)
+    given = {"population": 16, "generations": 4, "seeds": 2, "grad_starts": 2, "grad_steps": 1, "random_fixed": 10}
+    opts = dataclasses.replace(opts, **given)
+    sp = wc.SearchProbe(16, 0.01, 10, 0.01, 2, 0.3, 4.0, 20.0, draws_s=0.02, trace_s=0.005, trace_compile_s=2.5)
+    # a batch above the population costs in proportion (the two sizes probed give no slope), below it the same
+    assert [sp.batch_s(p) for p in (1, 16, 96)] == pytest.approx([0.01, 0.01, 0.06])
+    line = wc.SearchProbe(10, 0.02, 110, 0.12, 2, math.nan, 0.0, 0.0)
+    assert line.batch_s(60) == pytest.approx(0.07) and line.batch_s(0) == pytest.approx(0.01)  # a + b P
+    costs = {c.label: c for c in wc.search_costs(study, opts, [0], sp)}
+    # per seed: random and CEM 4 generations each; grad_cem 1 step (its 2 starts scored: a batch of 2),
+    # then (64 - 2 x 19 - 1) // 16 = 1 generation after its start (a batch of 1); and the 17 bias batches of 96
+    batches = costs["search batches"]
+    assert batches.calls == 17 + 2 * 2 * 4 + 2 * (1 + 1 + 1)
+    assert batches.call_s * batches.calls == pytest.approx(17 * 0.06 + 22 * 0.01)
+    assert batches.compilations == 3  # batches of 96, 2 and 1 (the population's and the draws' were probed)
+    assert (costs["traces"].calls, costs["traces"].compilations) == (5, 1)  # the searched noise's trace
+    assert (costs["gradients"].calls, costs["gradients"].compilations) == (2, 0)
+    assert costs["random constant draws"].calls == 1 and costs["random constant draws"].call_s == pytest.approx(0.03)

@@ -1,4 +1,10 @@
-"""``hovercraft-mc tail``: bad input is one line on stderr, exit status 2, nothing written."""
+"""``hovercraft-mc tail``: bad input is one line on stderr, exit status 2, nothing written; ``--dry-run``
+estimates and writes nothing."""
+
+import os
+import re
+import subprocess
+import sys
 
 import pytest
 
@@ -52,3 +58,21 @@ def test_non_empty_output_folder_is_refused(tmp_path, capsys):
     assert main(["tail", str(study), "--out", str(out), "--threshold", "0.2"]) == 2
     assert "not empty" in capsys.readouterr().err
     assert [p.name for p in out.iterdir()] == ["x"]
+
+
+def test_dry_run_in_the_default_mode_prints_the_estimate_and_writes_nothing(tmp_path):
+    """As a user runs it: a fresh process, float32 (the CLI's default); the probes of a subset level
+    and of the coverage check (no crude Monte Carlo: its probe is the sweep's, tested there)."""
+    study = tmp_path / "s.toml"
+    study.write_text(STUDY.format(model="constant") + "run.substeps = 1\n")
+    out = tmp_path / "out"
+    argv = ["tail", str(study), "--threshold", "0.2", "--samples", "20", "--replicates", "2"]
+    argv += ["--coverage-reps", "3", "--crude-vehicles", "0", "--dry-run", "--out", str(out)]
+    env = {k: v for k, v in os.environ.items() if not k.startswith("JAX_")}
+    p = subprocess.run([sys.executable, "-m", "hovercraft_jax.cli", *argv], capture_output=True, text=True, env=env)
+    assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr
+    lines = p.stdout.splitlines()
+    assert re.match(r".*s\.toml: 1 cells x 2 runs x ~\d levels x 20 samples = ~\d+ simulations", lines[0]), lines
+    assert lines[1].startswith("estimate: wall ~ ") and "subset levels" in lines[1] and "peak memory ~" in lines[1]
+    assert "coverage repetitions 3 x" in lines[1] and "crude Monte Carlo 0 vehicles per cell" in lines[0], lines
+    assert lines[-1] == f"dry run: nothing written to {out}" and not out.exists()

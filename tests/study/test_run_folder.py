@@ -211,3 +211,15 @@ def test_interrupted_figure_stage_is_not_complete_and_resume_redraws(ref, tmp_pa
     assert meta["complete"] is True and meta["figures"] == ["rf_ultimate.png"]
     with np.load(out / "samples.npz") as a, np.load(ref / "samples.npz") as b:
         assert all(np.array_equal(a[k], b[k]) for k in b.files)
+
+
+def test_refused_resume_names_each_key_that_differs_with_both_values(ref, tmp_path, capsys):
+    out = _copy(ref, tmp_path)
+    assert _resume(ref, out, "--seed", "7") == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert f"{out / 'study.toml'}: seed = 11, the run asks seed = 7: the folder holds a different study" in err, err
+    assert _resume(ref, out, "--seed", "7", "--vehicles", "65") == 2
+    err = capsys.readouterr().err
+    assert "seed = 11, the run asks seed = 7; vehicles = 64, the run asks vehicles = 65" in err, err
+    _same_files(ref, out)  # nothing touched

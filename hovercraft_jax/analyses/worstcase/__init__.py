@@ -11,7 +11,7 @@ falsification statistics), ``replay`` (re-simulate a stored worst case), ``probl
 command's work and files).
 """
 
-from .cem import CEMResult, Generation, cem
+from .cem import CEMResult, Generation, cem, stalled
 from .compare import (
     GRAD_COST,
     METHODS,
@@ -31,13 +31,22 @@ from .compare import (
     surrogate_gradient,
     true_objective,
 )
-from .options import WORSTCASE_KEYS, WorstCaseOptions, option_error, read_worstcase_study
+from .cost import SearchProbe, probe_search, search_costs
+from .options import (
+    WORSTCASE_KEYS,
+    WorstCaseOptions,
+    default_search,
+    option_error,
+    read_worstcase_study,
+    resolve_search,
+)
 from .problem import Problem, Trace, evaluate, make_problem, scan_constant, smooth_objective, trace_of, worst_trace
 from .replay import replay
 from .run import (
     CellResult,
     Quantiles,
     Realisation,
+    cell_search,
     csv_text,
     npz_path,
     run_worst_case,
@@ -49,6 +58,9 @@ from .space import JointSpace, NoiseSpace, SearchSpace, bias_params, constant_pa
 
 __all__ = [
     "CEMResult",
+    "SearchProbe",
+    "probe_search",
+    "search_costs",
     "GRAD_COST",
     "METHODS",
     "REQUIREMENT_FACTOR",
@@ -75,6 +87,10 @@ __all__ = [
     "bias_params",
     "Generation",
     "cem",
+    "stalled",
+    "default_search",
+    "resolve_search",
+    "cell_search",
     "WORSTCASE_KEYS",
     "WorstCaseOptions",
     "option_error",

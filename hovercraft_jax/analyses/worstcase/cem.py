@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["Generation", "CEMResult", "cem"]
+__all__ = ["Generation", "CEMResult", "cem", "stalled"]
 
 
 @dataclass(frozen=True)
@@ -106,3 +106,10 @@ def cem(
         sigma = np.maximum(smoothing * elite.std(axis=0) + (1 - smoothing) * sigma, sigma_min)
         history.append(_generation(g, best, s, sigma, (history[-1].evals if history else 0) + population))
     return CEMResult(best_z=best_z, best_score=best, history=tuple(history))
+
+
+def stalled(history: Sequence[Generation]) -> bool:
+    """Whether a search ended where it started: at least one generation followed the first
+    (the starting point: the seeding draws, or the first sampled generation) and none raised the
+    best score above the first's (the best is kept by elitism, so it never falls)."""
+    return len(history) >= 2 and not max(h.best for h in history[1:]) > history[0].best

@@ -9,6 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ...core.checks import Interval, Predicate, field_check, param
 from ...core.params import POSITIVE
 from ...study.parse import Study, parse_study, quick_applies, read_toml
@@ -16,7 +18,16 @@ from ...study.schema import BOOL, FigureSettings, StudyError, defaults_of
 from .compare import GradientSettings
 from .space import JointSpace, NoiseSpace, SearchSpace, frequency_error
 
-__all__ = ["WorstCaseOptions", "WORSTCASE_KEYS", "option_error", "read_worstcase_study", "has_worstcase_table"]
+__all__ = [
+    "WorstCaseOptions",
+    "WORSTCASE_KEYS",
+    "SEARCH_CHOICES",
+    "default_search",
+    "resolve_search",
+    "option_error",
+    "read_worstcase_study",
+    "has_worstcase_table",
+]
 
 _COUNT = Interval(0, low_open=False, integer=True)
 #: the rule of a list of cell indices (the one of ``[figures]``'s cell lists)
@@ -28,9 +39,28 @@ _RATE = Interval(0, low_open=True)
 #: the allowed ``search`` lists: what the worst-case search varies
 SEARCH_CHOICES = (("disturbance",), ("disturbance", "noise"))
 _SEARCH = Predicate(
-    lambda v: isinstance(v, (list, tuple)) and tuple(v) in SEARCH_CHOICES,
+    lambda v: v is None or (isinstance(v, (list, tuple)) and tuple(v) in SEARCH_CHOICES),
     'the list ["disturbance"] or ["disturbance", "noise"]',
 )
+
+
+def default_search(noise: Any) -> tuple[str, ...]:
+    """What is searched where the study does not say (``search`` unset): the noise and the
+    disturbance, since Theorem 6's bound holds for every admissible realisation of both, or the
+    disturbance alone where the cell has no measurement noise (``noise`` (6,): its amplitudes,
+    all 0 with ``noise.level = 0``: nothing to search, and the noise-free search keeps its
+    results bit for bit)."""
+    return SEARCH_CHOICES[1] if np.any(np.asarray(noise, float) > 0) else SEARCH_CHOICES[0]
+
+
+def resolve_search(search: tuple[str, ...] | None, noise: Any = None) -> tuple[str, ...]:
+    """The search list of a cell with noise amplitudes ``noise`` (6,): ``search`` as given, or
+    :func:`default_search` where it is ``None`` (unset; then ``noise`` is needed)."""
+    if search is not None:
+        return tuple(search)
+    if noise is None:
+        raise ValueError("worstcase.search is unset: the default depends on the cell's noise amplitudes; pass them")
+    return default_search(noise)
 
 
 def _space(name: str, doc: str) -> Any:
@@ -61,7 +91,9 @@ class WorstCaseOptions:
     cells: tuple[int, ...] | None = param(None, _CELLS, doc="cell indices (None: all)")
     random_fixed: int = param(1000, _COUNT, doc="random constant draws with the fixed noise")
     seeded: bool = param(True, BOOL, doc="generation 0 = the random constant draws")
-    search: tuple[str, ...] = param(("disturbance",), _SEARCH, doc="what is searched: disturbance [and noise]")
+    search: tuple[str, ...] | None = param(
+        None, _SEARCH, doc="what is searched: disturbance [and noise] (None: both, the disturbance alone without noise)"
+    )
     noise_pieces: int = _noise("pieces", "noise: piecewise-constant intervals K")
     noise_sinusoids: int = _noise("sinusoids", "noise: sinusoids M per component")
     noise_f_max: float = _noise("f_max", "noise: highest sinusoid frequency [Hz]")
@@ -85,11 +117,12 @@ class WorstCaseOptions:
             bound=self.bound,
         )
 
-    def joint(self, span: float) -> JointSpace:
+    def joint(self, span: float, noise_amplitude: Any = None) -> JointSpace:
         """The searched space over ``span`` seconds: the disturbance, and the noise where
-        ``search`` names it."""
+        ``search`` names it (unset: where ``noise_amplitude`` (6,), the cell's, is not all 0,
+        :func:`default_search`)."""
         noise = None
-        if "noise" in self.search:
+        if "noise" in resolve_search(self.search, noise_amplitude):
             noise = NoiseSpace(
                 pieces=int(self.noise_pieces),
                 sinusoids=int(self.noise_sinusoids),

@@ -27,8 +27,9 @@ from ...study.parse import Study
 from ...study.sweep import run_cell_config
 from ...util.io import atomic_write_bytes, atomic_write_text, read_csv_rows
 from .cem import Generation, cem
+from .cem import stalled as search_stalled
 from .compare import METHODS, REQUIREMENT_FACTOR, REQUIREMENTS, Comparison, compare_methods, true_objective
-from .options import WorstCaseOptions
+from .options import WorstCaseOptions, resolve_search
 from .problem import Trace, evaluate, make_problem, trace_of, worst_trace
 from .space import constant_params, decode_joint
 
@@ -36,9 +37,8 @@ __all__ = [
     "Quantiles",
     "CellResult",
     "search_cell",
+    "cell_search",
     "run_worst_case",
-    "search_work",
-    "SEARCH_COMPILATIONS",
     "npz_path",
     "write_cell",
     "write_tables",
@@ -89,7 +89,8 @@ class CellResult:
     the fixed vehicle's own random draw; noise: z's unit noise (samples, 6) (``None``: the
     vehicle's key noise); comparison: the method comparison (``None``: one CEM search, then
     worst_found is the search's score, else the replayed window max of z); methods: each
-    method's best realisation; draws: the vehicle's fixed draws (name -> array).
+    method's best realisation; draws: the vehicle's fixed draws (name -> array); search: what
+    was searched (``("disturbance",)`` or ``("disturbance", "noise")``).
     """
 
     cell: int
@@ -116,6 +117,17 @@ class CellResult:
     comparison: Comparison | None = None
     methods: dict[str, Realisation] = dataclasses.field(default_factory=dict)
     draws: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
+    search: tuple[str, ...] = ("disturbance",)
+
+    @property
+    def start_best(self) -> float:
+        """The best score [m] of the search's starting point (history.csv's first generation)."""
+        return float(self.history[0].best) if self.history else math.nan
+
+    @property
+    def stalled(self) -> bool:
+        """Whether no generation of the search improved on its starting point (:func:`~.cem.stalled`)."""
+        return search_stalled(self.history)
 
     def row(self) -> dict[str, Any]:
         """The cell's row of ``worstcase.csv`` (column -> value, in column order)."""
@@ -138,6 +150,9 @@ class CellResult:
             "ratio_fixed_max": float(self.worst_found / fixed.max) if fixed.max > 0 else math.nan,
             "evals": self.evals,
             "wall_s": self.wall_s,
+            "search": "+".join(self.search),
+            "start_best": self.start_best,
+            "stalled": self.stalled,
             **self._comparison_columns(),
         }
 
@@ -278,72 +293,28 @@ def search_cell(
     fixed = Quantiles()
     n_fixed = int(opts.random_fixed)
     z_fixed = None
+    noise_amp = np.asarray(cell.draws.noise, float)
     if n_fixed:
         keys = jax.vmap(partial(vehicle_key, s.seed, i))(jnp.arange(n_fixed))
         dval = np.asarray(draw_vehicles(keys, cell)[2].value, float)
         z_fixed = constant_params(space, _unit(dval, level))
         ult_f, _ = evaluate(pb, space.decode(jnp.asarray(z_fixed, dtype), pb.level))
         fixed = Quantiles.of(ult_f)
-    joint = opts.joint(s.duration)
+    joint = opts.joint(s.duration, noise_amp)
     own = np.asarray(draw_vehicles(vehicle_key(s.seed, i, int(opts.vehicle))[None], cell)[2].value[0], float)
     own_unit = _unit(own, level)
-    comp = None
-    if int(opts.seeds) == 0:  # one CEM search (the noise part of the seeding draws is zero noise)
-        init = None
-        if opts.seeded and z_fixed is not None:
-            init = np.concatenate([z_fixed, np.zeros((len(z_fixed), joint.dim - space.dim))], axis=1)
-        res = cem(
-            true_objective(pb, joint),
-            joint.dim,
-            population=int(opts.population),
-            generations=int(opts.generations),
-            elite_frac=float(opts.elite_frac),
-            sigma0=float(opts.sigma0),
-            seed=int(opts.search_seed) + 1000 * i,
-            init_population=init,
-            callback=None if progress is None else _progress_callback(progress, int(opts.generations)),
-        )
-        best_z, history = res.best_z, res.history
-    else:
-        comp = compare_methods(
-            pb,
-            joint,
-            b_mc=REQUIREMENT_FACTOR * mcq.max,  # pre-registered requirement, fixed before the searches
-            seeds=int(opts.seeds),
-            base_seed=int(opts.search_seed),
-            cell=i,
-            population=int(opts.population),
-            generations=int(opts.generations),
-            sigma0=float(opts.sigma0),
-            elite_frac=float(opts.elite_frac),
-            gs=opts.gradient(),
-            own=own_unit,
-            progress=progress,
-        )
-        best_z = comp.best_run().best_z
-        history = next(r.history for r in comp.runs if r.method == "cem")
+    best_z, best_score, history, comp = _search(pb, joint, opts, i, z_fixed, own_unit, mcq, progress)
     tr = worst_trace(pb, joint, best_z)
     tr0 = worst_trace(pb, space, constant_params(space, own_unit[None])[0])  # its own Monte Carlo draw
     n, Ts = cell.run.n_samples(), cell.run.Ts
     dist, noise = decode_joint(joint, jnp.asarray(best_z[None], dtype), pb.level, n, Ts)
     win = tr.t >= float(s.transient)
-    methods = {}
-    if comp is not None:  # each method's best over the seeds, replayed on the true loop
-        for m in METHODS:
-            zm = comp.best_run(m).best_z
-            dm, nm = decode_joint(joint, jnp.asarray(zm[None], dtype), pb.level, n, Ts)
-            trm = trace_of(pb, dm, None if nm is None else nm[0])
-            methods[m] = Realisation(
-                z=zm,
-                disturbance=jax.tree.map(lambda a: np.asarray(a[0]), dm),
-                noise=None if nm is None else np.asarray(nm[0]),
-                worst=float(trm.e[win].max()),
-            )
+    methods = {} if comp is None else _method_realisations(pb, joint, comp, win)
     return CellResult(
         cell=i,
         values=dict(values),
         label=", ".join(f"{k} = {v}" for k, v in values.items()) or f"cell {i}",
-        worst_found=float(tr.e[win].max()) if comp is not None else float(res.best_score),
+        worst_found=float(tr.e[win].max()) if comp is not None else best_score,
         worst_trace_max=float(tr.e[win].max()),
         mc_vehicles=int(mc_ok.size),
         mc_diverged=int((~mc_ok).sum()),
@@ -364,7 +335,82 @@ def search_cell(
         comparison=comp,
         methods=methods,
         draws=_draws(pb),
+        search=resolve_search(opts.search, noise_amp),
     )
+
+
+def _search(
+    pb: Any,
+    joint: Any,
+    opts: WorstCaseOptions,
+    i: int,
+    z_fixed: np.ndarray | None,
+    own_unit: np.ndarray,
+    mcq: Quantiles,
+    progress: Callable[[int, int, float], None] | None,
+) -> tuple[np.ndarray, float, tuple[Generation, ...], Comparison | None]:
+    """Cell ``i``'s search over ``joint``: one CEM search (seeds = 0; seeded with the random
+    constant draws ``z_fixed``, zero noise) or the method comparison; returns (best z, its score
+    [m], the CEM history, the comparison or ``None``)."""
+    if int(opts.seeds) == 0:  # one CEM search (the noise part of the seeding draws is zero noise)
+        init = None
+        if opts.seeded and z_fixed is not None:
+            init = np.concatenate([z_fixed, np.zeros((len(z_fixed), joint.dim - joint.dist.dim))], axis=1)
+        res = cem(
+            true_objective(pb, joint),
+            joint.dim,
+            population=int(opts.population),
+            generations=int(opts.generations),
+            elite_frac=float(opts.elite_frac),
+            sigma0=float(opts.sigma0),
+            seed=int(opts.search_seed) + 1000 * i,
+            init_population=init,
+            callback=None if progress is None else _progress_callback(progress, int(opts.generations)),
+        )
+        return res.best_z, float(res.best_score), res.history, None
+    comp = compare_methods(
+        pb,
+        joint,
+        b_mc=REQUIREMENT_FACTOR * mcq.max,  # pre-registered requirement, fixed before the searches
+        seeds=int(opts.seeds),
+        base_seed=int(opts.search_seed),
+        cell=i,
+        population=int(opts.population),
+        generations=int(opts.generations),
+        sigma0=float(opts.sigma0),
+        elite_frac=float(opts.elite_frac),
+        gs=opts.gradient(),
+        own=own_unit,
+        progress=progress,
+    )
+    best = comp.best_run()
+    history = next(r.history for r in comp.runs if r.method == "cem")
+    return best.best_z, float(best.best), history, comp
+
+
+def _method_realisations(pb: Any, joint: Any, comp: Comparison, win: np.ndarray) -> dict[str, Realisation]:
+    """Each method's best over the seeds, replayed on the true loop (``win``: the window samples)."""
+    dtype = jnp.result_type(float)
+    n, Ts = pb.cell.run.n_samples(), pb.cell.run.Ts
+    methods = {}
+    for m in METHODS:
+        zm = comp.best_run(m).best_z
+        dm, nm = decode_joint(joint, jnp.asarray(zm[None], dtype), pb.level, n, Ts)
+        trm = trace_of(pb, dm, None if nm is None else nm[0])
+        methods[m] = Realisation(
+            z=zm,
+            disturbance=jax.tree.map(lambda a: np.asarray(a[0]), dm),
+            noise=None if nm is None else np.asarray(nm[0]),
+            worst=float(trm.e[win].max()),
+        )
+    return methods
+
+
+def cell_search(study: Study, opts: WorstCaseOptions, i: int) -> tuple[str, ...]:
+    """What :func:`search_cell` searches in cell ``i`` of ``study`` (``opts.search``, or where it
+    is unset the default of the cell's noise amplitudes, :func:`~.options.default_search`)."""
+    cell = build_cell(study.cells()[i], study.settings)
+    return resolve_search(opts.search, np.asarray(cell.draws.noise, float))
 
 
 #: the stored parameters of a parametric disturbance
@@ -414,25 +460,6 @@ def run_worst_case(
                 f"{r.fixed.max:.4f} m ({r.wall_s:.1f} s)"
             )
     return results
-
-
-#: functions a cell's search compiles besides the Monte Carlo chunk (the objective at the
-#: random-draw and the population batch sizes, the traces)
-SEARCH_COMPILATIONS = 3
-
-
-def search_work(study: Study, opts: WorstCaseOptions, chosen: Sequence[int]) -> int:
-    """The vehicle-samples of the searches of cells ``chosen`` beyond their random Monte Carlo:
-    the random constant draws, every generation's population and the two traces (with a
-    method comparison: every method's budget for every seed, the constant-bias baseline and
-    the methods' traces; a surrogate gradient counted as its budget, GRAD_COST simulations)."""
-    s = study.settings
-    cfgs = study.cells()
-    budget = int(opts.population) * int(opts.generations)
-    per_run = int(opts.random_fixed) + budget + 2
-    if int(opts.seeds):
-        per_run += (len(METHODS) * int(opts.seeds) - 1) * budget + len(METHODS) + 17 * 96
-    return sum(per_run * int(round(float(s.duration) / float(cfgs[i].run.Ts))) for i in chosen)
 
 
 def npz_path(out: Path, i: int) -> Path:
