@@ -33,7 +33,9 @@ from ..mc import (
     GAIN_FIELDS,
     VEHICLE_FIELDS,
     Cell,
+    CellSummary,
     DrawSpec,
+    summarise_cell,
 )
 from .parse import Study
 from .paths import at_mean_speed, csv_path, largest_feasible_speed, load_function, waypoint_path
@@ -62,6 +64,7 @@ __all__ = [
     "reference_extent",
     "plausibility_warnings",
     "cell_speeds",
+    "cell_summary",
     "axis_label",
 ]
 
@@ -511,3 +514,17 @@ def axis_label(name: str) -> str:
     if key == "level":
         return f"{name} [m, rad, m/s, rad/s]" if prefix == "noise" else f"{name} [m/s², rad/s²]"
     return name
+
+
+def cell_summary(res: dict[str, np.ndarray], settings: StudySettings, margin: float) -> CellSummary:
+    """The ``summary.csv`` row of one cell from its per-vehicle results (``margin``: the
+    D-feasibility margin of its nominal reference, from :func:`cell_margin`; converged:
+    window-max ``||e||`` below ``settings.converge_bound``)."""
+    return summarise_cell(
+        res,
+        thresholds=DEFAULT_THRESHOLDS,
+        duration=float(settings.duration),
+        transient=float(settings.transient),
+        d_margin=margin,
+        converge_bound=float(settings.converge_bound),
+    )

@@ -36,9 +36,9 @@ from typing import Any
 import jax
 import numpy as np
 
-from ..mc import DEFAULT_THRESHOLDS, run_cell, summarise_cell, trace_count, with_trajectory
+from ..mc import run_cell, trace_count, with_trajectory
 from .adaptive import AdaptiveRule
-from .build import build_cell, cell_margin
+from .build import build_cell, cell_margin, cell_summary
 from .parse import Study
 
 __all__ = [
@@ -192,14 +192,7 @@ def _cell_host_s(study: Study, res: dict[str, np.ndarray]) -> tuple[float, float
         t0 = time.perf_counter()
         build_cell(cfg, s)
         margin = cell_margin(cfg, s)
-        summarise_cell(
-            res,
-            thresholds=DEFAULT_THRESHOLDS,
-            duration=float(s.duration),
-            transient=float(s.transient),
-            d_margin=margin,
-            converge_bound=float(s.converge_bound),
-        )
+        cell_summary(res, s, margin)
         t1 = time.perf_counter()
         np.savez_compressed(io.BytesIO(), **res)
         spent = t1 - t0

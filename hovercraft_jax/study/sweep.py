@@ -28,17 +28,16 @@ from ..mc import (
     cell_health,
     run_cell,
     simulate_vehicles,
-    summarise_cell,
     trace_count,
 )
 from ..util.provenance import environment
 from . import store
 from .adaptive import AdaptiveRule, Stopping, run_rounds, stack_padded, stopping_point
-from .build import build_cell, cell_margin
+from .build import build_cell, cell_margin, cell_summary
 from .estimate import Estimate, SweepClock
 from .pairing import paired_rows
 from .parse import Study, input_files
-from .schema import CellConfig, StudyError, StudySettings, axis_label
+from .schema import CellConfig, StudyError, axis_label
 
 __all__ = [
     "Progress",
@@ -90,20 +89,6 @@ class SweepResult:
     health: dict[int, CellHealth]
     computed: tuple[int, ...] = ()
     reused: tuple[int, ...] = ()
-
-
-def cell_summary(res: dict[str, np.ndarray], settings: StudySettings, margin: float) -> CellSummary:
-    """The ``summary.csv`` row of one cell from its per-vehicle results (``margin``: the
-    D-feasibility margin of its nominal reference, from :func:`~.build.cell_margin`; converged:
-    window-max ``||e||`` below ``settings.converge_bound``)."""
-    return summarise_cell(
-        res,
-        thresholds=DEFAULT_THRESHOLDS,
-        duration=float(settings.duration),
-        transient=float(settings.transient),
-        d_margin=margin,
-        converge_bound=float(settings.converge_bound),
-    )
 
 
 def run_cell_config(

@@ -488,17 +488,8 @@ class _Candidate:
     note: str = ""
 
 
-def _candidate(
-    logs: tuple[FlightLog, ...],
-    options: CalibrationOptions,
-    say: Callable[[str], None],
-    *,
-    lag: bool,
-    delay: int,
-    sigma: tuple[float, float] | None = None,
-    warmup: int = 0,
-) -> _Candidate:
-    model = _Model(logs, options, say, lag=lag, delay=delay, sigma=sigma, warmup=warmup)
+def _candidate(model: _Model) -> _Candidate:
+    """Fit ``model``; a lag the logs cannot determine is a candidate without a fit."""
     try:
         fit = model.fit()
     except _LagUndetermined as exc:
@@ -514,9 +505,9 @@ def _lag_models(
     pairs = []
     for delay in (0, 1):
         say(f"ideal fans with a command delay of {delay} sample(s)")
-        ideal = _candidate(logs, options, say, lag=False, delay=delay, warmup=PRE_ROWS)
+        ideal = _candidate(_Model(logs, options, say, lag=False, delay=delay, warmup=PRE_ROWS))
         say(f"fan-lag fit with a command delay of {delay} sample(s)")
-        lagged = _candidate(logs, options, say, lag=True, delay=delay, sigma=ideal.cal.sigma, warmup=PRE_ROWS)
+        lagged = _candidate(_Model(logs, options, say, lag=True, delay=delay, sigma=ideal.cal.sigma, warmup=PRE_ROWS))
         pairs.append((ideal, lagged))
     costs = [[_deviance(c.cal) if c.cal is not None else math.inf for c in pair] for pair in pairs]
     best = [min(c) for c in costs]
@@ -571,13 +562,13 @@ def calibrate(
         raise ValueError(f"two logs are named {dup!r}: allowed is one log per file stem (it names its disturbance)")
     say = progress or (lambda _msg: None)
     if not options.fit_lag:
-        chosen = _candidate(logs, options, say, lag=False, delay=0)
+        chosen = _candidate(_Model(logs, options, say, lag=False, delay=0))
         return dataclasses.replace(chosen.cal, quality=chosen.model.quality(chosen.fit, chosen.cal))
     chosen, records, test = _lag_models(logs, options, say)
     extra = {}
     if not test.detected:  # ideal fans: on every row, as without --fit-lag (no fan state to warm up)
         say(f"ideal fans with a command delay of {chosen.model.delay} sample(s), on every row")
-        chosen = _candidate(logs, options, say, lag=False, delay=chosen.model.delay)
+        chosen = _candidate(_Model(logs, options, say, lag=False, delay=chosen.model.delay))
         extra = {"tau": 0.0, "tau_stderr": None}
     cal = chosen.cal
     return dataclasses.replace(
