@@ -1,7 +1,8 @@
 """The layout stays true: imports point one way, no cycles, small modules, few lazy imports.
 
 Read from the source with ``ast`` (nothing is imported), counting imports inside functions.
-Layers, lowest first: ``util`` < ``core`` < ``mc`` < ``study`` < ``analyses``; ``figures``
+Layers, lowest first: ``util`` < ``core`` < ``mc`` < ``study`` < ``analyses`` < ``perf`` (the
+measurement tooling: only ``cli`` imports it); ``figures``
 sees only ``util`` (data in, PNG out); ``cli`` and the package's ``__init__`` may import
 anything; ``oracle`` imports nothing from the package (its independence is its purpose).
 """
@@ -23,8 +24,9 @@ ALLOWED = {
     "mc": {"util", "core"},
     "study": {"util", "core", "mc"},
     "analyses": {"util", "core", "mc", "study", "oracle"},
+    "perf": {"util", "core", "mc", "study", "analyses", "oracle"},
     "figures": {"util"},
-    "cli": {"util", "core", "mc", "study", "analyses", "figures", "oracle", "__init__"},
+    "cli": {"util", "core", "mc", "study", "analyses", "perf", "figures", "oracle", "__init__"},
     "oracle": set(),
     "__init__": {"util", "core", "mc", "study", "analyses"},
 }

@@ -1,9 +1,12 @@
 """The ``hovercraft-mc`` command.
 
 Each subcommand lives in its own module of this package and defines
-``add_parser(subparsers)`` (which sets ``run`` as the parser's default) and an
-integer ``ORDER`` for its place in ``--help``.  Modules are discovered, so adding a
-command means adding a module.
+``add_parser(subparsers)`` (which sets ``run`` as the parser's default) and, as literal
+top-level constants, ``COMMAND`` (its name), ``HELP`` (its line in ``--help``) and an
+integer ``ORDER`` (its place there).  Modules are discovered by reading those constants
+from their source (:func:`command_table`), so adding a command means adding a module, and
+``hovercraft-mc --help`` or ``--version`` imports no command (neither JAX nor matplotlib):
+only the command being run is imported.
 
 Devices: XLA:CPU runs this elementwise work on one core per device, so on the CPU
 backend the command splits every Monte Carlo chunk over ``os.cpu_count()`` forced
@@ -23,6 +26,7 @@ Several processes (hosts): ``HOVERCRAFT_COORDINATOR``, ``HOVERCRAFT_NUM_PROCESSE
 from __future__ import annotations
 
 import argparse
+import ast
 import importlib
 import os
 import pkgutil
@@ -30,6 +34,7 @@ import sys
 import traceback
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -38,24 +43,63 @@ from ..util.xla_flags import cpu_has_avx512, cpu_xla_flags
 from .common import OneLineParser, UsageError
 from .processes import PROCESS_VARS, ProcessStartError, process_group, start_processes
 
-__all__ = ["main", "UsageError", "build_parser", "internal_error_line", "one_line_warnings", "DEBUG_VAR"]
+__all__ = [
+    "main",
+    "UsageError",
+    "Command",
+    "command_table",
+    "build_parser",
+    "internal_error_line",
+    "one_line_warnings",
+    "DEBUG_VAR",
+]
 
 #: set (to anything but 0) to see the traceback of an internal error
 DEBUG_VAR = "HOVERCRAFT_DEBUG"
 
 
-def _command_modules() -> list[object]:
-    mods = []
+@dataclass(frozen=True)
+class Command:
+    """A subcommand as its module declares it: ``name`` (``COMMAND``), ``help`` (``HELP``),
+    ``order`` (``ORDER``, default 100) and ``module`` (the module's name in this package)."""
+
+    name: str
+    help: str
+    order: int
+    module: str
+
+
+def _constants(path: Path) -> dict[str, Any]:
+    """The literal top-level ``NAME = value`` assignments of the module at ``path`` (not imported)."""
+    out: dict[str, Any] = {}
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+            try:
+                out[node.targets[0].id] = ast.literal_eval(node.value)
+            except ValueError:
+                continue
+    return out
+
+
+def command_table() -> list[Command]:
+    """Every subcommand, in ``--help`` order, read from its module's source: a module of this
+    package with a literal ``COMMAND`` is a command."""
+    commands = []
     for info in pkgutil.iter_modules(__path__):
-        if info.name.startswith("_") or info.name == "common":
+        if info.name.startswith("_"):
             continue
-        mod = importlib.import_module(f"{__name__}.{info.name}")
-        if hasattr(mod, "add_parser"):
-            mods.append(mod)
-    return sorted(mods, key=lambda m: (getattr(m, "ORDER", 100), m.__name__))
+        consts = _constants(Path(__path__[0]) / f"{info.name}.py")
+        if isinstance(consts.get("COMMAND"), str):
+            commands.append(
+                Command(consts["COMMAND"], str(consts.get("HELP", "")), int(consts.get("ORDER", 100)), info.name)
+            )
+    return sorted(commands, key=lambda c: (c.order, c.name))
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The ``hovercraft-mc`` parser.  Only the command that ``argv`` names (its first argument that
+    is a command's name) is imported and given its full parser; the others are listed with their
+    help line (``argv`` None: every command is imported and complete)."""
     parser = OneLineParser(
         prog="hovercraft-mc",
         description="Monte Carlo robustness analyser for the discrete-input RC-hovercraft "
@@ -66,21 +110,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
-    for mod in _command_modules():
-        mod.add_parser(sub)  # type: ignore[attr-defined]
+    commands = command_table()
+    names = {c.name for c in commands}
+    chosen = None if argv is None else next((a for a in argv if a in names), "")
+    for c in commands:
+        if chosen is None or c.name == chosen:
+            importlib.import_module(f"{__name__}.{c.module}").add_parser(sub)
+        else:
+            sub.add_parser(c.name, help=c.help)
     return parser
 
 
 def default_cpu_flags() -> None:
     """Set :func:`cpu_xla_flags` in ``XLA_FLAGS`` for this process and its children (see the
     module docstring), unless JAX has already started (then nothing changes)."""
-    try:
-        from jax._src import xla_bridge
+    if "jax" in sys.modules:  # JAX may have started: then nothing changes
+        try:
+            from jax._src import xla_bridge
 
-        if xla_bridge.backends_are_initialized():
+            if xla_bridge.backends_are_initialized():
+                return
+        except (ImportError, AttributeError):  # pragma: no cover - private API moved
             return
-    except (ImportError, AttributeError):  # pragma: no cover - private API moved
-        return
     flags = cpu_xla_flags(
         os.environ.get("XLA_FLAGS", ""),
         cpu_devices=os.environ.get("HOVERCRAFT_CPU_DEVICES", ""),
@@ -111,8 +162,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status (2 for bad input)."""
     default_cpu_flags()
     warnings.showwarning = one_line_warnings(warnings.showwarning)
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
+    args.command_line = ["hovercraft-mc", *argv]  # the run as typed: every run folder's meta.json records it
     try:
         group = process_group(os.environ)
         if group is not None:

@@ -11,12 +11,15 @@ from ..util.io import atomic_write_text
 from .common import UsageError
 
 ORDER = 60
+#: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
+COMMAND = "bench"
+HELP = "time the JAX Monte Carlo engine against the NumPy implementation"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "bench",
-        help="time the JAX Monte Carlo engine against the NumPy implementation",
+        COMMAND,
+        help=HELP,
         description="Time the Monte Carlo engine (run_cell: the real path with streaming metrics) in float32 "
         "and float64 and the NumPy oracle on the default radius-study scenario (R = 2 m, v = 0.5 m/s, noise and "
         "constant disturbance 0.05) for N = 1024, 8192, 65536 vehicles over 20 s (500 samples x 4 RK4 "

@@ -39,6 +39,9 @@ from .common import (
 )
 
 ORDER = 85
+#: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
+COMMAND = "calibrate"
+HELP = "fit J, b_lin, b_rot, F_fwd, F_rev (and a disturbance per log) to flight logs; write DIR/vehicle.toml"
 
 
 def _noise_pair(text: str) -> tuple[float, float]:
@@ -61,8 +64,8 @@ def _positive_int(text: str) -> int:
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "calibrate",
-        help="fit J, b_lin, b_rot, F_fwd, F_rev (and a disturbance per log) to flight logs; write DIR/vehicle.toml",
+        COMMAND,
+        help=HELP,
         description="Fit your craft's yaw inertia J, drags b_lin and b_rot and forward/reverse thrusts F_fwd, "
         "F_rev (and, by default, a constant disturbance dx, dy, dtheta per log) to flight logs by least squares "
         "of simulated against logged pose through the project's plant (1)-(6), multiple shooting over short "

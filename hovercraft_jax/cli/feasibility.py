@@ -21,13 +21,18 @@ from ..study.build import (
 from .common import UsageError, add_study_options, eprint, positive_float, study_cell
 
 ORDER = 20
+#: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
+COMMAND = "feasibility"
+HELP = (
+    "print the feasibility and D-feasibility margins and the path's mean and peak speed of a circle or "
+    "of a study cell's reference"
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "feasibility",
-        help="print the feasibility and D-feasibility margins and the path's mean and peak speed of a circle or "
-        "of a study cell's reference",
+        COMMAND,
+        help=HELP,
         description="Feasibility margins (MODEL.md §2) of a circle of radius R at speed v for the default "
         "vehicle over one lap, or, with --study, of cell I's reference for its nominal true plant (plant.*, "
         "else vehicle.*) over [0, study.duration] (the margins sweep writes): the smallest relative slack "

@@ -13,12 +13,15 @@ from ..study.build import axis_label
 from .common import UsageError, positive_float
 
 ORDER = 70
+#: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
+COMMAND = "plot"
+HELP = "draw the general-trajectory figures, compare sweeps, redraw a worst-case folder"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "plot",
-        help="draw the general-trajectory figures, compare sweeps, redraw a worst-case folder",
+        COMMAND,
+        help=HELP,
         description="Figures outside one run. 'general DIR': Figs. 3/11 and 12 of the figure-eight "
         "(DIR/general_inputs.png, DIR/general_error.png, DIR/tracking/*.png). 'compare OUT.png X DIR=LABEL ...': "
         "the ultimate bound against column X of several sweep folders' summary.csv. 'worstcase DIR': redraw a "

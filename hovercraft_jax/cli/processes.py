@@ -16,8 +16,6 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 
-import jax
-
 from .common import UsageError
 
 __all__ = ["PROCESS_VARS", "ProcessGroup", "ProcessStartError", "process_group", "start_processes"]
@@ -78,6 +76,8 @@ def start_processes(group: ProcessGroup) -> None:
     """Join ``group`` (blocks until every process has joined); must run before any JAX
     computation.  Sets gloo for the CPU backend's cross-process collectives (it applies only
     to a CPU client; GPUs use their own).  Every local device is used."""
+    import jax  # JAX starts here, after the command line is parsed (``--help`` never loads it)
+
     jax.config.update("jax_cpu_collectives_implementation", "gloo")
     try:
         jax.distributed.initialize(

@@ -36,12 +36,15 @@ from .common import (
 )
 
 ORDER = 80
+#: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
+COMMAND = "replay"
+HELP = "replay a flight log against a study cell's simulated runs: is the real run typical?"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "replay",
-        help="replay a flight log against a study cell's simulated runs: is the real run typical?",
+        COMMAND,
+        help=HELP,
         description="Simulate N vehicles of a study cell (its plant and gain spreads, noise and disturbance "
         "draws, as the Monte Carlo draws them) from the logged start state of LOG.csv (columns "
         "t,x,y,theta,cs,cp) and place the log among them: its position error ||p_log(t) - p_r(t + offset)|| "

@@ -27,6 +27,9 @@ from .common import (
 )
 
 ORDER = 10
+#: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
+COMMAND = "simulate"
+HELP = "simulate one vehicle (a circle, or a cell of a study); write trajectory.csv and figures"
 
 COLUMNS = ("t", "x", "y", "theta", "vx", "vy", "omega", "x_ref", "y_ref", "theta_d", "Fs", "Fp")
 #: the circle options, which a study sets instead (refused with --study)
@@ -36,8 +39,8 @@ _DEFAULTS = {"radius": 2.0, "speed": 0.5, "duration": 60.0, "noise": 0.0, "distu
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "simulate",
-        help="simulate one vehicle (a circle, or a cell of a study); write trajectory.csv and figures",
+        COMMAND,
+        help=HELP,
         description="Simulate one vehicle tracking a circle under the paper's controller (MODEL.md), or, with "
         "--study, the nominal vehicle of one cell of a study file: its reference, controller model (vehicle.*), "
         "true plant (plant.*), gains, run settings, noise and disturbance levels and fans, without the spreads, "

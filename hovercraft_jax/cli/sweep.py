@@ -36,14 +36,17 @@ from .common import (
 )
 
 ORDER = 30
+#: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
+COMMAND = "sweep"
+HELP = "run a study (TOML) and write summary.csv, samples.npz, figures"
 #: the command that reads each analysis table of a study file
 _ANALYSIS_COMMANDS = {"worstcase": "hovercraft-mc worst-case", "tune": "hovercraft-mc tune"}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "sweep",
-        help="run a study (TOML) and write summary.csv, samples.npz, figures",
+        COMMAND,
+        help=HELP,
         description="Run every cell of a study file (studies/README.md) with N vehicles each and write "
         "DIR/summary.csv, DIR/samples.npz, DIR/study.toml, DIR/meta.json and figures. Finished cells "
         "are kept in DIR/cells/; --resume continues an interrupted run.",

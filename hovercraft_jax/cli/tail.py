@@ -42,14 +42,17 @@ from .common import (
 )
 
 ORDER = 75
+#: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
+COMMAND = "tail"
+HELP = "rare-event probabilities P(window-max error > B) by subset simulation"
 
 QUICK = {"samples": 200, "coverage_reps": 20, "replicates": 2}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "tail",
-        help="rare-event probabilities P(window-max error > B) by subset simulation",
+        COMMAND,
+        help=HELP,
         description="For each cell of a study, estimate P(max ||e|| over [transient, duration) > B) at every "
         "threshold B by subset simulation (Au & Beck 2001) over the standard-normal representation of all of a "
         "vehicle's random inputs (measurement noise sequence, disturbance, start, spreads, fans), with pCN moves, "

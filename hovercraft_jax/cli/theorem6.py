@@ -26,12 +26,15 @@ from .common import (
 )
 
 ORDER = 40
+#: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
+COMMAND = "check-theorem6"
+HELP = "run the Theorem 6 sweeps and write a report with verdicts"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "check-theorem6",
-        help="run the Theorem 6 sweeps and write a report with verdicts",
+        COMMAND,
+        help=HELP,
         description="Run the studies of studies/theorem6/ and write DIR/theorem6.md (report with figures), "
         "DIR/theorem6.json and DIR/theorem6_*.png: one verdict (supported, violated, inconclusive) per claim "
         "of MODEL.md §6, each computed by a stated rule. Sub-sweeps go to DIR/sweeps/NAME (cells/ removed).",

@@ -47,12 +47,15 @@ from .common import (
 )
 
 ORDER = 75
+#: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
+COMMAND = "tune"
+HELP = "tune the gains to minimise a Monte Carlo statistic of the error (CMA-ES), validated on fresh draws"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "tune",
-        help="tune the gains to minimise a Monte Carlo statistic of the error (CMA-ES), validated on fresh draws",
+        COMMAND,
+        help=HELP,
         description="Search the gains (gains.* named in the study's [tune] table, keys: "
         + ", ".join(TUNE_KEYS)
         + ") that minimise a summary.csv column (default ultimate_p90) in the study's worst cell, subject to "

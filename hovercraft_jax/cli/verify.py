@@ -8,12 +8,15 @@ from pathlib import Path
 from .common import UsageError, enable_x64
 
 ORDER = 50
+#: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
+COMMAND = "verify"
+HELP = "re-run a sample of a sweep's cells and check summary.csv matches exactly"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "verify",
-        help="re-run a sample of a sweep's cells and check summary.csv matches exactly",
+        COMMAND,
+        help=HELP,
         description="Re-run K finished cells of the sweep in DIR (spread evenly, first and last included) from "
         "DIR/study.toml at the precision and chunk size in DIR/meta.json, and check that their summary.csv "
         "rows and cells/NNNNN.npz arrays match the stored ones exactly; check every cell file against its "

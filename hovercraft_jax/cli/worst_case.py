@@ -43,12 +43,15 @@ from .common import (
 )
 
 ORDER = 70
+#: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
+COMMAND = "worst-case"
+HELP = "search the worst admissible disturbance (and noise) of a study's cells"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "worst-case",
-        help="search the worst admissible disturbance (and noise) of a study's cells",
+        COMMAND,
+        help=HELP,
         description="For each cell of a study, search the admissible disturbance (parametric: K pieces, a "
         "constant and M sinusoids per component, |delta_i(t)| <= level_i) that maximises the ultimate error, "
         "with one vehicle's plant and initial state fixed, by the cross-entropy method; compare with "

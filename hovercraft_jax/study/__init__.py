@@ -2,8 +2,9 @@
 
 ``schema`` (the keys, defaults and validators; typed :class:`CellConfig`), ``parse``
 (:class:`Study`, reading and writing study files), ``build`` (cells for the Monte Carlo
-layer), ``paths`` (waypoint, CSV and Python references), ``store`` (the only code that
-reads or writes a run folder), ``sweep`` (running, resuming, figure data), ``verify``
+layer), ``paths`` (waypoint, CSV and Python references), ``run_folder`` (:class:`RunFolder`,
+the only door through which a command writes its output folder, and :func:`load_run`, which
+reads any of them back), ``store`` (a sweep's layout in its folder: cells, summary), ``sweep`` (running, resuming, figure data), ``verify``
 (re-running stored cells) and ``dataset`` (a finished sweep as an ``xarray.Dataset``).  Imports only
 :mod:`hovercraft_jax.util`, :mod:`hovercraft_jax.core` and :mod:`hovercraft_jax.mc`.
 """
@@ -11,6 +12,7 @@ reads or writes a run folder), ``sweep`` (running, resuming, figure data), ``ver
 from .build import build_cell, cell_feasibility_margin, cell_margin, check_references, reference_from
 from .dataset import load_sweep
 from .parse import Study, load_study, parse_study, read_toml, to_toml
+from .run_folder import KINDS, Run, RunFolder, RunMeta, load_run
 from .schema import CellConfig, FigureSettings, StudyError, StudySettings
 from .store import (
     CellHealth,
@@ -35,6 +37,11 @@ from .sweep import (
 from .verify import CellCheck, VerifyReport, select_cells, verify_output
 
 __all__ = [
+    "KINDS",
+    "Run",
+    "RunFolder",
+    "RunMeta",
+    "load_run",
     "StudyError",
     "Study",
     "CellConfig",

@@ -28,12 +28,9 @@ altered or intact.
 from __future__ import annotations
 
 import csv
-import errno
-import fcntl
 import hashlib
 import io
 import json
-import os
 import shutil
 import tomllib
 from collections.abc import Mapping
@@ -47,6 +44,18 @@ from ..mc import SUMMARY_COLUMNS, CellHealth, CellSummary
 from ..util.io import atomic_write_bytes, atomic_write_text
 from .pairing import PAIRED_COLUMNS, PairedRow
 from .parse import Study, load_study, to_toml
+from .run_folder import (
+    LOCK_FILE,
+    META_FILE,
+    STUDY_FILE,
+    FolderLock,
+    RunFolderError,
+    _sha256,
+    csv_text,
+    fmt_value,
+    input_hashes,
+    npz_bytes,
+)
 
 __all__ = [
     "STUDY_FILE",
@@ -94,28 +103,14 @@ __all__ = [
     "load_stored_study",
 ]
 
-STUDY_FILE = "study.toml"
 SUMMARY_FILE = "summary.csv"
 SAMPLES_FILE = "samples.npz"
 PAIRED_FILE = "paired.csv"
-META_FILE = "meta.json"
 CELLS_DIR = "cells"
 INDEX_FILE = "index.json"
-LOCK_FILE = ".lock"
-
-
-class RunFolderError(ValueError):
-    """A run folder cannot be used (missing or malformed files): bad input, exit 2."""
 
 
 # ----------------------------------------------------------------------------- typed records
-
-
-def fmt_value(v: Any) -> str:
-    """The text of a value in ``summary.csv``: ``repr`` of a float (every digit), ``str`` otherwise."""
-    if isinstance(v, float):
-        return repr(v)
-    return str(v)
 
 
 def same_study(stored_text: str, study: Study) -> bool:
@@ -126,20 +121,6 @@ def same_study(stored_text: str, study: Study) -> bool:
         return [line for line in text.splitlines() if not line.startswith("chunk = ")]
 
     return results_lines(stored_text) == results_lines(to_toml(study))
-
-
-def _sha256(path: Path) -> str | None:
-    try:
-        return hashlib.sha256(path.read_bytes()).hexdigest()
-    except OSError:
-        return None
-
-
-def input_hashes(files: Mapping[str, Path]) -> dict[str, dict[str, str | None]]:
-    """``meta.json``'s ``inputs``: label (the path as the study writes it) -> ``{"path"``: the file,
-    absolute; ``"sha256"``: its SHA-256 (None if unreadable)``}`` for the files of
-    :func:`~.parse.input_files`."""
-    return {k: {"path": str(p.absolute()), "sha256": _sha256(p)} for k, p in sorted(files.items())}
 
 
 def check_inputs(out: str | Path, meta: Mapping[str, Any] | None = None) -> None:
@@ -211,73 +192,7 @@ def check_resumable(out: str | Path, study: Study, x64: bool) -> None:
 # ----------------------------------------------------------------------------- the lock
 
 
-class FolderLock:
-    """The advisory write lock of a run folder: ``fcntl.flock`` on ``DIR/.lock``, which holds the
-    writer's pid.  The OS releases it when the process ends, however it ends (a SIGKILLed run
-    never blocks its resume).  Re-entrant within a process; a second process gets
-    :class:`RunFolderError` ``DIR is in use by process N``.  Use as a context manager."""
-
-    _held: dict[Path, list[Any]] = {}  # resolved folder -> [fd, depth]
-
-    def __init__(self, out: str | Path) -> None:
-        self.out = Path(out)
-
-    def __enter__(self) -> FolderLock:
-        key = self.out.absolute()
-        if key in self._held:
-            self._held[key][1] += 1
-            return self
-        self.out.mkdir(parents=True, exist_ok=True)
-        path = self.out / LOCK_FILE
-        while True:
-            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError as exc:
-                os.close(fd)
-                if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                    raise
-                try:
-                    pid = path.read_text(encoding="utf-8").strip() or "?"
-                except (OSError, ValueError):
-                    pid = "?"
-                raise RunFolderError(
-                    f"--out = {str(self.out)!r}: {self.out} is in use by process {pid}; allowed is a folder "
-                    "no other run is writing (wait for it, or stop it and --resume)"
-                ) from None
-            try:  # the file may have been removed by its last holder meanwhile: lock the one in place
-                if os.stat(path).st_ino == os.fstat(fd).st_ino:
-                    break
-            except FileNotFoundError:
-                pass
-            os.close(fd)
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n".encode())
-        self._held[key] = [fd, 1]
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        key = self.out.absolute()
-        entry = self._held.get(key)
-        if entry is None:
-            return
-        entry[1] -= 1
-        if entry[1] == 0:
-            del self._held[key]
-            try:
-                (self.out / LOCK_FILE).unlink()  # while still holding it; a killed run leaves it (harmless)
-            except OSError:
-                pass
-            os.close(entry[0])  # releases the flock
-
-
 # ----------------------------------------------------------------------------- cell files
-
-
-def _npz_bytes(arrays: Mapping[str, np.ndarray]) -> bytes:
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    return buf.getvalue()
 
 
 def _load_npz(path: Path) -> dict[str, np.ndarray]:
@@ -335,7 +250,7 @@ def write_cell(
 ) -> None:
     """Write cell ``i``'s per-vehicle arrays (compressed, atomically), then its checksum into
     ``cells/index.json`` (``index``: the index as held by the caller, updated in place; None: read it)."""
-    data = _npz_bytes(arrays)
+    data = npz_bytes(arrays)
     atomic_write_bytes(cell_path(out, i), data)
     record_cell(out, i, data, read_cell_index(out) if index is None else index)
 
@@ -441,12 +356,9 @@ def summary_header(study: Study) -> list[str]:
 def summary_csv(study: Study, rows: Mapping[int, CellSummary]) -> str:
     """``summary.csv`` text: the header, then one row per finished cell in cell order."""
     values = study.cell_values()
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(summary_header(study))
-    for i in sorted(rows):
-        w.writerow([fmt_value(values[i][a]) for a in study.axes] + [fmt_value(v) for v in rows[i].values()])
-    return buf.getvalue()
+    return csv_text(
+        summary_header(study), ([values[i][a] for a in study.axes] + list(rows[i].values()) for i in sorted(rows))
+    )
 
 
 def summary_fields(study: Study, i: int, row: CellSummary) -> list[str]:
@@ -491,19 +403,15 @@ def read_summary(out: str | Path, study: Study) -> dict[int, list[str]]:
 
 def write_samples(out: str | Path, arrays: Mapping[str, np.ndarray]) -> None:
     """Write ``DIR/samples.npz`` (compressed, atomically)."""
-    atomic_write_bytes(Path(out) / SAMPLES_FILE, _npz_bytes(arrays))
+    atomic_write_bytes(Path(out) / SAMPLES_FILE, npz_bytes(arrays))
 
 
 def write_paired(out: str | Path, study: Study, rows: list[PairedRow]) -> None:
     """Write ``DIR/paired.csv`` (atomically): the swept values of each compared cell, then
     :data:`~.pairing.PAIRED_COLUMNS` (values as in ``summary.csv``)."""
     values = study.cell_values()
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow([*study.axes, *PAIRED_COLUMNS])
-    for row in rows:
-        w.writerow([fmt_value(values[row.cell][a]) for a in study.axes] + [fmt_value(v) for v in row.values()])
-    atomic_write_text(Path(out) / PAIRED_FILE, buf.getvalue())
+    table = ([values[row.cell][a] for a in study.axes] + list(row.values()) for row in rows)
+    atomic_write_text(Path(out) / PAIRED_FILE, csv_text([*study.axes, *PAIRED_COLUMNS], table))
 
 
 def read_samples(out: str | Path) -> dict[str, np.ndarray]:

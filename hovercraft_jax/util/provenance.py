@@ -13,7 +13,6 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-import jax
 import numpy as np
 
 __all__ = ["package_version", "git_commit", "git_dirty", "environment"]
@@ -50,6 +49,8 @@ def git_dirty() -> bool | None:
 
 def environment() -> dict[str, Any]:
     """Versions, devices, precision and code state of this process (JSON-ready)."""
+    import jax  # noqa: PLC0415 - not at import: ``hovercraft-mc --version`` reads the package version without JAX
+
     return {
         "package": package_version(),
         "jax": jax.__version__,
