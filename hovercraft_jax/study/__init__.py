@@ -4,7 +4,8 @@
 (:class:`Study`, reading and writing study files), ``build`` (cells for the Monte Carlo
 layer), ``paths`` (waypoint, CSV and Python references), ``run_folder`` (:class:`RunFolder`,
 the only door through which a command writes its output folder, and :func:`load_run`, which
-reads any of them back), ``store`` (a sweep's layout in its folder: cells, summary), ``sweep`` (running, resuming, figure data), ``verify``
+reads any of them back), ``store`` (a sweep's layout in its folder: cells, summary), ``sweep``
+(running, resuming, figure data), ``verify``
 (re-running stored cells) and ``dataset`` (a finished sweep as an ``xarray.Dataset``).  Imports only
 :mod:`hovercraft_jax.util`, :mod:`hovercraft_jax.core` and :mod:`hovercraft_jax.mc`.
 """
