@@ -10,6 +10,7 @@ anything; ``oracle`` imports nothing from the package (its independence is its p
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -179,3 +180,110 @@ def _package_aliases(tree: ast.AST) -> set[str]:
 def test_oracle_is_independent() -> None:
     deps = [t for t, _, _ in _imports(MODULES["hovercraft_jax.oracle"]) if t != "<external>"]
     assert deps == [], f"oracle.py imports the package: {deps}"
+
+
+#: calls that open, read or write a file, or build provenance: none in cli/ (a command wires; the
+#: run folder, the analyses and the figures do the I/O)
+_FILE_CALLS = {
+    "open",
+    "mkdir",
+    "read_text",
+    "write_text",
+    "read_bytes",
+    "write_bytes",
+    "unlink",
+    "rmtree",
+    "atomic_write_text",
+    "atomic_write_bytes",
+    "atomic_write_with",
+    "environment",
+    "savez",
+    "savez_compressed",
+    "dump",
+}
+#: modules whose use means parsing or writing files: none in cli/
+_FILE_MODULES = {"csv", "tomllib", "pickle", "shelve"}
+
+
+def _called_name(node: ast.Call) -> str | None:
+    f = node.func
+    return f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else None
+
+
+@pytest.mark.parametrize("path", sorted((PKG / "cli").glob("*.py")), ids=lambda p: p.name)
+def test_cli_modules_only_wire(path: Path) -> None:
+    """No file access and no metadata building in a CLI module: no call of the names above, no
+    ``np.load``/``np.save``, no import of csv/tomllib, no ``meta``-named dict."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    bad = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call):
+            name = _called_name(node)
+            base = node.func.value if isinstance(node.func, ast.Attribute) else None
+            if name in _FILE_CALLS or (name in {"load", "save"} and isinstance(base, ast.Name) and base.id == "np"):
+                bad.append(f"{path.name}:{node.lineno}: {name}()")
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            mods = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+            bad += [f"{path.name}:{node.lineno}: import {m}" for m in mods if m.split(".")[0] in _FILE_MODULES]
+        elif isinstance(node, ast.Assign) and isinstance(node.value, ast.Dict):
+            names = [t.id for t in node.targets if isinstance(t, ast.Name)]
+            bad += [f"{path.name}:{node.lineno}: {n} = {{...}}" for n in names if "meta" in n]
+    assert not bad, "a CLI module does file I/O or builds metadata:\n" + "\n".join(bad)
+
+
+def test_private_jax_imports_only_in_perf() -> None:
+    """JAX's private modules (``jax._src``, ``jaxlib._*``, ``jax._*``) are measurement tooling's
+    business: only ``perf`` may import them."""
+    bad = []
+    for mod, path in MODULES.items():
+        if _layer(mod) == "perf":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = (
+                [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else [node.module or ""]
+                if isinstance(node, ast.ImportFrom)
+                else []
+            )
+            for n in names:
+                parts = n.split(".")
+                if parts[0] in {"jax", "jaxlib"} and any(p.startswith("_") for p in parts[1:]):
+                    bad.append(f"{path.relative_to(ROOT)}:{node.lineno}: {n}")
+    assert not bad, "private JAX imports outside perf/:\n" + "\n".join(bad)
+
+
+#: an issue number: "issue #12", "issues #7, #17", "issue 14", "(#16)", "#7's"
+_ISSUE = re.compile(r"\bissues? #?\d+|\(#\d+\)|#\d+'s\b|\bissues #\d+")
+#: where a reader meets the project's text: the package, tests, studies, docs, the README, the
+#: reproduction script and a generated report
+_TEXT = [
+    *sorted(PKG.rglob("*.py")),
+    *sorted(p for p in (ROOT / "tests").rglob("*.py") if p.name != "test_architecture.py"),  # its examples aside
+    *sorted((ROOT / "studies").rglob("*.toml")),
+    *sorted((ROOT / "studies").rglob("*.md")),
+    *sorted((ROOT / "docs").rglob("*.md")),
+    ROOT / "README.md",
+    ROOT / "results" / "reproduce.sh",
+    ROOT / "results" / "theorem6" / "theorem6.md",
+    ROOT / "results" / "theorem6" / "theorem6.json",
+]
+
+
+def test_no_issue_numbers_in_the_projects_text() -> None:
+    """A reader of the project cannot open the tracker's numbers: the text says the reason."""
+    bad = [
+        f"{p.relative_to(ROOT)}:{n}: {line.strip()[:100]}"
+        for p in _TEXT
+        if p.is_file()
+        for n, line in enumerate(p.read_text(encoding="utf-8").splitlines(), start=1)
+        if _ISSUE.search(line)
+    ]
+    assert not bad, "issue numbers:\n" + "\n".join(bad)
+
+
+def test_the_issue_number_pattern_finds_what_it_should() -> None:
+    hits = ["search (issues #7, #17)", "review (issue #12) had", "front (issue 14):", "runs (#16): a", "#7's"]
+    misses = ["Table 2 (19)", "claim 3 of Theorem 6", "color #1f77b4", "x[#] = 5", "Remark 7 front"]
+    assert all(_ISSUE.search(h) for h in hits), [h for h in hits if not _ISSUE.search(h)]
+    assert not any(_ISSUE.search(m) for m in misses), [m for m in misses if _ISSUE.search(m)]

@@ -26,7 +26,6 @@ Several processes (hosts): ``HOVERCRAFT_COORDINATOR``, ``HOVERCRAFT_NUM_PROCESSE
 from __future__ import annotations
 
 import argparse
-import ast
 import importlib
 import os
 import pkgutil
@@ -39,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from ..util.provenance import package_version
+from ..util.source import literal_constants
 from ..util.xla_flags import cpu_has_avx512, cpu_xla_flags
 from .common import OneLineParser, UsageError
 from .processes import PROCESS_VARS, ProcessStartError, process_group, start_processes
@@ -69,18 +69,6 @@ class Command:
     module: str
 
 
-def _constants(path: Path) -> dict[str, Any]:
-    """The literal top-level ``NAME = value`` assignments of the module at ``path`` (not imported)."""
-    out: dict[str, Any] = {}
-    for node in ast.parse(path.read_text(encoding="utf-8")).body:
-        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
-            try:
-                out[node.targets[0].id] = ast.literal_eval(node.value)
-            except ValueError:
-                continue
-    return out
-
-
 def command_table() -> list[Command]:
     """Every subcommand, in ``--help`` order, read from its module's source: a module of this
     package with a literal ``COMMAND`` is a command."""
@@ -88,7 +76,7 @@ def command_table() -> list[Command]:
     for info in pkgutil.iter_modules(__path__):
         if info.name.startswith("_"):
             continue
-        consts = _constants(Path(__path__[0]) / f"{info.name}.py")
+        consts = literal_constants(Path(__path__[0]) / f"{info.name}.py")
         if isinstance(consts.get("COMMAND"), str):
             commands.append(
                 Command(consts["COMMAND"], str(consts.get("HELP", "")), int(consts.get("ORDER", 100)), info.name)
@@ -123,15 +111,10 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
 
 def default_cpu_flags() -> None:
     """Set :func:`cpu_xla_flags` in ``XLA_FLAGS`` for this process and its children (see the
-    module docstring), unless JAX has already started (then nothing changes)."""
-    if "jax" in sys.modules:  # JAX may have started: then nothing changes
-        try:
-            from jax._src import xla_bridge
-
-            if xla_bridge.backends_are_initialized():
-                return
-        except (ImportError, AttributeError):  # pragma: no cover - private API moved
-            return
+    module docstring), unless JAX is already loaded (then nothing changes: its backends may have
+    started, and the flags are read once)."""
+    if "jax" in sys.modules:  # JAX may have started its backends (a test process): then nothing changes
+        return
     flags = cpu_xla_flags(
         os.environ.get("XLA_FLAGS", ""),
         cpu_devices=os.environ.get("HOVERCRAFT_CPU_DEVICES", ""),

@@ -17,6 +17,8 @@ from pathlib import Path
 from types import ModuleType, TracebackType
 from typing import Any, NoReturn
 
+from ..util.clock import process_age
+
 __all__ = [
     "figure_module",
     "UsageError",
@@ -45,18 +47,6 @@ __all__ = [
 ALWAYS_KEEP = (".lock",)
 
 
-def _process_age() -> float:
-    """Seconds since this process started [s] (Linux, from /proc; 0 where it cannot tell)."""
-    try:
-        with open("/proc/self/stat", encoding="ascii") as fh:
-            start_ticks = float(fh.read().rsplit(")", 1)[1].split()[19])
-        with open("/proc/uptime", encoding="ascii") as fh:
-            uptime = float(fh.read().split()[0])
-        return max(uptime - start_ticks / os.sysconf("SC_CLK_TCK"), 0.0)
-    except (OSError, ValueError, IndexError, AttributeError):
-        return 0.0
-
-
 #: when this module was imported: the start where /proc cannot tell the process's
 _IMPORTED = time.perf_counter()
 
@@ -66,7 +56,7 @@ def command_seconds() -> float:
     what a fresh ``hovercraft-mc`` process spends before its work (the interpreter, the imports,
     the validation), which an estimate counts as setup.  In a process that ran other work first
     (a test session) it over-counts."""
-    return _process_age() or time.perf_counter() - _IMPORTED
+    return process_age() or time.perf_counter() - _IMPORTED
 
 
 class UsageError(Exception):
