@@ -1,8 +1,12 @@
 """Test configuration: float64 strict dtype promotion and rank promotion that raises, for every test (as
-diffrax/equinox do), and the hypothesis profiles (``ci`` default, ``thorough``)."""
+diffrax/equinox do), the hypothesis profiles (``ci`` default, ``thorough``), and one persistent JAX
+compilation cache (:data:`COMPILATION_CACHE`) shared by the test process and every command it runs in a
+subprocess: a program compiled once is loaded, not compiled again (the cache holds compiled programs,
+keyed by their HLO, options and versions, never results)."""
 
 import os
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -15,6 +19,14 @@ except ModuleNotFoundError as exc:  # the tests run in a Python without the proj
         "with the Python of the environment it is installed in"
     ) from None
 
+#: under pytest's cache folder: a fresh clone starts empty, an edit loop reuses what it compiled
+COMPILATION_CACHE = Path(__file__).resolve().parents[1] / ".pytest_cache" / "jax-compilation-cache"
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(COMPILATION_CACHE))  # inherited by subprocesses
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.2")
+jax.config.update("jax_compilation_cache_dir", os.environ["JAX_COMPILATION_CACHE_DIR"])
+jax.config.update(
+    "jax_persistent_cache_min_compile_time_secs", float(os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"])
+)
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_dtype_promotion", "strict")
 jax.config.update("jax_numpy_rank_promotion", "raise")
