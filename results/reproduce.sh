@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate every committed output under results/ (full size) with the installed
 # package: `bash results/reproduce.sh`.  About 35 minutes on a 2-core machine, the benchmark
-# (results/benchmarks.*, last, on a quiet machine; needs the `bench` extra for its Numba rows) included.
+# (results/bench/, last, on a quiet machine; needs the `bench` extra for its Numba rows) included.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 run() { echo "+ $*" >&2; "$@"; }
@@ -24,7 +24,7 @@ run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase --fo
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise --force
 run hovercraft-mc worst-case studies/worstcase_nonoise.toml --out results/worstcase/nonoise_box --bound box --force
 run hovercraft-mc worst-case studies/worstcase.toml --out results/worstcase/box --bound box --search disturbance \
-    --seeds 0 --population 192 --generations 30 --force  # issue #7's disturbance-only search, unchanged
+    --seeds 0 --population 192 --generations 30 --force  # the first release's disturbance-only search, kept as a baseline
 run hovercraft-mc tail studies/radius.toml --threshold 0.15 0.155 0.16 0.165 0.17 0.175 0.18 0.185 0.19 0.195 0.2 0.205 0.21 0.215 0.22 0.225 0.23 0.235 0.24 0.245 0.25 0.255 0.26 0.265 0.27 0.275 0.28 0.285 0.29 0.295 0.3 \
     --out results/tail --samples 500 --replicates 4 --crude-vehicles 1000 --coverage-reps 200 --force
 run hovercraft-mc tune studies/experiment.toml --out results/tune/experiment --force
@@ -32,4 +32,4 @@ run hovercraft-mc tune studies/radius.toml --out results/tune/radius --force
 run hovercraft-mc tune studies/tune_pareto.toml --pareto --out results/tune/pareto --force
 run hovercraft-mc check-theorem6 --out results/theorem6 --worst-case results/worstcase --tail results/tail --force
 for d in results/radius results/noise; do run hovercraft-mc verify "$d"; done
-run hovercraft-mc bench --out results
+run hovercraft-mc bench --out results/bench --force  # one folder per machine: another machine, another --out

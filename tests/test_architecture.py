@@ -220,6 +220,8 @@ def test_cli_modules_only_wire(path: Path) -> None:
         if isinstance(node, ast.Call):
             name = _called_name(node)
             base = node.func.value if isinstance(node.func, ast.Attribute) else None
+            if name == "open" and base is not None and any(k.arg == "command" for k in node.keywords):
+                continue  # RunFolder.open(command=...): the run folder's door, not a file
             if name in _FILE_CALLS or (name in {"load", "save"} and isinstance(base, ast.Name) and base.id == "np"):
                 bad.append(f"{path.name}:{node.lineno}: {name}()")
         elif isinstance(node, (ast.Import, ast.ImportFrom)):

@@ -4,14 +4,13 @@
 reference inputs (u1r, u2r) over one period, its feasibility margins, the inputs of two
 circles for comparison, the feasible and D-feasible regions of the default vehicle,
 and the noise-free run of each controller from the origin at rest.
-:func:`compare_series`: the ultimate-bound quantiles against a swept value, read
-from several sweep folders' summary.csv.  Nothing here draws (see
-:mod:`hovercraft_jax.figures.general` and :mod:`hovercraft_jax.figures.compare`).
+:func:`compare_series`: the ultimate-bound quantiles against a swept value, read from several
+sweep folders' summary.csv (through :func:`~hovercraft_jax.study.run_folder.load_run`).  Nothing
+here draws (see :mod:`hovercraft_jax.figures.general` and :mod:`hovercraft_jax.figures.compare`).
 """
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +23,7 @@ from ..core.params import CONTROLLERS, RunSettings, VehicleParams
 from ..core.plant import normalised_inputs
 from ..core.reference import Circle, Lissajous
 from ..core.simulate import single_run
+from ..study.run_folder import RunFolderError, load_run
 
 __all__ = [
     "CIRCLE_RADII",
@@ -150,19 +150,26 @@ def general_data(*, duration: float = 80.0) -> GeneralData:
 
 
 def summary_rows(folder: str | Path) -> list[dict[str, str]]:
-    """The rows of ``folder/summary.csv`` (column -> text)."""
-    with open(Path(folder) / "summary.csv", newline="") as f:
-        return list(csv.DictReader(f))
+    """The rows of the sweep folder ``folder``'s summary.csv (column -> text); a folder that is not
+    a sweep's raises :class:`RunFolderError` in one line."""
+    run = load_run(folder)
+    if run.kind != "sweep":
+        raise RunFolderError(f"{folder}: a {run.kind} run folder; allowed is the --out folder of hovercraft-mc sweep")
+    return run.table("summary.csv")
 
 
 def compare_series(
     folders: Sequence[str | Path], labels: Sequence[str], *, x: str, where: Mapping[str, str] | None = None
 ) -> dict[str, FamilySeries]:
     """label -> the ultimate bound of that sweep folder against column ``x``, read from its
-    summary.csv; ``where`` keeps only rows with these column values (compared as text)."""
+    summary.csv; ``where`` keeps only rows with these column values (compared as text).  A folder
+    that is not a sweep's, or whose summary.csv has no column ``x``, raises ``ValueError`` in one line."""
     series = {}
     for folder, label in zip(folders, labels, strict=False):
-        rows = [r for r in summary_rows(folder) if all(r.get(k) == v for k, v in (where or {}).items())]
+        rows = summary_rows(folder)
+        if rows and x not in rows[0]:
+            raise ValueError(f"X = {x!r}: not a column of {folder}/summary.csv; allowed: {', '.join(rows[0])}")
+        rows = [r for r in rows if all(r.get(k) == v for k, v in (where or {}).items())]
         rows.sort(key=lambda r: float(r[x]))
         q = {name: np.asarray([float(r[f"ultimate_{name}"]) for r in rows]) for name in ("p50", "p90", "max")}
         series[label] = FamilySeries(x=np.asarray([float(r[x]) for r in rows]), **q)

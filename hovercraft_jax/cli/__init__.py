@@ -16,7 +16,7 @@ JAX starts).  Results are bit-identical whatever the count.  Set
 ``--xla_force_host_platform_device_count`` in ``XLA_FLAGS`` (then it is left alone).
 On a CPU with AVX-512 it also asks XLA for 512-bit vectors
 (``--xla_cpu_prefer_vector_width=512``; XLA's default is 256): the same results bit for bit,
-about 1.3-1.6x the rate here (results/benchmarks.md); your own value of that flag is left alone.
+about 1.3-1.6x the rate here (results/bench/NOTES.md); your own value of that flag is left alone.
 On a GPU machine the GPUs are the devices and these settings do nothing.
 
 Several processes (hosts): ``HOVERCRAFT_COORDINATOR``, ``HOVERCRAFT_NUM_PROCESSES`` and

@@ -3,11 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
-
-import numpy as np
 
 from ..analyses.calibrate import (
     CORRELATION_LIMIT,
@@ -22,21 +19,13 @@ from ..analyses.calibrate import (
     Calibration,
     CalibrationOptions,
     calibrate,
+    check_logs,
     parse_hold,
 )
-from ..analyses.calibrate.files import calibration_record, delay_sentence, lag_sentence, study_noise, vehicle_toml
+from ..analyses.calibrate.files import delay_sentence, lag_sentence, log_files, save_calibration, study_noise
 from ..study.flightlog import read_log
-from ..util.io import atomic_write_text
-from ..util.provenance import environment
-from .common import (
-    StopOnSignal,
-    add_output_options,
-    check_output_dir,
-    enable_x64,
-    eprint,
-    figure_module,
-    positive_float,
-)
+from ..study.run_folder import RunFolder
+from .common import StopOnSignal, add_output_options, enable_x64, eprint, figure_module, positive_float
 
 ORDER = 85
 #: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
@@ -176,6 +165,24 @@ def _quality_lines(cal: Calibration) -> list[str]:
     return lines
 
 
+def _figures(cal: Calibration, folder: Path) -> list[Path]:
+    """The figures of every log (``pose_``, ``residuals_``, ``histogram_<stem>.png``) in ``folder``."""
+    figures = figure_module("calibrate")
+    data = [
+        figures.LogFigureData(
+            name=lf.log.stem,
+            t=lf.log.t,
+            logged=lf.logged,
+            simulated=lf.simulated,
+            residual=lf.residual,
+            sigma=cal.sigma,
+            sigma_estimated=cal.sigma_estimated,
+        )
+        for lf in cal.logs
+    ]
+    return figures.calibration_figures(data, folder)
+
+
 def run(args: argparse.Namespace) -> int:
     hold: dict[str, float] = {}
     for text in args.hold:
@@ -191,32 +198,17 @@ def run(args: argparse.Namespace) -> int:
         camera_noise=args.camera_noise,
         fit_lag=args.fit_lag,
     )
-    check_output_dir(args.out, force=args.force)
+    folder = RunFolder(args.out, "calibrate")
+    folder.check(force=args.force)
     logs = [read_log(p) for p in args.logs]  # a bad log: LogError (a ValueError), one line, exit 2
+    check_logs(logs)
     enable_x64(args.x64)
-    with StopOnSignal("interrupted: nothing written", interrupt=True):
-        cal = calibrate(logs, options, progress=lambda msg: eprint(msg, flush=True))
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "vehicle.toml", vehicle_toml(cal))
-    record = calibration_record(cal, environment=environment())
-    atomic_write_text(out / "calibration.json", json.dumps(record, indent=2) + "\n")
-    written = [out / "vehicle.toml", out / "calibration.json"]
-    if not args.no_figures:
-        figures = figure_module("calibrate")
-        data = [
-            figures.LogFigureData(
-                name=lf.log.stem,
-                t=lf.log.t,
-                logged=np.where(np.isfinite(lf.simulated), lf.log.pose, np.nan),
-                simulated=lf.simulated,
-                residual=lf.residual,
-                sigma=cal.sigma,
-                sigma_estimated=cal.sigma_estimated,
-            )
-            for lf in cal.logs
-        ]
-        written += figures.calibration_figures(data, out)
+    with folder.open(command=args.command_line, inputs=log_files(logs), options=options) as out:
+        with StopOnSignal("interrupted: no results written (meta.json says complete = false)", interrupt=True):
+            cal = calibrate(logs, options, progress=lambda msg: eprint(msg, flush=True))
+        written = save_calibration(out, cal)
+        figures = [] if args.no_figures else _figures(cal, out.path)
+        out.finish(figures=figures, quality=cal.quality.verdict if cal.quality else None, converged=cal.converged)
     print("calibrated vehicle:")
     for line in _summary(cal):
         print(line)
@@ -226,6 +218,6 @@ def run(args: argparse.Namespace) -> int:
         print(line)
     if not cal.converged:
         print("warning: the last fit stopped before its convergence criterion; the estimates may be rough")
-    for w in written:
+    for w in [*written, *figures]:
         print(f"wrote {w}")
     return 0

@@ -8,7 +8,6 @@ import argparse
 import importlib
 import math
 import os
-import shutil
 import signal
 import sys
 import threading
@@ -28,13 +27,11 @@ __all__ = [
     "float_triple",
     "enable_x64",
     "add_output_options",
-    "check_output_dir",
     "positive_count",
     "eprint",
     "add_dry_run",
     "add_study_options",
     "study_cell",
-    "probe_write",
     "StopOnSignal",
     "estimate_lines",
     "wall_parts",
@@ -42,9 +39,6 @@ __all__ = [
     "human_bytes",
     "human_seconds",
 ]
-
-#: names that may be in an output folder without making it "not empty" (the lock file)
-ALWAYS_KEEP = (".lock",)
 
 
 #: when this module was imported: the start where /proc cannot tell the process's
@@ -183,9 +177,9 @@ def study_cell(args: argparse.Namespace, conflicts: tuple[str, ...], overrides: 
             f"{names} with --study = {str(args.study)!r}: allowed is --study alone (the study sets "
             "these; edit its [scenario], or drop --study)"
         )
-    from ..study import load_study  # the study layer loads JAX: only with --study
+    from ..analyses.study_file import load_study_file  # the study layer loads JAX: only with --study
 
-    study = load_study(args.study, overrides=overrides)
+    study = load_study_file(args.study, overrides=overrides)
     n = len(study.cells())
     i = 0 if args.cell is None else args.cell
     if not 0 <= i < n:
@@ -193,74 +187,6 @@ def study_cell(args: argparse.Namespace, conflicts: tuple[str, ...], overrides: 
             f"--cell = {args.cell}: allowed is a cell index 0 .. {n - 1} ({args.study} has {n} cell{'s' * (n != 1)})"
         )
     return study, i
-
-
-def check_output_dir(
-    out: Path, *, force: bool, resume: bool = False, resumable: bool = False, keep: tuple[str, ...] = ()
-) -> None:
-    """Refuse an unusable output folder before anything is computed: the checks, then
-    :func:`probe_write` (which leaves nothing behind).
-
-    ``resumable``: the command has ``--resume`` (the message offers it); ``keep``: names that
-    may be in DIR without making it "not empty" (e.g. a ``.gitignore``)."""
-    if resume and force:
-        raise UsageError("--resume and --force: allowed is one of them (continue the run in DIR, or replace it)")
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out = {str(out)!r}: exists and is not a folder; allowed is a new or empty folder")
-    keep = (*keep, *ALWAYS_KEEP)
-    if out.exists() and any(p.name not in keep for p in out.iterdir()) and not (resume or force):
-        more = "add --resume to continue the run in it or " if resumable else ""
-        raise UsageError(
-            f"--out = {str(out)!r}: the folder is not empty; allowed is a new or empty folder, "
-            f"or {more}--force to replace its results"
-        )
-    if resume and not (out / "study.toml").exists():
-        raise UsageError(
-            f"--out = {str(out)!r}: holds no study.toml, so there is nothing to --resume; allowed "
-            "is the folder of an earlier run"
-        )
-    probe = out if out.exists() else next((p for p in out.absolute().parents if p.exists()), Path("."))
-    if not probe.is_dir():
-        raise UsageError(
-            f"--out = {str(out)!r}: {str(probe)!r} is not a folder; allowed is a path inside a writable folder"
-        )
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise UsageError(
-            f"--out = {str(out)!r}: {str(probe)!r} is not writable; allowed is a path inside a writable folder"
-        )
-    probe_write(out)
-
-
-def probe_write(out: Path) -> None:
-    """Create ``out`` (and missing parents), write, fsync and remove a file in it, then remove
-    the folders it created: a folder that cannot be written fails here, at once, with one line,
-    and leaves nothing behind."""
-    created: Path | None = None
-    for parent in [out, *out.absolute().parents]:
-        if parent.exists():
-            break
-        created = parent
-    probe = out / f".probe-{os.getpid()}"
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        try:
-            os.write(fd, b"probe\n")
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-    except OSError as exc:
-        raise UsageError(
-            f"--out = {str(out)!r}: cannot write there ({exc.strerror or exc}); allowed is a path inside a "
-            "writable folder"
-        ) from None
-    finally:
-        try:
-            probe.unlink(missing_ok=True)
-        except OSError:
-            pass
-        if created is not None:
-            shutil.rmtree(created, ignore_errors=True)
 
 
 class StopOnSignal:

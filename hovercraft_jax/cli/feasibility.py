@@ -5,19 +5,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 
-from ..core.feasibility import d_feasibility_margin, feasibility_margin
-from ..core.params import VehicleParams
-from ..core.reference import Circle, path_speeds
-from ..study.build import (
-    cell_feasibility_margin,
-    cell_margin,
-    cell_speeds,
-    cell_warning,
-    check_references,
-    plant_of,
-)
+from ..analyses.feasibility import cell_feasibility, circle_feasibility
 from .common import UsageError, add_study_options, eprint, positive_float, study_cell
 
 ORDER = 20
@@ -52,33 +41,17 @@ def run(args: argparse.Namespace) -> int:
     if chosen is None:
         if args.radius is None or args.speed is None:
             raise UsageError("--radius and --speed: allowed is both (a circle), or --study STUDY.toml")
-        ref = Circle(radius=args.radius, speed=args.speed)
-        veh = VehicleParams()
-        horizon = 2 * math.pi * args.radius / args.speed  # one lap
-        dm = float(d_feasibility_margin(ref, veh, horizon=horizon))
-        fm = float(feasibility_margin(ref, veh, horizon=horizon))
-        speeds = path_speeds(ref, horizon=horizon)
-        res = {"radius": args.radius, "speed": args.speed}
-        head = f"R = {args.radius:g} m, v = {args.speed:g} m/s"
+        f = circle_feasibility(args.radius, args.speed)
     else:
-        study, i = chosen
-        check_references(study)
-        warning = cell_warning(study, i)
-        if warning:
-            eprint(warning)
-        cfg = study.cells()[i]
-        dm, fm = cell_margin(cfg, study.settings), cell_feasibility_margin(cfg, study.settings)
-        speeds = cell_speeds(cfg, study.settings)
-        vehicle = "plant" if plant_of(cfg) is not None else "vehicle"
-        res = {"study": study.path, "cell": i, "horizon": float(study.settings.duration), "for": vehicle}
-        head = f"{study.path}: {study.cell_label(i)}, [0, {study.settings.duration:g}] s, for its nominal {vehicle}"
-    res.update(d_feasibility_margin=dm, feasibility_margin=fm, d_feasible=dm > 0, feasible=fm > 0)
-    res.update(mean_speed=speeds.mean, peak_speed=speeds.peak, speed_span=speeds.span, periodic=speeds.periodic)
+        f = cell_feasibility(*chosen)
+    if f.warning:
+        eprint(f.warning)
     if args.json:
-        print(json.dumps(res))
+        print(json.dumps(f.record()))
     else:
+        fm, dm, speeds = f.margin, f.d_margin, f.speeds
         over = f"one period, {speeds.span:.4g} s" if speeds.periodic else f"[0, {speeds.span:g}] s: no period"
-        print(head)
+        print(f.what)
         print(f"feasibility margin   {fm:+.4f}  ({'feasible' if fm > 0 else 'NOT feasible'})")
         print(f"D-feasibility margin {dm:+.4f}  ({'D-feasible' if dm > 0 else 'NOT D-feasible'})")
         print(f"path speed           mean {speeds.mean:.4g} m/s, peak {speeds.peak:.4g} m/s  (over {over})")

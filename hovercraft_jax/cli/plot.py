@@ -8,9 +8,11 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from ..analyses.general import compare_series, general_data, summary_rows
+from ..analyses.general import compare_series, general_data
+from ..analyses.worstcase.figure_data import figure_data
+from ..analyses.worstcase.run import worstcase_run
 from ..study.build import axis_label
-from .common import UsageError, positive_float
+from .common import UsageError, figure_module, positive_float
 
 ORDER = 70
 #: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
@@ -58,18 +60,10 @@ def _shallow(obj: Any) -> dict[str, Any]:
     return {f.name: getattr(obj, f.name) for f in fields(obj)}
 
 
-def _figures() -> Any:
-    from ..figures import common, compare, general, worstcase  # matplotlib: only when drawing
-
-    common.use_agg()
-    return compare, general, worstcase
-
-
 def run_general(args: argparse.Namespace) -> int:
-    args.out.mkdir(parents=True, exist_ok=True)
     data = general_data(duration=args.duration)
     kwargs = _shallow(data) | {"regions": _shallow(data.regions)}
-    for path in _figures()[1].general_figures(args.out, **kwargs):
+    for path in figure_module("general").general_figures(args.out, **kwargs):
         print(f"wrote {path}")
     return 0
 
@@ -77,14 +71,8 @@ def run_general(args: argparse.Namespace) -> int:
 def run_compare(args: argparse.Namespace) -> int:
     pairs = [_pair(f, "DIR=LABEL") for f in args.folders]
     where = dict(_pair(w, "COL=VAL") for w in args.where)
-    for folder, _ in pairs:
-        if not (Path(folder) / "summary.csv").is_file():
-            raise UsageError(f"{folder!r}: holds no summary.csv; allowed is a sweep output folder")
-        rows = summary_rows(folder)
-        if rows and args.x not in rows[0]:
-            raise UsageError(f"X = {args.x!r}: not a column of {folder}/summary.csv; allowed: {', '.join(rows[0])}")
     series = compare_series([Path(d) for d, _ in pairs], [lab for _, lab in pairs], x=args.x, where=where)
-    path = _figures()[0].compare_figure(
+    path = figure_module("compare").compare_figure(
         {label: _shallow(s) for label, s in series.items()},
         args.out,
         xlabel=axis_label(args.x),
@@ -96,8 +84,7 @@ def run_compare(args: argparse.Namespace) -> int:
 
 
 def run_worstcase(args: argparse.Namespace) -> int:
-    if not (args.folder / "worstcase.csv").is_file():
-        raise UsageError(f"{str(args.folder)!r}: holds no worstcase.csv; allowed is a worst-case output folder")
-    for path in _figures()[2].worstcase_replot(args.folder):
+    data = figure_data(worstcase_run(args.folder))
+    for path in figure_module("worstcase").worstcase_figures(data, args.folder):
         print(f"wrote {path}")
     return 0

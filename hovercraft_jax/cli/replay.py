@@ -18,17 +18,19 @@ from ..analyses.replay import (
     TYPICAL_RANGE,
     Replay,
     ReplayOptions,
+    plan_replay,
     replay,
-    write_replay,
+    replay_inputs,
+    save_replay,
 )
+from ..analyses.study_file import load_study_file
 from ..study.build import check_references
 from ..study.flightlog import read_log
-from ..study.parse import load_study
+from ..study.run_folder import RunFolder
 from .common import (
     StopOnSignal,
     UsageError,
     add_output_options,
-    check_output_dir,
     enable_x64,
     eprint,
     figure_module,
@@ -207,6 +209,27 @@ def variants_table(r: Replay) -> str:
     return "\n".join([head, *lines, *(["(" + "; ".join(div) + ")"] if div else []), "(*: the study's own)"])
 
 
+def _figures(r: Replay, out: RunFolder) -> list[Path]:
+    """``replay_error.png`` and ``replay_switching.png`` of the study's own variant in ``out``."""
+    figures = figure_module("replay")
+    c = r.comparison
+    title = f"{Path(r.log).name} vs {Path(r.study).name} cell {r.cell} ({r.vehicles} runs)"
+    return [
+        figures.replay_error(
+            c.t, c.bands, c.log_error, out.figure_path("replay_error.png"), transient=r.transient, title=title
+        ),
+        figures.replay_switching(
+            c.window_t,
+            c.rate_bands,
+            c.log_rates,
+            out.figure_path("replay_switching.png"),
+            window=SWITCH_WINDOW,
+            transient=r.transient,
+            title=title,
+        ),
+    ]
+
+
 def run(args: argparse.Namespace) -> int:
     for name in ("vehicles", "chunk"):
         value = getattr(args, name)
@@ -217,10 +240,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--{name} = {getattr(args, name)}: allowed is an integer >= 0")
     vary = _axes(args.vary)
     enable_x64(args.x64)
-    study = load_study(args.study, quick=args.quick)
+    study = load_study_file(args.study, quick=args.quick)
     log = read_log(args.log)
-    out: Path = args.out
-    check_output_dir(out, force=args.force)
+    folder = RunFolder(args.out, "replay")
+    folder.check(force=args.force)
     check_references(study)  # as every command that runs a study: its references and plausibility warnings
     options = ReplayOptions(
         cell=args.cell,
@@ -231,35 +254,19 @@ def run(args: argparse.Namespace) -> int:
         chunk=args.chunk,
         vary=vary,
     )
+    plan = plan_replay(log, study, options)  # bad options: one line, exit 2, before the folder is opened
     header = f"replay: {log.path} ({log.duration:g} s, {len(log.segments)} segment(s)) against {study.path}"
     t0 = time.perf_counter()
-    with StopOnSignal("stopping (nothing is written) ...", interrupt=True):
-        r = replay(log, study, options, progress=_progress(header))
-    written = write_replay(r, out)
-    if not args.no_figures:
-        figures = figure_module("replay")
-        c = r.comparison
-        title = f"{Path(r.log).name} vs {Path(r.study).name} cell {r.cell} ({r.vehicles} runs)"
-        written.append(
-            figures.replay_error(
-                c.t, c.bands, c.log_error, out / "replay_error.png", transient=r.transient, title=title
-            )
-        )
-        written.append(
-            figures.replay_switching(
-                c.window_t,
-                c.rate_bands,
-                c.log_rates,
-                out / "replay_switching.png",
-                window=SWITCH_WINDOW,
-                transient=r.transient,
-                title=title,
-            )
-        )
+    with folder.open(command=args.command_line, inputs=replay_inputs(log, study), options=options) as out:
+        with StopOnSignal("stopping (no results written; meta.json says complete = false) ...", interrupt=True):
+            r = replay(log, study, options, plan=plan, progress=_progress(header))
+        written = save_replay(out, r)
+        figures = [] if args.no_figures else _figures(r, out)
+        out.finish(figures=figures, typical=r.own.corrected.typical, vehicles=r.vehicles, seed=r.seed)
     print(verdict_text(r))
     if len(r.variants) > 1:
         print(variants_table(r))
-    for w in written:
+    for w in [*written, *figures]:
         print(f"wrote {w}")
     print(f"done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0

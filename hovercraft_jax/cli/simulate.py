@@ -3,23 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import io
 from pathlib import Path
 
-import numpy as np
-
-from ..core.params import RunSettings, VehicleParams, is_multiple
-from ..core.reference import Circle
-from ..core.simulate import single_run
-from ..study.build import cell_warning, check_references, d_feasibility_warning, nominal_run, reference_margin
-from ..util.io import atomic_write_text
+from ..analyses.trajectory import CircleRun, VehicleRun, cell_inputs, cell_run, circle_run, save_trajectory
+from ..core.params import RunSettings
+from ..study.build import check_references
+from ..study.run_folder import RunFolder
 from .common import (
-    UsageError,
     add_output_options,
     add_study_options,
-    check_output_dir,
     enable_x64,
     eprint,
+    figure_module,
     float_triple,
     nonneg_float,
     positive_float,
@@ -31,10 +26,8 @@ ORDER = 10
 COMMAND = "simulate"
 HELP = "simulate one vehicle (a circle, or a cell of a study); write trajectory.csv and figures"
 
-COLUMNS = ("t", "x", "y", "theta", "vx", "vy", "omega", "x_ref", "y_ref", "theta_d", "Fs", "Fp")
 #: the circle options, which a study sets instead (refused with --study)
 CIRCLE_OPTIONS = ("radius", "speed", "duration", "noise", "disturbance", "velocity")
-_DEFAULTS = {"radius": 2.0, "speed": 0.5, "duration": 60.0, "noise": 0.0, "disturbance": 0.0, "velocity": "state"}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -92,73 +85,42 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def csv_text(cols: dict) -> str:
-    """The trajectory CSV (header ``COLUMNS``, one row per control sample): each value as the
-    shortest text that reads back to it in its own dtype (``0.04``, not ``0.0399999991``)."""
-    columns = [[str(v) for v in np.asarray(cols[c])] for c in COLUMNS]
-    buf = io.StringIO()
-    buf.write(",".join(COLUMNS) + "\n")
-    for row in zip(*columns, strict=True):
-        buf.write(",".join(row) + "\n")
-    return buf.getvalue()
-
-
-def _circle_run(args: argparse.Namespace) -> tuple[dict, str]:
-    for name, value in _DEFAULTS.items():
-        if getattr(args, name) is None:
-            setattr(args, name, value)
-    Ts = RunSettings().Ts
-    if not is_multiple(args.duration, Ts):  # the rule of RunSettings and of the study check
-        raise UsageError(f"--duration = {args.duration!r}: allowed is a positive multiple of run.Ts = {Ts!r} s")
-    run_settings = RunSettings(duration=args.duration, velocity=args.velocity)
-    check_output_dir(args.out, force=args.force)
-    enable_x64(args.x64)
-    ref = Circle(radius=args.radius, speed=args.speed)
-    warning = d_feasibility_warning(
-        f"--radius {args.radius:g} --speed {args.speed:g}",
-        reference_margin(ref, VehicleParams(), duration=args.duration, family=run_settings.family),
-    )
-    if warning:
-        eprint(warning)
-    x, y, th = args.start or (0.0, 0.0, 0.0)
-    cols = single_run(
-        reference=ref,
-        X0=[x, y, th, 0.0, 0.0, 0.0],
-        seed=args.seed or 0,
-        run=run_settings,
-        noise=args.noise,
-        disturbance=args.disturbance,
-    )
-    return cols, f"(R = {args.radius:g} m, v = {args.speed:g} m/s)"
-
-
-def _study_run(args: argparse.Namespace, study: object, i: int) -> tuple[dict, str]:
-    check_output_dir(args.out, force=args.force)
-    enable_x64(args.x64)
-    check_references(study)  # the first JAX arrays: after the precision is set (as sweep)
-    warning = cell_warning(study, i)
-    if warning:
-        eprint(warning)
-    X0 = None if args.start is None else [*args.start, 0.0, 0.0, 0.0]
-    cols = nominal_run(study.cells()[i], study.settings, seed=study.settings.seed, X0=X0)
-    return cols, f"({Path(study.path).name}, {study.cell_label(i)})"
+def _figures(r: VehicleRun, folder: Path) -> list[Path]:
+    """The paper's single-run figures (Figs. 5-8 and 18) in ``folder``."""
+    return figure_module("runs").single_run_figures(r.columns, folder, title=r.title)
 
 
 def run(args: argparse.Namespace) -> int:
     chosen = study_cell(args, CIRCLE_OPTIONS, overrides={"seed": args.seed})
-    cols, title = _circle_run(args) if chosen is None else _study_run(args, *chosen)
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "trajectory.csv", csv_text(cols))
-    written = [out / "trajectory.csv"]
-    if not args.no_figures:
-        from ..figures import common, runs  # matplotlib: only when drawing
-
-        common.use_agg()
-        written += runs.single_run_figures(cols, out, title=title)
-    e = np.hypot(cols["x"] - cols["x_ref"], cols["y"] - cols["y_ref"])
-    half = cols["t"] >= cols["t"][-1] / 2
-    print(f"final error {e[-1]:.4f} m; max error over the second half {e[half].max():.4f} m")
-    for w in written:
+    circle = None
+    if chosen is None:
+        circle = CircleRun.given(
+            radius=args.radius,
+            speed=args.speed,
+            duration=args.duration,
+            noise=args.noise,
+            disturbance=args.disturbance,
+            velocity=args.velocity,
+            start=args.start,
+            seed=args.seed,
+        )
+    folder = RunFolder(args.out, "simulate")
+    folder.check(force=args.force)
+    enable_x64(args.x64)
+    if chosen is None:
+        opened = folder.open(command=args.command_line, circle=circle)
+    else:
+        study, i = chosen
+        check_references(study)  # the first JAX arrays: after the precision is set (as sweep)
+        opened = folder.open(command=args.command_line, inputs=cell_inputs(study), cell=i, seed=study.settings.seed)
+    with opened as out:
+        r = circle_run(circle) if chosen is None else cell_run(*chosen, start=args.start)
+        if r.warning:
+            eprint(r.warning)
+        written = save_trajectory(out, r)
+        figures = [] if args.no_figures else _figures(r, out.path)
+        out.finish(figures=figures, final_error_m=r.final_error)
+    print(f"final error {r.final_error:.4f} m; max error over the second half {r.second_half_max_error:.4f} m")
+    for w in [written, *figures]:
         print(f"wrote {w}")
     return 0

@@ -7,29 +7,30 @@ import sys
 import time
 from pathlib import Path
 
+from ..analyses.study_file import load_study_file
 from ..study import (
     Progress,
     Study,
+    SweepFigureData,
     check_references,
-    figure_data,
-    load_study,
     run_study,
 )
 from ..study.adaptive import AdaptiveRule
 from ..study.build import cell_warning, reference_note
 from ..study.estimate import extrapolate, probe, with_costs
-from ..study.store import FolderLock, check_resumable, missing_figures, record_figures
+from ..study.run_folder import RunFolder
+from ..study.store import check_resumable
 from ..util.io import DiskFullError
 from .common import (
     StopOnSignal,
     UsageError,
     add_dry_run,
     add_output_options,
-    check_output_dir,
     command_seconds,
     enable_x64,
     eprint,
     estimate_lines,
+    figure_module,
     human_seconds,
     positive_count,
     positive_float,
@@ -144,13 +145,13 @@ def run(args: argparse.Namespace) -> int:
     if args.seed is not None and args.seed < 0:
         raise UsageError(f"--seed = {args.seed}: allowed is an integer >= 0")
     overrides = {"vehicles": args.vehicles, "chunk": args.chunk, "seed": args.seed, "target_ci": args.target_ci}
-    study = load_study(args.study, quick=args.quick, overrides=overrides)
+    study = load_study_file(args.study, quick=args.quick, overrides=overrides)
     rule = AdaptiveRule.of(study.settings)
-    check_output_dir(args.out, resume=args.resume, force=args.force, resumable=True)
+    RunFolder(args.out, "sweep").check(resume=args.resume, force=args.force, resumable=True)
     if study.analysis_tables:
         tables = ", ".join(f"[{t}]" for t in study.analysis_tables)
         users = ", ".join(_ANALYSIS_COMMANDS[t] for t in study.analysis_tables)
-        print(f"note: {args.study}: sweep ignores {tables} (read by {users})", file=sys.stderr)
+        print(f"note: {args.study}: sweep checks {tables} but runs no analysis (read by {users})", file=sys.stderr)
     if args.resume:
         check_resumable(args.out, study, args.x64)
     enable_x64(args.x64)
@@ -169,37 +170,27 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace, study: Study, stopper: StopOnSignal) -> int:
-    """The run itself (holding the folder's lock), its figure stage and its report."""
+    """The run itself (its figure stage included: the folder stays locked) and its report."""
     n_cells = len(study.cells())
-    figures = not args.no_figures
     bar = _Bar()
+
+    def draw(data: SweepFigureData, folder: Path) -> list[Path]:
+        bar.end()
+        return figure_module("sweep").study_figures(data, folder)
+
     t_start = time.perf_counter()
     try:
-        with FolderLock(args.out):
-            res = run_study(
-                study,
-                args.out,
-                resume=args.resume,
-                chunk=args.chunk,
-                progress=bar,
-                stop=stopper,
-                log=bar.note,
-                figures=figures,
-            )
-            bar.end()
-            drew: list[str] = []
-            missing: list[str] | None = []
-            if res.complete and figures and not stopper():
-                missing = missing_figures(args.out)
-                if missing is None or missing:
-                    record_figures(args.out, None)  # an interrupted figure stage is redone by --resume
-                    from ..figures import common, sweep  # the one lazy import: matplotlib is slow to load
-
-                    common.use_agg()
-
-                    paths = sweep.study_figures(figure_data(study, args.out, res.rows), args.out)
-                    drew = [q.name for q in paths]
-                    record_figures(args.out, drew)
+        res = run_study(
+            study,
+            args.out,
+            resume=args.resume,
+            chunk=args.chunk,
+            progress=bar,
+            stop=stopper,
+            log=bar.note,
+            draw=None if args.no_figures else draw,
+            command=args.command_line,
+        )
     except OSError as exc:
         bar.end()
         full = isinstance(exc, DiskFullError)
@@ -208,6 +199,7 @@ def _sweep(args: argparse.Namespace, study: Study, stopper: StopOnSignal) -> int
             f"cells are kept in {args.out / 'cells'}; {'free some space and ' if full else ''}rerun with --resume"
         )
         return 1
+    bar.end()
     wall = time.perf_counter() - t_start
     for i in sorted(res.health):
         h = res.health[i]
@@ -217,16 +209,16 @@ def _sweep(args: argparse.Namespace, study: Study, stopper: StopOnSignal) -> int
                 f"state or ||e|| > cap = {study.settings.cap:g} m); {h.nonfinite_metrics} with non-finite "
                 "metrics"
             )
-    if not res.complete or (stopper() and figures and missing_figures(args.out) != []):
+    if not res.finished:
         eprint(f"interrupted: {len(res.rows)}/{n_cells} cells kept in {args.out}; rerun with --resume")
         return stopper.status
     n_div = sum(h.diverged for h in res.health.values())
-    if missing is None:
-        figs = f"; drew {len(drew)} figure(s)"
-    elif missing:
-        figs = f"; redrew {', '.join(missing)} (all {len(drew)} figures drawn again)"
-    else:
+    if res.drew is None:
         figs = ""
+    elif res.missing is None:
+        figs = f"; drew {len(res.drew)} figure(s)"
+    else:
+        figs = f"; redrew {', '.join(res.missing)} (all {len(res.drew)} figures drawn again)"
     reused = f", {len(res.reused)} reused" if args.resume else ""
     if AdaptiveRule.of(study.settings) is None:
         size = f"{study.settings.vehicles} vehicles"

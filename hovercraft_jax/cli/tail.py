@@ -5,17 +5,24 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
-import time
 from pathlib import Path
 
-import numpy as np
-
-from ..analyses.tail import SubsetOptions, gaussian_coverage
+from ..analyses.study_file import load_study_file
+from ..analyses.tail import SubsetOptions
 from ..analyses.tail.cost import TailProbe, probe_tail
-from ..analyses.tail.run import TAIL_MODELS, TailResult, crude_needed, csv_tables, tail_cell
+from ..analyses.tail.run import (
+    TAIL_MODELS,
+    TAIL_OUTPUTS,
+    TailPlan,
+    TailProgress,
+    TailResult,
+    TailRun,
+    crude_needed,
+    run_tail,
+    save_tail,
+)
 from ..study.build import build_cell, check_references
 from ..study.estimate import (
     Cost,
@@ -26,17 +33,16 @@ from ..study.estimate import (
     with_costs,
     work_estimate,
 )
-from ..study.parse import Study, load_study, to_toml
-from ..util.io import atomic_write_text
-from ..util.provenance import environment
+from ..study.parse import input_files
+from ..study.run_folder import META_FILE, RunFolder
 from .common import (
     StopOnSignal,
     UsageError,
     add_output_options,
-    check_output_dir,
     command_seconds,
     enable_x64,
     estimate_lines,
+    figure_module,
     human_seconds,
     positive_float,
 )
@@ -59,7 +65,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "N samples per level and intermediate thresholds at the 0.9 quantile (p0 = 0.1); a diverged vehicle "
         "exceeds every B. One subset run per cell answers every B. Crude Monte Carlo of the cell's own vehicles "
         "gives P where it reaches, and the interval's coverage is measured on a closed-form Gaussian tail "
-        "(p = 1e-6) at the same N. Writes DIR/tail.csv, DIR/crude.csv, DIR/tail.json, DIR/tail.png, DIR/study.toml.",
+        "(p = 1e-6) at the same N. Writes DIR/tail.csv, DIR/crude.csv, DIR/tail.json, DIR/tail.png, DIR/study.toml, "
+        "DIR/meta.json.",
     )
     p.add_argument("study", type=Path, metavar="STUDY.toml", help="study file (studies/README.md)")
     p.add_argument(
@@ -131,81 +138,47 @@ def _cells(args: argparse.Namespace, n_cells: int) -> list[int]:
     return chosen
 
 
-def _figure(results: list[TailResult], out: Path, title: str) -> Path:
-    from ..figures import common, tail  # the one lazy import: matplotlib is slow to load
-
-    common.use_agg()
-    curves = []
-    for r in results:
-        e, c = r.estimates, r.crude
-        curves.append(
-            tail.TailCurve(
-                label=", ".join(f"{k} = {v}" for k, v in r.values.items()) or f"cell {r.cell}",
-                threshold=np.asarray([x.threshold for x in e]),
-                p_hat=np.asarray([x.p_hat for x in e]),
-                ci_low=np.asarray([x.ci_low for x in e]),
-                ci_high=np.asarray([x.ci_high for x in e]),
-                crude_threshold=np.asarray([x.threshold for x in c]),
-                p_crude=np.asarray([x.p_crude for x in c]),
-                crude_low=np.asarray([x.ci_low for x in c]),
-                crude_high=np.asarray([x.ci_high for x in c]),
-                crude_vehicles=c[0].vehicles if c else 0,
-            )
-        )
-    return tail.tail_figure(curves, out / "tail.png", title=title)
-
-
-def _estimate(
-    study: Study, chosen: list[int], tp: TailProbe, opts: SubsetOptions, reps: int, k_rep: int, crude: Estimate | None
-) -> Estimate:
+def _estimate(plan: TailPlan, tp: TailProbe, crude: Estimate | None) -> Estimate:
     """The run's estimate at ``tp.levels`` levels per run (module :mod:`~hovercraft_jax.analyses.tail.cost`)."""
-    s = study.settings
-    cells = study.cells()
-    shapes = {compile_key(c, c.run.n_samples(), 0, 0) for c in (build_cell(cells[i], s) for i in chosen)}
-    costs = [Cost("subset levels", len(chosen) * k_rep * tp.levels, tp.level_s, len(shapes), tp.compile_s)]
-    if reps:
-        costs.append(Cost("coverage repetitions", reps, tp.coverage_s, 1, tp.coverage_compile_s))
-    base = crude or work_estimate("probes: a subset level, coverage repetitions", cells=len(chosen))
-    return with_costs(dataclasses.replace(base, disk_bytes=0.0), costs, disk_bytes=600.0 * len(chosen) * k_rep)
+    s = plan.study.settings
+    cells = plan.study.cells()
+    shapes = {compile_key(c, c.run.n_samples(), 0, 0) for c in (build_cell(cells[i], s) for i in plan.cells)}
+    n_runs = len(plan.cells) * plan.replicates
+    costs = [Cost("subset levels", n_runs * tp.levels, tp.level_s, len(shapes), tp.compile_s)]
+    if plan.coverage_reps:
+        costs.append(Cost("coverage repetitions", plan.coverage_reps, tp.coverage_s, 1, tp.coverage_compile_s))
+    base = crude or work_estimate("probes: a subset level, coverage repetitions", cells=len(plan.cells))
+    return with_costs(dataclasses.replace(base, disk_bytes=0.0), costs, disk_bytes=600.0 * n_runs)
 
 
-def _estimate_lines(
-    args: argparse.Namespace,
-    study: Study,
-    chosen: list[int],
-    thresholds: list[float],
-    opts: SubsetOptions,
-    reps: int,
-    k_rep: int,
-    crude_n: int,
-) -> list[str]:
-    """The dry run's estimate: probes of a subset level (cell ``chosen[0]``), of the crude Monte
+def _estimate_lines(args: argparse.Namespace, plan: TailPlan) -> list[str]:
+    """The dry run's estimate: probes of a subset level (the plan's first cell), of the crude Monte
     Carlo's chunks and of the coverage check; the run itself probes nothing."""
     setup = command_seconds()
-    s = study.settings
+    study, opts, chosen, k_rep = plan.study, plan.options, plan.cells, plan.replicates
     crude = None
-    if crude_n:
-        cs = dataclasses.replace(study, settings=dataclasses.replace(s, vehicles=crude_n))
-        crude = extrapolate(cs, probe(cs, budget=None, traces=False), cells=chosen, traces=False)
-    tp = probe_tail(study, chosen[0], thresholds, options=opts, coverage=bool(reps), replicates=k_rep)
-    est = with_costs(_estimate(study, chosen, tp, opts, reps, k_rep, crude), setup_s=setup)
-    most = _estimate(study, chosen, dataclasses.replace(tp, levels=opts.max_levels), opts, reps, k_rep, crude)
-    most = with_costs(most, setup_s=setup)
+    if plan.crude_vehicles:
+        cs = dataclasses.replace(study, settings=dataclasses.replace(study.settings, vehicles=plan.crude_vehicles))
+        crude = extrapolate(cs, probe(cs, budget=None, traces=False), cells=list(chosen), traces=False)
+    tp = probe_tail(
+        study, chosen[0], plan.thresholds, options=opts, coverage=bool(plan.coverage_reps), replicates=k_rep
+    )
+    est = with_costs(_estimate(plan, tp, crude), setup_s=setup)
+    most = with_costs(_estimate(plan, dataclasses.replace(tp, levels=opts.max_levels), crude), setup_s=setup)
     sims = len(chosen) * k_rep * tp.levels * opts.n
     head = (
         f"{args.study}: {len(chosen)} cells x {k_rep} runs x ~{tp.levels} levels x {opts.n} samples = ~{sims:,} "
-        f"simulations (levels from cell {tp.cell}'s probe: P(max ||e|| > {max(thresholds):g} m) ~ {tp.p_target:.2g}; "
-        f"at most {opts.max_levels} levels: wall ~ {human_seconds(most.wall_s)}); crude Monte Carlo "
-        f"{crude_n:,} vehicles per cell; coverage check {reps} repetitions"
+        f"simulations (levels from cell {tp.cell}'s probe: P(max ||e|| > {max(plan.thresholds):g} m) ~ "
+        f"{tp.p_target:.2g}; at most {opts.max_levels} levels: wall ~ {human_seconds(most.wall_s)}); crude Monte "
+        f"Carlo {plan.crude_vehicles:,} vehicles per cell; coverage check {plan.coverage_reps} repetitions"
     )
     return estimate_lines(est, head=head)
 
 
-def run(args: argparse.Namespace) -> int:
-    enable_x64(args.x64)
-    out: Path = args.out
+def _plan(args: argparse.Namespace) -> TailPlan:
+    """The run the arguments ask for, validated (:class:`UsageError` in one line)."""
     opts, reps, k_rep = _options(args)
-    study = load_study(args.study, quick=args.quick, overrides={"seed": args.seed})
+    study = load_study_file(args.study, quick=args.quick, overrides={"seed": args.seed})
     s = study.settings
     chosen = _cells(args, len(study.cells()))
     crude_n = s.vehicles if args.crude_vehicles is None else args.crude_vehicles
@@ -221,65 +194,50 @@ def run(args: argparse.Namespace) -> int:
                 f"{args.study}: cell {i}: disturbance.model = {model!r}: allowed is one of {', '.join(TAIL_MODELS)} "
                 "(piecewise pieces are drawn from a key during the run, outside the inputs subset simulation moves)"
             )
-    check_output_dir(out, force=args.force)
-    check_references(study)
-    if args.dry_run:
-        print("\n".join(_estimate_lines(args, study, chosen, thresholds, opts, reps, k_rep, crude_n)), flush=True)
-        print(f"dry run: nothing written to {out}")
-        return 0
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "study.toml", to_toml(study))
-    t0 = time.perf_counter()
-    results: list[TailResult] = []
-    with StopOnSignal("stopping after this cell ...", interrupt=True):
-        for k, i in enumerate(chosen):
-            where = f"cell {i} ({k + 1}/{len(chosen)})"
+    return TailPlan(
+        study=study,
+        cells=tuple(chosen),
+        thresholds=tuple(thresholds),
+        options=opts,
+        replicates=k_rep,
+        crude_vehicles=crude_n,
+        coverage_reps=reps,
+    )
 
-            def level(rep: int, j: int, b: float, beta: float, acc: float, where: str = where) -> None:
-                head = f"{where} run {rep + 1}/{k_rep} level {j}"
-                if j == 0:
-                    print(f"{head}: {opts.n} independent samples", flush=True)
-                else:
-                    print(f"{head}: b = {b:.4f} m, beta = {beta:.3f}, acceptance = {acc:.2f}", flush=True)
 
-            r = tail_cell(study, i, thresholds, options=opts, replicates=k_rep, crude_vehicles=crude_n, progress=level)
-            results.append(r)
-            print(
-                f"{where}: {k_rep} runs, {max(len(t) for t in r.thresholds) + 1} levels at most, "
-                f"{r.simulations} simulations in {r.wall_s:.1f} s"
-                + (f"; crude Monte Carlo {crude_n} vehicles in {r.crude_wall_s:.1f} s" if crude_n else ""),
-                flush=True,
-            )
-    coverage = None
-    if reps:
-        t1 = time.perf_counter()
-        cov = gaussian_coverage(
-            reps=reps,
-            options=opts,
-            seed=s.seed,
-            replicates=k_rep,
-            progress=lambda d, n: print(f"coverage check: {d}/{n} repetitions", flush=True) if d % 50 == 0 else None,
+def _progress(plan: TailPlan) -> TailProgress:
+    """The run's progress lines: per level, per cell and every 50 coverage repetitions."""
+    k_rep, n = plan.replicates, plan.options.n
+
+    def where(k: int) -> str:
+        return f"cell {plan.cells[k]} ({k + 1}/{len(plan.cells)})"
+
+    def level(k: int, rep: int, j: int, b: float, beta: float, acc: float) -> None:
+        head = f"{where(k)} run {rep + 1}/{k_rep} level {j}"
+        if j == 0:
+            print(f"{head}: {n} independent samples", flush=True)
+        else:
+            print(f"{head}: b = {b:.4f} m, beta = {beta:.3f}, acceptance = {acc:.2f}", flush=True)
+
+    def cell(k: int, r: TailResult) -> None:
+        crude = plan.crude_vehicles
+        print(
+            f"{where(k)}: {k_rep} runs, {max(len(t) for t in r.thresholds) + 1} levels at most, "
+            f"{r.simulations} simulations in {r.wall_s:.1f} s"
+            + (f"; crude Monte Carlo {crude} vehicles in {r.crude_wall_s:.1f} s" if crude else ""),
+            flush=True,
         )
-        coverage = {**cov.__dict__, "wall_s": time.perf_counter() - t1}
-    for name, text in csv_tables(results).items():
-        atomic_write_text(out / name, text)
-    meta = {
-        **environment(),
-        "study": str(args.study),
-        "seed": s.seed,
-        "options": opts.__dict__,
-        "replicates": k_rep,
-        "crude_vehicles": crude_n,
-        "thresholds": thresholds,
-        "wall_s": time.perf_counter() - t0,
-        "coverage": coverage,
-        "cells": [r.as_dict() for r in results],
-    }
-    atomic_write_text(out / "tail.json", json.dumps(meta, indent=2, default=_json_default) + "\n")
-    written = [out / n for n in csv_tables(results)] + [out / "tail.json"]
-    if not args.no_figures and results:
-        written.append(_figure(results, out, title=f"{s.name}: rare-event tails"))
-    for r in results:
+
+    def coverage(d: int, total: int) -> None:
+        if d % 50 == 0:
+            print(f"coverage check: {d}/{total} repetitions", flush=True)
+
+    return TailProgress(level=level, cell=cell, coverage=coverage)
+
+
+def _report(result: TailRun) -> None:
+    """Print each cell's estimate per threshold and the coverage check."""
+    for r in result.results:
         for e in r.estimates:
             need = crude_needed(e.p_hat, e.cov)
             need_s = "-" if not math.isfinite(need) else f"{need:.3g}"
@@ -287,20 +245,40 @@ def run(args: argparse.Namespace) -> int:
                 f"cell {r.cell} B = {e.threshold:g} m: p_hat = {e.p_hat:.3g} [{e.ci_low:.3g}, {e.ci_high:.3g}], "
                 f"cov {e.cov:.2f}, {e.simulations} simulations (crude MC for that cov: {need_s})"
             )
-    if coverage is not None:
+    cov, opts, reps = result.coverage, result.plan.options, result.plan.coverage_reps
+    if cov is not None:
         print(
-            f"coverage check (p = 1e-6, N = {opts.n}, {reps} repetitions): {coverage['covered']}/{reps} = "
-            f"{coverage['coverage']:.3f} at nominal {opts.conf} for one run's interval (uncorrelated-levels "
-            f"interval: {coverage['coverage_independent']:.3f}); {k_rep} replicates combined: "
-            f"{coverage['covered_replicates']}/{coverage['groups']} = {coverage['coverage_replicates']:.3f}"
+            f"coverage check (p = 1e-6, N = {opts.n}, {reps} repetitions): {cov.covered}/{reps} = "
+            f"{cov.coverage:.3f} at nominal {opts.conf} for one run's interval (uncorrelated-levels "
+            f"interval: {cov.coverage_independent:.3f}); {result.plan.replicates} replicates combined: "
+            f"{cov.covered_replicates}/{cov.groups} = {cov.coverage_replicates:.3f}"
         )
-    for w in written:
+
+
+def run(args: argparse.Namespace) -> int:
+    enable_x64(args.x64)
+    plan = _plan(args)
+    folder = RunFolder(args.out, "tail")
+    folder.check(force=args.force)
+    check_references(plan.study)
+    if args.dry_run:
+        print("\n".join(_estimate_lines(args, plan)), flush=True)
+        print(f"dry run: nothing written to {args.out}")
+        return 0
+    inputs = input_files(plan.study)
+    with folder.open(command=args.command_line, inputs=inputs, clear=TAIL_OUTPUTS, **plan.fields()) as run_folder:
+        run_folder.write_study(plan.study)
+        with StopOnSignal("stopping after this cell ...", interrupt=True):
+            result = run_tail(plan, _progress(plan))
+        written = save_tail(run_folder, result)
+        figures = []
+        if not args.no_figures and result.results:
+            title = f"{plan.study.settings.name}: rare-event tails"
+            path = run_folder.figure_path("tail.png")
+            figures.append(figure_module("tail").cells_figure(result.results, path, title=title))
+        run_folder.finish(figures=figures, wall_s=result.wall_s)
+    _report(result)
+    for w in [*written, *figures, run_folder.file(META_FILE)]:
         print(f"wrote {w}")
     sys.stdout.flush()
     return 0
-
-
-def _json_default(v: object) -> object:
-    if isinstance(v, np.generic):
-        return v.item()
-    raise TypeError(f"not JSON: {type(v).__name__}")

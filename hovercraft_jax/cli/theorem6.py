@@ -9,19 +9,20 @@ import sys
 import time
 from pathlib import Path
 
-from ..analyses.theorem6 import CLAIMS, QUICK_PLAN, check_theorem6, load_sub_studies
+from ..analyses.theorem6 import CLAIMS, QUICK_PLAN, Theorem6Options, check_theorem6, load_sub_studies
 from ..study.build import check_references
 from ..study.estimate import Estimate, Rates, combine, extrapolate, probe, with_costs
 from ..study.parse import Study
+from ..study.run_folder import RunFolder
 from .common import (
     StopOnSignal,
     UsageError,
     add_dry_run,
     add_output_options,
-    check_output_dir,
     command_seconds,
     enable_x64,
     estimate_lines,
+    figure_module,
     positive_count,
 )
 
@@ -152,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--seed = {args.seed}: allowed is an integer in [0, 2**31)")
     _check_section_folders(args.worst_case, args.tail)
     out: Path = args.out
-    check_output_dir(out, force=args.force or args.reuse, keep=(".gitignore",))
+    RunFolder(out, "theorem6").check(force=args.force or args.reuse, keep=(".gitignore",))
     enable_x64(args.x64)
     if args.quick and not args.dry_run:  # the probe would cost the quick check a compilation; --dry-run estimates
         lines = _quick_plan_line(args.vehicles)
@@ -162,23 +163,25 @@ def run(args: argparse.Namespace) -> int:
         print(f"{lines}\ndry run: nothing written to {out}")
         return 0
     print(lines, file=sys.stderr, flush=True)
-    from ..figures import common, theorem6  # the one lazy import: matplotlib is slow to load
-
-    common.use_agg()
-
+    figures = figure_module("theorem6")  # matplotlib loads slowly: only a real run draws
+    names = {c.number: c.figure for c in CLAIMS}
+    options = Theorem6Options(
+        quick=args.quick,
+        vehicles=args.vehicles,
+        seed=args.seed,
+        reuse=args.reuse,
+        worstcase=args.worst_case,
+        tail=args.tail,
+    )
     t0 = time.perf_counter()
     with StopOnSignal("stopping (finished sub-sweeps are kept; rerun with --reuse) ...", interrupt=True):
         report = check_theorem6(
             out,
-            quick=args.quick,
-            vehicles=args.vehicles,
-            seed=args.seed,
+            options,
+            command=args.command_line,
             log=lambda m: print(m, file=sys.stderr, flush=True),
-            reuse=args.reuse,
-            worstcase=args.worst_case,
-            tail=args.tail,
+            draw=lambda plot, folder: figures.theorem6_figures(plot, folder, names),
         )
-        theorem6.theorem6_figures(report.plot, out, {c.number: c.figure for c in CLAIMS})
     for r in report.results:
         fragile = f" [fragile: {', '.join(r.fragile)}]" if r.fragile else ""
         print(f"claim {r.claim.number} ({r.claim.title}): {r.verdict.label}{fragile} -- {r.outcome.key}")

@@ -5,41 +5,34 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
-import time
 from pathlib import Path
 
-import numpy as np
-
+from ..analyses.study_file import read_study_file
 from ..analyses.worstcase import (
     WORSTCASE_KEYS,
     CellResult,
     WorstCaseOptions,
-    npz_path,
     option_error,
-    read_worstcase_study,
-    run_worst_case,
-    write_tables,
 )
 from ..analyses.worstcase.cost import probe_search, search_costs
-from ..analyses.worstcase.options import has_worstcase_table
+from ..analyses.worstcase.figure_data import figure_data
 from ..analyses.worstcase.run import cell_search
+from ..analyses.worstcase.save import write_worst_case
 from ..study.build import check_references
 from ..study.estimate import Estimate, extrapolate, probe, with_costs
-from ..study.parse import Study, to_toml
-from ..util.io import atomic_write_text
-from ..util.provenance import environment
+from ..study.parse import Study
+from ..study.run_folder import Run, RunFolder
 from .common import (
     StopOnSignal,
     UsageError,
     add_dry_run,
     add_output_options,
-    check_output_dir,
     command_seconds,
     enable_x64,
     eprint,
     estimate_lines,
+    figure_module,
 )
 
 ORDER = 70
@@ -118,35 +111,9 @@ class _GenerationBar:
             eprint(line, flush=True)
 
 
-def _figures(results: list[CellResult], out: Path, *, name: str, transient: float) -> list[Path]:
-    """Draw the figures of ``results`` into ``out`` (matplotlib is imported only here)."""
-    from ..figures import common, worstcase  # the one lazy import: matplotlib is slow to load
-
-    common.use_agg()
-
-    panels = [
-        worstcase.WorstCasePanel(
-            label=r.label,
-            generation=np.asarray([h.generation for h in r.history]),
-            best=np.asarray([h.best for h in r.history]),
-            gen_max=np.asarray([h.gen_max for h in r.history]),
-            gen_p50=np.asarray([h.gen_p50 for h in r.history]),
-            mc={"p50": r.mc.p50, "p99": r.mc.p99, "max": r.mc.max},
-            fixed_max=r.fixed.max,
-            t=r.trace.t,
-            e=r.trace.e,
-            delta=r.trace.delta,
-            t0=r.trace0.t,
-            e0=r.trace0.e,
-        )
-        for r in results
-    ]
-    paths = worstcase.worstcase_figures(panels, out, name=name, transient=transient)
-    if any(r.comparison is not None for r in results):  # drawn from the tables just written
-        rows = [{k: str(v) for k, v in r.row().items()} for r in results]
-        mp = worstcase.methods_panels(out, rows, [r.label for r in results])
-        paths.append(worstcase.methods_figure(mp, out, name=name))
-    return paths
+def _draw(run: Run) -> list[Path]:
+    """The figures of the worst-case run folder ``run`` (matplotlib is imported only here)."""
+    return figure_module("worstcase").worstcase_figures(figure_data(run), run.path)
 
 
 def stalled_text(r: CellResult, opts: WorstCaseOptions) -> str:
@@ -160,18 +127,6 @@ def stalled_text(r: CellResult, opts: WorstCaseOptions) -> str:
         f"the search ended where it started: no generation improved on the starting point's bound "
         f"{r.start_best:.4f} m ({start}; worstcase.csv: stalled = True)"
     )
-
-
-def _resolved_toml(opts: WorstCaseOptions, searches: dict[int, tuple[str, ...]]) -> str:
-    """The resolved ``[worstcase]`` table: the search list the cells used (one for all, or a
-    comment where it differs by cell: worstcase.csv's search column says which)."""
-    kinds = set(searches.values())
-    if opts.search is None and len(kinds) == 1:
-        return dataclasses.replace(opts, search=kinds.pop()).toml()
-    text = opts.toml()
-    if opts.search is None:
-        text += "# search: by cell (noise and disturbance where the cell has noise): see worstcase.csv\n"
-    return text
 
 
 def _estimate(study: Study, opts: WorstCaseOptions, chosen: list[int]) -> Estimate:
@@ -191,9 +146,11 @@ def _estimate(study: Study, opts: WorstCaseOptions, chosen: list[int]) -> Estima
 def run(args: argparse.Namespace) -> int:
     enable_x64(args.x64)
     out: Path = args.out
-    check_output_dir(out, force=args.force)
+    folder = RunFolder(out, "worst-case")
+    folder.check(force=args.force)
     overrides = {"vehicles": args.vehicles, "seed": args.seed}
-    study, opts = read_worstcase_study(args.study, quick=args.quick, overrides=overrides)
+    sf = read_study_file(args.study, quick=args.quick, overrides=overrides, analysis="worstcase")
+    study, opts = sf.study, sf.worstcase
     given = {}
     if args.search is not None:
         args.search = tuple(args.search.split(","))
@@ -226,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
             f"seeds = {opts.seeds}: allowed is 0 in cell {no_noise[0]} ({why}): the method comparison's gradient "
             "searches the noise"
         )
-    if not has_worstcase_table(args.study):
+    if "worstcase" not in study.analysis_tables:
         defaults = ", ".join(f"{k}={v}" for k, v in opts.as_dict().items() if v is not None)
         if opts.search is None:
             defaults += ", search=noise and disturbance (the disturbance alone where noise.level = 0)"
@@ -237,26 +194,19 @@ def run(args: argparse.Namespace) -> int:
         print(f"dry run: nothing written to {out}")
         return 0
 
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "study.toml", to_toml(study) + _resolved_toml(opts, searches))
-    t0 = time.perf_counter()
     bar = _GenerationBar(len(chosen), "search run" if opts.seeds else "generation")
     with StopOnSignal("stopping (the cells' npz files written so far are kept) ...", interrupt=True):
-        results = run_worst_case(study, opts, chosen, out=out, log=lambda s: print(s, flush=True), progress=bar)
-        written = [npz_path(out, r.cell) for r in results]
-        tables = write_tables(out, results)
-        if not args.no_figures and results:
-            written += _figures(results, out, name=study.settings.name, transient=float(study.settings.transient))
-    meta = {
-        **environment(),
-        "seed": study.settings.seed,
-        "wall_s": time.perf_counter() - t0,
-        "options": opts.as_dict(),
-        "cells": chosen,
-        "search": {str(r.cell): list(r.search) for r in results},
-        "stalled_cells": [r.cell for r in results if r.stalled],
-    }
-    atomic_write_text(out / "meta.json", json.dumps(meta, indent=2) + "\n")
+        written = write_worst_case(
+            folder,
+            study,
+            opts,
+            chosen,
+            command=args.command_line,
+            log=lambda s: print(s, flush=True),
+            progress=bar,
+            draw=None if args.no_figures else _draw,
+        )
+    results = written.results
     for r in results:
         row = r.row()
         print(
@@ -266,6 +216,6 @@ def run(args: argparse.Namespace) -> int:
         )
         if r.stalled:
             print(f"cell {r.cell}: {stalled_text(r, opts)}")
-    for w in [*tables, *written]:
+    for w in [*written.paths, *written.figures]:
         print(f"wrote {w}")
     return 0

@@ -183,7 +183,7 @@ def integrate_inputs(
     for i in range(substeps):
         j = 4 * i
         kx, ky, kvx, kvy = [], [], [], []
-        _x_s, _y_s, vx_s, vy_s = x, y, vx, vy
+        vx_s, vy_s = vx, vy  # a stage's x and y enter no slope: only vx and vy are carried
         for q in range(4):
             u1 = inputs[j + q][0]
             dl = deltas[j + q]
@@ -193,8 +193,6 @@ def integrate_inputs(
             kvy.append(-beta * vy_s + u1 * sin_all[j + q] + dl[1])  # (5)
             if q < 3:
                 step_h = h / 2 if q < 2 else h
-                x + step_h * kx[-1]
-                y + step_h * ky[-1]
                 vx_s = vx + step_h * kvx[-1]
                 vy_s = vy + step_h * kvy[-1]
         x, y, vx, vy = _materialise((comb(x, kx), comb(y, ky), comb(vx, kvx), comb(vy, kvy)))

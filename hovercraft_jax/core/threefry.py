@@ -7,7 +7,7 @@ Why a copy of the hash: XLA:CPU lowers ``jax.random``'s hash to a *rolled* loop 
 iterations (``fori_loop``, to keep compile times low), a while loop inside the
 vehicle loop that does not vectorise over vehicles; written out, the 20 rounds of
 uint32 add/rotate/xor fuse into the step's kernels and vectorise (see
-results/benchmarks.md).  ``tests/core/test_threefry.py`` checks the bits against
+results/bench/NOTES.md).  ``tests/core/test_threefry.py`` checks the bits against
 ``jax.random`` in float32 and float64.
 
 Reference: Salmon, Moraes, Dror, Shaw, "Parallel random numbers: as easy as 1, 2, 3",

@@ -4,7 +4,7 @@ XLA:CPU lowers ``jnp.sin``/``jnp.cos`` to scalar libm calls (``sinf``, ``cosf``,
 ``sincosf``; ``nm`` of its object code shows them), one call per element, and
 ``jnp.remainder`` to scalar ``fmodf``; in the vehicle loop they were about a fifth of a
 step.  Written as arithmetic, the same functions become part of the step's fused
-kernels and vectorise (8 float32 lanes with AVX2).  See results/benchmarks.md.
+kernels and vectorise (8 float32 lanes with AVX2).  See results/bench/NOTES.md.
 
 :func:`sincos` reduces ``x = k pi/2 + r`` with ``|r| <= pi/4`` (``k`` rounded to nearest;
 pi/2 split in parts with trailing zero bits, so ``k * part`` is exact for the ``k`` of the stated domain),

@@ -1,18 +1,60 @@
 """Rare-event tail figure: ``P(window-max ||e|| > B)`` against the threshold ``B``, log scale,
 per cell: the subset-simulation estimate with its interval, and crude Monte Carlo where it
-has at least one exceedance."""
+has at least one exceedance.
+
+Data in, PNG out: :func:`cells_figure` draws a tail run's cells (``hovercraft_jax.analyses.tail.run.TailResult``,
+read here by attribute, so this module needs nothing from the analysis layer)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 
 from .common import plt, save
 
-__all__ = ["TailCurve", "tail_figure"]
+__all__ = ["TailCellData", "TailCurve", "curve_of", "cells_figure", "tail_figure"]
+
+
+class _Estimate(Protocol):
+    @property
+    def threshold(self) -> float: ...
+    @property
+    def p_hat(self) -> float: ...
+    @property
+    def ci_low(self) -> float: ...
+    @property
+    def ci_high(self) -> float: ...
+
+
+class _Crude(Protocol):
+    @property
+    def threshold(self) -> float: ...
+    @property
+    def vehicles(self) -> int: ...
+    @property
+    def p_crude(self) -> float: ...
+    @property
+    def ci_low(self) -> float: ...
+    @property
+    def ci_high(self) -> float: ...
+
+
+class TailCellData(Protocol):
+    """One cell of a tail run (see ``hovercraft_jax.analyses.tail.run.TailResult``): its index, swept
+    values, subset estimates per threshold [m] and crude Monte Carlo per threshold (empty: none)."""
+
+    @property
+    def cell(self) -> int: ...
+    @property
+    def values(self) -> Mapping[str, Any]: ...
+    @property
+    def estimates(self) -> Sequence[_Estimate]: ...
+    @property
+    def crude(self) -> Sequence[_Crude]: ...
 
 
 @dataclass(frozen=True)
@@ -69,3 +111,25 @@ def tail_figure(curves: Sequence[TailCurve], out: str | Path, *, title: str = ""
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, ncol=2, loc="lower left")
     return save(fig, out)
+
+
+def curve_of(cell: TailCellData) -> TailCurve:
+    """The curve of one cell, labelled by its swept values (``cell I`` without any)."""
+    e, c = cell.estimates, cell.crude
+    return TailCurve(
+        label=", ".join(f"{k} = {v}" for k, v in cell.values.items()) or f"cell {cell.cell}",
+        threshold=np.asarray([x.threshold for x in e]),
+        p_hat=np.asarray([x.p_hat for x in e]),
+        ci_low=np.asarray([x.ci_low for x in e]),
+        ci_high=np.asarray([x.ci_high for x in e]),
+        crude_threshold=np.asarray([x.threshold for x in c]),
+        p_crude=np.asarray([x.p_crude for x in c]),
+        crude_low=np.asarray([x.ci_low for x in c]),
+        crude_high=np.asarray([x.ci_high for x in c]),
+        crude_vehicles=c[0].vehicles if c else 0,
+    )
+
+
+def cells_figure(cells: Sequence[TailCellData], out: str | Path, *, title: str = "") -> Path:
+    """:func:`tail_figure` of a tail run's ``cells``: write ``out`` (PNG)."""
+    return tail_figure([curve_of(c) for c in cells], out, title=title)

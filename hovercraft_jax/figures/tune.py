@@ -1,64 +1,85 @@
 """Gain-tuning figures: the search over generations, default vs tuned bound per cell with
-confidence intervals, and the Remark 7 front (bound vs start-disk radius)."""
+confidence intervals, and the Remark 7 front (bound vs start-disk radius).
+
+Data in, PNG out: each function draws its data (built by ``hovercraft_jax.analyses.tune.output``,
+read here by attribute, so this module needs nothing from the analysis layer) into the path given."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
 from .common import plt, save
 
-__all__ = ["SearchData", "ValidationData", "ParetoData", "tune_figures", "pareto_figure"]
+__all__ = ["SearchData", "ValidationData", "ParetoData", "search_figure", "validation_figure", "pareto_figure"]
 
 
-@dataclass(frozen=True)
-class SearchData:
-    """The search: per candidate its ``generation`` (N,), worst-cell ``objective`` (N,) and
-    ``feasible`` (N,); per generation the best feasible value so far ``best`` (G,) (NaN
-    before the first feasible one); ``default``: the nominal gains' worst-cell objective on the
-    search draws and ``default_feasible`` whether they meet the constraint; ``ylabel``."""
+class SearchData(Protocol):
+    """The search (see ``hovercraft_jax.analyses.tune.output.SearchSeries``): per candidate its
+    ``generation``, worst-cell ``objective`` and ``feasible`` (N,); ``best`` feasible so far per
+    generation (G,); the nominal gains' ``default`` score and ``default_feasible``; ``ylabel``."""
 
-    generation: np.ndarray
-    objective: np.ndarray
-    feasible: np.ndarray
-    best: np.ndarray
-    default: float
-    default_feasible: bool
-    ylabel: str
-
-
-@dataclass(frozen=True)
-class ValidationData:
-    """Fresh-draw validation per cell: ``x`` (C,) (a swept value or the cell index) and its
-    ``xlabel``; ``value``, ``low``, ``high``: gain set (``"default"``, ``"tuned"``) -> (C,)
-    objective and CI; ``converged``: gain set -> (C,) converged fraction; ``ylabel``."""
-
-    x: np.ndarray
-    xlabel: str
-    value: Mapping[str, np.ndarray]
-    low: Mapping[str, np.ndarray]
-    high: Mapping[str, np.ndarray]
-    converged: Mapping[str, np.ndarray]
-    ylabel: str
+    @property
+    def generation(self) -> np.ndarray: ...
+    @property
+    def objective(self) -> np.ndarray: ...
+    @property
+    def feasible(self) -> np.ndarray: ...
+    @property
+    def best(self) -> np.ndarray: ...
+    @property
+    def default(self) -> float: ...
+    @property
+    def default_feasible(self) -> bool: ...
+    @property
+    def ylabel(self) -> str: ...
 
 
-@dataclass(frozen=True)
-class ParetoData:
-    """The front: start-disk radii ``r0`` (K,) [m]; per gain set (``"tuned"``, ``"default"``)
-    the validated worst-cell ``value``, ``low``, ``high`` (K,) and ``feasible`` (K,); the tuned
-    ``gains`` (name -> (K,)) and the ``nominal`` gains (name -> value); ``ylabel``."""
+class ValidationData(Protocol):
+    """Fresh-draw validation per cell (see ``hovercraft_jax.analyses.tune.output.ValidationSeries``):
+    ``x`` (C,) and ``xlabel``; ``value``, ``low``, ``high``, ``converged``: gain set (``"default"``,
+    ``"tuned"``) -> (C,); ``ylabel``."""
 
-    r0: np.ndarray
-    value: Mapping[str, np.ndarray]
-    low: Mapping[str, np.ndarray]
-    high: Mapping[str, np.ndarray]
-    feasible: Mapping[str, np.ndarray]
-    gains: Mapping[str, np.ndarray]
-    nominal: Mapping[str, float]
-    ylabel: str
+    @property
+    def x(self) -> np.ndarray: ...
+    @property
+    def xlabel(self) -> str: ...
+    @property
+    def value(self) -> Mapping[str, np.ndarray]: ...
+    @property
+    def low(self) -> Mapping[str, np.ndarray]: ...
+    @property
+    def high(self) -> Mapping[str, np.ndarray]: ...
+    @property
+    def converged(self) -> Mapping[str, np.ndarray]: ...
+    @property
+    def ylabel(self) -> str: ...
+
+
+class ParetoData(Protocol):
+    """The front (see ``hovercraft_jax.analyses.tune.output.ParetoSeries``): radii ``r0`` (K,) [m];
+    ``value``, ``low``, ``high``, ``feasible``: gain set (``"tuned"``, ``"default"``) -> (K,); the
+    tuned ``gains`` (name -> (K,)), the ``nominal`` gains (name -> value); ``ylabel``."""
+
+    @property
+    def r0(self) -> np.ndarray: ...
+    @property
+    def value(self) -> Mapping[str, np.ndarray]: ...
+    @property
+    def low(self) -> Mapping[str, np.ndarray]: ...
+    @property
+    def high(self) -> Mapping[str, np.ndarray]: ...
+    @property
+    def feasible(self) -> Mapping[str, np.ndarray]: ...
+    @property
+    def gains(self) -> Mapping[str, np.ndarray]: ...
+    @property
+    def nominal(self) -> Mapping[str, float]: ...
+    @property
+    def ylabel(self) -> str: ...
 
 
 def _err(value: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -68,12 +89,10 @@ def _err(value: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
     return np.maximum(np.stack([lo, hi]), 0.0)
 
 
-def tune_figures(search: SearchData, validation: ValidationData, out: str | Path, *, name: str) -> list[Path]:
-    """``NAME_tune_search.png``: every candidate's worst-cell objective against its generation
-    (feasible dots, infeasible crosses at the top), the best feasible so far and the nominal
-    gains' score; ``NAME_tune_validation.png``: default vs tuned objective per cell on fresh
-    draws with 95 % CIs, and the converged fractions."""
-    out = Path(out)
+def search_figure(search: SearchData, out: str | Path, *, name: str) -> Path:
+    """Every candidate's worst-cell objective against its generation (feasible dots, infeasible
+    crosses at the top), the best feasible so far and the nominal gains' score; titled after
+    study ``name``; write ``out`` (PNG)."""
     fig, ax = plt.subplots(figsize=(6.8, 4.2))
     ok = np.asarray(search.feasible, bool)
     obj = np.asarray(search.objective, float)
@@ -92,8 +111,12 @@ def tune_figures(search: SearchData, validation: ValidationData, out: str | Path
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     ax.set_title(f"{name}: CMA-ES over log-gains (search draws)", fontsize=10)
-    paths = [save(fig, out / f"{name}_tune_search.png")]
+    return save(fig, out)
 
+
+def validation_figure(validation: ValidationData, out: str | Path, *, name: str) -> Path:
+    """Default vs tuned objective per cell on fresh draws with 95 % CIs, and the converged
+    fractions; titled after study ``name``; write ``out`` (PNG)."""
     fig, (ax, axc) = plt.subplots(2, 1, figsize=(6.8, 5.6), sharex=True, gridspec_kw={"height_ratios": [3, 1.2]})
     x = np.asarray(validation.x, float)
     for j, which in enumerate(("default", "tuned")):
@@ -117,15 +140,14 @@ def tune_figures(search: SearchData, validation: ValidationData, out: str | Path
     axc.set_ylabel("converged")
     axc.set_xlabel(validation.xlabel)
     axc.grid(alpha=0.3)
-    paths.append(save(fig, out / f"{name}_tune_validation.png"))
-    return paths
+    return save(fig, out)
 
 
 def pareto_figure(data: ParetoData, out: str | Path, *, name: str) -> Path:
-    """``pareto.png``: the smallest validated objective reachable with >= min_converged
-    convergence from starts in a disk of radius r0 (tuned per r0; open markers: the constraint
-    fails on fresh draws) beside the nominal gains, and the tuned gains relative to nominal."""
-    out = Path(out)
+    """The smallest validated objective reachable with >= min_converged convergence from starts in
+    a disk of radius r0 (tuned per r0; open markers: the constraint fails on fresh draws) beside
+    the nominal gains, and the tuned gains relative to nominal; titled after study ``name``;
+    write ``out`` (PNG)."""
     fig, (ax, axg) = plt.subplots(1, 2, figsize=(11, 4.2))
     r0 = np.asarray(data.r0, float)
     for j, which in enumerate(("tuned", "default")):
@@ -151,4 +173,4 @@ def pareto_figure(data: ParetoData, out: str | Path, *, name: str) -> Path:
     axg.grid(alpha=0.3, which="both")
     axg.legend(fontsize=7)
     fig.suptitle(f"{name}: Pareto front over the start offset", fontsize=11)
-    return save(fig, out / "pareto.png")
+    return save(fig, out)

@@ -1,53 +1,99 @@
-"""Worst-case search figures: the search over generations and the worst traces."""
+"""Worst-case search figures: the search over generations, the worst traces and the method
+comparison.
+
+Data in, PNG out: the figures draw a worst-case run folder's figure data (built by
+:func:`hovercraft_jax.analyses.worstcase.figure_data.figure_data`; read here by attribute, so this
+module needs nothing from the analysis layer) and open no file.
+"""
 
 from __future__ import annotations
 
-import csv
-import tomllib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
 from .common import plt, save
 
-__all__ = [
-    "WorstCasePanel",
-    "MethodsPanel",
-    "methods_figure",
-    "worstcase_figures",
-    "worstcase_replot",
-    "methods_panels",
-]
+__all__ = ["SearchPanel", "MethodsPanel", "WorstCaseFigures", "worstcase_figures", "search_figures", "methods_figure"]
 
 
-@dataclass(frozen=True)
-class WorstCasePanel:
-    """One cell's data for the figures.
+class SearchPanel(Protocol):
+    """One cell's search (see ``hovercraft_jax.analyses.worstcase.figure_data.SearchPanelData``):
+    the search by generation [m], the random Monte Carlo's p50/p99/max [m], the fixed-noise random
+    max [m] (NaN: none), the worst trace (t [s], e [m], delta (samples, 3)) and the fixed vehicle's
+    own random draw (t0 [s], e0 [m])."""
 
-    label: the cell's swept values; generation, best, gen_max, gen_p50: the search by
-    generation (best so far, population max and median) [m]; mc: the random Monte Carlo's
-    ``p50``, ``p99``, ``max`` [m]; fixed_max: max of the random constant draws with fixed
-    noise [m] (NaN: none); t [s], e [m], delta (samples, 3): the worst trace; t0, e0: the
-    fixed vehicle's own random draw.
-    """
+    @property
+    def label(self) -> str: ...
+    @property
+    def generation(self) -> np.ndarray: ...
+    @property
+    def best(self) -> np.ndarray: ...
+    @property
+    def gen_max(self) -> np.ndarray: ...
+    @property
+    def gen_p50(self) -> np.ndarray: ...
+    @property
+    def mc(self) -> Mapping[str, float]: ...
+    @property
+    def fixed_max(self) -> float: ...
+    @property
+    def t(self) -> np.ndarray: ...
+    @property
+    def e(self) -> np.ndarray: ...
+    @property
+    def delta(self) -> np.ndarray: ...
+    @property
+    def t0(self) -> np.ndarray: ...
+    @property
+    def e0(self) -> np.ndarray: ...
 
-    label: str
-    generation: np.ndarray
-    best: np.ndarray
-    gen_max: np.ndarray
-    gen_p50: np.ndarray
-    mc: Mapping[str, float]
-    fixed_max: float
-    t: np.ndarray
-    e: np.ndarray
-    delta: np.ndarray
-    t0: np.ndarray
-    e0: np.ndarray
+
+class MethodsPanel(Protocol):
+    """One cell's method comparison (see ``hovercraft_jax.analyses.worstcase.figure_data.MethodsPanelData``):
+    curves: method -> one (simulations, best so far [m]) pair per seed; first: (method, requirement)
+    -> simulations to the first violation of the seeds (NaN: none); mc_max, bias_best [m]; b:
+    requirement -> level [m]."""
+
+    @property
+    def label(self) -> str: ...
+    @property
+    def curves(self) -> Mapping[str, Sequence[tuple[np.ndarray, np.ndarray]]]: ...
+    @property
+    def first(self) -> Mapping[tuple[str, str], np.ndarray]: ...
+    @property
+    def mc_max(self) -> float: ...
+    @property
+    def bias_best(self) -> float: ...
+    @property
+    def b(self) -> Mapping[str, float]: ...
 
 
-def worstcase_figures(panels: Sequence[WorstCasePanel], out: str | Path, *, name: str, transient: float) -> list[Path]:
+class WorstCaseFigures(Protocol):
+    """A worst-case run's figure data (see ``hovercraft_jax.analyses.worstcase.figure_data.WorstCaseFigureData``)."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def transient(self) -> float: ...
+    @property
+    def panels(self) -> Sequence[SearchPanel]: ...
+    @property
+    def methods(self) -> Sequence[MethodsPanel]: ...
+
+
+def worstcase_figures(data: WorstCaseFigures, out: str | Path) -> list[Path]:
+    """Write the figures of ``data`` into folder ``out``: :func:`search_figures`, and with a method
+    comparison :func:`methods_figure`; returns their paths."""
+    paths = search_figures(data.panels, out, name=data.name, transient=data.transient)
+    if data.methods:
+        paths.append(methods_figure(data.methods, out, name=data.name))
+    return paths
+
+
+def search_figures(panels: Sequence[SearchPanel], out: str | Path, *, name: str, transient: float) -> list[Path]:
     """``NAME_generations.png``: best-so-far ultimate error of the search against the
     generation, with the population's median and max, beside the cell's random Monte
     Carlo p50/p99/max and the fixed-noise random max; ``NAME_traces.png``: the worst
@@ -92,24 +138,6 @@ def worstcase_figures(panels: Sequence[WorstCasePanel], out: str | Path, *, name
     return paths
 
 
-@dataclass(frozen=True)
-class MethodsPanel:
-    """One cell's method comparison for :func:`methods_figure`.
-
-    label: the cell's swept values; curves: method -> list of (sims, best so far [m]) arrays,
-    one pair per seed; first: (method, requirement) -> budgets to the first violation of the
-    seeds (NaN: none); mc_max, bias_best [m]: the random Monte Carlo max and the best
-    constant-bias adversary; b: requirement name -> level [m].
-    """
-
-    label: str
-    curves: Mapping[str, Sequence[tuple[np.ndarray, np.ndarray]]]
-    first: Mapping[tuple[str, str], np.ndarray]
-    mc_max: float
-    bias_best: float
-    b: Mapping[str, float]
-
-
 def methods_figure(panels: Sequence[MethodsPanel], out: str | Path, *, name: str) -> Path:
     """``NAME_methods.png``: per cell, each method's best so far against the simulation
     budget (one line per seed) beside the random Monte Carlo max, the requirement ``b_mc``
@@ -147,78 +175,3 @@ def methods_figure(panels: Sequence[MethodsPanel], out: str | Path, *, name: str
     axs[1][0].legend(fontsize=6.5, loc="lower right")
     fig.suptitle(f"{name}: falsification by method at equal budgets (noise and disturbance searched)")
     return save(fig, Path(out) / f"{name}_methods.png")
-
-
-def methods_panels(folder: str | Path, rows: Sequence[Mapping[str, str]], labels: Sequence[str]) -> list[MethodsPanel]:
-    """The :class:`MethodsPanel` of each row of a folder's worstcase.csv (with its curves.csv
-    and runs.csv)."""
-    folder = Path(folder)
-    with open(folder / "curves.csv", newline="") as f:
-        curves = list(csv.DictReader(f))
-    with open(folder / "runs.csv", newline="") as f:
-        runs = list(csv.DictReader(f))
-    panels = []
-    for r, label in zip(rows, labels, strict=True):
-        c = r["cell"]
-        methods = list(dict.fromkeys(row["method"] for row in runs if row["cell"] == c))
-        cv: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
-        first: dict[tuple[str, str], np.ndarray] = {}
-        for m in methods:
-            seeds = list(dict.fromkeys(row["seed"] for row in runs if row["cell"] == c and row["method"] == m))
-            cv[m] = []
-            for sd in seeds:
-                pts = [row for row in curves if row["cell"] == c and row["method"] == m and row["seed"] == sd]
-                cv[m].append((np.asarray([float(p["sims"]) for p in pts]), np.asarray([float(p["best"]) for p in pts])))
-            for req in ("b_mc", "b_bias"):
-                mine = [row for row in runs if row["cell"] == c and row["method"] == m]
-                first[(m, req)] = np.asarray([float(row[f"first_violation_{req}"]) for row in mine])
-        panels.append(
-            MethodsPanel(
-                label=label,
-                curves=cv,
-                first=first,
-                mc_max=float(r["mc_max"]),
-                bias_best=float(r["bias_best"]),
-                b={"b_mc": float(r["b_mc"]), "b_bias": float(r["b_bias"])},
-            )
-        )
-    return panels
-
-
-def worstcase_replot(folder: str | Path) -> list[Path]:
-    """Redraw the figures of a ``worst-case`` output folder from its worstcase.csv,
-    history.csv, worst_cellNNN.npz and study.toml (the swept names are its ``[sweep]`` keys)."""
-    folder = Path(folder)
-    cfg = tomllib.loads((folder / "study.toml").read_text())
-    with open(folder / "worstcase.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    with open(folder / "history.csv", newline="") as f:
-        hist = list(csv.DictReader(f))
-    swept = list(cfg.get("sweep", {}))
-    panels = []
-    for r in rows:
-        i = int(r["cell"])
-        with np.load(folder / f"worst_cell{i:03d}.npz") as z:
-            t, e, d, e0 = z["t"], z["e"], z["delta"], z["e_random_vehicle"]
-        h = [row for row in hist if int(row["cell"]) == i]
-        panels.append(
-            WorstCasePanel(
-                label=", ".join(f"{k} = {r[k]}" for k in swept if k in r) or f"cell {i}",
-                generation=np.asarray([float(row["generation"]) for row in h]),
-                best=np.asarray([float(row["best"]) for row in h]),
-                gen_max=np.asarray([float(row["gen_max"]) for row in h]),
-                gen_p50=np.asarray([float(row["gen_p50"]) for row in h]),
-                mc={q: float(r[f"mc_{q}"]) for q in ("p50", "p99", "max")},
-                fixed_max=float(r["fixed_random_max"]),
-                t=t,
-                e=e,
-                delta=d,
-                t0=t,
-                e0=e0,
-            )
-        )
-    name = cfg["study"]["name"]
-    paths = worstcase_figures(panels, folder, name=name, transient=float(cfg["study"]["transient"]))
-    if (folder / "curves.csv").is_file():
-        paths.append(methods_figure(methods_panels(folder, rows, [p.label for p in panels]), folder, name=name))
-    return paths

@@ -30,7 +30,7 @@ from .engine import (
     vehicle_mesh,
     with_trajectory,
 )
-from .inputs import VehicleInputs, input_dim, inputs_from_keys, inputs_from_normal
+from .inputs import VehicleInputs, input_dim, inputs_from_normal
 from .metrics import Metrics, init_metrics, update_metrics
 from .paired import PairedDifference, paired_quantile_diff
 from .summary import (
@@ -61,7 +61,6 @@ __all__ = [
     "draw_vehicles",
     "VehicleInputs",
     "input_dim",
-    "inputs_from_keys",
     "inputs_from_normal",
     "VEHICLE_AXIS",
     "compile_chunk",

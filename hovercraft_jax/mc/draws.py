@@ -48,7 +48,6 @@ __all__ = [
     "draw_actuators",
     "cell_scenario",
     "uniforms_scenario",
-    "uniform_pm1",
 ]
 
 VEHICLE_FIELDS = ("m", "J", "l", "b_lin", "b_rot", "F_fwd", "F_rev")
@@ -140,12 +139,9 @@ class VehicleUniforms:
     piece_key: Any
 
 
-def uniform_pm1(key: jax.Array, shape: tuple[int, ...], dtype: Any) -> jax.Array:
-    return jax.random.uniform(key, shape, dtype, -1.0, 1.0)
-
-
 def _pm1(f: Any, dtype: Any) -> jax.Array:
-    """:func:`uniform_pm1`'s draw from its uniform ``f`` in [0, 1) (bit for bit)."""
+    """The draw ``jax.random.uniform(key, shape, dtype, -1.0, 1.0)`` makes from its uniform ``f``
+    in [0, 1) (``f = jax.random.uniform(key, shape, dtype)``), bit for bit."""
     return uniform_from_unit(f, -1.0, 1.0, dtype)
 
 

@@ -224,9 +224,10 @@ def run_inputs(cell: Cell, inputs: VehicleInputs, *, n_samples: int, level: Any 
     """The closed loops of vehicles given by their random inputs (a batched
     :class:`~hovercraft_jax.mc.inputs.VehicleInputs`, leading axis vehicle: uniforms and
     unit noise (n, n_samples, 6)) with the Monte Carlo's metrics; the inputs a vehicle
-    key draws (:func:`~hovercraft_jax.mc.inputs.inputs_from_keys`) give that vehicle's
-    :func:`run_chunk` numbers bit for bit.  ``level`` (n,) [m]: also ``first_exceed``, the
-    first sample index of the metric window with ||e|| above it (-1: none)."""
+    key draws (its :func:`~hovercraft_jax.mc.draws.vehicle_uniforms` and the
+    :func:`~hovercraft_jax.core.disturbances.noise_sequence` of its ``noise`` stream) give
+    that vehicle's :func:`run_chunk` numbers bit for bit.  ``level`` (n,) [m]: also
+    ``first_exceed``, the first sample index of the metric window with ||e|| above it (-1: none)."""
     dtype = jnp.result_type(float)
     sc, X0 = uniforms_scenario(inputs.uniforms, cell)
     noise = jnp.swapaxes(jnp.asarray(inputs.noise, dtype), 0, 1)

@@ -4,9 +4,10 @@ A Monte Carlo vehicle is a deterministic function of its random inputs: the unif
 its draws (:class:`~hovercraft_jax.mc.draws.VehicleUniforms`: vehicle and gain spreads,
 disturbance, start, fans) and its unit measurement noise ``u_k`` (MODEL.md §1 eq. 7:
 ``nu_k = amplitude * u_k``, ``u_k`` uniform in ``[-1, 1]^6``).  :class:`VehicleInputs`
-holds them; :func:`inputs_from_keys` gives the ones a vehicle key draws (bit for bit the
-Monte Carlo's), and :func:`inputs_from_normal` maps a standard-normal vector ``z`` onto
-them (each uniform in ``[0, 1)`` is ``Phi(z_i)``, each unit noise component
+holds them (those a vehicle key draws are its draws' uniforms,
+:func:`~hovercraft_jax.mc.draws.vehicle_uniforms`, and the unit noise of its ``noise`` stream,
+:func:`~hovercraft_jax.core.disturbances.noise_sequence`), and :func:`inputs_from_normal` maps a
+standard-normal vector ``z`` onto them (each uniform in ``[0, 1)`` is ``Phi(z_i)``, each unit noise component
 ``2 Phi(z_i) - 1``), so ``z ~ N(0, I)`` gives exactly the Monte Carlo's distribution.
 
 Layout of ``z`` (:func:`input_dim` = ``6 n_samples + 30``): the unit noise, sample-major
@@ -24,15 +25,13 @@ import jax
 import jax.numpy as jnp
 from jax.scipy.special import ndtr
 
-from ..core.disturbances import noise_sequence, uniform_from_unit
-from ..core.keys import stream
-from .draws import UNIFORM_SIZES, VehicleUniforms, vehicle_uniforms
+from ..core.disturbances import uniform_from_unit
+from .draws import UNIFORM_SIZES, VehicleUniforms
 
 __all__ = [
     "UNIFORM_SIZES",
     "VehicleInputs",
     "input_dim",
-    "inputs_from_keys",
     "inputs_from_normal",
 ]
 
@@ -50,19 +49,6 @@ class VehicleInputs:
 def input_dim(n_samples: int) -> int:
     """Dimension of the standard-normal representation of a run of ``n_samples`` samples."""
     return 6 * int(n_samples) + sum(n for _, n in UNIFORM_SIZES)
-
-
-@partial(jax.jit, static_argnames=("n_samples",))
-def inputs_from_keys(keys: jax.Array, n_samples: int) -> VehicleInputs:
-    """The inputs vehicle keys ``keys`` (n,) draw in the Monte Carlo (batched)."""
-    dtype = jnp.result_type(float)
-
-    def one(key: jax.Array) -> VehicleInputs:
-        return VehicleInputs(
-            uniforms=vehicle_uniforms(key, dtype), noise=noise_sequence(stream(key, "noise"), n_samples, dtype)
-        )
-
-    return jax.vmap(one)(keys)
 
 
 @partial(jax.jit, static_argnames=("n_samples",))

@@ -28,7 +28,6 @@ __all__ = [
     "bootstrap_index_blocks",
     "bootstrap_quantile_ci",
     "quantile_order_ci",
-    "bootstrap_quantile_diff_ci",
     "bootstrap_median_ci",
     "isotonic_fit",
     "spearman",
@@ -219,21 +218,6 @@ def bootstrap_median_ci(
 ) -> tuple[float, float, float]:
     """Percentile-bootstrap CI of the median (shortcut for ``q = 0.5``)."""
     return bootstrap_quantile_ci(data, 0.5, rng=rng, n_boot=n_boot, conf=conf)
-
-
-def bootstrap_quantile_diff_ci(
-    a: Any, b: Any, q: float, *, rng: np.random.Generator, n_boot: int = 2000, conf: float = 0.95
-) -> tuple[float, float, float]:
-    """Percentile-bootstrap CI of ``quantile(b, q) - quantile(a, q)`` for two independent samples."""
-    xa = np.asarray(a, dtype=float).ravel()
-    xb = np.asarray(b, dtype=float).ravel()
-    if xa.size == 0 or xb.size == 0:
-        return (float("nan"),) * 3
-    est = float(np.quantile(xb, q) - np.quantile(xa, q))
-    d = _resampled_quantiles(xb, q, rng, n_boot) - _resampled_quantiles(xa, q, rng, n_boot)
-    al = (1.0 - conf) / 2
-    lo, hi = np.quantile(d, [al, 1 - al])
-    return est, float(lo), float(hi)
 
 
 def isotonic_fit(y: Sequence[float], weights: Sequence[float] | None = None, *, increasing: bool = True) -> np.ndarray:

@@ -20,7 +20,7 @@ from typing import Any
 from ..core.params import is_multiple
 from ..mc.draws import VEHICLE_FIELDS
 from .paths import check_reference, module_file, resolve_files
-from .reading import check_value, input_path, key_text, read_toml, show, unknown_key
+from .reading import analysis_table, check_value, input_path, key_text, read_toml, show, unknown_key
 from .schema import (
     ANALYSIS_TABLES,
     FIGURE_KEYS,
@@ -148,12 +148,14 @@ class Study:
 _CLI_NAMES = {"vehicles": "--vehicles", "chunk": "--chunk", "seed": "--seed", "target_ci": "--target-ci"}
 
 
-def quick_applies(data: dict[str, Any], quick: bool, analysis_quick: dict[str, Any]) -> bool:
-    """Whether ``--quick`` applies the study's ``[quick]`` table for an analysis command whose own
-    quick sub-table (``[tune.quick]``, ``[worstcase.quick]``) is ``analysis_quick``: always when the
-    study has one; without one, ``--quick`` is an error unless the analysis' sub-table alone is the
-    quick variant (then the study itself runs in full)."""
-    return quick and ("quick" in data or not analysis_quick)
+def quick_applies(data: dict[str, Any], quick: bool, analysis: str | None = None) -> bool:
+    """Whether ``--quick`` applies the study's ``[quick]`` table for a command that runs analysis
+    table ``analysis`` (:data:`~.schema.ANALYSIS_TABLES`; its ``[NAME.quick]`` sub-table already
+    checked to be a table): always when the study has one; without one, ``--quick`` is an error
+    (:func:`parse_study`) unless the analysis' sub-table alone is the quick variant (then the study
+    itself runs in full).  ``analysis`` None (a command that runs none, as ``sweep``): ``quick``."""
+    own = data.get(analysis, {}).get("quick", {}) if analysis is not None else {}
+    return quick and ("quick" in data or not own)
 
 
 def parse_study(
@@ -177,8 +179,7 @@ def parse_study(
 def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str, Any] | None) -> Study:
     for k, v in data.items():
         if k in ANALYSIS_TABLES:
-            if not isinstance(v, dict):
-                raise StudyError(f"{path}: {k} = {show(v)}: allowed is a table ([{k}])")
+            analysis_table(path, k, v)  # its keys and values: its analysis' validator checks them
             continue
         if k not in TOP_KEYS:
             if k in STUDY_KEYS:

@@ -48,7 +48,6 @@ __all__ = [
     "load_function",
     "path_speed_margin",
     "largest_feasible_speed",
-    "speed_deviation",
     "resolve_files",
     "check_reference",
     "as_ppoly",
@@ -130,13 +129,6 @@ def as_ppoly(spline: Spline) -> PPoly:
     """The SciPy :class:`~scipy.interpolate.PPoly` of a :class:`Spline`'s curve ``P`` (in its own
     parameter, float64; extrapolating beyond the breaks, no periodic wrap)."""
     return PPoly(np.moveaxis(np.asarray(spline.coefs, float), 1, 0), np.asarray(spline.breaks, float))
-
-
-def speed_deviation(spline: Spline, *, n: int = 20001) -> float:
-    """``max | ||P'(s)|| - 1 |`` over ``n`` equally spaced parameters of a unit-speed path (in
-    float64): the relative deviation from constant speed of ``P(v t)``, whatever ``v``."""
-    s = np.linspace(float(spline.breaks[0]), float(spline.breaks[-1]), n)
-    return float(np.max(np.abs(np.linalg.norm(as_ppoly(spline).derivative()(s), axis=-1) - 1.0)))
 
 
 def spline_length(spline: Spline, *, parts: int = 4) -> float:

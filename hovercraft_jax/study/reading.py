@@ -12,7 +12,17 @@ from typing import Any
 
 from .schema import StudyError
 
-__all__ = ["show", "key_text", "unknown_key", "check_value", "read_toml", "input_path"]
+__all__ = [
+    "show",
+    "key_text",
+    "unknown_key",
+    "check_value",
+    "read_layer",
+    "analysis_table",
+    "layered_options",
+    "read_toml",
+    "input_path",
+]
 
 
 def show(value: Any, limit: int = 60) -> str:
@@ -42,6 +52,56 @@ def check_value(path: str, key: str, value: Any, validator: Callable[[Any], str 
     if msg is not None:
         finite = isinstance(value, float) and not math.isfinite(value)
         raise StudyError(f"{path}: {key} = {show(value)}: {'must be finite; ' if finite else ''}allowed is {msg}")
+
+
+def read_layer(
+    path: str, table: str, layer: dict[str, Any], values: dict[str, Any], checks: dict[str, Callable[[Any], str | None]]
+) -> None:
+    """Validate the keys and values of table ``table`` (``layer``: its parsed keys and values)
+    against ``checks`` (key -> validator) into ``values`` (lists as tuples, the form of the
+    frozen option dataclasses); an unknown key or a refused value is one :class:`StudyError` line."""
+    for k, v in layer.items():
+        if k not in checks:
+            raise unknown_key(path, table, k, v, list(checks))
+        check_value(path, f"{table}.{k}", v, checks[k])
+        values[k] = tuple(v) if isinstance(v, list) else v
+
+
+def analysis_table(path: str, name: str, table: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """An analysis table ``[name]`` of a study file (``table``: as parsed, ``{}`` where the file
+    has none) without its ``quick`` sub-table, and that sub-table (``{}`` where absent); a
+    :class:`StudyError` where either is not a table."""
+    if not isinstance(table, dict):
+        raise StudyError(f"{path}: {name} = {show(table)}: allowed is a table ([{name}])")
+    main = dict(table)
+    quick = main.pop("quick", {})
+    if not isinstance(quick, dict):
+        raise StudyError(f"{path}: {name}.quick = {show(quick)}: allowed is a table ([{name}.quick])")
+    return main, quick
+
+
+def layered_options(
+    path: str,
+    name: str,
+    table: Any,
+    *,
+    read: Callable[[str, dict[str, Any], dict[str, Any]], None],
+    build: Callable[[dict[str, Any], dict[str, Any]], Any],
+    quick: bool,
+) -> Any:
+    """The options an analysis table ``[name]`` sets (``table`` as parsed, ``{}`` where the file
+    has none), with ``quick`` its ``[name.quick]`` sub-table applied over it.  ``read(table name,
+    layer, values)`` checks one layer into ``values``; ``build(values, sub-table)`` makes (and
+    checks) the options of resolved values (the sub-table ``{}`` for the options without it).
+    Both layers and both options are checked whether ``quick`` is given or not."""
+    main, sub = analysis_table(path, name, table)
+    values: dict[str, Any] = {}
+    read(name, main, values)
+    quick_values = dict(values)
+    read(f"{name}.quick", sub, quick_values)
+    full = build(values, {})
+    fast = build(quick_values, sub)
+    return fast if quick else full
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:

@@ -190,6 +190,8 @@ class RunFolder:
         self.path = Path(path)
         self.kind = kind
         self.meta: dict[str, Any] = {}
+        #: the CPU model and :func:`~hovercraft_jax.util.provenance.environment` of the run (set by :meth:`open`)
+        self.provenance: dict[str, Any] = {}
         self.outputs: list[str] = []
         self._warnings: list[str] = []
 
@@ -289,6 +291,7 @@ class RunFolder:
                     shutil.rmtree(old)
                 else:
                     old.unlink(missing_ok=True)
+            self.provenance = {"cpu": cpu_model(), **environment()}
             self.meta = {
                 "kind": self.kind,
                 "complete": False,
@@ -296,8 +299,7 @@ class RunFolder:
                 "started": utc_now(),
                 "finished": None,
                 "warnings": [],
-                "cpu": cpu_model(),
-                **environment(),
+                **self.provenance,
             }
             if inputs is not None:
                 self.meta["inputs"] = input_hashes(inputs)
@@ -326,10 +328,11 @@ class RunFolder:
         self.meta.update(json_ready(fields_))
         self._write_meta()
 
-    def finish(self, *, figures: Sequence[str | Path] = (), **fields_: Any) -> None:
-        """Mark the run complete: ``fields_`` and the ``figures`` written (names in the folder) into
-        ``meta.json``, with ``finished`` (UTC), the ``outputs`` written and ``complete = true``."""
-        names = [Path(f).name for f in figures]
+    def finish(self, *, figures: Sequence[str | Path] | None = (), **fields_: Any) -> None:
+        """Mark the run complete: ``fields_`` and the ``figures`` written (names in the folder; None:
+        the run had no figure stage) into ``meta.json``, with ``finished`` (UTC), the ``outputs``
+        written and ``complete = true``."""
+        names = None if figures is None else [Path(f).name for f in figures]
         self.meta.update(json_ready(fields_))
         self.meta.update(figures=names, outputs=list(self.outputs), finished=utc_now(), complete=True)
         self._write_meta()

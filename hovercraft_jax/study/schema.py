@@ -489,5 +489,6 @@ WHEN_SET_KEYS = ("target_ci", "round_vehicles", "paired")
 FIGURE_KEYS = _keys(FigureSettings)
 TOP_KEYS = ("study", "scenario", "sweep", "figures", "quick")
 #: tables an analysis command reads (``worst-case``: ``[worstcase]``, ``tune``: ``[tune]``); the
-#: study layer accepts them and leaves them to their command (``sweep`` says it ignores them)
+#: study layer checks that they are tables and leaves their keys to their analysis, whose
+#: validator checks them for every command that reads the file (``sweep`` says it ignores them)
 ANALYSIS_TABLES = ("worstcase", "tune")

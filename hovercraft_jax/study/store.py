@@ -1,4 +1,4 @@
-"""The run folder of a sweep: the only code that reads or writes it.
+"""A sweep's layout in its run folder (:class:`~.run_folder.RunFolder` of kind ``"sweep"``).
 
 Layout::
 
@@ -12,17 +12,20 @@ Layout::
     DIR/samples.npz      all cells' per-vehicle metrics and draws (written at the end; cells with
                          fewer vehicles padded, ``cell_vehicles`` gives each cell's count)
     DIR/paired.csv       with ``study.paired``: each cell vs its reference cell (:mod:`.pairing`)
-    DIR/meta.json        versions, device, seed, git commit, wall time, compilations, and ``inputs``:
-                         the SHA-256 of every file the study reads (:func:`input_hashes`)
-    DIR/*.png            the study's figures (written by the caller)
+    DIR/meta.json        the run folder's common fields (kind ``"sweep"``, command, started,
+                         finished, provenance, ``inputs``: the SHA-256 of every file the study
+                         reads, ``complete``) and the sweep's own: seed, wall time, compilations,
+                         ``cells_complete``, ``figures``, ``health``, ...
+    DIR/*.png            the study's figures
 
-Every file is replaced atomically, so an interrupted run leaves every file valid.
-Also here: the typed per-cell records (:class:`~hovercraft_jax.mc.CellSummary`,
-:class:`~hovercraft_jax.mc.CellHealth`) re-exported, the text of a value in ``summary.csv``
-(:func:`fmt_value`), and the one comparison of a stored study with a study
-(:func:`same_study`: the chunk size never counts).  A writer holds :class:`FolderLock` (released by
-the OS when the process dies); :func:`check_cell` says whether a cell file is missing, truncated,
-altered or intact.
+The top-level files are written through the run folder (:class:`~.run_folder.RunFolder`, which
+holds the lock and writes ``meta.json``); the cell files and their index here, atomically, so an
+interrupted run leaves every file valid.  Also here: the typed per-cell records
+(:class:`~hovercraft_jax.mc.CellSummary`, :class:`~hovercraft_jax.mc.CellHealth`) re-exported,
+the text of a value in ``summary.csv`` (:func:`fmt_value`), the one comparison of a stored study
+with a study (:func:`same_study`: the chunk size never counts), and the sweep's readers
+(:func:`read_meta` refuses a folder of another kind in one line); :func:`check_cell` says
+whether a cell file is missing, truncated, altered or intact.
 """
 
 from __future__ import annotations
@@ -49,11 +52,13 @@ from .run_folder import (
     META_FILE,
     STUDY_FILE,
     FolderLock,
+    RunFolder,
     RunFolderError,
     _sha256,
     csv_text,
     fmt_value,
     input_hashes,
+    load_run,
     npz_bytes,
 )
 
@@ -66,6 +71,7 @@ __all__ = [
     "CELLS_DIR",
     "INDEX_FILE",
     "LOCK_FILE",
+    "RESULT_NAMES",
     "RunFolderError",
     "FolderLock",
     "CellStatus",
@@ -74,19 +80,19 @@ __all__ = [
     "record_cell",
     "write_cell_index",
     "discard_cell",
+    "remove_cells",
     "check_resumable",
+    "check_resume_layout",
     "input_hashes",
     "check_inputs",
-    "record_figures",
-    "missing_figures",
     "CellSummary",
     "CellHealth",
     "fmt_value",
     "same_study",
+    "holds_finished",
     "cell_path",
     "load_cell",
     "write_cell",
-    "prepare_folder",
     "summary_header",
     "summary_csv",
     "summary_fields",
@@ -95,10 +101,9 @@ __all__ = [
     "write_samples",
     "write_paired",
     "read_samples",
-    "write_meta",
+    "previous_meta",
     "read_meta",
     "stored_x64",
-    "write_study",
     "read_study_text",
     "load_stored_study",
 ]
@@ -108,6 +113,8 @@ SAMPLES_FILE = "samples.npz"
 PAIRED_FILE = "paired.csv"
 CELLS_DIR = "cells"
 INDEX_FILE = "index.json"
+#: an earlier run's results, removed when a fresh (not resumed) sweep opens the folder
+RESULT_NAMES = (CELLS_DIR, SUMMARY_FILE, SAMPLES_FILE, PAIRED_FILE)
 
 
 # ----------------------------------------------------------------------------- typed records
@@ -123,15 +130,22 @@ def same_study(stored_text: str, study: Study) -> bool:
     return results_lines(stored_text) == results_lines(to_toml(study))
 
 
+def holds_finished(out: str | Path, study: Study) -> bool:
+    """Whether ``DIR`` holds a finished sweep of ``study``: its ``samples.npz`` written (the sweep's
+    last result) and its ``study.toml`` the same study (:func:`same_study`)."""
+    out = Path(out)
+    stored = read_study_text(out) if (out / SAMPLES_FILE).is_file() else None
+    return stored is not None and same_study(stored, study)
+
+
 def check_inputs(out: str | Path, meta: Mapping[str, Any] | None = None) -> None:
     """Refuse (:class:`RunFolderError`, one line naming the file) when a file the run in ``out`` read
     (``meta.json``'s ``inputs``; ``meta``: that file's content, default read it) is missing or no
     longer has the SHA-256 recorded there; nothing to check without a ``meta.json``."""
     out = Path(out)
     if meta is None:
-        try:
-            meta = read_meta(out)
-        except RunFolderError:
+        meta = previous_meta(out)
+        if meta is None:
             return
     inputs = meta.get("inputs", {})
     if not isinstance(inputs, dict):
@@ -151,8 +165,9 @@ def check_inputs(out: str | Path, meta: Mapping[str, Any] | None = None) -> None
 def check_resumable(out: str | Path, study: Study, x64: bool) -> None:
     """Refuse (:class:`RunFolderError`) to resume ``study`` at precision ``x64`` in ``out`` unless every
     file the run read is unchanged (:func:`check_inputs`), the folder's ``study.toml`` is the same
-    study (:func:`same_study`) and its ``meta.json`` (if readable) the same precision."""
+    study (:func:`same_study`) and its ``meta.json`` (if readable) a sweep's, of the same precision."""
     out = Path(out)
+    check_resume_layout(out)
     check_inputs(out)
     stored = read_study_text(out)
     if stored is not None and not same_study(stored, study):
@@ -187,9 +202,6 @@ def check_resumable(out: str | Path, study: Study, x64: bool) -> None:
             f"--x64 = {x64}: {out} was run with x64 = {was}; allowed is the same precision as the run "
             f"being resumed ({'add' if was else 'drop'} --x64)"
         )
-
-
-# ----------------------------------------------------------------------------- the lock
 
 
 # ----------------------------------------------------------------------------- cell files
@@ -310,39 +322,25 @@ def discard_cell(out: str | Path, i: int) -> None:
         path.unlink(missing_ok=True)
 
 
-def _refuse_folders(out: Path, names: list[Path]) -> None:
-    for path in names:
+def remove_cells(out: str | Path) -> None:
+    """Remove ``DIR/cells`` (a finished sweep whose ``samples.npz`` holds the same data keeps no cell
+    files; ``verify`` then re-runs cells against ``summary.csv`` alone)."""
+    shutil.rmtree(Path(out) / CELLS_DIR, ignore_errors=True)
+
+
+def check_resume_layout(out: str | Path) -> None:
+    """Refuse (:class:`RunFolderError`, one line) to resume in ``out`` when ``cells/`` is not a folder
+    or a file the sweep writes is one (nothing is changed)."""
+    out = Path(out)
+    cells = out / CELLS_DIR
+    if cells.exists() and not cells.is_dir():
+        raise RunFolderError(f"{cells}: is not a folder; allowed is the cells/ folder a sweep writes")
+    for name in (STUDY_FILE, SUMMARY_FILE, SAMPLES_FILE, META_FILE, f"{CELLS_DIR}/{INDEX_FILE}", PAIRED_FILE):
+        path = out / name
         if path.is_dir() and not path.is_symlink():
             raise RunFolderError(
                 f"{path}: is a folder; allowed is the file a sweep writes there (move it away, or --force)"
             )
-
-
-def prepare_folder(out: str | Path, *, resume: bool) -> None:
-    """Create ``DIR`` and ``DIR/cells``, remove temporary files left by a killed write, and unless
-    ``resume`` remove an earlier run's cells and results (a fresh run never reuses them)."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    cells = out / CELLS_DIR
-    if cells.exists() and not cells.is_dir():
-        if not resume:
-            cells.unlink()
-        else:
-            raise RunFolderError(f"{cells}: is not a folder; allowed is the cells/ folder a sweep writes")
-    cells.mkdir(exist_ok=True)
-    for tmp in [*out.glob(".*.tmp"), *cells.glob(".*.tmp")]:
-        if tmp.is_file():
-            tmp.unlink(missing_ok=True)
-    own = [out / STUDY_FILE, out / SUMMARY_FILE, out / SAMPLES_FILE, out / META_FILE, cells / INDEX_FILE]
-    own.append(out / PAIRED_FILE)
-    if resume:
-        _refuse_folders(out, own)
-        return
-    for old in [*cells.glob("*.npz"), *own[1:]]:
-        if old.is_dir() and not old.is_symlink():
-            shutil.rmtree(old)
-        else:
-            old.unlink(missing_ok=True)
 
 
 # ----------------------------------------------------------------------------- summary.csv
@@ -366,9 +364,9 @@ def summary_fields(study: Study, i: int, row: CellSummary) -> list[str]:
     return next(csv.reader(summary_csv(study, {i: row}).splitlines()[1:]))
 
 
-def write_summary(out: str | Path, study: Study, rows: Mapping[int, CellSummary]) -> None:
-    """Write ``DIR/summary.csv`` (atomically)."""
-    atomic_write_text(Path(out) / SUMMARY_FILE, summary_csv(study, rows))
+def write_summary(run: RunFolder, study: Study, rows: Mapping[int, CellSummary]) -> Path:
+    """Write ``summary.csv`` into the open run folder ``run``."""
+    return run.write_text(SUMMARY_FILE, summary_csv(study, rows))
 
 
 def read_summary(out: str | Path, study: Study) -> dict[int, list[str]]:
@@ -401,17 +399,17 @@ def read_summary(out: str | Path, study: Study) -> dict[int, list[str]]:
 # ----------------------------------------------------------------------------- samples.npz, meta.json, study.toml
 
 
-def write_samples(out: str | Path, arrays: Mapping[str, np.ndarray]) -> None:
-    """Write ``DIR/samples.npz`` (compressed, atomically)."""
-    atomic_write_bytes(Path(out) / SAMPLES_FILE, npz_bytes(arrays))
+def write_samples(run: RunFolder, arrays: Mapping[str, np.ndarray]) -> Path:
+    """Write ``samples.npz`` (compressed) into the open run folder ``run``."""
+    return run.write_npz(SAMPLES_FILE, arrays)
 
 
-def write_paired(out: str | Path, study: Study, rows: list[PairedRow]) -> None:
-    """Write ``DIR/paired.csv`` (atomically): the swept values of each compared cell, then
-    :data:`~.pairing.PAIRED_COLUMNS` (values as in ``summary.csv``)."""
+def write_paired(run: RunFolder, study: Study, rows: list[PairedRow]) -> Path:
+    """Write ``paired.csv`` into the open run folder ``run``: the swept values of each compared cell,
+    then :data:`~.pairing.PAIRED_COLUMNS` (values as in ``summary.csv``)."""
     values = study.cell_values()
     table = ([values[row.cell][a] for a in study.axes] + list(row.values()) for row in rows)
-    atomic_write_text(Path(out) / PAIRED_FILE, csv_text([*study.axes, *PAIRED_COLUMNS], table))
+    return run.write_csv(PAIRED_FILE, [*study.axes, *PAIRED_COLUMNS], table)
 
 
 def read_samples(out: str | Path) -> dict[str, np.ndarray]:
@@ -419,44 +417,39 @@ def read_samples(out: str | Path) -> dict[str, np.ndarray]:
     return _load_npz(Path(out) / SAMPLES_FILE)
 
 
-def write_meta(out: str | Path, meta: Mapping[str, Any]) -> None:
-    """Write ``DIR/meta.json`` (indented JSON, atomically)."""
-    atomic_write_text(Path(out) / META_FILE, json.dumps(meta, indent=2) + "\n")
+def previous_meta(out: str | Path) -> dict[str, Any] | None:
+    """``DIR/meta.json`` of an earlier sweep as a dict, None when there is none readable (a resumed
+    run then trusts its cell checksums alone); :class:`RunFolderError` when DIR holds a run of
+    another kind."""
+    try:
+        run = load_run(out)
+    except RunFolderError:
+        return None
+    return _sweep_fields(run.path, run.kind, run.meta.fields)
+
+
+def _sweep_fields(out: Path, kind: str, fields: Mapping[str, Any]) -> dict[str, Any]:
+    if kind != "sweep":
+        raise RunFolderError(f"{out}: holds a {kind} run, not a sweep; allowed is the output folder of a sweep")
+    return dict(fields)
 
 
 def read_meta(out: str | Path) -> dict[str, Any]:
-    """``DIR/meta.json`` as a dict; :class:`RunFolderError` if missing, malformed or without a
-    boolean ``x64``."""
-    path = Path(out) / META_FILE
-    try:
-        meta = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise RunFolderError(f"{path}: no such file; allowed is the output folder of a sweep") from None
-    except (OSError, ValueError, RecursionError) as exc:
-        raise RunFolderError(f"{path}: unreadable ({exc}); allowed is the meta.json a sweep writes") from None
-    if not isinstance(meta, dict) or not isinstance(meta.get("x64"), bool):
-        raise RunFolderError(
-            f"{path}: x64 = {meta.get('x64') if isinstance(meta, dict) else meta!r}: allowed is true or false"
-        )
+    """``DIR/meta.json`` of a sweep as a dict (read by :func:`~.run_folder.load_run`);
+    :class:`RunFolderError` in one line if missing or malformed, of a run of another kind, or
+    without a boolean ``x64``."""
+    run = load_run(out)
+    meta = _sweep_fields(run.path, run.kind, run.meta.fields)
+    if not isinstance(meta.get("x64"), bool):
+        raise RunFolderError(f"{run.path / META_FILE}: x64 = {meta.get('x64')!r}: allowed is true or false")
     return meta
 
 
 def stored_x64(out: str | Path) -> bool | None:
     """The precision recorded in ``DIR/meta.json`` (a missing ``x64`` reads as false); None when
     there is no readable ``meta.json``."""
-    path = Path(out) / META_FILE
-    if not path.exists():
-        return None
-    try:
-        meta = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError):
-        return None
-    return bool(meta.get("x64", False)) if isinstance(meta, dict) else None
-
-
-def write_study(out: str | Path, study: Study) -> None:
-    """Write the resolved study to ``DIR/study.toml`` (atomically)."""
-    atomic_write_text(Path(out) / STUDY_FILE, to_toml(study))
+    meta = previous_meta(out)
+    return None if meta is None else bool(meta.get("x64", False))
 
 
 def read_study_text(out: str | Path) -> str | None:
@@ -477,26 +470,3 @@ def load_stored_study(out: str | Path) -> Study:
     if path.is_dir():
         raise RunFolderError(f"{path}: is a folder; allowed is the study.toml a sweep writes")
     return load_study(path)
-
-
-def record_figures(out: str | Path, names: list[str] | None) -> None:
-    """Record in ``meta.json`` the figures of the finished sweep: ``None`` while they are being
-    drawn (``complete`` false: an interrupted figure stage is redone by ``--resume``), then the
-    names of the files written (``complete`` true)."""
-    meta = read_meta(out)
-    meta["figures"] = names
-    meta["complete"] = bool(meta.get("cells_complete", meta.get("complete"))) and names is not None
-    write_meta(out, meta)
-
-
-def missing_figures(out: str | Path) -> list[str] | None:
-    """The figures ``meta.json`` records that are not in ``DIR`` (None: the figure stage never
-    finished, so every figure is due; [] when all are there or none were asked for)."""
-    try:
-        meta = read_meta(out)
-    except RunFolderError:
-        return None
-    names = meta.get("figures", [])
-    if names is None or not isinstance(names, list):
-        return None
-    return [n for n in names if isinstance(n, str) and not (Path(out) / n).is_file()]

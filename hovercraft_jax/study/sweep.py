@@ -1,17 +1,19 @@
 """Sweeps: run every cell of a study, persist each finished cell, resume, write results.
 
-The run folder (``study.toml``, ``cells/``, ``summary.csv``, ``samples.npz``, ``meta.json``)
-is read and written by :mod:`.store` only.  Each file is replaced atomically, so an
-interrupted run leaves every file valid and ``resume`` recomputes only the cells without
-a cell file.  Figures are not drawn here: :func:`figure_data` computes what they show
-(the bound series, the error traces, the sample paths) and the caller draws it.
+The run folder is a :class:`~.run_folder.RunFolder` of kind ``"sweep"`` (the lock, ``meta.json``
+with ``complete = false`` until the run ends) laid out by :mod:`.store` (``study.toml``,
+``cells/``, ``summary.csv``, ``samples.npz``, ``paired.csv``).  Each file is replaced
+atomically, so an interrupted run leaves every file valid and ``resume`` recomputes only the
+cells without an intact cell file.  Figures are not drawn here: :func:`figure_data` computes
+what they show (the bound series, the error traces, the sample paths) and the caller's ``draw``
+draws it, inside the run (an interrupted figure stage leaves ``complete = false``).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -30,13 +32,13 @@ from ..mc import (
     simulate_vehicles,
     trace_count,
 )
-from ..util.provenance import environment
 from . import store
 from .adaptive import AdaptiveRule, Stopping, run_rounds, stack_padded, stopping_point
 from .build import build_cell, cell_margin, cell_summary
 from .estimate import Estimate, SweepClock
 from .pairing import paired_rows
 from .parse import Study, input_files
+from .run_folder import RunFolder
 from .schema import CellConfig, StudyError, axis_label
 
 __all__ = [
@@ -44,6 +46,7 @@ __all__ = [
     "SweepResult",
     "UltimateSeries",
     "SweepFigureData",
+    "DrawFigures",
     "cell_summary",
     "run_cell_config",
     "run_cell_rounds",
@@ -80,7 +83,10 @@ class Progress:
 class SweepResult:
     """The outcome of :func:`run_study`: whether every cell is finished, each finished cell's
     summary and health, the compilations of this run and its wall time [s], the cells computed
-    by this run and those reused from the folder."""
+    by this run and those reused from the folder.  The figure stage: ``drew``, the figures drawn
+    by this run (None: none drawn); ``missing``, the recorded figures that were missing, which
+    made it redraw them all (None: the figure stage was due as a whole); ``finished``: the folder
+    is complete (``meta.json`` says so: every cell and, when asked for, every figure)."""
 
     complete: bool
     rows: dict[int, CellSummary]
@@ -89,6 +95,9 @@ class SweepResult:
     health: dict[int, CellHealth]
     computed: tuple[int, ...] = ()
     reused: tuple[int, ...] = ()
+    drew: tuple[str, ...] | None = None
+    missing: tuple[str, ...] | None = None
+    finished: bool = False
 
 
 def run_cell_config(
@@ -204,189 +213,215 @@ def run_study(
     progress: Callable[[Progress], None] | None = None,
     stop: Callable[[], bool] | None = None,
     log: Callable[[str], None] | None = None,
-    figures: bool = False,
+    draw: DrawFigures | None = None,
+    command: Sequence[str] = (),
 ) -> SweepResult:
-    """Run (or resume) ``study`` into folder ``out``, holding its :class:`~.store.FolderLock`.
-    ``stop()`` is polled between chunks; when it turns true the current cell is abandoned and
-    every file stays valid.  ``resume`` needs the folder's ``study.toml`` to be the same study
-    (:func:`.store.same_study`); it reuses the cell files whose checksum matches
-    ``cells/index.json`` and recomputes the others (``log`` gets one line for each damaged one).
-    ``progress`` is called after each chunk.  Draws no figure (see :func:`figure_data`); with
-    ``figures`` the caller will, so ``meta.json`` says ``complete: false`` until
-    :func:`.store.record_figures` records them."""
+    """Run (or resume) ``study`` into folder ``out``: a :class:`~.run_folder.RunFolder` of kind
+    ``"sweep"`` whose ``meta.json`` records ``command`` (the argv that asked for the run; empty:
+    called from Python).  ``stop()`` is polled between chunks; when it turns true the current
+    cell is abandoned and every file stays valid (``complete = false``).  ``resume`` needs the
+    folder's ``study.toml`` to be the same study (:func:`.store.same_study`) and every file the
+    run read unchanged; it reuses the cell files whose checksum matches ``cells/index.json`` and
+    recomputes the others (``log`` gets one line for each damaged one); a fresh run removes an
+    earlier run's results (:data:`.store.RESULT_NAMES`).  ``progress`` is called after each chunk.
+    ``draw(data, folder)``: the figures, drawn from :func:`figure_data` once every cell is
+    finished (unless ``stop()``), returning the files written; a resumed run whose cells are all
+    reused redraws only when a recorded figure is missing."""
     out = Path(out)
-    with store.FolderLock(out):
-        if resume:
-            store.check_inputs(out)  # a file the run read has changed: refuse (one line naming it)
-        stored = store.read_study_text(out) if resume else None
-        if stored is not None and not store.same_study(stored, study):
-            raise StudyError(
-                f"{out / store.STUDY_FILE}: the folder holds a different study; --resume needs the same "
-                "study file and options"
-            )
-        old_figures = _old_figures(out) if resume else None
-        store.prepare_folder(out, resume=resume)
-        store.write_study(out, study)
-        return _run(study, out, chunk=chunk, progress=progress, stop=stop, log=log, figures=figures, old=old_figures)
+    with store.FolderLock(out):  # the earlier run's meta.json is read under the lock, before it is rewritten
+        old_figures = _previous_figures(study, out) if resume else None
+        with RunFolder(out, "sweep").open(
+            command=command,
+            inputs=input_files(study),
+            clear=() if resume else store.RESULT_NAMES,
+            seed=study.settings.seed,
+            cells=len(study.cells()),
+            vehicles=study.settings.vehicles,
+            chunk=chunk or study.settings.chunk,
+            cells_complete=False,
+            figures=None,
+        ) as run:
+            run.write_study(study)
+            return _run(study, run, _Hooks(chunk, progress, stop, log, draw), old_figures)
 
 
-def _old_figures(out: Path) -> list[str] | None:
-    try:
-        names = store.read_meta(out).get("figures")
-    except store.RunFolderError:
-        return None
+def _previous_figures(study: Study, out: Path) -> list[str] | None:
+    """Check that ``out`` may be resumed with ``study`` (its files unchanged, the same study, its
+    layout intact) and return the figures its ``meta.json`` records (None: none recorded)."""
+    store.check_resume_layout(out)
+    meta = store.previous_meta(out)
+    store.check_inputs(out, meta or {})  # a file the run read has changed: refuse (one line naming it)
+    stored = store.read_study_text(out)
+    if stored is not None and not store.same_study(stored, study):
+        raise StudyError(
+            f"{out / store.STUDY_FILE}: the folder holds a different study; --resume needs the same "
+            "study file and options"
+        )
+    names = (meta or {}).get("figures")
     return names if isinstance(names, list) else None
 
 
-def _run(
-    study: Study,
-    out: Path,
-    *,
-    chunk: int | None,
-    progress: Callable[[Progress], None] | None,
-    stop: Callable[[], bool] | None,
-    log: Callable[[str], None] | None,
-    figures: bool,
-    old: list[str] | None,
-) -> SweepResult:
+@dataclass(frozen=True)
+class _Hooks:
+    """What the caller of :func:`run_study` passed besides the study and the folder."""
+
+    chunk: int | None
+    progress: Callable[[Progress], None] | None
+    stop: Callable[[], bool] | None
+    log: Callable[[str], None] | None
+    draw: DrawFigures | None
+
+    def stopped(self) -> bool:
+        return self.stop is not None and self.stop()
+
+
+class _Counter:
+    """The running sweep's state for its progress reports: cells finished, vehicles done, the clock."""
+
+    def __init__(self, study: Study, results: dict[int, dict[str, np.ndarray]], chunk: int | None) -> None:
+        self.n_cells = len(study.cells())
+        self.results = results
+        self.max_vehicles = study.settings.vehicles
+        self.upto = AdaptiveRule.of(study.settings) is not None
+        todo = [i for i in range(self.n_cells) if i not in results]
+        self.clock = SweepClock(study, todo, sum(len(results[i]["ult"]) for i in results), chunk)
+        self.t0 = time.perf_counter()
+
+    def total(self) -> int:
+        """Vehicles in all: finished cells at their count, the others at the most (adaptive: up to)."""
+        return self.clock.done_vehicles + (self.n_cells - len(self.results)) * self.max_vehicles
+
+    def report(self, cell: int, vdone: int, now: float, estimate: Estimate | None = None) -> Progress:
+        rate = self.clock.rate
+        return Progress(
+            len(self.results),
+            self.n_cells,
+            vdone,
+            self.total(),
+            now - self.t0,
+            cell,
+            compile_s=self.clock.compile_s,
+            rate=rate,
+            eta=(self.total() - vdone) / rate if rate else None,
+            estimate=estimate,
+            upto=self.upto,
+        )
+
+    def on_part(
+        self, progress: Callable[[Progress], None] | None, i: int, n_samples: int
+    ) -> Callable[[int, int], Callable[[int, int, int], None]]:
+        """The ``on_part`` of :func:`run_cell_rounds` for cell ``i``: it times each chunk and reports it."""
+
+        def on_part(offset: int, used: int) -> Callable[[int, int, int], None]:
+            def on_chunk(done: int, total_chunks: int, size: int) -> None:
+                now = self.clock.chunk_done(done, size, n_samples)
+                if progress is not None:
+                    progress(self.report(i, self.clock.done_vehicles + offset + min(done * size, used), now))
+
+            return on_chunk
+
+        return on_part
+
+
+def _run(study: Study, run: RunFolder, hooks: _Hooks, old_figures: list[str] | None) -> SweepResult:
     s = study.settings
     cells = study.cells()
-    n_cells = len(cells)
     rule = AdaptiveRule.of(s)
-    t0 = time.perf_counter()
     compiles0 = trace_count()
-    rows: dict[int, CellSummary] = {}
-    cell_times: dict[int, float] = {}
-    results = _load_finished(out, n_cells, log)
+    results = _load_finished(run.path, len(cells), hooks.log)
     reused = tuple(sorted(results))
     stops: dict[int, Stopping] = {i: stopping_point(results[i], rule) for i in results} if rule else {}
-    index = store.read_cell_index(out)
+    index = store.read_cell_index(run.path)
     margins = [cell_margin(cfg, s) for cfg in cells]
-    for i in results:
-        rows[i] = cell_summary(results[i], s, margins[i])
-    todo = [i for i in range(n_cells) if i not in results]
-    clock = SweepClock(study, todo, sum(len(results[i]["ult"]) for i in results), chunk)
-    upto = rule is not None
-
-    def total() -> int:  # finished cells at their count, the others at the most (adaptive: up to)
-        return clock.done_vehicles + (n_cells - len(results)) * s.vehicles
-
+    rows: dict[int, CellSummary] = {i: cell_summary(results[i], s, margins[i]) for i in results}
+    cell_times: dict[int, float] = {}
+    count = _Counter(study, results, hooks.chunk)
+    clock, progress = count.clock, hooks.progress
     complete = True
     for i, cfg in enumerate(cells):
         if i in results:
             continue
-        n_samples = int(round(float(s.duration) / float(cfg.run.Ts)))
         clock.start_cell()
-
-        def on_part(offset: int, used: int, i: int = i, n_samples: int = n_samples) -> Callable[[int, int, int], None]:
-            def on_chunk(done: int, total_chunks: int, size: int) -> None:
-                now = clock.chunk_done(done, size, n_samples)
-                if progress is None:
-                    return
-                vdone = clock.done_vehicles + offset + min(done * size, used)
-                rate = clock.rate
-                eta = (total() - vdone) / rate if rate else None
-                progress(
-                    Progress(
-                        len(results),
-                        n_cells,
-                        vdone,
-                        total(),
-                        now - t0,
-                        i,
-                        compile_s=clock.compile_s,
-                        rate=rate,
-                        eta=eta,
-                        upto=upto,
-                    )
-                )
-
-            return on_chunk
-
         if progress is not None and clock.steady_vehicles == 0:
-            progress(Progress(len(results), n_cells, clock.done_vehicles, total(), 0.0, i, compiling=True, upto=upto))
+            start = count.report(i, clock.done_vehicles, count.t0)
+            progress(replace(start, compile_s=0.0, rate=None, eta=None, compiling=True))
         tc = time.perf_counter()
-        got = run_cell_rounds(study, i, cfg, chunk=chunk, stop=stop, on_part=on_part)
+        on_part = count.on_part(progress, i, int(round(float(s.duration) / float(cfg.run.Ts))))
+        got = run_cell_rounds(study, i, cfg, chunk=hooks.chunk, stop=hooks.stop, on_part=on_part)
         if got is None:
             complete = False
             break
         res, stopping = got
         cell_times[i] = time.perf_counter() - tc
-        store.write_cell(out, i, res, index)
+        store.write_cell(run.path, i, res, index)
         results[i] = res
         if stopping is not None:
             stops[i] = stopping
         rows[i] = cell_summary(res, s, margins[i])
-        store.write_summary(out, study, rows)
+        store.write_summary(run, study, rows)
         clock.done_vehicles += len(res["ult"])
         est = clock.estimate(res)
         if progress is not None:
-            rate = clock.rate
-            progress(
-                Progress(
-                    len(results),
-                    n_cells,
-                    clock.done_vehicles,
-                    total(),
-                    time.perf_counter() - t0,
-                    i,
-                    compile_s=clock.compile_s,
-                    rate=rate,
-                    eta=(total() - clock.done_vehicles) / rate if rate else None,
-                    estimate=est,
-                    upto=upto,
-                )
-            )
-        if stop is not None and stop():
-            complete = len(results) == n_cells
+            progress(count.report(i, clock.done_vehicles, time.perf_counter(), est))
+        if hooks.stopped():
+            complete = len(results) == len(cells)
             break
-    store.write_summary(out, study, rows)
-    wall = time.perf_counter() - t0
-    compilations = trace_count() - compiles0
+    store.write_summary(run, study, rows)
     health = {i: cell_health(results[i]) for i in sorted(results)}
-    cells_complete = complete and len(results) == n_cells
-    paired = bool(s.paired) and cells_complete
-    # figures: those of an earlier run stay recorded when no cell changed; otherwise they are due
-    fig_names = old if (old is not None and not cell_times) else None
-    meta = {
-        **environment(),
-        "seed": s.seed,
-        "wall_s": wall,
+    cells_complete = complete and len(results) == len(cells)
+    fields = {
+        "wall_s": time.perf_counter() - count.t0,
         "compile_s": clock.compile_s,
-        "compilations": compilations,
-        "cells": n_cells,
+        "compilations": trace_count() - compiles0,
         "cells_done": len(results),
         "cells_computed_this_run": sorted(cell_times),
         "cells_reused": list(reused),
         "cell_wall_s": {str(k): v for k, v in cell_times.items()},
-        "vehicles": s.vehicles,
         "adaptive": None if rule is None else rule.record(stops),
-        "chunk": chunk or s.chunk,
         "cells_complete": cells_complete,
-        "outputs": [
-            store.SUMMARY_FILE,
-            *([store.SAMPLES_FILE] if cells_complete else []),
-            *([store.PAIRED_FILE] if paired else []),
-        ],
-        "figures": fig_names if figures else None,
-        "complete": cells_complete and (not figures or fig_names is not None),
         "health": {str(i): h.as_dict() for i, h in health.items()},
-        "inputs": store.input_hashes(input_files(study)),
     }
     if cells_complete:
-        store.write_samples(out, _stack_samples(study, results))
-    if paired:
-        store.write_paired(out, study, paired_rows(study, results))
-    store.write_meta(out, meta)
-    return SweepResult(
+        store.write_samples(run, _stack_samples(study, results))
+        if s.paired:
+            store.write_paired(run, study, paired_rows(study, results))
+    res = SweepResult(
         complete=cells_complete,
         rows=rows,
-        compilations=compilations,
-        wall_s=wall,
+        compilations=fields["compilations"],
+        wall_s=fields["wall_s"],
         health=health,
         computed=tuple(sorted(cell_times)),
         reused=reused,
     )
+    # figures: those of an earlier run stay recorded when no cell changed; otherwise they are due
+    return _figure_stage(study, run, hooks, res, old_figures if not cell_times else None, fields)
+
+
+def _figure_stage(
+    study: Study,
+    run: RunFolder,
+    hooks: _Hooks,
+    res: SweepResult,
+    recorded: list[str] | None,
+    fields: dict[str, Any],
+) -> SweepResult:
+    """Draw the figures that are due (all of them when any is), then record the run in ``meta.json``:
+    complete when every cell is finished and the figures, if asked for, are all there."""
+    missing = None if recorded is None else [n for n in recorded if not run.file(n).is_file()]
+    figures = recorded if not missing else None
+    drew = None
+    if res.complete and hooks.draw is not None and figures is None and not hooks.stopped():
+        run.record(**fields, figures=None, outputs=run.outputs)  # an interrupted figure stage is redone by --resume
+        drew = tuple(Path(p).name for p in hooks.draw(figure_data(study, run.path, res.rows), run.path))
+        figures = list(drew)
+    finished = res.complete and (hooks.draw is None or figures is not None)
+    if finished:
+        # no figure stage (None) yet: a later --resume with figures draws them
+        run.finish(figures=None if hooks.draw is None else figures or (), **fields)
+    else:
+        run.record(**fields, figures=figures if hooks.draw is not None else None, outputs=run.outputs)
+    return replace(res, drew=drew, missing=None if missing is None else tuple(missing), finished=finished)
 
 
 def _stack_samples(study: Study, results: dict[int, dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
@@ -453,6 +488,10 @@ class SweepFigureData:
     trace_t: np.ndarray | None
     traces: dict[str, np.ndarray]
     paths: dict[str, tuple[np.ndarray, np.ndarray]]
+
+
+#: ``draw(data, folder)``: draws a sweep's figures into ``folder``, returns the files written
+DrawFigures = Callable[[SweepFigureData, Path], Sequence[Path]]
 
 
 def _label(values: dict[str, Any], skip: str) -> str:

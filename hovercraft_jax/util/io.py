@@ -8,7 +8,6 @@ one-line :class:`OSError` naming the file.
 
 from __future__ import annotations
 
-import csv
 import errno
 import os
 import tempfile
@@ -99,13 +98,3 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def read_csv_rows(path: str | os.PathLike[str], what: str) -> list[dict[str, str]]:
-    """The rows of the CSV file ``path`` (column -> text); a missing or unreadable file raises
-    ``ValueError`` in one line, saying it should be ``what`` (e.g. "a worst-case run folder's table")."""
-    try:
-        with open(path, newline="") as f:
-            return list(csv.DictReader(f))
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise ValueError(f"{path}: cannot be read ({exc}): allowed is {what}") from None

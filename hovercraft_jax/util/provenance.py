@@ -43,7 +43,7 @@ def git_commit() -> str | None:
 
 def git_dirty() -> bool | None:
     """Whether the package's checkout has uncommitted changes to tracked files (None outside one)."""
-    out = _git("status", "--porcelain", "--untracked-files=no", ".")
+    out = _git("status", "--porcelain", "--untracked-files=no")  # the whole checkout, from any folder in it
     return bool(out.stdout.strip()) if out is not None and out.returncode == 0 else None
 
 

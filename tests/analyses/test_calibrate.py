@@ -3,9 +3,14 @@ MODEL.md's defaults; closed loop under the paper's law, camera noise 0.005 m / 0
 60 s) the fit recovers the vehicle within 3 % and the disturbance within 0.005 m/s^2, from
 a figure-eight alone and together with a circle; a circle alone determines J only to a
 few per cent and says so; a log without reverse thrust holds F_rev and names it; the
-steady circle's b_rot / dtheta confounding is flagged and one of them held."""
+steady circle's b_rot / dtheta confounding is flagged and one of them held; logs of one stem
+or of two periods are refused before any fit; vehicle.toml and calibration.json go through
+the run folder, whose meta.json holds the logs' hashes."""
 
+import dataclasses
+import hashlib
 import importlib.util
+import json
 import math
 from pathlib import Path
 
@@ -20,6 +25,7 @@ from hovercraft_jax.analyses.calibrate import (
     WHITENESS_P,
     CalibrationOptions,
     calibrate,
+    check_logs,
     covariance,
     judge,
     layout,
@@ -28,12 +34,14 @@ from hovercraft_jax.analyses.calibrate import (
     not_excited,
     replay,
 )
+from hovercraft_jax.analyses.calibrate.files import calibration_record, log_files, save_calibration, vehicle_toml
 from hovercraft_jax.core.disturbances import draw_disturbance
 from hovercraft_jax.core.keys import stream, vehicle_key
 from hovercraft_jax.core.params import RunSettings, VehicleParams
 from hovercraft_jax.core.reference import Circle, Lissajous
 from hovercraft_jax.core.simulate import single_run
 from hovercraft_jax.study.flightlog import commands_of_forces, parse_log, read_log, write_log
+from hovercraft_jax.study.run_folder import RunFolder, load_run
 
 #: the craft the logs come from: J, b_lin, b_rot, F_fwd, F_rev each 20 % off MODEL.md's defaults
 TRUE = VehicleParams(J=0.0108, b_lin=0.48, b_rot=0.0054, F_fwd=0.48, F_rev=0.32)
@@ -333,3 +341,61 @@ def test_covariance_is_the_global_block_of_the_dense_inverse(logs):
     g = np.concatenate([nrm.gg, nrm.gw.reshape(-1)])[keep]
     step = np.linalg.solve(A, -g)
     assert -(g @ step) < 1e-6 * fit.cost
+
+
+#: the keys of calibration.json (its provenance is the run folder's meta.json)
+RECORD_KEYS = [
+    "vehicle",
+    "stderr",
+    "relative_stderr",
+    "user",
+    "fitted",
+    "correlation",
+    "held",
+    "confounded",
+    "camera_noise",
+    "residual_rms",
+    "variance_factor",
+    "fit",
+    "actuator",
+    "noise_study_units",
+    "quality",
+    "logs",
+    "wall_s",
+]
+
+
+def test_the_files_go_through_the_run_folder_and_its_meta_json_holds_the_logs_hashes(fits, logs, tmp_path):
+    cal = fits["both"]
+    folder = RunFolder(tmp_path / "cal", "calibrate")
+    folder.check()
+    with folder.open(command=["hovercraft-mc", "calibrate"], inputs=log_files([logs["eight"], logs["circle"]])) as run:
+        paths = save_calibration(run, cal)
+        assert not load_run(run.path).meta.complete  # open: written at once, not complete
+        run.finish()
+    assert [p.name for p in paths] == ["vehicle.toml", "calibration.json"]
+    r = load_run(tmp_path / "cal")
+    assert r.kind == "calibrate" and r.meta.complete and r.files == ("calibration.json", "vehicle.toml")
+    assert r.text("vehicle.toml") == vehicle_toml(cal)
+    record = r.json("calibration.json")
+    assert list(record) == RECORD_KEYS and record == json.loads(json.dumps(calibration_record(cal)))
+    for lg in (logs["eight"], logs["circle"]):
+        want = hashlib.sha256(Path(lg.path).read_bytes()).hexdigest()
+        assert r.meta.fields["inputs"][lg.path]["sha256"] == want
+
+
+def test_the_logged_pose_of_a_log_fit_is_nan_where_no_window_covers_it(fits):
+    for lf in fits["both"].logs:
+        uncovered = ~np.isfinite(lf.simulated)
+        assert np.isnan(lf.logged[uncovered]).all()
+        np.testing.assert_array_equal(lf.logged[~uncovered], lf.log.pose[~uncovered])
+
+
+def test_logs_that_cannot_be_fitted_together_are_refused_before_any_fit(logs):
+    eight = logs["eight"]
+    with pytest.raises(ValueError, match=r"two logs are named 'eight': allowed is one log per file stem"):
+        check_logs([eight, dataclasses.replace(eight, path="other/eight.csv")])
+    slow = dataclasses.replace(logs["circle"], Ts=0.05)
+    with pytest.raises(ValueError, match=r"circle\.csv: control period 0\.05 s: allowed is the first log's 0\.04 s"):
+        check_logs([eight, slow])
+    check_logs([eight, logs["circle"]])  # one period, two stems

@@ -1,11 +1,11 @@
 """The data of the general-trajectory and comparison figures."""
 
-import csv
-
 import numpy as np
+import pytest
 
 from hovercraft_jax.analyses.general import compare_series, input_regions
 from hovercraft_jax.core.params import VehicleParams
+from hovercraft_jax.study.run_folder import RunFolder, RunFolderError
 
 
 def test_input_regions_of_the_default_vehicle():
@@ -24,16 +24,21 @@ def test_input_regions_of_the_default_vehicle():
 
 def test_compare_series_sorts_and_filters(tmp_path):
     folder = tmp_path / "s"
-    folder.mkdir()
     rows = [
         {"x": "2.0", "k": "a", "ultimate_p50": "0.2", "ultimate_p90": "0.3", "ultimate_max": "0.4"},
         {"x": "1.0", "k": "a", "ultimate_p50": "0.1", "ultimate_p90": "0.2", "ultimate_max": "0.3"},
         {"x": "1.5", "k": "b", "ultimate_p50": "9", "ultimate_p90": "9", "ultimate_max": "9"},
     ]
-    with open(folder / "summary.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    with RunFolder(folder, "sweep").open(command=["hovercraft-mc", "sweep"]) as run:
+        run.write_table("summary.csv", rows)
     s = compare_series([folder], ["lab"], x="x", where={"k": "a"})["lab"]
     assert s.x.tolist() == [1.0, 2.0]
     assert (s.p50.tolist(), s.p90.tolist(), s.max.tolist()) == ([0.1, 0.2], [0.2, 0.3], [0.3, 0.4])
+    with pytest.raises(ValueError, match="X = 'y': not a column of .*summary.csv; allowed: x, k, ultimate_p50"):
+        compare_series([folder], ["lab"], x="y")
+    with RunFolder(tmp_path / "t", "tail").open(command=["hovercraft-mc", "tail"]) as run:
+        run.write_table("summary.csv", rows)
+    with pytest.raises(
+        RunFolderError, match="t: a tail run folder; allowed is the --out folder of hovercraft-mc sweep"
+    ):
+        compare_series([tmp_path / "t"], ["lab"], x="x")

@@ -1,6 +1,7 @@
 """Replay: a log flown by the study's own model is typical of it, one flown by a craft of 1.5x
 the mass is not; a log of a craft with fan lag contradicts ideal fans; the start state, the
-reference shift, the statistics, the assumption variants and their Bonferroni correction.
+reference shift, the statistics, the assumption variants and their Bonferroni correction; the
+checks before any vehicle is simulated, and replay.json and replay.csv through the run folder.
 
 The mass logs come from the independent NumPy closed loop (:mod:`hovercraft_jax.oracle`), not
 from the JAX code replay runs: plant = the study's nominal vehicle (or its mass x 1.5),
@@ -12,6 +13,8 @@ fan lag through the JAX closed loop, with a seed of its own.
 
 import dataclasses
 import functools
+import hashlib
+import json
 import tomllib
 
 import jax
@@ -20,6 +23,7 @@ import numpy as np
 import pytest
 
 from hovercraft_jax.analyses.replay import (
+    CSV_COLUMNS,
     MIN_INSIDE,
     START_FIT_ROWS,
     TYPICAL_RANGE,
@@ -29,8 +33,12 @@ from hovercraft_jax.analyses.replay import (
     corrected_range,
     explain,
     percentile_of,
+    plan_replay,
     replay,
     replay_cell,
+    replay_inputs,
+    replay_json,
+    save_replay,
     start_state,
     variant_config,
     variants_of,
@@ -44,6 +52,7 @@ from hovercraft_jax.oracle import oracle_rollout
 from hovercraft_jax.study.build import reference_from, vehicle_of
 from hovercraft_jax.study.flightlog import commands_of_forces, read_log, write_log
 from hovercraft_jax.study.parse import parse_study
+from hovercraft_jax.study.run_folder import RunFolder, load_run
 
 # one RK4 step per period keeps the compilation short; 64 vehicles, 20 s logs (500 rows)
 STUDY = """
@@ -206,6 +215,29 @@ def test_offset_reference_log_has_zero_error_and_bad_options_name_the_log(tmp_pa
         replay(log, study, ReplayOptions(cell=3))
     with pytest.raises(ValueError, match=r"--transient = 20: allowed is 0 <= T < 20"):
         replay(log, study, ReplayOptions(transient=20.0))
+    # the same checks before any vehicle is simulated (what a command runs before it opens its folder)
+    with pytest.raises(ValueError, match=r"ref\.csv: --segment = 1: allowed is 0 to 0"):
+        plan_replay(log, study, ReplayOptions(segment=1))
+    assert plan_replay(log, study, ReplayOptions(offset=3.0, vary=())).start == 3.0
+    # the files, through the run folder: replay.json without provenance, replay.csv at 6 digits
+    folder = RunFolder(tmp_path / "out", "replay")
+    folder.check()
+    with folder.open(command=["hovercraft-mc", "replay"], inputs=replay_inputs(log, study)) as run:
+        save_replay(run, r)
+        run.finish()
+    out = load_run(tmp_path / "out")
+    assert out.kind == "replay" and out.meta.complete and out.files == ("replay.csv", "replay.json")
+    doc = out.json("replay.json")
+    assert "meta" not in doc and doc == json.loads(json.dumps(replay_json(r))) and doc["start_s"] == 3.0
+    rows = out.table("replay.csv")
+    assert tuple(rows[0]) == CSV_COLUMNS and len(rows) == ROWS
+    assert [row["t"] for row in rows[:3]] == ["0", "0.04", "0.08"] and rows[-1]["t"] == "19.96"
+    assert all(row["log_changes"] == "0" and float(row["log_error"]) < 1e-8 for row in rows)
+    inputs = out.meta.fields["inputs"]
+    assert (
+        inputs[str(tmp_path / "ref.csv")]["sha256"] == hashlib.sha256((tmp_path / "ref.csv").read_bytes()).hexdigest()
+    )
+    assert set(inputs) == {str(tmp_path / "ref.csv"), "tiny.toml"}  # the log and the study (parsed from text here)
 
 
 def test_percentile_is_the_mid_rank():

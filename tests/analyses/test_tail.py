@@ -172,3 +172,103 @@ def test_levels_a_run_needs_from_its_first_two_levels():
     assert p == pytest.approx(0.1 * math.exp(-30), rel=1e-6) and levels == 8  # beyond max_levels: capped
     levels, p = predicted_levels(SubsetRun(o, (g0, g1.reshape(10, 10)), (0.9,), (0.5,), (0.5,), 190), 0.96)
     assert p == pytest.approx(0.1 * math.exp(-6), rel=1e-6) and levels == math.ceil(math.log(p) / math.log(0.1))
+
+
+# ----------------------------------------------------------------------------- the run folder of a tail run
+
+
+def _hand_run(tmp_path):
+    """A tail run of two thresholds on a one-axis study, its results written by hand (no simulation)."""
+    from hovercraft_jax.analyses.tail.coverage import Coverage
+    from hovercraft_jax.analyses.tail.run import CrudeEstimate, TailPlan, TailResult, TailRun
+    from hovercraft_jax.study import parse_study
+
+    study = parse_study(
+        {"study": {"name": "t", "vehicles": 8}, "sweep": {"reference.radius": [1.0, 2.0]}}, str(tmp_path / "t.toml")
+    )
+    plan = TailPlan(study, (1,), (0.2, 0.3), SubsetOptions(n=20), 2, 8, 4)
+    est = (TailEstimate(0.2, 0.1, 0.3, 0.5, 0.02, 0.4, 1, 40), TailEstimate(0.3, 1e-3, 0.5, 0.9, 0.0, 0.01, 3, 76))
+    crude = (CrudeEstimate(0.2, 8, 1, 0.125, 0.003, 0.53), CrudeEstimate(0.3, 8, 0, 0.0, 0.0, 0.37))
+    result = TailResult(1, {"reference.radius": 2.0}, "R = 2", est, (est, est), crude, ((0.21,),) * 2,
+                        ((0.5,),) * 2, ((0.4,),) * 2, 80, 606, 1.5, 0.25)  # fmt: skip
+    cov = Coverage(1e-6, 0.95, 4, 3, 0.75, 2, 0.5, 1.1e-6, 0.6, 0.5, 1.2, 110, 20, 50, 2, 2)
+    return TailRun(plan=plan, results=(result,), coverage=cov, coverage_wall_s=0.5, wall_s=2.0)
+
+
+def test_a_tail_run_folder_holds_its_tables_document_and_meta(tmp_path):
+    """The tables by the one CSV writer (floats as ``repr``), ``tail.json``'s data keys without
+    the provenance (in ``meta.json``, kind "tail", with the command as typed), read back by
+    :func:`read_tail_rows` through :func:`load_run`."""
+    from hovercraft_jax.analyses.tail.run import read_tail_rows, save_tail
+    from hovercraft_jax.study.run_folder import RunFolder, load_run
+
+    tr = _hand_run(tmp_path)
+    argv = ["hovercraft-mc", "tail", "t.toml", "--threshold", "0.2", "0.3", "--out", "o"]
+    folder = RunFolder(tmp_path / "o", "tail")
+    with folder.open(command=argv, **tr.plan.fields()) as run:
+        paths = save_tail(run, tr)
+        assert load_run(folder.path).meta.complete is False  # written at once, complete only at finish
+        run.finish(wall_s=tr.wall_s)
+    assert [p.name for p in paths] == ["tail.csv", "crude.csv", "tail.json"]
+    assert (tmp_path / "o" / "tail.csv").read_text() == (
+        "reference.radius,threshold,p_hat,ci_low,ci_high,cov,simulations,levels\n"
+        "2.0,0.2,0.1,0.02,0.4,0.3,40,1\n2.0,0.3,0.001,0.0,0.01,0.5,76,3\n"
+    )
+    assert (tmp_path / "o" / "crude.csv").read_text() == (
+        "reference.radius,threshold,vehicles,exceed,p_crude,ci_low,ci_high\n"
+        "2.0,0.2,8,1,0.125,0.003,0.53\n2.0,0.3,8,0,0.0,0.0,0.37\n"
+    )
+    r = load_run(tmp_path / "o")
+    assert r.kind == "tail" and r.meta.complete and r.meta.command == tuple(argv)
+    f = r.meta.fields
+    assert f["thresholds"] == [0.2, 0.3] and f["replicates"] == 2 and f["seed"] == 0 and f["wall_s"] == 2.0
+    assert f["options"]["n"] == 20 and f["cells"] == [1] and "jax" in f and "git_commit" in f
+    doc = r.json("tail.json")
+    assert list(doc) == [
+        "study", "seed", "options", "replicates", "crude_vehicles", "thresholds", "wall_s", "coverage", "cells"
+    ]  # fmt: skip
+    assert doc["coverage"]["covered"] == 3 and doc["coverage"]["wall_s"] == 0.5
+    cell = doc["cells"][0]
+    assert cell["cell"] == 1 and cell["runs"][1][0]["p_hat"] == 0.1 and cell["crude"][0]["exceed"] == 1
+    assert cell["thresholds"] == [[0.21], [0.21]] and cell["dim"] == 606
+    assert read_tail_rows(tmp_path / "o") == r.table("tail.csv")
+    assert read_tail_rows(tmp_path / "o")[1] == {
+        "reference.radius": "2.0", "threshold": "0.3", "p_hat": "0.001", "ci_low": "0.0", "ci_high": "0.01",
+        "cov": "0.5", "simulations": "76", "levels": "3",
+    }  # fmt: skip
+
+
+def test_read_tail_rows_refuses_another_kind_of_folder_in_one_line(tmp_path):
+    from hovercraft_jax.analyses.tail.run import read_tail_rows
+    from hovercraft_jax.study.run_folder import RunFolder
+
+    folder = RunFolder(tmp_path / "t", "tune")
+    with folder.open(command=["hovercraft-mc", "tune"]) as run:
+        run.finish()
+    with pytest.raises(ValueError, match=r"t: a tune run folder; allowed is the --out folder of hovercraft-mc tail$"):
+        read_tail_rows(tmp_path / "t")
+    with pytest.raises(ValueError, match=r"meta.json: no such file"):
+        read_tail_rows(tmp_path)
+
+
+def test_the_committed_tail_folder_reads_back_as_a_tail_run():
+    """results/tail: meta.json of kind "tail" with the command of results/reproduce.sh; the Theorem 6
+    report's reader gets one row per cell and threshold (11 radii x 31 thresholds)."""
+    from pathlib import Path
+
+    from hovercraft_jax.analyses.tail.run import read_tail_rows
+    from hovercraft_jax.study.run_folder import load_run
+
+    out = Path(__file__).parents[2] / "results" / "tail"
+    run = load_run(out)
+    assert run.kind == "tail" and run.meta.complete and run.meta.x64 is False
+    assert run.meta.command[:3] == ("hovercraft-mc", "tail", "studies/radius.toml")
+    assert run.meta.command[-11:] == (
+        "--out", "results/tail", "--samples", "500", "--replicates", "4", "--crude-vehicles", "1000",
+        "--coverage-reps", "200", "--force",
+    )  # fmt: skip
+    f = run.meta.fields
+    assert f["seed"] == 2013 and f["replicates"] == 4 and len(f["thresholds"]) == 31 and f["cells"] == list(range(11))
+    rows = read_tail_rows(out)
+    assert len(rows) == 11 * 31 and rows[0]["reference.radius"] == "0.8" and rows[-1]["threshold"] == "0.3"
+    assert "git_commit" not in run.json("tail.json") and "git_commit" in f

@@ -11,6 +11,7 @@ from hovercraft_jax.analyses.theorem6 import (
     CLAIMS,
     DEFAULT,
     QUICK_PLAN,
+    STUDY_NAMES,
     VARIANTS,
     VERDICTS,
     SequentialPlan,
@@ -297,12 +298,26 @@ def test_cli_rejects_bad_input(tmp_path, capsys):
 def test_quick_path_end_to_end_on_the_small_tables(tmp_path):
     """The sequential quick path (looks, spending, per-claim decisions, report, figures) on the
     studies' [quick] tables: a smoke test of the machinery, not of the verdicts."""
-    from hovercraft_jax.analyses.theorem6 import check_theorem6
+    from hovercraft_jax.analyses.theorem6 import Theorem6Options, check_theorem6
     from hovercraft_jax.figures.theorem6 import theorem6_figures
 
     out = tmp_path / "t6"
-    report = check_theorem6(out, quick=True, small=True)
-    theorem6_figures(report.plot, out, {c.number: c.figure for c in CLAIMS})
+    names = {c.number: c.figure for c in CLAIMS}
+    seen = {}
+
+    def draw(plot, folder):
+        seen["meta"] = json.loads((folder / "meta.json").read_text())  # while the figures are drawn
+        return theorem6_figures(plot, folder, names)
+
+    argv = ["hovercraft-mc", "check-theorem6", "--quick", "--out", str(out)]
+    report = check_theorem6(out, Theorem6Options(quick=True, small=True), command=argv, draw=draw)
+    assert [r.claim.number for r in report.results] == list(range(1, 8))
+    assert seen["meta"]["kind"] == "theorem6" and seen["meta"]["complete"] is False
+    run = json.loads((out / "meta.json").read_text())
+    assert run["kind"] == "theorem6" and run["complete"] is True and run["command"] == argv
+    assert run["figures"] == [names[n] for n in sorted(names)] and run["quick"] is True
+    assert run["outputs"] == ["theorem6.json", "theorem6.md"] and run["started"] <= run["finished"]
+    assert sorted(run["inputs"]) == sorted(f"{n}.toml" for n in STUDY_NAMES)
     js = json.loads((out / "theorem6.json").read_text())
     assert sorted(js["claims"], key=int) == [str(i) for i in range(1, 8)]
     md = (out / "theorem6.md").read_text()
@@ -318,6 +333,8 @@ def test_quick_path_end_to_end_on_the_small_tables(tmp_path):
         assert f"## {num}. " in md
     meta = js["meta"]
     assert meta["quick"] is True and meta["runs_used"] <= 0.25 * meta["runs_full"] + 200
+    # the report's provenance is the run folder's
+    assert all(meta[k] == run[k] for k in ("git_commit", "device", "jax", "x64", "cpu")), meta
     figs = sorted(p.name for p in out.glob("theorem6_c*.png"))
     assert len(figs) == 7 and all((out / f).stat().st_size > 1000 for f in figs)
     assert not (out / "sweeps").exists()  # the quick check keeps its results in memory

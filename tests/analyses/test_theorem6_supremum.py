@@ -1,6 +1,7 @@
-"""The Theorem 6 report's section on the bound's supremum and tail (issue #17), on
-hand-written worst-case and tail tables: which tail point answers "P(> random max)", the
-ratios, and the closing sentence's condition (every deepest tail level below the worst found)."""
+"""The Theorem 6 report's section on the bound's supremum and tail (the random maximum beside the
+adversarial worst found and the tail probabilities), on hand-written worst-case and tail tables:
+which tail point answers "P(> random max)", the ratios, and the closing sentence's condition
+(every deepest tail level below the worst found)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import pytest
 from hovercraft_jax.analyses.theorem6.supremum import load_supremum, supremum_markdown
 from hovercraft_jax.cli import main
 from hovercraft_jax.study.parse import parse_study, to_toml
+from hovercraft_jax.study.run_folder import RunFolder
 
 STUDY = {
     "study": {"name": "wc", "vehicles": 10, "duration": 8.0, "transient": 4.0},
@@ -34,12 +36,16 @@ def _tail(deep_r2: float) -> str:
 
 @pytest.fixture
 def folders(tmp_path):
+    """A worst-case and a tail run folder as their commands leave them (meta.json of their kind)."""
     wc, tail = tmp_path / "wc", tmp_path / "tail"
-    wc.mkdir()
-    tail.mkdir()
-    (wc / "study.toml").write_text(to_toml(parse_study(STUDY, "wc.toml")))
-    (wc / "worstcase.csv").write_text(WC)
-    (tail / "tail.csv").write_text(_tail(0.2))
+    with RunFolder(wc, "worst-case").open(command=["worst-case"]) as run:
+        run.write_study(parse_study(STUDY, "wc.toml"))
+        run.write_text("worstcase.csv", WC)
+        run.finish()
+    with RunFolder(tail, "tail").open(command=["tail"]) as run:
+        run.write_text("tail.csv", _tail(0.2))
+        run.finish()
+    assert (wc / "study.toml").read_text() == to_toml(parse_study(STUDY, "wc.toml"))
     return wc, tail
 
 

@@ -1,6 +1,7 @@
-"""Gain tuning (issue 14): the search finds a known optimum, common random numbers make
+"""Gain tuning: the search finds a known optimum, common random numbers make
 identical candidates score identically, the penalty ranks infeasible candidates last, the
-``[tune]`` options and their one-line errors, the order-statistic interval."""
+``[tune]`` options and their one-line errors, the order-statistic interval, the figure data and
+the committed run folders read back."""
 
 import re
 import tomllib
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 
 from hovercraft_jax.analyses import tune as tn
+from hovercraft_jax.analyses.study_file import read_study_file
 from hovercraft_jax.core.params import Gains
 from hovercraft_jax.mc import run_candidates
 from hovercraft_jax.mc.stats import quantile_order_ci
@@ -107,11 +109,11 @@ def _write(tmp_path, table):
 
 def test_options_defaults_layers_and_the_resolved_table(tmp_path):
     path = _write(tmp_path, "[tune]\nbudget = 20\nbounds.lam_theta = [1.0, 12.0]\n[tune.quick]\nbudget = 3\n")
-    study, opts = tn.read_tune_study(path)
+    study, opts = _read_tune(path)
     assert opts.gains == ("lam", "k", "lam_theta", "eps", "eps_theta") and opts.objective == "ultimate_p90"
     assert opts.budget == 20 and opts.bounds == (("lam_theta", 1.0, 12.0),) and opts.min_converged == 0.99
     assert study.analysis_tables == ("tune",) and study.settings.converge_bound == 0.5
-    assert tn.read_tune_study(path, quick=True)[1].budget == 3
+    assert _read_tune(path, quick=True)[1].budget == 3
     bounds = tn.gain_bounds(opts, {"lam": 1.0, "k": 1.0, "lam_theta": 6.0, "eps": 0.05, "eps_theta": 0.05})
     assert bounds["lam_theta"] == (1.0, 12.0) and bounds["k"] == (0.25, 4.0)
     assert "[tune]\ngains = " in opts.toml() and "bounds.lam_theta = [1.0, 12.0]" in opts.toml()
@@ -131,19 +133,20 @@ def test_options_defaults_layers_and_the_resolved_table(tmp_path):
         ("objective = 'ultimate_p95'", "tune.objective = 'ultimate_p95': allowed is one of 'ultimate_p90'"),
         ("budget = 0", "tune.budget = 0: allowed is an integer >= 1"),
         ("min_converged = 1.5", "tune.min_converged = 1.5: allowed is a number in [0, 1]"),
-        ("budgett = 3", "tune.budgett = 3: unknown key; allowed keys: gains, bounds"),
+        ("budgett = 3", "tune.budgett = 3: unknown key; did you mean 'tune.budget'?"),
+        ("zzz = 3", "tune.zzz = 3: unknown key; allowed keys: bounds, budget, gains, min_converged"),
         ("[tune.quick]\nbudget = -1", "tune.quick.budget = -1: allowed is an integer >= 1"),
     ],
 )
 def test_bad_tables_are_refused_with_one_line(tmp_path, table, message):
     with pytest.raises(StudyError, match=re.escape(message)):
-        tn.read_tune_study(_write(tmp_path, "[tune]\n" + table + "\n"))
+        _read_tune(_write(tmp_path, "[tune]\n" + table + "\n"))
 
 
 def test_a_tuned_gain_that_is_swept_is_refused(tmp_path):
     path = _write(tmp_path, '"gains.k" = [1.0, 2.0]\n[tune]\ngains = ["k", "lam"]\n')
     with pytest.raises(StudyError, match=re.escape("tune.gains = ['k', 'lam']: 'gains.k' is a swept axis")):
-        tn.read_tune_study(path)
+        _read_tune(path)
 
 
 def test_order_statistic_interval_covers_the_quantile():
@@ -155,3 +158,37 @@ def test_order_statistic_interval_covers_the_quantile():
     assert hits / 400 >= 0.93
     assert np.isnan(quantile_order_ci(np.arange(5.0), 0.9)[1])  # too few values for the upper end
     assert tn.objective_quantile("ultimate_p90") == 0.9 and tn.objective_quantile("ultimate_mean") is None
+
+
+def test_search_series_best_so_far_is_nan_before_the_first_feasible_candidate():
+    from types import SimpleNamespace
+
+    scores = tn.Scores(
+        objective=np.array([5.0, 4.0, 3.0, 2.5, 6.0, 1.0]),
+        feasible=np.array([False, False, True, False, True, False]),
+        penalised=np.zeros(6),
+    )
+    search = SimpleNamespace(generation=np.array([0, 0, 1, 1, 2, 2]), scores=scores)
+    r = SimpleNamespace(search=search, problem=SimpleNamespace(objective="ultimate_p90"))
+    s = tn.search_series(r)
+    np.testing.assert_array_equal(s.best, [np.nan, 3.0, 3.0])  # generation 2's 1.0 is infeasible
+    assert s.default == 5.0 and s.default_feasible is False and s.ylabel == "ultimate_p90, worst cell"
+
+
+@pytest.mark.parametrize("name", ["experiment", "radius", "pareto"])
+def test_the_committed_tune_folders_read_back_as_tune_runs(name):
+    """results/tune/* were written before meta.json had a kind: load_run knows them by their files."""
+    from pathlib import Path
+
+    from hovercraft_jax.study.run_folder import load_run
+
+    run = load_run(Path(__file__).parents[2] / "results" / "tune" / name)
+    assert run.kind == "tune" and run.meta.complete and run.meta.command is None
+    assert run.meta.fields["seed"] == 2013 and "candidates.csv" in run.files and run.table("validation.csv")
+    assert ("pareto" in run.meta.fields) == (name == "pareto") and run.study().settings.seed == 2013
+
+
+def _read_tune(path, *, quick=False):
+    """The study and ``[tune]`` options of a study file, as ``tune`` reads them."""
+    sf = read_study_file(path, quick=quick, analysis="tune")
+    return sf.study, sf.tune

@@ -1,9 +1,9 @@
-"""Worst-case search (issues #7, #17): admissibility of every proposal, the search finds the
-known worst constant push of a noise-free scenario, the objective's divergence scoring,
-the ``[worstcase]`` options; the noise search: its space, the budget and falsification
-bookkeeping, and the stored worst case replays to the reported error exactly."""
+"""Worst-case search (falsification of Theorem 6's bound): admissibility of every proposal, the
+search finds the known worst constant push of a noise-free scenario, the objective's divergence
+scoring, the ``[worstcase]`` options; the noise search: its space, the budget and falsification
+bookkeeping, its run folder (meta.json, tables, figure data) and the stored worst case replays
+to the reported error exactly."""
 
-import csv
 import dataclasses
 import math
 import re
@@ -16,9 +16,11 @@ import numpy as np
 import pytest
 
 from hovercraft_jax.analyses import worstcase as wc
+from hovercraft_jax.analyses.study_file import read_study_file
 from hovercraft_jax.core.disturbances import disturbance_fn
 from hovercraft_jax.study.build import build_cell
 from hovercraft_jax.study.parse import parse_study, to_toml
+from hovercraft_jax.study.run_folder import RunFolder, RunFolderError, json_ready, load_run
 from hovercraft_jax.study.schema import StudyError
 
 STUDY = """
@@ -110,8 +112,10 @@ def test_search_finds_the_worst_constant_push():
     # planar magnitude is found by a fine scan over its direction (and the yaw sign)
     pb, _ = _problem(duration=10.0, transient=5.0, noise=0.0)
     space = wc.SearchSpace(pieces=4, sinusoids=1, span=10.0, f_min=0.0, f_max=0.5, bound="disk")
-    known, unit = wc.scan_constant(pb, space, n_dir=32)  # 96 pushes, one batch
-    assert known > 0.0 and np.hypot(unit[0], unit[1]) == pytest.approx(1.0)
+    ang = np.arange(32) * 2 * np.pi / 32
+    units = np.asarray([[np.cos(a), np.sin(a), w] for w in (-1.0, 0.0, 1.0) for a in ang])  # 96 pushes, one batch
+    known = float(np.max(_score(pb, space)(wc.constant_params(space, units))))
+    assert known > 0.0
     res = wc.cem(_score(pb, space), space.dim, population=96, generations=8, sigma0=1.0, seed=3)  # not seeded
     assert res.best_score >= 0.9 * known
     assert res.history[-1].best == res.best_score
@@ -127,10 +131,10 @@ def _write(tmp_path, table):
 
 def test_options_defaults_layers_and_the_resolved_table(tmp_path):
     path = _write(tmp_path, "[worstcase]\npopulation = 20\ncells = [0]\n[worstcase.quick]\npopulation = 4\n")
-    _, opts = wc.read_worstcase_study(path)
+    _, opts = _read_wc(path)
     assert opts == wc.WorstCaseOptions(population=20, cells=(0,))
     assert opts.space(4.0) == wc.SearchSpace(span=4.0)  # the defaults of the table are those of the space
-    _, quick = wc.read_worstcase_study(path, quick=True)
+    _, quick = _read_wc(path, quick=True)
     assert quick.population == 4
     assert list(opts.as_dict()) == list(wc.WORSTCASE_KEYS)
     assert opts.toml().startswith("\n[worstcase]\npopulation = 20\n") and "cells = [0]\n" in opts.toml()
@@ -144,7 +148,7 @@ def test_options_defaults_layers_and_the_resolved_table(tmp_path):
         ("bound = 'ball'", "worstcase.bound = 'ball': allowed is one of 'box', 'disk'"),
         ("seeded = 1", "worstcase.seeded = 1: allowed is true or false"),
         ("cells = [-1]", "worstcase.cells = [-1]: allowed is a list of cell indices"),
-        ("popul = 3", "worstcase.popul = 3: unknown key; allowed keys: population, generations"),
+        ("popul = 3", "worstcase.popul = 3: unknown key; did you mean 'worstcase.population'?"),
         ("f_min = 0.4\nf_max = 0.2", "worstcase.f_max = 0.2: allowed is a number >= f_min = 0.4"),
         ("[worstcase.quick]\nsigma0 = 0", "worstcase.quick.sigma0 = 0: allowed is a finite number > 0"),
         ("search = ['noise']", "worstcase.search = ['noise']: allowed is the list [\"disturbance\"] or"),
@@ -154,7 +158,7 @@ def test_options_defaults_layers_and_the_resolved_table(tmp_path):
 )
 def test_options_are_refused_with_one_line(tmp_path, table, message):
     with pytest.raises(StudyError, match=re.escape(message)):
-        wc.read_worstcase_study(_write(tmp_path, "[worstcase]\n" + table + "\n"))
+        _read_wc(_write(tmp_path, "[worstcase]\n" + table + "\n"))
 
 
 def test_search_space_checks_its_fields():
@@ -221,22 +225,54 @@ grad_steps = 1
 def test_noise_search_stores_an_admissible_worst_case_that_replays_exactly(tmp_path):
     path = tmp_path / "wc.toml"
     path.write_text(STUDY.format(duration=1.2, transient=0.6, noise=0.02) + NOISE_SEARCH)
-    study, opts = wc.read_worstcase_study(path)
+    study, opts = _read_wc(path)
     out = tmp_path / "out"
-    out.mkdir()
-    (r,) = wc.run_worst_case(study, opts, [0], out=out)
-    (out / "study.toml").write_text(to_toml(study) + opts.toml())  # as the command writes it
-    wc.write_tables(out, [r])
-    with open(out / "worstcase.csv", newline="") as f:
-        row = next(csv.DictReader(f))
+    argv = ["hovercraft-mc", "worst-case", str(path), "--out", str(out)]
+    folder = RunFolder(out, "worst-case")
+    folder.check()
+    drawn = []
+
+    def draw(run):  # the figures' data, read back from the folder before the run is finished
+        assert load_run(out).meta.complete is False
+        drawn.append(wc.figure_data(run))
+        return [run.path / "wc_generations.png"]
+
+    (r,) = wc.write_worst_case(folder, study, opts, [0], command=argv, draw=draw).results
+    run = load_run(out)
+    assert (run.kind, run.meta.complete, run.meta.command) == ("worst-case", True, tuple(argv))
+    meta = run.meta.fields
+    assert (meta["seed"], meta["cells"], meta["search"]) == (5, [0], {"0": ["disturbance", "noise"]})
+    assert meta["options"] == json_ready(opts.as_dict()) and meta["stalled_cells"] == ([0] if r.stalled else [])
+    assert meta["outputs"] == ["study.toml", "worst_cell000.npz", *wc.TABLES] and meta["wall_s"] > 0
+    assert run.meta.figures == ("wc_generations.png",) and meta["finished"] >= meta["started"]
+    assert run.study_text() == to_toml(study) + opts.toml()  # the resolved study and [worstcase] table
+    (row,) = wc.read_worstcase_rows(out)
     got, tr = wc.replay(out, 0)
     assert got == r.worst_found == float(row["worst_found"])  # exactly: the stored realisation's true loop
     for m in wc.METHODS:
         assert wc.replay(out, 0, method=m)[0] == float(row[f"{m}_worst"]) == r.methods[m].worst
     assert r.worst_found in {r.methods[m].worst for m in wc.METHODS}
-    with np.load(wc.npz_path(out, 0)) as f:
-        u = f["noise_unit"]
+    u = run.arrays(wc.npz_name(0))["noise_unit"]
     assert u.shape == (30, 6) and np.abs(u).max() <= 1.0
+    # the figures' data, as read back, is the run's
+    (fd,) = drawn
+    (panel,) = fd.panels
+    assert (fd.name, fd.transient, panel.label) == ("wc", 0.6, "cell 0")
+    assert panel.best.tolist() == [h.best for h in r.history]
+    assert panel.mc == {"p50": r.mc.p50, "p99": r.mc.p99, "max": r.mc.max}
+    np.testing.assert_array_equal(panel.e, r.trace.e)
+    np.testing.assert_array_equal(panel.e0, r.trace0.e)
+    (mp,) = fd.methods
+    assert (mp.mc_max, mp.bias_best, mp.b) == (
+        r.mc.max,
+        r.comparison.bias_best,
+        {"b_mc": r.comparison.b[0], "b_bias": r.comparison.b[1]},
+    )
+    for x in r.comparison.runs:  # one seed: one curve per method
+        ((sims, best),) = mp.curves[x.method]
+        assert sims.tolist() == x.curve_sims.tolist() and best.tolist() == x.curve_best.tolist()
+        for q, v in zip(wc.REQUIREMENTS, x.first_violation, strict=True):
+            np.testing.assert_array_equal(mp.first[(x.method, q)], [v])
     assert np.all(np.abs(tr.delta) <= np.asarray(r.level) * (1 + 1e-12))
     sims = {x.method: x.sims for x in r.comparison.runs}
     assert sims == {"random": 192, "cem": 192, "grad_cem": 1 * (wc.GRAD_COST + 1) + 1 + 96}  # equal budgets
@@ -260,12 +296,12 @@ def test_default_search_is_noise_and_disturbance_and_the_disturbance_alone_witho
     for noise, want in ((0.0, ("disturbance",)), (0.02, ("disturbance", "noise"))):
         path = tmp_path / f"n{noise}.toml"
         path.write_text(STUDY.format(duration=4.0, transient=2.0, noise=noise))
-        study, opts = wc.read_worstcase_study(path)
+        study, opts = _read_wc(path)
         assert wc.cell_search(study, opts, 0) == want
         assert (opts.joint(4.0, np.full(6, noise)).noise is not None) == (noise > 0)
     # the committed runs: the no-noise study keeps its disturbance-only search, worstcase.toml says its own
     for name, want in (("worstcase_nonoise", ("disturbance",)), ("worstcase", ("disturbance", "noise"))):
-        study, opts = wc.read_worstcase_study(Path(__file__).resolve().parents[2] / "studies" / f"{name}.toml")
+        study, opts = _read_wc(Path(__file__).resolve().parents[2] / "studies" / f"{name}.toml")
         assert {wc.cell_search(study, opts, i) for i in range(len(study.cells()))} == {want}
 
 
@@ -289,7 +325,7 @@ def test_a_search_that_never_beat_its_start_is_reported_stalled():
 def test_search_costs_count_every_batch_of_the_method_comparison(tmp_path):
     path = tmp_path / "wc.toml"
     path.write_text(STUDY.format(duration=4.0, transient=2.0, noise=0.02))
-    study, opts = wc.read_worstcase_study(path)
+    study, opts = _read_wc(path)
     given = {"population": 16, "generations": 4, "seeds": 2, "grad_starts": 2, "grad_steps": 1, "random_fixed": 10}
     opts = dataclasses.replace(opts, **given)
     sp = wc.SearchProbe(16, 0.01, 10, 0.01, 2, 0.3, 4.0, 20.0, draws_s=0.02, trace_s=0.005, trace_compile_s=2.5)
@@ -307,3 +343,23 @@ def test_search_costs_count_every_batch_of_the_method_comparison(tmp_path):
     assert (costs["traces"].calls, costs["traces"].compilations) == (5, 1)  # the searched noise's trace
     assert (costs["gradients"].calls, costs["gradients"].compilations) == (2, 0)
     assert costs["random constant draws"].calls == 1 and costs["random constant draws"].call_s == pytest.approx(0.03)
+
+
+def test_a_rerun_clears_the_earlier_tables_and_another_kind_of_folder_is_refused(tmp_path):
+    (tmp_path / "worst_cell007.npz").write_bytes(b"")
+    assert wc.stale_outputs(tmp_path) == [*wc.TABLES, "worst_cell007.npz"]  # a comparison's runs.csv too
+    assert wc.stale_outputs(tmp_path / "new") == list(wc.TABLES)
+    with RunFolder(tmp_path / "tail", "tail").open(command=["hovercraft-mc", "tail"]) as run:
+        run.write_text("worstcase.csv", "cell\n0\n")
+    with pytest.raises(
+        RunFolderError, match="tail: a tail run folder; allowed is the --out folder of hovercraft-mc worst"
+    ):
+        wc.read_worstcase_rows(tmp_path / "tail")
+    with pytest.raises(RunFolderError, match="study.toml: no such file"):
+        wc.figure_data(load_run(tmp_path / "tail"))
+
+
+def _read_wc(path, *, quick=False):
+    """The study and ``[worstcase]`` options of a study file, as ``worst-case`` reads them."""
+    sf = read_study_file(path, quick=quick, analysis="worstcase")
+    return sf.study, sf.worstcase

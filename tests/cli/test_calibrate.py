@@ -1,9 +1,12 @@
 """``hovercraft-mc calibrate``: vehicle.toml (parsed with tomllib, every value a valid vehicle;
 the camera noise in a study's units; the quality verdict; with ``--fit-lag`` the actuator),
-calibration.json and the figures are written; a bad log or option, a heading in degrees too,
-exits 2 with one line naming the row, and writes nothing; ``--fit-lag`` runs as a user runs it
-(a fresh process, the default float32 mode) to exit 0 without a traceback or a warning."""
+calibration.json, meta.json (kind, command, the log's SHA-256, the provenance) and the figures
+are written; an interrupted run leaves meta.json with ``complete = false``; a bad log or option,
+a heading in degrees too, exits 2 with one line naming the row, and writes nothing;
+``--fit-lag`` runs as a user runs it (a fresh process, the default float32 mode) to exit 0
+without a traceback or a warning."""
 
+import hashlib
 import json
 import math
 import os
@@ -14,10 +17,12 @@ import tomllib
 import numpy as np
 import pytest
 
+import hovercraft_jax.cli.calibrate as calibrate_command
 from hovercraft_jax.cli import main
 from hovercraft_jax.core.params import VehicleParams
 from hovercraft_jax.core.reference import Lissajous
 from hovercraft_jax.study.flightlog import read_log
+from hovercraft_jax.study.run_folder import load_run
 
 from ..analyses.test_calibrate import LEVEL, TRUE, closed_loop_log
 
@@ -69,9 +74,31 @@ def test_calibrate_writes_vehicle_toml_json_and_figures(tmp_path, log, capsys):
     assert f"quality: {quality['verdict'].replace('poor', 'POOR')} (whiteness p-values" in printed
     assert record["residual_rms"]["xy_m"] == pytest.approx(0.005, rel=0.15)
     assert len(record["correlation"]["matrix"]) == len(record["fitted"]) and record["wall_s"] > 0
-    assert record["provenance"]["package"]
+    # the provenance is the run folder's meta.json, with the command, its options and the log's hash
+    assert "provenance" not in record
+    run = load_run(out)
+    assert run.kind == "calibrate" and run.meta.complete and run.meta.fields["package"]
+    assert run.meta.command == ("hovercraft-mc", *argv, "--camera-noise", "0.005,0.02")
+    (logged,) = run.meta.fields["inputs"].values()
+    assert logged["sha256"] == hashlib.sha256(log.read_bytes()).hexdigest()
+    assert run.meta.fields["options"]["m"] == 0.8 and run.meta.fields["options"]["camera_noise"] == [0.005, 0.02]
+    assert run.meta.fields["outputs"] == ["vehicle.toml", "calibration.json"]
+    assert run.meta.figures == ("pose_hover run.png", "residuals_hover run.png", "histogram_hover run.png")
     for kind in ("pose", "residuals", "histogram"):
         assert (out / f"{kind}_hover run.png").stat().st_size > 1000
+
+
+def test_an_interrupted_calibration_leaves_meta_json_incomplete(tmp_path, log, monkeypatch):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(calibrate_command, "calibrate", interrupted)
+    out = tmp_path / "cut"
+    argv = ["calibrate", str(log), "--mass", "0.8", "--arm", "0.075", "--out", str(out)]
+    assert main(argv) == 130
+    run = load_run(out)
+    assert run.kind == "calibrate" and not run.meta.complete and run.meta.finished is None
+    assert run.meta.command == ("hovercraft-mc", *argv) and run.files == ()
 
 
 def _bad(tmp_path, text, capsys, *extra):
@@ -119,7 +146,7 @@ def test_fit_lag_in_a_fresh_process_in_float32_finds_no_lag_and_writes_the_actua
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr and "Warning" not in proc.stderr, proc.stderr
     record = json.loads((out / "calibration.json").read_text())
-    assert record["provenance"]["x64"] is False  # the user's default mode
+    assert load_run(out).meta.x64 is False  # the user's default mode
     doc = tomllib.loads((out / "vehicle.toml").read_text())
     # the craft has ideal fans: no lag detectable, tau 0 and the bound it excludes
     test = record["actuator"]["lag_test"]

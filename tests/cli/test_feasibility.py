@@ -1,5 +1,5 @@
-"""``hovercraft-mc feasibility``: the margins of a circle as JSON, and the path's mean and peak
-speed in a fresh process in the default float32 mode."""
+"""``hovercraft-mc feasibility``: the margins of a circle as JSON (the document's keys in their
+order), and the path's mean and peak speed in a fresh process in the default float32 mode."""
 
 import json
 import math
@@ -17,6 +17,20 @@ def test_feasibility_json(capsys):
     assert main(["feasibility", "--radius", "0.8", "--speed", "0.5", "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
     assert res["d_feasible"] and 0 < res["d_feasibility_margin"] < 0.05
+    # the document as the command has always printed it: the circle, the margins, the speeds
+    assert list(res) == [
+        "radius",
+        "speed",
+        "d_feasibility_margin",
+        "feasibility_margin",
+        "d_feasible",
+        "feasible",
+        "mean_speed",
+        "peak_speed",
+        "speed_span",
+        "periodic",
+    ]
+    assert (res["radius"], res["speed"]) == (0.8, 0.5)
     assert main(["feasibility", "--radius", "0.5", "--speed", "0.5", "--json"]) == 0
     assert not json.loads(capsys.readouterr().out)["d_feasible"]
 
@@ -47,6 +61,7 @@ def test_feasibility_prints_the_mean_and_peak_speed_in_float32(tmp_path):
     (circle, err0), (eight, err1) = (p.communicate(timeout=300) for p in procs)
     assert [p.returncode for p in procs] == [0, 0], err0 + err1
     circle, eight = json.loads(circle), json.loads(eight)
+    assert [eight[k] for k in ("study", "cell", "horizon", "for")] == [str(study), 0, 20.0, "vehicle"]
     assert circle["mean_speed"] == pytest.approx(0.5, rel=1e-5) and circle["peak_speed"] == pytest.approx(0.5, rel=1e-5)
     assert circle["periodic"] and circle["speed_span"] == pytest.approx(2 * math.pi * 2 / 0.5, rel=1e-12)
     # the default figure-eight (ax, ay = 2, 1 m; wx : wy = 1 : 2) scaled to a mean of 0.4 m/s

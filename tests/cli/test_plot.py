@@ -1,18 +1,22 @@
 """``hovercraft-mc plot``: the comparison, general-trajectory and worst-case figure commands."""
 
-import csv
+import shutil
+from pathlib import Path
 
 import pytest
 
 from hovercraft_jax.cli import main
+from hovercraft_jax.study.run_folder import RunFolder, load_run
+
+#: a committed worst-case run folder (disturbance search only: its two figures)
+COMMITTED = Path(__file__).resolve().parents[2] / "results" / "worstcase" / "nonoise"
 
 
 def _summary(folder, rows):
-    folder.mkdir()
-    with open(folder / "summary.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    """A sweep run folder holding ``rows`` as its summary.csv."""
+    with RunFolder(folder, "sweep").open(command=["hovercraft-mc", "sweep"]) as run:
+        run.write_table("summary.csv", rows)
+        run.finish()
     return folder
 
 
@@ -42,11 +46,19 @@ def test_plot_compare_writes_the_figure(tmp_path):
         ["plot", "compare", "OUT.png", "no_such_column", "{a}=a"],
         ["plot", "compare", "OUT.png", "reference.radius", "{missing}=a"],
         ["plot", "worstcase", "{a}"],  # not a worst-case folder
+        ["plot", "worstcase", "{missing}"],
+        ["plot", "compare", "OUT.png", "reference.radius", "{a}=a", "{folder}=b"],  # not a sweep folder
     ],
 )
 def test_plot_bad_input_exits_2(tmp_path, capsys, argv):
     a = _summary(tmp_path / "a", [_row(2.0, 0.2)])
-    argv = [s.format(a=a, missing=tmp_path / "missing").replace("OUT.png", str(tmp_path / "o.png")) for s in argv]
+    folder = tmp_path / "plain"
+    folder.mkdir()
+    (folder / "summary.csv").write_text("reference.radius,ultimate_p50\n1.0,0.1\n")  # no meta.json
+    argv = [
+        s.format(a=a, missing=tmp_path / "missing", folder=folder).replace("OUT.png", str(tmp_path / "o.png"))
+        for s in argv
+    ]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("hovercraft-mc plot: error:")
@@ -60,3 +72,17 @@ def test_plot_general_writes_the_figure_set(tmp_path):
     expected = ["general_error.png", "general_inputs.png"]
     expected += [f"tracking/{n}.png" for n in ("fans", "orientation", "path", "position", "velocities")]
     assert names == sorted(expected)
+
+
+def test_plot_worstcase_redraws_a_committed_folder(tmp_path, capsys):
+    folder = tmp_path / "wc"
+    shutil.copytree(COMMITTED, folder)
+    for p in folder.glob("*.png"):
+        p.unlink()
+    run = load_run(folder)
+    assert run.kind == "worst-case" and run.meta.complete
+    assert main(["plot", "worstcase", str(folder)]) == 0
+    name = run.study().settings.name
+    wrote = capsys.readouterr().out.split()
+    assert wrote == ["wrote", str(folder / f"{name}_generations.png"), "wrote", str(folder / f"{name}_traces.png")]
+    assert all((folder / f"{name}_{k}.png").stat().st_size > 1000 for k in ("generations", "traces"))

@@ -1,8 +1,10 @@
-"""``hovercraft-mc replay``: its files, verdict and variant table in a fresh float32 process,
-``--vary none`` is the study's own variant alone, ``--offset`` moves the reference, and a bad log
-or option exits 2 with one line and writes nothing."""
+"""``hovercraft-mc replay``: its files (meta.json: kind, command, the log's and the study's SHA-256,
+the provenance), verdict and variant table in a fresh float32 process, ``--vary none`` is the
+study's own variant alone, ``--offset`` moves the reference, and a bad log or option exits 2
+with one line and writes nothing."""
 
 import csv
+import hashlib
 import json
 import os
 import re
@@ -15,6 +17,7 @@ import pytest
 from hovercraft_jax.analyses.replay import CSV_COLUMNS, ReplayOptions, replay
 from hovercraft_jax.cli import main
 from hovercraft_jax.study.flightlog import read_log, write_log
+from hovercraft_jax.study.run_folder import load_run
 
 # the study and shapes of tests/analyses/test_replay.py (64 vehicles, 500 rows): one compilation
 from ..analyses.test_replay import ROWS, on_circle, study_file, tiny_study, write_flight
@@ -40,7 +43,17 @@ def test_replay_quick_in_float32_writes_its_files_and_the_variants(tmp_path):
     for name in ("replay.json", "replay.csv", "replay_error.png", "replay_switching.png"):
         assert (out / name).stat().st_size > 0, name
     doc = json.loads((out / "replay.json").read_text())
-    assert doc["meta"]["x64"] is False and doc["vehicles"] == 16 and doc["cell"] == 0
+    run = load_run(out)
+    assert run.meta.x64 is False and doc["vehicles"] == 16 and doc["cell"] == 0
+    # the provenance is the run folder's meta.json (no "meta" in replay.json), with the files read
+    assert "meta" not in doc and run.kind == "replay" and run.meta.complete
+    assert run.meta.command == ("hovercraft-mc", *cmd[3:], "--out", str(out))
+    inputs = run.meta.fields["inputs"]
+    assert inputs[str(log)]["sha256"] == hashlib.sha256(log.read_bytes()).hexdigest()
+    assert inputs[str(study)]["sha256"] == hashlib.sha256(study.read_bytes()).hexdigest()
+    assert run.meta.fields["options"]["vary"] == ["velocity", "lag", "disturbance"]
+    assert run.meta.figures == ("replay_error.png", "replay_switching.png")
+    assert run.meta.fields["outputs"] == ["replay.json", "replay.csv"]
     # the tiny study has no fan lag (its two lag levels coincide) and a disturbance: 2 x 1 x 2 variants
     got = [(v["velocity"], v["lag"], v["disturbance"], v["own"]) for v in doc["variants"]]
     assert got == [
@@ -94,6 +107,7 @@ def test_the_study_s_own_variant_alone_is_today_s_replay(tmp_path, capsys):
     doc = json.loads((out / "replay.json").read_text())
     want = replay(read_log(log), tiny_study(), ReplayOptions(vary=())).comparison.verdict
     assert doc["verdict"]["typical"] is True and doc["vary"] == []
+    assert load_run(out).meta.fields["options"]["vary"] == []
     assert doc["verdict"]["error_percentile"] == want.error_percentile
     assert doc["verdict"]["switching_percentile"] == want.switching_percentile
     assert doc["correction"]["comparisons"] == 1 and doc["correction"]["typical_range"] == [5.0, 95.0]

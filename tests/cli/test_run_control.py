@@ -1,4 +1,4 @@
-"""Controlling long runs (#16): a second SIGINT stops at once, the output folder is probed before
+"""Controlling long runs: a second SIGINT stops at once, the output folder is probed before
 any compile, ``--dry-run`` estimates (its accuracy is measured, not asserted: a wall time depends
 on the machine's load), per-chunk progress with the compile time apart, ``worst-case`` states its
 defaults, ``--version``."""

@@ -1,12 +1,17 @@
-"""``hovercraft-mc simulate``: the trajectory CSV, the figures and one-line argument errors."""
+"""``hovercraft-mc simulate``: the trajectory CSV (each value the shortest text of its own dtype,
+float32 or float64, through the run folder's one CSV writer), meta.json, the figures and
+one-line argument errors."""
 
 import csv
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
+from hovercraft_jax.analyses.trajectory import COLUMNS, trajectory_rows
 from hovercraft_jax.cli import main
+from hovercraft_jax.study.run_folder import csv_text, load_run
 
 HEADER = "t,x,y,theta,vx,vy,omega,x_ref,y_ref,theta_d,Fs,Fp"
 
@@ -51,7 +56,14 @@ def _finished(fresh, argv):
 def test_simulate_writes_exact_header_and_figures(tmp_path):
     out = tmp_path / "demo"
     # 0.4 s: the length of the other runs here (one compiled run serves them all)
-    assert main(["simulate", "--duration", "0.4", "--noise", "0.01", "--disturbance", "0.01", "--out", str(out)]) == 0
+    argv = ["simulate", "--duration", "0.4", "--noise", "0.01", "--disturbance", "0.01", "--out", str(out)]
+    assert main(argv) == 0
+    run = load_run(out)
+    assert run.kind == "simulate" and run.meta.complete and run.meta.command == ("hovercraft-mc", *argv)
+    circle = run.meta.fields["circle"]
+    assert (circle["radius"], circle["duration"], circle["noise"], circle["start"]) == (2.0, 0.4, 0.01, [0.0, 0.0, 0.0])
+    assert run.meta.fields["outputs"] == ["trajectory.csv"] and "inputs" not in run.meta.fields
+    assert run.meta.figures == ("path.png", "position.png", "velocities.png", "orientation.png", "fans.png")
     lines = (out / "trajectory.csv").read_text().splitlines()
     assert lines[0] == HEADER
     assert len(lines) == 1 + 10  # one row per control sample: 0.4 s / 0.04 s
@@ -101,3 +113,27 @@ def test_trajectory_csv_writes_the_shortest_text_of_each_value(tmp_path):
     rows = list(csv.DictReader((out / "trajectory.csv").read_text().splitlines()))
     assert [r["t"] for r in rows[:4]] == ["0.0", "0.04", "0.08", "0.12"]  # not 0.0399999991
     assert rows[0]["Fs"] in ("0.4", "-0.4", "0.0")
+
+
+#: values whose shortest text differs between float32 and float64, or whose text changes form
+#: (exponent, sign, zero, non-finite)
+EDGES = [0.0, -0.0, 0.04, 0.1, 1 / 3, -2.5e-5, 1e-4, 1e16, 123456789.125, 1e-300, np.inf, -np.inf, np.nan]
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_the_one_csv_writer_writes_each_value_as_its_own_dtype_s_shortest_text(dtype):
+    # what simulate wrote before the run folder's writer: str() of each NumPy scalar, joined by commas
+    values = np.concatenate(
+        [np.asarray(EDGES), np.random.default_rng(3).standard_normal(200) * 10.0 ** np.arange(-6, 4).repeat(20)]
+    )
+    cols = {c: (values * (k + 1)).astype(dtype) for k, c in enumerate(COLUMNS)}
+    want = (
+        ",".join(COLUMNS)
+        + "\n"
+        + "".join(",".join(str(v) for v in row) + "\n" for row in zip(*(cols[c] for c in COLUMNS), strict=True))
+    )
+    assert csv_text(COLUMNS, trajectory_rows(cols)) == want
+    # and each text reads back to its value in its dtype (float32: "0.04", not "0.03999999910593033")
+    back = np.asarray([[float(x) for x in line.split(",")] for line in want.splitlines()[1:]], dtype)
+    np.testing.assert_array_equal(back, np.column_stack([cols[c] for c in COLUMNS]))
+    assert str(dtype(0.04)) == "0.04"

@@ -1,8 +1,7 @@
 """``hovercraft-mc tune``: tuned.toml round-trips through ``sweep`` (which ignores the analysis
-tables in one line), the Pareto front's files, and bad ``[tune]`` tables exit 2 with one line."""
+tables in one line), the run folder's meta.json (kind "tune", complete, the command as typed), the
+Pareto front's files, and bad ``[tune]`` tables exit 2 with one line."""
 
-import csv
-import json
 import subprocess
 import sys
 import tomllib
@@ -10,6 +9,7 @@ import tomllib
 import pytest
 
 from hovercraft_jax.cli import main
+from hovercraft_jax.study.run_folder import load_run
 
 from ..analyses.test_tune import STUDY as TINY
 
@@ -45,19 +45,28 @@ def study(tmp_path):
 
 def test_tuned_toml_round_trips_through_sweep(tmp_path, study, capsys):
     out = tmp_path / "t"
-    assert main(["tune", str(study), "--out", str(out), "--no-figures"]) == 0
-    err = capsys.readouterr().err
+    argv = ["tune", str(study), "--out", str(out), "--no-figures"]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    err = captured.err
     assert "generation 1: best" in err and "ETA" in err
-    tuned = tomllib.loads((out / "tuned.toml").read_text())
+    wrote = ("tuned.toml", "candidates.csv", "validation.csv", "meta.json")
+    assert captured.out.splitlines()[-4:] == [f"wrote {out / n}" for n in wrote]
+    run = load_run(out)
+    assert run.kind == "tune" and run.meta.complete and run.meta.command == ("hovercraft-mc", *argv)
+    assert run.meta.figures == () and run.files == ("candidates.csv", "study.toml", "tuned.toml", "validation.csv")
+    tuned = tomllib.loads(run.text("tuned.toml"))
     assert "tune" not in tuned and "worstcase" not in tuned
-    meta = json.loads((out / "meta.json").read_text())
+    meta = run.meta.fields
+    assert meta["outputs"] == ["study.toml", "tuned.toml", "candidates.csv", "validation.csv"]
+    assert meta["options"]["budget"] == 5 and meta["bounds"]["lam_theta"] == [2.0, 12.0] and meta["wall_s"] > 0
     gains = meta["tune"]["tuned"]["gains"]
     assert tuned["scenario"]["gains.lam"] == gains["lam"] and tuned["scenario"]["gains.lam_theta"] == gains["lam_theta"]
     assert meta["tune"]["evaluations"] == 5 and meta["validation_seed"] != meta["seed"]
-    cands = list(csv.DictReader((out / "candidates.csv").open()))
+    cands = run.table("candidates.csv")
     assert len(cands) == 5 and [c["generation"] for c in cands] == ["0", "0", "0", "1", "1"]
     assert float(cands[0]["gains.lam"]) == 1.0 and float(cands[0]["gains.lam_theta"]) == 6.0  # the nominal gains
-    val = list(csv.DictReader((out / "validation.csv").open()))
+    val = run.table("validation.csv")
     assert [(v["gains"], v["cell"]) for v in val] == [
         ("default", "0"),
         ("default", "1"),
@@ -68,26 +77,58 @@ def test_tuned_toml_round_trips_through_sweep(tmp_path, study, capsys):
 
     swept = tmp_path / "s"
     assert main(["sweep", str(out / "tuned.toml"), "--out", str(swept), "--no-figures"]) == 0
-    assert "ignores" not in capsys.readouterr().err
+    assert "runs no analysis" not in capsys.readouterr().err
     stored = tomllib.loads((swept / "study.toml").read_text())
     assert stored["scenario"]["gains.lam"] == gains["lam"] and stored["study"]["converge_bound"] == 0.5
     assert len((swept / "summary.csv").read_text().splitlines()) == 3
 
-    again = tmp_path / "s2"  # the original study: sweep ignores its analysis tables, in one line
+    again = tmp_path / "s2"  # the original study: sweep checks and ignores its analysis tables, in one line
     assert main(["sweep", str(study), "--out", str(again), "--no-figures"]) == 0
-    notes = [line for line in capsys.readouterr().err.splitlines() if "ignores" in line]
-    assert notes == [
-        f"note: {study}: sweep ignores [worstcase], [tune] (read by hovercraft-mc worst-case, hovercraft-mc tune)"
-    ]
+    notes = [line for line in capsys.readouterr().err.splitlines() if "runs no analysis" in line]
+    users = "hovercraft-mc worst-case, hovercraft-mc tune"
+    assert notes == [f"note: {study}: sweep checks [worstcase], [tune] but runs no analysis (read by {users})"]
+
+    bad = tmp_path / "bad.toml"  # a typo in a table sweep does not run: refused by sweep too, before any work
+    bad.write_text(study.read_text().replace("[tune]", "[tune]\nbudgett = 3", 1))
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "s3")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"hovercraft-mc sweep: error: {bad}: tune.budgett = 3: unknown key; did you mean 'tune.budget'?"]
+    assert not (tmp_path / "s3").exists()
 
 
 def test_pareto_front_files(tmp_path, study):
     out = tmp_path / "p"
-    assert main(["tune", str(study), "--out", str(out), "--pareto", "--quick"]) == 0
-    rows = list(csv.DictReader((out / "pareto.csv").open()))
+    argv = ["tune", str(study), "--out", str(out), "--pareto", "--quick"]
+    assert main(argv) == 0
+    run = load_run(out)
+    assert run.kind == "tune" and run.meta.complete and run.meta.command == ("hovercraft-mc", *argv)
+    assert run.meta.figures == ("pareto.png",) and sorted(run.meta.fields["pareto"]) == ["0.1", "0.4"]
+    assert run.meta.fields["outputs"] == ["study.toml", "pareto.csv", "candidates.csv", "validation.csv"]
+    rows = run.table("pareto.csv")
     assert [float(r["r0"]) for r in rows] == [0.1, 0.4] and all(r["evaluations"] == "3" for r in rows)
     assert (out / "pareto.png").stat().st_size > 1000
-    assert {r["r0"] for r in csv.DictReader((out / "candidates.csv").open())} == {"0.1", "0.4"}
+    assert {r["r0"] for r in run.table("candidates.csv")} == {"0.1", "0.4"}
+    assert {r["r0"] for r in run.table("validation.csv")} == {"0.1", "0.4"}
+
+
+def test_a_forced_run_removes_the_files_of_an_earlier_one(tmp_path, study, monkeypatch):
+    """--force into the folder of a front: the tuning that replaces it leaves no pareto.csv behind,
+    and meta.json stays incomplete when the search is interrupted."""
+    import hovercraft_jax.cli.tune as tune_cli
+
+    out = tmp_path / "f"
+    out.mkdir()
+    for name in ("pareto.csv", "pareto.png", "tiny_tune_search.png", "tuned.toml", "notes.txt"):
+        (out / name).write_text("earlier run")
+
+    def stop(*_args, **_kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(tune_cli, "tune", stop)
+    assert main(["tune", str(study), "--out", str(out), "--force"]) == 130
+    run = load_run(out)
+    assert run.kind == "tune" and not run.meta.complete and run.meta.finished is None
+    assert run.files == ("notes.txt", "study.toml") and run.meta.fields["options"]["budget"] == 5
 
 
 @pytest.mark.parametrize(

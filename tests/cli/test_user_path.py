@@ -9,7 +9,7 @@ log; beside it the commands the journey does not need (``simulate``, ``feasibili
 without ``--fit-lag``, ``plot``, every ``--help``, ``check-theorem6 --dry-run``).  Each step must
 exit 0, write its files and print no traceback and no ``RuntimeWarning``.  Tiny settings: what is
 checked is that the path joins, not the numbers (the other tests check those).  ``bench --quick``
-runs its rows in fresh default-mode children of its own (tests/analyses/test_bench.py)."""
+runs its rows in fresh default-mode children of its own (tests/perf/test_bench.py)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Baseline controllers (core.baselines, issue #7): nearest-action rounding and ideal thrust."""
+"""Baseline controllers (core.baselines): nearest-action rounding and ideal thrust."""
 
 import itertools
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from matplotlib.patches import Polygon, Rectangle
 
+from hovercraft_jax.analyses.worstcase.figure_data import MethodsPanelData, SearchPanelData, WorstCaseFigureData
 from hovercraft_jax.figures import common, compare, general, runs, theorem6, worstcase
 from hovercraft_jax.figures import sweep as sweep_figures
 from hovercraft_jax.study import UltimateSeries
@@ -142,7 +143,7 @@ def test_other_figures_are_labelled(drawn, tmp_path):
     sq = (np.asarray([0.0, 1.0, 0.0, -1.0, 0.0]), np.asarray([1.0, 0.0, -1.0, 0.0, 1.0]))
     general.reference_input_path({"eight": sq}, {"feasible": sq, "d_feasible": sq, "actions": sq}, tmp_path / "g.png")
     t = np.arange(30) * 0.1
-    panel = worstcase.WorstCasePanel(
+    panel = SearchPanelData(
         label="R = 1",
         generation=np.arange(3.0),
         best=np.ones(3),
@@ -156,9 +157,8 @@ def test_other_figures_are_labelled(drawn, tmp_path):
         t0=t,
         e0=t + 0.2,
     )
-    worstcase.worstcase_figures([panel, panel], tmp_path, name="w", transient=1.0)
     curve = (np.asarray([4.0, 8.0]), np.asarray([0.2, 0.3]))
-    mp = worstcase.MethodsPanel(
+    mp = MethodsPanelData(
         label="R = 2",
         curves={"random": [curve, curve], "cem": [curve]},
         first={("random", "b_mc"): np.asarray([4.0, np.nan]), ("cem", "b_bias"): np.asarray([8.0])},
@@ -166,7 +166,9 @@ def test_other_figures_are_labelled(drawn, tmp_path):
         bias_best=0.25,
         b={"b_mc": 0.225, "b_bias": 0.25},
     )
-    worstcase.methods_figure([mp], tmp_path, name="w")
+    data = WorstCaseFigureData(name="w", transient=1.0, panels=(panel, panel), methods=(mp,))
+    paths = worstcase.worstcase_figures(data, tmp_path)
+    assert [p.name for p in paths] == ["w_generations.png", "w_traces.png", "w_methods.png"]
     frac = drawn[-1].axes[1].get_lines()[0].get_ydata()  # random vs b_mc: one seed of two falsifies at 4
     assert frac[0] == 0.0 and frac[-1] == 0.5
     cells = [{"label": f"R = {r}", "t_pos": [1.0, 2.0], "t_theta": [0.5, 1.5]} for r in (1, 2)]

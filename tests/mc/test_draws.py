@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hovercraft_jax.core.disturbances import disturbance_uniforms, draw_constant
+from hovercraft_jax.core.disturbances import disturbance_uniforms, draw_constant, uniform_from_unit
 from hovercraft_jax.core.keys import STREAMS, vehicle_key
 from hovercraft_jax.mc.draws import vehicle_uniforms
 
@@ -72,3 +72,18 @@ def test_draw_constant_is_its_jax_random_definition():
     ang, yaw = 2 * jnp.pi * fa, 2 * fb - 1
     want = np.asarray([0.05 * jnp.cos(ang), 0.04 * jnp.sin(ang), 0.1 * yaw])
     np.testing.assert_allclose(np.asarray(draw_constant(key, level, jnp.float64)), want, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize(("dtype", "x64"), [(jnp.float32, False), (jnp.float64, True)], ids=["f32", "f64"])
+def test_a_spread_draw_from_its_uniform_is_the_jax_random_draw(dtype, x64):
+    """The vehicle, gain and fan spreads are made from their uniforms in [0, 1) (the draws of
+    :func:`vehicle_uniforms`): bit for bit ``jax.random.uniform(key, shape, dtype, -1, 1)``."""
+    with jax.enable_x64(x64):
+        keys = jax.random.split(jax.random.key(41), 16)
+        for lo, hi in ((-1.0, 1.0), (0.05, 0.5)):
+            want = jax.jit(jax.vmap(lambda k, lo=lo, hi=hi: jax.random.uniform(k, (64,), dtype, lo, hi)))(keys)
+            got = jax.jit(
+                jax.vmap(lambda k, lo=lo, hi=hi: uniform_from_unit(jax.random.uniform(k, (64,), dtype), lo, hi, dtype))
+            )(keys)
+            assert got.dtype == want.dtype == dtype
+            np.testing.assert_array_equal(np.asarray(got).view(np.uint8), np.asarray(want).view(np.uint8))

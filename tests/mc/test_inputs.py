@@ -1,13 +1,18 @@
 """The given-inputs path of :mod:`hovercraft_jax.mc.inputs`: a vehicle's own inputs reproduce
 its Monte Carlo run bit for bit; the standard-normal map gives the Monte Carlo's laws."""
 
+from functools import partial
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 from scipy import stats
 
 from hovercraft_jax.core import vehicle_key
-from hovercraft_jax.mc import input_dim, inputs_from_keys, inputs_from_normal, run_chunk, run_inputs
+from hovercraft_jax.core.disturbances import noise_sequence
+from hovercraft_jax.core.keys import stream
+from hovercraft_jax.mc import VehicleInputs, input_dim, inputs_from_normal, run_chunk, run_inputs
+from hovercraft_jax.mc.draws import vehicle_uniforms
 from hovercraft_jax.study import parse_study
 from hovercraft_jax.study.build import build_cell
 
@@ -24,6 +29,20 @@ DOC = {
         "init": {"offset": 0.5, "heading": 0.5},
     },
 }
+
+
+@partial(jax.jit, static_argnames=("n_samples",))
+def inputs_from_keys(keys: jax.Array, n_samples: int) -> VehicleInputs:
+    """The inputs vehicle keys ``keys`` (n,) draw in the Monte Carlo (batched): their draws'
+    uniforms and the unit noise of their ``noise`` stream."""
+    dtype = jnp.result_type(float)
+
+    def one(key: jax.Array) -> VehicleInputs:
+        return VehicleInputs(
+            uniforms=vehicle_uniforms(key, dtype), noise=noise_sequence(stream(key, "noise"), n_samples, dtype)
+        )
+
+    return jax.vmap(one)(keys)
 
 
 def _cell():

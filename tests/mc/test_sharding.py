@@ -13,7 +13,7 @@ CHILD = r"""
 import json, sys
 import numpy as np
 import jax
-from hovercraft_jax.analyses.bench import bench_cell
+from hovercraft_jax.perf.bench import bench_cell
 from hovercraft_jax.mc import run_cell, trace_count
 
 out = sys.argv[1]

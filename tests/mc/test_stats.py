@@ -9,7 +9,6 @@ from scipy import stats as sps
 from hovercraft_jax.mc.stats import (
     ZeroFailureCertificate,
     bootstrap_quantile_ci,
-    bootstrap_quantile_diff_ci,
     clopper_pearson_interval,
     clopper_pearson_lower,
     clopper_pearson_upper,
@@ -71,13 +70,6 @@ def test_bootstrap_quantile_ci_covers_truth_and_is_deterministic():
     b = bootstrap_quantile_ci(x, 0.9, rng=rng_from_seed(5), n_boot=500)
     assert a == b
     assert a[1] <= sps.norm.ppf(0.9) <= a[2]
-
-
-def test_bootstrap_diff_ci_detects_shift_and_empty():
-    rng = rng_from_seed(1)
-    a, b = rng.normal(0, 1, 1500), rng.normal(1, 1, 1500)
-    est, lo, hi = bootstrap_quantile_diff_ci(a, b, 0.9, rng=rng_from_seed(2), n_boot=500)
-    assert 0.6 < lo < est < hi < 1.4
     assert all(math.isnan(v) for v in bootstrap_quantile_ci([], 0.9, rng=rng_from_seed(0)))
 
 

@@ -1,5 +1,5 @@
-"""hovercraft_jax.load_sweep: a run folder (written through the store's writers, nothing
-simulated) as an xarray.Dataset: swept names as dimensions (grid) or coordinates along ``cell``
+"""hovercraft_jax.load_sweep: a run folder (written through RunFolder and the store's writers,
+nothing simulated) as an xarray.Dataset: swept names as dimensions (grid) or coordinates along ``cell``
 (zip), every summary.csv column a data variable equal to its CSV text, meta.json in the attrs."""
 
 import csv
@@ -13,7 +13,7 @@ import xarray as xr
 
 import hovercraft_jax
 from hovercraft_jax.mc import SUMMARY_COLUMNS, CellSummary
-from hovercraft_jax.study import RunFolderError, StudyError, load_sweep, parse_study, store
+from hovercraft_jax.study import RunFolder, RunFolderError, StudyError, load_sweep, parse_study, store
 
 STUDY = """
 [study]
@@ -45,11 +45,10 @@ def _folder(tmp_path, mode, axes, rows=None):
     doc["sweep"] = axes
     study = parse_study(doc, "t.toml")
     out = tmp_path / mode
-    out.mkdir()
-    store.write_study(out, study)
     n = len(study.cell_values())
-    store.write_summary(out, study, {i: _row(i) for i in (range(n) if rows is None else rows)})
-    store.write_meta(out, META)
+    with RunFolder(out, "sweep").open(command=["test"], **META) as run:
+        run.write_study(study)
+        store.write_summary(run, study, {i: _row(i) for i in (range(n) if rows is None else rows)})
     return out, study
 
 

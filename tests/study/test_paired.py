@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from hovercraft_jax.mc import paired_quantile_diff, run_cell
-from hovercraft_jax.mc.stats import bootstrap_quantile_diff_ci, rng_from_seed
+from hovercraft_jax.mc.stats import rng_from_seed
 from hovercraft_jax.study import StudyError, build_cell, load_study, parse_study, run_cell_config, run_study
 
 STUDY = """
@@ -101,6 +101,17 @@ def test_paired_cells_draw_the_same_vehicles_and_differ_by_exactly_zero(tmp_path
     assert not np.array_equal(unpaired["X0"], cells[0]["X0"])
 
 
+def _independent_diff_ci(a, b, q, *, rng, n_boot=2000):
+    """The 95 % percentile-bootstrap interval of ``quantile(b, q) - quantile(a, q)`` with ``a`` and
+    ``b`` resampled independently, as if they were not pairs: the contrast of the paired one."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    diff = np.quantile(b[rng.integers(0, b.size, (n_boot, b.size))], q, axis=1) - np.quantile(
+        a[rng.integers(0, a.size, (n_boot, a.size))], q, axis=1
+    )
+    lo, hi = np.quantile(diff, [0.025, 0.975])
+    return float(lo), float(hi)
+
+
 def test_paired_bootstrap_hand_cases():
     rng = rng_from_seed(0, 1)
     # two pairs: the resamples {0,0}, {1,1} (1/4 each) and {0,1} (1/2) give median differences
@@ -112,7 +123,7 @@ def test_paired_bootstrap_hand_cases():
     b = a + 2.0
     d = paired_quantile_diff(a, b, (0.5, 0.9), rng=rng)
     assert d.estimate.tolist() == [2.0, 2.0] and d.low.tolist() == [2.0, 2.0] and d.high.tolist() == [2.0, 2.0]
-    _, lo, hi = bootstrap_quantile_diff_ci(a, b, 0.9, rng=rng)
+    lo, hi = _independent_diff_ci(a, b, 0.9, rng=rng)
     assert hi - lo > 5
     # keep: only the pairs kept count
     d = paired_quantile_diff([0.0, 1.0, 100.0], [3.0, 1.0, -100.0], (0.5,), rng=rng, keep=[True, True, False])

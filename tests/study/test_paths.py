@@ -18,15 +18,22 @@ from hovercraft_jax.mc.stats import quantile_order_ci
 from hovercraft_jax.study import StudyError, load_study, parse_study, reference_from, run_cell_config
 from hovercraft_jax.study.build import build_cell, cell_margin, check_references, fitted_speed, reference_note
 from hovercraft_jax.study.paths import (
+    as_ppoly,
     csv_path,
     module_file,
     path_speed_margin,
-    speed_deviation,
     waypoint_path,
 )
 
 STUDIES = Path(__file__).resolve().parents[2] / "studies"
 WAYPOINTS = tomllib.loads((STUDIES / "waypoints.toml").read_text())["scenario"]["reference"]["points"]
+
+
+def speed_deviation(spline, *, n: int = 20001) -> float:
+    """``max | ||P'(s)|| - 1 |`` over ``n`` equally spaced parameters of a unit-speed path (in
+    float64): the relative deviation from constant speed of ``P(v t)``, whatever ``v``."""
+    s = np.linspace(float(spline.breaks[0]), float(spline.breaks[-1]), n)
+    return float(np.max(np.abs(np.linalg.norm(as_ppoly(spline).derivative()(s), axis=-1) - 1.0)))
 
 
 def _doc(reference: str, extra: str = "") -> dict:

@@ -1,4 +1,4 @@
-"""Reliability (#8): every bad input stops before computing with one line and exit 2,
+"""Reliability: every bad input stops before computing with one line and exit 2,
 no run loses finished work (signals, SIGKILL, full disk), results are reproducible
 (`verify`, float32 vs float64).
 

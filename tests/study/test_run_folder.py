@@ -1,4 +1,4 @@
-"""Damaged or shared run folders (#16): cell checksums (``--resume`` recomputes a damaged cell,
+"""Damaged or shared run folders: cell checksums (``--resume`` recomputes a damaged cell,
 ``verify`` reports it), no traceback for any content of a run folder, the advisory lock,
 ``--resume`` with another ``--chunk``, and the figure stage as a resumable step.
 
@@ -69,7 +69,15 @@ def test_index_records_every_cell_and_meta_every_output(ref):
     assert all(v["bytes"] == (ref / "cells" / k).stat().st_size for k, v in index.items())
     meta = json.loads((ref / "meta.json").read_text())
     assert meta["complete"] and meta["cells_complete"] and meta["figures"] == ["rf_ultimate.png"]
-    assert meta["outputs"] == ["summary.csv", "samples.npz"]
+    assert meta["outputs"] == ["study.toml", "summary.csv", "samples.npz"]  # in the order written
+    assert meta["kind"] == "sweep" and meta["command"] == [
+        "hovercraft-mc",
+        "sweep",
+        str(ref.parent / "study.toml"),
+        "--out",
+        str(ref),
+        "--x64",
+    ]
 
 
 @pytest.mark.parametrize(
@@ -204,11 +212,13 @@ def test_interrupted_figure_stage_is_not_complete_and_resume_redraws(ref, tmp_pa
     assert _resume(ref, out) == 130
     meta = json.loads((out / "meta.json").read_text())
     assert meta["complete"] is False and meta["cells_complete"] is True and meta["figures"] is None
+    assert meta["kind"] == "sweep" and meta["finished"] is None and meta["command"][-1] == "--resume"
     monkeypatch.setattr(fs, "study_figures", real)
     assert _resume(ref, out) == 0
     assert "drew 1 figure(s)" in capsys.readouterr().out
     meta = json.loads((out / "meta.json").read_text())
     assert meta["complete"] is True and meta["figures"] == ["rf_ultimate.png"]
+    assert meta["finished"] >= meta["started"]
     with np.load(out / "samples.npz") as a, np.load(ref / "samples.npz") as b:
         assert all(np.array_equal(a[k], b[k]) for k in b.files)
 

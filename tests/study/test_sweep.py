@@ -1,4 +1,5 @@
 import json
+import re
 import tomllib
 
 import numpy as np
@@ -8,6 +9,13 @@ from hovercraft_jax.cli import main
 from hovercraft_jax.mc import SUMMARY_COLUMNS, settling_times, summarise_cell
 from hovercraft_jax.study import CellSummary, parse_study, run_study, same_study, to_toml
 from hovercraft_jax.study.store import read_summary, summary_csv
+
+UTC_SECOND = re.compile(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ")  # ISO 8601, UTC, to the second
+
+
+def _meta(out):
+    return json.loads((out / "meta.json").read_text())
+
 
 STUDY = """
 [study]
@@ -57,11 +65,24 @@ def test_resume_after_stop_gives_identical_files(tmp_path):
 
     # chunk 128: 3 chunks per cell (the last padded), and the chunk function of the test above
     part = run_study(_study(chunk=128), tmp_path / "r", stop=stop_after_first_cell)
-    assert not part.complete
+    assert not part.complete and not part.finished
     assert len((tmp_path / "r" / "summary.csv").read_text().splitlines()) == 2  # header + cell 0
-    done = run_study(_study(chunk=128), tmp_path / "r", resume=True)
-    assert done.complete
+    meta = _meta(tmp_path / "r")  # the interrupted run's folder says so
+    assert meta["kind"] == "sweep" and meta["complete"] is False and meta["cells_complete"] is False
+    assert meta["command"] == [] and UTC_SECOND.fullmatch(meta["started"]) and meta["finished"] is None
+    assert meta["cells_done"] == 1 and meta["outputs"] == ["study.toml", "summary.csv"]
+    done = run_study(_study(chunk=128), tmp_path / "r", resume=True, command=["resume"])
+    assert done.complete and done.finished and done.reused == (0,) and done.computed == (1,)
     assert (tmp_path / "r" / "summary.csv").read_bytes() == (tmp_path / "ref" / "summary.csv").read_bytes()
+    meta = _meta(tmp_path / "r")
+    assert meta["complete"] is True and meta["command"] == ["resume"] and meta["cells_reused"] == [0]
+    assert UTC_SECOND.fullmatch(meta["finished"]) and meta["started"] <= meta["finished"]
+    # a fresh run into the folder removes the earlier results first (stopped after its first chunk)
+    fresh = run_study(_study(chunk=128), tmp_path / "r", stop=lambda: True)
+    assert not fresh.complete and not (tmp_path / "r" / "samples.npz").exists()
+    assert not list((tmp_path / "r").glob("cells/*.npz"))
+    assert (tmp_path / "r" / "summary.csv").read_text().count("\n") == 1  # the header alone
+    assert _meta(tmp_path / "r")["complete"] is False
     del ref
 
 
@@ -98,6 +119,10 @@ def test_cli_sweep_two_cells_writes_exact_columns(tmp_path):
     assert len(rows) == 2
     for name in ("samples.npz", "study.toml", "meta.json", "t_ultimate.png"):
         assert (out / name).exists(), name
+    meta = _meta(out)
+    assert meta["kind"] == "sweep" and meta["command"] == ["hovercraft-mc", "sweep", str(study), "--out", str(out)]
+    assert meta["complete"] is True and meta["figures"] == ["t_ultimate.png"]
+    assert UTC_SECOND.fullmatch(meta["started"]) and UTC_SECOND.fullmatch(meta["finished"])
     z = np.load(out / "samples.npz")
     assert z["ult"].shape == (2, 128) and z["vehicle.m"].shape == (2, 128) and z["X0"].shape == (2, 128, 6)
     # non-empty output folder without --resume/--force: exit 2

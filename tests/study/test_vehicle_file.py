@@ -9,7 +9,7 @@ import tomllib
 import pytest
 
 from hovercraft_jax.cli import main
-from hovercraft_jax.study import StudyError, parse_study, store, to_toml
+from hovercraft_jax.study import RunFolder, StudyError, parse_study, store, to_toml
 from hovercraft_jax.study.parse import input_files
 
 CALIBRATED = """\
@@ -99,9 +99,8 @@ def test_the_run_folder_records_the_values_and_the_files_hash(tmp_path, capsys):
 
     # the run folder as a sweep leaves it (study.toml; meta.json with the inputs sweep records)
     out = tmp_path / "run"
-    out.mkdir()
-    store.write_study(out, study)
-    store.write_meta(out, {"x64": False, "inputs": store.input_hashes(input_files(study))})
+    with RunFolder(out, "sweep").open(command=["test"], inputs=input_files(study), x64=False) as run:
+        run.write_study(study)
     inputs = json.loads((out / "meta.json").read_text())["inputs"]
     assert inputs == {"cal/vehicle.toml": {"path": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}}
     store.check_inputs(out)  # unchanged: accepted

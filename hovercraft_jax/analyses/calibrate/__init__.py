@@ -6,7 +6,7 @@ Jacobians), ``fit`` (Levenberg-Marquardt on the block-arrow normal equations, Ga
 covariance), ``options`` (what is fitted or held; the identifiability thresholds), ``run``
 (the whole calibration, identifiability rounds, the fan-lag test, :class:`Calibration`),
 ``quality`` (the pre-registered whiteness and noise checks of a fit), ``files``
-(``vehicle.toml`` and ``calibration.json``).
+(``vehicle.toml`` and ``calibration.json``, written through the run folder).
 """
 
 from .fit import FitResult, Layout, Normal, covariance, layout, levenberg_marquardt, normal_equations
@@ -28,9 +28,11 @@ from .problem import (
     VEHICLE_KEYS,
     Windows,
     applied_commands,
+    check_logs,
     make_windows,
     replay,
     settled_force,
+    shared_period,
     vehicle_of,
     window_jacobians,
     window_terms,
@@ -64,6 +66,7 @@ __all__ = [
     "settled_force",
     "make_windows",
     "replay",
+    "shared_period",
     "vehicle_of",
     "window_jacobians",
     "window_terms",
@@ -81,5 +84,6 @@ __all__ = [
     "LagTest",
     "LogFit",
     "calibrate",
+    "check_logs",
     "not_excited",
 ]

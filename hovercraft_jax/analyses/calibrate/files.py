@@ -1,7 +1,8 @@
 """The calibration's files: ``vehicle.toml`` (what a study's ``vehicle.file`` reads: the
 ``[vehicle]`` table and its ``[vehicle.stderr]``, with ``--fit-lag`` the ``[actuator]`` table,
 the camera noise in a study's units ``[noise]``, the quality verdict ``[calibration]`` and one
-``[disturbance.<log stem>]`` per log) and the JSON record of everything (``calibration.json``).
+``[disturbance.<log stem>]`` per log) and the JSON record of everything (``calibration.json``),
+written into the run folder by :func:`save_calibration` (the run's provenance is its ``meta.json``).
 
 A study's noise is uniform: component i is ``level * weights[i] * u``, ``u`` uniform in
 [-1, 1], whose standard deviation is ``level * weights[i] / sqrt(3)``.  So a camera of
@@ -14,10 +15,14 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ...study.flightlog import FlightLog
+from ...study.run_folder import RunFolder
 from .options import TAU_PROFILE_MAX
 from .problem import DISTURBANCE_KEYS
 from .quality import QUALITY_RULE
@@ -31,6 +36,8 @@ __all__ = [
     "delay_sentence",
     "vehicle_toml",
     "calibration_record",
+    "log_files",
+    "save_calibration",
 ]
 
 #: the keys of ``[vehicle]``, in the study file's names and order
@@ -212,10 +219,10 @@ def _quality_record(cal: Calibration) -> dict[str, Any] | None:
     }
 
 
-def calibration_record(cal: Calibration, *, environment: dict[str, Any]) -> dict[str, Any]:
+def calibration_record(cal: Calibration) -> dict[str, Any]:
     """Every estimate and standard error, the correlation matrix, the held parameters and why,
-    the residual RMS against the camera-noise level, windows, segments, wall time and
-    provenance (``environment``: :func:`hovercraft_jax.util.provenance.environment`)."""
+    the residual RMS against the camera-noise level, windows, segments and wall time [s] (the
+    provenance is the run folder's ``meta.json``)."""
     opt = cal.options
     win = cal.windows
     logs = []
@@ -287,6 +294,19 @@ def calibration_record(cal: Calibration, *, environment: dict[str, Any]) -> dict
             "quality": _quality_record(cal),
             "logs": logs,
             "wall_s": cal.wall_s,
-            "provenance": environment,
         }
     )
+
+
+def log_files(logs: Sequence[FlightLog]) -> dict[str, Path]:
+    """The logs a calibration read (label: the path as given -> file), for ``meta.json``'s ``inputs``."""
+    return {lg.path: Path(lg.path) for lg in logs}
+
+
+def save_calibration(run: RunFolder, cal: Calibration) -> list[Path]:
+    """Write ``vehicle.toml`` (:func:`vehicle_toml`) and ``calibration.json``
+    (:func:`calibration_record`) into the open run folder ``run``; returns their paths."""
+    return [
+        run.write_text("vehicle.toml", vehicle_toml(cal)),
+        run.write_json("calibration.json", calibration_record(cal)),
+    ]

@@ -25,6 +25,7 @@ the :data:`PRE_ROWS` commands before it leave; a command delay shifts the comman
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -47,6 +48,8 @@ __all__ = [
     "PRE_ROWS",
     "applied_commands",
     "Windows",
+    "shared_period",
+    "check_logs",
     "make_windows",
     "vehicle_of",
     "replay",
@@ -131,6 +134,27 @@ def applied_commands(log: FlightLog, delay: int) -> np.ndarray:
     return out
 
 
+def shared_period(logs: Sequence[FlightLog]) -> float:
+    """The control period [s] all ``logs`` share (the first's; another log's within 1e-6 relative),
+    else ``ValueError`` naming the log that differs."""
+    Ts = logs[0].Ts
+    for lg in logs[1:]:
+        if abs(lg.Ts - Ts) > 1e-6 * Ts:
+            raise ValueError(f"{lg.path}: control period {lg.Ts:g} s: allowed is the first log's {Ts:g} s")
+    return Ts
+
+
+def check_logs(logs: Sequence[FlightLog]) -> None:
+    """Refuse (``ValueError``, one line) logs that cannot be fitted together: two with one file stem
+    (it names the log's disturbance) or of different control periods.  :func:`~.run.calibrate` checks it
+    first; a command checks it before it opens its run folder."""
+    stems = [lg.stem for lg in logs]
+    dup = next((s for s in stems if stems.count(s) > 1), None)
+    if dup is not None:
+        raise ValueError(f"two logs are named {dup!r}: allowed is one log per file stem (it names its disturbance)")
+    shared_period(logs)
+
+
 def make_windows(logs: tuple[FlightLog, ...], *, window_s: float, delay: int = 0, warmup: int = 0) -> Windows:
     """Split every segment of every log into windows of at most ``window_s`` seconds of
     equal length (a segment of ``n`` rows gets ``ceil(n / W)`` windows).  All logs must share
@@ -138,10 +162,7 @@ def make_windows(logs: tuple[FlightLog, ...], *, window_s: float, delay: int = 0
     ``warmup``: rows at the start of each segment left out of the windows (their commands
     are the first window's fan history: under a fan lag the force a segment starts with is
     unknown, so its first rows cannot be fitted)."""
-    Ts = logs[0].Ts
-    for lg in logs[1:]:
-        if abs(lg.Ts - Ts) > 1e-6 * Ts:
-            raise ValueError(f"{lg.path}: control period {lg.Ts:g} s: allowed is the first log's {Ts:g} s")
+    Ts = shared_period(logs)
     W = max(MIN_WINDOW_ROWS, int(round(window_s / Ts)))
     spans, skipped = [], []
     for i, lg in enumerate(logs):

@@ -58,7 +58,16 @@ from .options import (
     TAU_PROFILE_MAX,
     CalibrationOptions,
 )
-from .problem import DISTURBANCE_KEYS, PRE_ROWS, TAU0, VEHICLE_KEYS, Windows, make_windows, window_jacobians
+from .problem import (
+    DISTURBANCE_KEYS,
+    PRE_ROWS,
+    TAU0,
+    VEHICLE_KEYS,
+    Windows,
+    check_logs,
+    make_windows,
+    window_jacobians,
+)
 from .quality import Quality, judge, whiteness
 
 __all__ = ["INITIAL_SIGMA", "Held", "LogFit", "LagTest", "Calibration", "calibrate", "not_excited"]
@@ -93,6 +102,12 @@ class LogFit:
     simulated: np.ndarray
     residual: np.ndarray
     initial_states: np.ndarray
+
+    @property
+    def logged(self) -> np.ndarray:
+        """The logged pose (n, 3) [m, m, rad] on the rows a window covers (NaN on the others, as
+        ``simulated``): what the fit was compared with."""
+        return np.where(np.isfinite(self.simulated), self.log.pose, np.nan)
 
 
 @dataclass(frozen=True)
@@ -556,10 +571,7 @@ def calibrate(
     carries its pre-registered quality verdict (:mod:`.quality`)."""
     t_start = time.perf_counter()
     logs = tuple(logs)
-    stems = [lg.stem for lg in logs]
-    dup = next((s for s in stems if stems.count(s) > 1), None)
-    if dup is not None:
-        raise ValueError(f"two logs are named {dup!r}: allowed is one log per file stem (it names its disturbance)")
+    check_logs(logs)
     say = progress or (lambda _msg: None)
     if not options.fit_lag:
         chosen = _candidate(_Model(logs, options, say, lag=False, delay=0))

@@ -23,7 +23,19 @@ from .compare import (
     verdict,
     window_rates,
 )
-from .run import CSV_COLUMNS, Replay, ReplayOptions, VariantReplay, replay, replay_csv, replay_json, write_replay
+from .run import (
+    CSV_COLUMNS,
+    Replay,
+    ReplayOptions,
+    ReplayPlan,
+    VariantReplay,
+    plan_replay,
+    replay,
+    replay_inputs,
+    replay_json,
+    replay_rows,
+    save_replay,
+)
 from .simulate import (
     START_FIT_ROWS,
     SimulatedRuns,
@@ -52,11 +64,14 @@ __all__ = [
     "CSV_COLUMNS",
     "Replay",
     "ReplayOptions",
+    "ReplayPlan",
     "VariantReplay",
+    "plan_replay",
     "replay",
-    "replay_csv",
+    "replay_inputs",
     "replay_json",
-    "write_replay",
+    "replay_rows",
+    "save_replay",
     "START_FIT_ROWS",
     "SimulatedRuns",
     "check_period",

@@ -1,5 +1,6 @@
 """The ``replay`` command's work: a flight log against a study cell's simulated runs, and its
-files ``replay.json`` and ``replay.csv``.
+files ``replay.json`` and ``replay.csv`` (written through the run folder, whose ``meta.json`` holds
+the provenance).
 
 The replayed stretch is one segment of the log (:attr:`ReplayOptions.segment`, default the
 first; the others are not used: each starts from its own state and would be a replay of its
@@ -18,9 +19,7 @@ variant; ``replay.json`` holds every variant.
 
 from __future__ import annotations
 
-import io
-import json
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,9 +29,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ...study.flightlog import FlightLog, LogError
-from ...study.parse import Study
-from ...util.io import atomic_write_text
-from ...util.provenance import environment
+from ...study.parse import Study, input_files
+from ...study.run_folder import RunFolder
 from .compare import (
     CORRECTION,
     MIN_INSIDE,
@@ -52,10 +50,13 @@ __all__ = [
     "ReplayOptions",
     "VariantReplay",
     "Replay",
+    "ReplayPlan",
+    "plan_replay",
     "replay",
     "replay_json",
-    "replay_csv",
-    "write_replay",
+    "replay_rows",
+    "replay_inputs",
+    "save_replay",
     "CSV_COLUMNS",
 ]
 
@@ -212,16 +213,26 @@ def _offset_progress(
     return show
 
 
-def replay(
-    log: FlightLog,
-    study: Study,
-    options: ReplayOptions = ReplayOptions(),
-    *,
-    progress: Callable[[int, int], None] | None = None,
-) -> Replay:
-    """Replay ``log`` against cell ``options.cell`` of ``study`` under each assumption variant
-    (see module docstring); ``progress(done, total)`` after each batch of vehicles (runs of all
-    variants).  Bad options raise a one-line
+@dataclass(frozen=True)
+class ReplayPlan:
+    """A replay's inputs checked and resolved (:func:`plan_replay`): the replayed ``rows``
+    (half-open) of the log, ``start`` [s] (the reference time of its first), ``transient`` [s],
+    ``vehicles``, the start state ``X0`` (6,) and where its velocities came from, the
+    assumption ``variants`` judged and ``notes`` (the axes run at one level)."""
+
+    rows: tuple[int, int]
+    start: float
+    transient: float
+    vehicles: int
+    X0: np.ndarray
+    start_velocity: str
+    variants: tuple[Variant, ...]
+    notes: tuple[str, ...]
+
+
+def plan_replay(log: FlightLog, study: Study, options: ReplayOptions = ReplayOptions()) -> ReplayPlan:
+    """Check and resolve a replay's inputs before any vehicle is simulated (a command calls it
+    before it opens its run folder): bad options raise a one-line
     :class:`~hovercraft_jax.study.schema.StudyError` (a :class:`LogError` for the log's)."""
     a, b = _segment(log, options)
     n = b - a
@@ -239,24 +250,47 @@ def replay(
     if vehicles < 2:
         raise LogError(f"{log.path}: --vehicles = {vehicles}: allowed is at least 2 (a distribution to place it in)")
     X0, how = start_state(log, options.segment, cell)
-    cfg = study.cells()[options.cell]
-    variants, notes = variants_of(cfg, options.vary)
-    k = len(variants)
+    variants, notes = variants_of(study.cells()[options.cell], options.vary)
+    return ReplayPlan(
+        rows=(a, b),
+        start=start,
+        transient=transient,
+        vehicles=vehicles,
+        X0=np.asarray(X0, float),
+        start_velocity=how,
+        variants=tuple(variants),
+        notes=tuple(notes),
+    )
+
+
+def replay(
+    log: FlightLog,
+    study: Study,
+    options: ReplayOptions = ReplayOptions(),
+    *,
+    plan: ReplayPlan | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Replay:
+    """Replay ``log`` against cell ``options.cell`` of ``study`` under each assumption variant
+    (see module docstring); ``plan``: its inputs checked (:func:`plan_replay`, made here when
+    None); ``progress(done, total)`` after each batch of vehicles (runs of all variants)."""
+    p = plan_replay(log, study, options) if plan is None else plan
+    k = len(p.variants)
     judged = tuple(
         _judge(
             log,
             study,
             options,
             v,
-            X0=X0,
-            rows=(a, b),
-            start=start,
-            transient=transient,
-            vehicles=vehicles,
+            X0=p.X0,
+            rows=p.rows,
+            start=p.start,
+            transient=p.transient,
+            vehicles=p.vehicles,
             comparisons=k,
-            progress=_offset_progress(progress, i, k * vehicles),
+            progress=_offset_progress(progress, i, k * p.vehicles),
         )
-        for i, v in enumerate(variants)
+        for i, v in enumerate(p.variants)
     )
     own = next(j for j in judged if j.variant.own)
     return Replay(
@@ -266,16 +300,16 @@ def replay(
         segment=options.segment,
         segments=len(log.segments),
         offset=float(options.offset),
-        start=start,
-        transient=transient,
-        vehicles=vehicles,
-        seed=int(settings.seed),
-        X0=np.asarray(X0, float),
-        start_velocity=how,
+        start=p.start,
+        transient=p.transient,
+        vehicles=p.vehicles,
+        seed=int(study.settings.seed),
+        X0=p.X0,
+        start_velocity=p.start_velocity,
         diverged=own.diverged,
         comparison=own.comparison,
         variants=judged,
-        notes=notes,
+        notes=p.notes,
         vary=tuple(options.vary),
     )
 
@@ -330,7 +364,6 @@ def replay_json(r: Replay) -> dict[str, Any]:
         "coinciding": list(r.notes),
         "explanation": r.explanation(),
         "explanation_uncorrected": r.explanation(corrected=False),
-        "meta": environment(),
     }
 
 
@@ -360,24 +393,23 @@ def _variant_json(v: VariantReplay) -> dict[str, Any]:
 CSV_COLUMNS = ("t", "log_error", *(f"p{q:g}" for q in QUANTILES), "inside", "judged", "log_changes")
 
 
-def replay_csv(r: Replay) -> str:
-    """``replay.csv``: per sample, t [s], the logged error and the simulated error quantiles [m],
-    whether it is inside the 5-95 % band and judged (0/1), the log's fan-command changes."""
+def replay_rows(r: Replay) -> Iterator[tuple[str, ...]]:
+    """The rows of ``replay.csv`` (columns :data:`CSV_COLUMNS`): per sample, t [s], the logged
+    error and the simulated error quantiles [m] (6 significant digits), whether it is inside the
+    5-95 % band and judged (0/1), the log's fan-command changes."""
     c = r.comparison
-    buf = io.StringIO()
-    buf.write(",".join(CSV_COLUMNS) + "\n")
-    ch = c.log_changes
     for j in range(c.t.size):
         vals = [f"{c.t[j]:.6g}", f"{c.log_error[j]:.6g}", *(f"{q:.6g}" for q in c.bands[:, j])]
-        buf.write(",".join([*vals, str(int(c.inside[j])), str(int(c.judged[j])), str(int(ch[j]))]) + "\n")
-    return buf.getvalue()
+        yield (*vals, str(int(c.inside[j])), str(int(c.judged[j])), str(int(c.log_changes[j])))
 
 
-def write_replay(r: Replay, out: str | Path) -> list[Path]:
-    """Write ``replay.json`` and ``replay.csv`` into ``out`` (atomically); returns their paths."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [out / "replay.json", out / "replay.csv"]
-    atomic_write_text(paths[0], json.dumps(replay_json(r), indent=2) + "\n")
-    atomic_write_text(paths[1], replay_csv(r))
-    return paths
+def replay_inputs(log: FlightLog, study: Study) -> dict[str, Path]:
+    """The files a replay read (label: the path as given -> file), for ``meta.json``'s ``inputs``:
+    the log, the study file and the files the study reads."""
+    return {log.path: Path(log.path), study.path: Path(study.path), **input_files(study)}
+
+
+def save_replay(run: RunFolder, r: Replay) -> list[Path]:
+    """Write ``replay.json`` (:func:`replay_json`) and ``replay.csv`` (:func:`replay_rows`) into the
+    open run folder ``run``; returns their paths."""
+    return [run.write_json("replay.json", replay_json(r)), run.write_csv("replay.csv", CSV_COLUMNS, replay_rows(r))]

@@ -1,7 +1,8 @@
 """The ``tail`` command's work: per study cell, ``P(window-max ||e|| > B)`` by subset
 simulation over the standard-normal representation of all of a vehicle's random inputs
 (:mod:`hovercraft_jax.mc.inputs`), crude Monte Carlo of the cell's own vehicles where it
-reaches, typed results and their files (``tail.csv``, ``crude.csv``, ``tail.json``).
+reaches, the command's run (:func:`run_tail`), typed results and their files (``tail.csv``,
+``crude.csv``, ``tail.json``, written through a :class:`~hovercraft_jax.study.run_folder.RunFolder`).
 
 Performance of a vehicle: its Monte Carlo ``ult`` (max ||e|| over ``[transient,
 duration)``, :func:`hovercraft_jax.mc.update_metrics`), or the cell's ``cap`` if it
@@ -15,8 +16,6 @@ ancestors across levels, and the Au–Beck cov of one run under-states its sprea
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -34,7 +33,8 @@ from ...mc import Cell, input_dim, inputs_from_normal, run_cell, run_inputs
 from ...mc.stats import clopper_pearson_lower, clopper_pearson_upper
 from ...study.build import build_cell
 from ...study.parse import Study
-from ...util.io import read_csv_rows
+from ...study.run_folder import RunFolder, RunFolderError, load_run
+from .coverage import Coverage, gaussian_coverage
 from .subset import SubsetOptions, TailEstimate, replicate_estimate, subset_simulation, tail_estimate
 
 __all__ = [
@@ -44,8 +44,17 @@ __all__ = [
     "cell_performance",
     "crude_tail",
     "tail_cell",
-    "csv_tables",
+    "crude_needed",
+    "TailPlan",
+    "TailProgress",
+    "TailRun",
+    "run_tail",
+    "TAIL_OUTPUTS",
     "TAIL_COLUMNS",
+    "CRUDE_COLUMNS",
+    "tail_tables",
+    "tail_document",
+    "save_tail",
     "read_tail_rows",
 ]
 
@@ -145,13 +154,6 @@ class TailResult:
     wall_s: float
     crude_wall_s: float
 
-    def as_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["estimates"] = [asdict(e) for e in self.estimates]
-        d["runs"] = [[asdict(e) for e in r] for r in self.runs]
-        d["crude"] = [asdict(c) for c in self.crude]
-        return d
-
 
 def tail_cell(
     study: Study,
@@ -220,25 +222,6 @@ def tail_cell(
     )
 
 
-def _csv(rows: list[dict[str, Any]]) -> str:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    w.writeheader()
-    w.writerows(rows)
-    return buf.getvalue()
-
-
-def csv_tables(results: Sequence[TailResult]) -> dict[str, str]:
-    """``tail.csv`` (the swept values, then :data:`TAIL_COLUMNS`) and, where crude Monte
-    Carlo ran, ``crude.csv`` (the swept values, then the crude columns), as text."""
-    tail = [{**r.values, **{k: getattr(e, k) for k in TAIL_COLUMNS}} for r in results for e in r.estimates]
-    out = {"tail.csv": _csv(tail)}
-    crude = [{**r.values, **{k: getattr(c, k) for k in CRUDE_COLUMNS}} for r in results for c in r.crude]
-    if crude:
-        out["crude.csv"] = _csv(crude)
-    return out
-
-
 def crude_needed(p: float, cov: float) -> float:
     """Vehicles crude Monte Carlo needs for coefficient of variation ``cov`` at ``p``:
     ``(1 - p) / (p cov^2)`` (inf where p = 0 or cov is not finite)."""
@@ -247,7 +230,142 @@ def crude_needed(p: float, cov: float) -> float:
     return (1 - p) / (p * cov * cov)
 
 
+# ----------------------------------------------------------------------------- the command's run and its files
+
+
+@dataclass(frozen=True)
+class TailPlan:
+    """What a ``tail`` run computes: the ``study``'s ``cells`` at ``thresholds`` [m] (increasing),
+    ``replicates`` subset runs per cell with ``options``, ``crude_vehicles`` vehicles of crude Monte
+    Carlo per cell (0: none) and ``coverage_reps`` repetitions of the closed-form coverage check (0:
+    none)."""
+
+    study: Study
+    cells: tuple[int, ...]
+    thresholds: tuple[float, ...]
+    options: SubsetOptions
+    replicates: int
+    crude_vehicles: int
+    coverage_reps: int
+
+    def fields(self) -> dict[str, Any]:
+        """The run's own fields of ``meta.json``: the study file, seed, options and counts."""
+        return {
+            "study": self.study.path,
+            "seed": self.study.settings.seed,
+            "options": self.options,
+            "replicates": self.replicates,
+            "crude_vehicles": self.crude_vehicles,
+            "coverage_reps": self.coverage_reps,
+            "thresholds": list(self.thresholds),
+            "cells": list(self.cells),
+        }
+
+
+@dataclass(frozen=True)
+class TailProgress:
+    """Callbacks of a run (each optional): ``level(k, replicate, j, b_j, beta, acceptance)`` after
+    each level of the ``k``-th cell of the plan; ``cell(k, result)`` after that cell;
+    ``coverage(done, reps)`` during the coverage check."""
+
+    level: Callable[[int, int, int, float, float, float], None] | None = None
+    cell: Callable[[int, TailResult], None] | None = None
+    coverage: Callable[[int, int], None] | None = None
+
+
+@dataclass(frozen=True)
+class TailRun:
+    """A finished ``tail`` run: its ``plan``, one :class:`TailResult` per cell, the coverage check
+    (None: not run) and its wall time ``coverage_wall_s`` [s], and ``wall_s`` [s] of the whole run."""
+
+    plan: TailPlan
+    results: tuple[TailResult, ...]
+    coverage: Coverage | None
+    coverage_wall_s: float
+    wall_s: float
+
+
+def run_tail(plan: TailPlan, progress: TailProgress | None = None) -> TailRun:
+    """Run ``plan``: :func:`tail_cell` for each of its cells, then the coverage check
+    (:func:`~.coverage.gaussian_coverage` at the plan's options, seed and replicates)."""
+    progress = progress or TailProgress()
+    t0 = time.perf_counter()
+    results = []
+    for k, i in enumerate(plan.cells):
+        level = None if progress.level is None else partial(progress.level, k)
+        r = tail_cell(
+            plan.study,
+            i,
+            plan.thresholds,
+            options=plan.options,
+            replicates=plan.replicates,
+            crude_vehicles=plan.crude_vehicles,
+            progress=level,
+        )
+        results.append(r)
+        if progress.cell is not None:
+            progress.cell(k, r)
+    coverage, t1 = None, time.perf_counter()
+    if plan.coverage_reps:
+        coverage = gaussian_coverage(
+            reps=plan.coverage_reps,
+            options=plan.options,
+            seed=plan.study.settings.seed,
+            replicates=plan.replicates,
+            progress=progress.coverage,
+        )
+    t2 = time.perf_counter()
+    return TailRun(plan=plan, results=tuple(results), coverage=coverage, coverage_wall_s=t2 - t1, wall_s=t2 - t0)
+
+
+#: the files a ``tail`` run writes besides ``study.toml`` and ``meta.json`` (``crude.csv`` only
+#: with crude Monte Carlo, ``tail.png`` only with figures)
+TAIL_OUTPUTS = ("tail.csv", "crude.csv", "tail.json", "tail.png")
+
+
+def tail_tables(results: Sequence[TailResult]) -> dict[str, list[dict[str, Any]]]:
+    """The rows of ``tail.csv`` (the swept values, then :data:`TAIL_COLUMNS`, per cell and
+    threshold) and, where crude Monte Carlo ran, of ``crude.csv`` (the swept values, then
+    :data:`CRUDE_COLUMNS`)."""
+    tail = [{**r.values, **{k: getattr(e, k) for k in TAIL_COLUMNS}} for r in results for e in r.estimates]
+    out = {"tail.csv": tail}
+    crude = [{**r.values, **{k: getattr(c, k) for k in CRUDE_COLUMNS}} for r in results for c in r.crude]
+    if crude:
+        out["crude.csv"] = crude
+    return out
+
+
+def tail_document(run: TailRun) -> dict[str, Any]:
+    """The content of ``tail.json``: the study file, seed, options, replicates, crude vehicles,
+    thresholds [m], the run's ``wall_s`` [s], the coverage check (with its ``wall_s``; None: not
+    run) and every cell's :class:`TailResult`.  The provenance is in ``meta.json``."""
+    plan = run.plan
+    coverage = None if run.coverage is None else {**asdict(run.coverage), "wall_s": run.coverage_wall_s}
+    return {
+        "study": plan.study.path,
+        "seed": plan.study.settings.seed,
+        "options": plan.options,
+        "replicates": plan.replicates,
+        "crude_vehicles": plan.crude_vehicles,
+        "thresholds": list(plan.thresholds),
+        "wall_s": run.wall_s,
+        "coverage": coverage,
+        "cells": list(run.results),
+    }
+
+
+def save_tail(folder: RunFolder, run: TailRun) -> list[Path]:
+    """Write ``tail.csv``, ``crude.csv`` (where crude Monte Carlo ran) and ``tail.json`` of ``run``
+    into the open ``folder``; returns their paths."""
+    paths = [folder.write_table(name, rows) for name, rows in tail_tables(run.results).items()]
+    paths.append(folder.write_json("tail.json", tail_document(run)))
+    return paths
+
+
 def read_tail_rows(out: str | Path) -> list[dict[str, str]]:
-    """The rows of ``out/tail.csv`` as this module writes them (column -> text); a missing or
-    unreadable file raises ``ValueError`` in one line."""
-    return read_csv_rows(Path(out) / "tail.csv", "a tail run folder")
+    """The rows of ``out/tail.csv`` as this module writes them (column -> text); a folder that is
+    no tail run folder, or a missing or unreadable file, raises ``ValueError`` in one line."""
+    run = load_run(out)
+    if run.kind != "tail":
+        raise RunFolderError(f"{out}: a {run.kind} run folder; allowed is the --out folder of hovercraft-mc tail")
+    return run.table("tail.csv")

@@ -8,7 +8,8 @@ into evidence for the seven claims of MODEL.md §6 and a verdict for each.
 * :mod:`.data`: :class:`SweepData` and :func:`run_sweeps`; :mod:`.sequential`: the quick check.
 * :mod:`.claims`: the registry :data:`CLAIMS` (one :class:`Claim` per claim, defined in
   :mod:`.bound_claims` and :mod:`.region_claims`) and :func:`evaluate`.
-* :mod:`.report`: ``theorem6.json`` / ``theorem6.md`` and :func:`check_theorem6`.
+* :mod:`.report`: ``theorem6.json`` / ``theorem6.md`` and :func:`check_theorem6` (its
+  :class:`Theorem6Options`), which writes them into a run folder of kind ``"theorem6"``.
 """
 
 from .claim import Claim, ClaimOutcome
@@ -25,7 +26,7 @@ from .definitions import (
     Thresholds,
     Variant,
 )
-from .report import check_theorem6, render_markdown, write_report
+from .report import Theorem6Options, check_theorem6, render_markdown, write_report
 from .rules import Verdict, bound_ci, combine, rule_boundedness, rule_monotone, rule_transient
 from .rules_bound import floor_envelope, rule_floor, rule_smallness
 from .rules_region import region_of_attraction, rule_dfeasibility, rule_tradeoff
@@ -46,6 +47,7 @@ __all__ = [
     "SequentialPlan",
     "SequentialRun",
     "SweepData",
+    "Theorem6Options",
     "Theorem6Report",
     "Thresholds",
     "Variant",

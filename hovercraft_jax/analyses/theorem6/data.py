@@ -3,7 +3,6 @@ per-vehicle results (:class:`SweepData`); ``--seed`` reseeding (:func:`derive_se
 
 from __future__ import annotations
 
-import shutil
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -13,11 +12,12 @@ from typing import Any
 import numpy as np
 
 from ...mc import DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, converged_mask, settling_times
+from ...study import store
 from ...study.build import cell_feasibility_margin, cell_margin
-from ...study.parse import Study, load_study
+from ...study.parse import Study
 from ...study.schema import CellConfig
-from ...study.store import same_study
 from ...study.sweep import run_study
+from ..study_file import load_study_file
 from .definitions import DEFAULT, STUDY_NAMES, Thresholds, escape_level, grid_ratio, lost_mask
 
 __all__ = [
@@ -210,10 +210,10 @@ def load_sub_studies(
     out = {}
     for name in names:
         path = sdir / f"{name}.toml"
-        st = load_study(path, quick=small, overrides={"vehicles": vehicles})
+        st = load_study_file(path, quick=small, overrides={"vehicles": vehicles})
         if seed is not None:
             own = int(st.settings.seed)
-            st = load_study(path, quick=small, overrides={"vehicles": vehicles, "seed": derive_seed(seed, own)})
+            st = load_study_file(path, quick=small, overrides={"vehicles": vehicles, "seed": derive_seed(seed, own)})
         out[name] = st
     return out
 
@@ -236,11 +236,13 @@ def run_sweeps(
     log: Callable[[str], None] | None = None,
     keep_cells: bool = False,
     reuse: bool = False,
+    command: Sequence[str] = (),
 ) -> dict[str, SweepData]:
     """Run every sub-study into ``out/sweeps/NAME`` with :func:`hovercraft_jax.study.sweep.run_study`
-    and load its per-vehicle results; the ``cells/`` folders are deleted afterwards
-    (``samples.npz`` holds the same data) unless ``keep_cells``.  ``reuse``: keep a
-    finished sub-sweep whose ``study.toml`` matches the study exactly."""
+    (each a sweep run folder whose ``meta.json`` records ``command``, the argv of the check) and
+    load its per-vehicle results; the ``cells/`` folders are deleted afterwards (``samples.npz``
+    holds the same data) unless ``keep_cells``.  ``reuse``: keep a finished sub-sweep whose
+    ``study.toml`` matches the study exactly (:func:`~hovercraft_jax.study.store.holds_finished`)."""
     out = Path(out)
     data: dict[str, SweepData] = {}
     for name, study in studies.items():
@@ -249,27 +251,17 @@ def run_sweeps(
         t0 = time.perf_counter()
         compilations = 0
         d_margin = None
-        if (
-            reuse
-            and (folder / "samples.npz").exists()
-            and (folder / "study.toml").exists()
-            and same_study((folder / "study.toml").read_text(encoding="utf-8"), study)
-        ):
-            reused = True
-        else:
-            if folder.exists():
-                shutil.rmtree(folder)
-            res = run_study(study, folder)
+        reused = reuse and store.holds_finished(folder, study)
+        if not reused:  # a fresh sweep removes an earlier run's results from the folder
+            res = run_study(study, folder, command=command)
             if not res.complete:
                 raise RuntimeError(f"sweep {name} did not complete")
             d_margin = np.array([res.rows[i].d_margin for i in range(len(cfgs))])
             compilations = res.compilations
-            reused = False
         wall = time.perf_counter() - t0
-        with np.load(folder / "samples.npz") as z:
-            arrays = {k: z[k] for k in z.files}
+        arrays = store.read_samples(folder)
         if not keep_cells:
-            shutil.rmtree(folder / "cells", ignore_errors=True)
+            store.remove_cells(folder)
         data[name] = sweep_data(
             name, study, split_cells(arrays, len(cfgs)), d_margin, wall_s=wall, compilations=compilations, reused=reused
         )

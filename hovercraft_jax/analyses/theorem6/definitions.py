@@ -4,8 +4,8 @@ sensitivity variants and the sequential plan of ``--quick``.
 
 This file is the one home of the numbers the verdicts are computed with; the report states
 them (section "Pre-registered rules") before the evidence.  They were fixed in this file
-before the run that the committed report judges (the earlier run's data, and the review of
-it quoted in issue #12, were seen when they were chosen; the report says so).
+before the run that the committed report judges (they were chosen after the earlier run's
+data and its review had been seen; the report says so).
 
 Per-vehicle definitions used throughout (units: m, s, rad):
 

@@ -1,24 +1,25 @@
 """Theorem 6 checker: the report (``theorem6.json`` and ``theorem6.md``) and
-:func:`check_theorem6`, which runs the sweeps, evaluates the claims and writes both.
+:func:`check_theorem6`, which runs the sweeps, evaluates the claims and writes both into a run
+folder of kind ``"theorem6"`` (:class:`~hovercraft_jax.study.run_folder.RunFolder`).
 
 Figures are not drawn here (analyses do not import figures): the report's
-:attr:`~.claims.Theorem6Report.plot` holds their data for
-:func:`hovercraft_jax.figures.theorem6.theorem6_figures`."""
+:attr:`~.claims.Theorem6Report.plot` holds their data for the caller's ``draw`` (e.g.
+:func:`hovercraft_jax.figures.theorem6.theorem6_figures`), called while the folder is held."""
 
 from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable
-from dataclasses import replace
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import jax
 import numpy as np
 
-from ...util.io import atomic_write_text
-from ...util.provenance import environment
+from ...study.parse import Study
+from ...study.run_folder import RunFolder
 from .claims import Theorem6Report, claim_by_number, evaluate
 from .data import load_sub_studies, run_sweeps
 from .definitions import DEFAULT, QUICK_PLAN, VARIANTS, threshold_docs
@@ -26,7 +27,18 @@ from .rules import json_float
 from .sequential import run_sequential
 from .supremum import load_supremum, supremum_markdown
 
-__all__ = ["json_clean", "render_markdown", "write_report", "check_theorem6"]
+__all__ = [
+    "REPORT_JSON",
+    "REPORT_MD",
+    "Theorem6Options",
+    "json_clean",
+    "render_markdown",
+    "write_report",
+    "check_theorem6",
+]
+
+REPORT_JSON = "theorem6.json"
+REPORT_MD = "theorem6.md"
 
 
 def json_clean(obj: Any) -> Any:
@@ -132,7 +144,7 @@ def _rules_md(quick: bool) -> list[str]:
         "## Pre-registered rules",
         "",
         "Every threshold below lives in `hovercraft_jax/analyses/theorem6/definitions.py` and was committed before "
-        "this run. It was chosen after the previous run's data and its review (issue #12) had been seen; the "
+        "this run. It was chosen after the previous run's data and its review had been seen; the "
         "held-out check is the same command with `--seed`, whose data nobody had seen.",
         "",
         "| threshold | value | meaning |",
@@ -177,47 +189,58 @@ def _cond_val(v: Any) -> str:
     return f"`{v}`" if isinstance(v, str) and "/" in v else str(v)
 
 
-def write_report(report: Theorem6Report, out: str | Path) -> tuple[Path, Path]:
-    """Write ``theorem6.json`` (without the plot data) and ``theorem6.md`` into ``out`` (atomically)."""
-    out = Path(out)
-    pj = out / "theorem6.json"
-    atomic_write_text(pj, json.dumps(json_clean(report.to_dict()), indent=1, ensure_ascii=False) + "\n")
-    pm = out / "theorem6.md"
-    atomic_write_text(pm, render_markdown(report))
-    return pj, pm
+def write_report(report: Theorem6Report, run: RunFolder) -> tuple[Path, Path]:
+    """Write ``theorem6.json`` (without the plot data) and ``theorem6.md`` into the open run folder ``run``."""
+    pj = run.write_text(REPORT_JSON, json.dumps(json_clean(report.to_dict()), indent=1, ensure_ascii=False) + "\n")
+    return pj, run.write_text(REPORT_MD, render_markdown(report))
 
 
-def check_theorem6(
-    out: str | Path,
-    *,
-    quick: bool = False,
-    vehicles: int | None = None,
-    seed: int | None = None,
-    studies_dir: str | Path | None = None,
-    small: bool = False,
-    log: Callable[[str], None] | None = None,
-    reuse: bool = False,
-    worstcase: str | Path | None = None,
-    tail: str | Path | None = None,
+@dataclass(frozen=True)
+class Theorem6Options:
+    """What :func:`check_theorem6` checks.  ``quick``: the sequential check of :mod:`.sequential`
+    (the same cells, durations and windows, at most 25 % of the vehicle-runs, nothing written
+    under ``out/sweeps``); ``vehicles`` overrides every sub-study's; ``seed`` reseeds every
+    sub-study (:func:`~.data.derive_seed`); ``small``: the studies' ``[quick]`` tables (smoke
+    tests); ``reuse``: keep finished sub-sweeps whose ``study.toml`` matches; ``worstcase`` /
+    ``tail``: run folders of ``worst-case`` and ``tail`` for the section on the bound's supremum
+    and tail (:mod:`.supremum`; a tail folder needs a worst-case folder); ``studies_dir``: where
+    the sub-studies are (default ``studies/theorem6``)."""
+
+    quick: bool = False
+    vehicles: int | None = None
+    seed: int | None = None
+    small: bool = False
+    reuse: bool = False
+    worstcase: str | Path | None = None
+    tail: str | Path | None = None
+    studies_dir: str | Path | None = None
+
+
+def _inputs(studies: Mapping[str, Study], opts: Theorem6Options) -> dict[str, Path]:
+    """The files the check reads (label -> file): the sub-study files and the section's tables."""
+    files = {f"{name}.toml": Path(st.path) for name, st in studies.items()}
+    if opts.worstcase is not None:
+        files["--worst-case worstcase.csv"] = Path(opts.worstcase) / "worstcase.csv"
+    if opts.tail is not None:
+        files["--tail tail.csv"] = Path(opts.tail) / "tail.csv"
+    return files
+
+
+def _evidence(
+    out: Path,
+    studies: Mapping[str, Study],
+    opts: Theorem6Options,
+    log: Callable[[str], None] | None,
+    command: Sequence[str],
 ) -> Theorem6Report:
-    """Run the sweeps, evaluate the claims with their sensitivity variants, write ``theorem6.json``
-    and ``theorem6.md`` into ``out``; returns the report (with the figures' data, see
-    :attr:`~.claims.Theorem6Report.plot`; no figure is drawn).
-
-    Full run: every sub-study into ``out/sweeps/NAME``.  ``quick``: the sequential check of
-    :mod:`.sequential` (the same cells, durations and windows, at most 25 % of the vehicle-runs,
-    nothing written under ``out/sweeps``).  ``seed`` reseeds every sub-study
-    (:func:`~.data.derive_seed`); ``vehicles`` overrides every sub-study's; ``small`` uses the
-    studies' ``[quick]`` tables (smoke tests).  ``meta`` holds the wall times [s], sizes and the
-    provenance.  ``worstcase`` / ``tail``: run folders of ``worst-case`` and ``tail`` for the
-    section on the bound's supremum and tail (:mod:`.supremum`; a tail folder needs a
-    worst-case folder)."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    studies = load_sub_studies(small=small, vehicles=vehicles, seed=seed, studies_dir=studies_dir)
-    meta: dict[str, Any] = {"quick": quick, "seed": seed, "vehicles_override": vehicles, "small": small}
-    if quick:
+    """The evaluated claims, with the sizes and timings of their data in ``meta``."""
+    meta: dict[str, Any] = {
+        "quick": opts.quick,
+        "seed": opts.seed,
+        "vehicles_override": opts.vehicles,
+        "small": opts.small,
+    }
+    if opts.quick:
         seq = run_sequential(studies, log=log)
         data = seq.data
         report = Theorem6Report(results=tuple(seq.results[n] for n in sorted(seq.results)))
@@ -230,26 +253,55 @@ def check_theorem6(
             "reused_sweeps": [],
         }
     else:
-        data = run_sweeps(out, studies, log=log, reuse=reuse)
+        data = run_sweeps(out, studies, log=log, reuse=opts.reuse, command=command)
         report = evaluate(data)
         meta |= {
             "runs_used": sum(d.runs for d in data.values()),
             "sweep_wall_s": {n: d.wall_s for n, d in data.items()},
             "reused_sweeps": [n for n, d in data.items() if d.reused],
         }
-    meta |= {
-        "vehicles_note": ", ".join(
-            f"{n}: {len(d.cfgs)}×"
-            + (f"{d.vehicles[0]}" if len(set(d.vehicles)) == 1 else f"{min(d.vehicles)}–{max(d.vehicles)}")
-            for n, d in data.items()
-        ),
-        "sweeps_s": time.perf_counter() - t0,
-        **environment(),
-        "float": "float64" if jax.config.read("jax_enable_x64") else "float32",
-    }
-    report = report.with_meta(**meta)
-    if worstcase is not None:
-        report = replace(report, supremum=load_supremum(worstcase, tail))
-    report = report.with_meta(wall_s=time.perf_counter() - t0)
-    write_report(report, out)
+    meta["vehicles_note"] = ", ".join(
+        f"{n}: {len(d.cfgs)}×"
+        + (f"{d.vehicles[0]}" if len(set(d.vehicles)) == 1 else f"{min(d.vehicles)}–{max(d.vehicles)}")
+        for n, d in data.items()
+    )
+    return report.with_meta(**meta)
+
+
+def check_theorem6(
+    out: str | Path,
+    options: Theorem6Options = Theorem6Options(),
+    *,
+    command: Sequence[str] = (),
+    log: Callable[[str], None] | None = None,
+    draw: Callable[[Mapping[int, Any], Path], Sequence[Path]] | None = None,
+) -> Theorem6Report:
+    """Run the sweeps, evaluate the claims with their sensitivity variants and write
+    ``theorem6.json`` and ``theorem6.md`` into the run folder ``out`` (kind ``"theorem6"``; its
+    ``meta.json`` records ``command``, the argv that asked for the check, and stays
+    ``complete = false`` until the report and the figures are written); returns the report
+    (with the figures' data, see :attr:`~.claims.Theorem6Report.plot`).
+
+    Full run: every sub-study into ``out/sweeps/NAME`` (:func:`~.data.run_sweeps`); what else is
+    checked: ``options`` (:class:`Theorem6Options`).  The report's ``meta`` holds the wall times
+    [s], sizes and the provenance of ``meta.json``.  ``draw(plot, folder)``: draws the figures
+    into the folder and returns their files (recorded in ``meta.json``); None: no figure."""
+    t0 = time.perf_counter()
+    opts = options
+    studies = load_sub_studies(small=opts.small, vehicles=opts.vehicles, seed=opts.seed, studies_dir=opts.studies_dir)
+    folder = RunFolder(out, "theorem6")
+    with folder.open(command=command, inputs=_inputs(studies, opts), clear=(REPORT_JSON, REPORT_MD)) as run:
+        provenance = dict(run.provenance)  # as open() recorded it in meta.json
+        report = _evidence(run.path, studies, opts, log, command)
+        report = report.with_meta(
+            sweeps_s=time.perf_counter() - t0,
+            **provenance,
+            float="float64" if jax.config.read("jax_enable_x64") else "float32",
+        )
+        if opts.worstcase is not None:
+            report = replace(report, supremum=load_supremum(opts.worstcase, opts.tail))
+        report = report.with_meta(wall_s=time.perf_counter() - t0)
+        write_report(report, run)
+        figures = draw(report.plot, run.path) if draw is not None else ()
+        run.finish(figures=figures, **{k: v for k, v in report.meta.items() if k not in provenance})
     return report

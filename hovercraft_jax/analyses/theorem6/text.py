@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["fmt", "ci_text", "table", "ratio_text", "range_text"]
+__all__ = ["fmt", "ci_text", "table", "ratio_text"]
 
 
 def fmt(v: Any, nd: int = 3) -> str:
@@ -35,9 +35,3 @@ def ratio_text(p90: Sequence[float | None]) -> str:
     """Last over first entry of ``p90`` (``n/a`` if either is missing or zero)."""
     a, b = p90[0], p90[-1]
     return f"{b / a:.3g}" if a and b else "n/a"
-
-
-def range_text(grid: Sequence[Sequence[float | None]]) -> str:
-    """``min–max`` of the non-missing entries of a nested list."""
-    vals = [v for row in grid for v in row if v is not None]
-    return f"{min(vals):.3g}–{max(vals):.3g}" if vals else "n/a"

@@ -4,16 +4,31 @@ over a study's cells) subject to convergence, validated on fresh draws; the Rema
 ``options`` (the study file's ``[tune]`` table), ``search`` (:class:`GainSpace`: log-scaled
 gains in the unit cube; :func:`cmaes`: CMA-ES through pycma), ``problem`` (candidates scored
 on every cell under common random numbers; objective, constraint, penalty), ``validate``
-(fresh draws, confidence intervals), ``run`` (the ``tune`` command's work and files).
+(fresh draws, confidence intervals), ``run`` (the ``tune`` command's work and its tables),
+``output`` (its files through a run folder, its ``meta.json`` fields and its figures' data).
 """
 
-from .options import BOUND_FACTOR, OBJECTIVES, TUNE_KEYS, TuneOptions, gain_bounds, read_tune_study, tune_option_error
+from .options import BOUND_FACTOR, OBJECTIVES, TUNE_KEYS, TuneOptions, gain_bounds, tune_option_error
+from .output import (
+    ParetoSeries,
+    SearchSeries,
+    ValidationSeries,
+    figure_names,
+    open_fields,
+    output_names,
+    pareto_fields,
+    pareto_series,
+    save_pareto,
+    save_tune,
+    search_series,
+    tune_fields,
+    validation_series,
+)
 from .problem import Evaluation, TuneProblem, evaluate, make_problem, objective_quantile, vehicle_values, with_offset
 from .run import (
     ParetoPoint,
     TuneResult,
     candidate_rows,
-    csv_text,
     pareto_front,
     pareto_rows,
     tune,
@@ -30,7 +45,6 @@ __all__ = [
     "TUNE_KEYS",
     "TuneOptions",
     "gain_bounds",
-    "read_tune_study",
     "tune_option_error",
     "Evaluation",
     "TuneProblem",
@@ -43,12 +57,24 @@ __all__ = [
     "TuneResult",
     "candidate_rows",
     "tune_work",
-    "csv_text",
     "pareto_front",
     "pareto_rows",
     "tune",
     "tuned_toml",
     "validation_rows",
+    "ParetoSeries",
+    "SearchSeries",
+    "ValidationSeries",
+    "figure_names",
+    "open_fields",
+    "output_names",
+    "pareto_fields",
+    "pareto_series",
+    "save_pareto",
+    "save_tune",
+    "search_series",
+    "tune_fields",
+    "validation_series",
     "GainSpace",
     "Generation",
     "Scores",

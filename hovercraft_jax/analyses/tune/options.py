@@ -8,12 +8,13 @@ import dataclasses
 import json
 import math
 from dataclasses import dataclass
-from pathlib import Path
+from functools import partial
 from typing import Any
 
 from ...core.checks import Choice, Interval, Predicate, field_check, param
 from ...mc import GAIN_FIELDS
-from ...study.parse import Study, parse_study, quick_applies, read_toml
+from ...study.parse import Study
+from ...study.reading import check_value, key_text, layered_options, read_layer, show
 from ...study.schema import StudyError
 
 __all__ = [
@@ -22,7 +23,8 @@ __all__ = [
     "TuneOptions",
     "TUNE_KEYS",
     "tune_option_error",
-    "read_tune_study",
+    "tune_options",
+    "check_tune_study",
     "gain_bounds",
 ]
 
@@ -125,71 +127,68 @@ def tune_option_error(name: str, value: Any) -> str | None:
     return field_check(TuneOptions, name)(value)
 
 
-def _read_layer(path: Path, name: str, layer: dict[str, Any], values: dict[str, Any]) -> None:
-    for k, v in layer.items():
-        if k not in TUNE_KEYS:
-            raise StudyError(f"{path}: {name}.{k} = {v!r}: unknown key; allowed keys: {', '.join(TUNE_KEYS)}")
-        if k == "bounds":
-            if not isinstance(v, dict):
-                raise StudyError(f"{path}: {name}.bounds = {v!r}: allowed is a table of gain = [low, high]")
-            bounds = dict(values.get("bounds", {}))
-            for g, pair in v.items():
-                if g not in GAIN_FIELDS:
-                    raise StudyError(
-                        f"{path}: {name}.bounds.{g} = {pair!r}: unknown gain; allowed is one of "
-                        + ", ".join(map(repr, GAIN_FIELDS))
-                    )
-                msg = BOUND_RULE(pair)
-                if msg is not None:
-                    raise StudyError(f"{path}: {name}.bounds.{g} = {pair!r}: allowed is {msg}")
-                bounds[g] = (float(pair[0]), float(pair[1]))
-            values["bounds"] = bounds
-            continue
-        msg = tune_option_error(k, v)
-        if msg is not None:
-            raise StudyError(f"{path}: {name}.{k} = {v!r}: allowed is {msg}")
-        values[k] = tuple(v) if isinstance(v, list) else v
+#: key -> validator of the [tune] table (``bounds`` is read entry by entry, :func:`_bounds`)
+_CHECKS = {k: field_check(TuneOptions, k) for k in TUNE_KEYS}
 
 
-def read_tune_study(
-    path: Path, *, quick: bool = False, overrides: dict[str, Any] | None = None
-) -> tuple[Study, TuneOptions]:
-    """Parse a study file and its ``[tune]`` table (with an optional ``quick`` sub-table, applied
-    with ``quick``; both always validated); returns (Study, options).  Raises
-    :class:`StudyError` (``FILE: tune.key = value: allowed is ...``) before anything is computed:
-    also for a bound on a gain that is not tuned and for a tuned gain that is a swept axis."""
-    path = Path(path)
-    data = read_toml(path)
-    table = data.get("tune", {})
+def _bounds(path: str, key: str, table: Any) -> dict[str, tuple[float, float]]:
+    """``gain -> (low, high)`` of a ``bounds`` table (``key``: its dotted name, e.g. ``tune.bounds``)."""
     if not isinstance(table, dict):
-        raise StudyError(f"{path}: tune = {table!r}: allowed is a table ([tune])")
-    table = dict(table)
-    quick_table = table.pop("quick", {})
-    if not isinstance(quick_table, dict):
-        raise StudyError(f"{path}: tune.quick = {quick_table!r}: allowed is a table ([tune.quick])")
-    values: dict[str, Any] = {}
-    _read_layer(path, "tune", table, values)
-    quick_values = dict(values)
-    _read_layer(path, "tune.quick", quick_table, quick_values)
-    if quick:
-        values = quick_values
-    where = "tune.quick" if quick and "bounds" in quick_table else "tune"
+        raise StudyError(f"{path}: {key} = {show(table)}: allowed is a table of gain = [low, high]")
+    out = {}
+    for g, pair in table.items():
+        if g not in GAIN_FIELDS:
+            raise StudyError(
+                f"{path}: {key}.{key_text(g)} = {show(pair)}: unknown gain; allowed is one of "
+                + ", ".join(map(repr, GAIN_FIELDS))
+            )
+        check_value(path, f"{key}.{g}", pair, BOUND_RULE)
+        out[g] = (float(pair[0]), float(pair[1]))
+    return out
+
+
+def _read_layer(path: str, name: str, layer: dict[str, Any], values: dict[str, Any]) -> None:
+    """Validate one layer (``[tune]`` or ``[tune.quick]``) into ``values``; its bounds are
+    added to those of the layers below."""
+    read_layer(path, name, {k: v for k, v in layer.items() if k != "bounds"}, values, _CHECKS)
+    if "bounds" in layer:
+        values["bounds"] = {**values.get("bounds", {}), **_bounds(path, f"{name}.bounds", layer["bounds"])}
+
+
+def _options(path: str, values: dict[str, Any], quick_layer: dict[str, Any]) -> TuneOptions:
+    """The options of resolved ``values``, every bound on a tuned gain (``quick_layer``: the
+    ``[tune.quick]`` table applied, ``{}`` for the options without it; it names the key refused)."""
+    values = dict(values)
     bounds = values.pop("bounds", {})
     opts = TuneOptions(**values, bounds=tuple((g, lo, hi) for g, (lo, hi) in bounds.items()))
+    gains_at = "tune.quick" if "gains" in quick_layer else "tune"
     for g, lo, hi in opts.bounds:
         if g not in opts.gains:
+            bound_at = "tune.quick" if g in quick_layer.get("bounds", {}) else "tune"
             raise StudyError(
-                f"{path}: {where}.bounds.{g} = {[lo, hi]!r}: allowed is a bound on a tuned gain "
-                f"(tune.gains = {list(opts.gains)!r})"
+                f"{path}: {bound_at}.bounds.{g} = {[lo, hi]!r}: allowed is a bound on a tuned gain "
+                f"({gains_at}.gains = {list(opts.gains)!r})"
             )
-    study = parse_study(data, str(path), quick=quick_applies(data, quick, quick_table), overrides=overrides)
+    return opts
+
+
+def tune_options(path: str, table: Any, *, quick: bool = False) -> TuneOptions:
+    """The options of a study file's ``[tune]`` table ``table`` (as parsed; ``{}`` where the file
+    has none), with its ``quick`` sub-table applied with ``quick``.  Both layers and the options
+    with and without the sub-table are validated either way; raises :class:`StudyError`
+    (``FILE: tune.key = value: allowed is ...``, with a did-you-mean for an unknown key)."""
+    read, build = partial(_read_layer, path), partial(_options, path)
+    return layered_options(path, "tune", table, read=read, build=build, quick=quick)
+
+
+def check_tune_study(path: str, study: Study, opts: TuneOptions) -> None:
+    """Refuse a tuned gain that ``study`` sweeps (:class:`StudyError`): tuning sets it."""
     swept = [g for g in opts.gains if f"gains.{g}" in study.axes]
     if swept:
         raise StudyError(
             f"{path}: tune.gains = {list(opts.gains)!r}: {', '.join(repr('gains.' + g) for g in swept)} "
             "is a swept axis; allowed is gains that are not swept (remove them from tune.gains or [sweep])"
         )
-    return study, opts
 
 
 def gain_bounds(opts: TuneOptions, nominal: dict[str, float]) -> dict[str, tuple[float, float]]:

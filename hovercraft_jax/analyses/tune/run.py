@@ -1,6 +1,6 @@
 """The ``tune`` command's work: the search, its validation on fresh draws, the Pareto front
-over start offsets (Remark 7), and their files (``candidates.csv``, ``validation.csv``,
-``pareto.csv``, ``tuned.toml``)."""
+over start offsets (Remark 7), and the rows and text of their files (``candidates.csv``,
+``validation.csv``, ``pareto.csv``, ``tuned.toml``; written by :mod:`.output`)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ from typing import Any
 import numpy as np
 
 from ...study.parse import Study, to_toml
-from ..worstcase.run import csv_text
 from .options import TuneOptions
 from .problem import TuneProblem, evaluate, make_problem, with_offset
 from .search import Generation, Scores, SearchResult, cmaes, round_gains
@@ -29,7 +28,6 @@ __all__ = [
     "validation_rows",
     "pareto_rows",
     "tuned_toml",
-    "csv_text",
 ]
 
 

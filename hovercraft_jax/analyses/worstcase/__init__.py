@@ -8,7 +8,8 @@ falsification statistics), ``replay`` (re-simulate a stored worst case), ``probl
 (:func:`make_problem`: one vehicle's fixed draws;
 :func:`evaluate`: the batched objective), ``cem`` (the cross-entropy optimiser),
 ``options`` (the study file's ``[worstcase]`` table), ``run`` (the ``worst-case``
-command's work and files).
+command's work, and its run folder read back), ``save`` (the run folder written),
+``figure_data`` (a worst-case run folder read into the figures' data).
 """
 
 from .cem import CEMResult, Generation, cem, stalled
@@ -32,28 +33,31 @@ from .compare import (
     true_objective,
 )
 from .cost import SearchProbe, probe_search, search_costs
+from .figure_data import MethodsPanelData, SearchPanelData, WorstCaseFigureData, figure_data
 from .options import (
     WORSTCASE_KEYS,
     WorstCaseOptions,
     default_search,
     option_error,
-    read_worstcase_study,
     resolve_search,
 )
-from .problem import Problem, Trace, evaluate, make_problem, scan_constant, smooth_objective, trace_of, worst_trace
+from .problem import Problem, Trace, evaluate, make_problem, smooth_objective, trace_of, worst_trace
 from .replay import replay
 from .run import (
+    TABLES,
     CellResult,
     Quantiles,
     Realisation,
+    cell_label,
     cell_search,
-    csv_text,
-    npz_path,
+    npz_name,
+    read_worstcase_rows,
     run_worst_case,
     search_cell,
-    write_cell,
-    write_tables,
+    stored_study,
+    worstcase_run,
 )
+from .save import WorstCaseOutput, resolved_toml, stale_outputs, write_cell, write_tables, write_worst_case
 from .space import JointSpace, NoiseSpace, SearchSpace, bias_params, constant_params, frequency_error
 
 __all__ = [
@@ -94,21 +98,31 @@ __all__ = [
     "WORSTCASE_KEYS",
     "WorstCaseOptions",
     "option_error",
-    "read_worstcase_study",
     "Problem",
     "Trace",
     "evaluate",
     "make_problem",
-    "scan_constant",
     "worst_trace",
     "CellResult",
     "Quantiles",
-    "csv_text",
-    "npz_path",
+    "TABLES",
+    "WorstCaseOutput",
+    "cell_label",
+    "npz_name",
+    "read_worstcase_rows",
+    "resolved_toml",
     "run_worst_case",
     "search_cell",
+    "stale_outputs",
+    "stored_study",
+    "worstcase_run",
     "write_cell",
     "write_tables",
+    "write_worst_case",
+    "SearchPanelData",
+    "MethodsPanelData",
+    "WorstCaseFigureData",
+    "figure_data",
     "SearchSpace",
     "constant_params",
     "frequency_error",

@@ -1,6 +1,7 @@
-"""Falsification methods at equal simulation budgets (issue #17): random search, the
-cross-entropy method, and projected gradient ascent on the smoothed surrogate loop
-refined by the cross-entropy method on the true loop; ARCH-COMP-style statistics.
+"""Falsification methods at equal simulation budgets (does a search find what random sampling
+misses?): random search, the cross-entropy method, and projected gradient ascent on the
+smoothed surrogate loop refined by the cross-entropy method on the true loop; ARCH-COMP-style
+statistics.
 
 Budget: every true-loop simulation of one member counts 1; one surrogate gradient of one
 member counts :data:`GRAD_COST` (measured: a gradient through the 80 s scan cost 18.1x a
@@ -340,7 +341,7 @@ def summarise(runs: list[SearchRun], *, seed: int, cell: int, k: int = 0, b: flo
 def bias_patterns() -> np.ndarray:
     """The constant-bias adversaries' unit biases (96, 6): every sign pattern of the six
     components at full amplitude (64), then every one of x, y, vx, vy, omega with no bias
-    on theta (32, the issue's naive test)."""
+    on theta (32, the naive test: a constant sensor bias)."""
     six = np.asarray([[1.0 if (j >> c) & 1 else -1.0 for c in range(6)] for j in range(64)])
     five = np.asarray([[1.0 if (j >> c) & 1 else -1.0 for c in range(5)] for j in range(32)])
     return np.concatenate([six, np.insert(five, 2, 0.0, axis=1)])

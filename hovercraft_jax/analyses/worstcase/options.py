@@ -6,14 +6,14 @@ from __future__ import annotations
 import dataclasses
 import json
 from dataclasses import dataclass
-from pathlib import Path
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from ...core.checks import Interval, Predicate, field_check, param
 from ...core.params import POSITIVE
-from ...study.parse import Study, parse_study, quick_applies, read_toml
+from ...study.reading import layered_options, read_layer
 from ...study.schema import BOOL, FigureSettings, StudyError, defaults_of
 from .compare import GradientSettings
 from .space import JointSpace, NoiseSpace, SearchSpace, frequency_error
@@ -25,8 +25,7 @@ __all__ = [
     "default_search",
     "resolve_search",
     "option_error",
-    "read_worstcase_study",
-    "has_worstcase_table",
+    "worstcase_options",
 ]
 
 _COUNT = Interval(0, low_open=False, integer=True)
@@ -163,38 +162,26 @@ def option_error(name: str, value: Any) -> str | None:
     return field_check(WorstCaseOptions, name)(value)
 
 
-def read_worstcase_study(
-    path: Path, *, quick: bool = False, overrides: dict[str, Any] | None = None
-) -> tuple[Study, WorstCaseOptions]:
-    """Parse a study file whose optional ``[worstcase]`` table (with an optional ``quick``
-    sub-table, applied with ``quick``) holds the search options; returns (Study, options).
-    Raises :class:`StudyError` (``FILE: worstcase.key = value: allowed is ...``)."""
-    data = read_toml(path)
-    table = data.pop("worstcase", {})
-    if not isinstance(table, dict):
-        raise StudyError(f"{path}: worstcase = {table!r}: allowed is a table ([worstcase])")
-    quick_table = table.pop("quick", {})
-    if not isinstance(quick_table, dict):
-        raise StudyError(f"{path}: worstcase.quick: allowed is a table")
-    values: dict[str, Any] = {}
-    for name, layer in (("worstcase", table), ("worstcase.quick", quick_table)):
-        for k, v in layer.items():
-            if k not in WORSTCASE_KEYS:
-                raise StudyError(f"{path}: {name}.{k} = {v!r}: unknown key; allowed keys: {', '.join(WORSTCASE_KEYS)}")
-            msg = option_error(k, v)
-            if msg is not None:
-                raise StudyError(f"{path}: {name}.{k} = {v!r}: allowed is {msg}")
-            if name == "worstcase" or quick:
-                values[k] = tuple(v) if isinstance(v, list) else v
+#: key -> validator of the [worstcase] table
+_CHECKS = {k: field_check(WorstCaseOptions, k) for k in WORSTCASE_KEYS}
+
+
+def _options(path: str, values: dict[str, Any], quick_layer: dict[str, Any]) -> WorstCaseOptions:
+    """The options of resolved ``values``, their frequency range checked (``quick_layer``: the
+    ``[worstcase.quick]`` table applied, ``{}`` for the options without it; it names the key refused)."""
     opts = WorstCaseOptions(**values)
     msg = frequency_error(opts.f_min, opts.f_max)
     if msg is not None:
-        raise StudyError(f"{path}: worstcase.f_max = {opts.f_max!r}: allowed is {msg}")
-    study = parse_study(data, str(path), quick=quick_applies(data, quick, quick_table), overrides=overrides)
-    return study, opts
+        at = "worstcase.quick" if "f_max" in quick_layer else "worstcase"
+        raise StudyError(f"{path}: {at}.f_max = {opts.f_max!r}: allowed is {msg}")
+    return opts
 
 
-def has_worstcase_table(path: Path) -> bool:
-    """Whether the study file at ``path`` has a ``[worstcase]`` table (without one, the search
-    runs on the defaults of :class:`WorstCaseOptions`, which the command states)."""
-    return "worstcase" in read_toml(path)
+def worstcase_options(path: str, table: Any, *, quick: bool = False) -> WorstCaseOptions:
+    """The search options of a study file's ``[worstcase]`` table ``table`` (as parsed; ``{}``
+    where the file has none: the defaults), with its ``quick`` sub-table applied with ``quick``.
+    Both layers and the options with and without the sub-table are validated either way; raises
+    :class:`StudyError` (``FILE: worstcase.key = value: allowed is ...``, with a did-you-mean for
+    an unknown key)."""
+    read, build = partial(read_layer, path, checks=_CHECKS), partial(_options, path)
+    return layered_options(path, "worstcase", table, read=read, build=build, quick=quick)

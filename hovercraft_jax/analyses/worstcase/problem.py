@@ -34,7 +34,7 @@ from ...core.simulate import (
     step,
 )
 from ...mc import Cell, draw_actuators, draw_vehicles, init_metrics, update_metrics
-from .space import JointSpace, SearchSpace, constant_params, decode_joint
+from .space import JointSpace, SearchSpace, decode_joint
 
 __all__ = [
     "Problem",
@@ -42,7 +42,6 @@ __all__ = [
     "make_problem",
     "evaluate",
     "smooth_objective",
-    "scan_constant",
     "worst_trace",
     "trace_of",
 ]
@@ -208,22 +207,6 @@ def smooth_objective(
     init = (states, jnp.full((n,), -jnp.inf, dtype))
     (_, lse), _ = jax.lax.scan(body, init, (jnp.arange(n_samples), jnp.swapaxes(noise, 0, 1)))
     return temperature * lse
-
-
-def scan_constant(
-    pb: Problem, space: SearchSpace, n_dir: int = 72, yaw: Any = (-1.0, 0.0, 1.0)
-) -> tuple[float, np.ndarray]:
-    """Worst constant disturbance of the largest planar magnitude by a scan over the
-    direction (``n_dir`` angles) and the yaw values ``yaw`` (fractions of the yaw level);
-    returns (its ultimate error [m], its unit (3,))."""
-    ang = np.arange(n_dir) * 2 * np.pi / n_dir
-    units = np.asarray([[np.cos(a), np.sin(a), w] for w in yaw for a in ang])
-    if space.bound == "box":  # the box's largest push in a direction reaches its edge
-        units[:, :2] = units[:, :2] / np.max(np.abs(units[:, :2]), axis=1, keepdims=True)
-    dtype = jnp.result_type(float)
-    ult, _ = evaluate(pb, space.decode(jnp.asarray(constant_params(space, units), dtype), pb.level))
-    j = int(np.argmax(ult))
-    return float(ult[j]), units[j]
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,7 @@
 """Replay of a stored worst case: re-simulate the admissible realisation of a
 ``worst_cellNNN.npz`` (the vehicle's stored draws, the disturbance parameters and the
-unit noise sequence) through :func:`hovercraft_jax.core.simulate.simulate_batch`."""
+unit noise sequence) through :func:`hovercraft_jax.core.simulate.simulate_batch`; the folder is
+read through :func:`~.run.worstcase_run`."""
 
 from __future__ import annotations
 
@@ -9,13 +10,11 @@ from pathlib import Path
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from ...core.disturbances import parametric_disturbance
 from ...study.build import build_cell
-from .options import read_worstcase_study
 from .problem import Trace, make_problem, trace_of
-from .run import npz_path
+from .run import npz_name, stored_study, worstcase_run
 
 __all__ = ["replay"]
 
@@ -27,12 +26,11 @@ def replay(folder: str | Path, cell: int, *, method: str | None = None) -> tuple
     from the folder's study.toml, the vehicle's draws from the npz file (they replace the
     rebuilt ones), so the run is the stored one; in the precision the folder was written with,
     the value equals the reported ``worst_found`` (or ``METHOD_worst``) exactly."""
-    folder = Path(folder)
-    study, opts = read_worstcase_study(folder / "study.toml")
+    run = worstcase_run(folder)
+    study, opts = stored_study(run)
     c = build_cell(study.cells()[cell], study.settings)
     pb = make_problem(c, seed=study.settings.seed, cell_index=cell, vehicle=int(opts.vehicle))
-    with np.load(npz_path(folder, cell)) as f:
-        a = {k: f[k] for k in f.files}
+    a = run.arrays(npz_name(cell))
     dtype = jnp.result_type(float)
     fixed = (pb.X0, pb.noise_key, pb.vehicle, pb.gains, pb.actuator)
     paths, treedef = jax.tree_util.tree_flatten_with_path(fixed)

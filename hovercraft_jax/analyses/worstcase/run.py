@@ -1,15 +1,15 @@
 """The ``worst-case`` command's work: per cell the random Monte Carlo, random constant
 draws with the fixed vehicle's noise and start, and the CEM search; typed results and
-their files (``worst_cellNNN.npz``, ``worstcase.csv``, ``history.csv``)."""
+the names of their files in the run folder (``worst_cellNNN.npz``, ``worstcase.csv``,
+``history.csv``, and with a method comparison ``runs.csv``, ``curves.csv``: written by
+:mod:`.save`), and the folder read back (:func:`worstcase_run`)."""
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -23,13 +23,14 @@ from ...core.disturbances import Disturbance
 from ...core.keys import vehicle_key
 from ...mc import draw_vehicles
 from ...study.build import build_cell
-from ...study.parse import Study
+from ...study.parse import Study, parse_study
+from ...study.reading import read_toml
+from ...study.run_folder import STUDY_FILE, Run, RunFolderError, load_run
 from ...study.sweep import run_cell_config
-from ...util.io import atomic_write_bytes, atomic_write_text, read_csv_rows
 from .cem import Generation, cem
 from .cem import stalled as search_stalled
 from .compare import METHODS, REQUIREMENT_FACTOR, REQUIREMENTS, Comparison, compare_methods, true_objective
-from .options import WorstCaseOptions, resolve_search
+from .options import WorstCaseOptions, resolve_search, worstcase_options
 from .problem import Trace, evaluate, make_problem, trace_of, worst_trace
 from .space import constant_params, decode_joint
 
@@ -39,12 +40,18 @@ __all__ = [
     "search_cell",
     "cell_search",
     "run_worst_case",
-    "npz_path",
-    "write_cell",
-    "write_tables",
-    "csv_text",
+    "TABLES",
+    "cell_label",
+    "npz_name",
+    "worstcase_run",
+    "stored_study",
     "read_worstcase_rows",
 ]
+
+#: the stored parameters of a parametric disturbance
+_PARAMS = ("pieces", "value", "amp", "freq", "phase", "hold")
+#: the tables of a worst-case run folder (the last two only with a method comparison)
+TABLES = ("worstcase.csv", "history.csv", "runs.csv", "curves.csv")
 
 
 @dataclass(frozen=True)
@@ -252,9 +259,7 @@ class CellResult:
         for m, r in self.methods.items():
             d = r.disturbance
             out.update({f"{m}.z": r.z, f"{m}.worst": np.asarray(r.worst)})
-            out.update(
-                {f"{m}.{k}": np.asarray(getattr(d, k)) for k in ("pieces", "value", "amp", "freq", "phase", "hold")}
-            )
+            out.update({f"{m}.{k}": np.asarray(getattr(d, k)) for k in _PARAMS})
             if r.noise is not None:
                 out[f"{m}.noise_unit"] = r.noise
         if self.comparison is not None:
@@ -313,7 +318,7 @@ def search_cell(
     return CellResult(
         cell=i,
         values=dict(values),
-        label=", ".join(f"{k} = {v}" for k, v in values.items()) or f"cell {i}",
+        label=cell_label(values, i),
         worst_found=float(tr.e[win].max()) if comp is not None else best_score,
         worst_trace_max=float(tr.e[win].max()),
         mc_vehicles=int(mc_ok.size),
@@ -413,10 +418,6 @@ def cell_search(study: Study, opts: WorstCaseOptions, i: int) -> tuple[str, ...]
     return resolve_search(opts.search, np.asarray(cell.draws.noise, float))
 
 
-#: the stored parameters of a parametric disturbance
-_PARAMS = ("pieces", "value", "amp", "freq", "phase", "hold")
-
-
 def _draws(pb: Any) -> dict[str, np.ndarray]:
     """The fixed vehicle's draws (start, noise key, plant, gains, fans) as named arrays."""
     leaves = jax.tree_util.tree_flatten_with_path((pb.X0, pb.noise_key, pb.vehicle, pb.gains, pb.actuator))[0]
@@ -435,24 +436,29 @@ def _progress_callback(
     return callback
 
 
+def cell_label(values: Mapping[str, Any], i: int) -> str:
+    """The label of cell ``i`` in the figures: its swept values (``name = value, ...``), or ``cell I``."""
+    return ", ".join(f"{k} = {v}" for k, v in values.items()) or f"cell {i}"
+
+
 def run_worst_case(
     study: Study,
     opts: WorstCaseOptions,
     chosen: Sequence[int],
     *,
-    out: Path | None = None,
+    done: Callable[[CellResult], Any] | None = None,
     log: Callable[[str], None] | None = None,
     progress: Callable[[int, int, int, float], None] | None = None,
 ) -> list[CellResult]:
     """The ``worst-case`` command's work: :func:`search_cell` for each of the cells ``chosen``
-    of ``study``.  With ``out``, each cell's ``worst_cellNNN.npz`` is written as it is done;
-    ``log`` gets one line per cell; ``progress(cell, generation, generations, best)`` one call
-    per generation."""
+    of ``study``.  ``done(result)`` is called as each cell is done (the run folder writes its npz
+    file then); ``log`` gets one line per cell; ``progress(cell, generation, generations, best)``
+    one call per generation."""
     results = []
     for i in chosen:
         r = search_cell(study, opts, i, progress=None if progress is None else partial(progress, i))
-        if out is not None:
-            write_cell(out, r)
+        if done is not None:
+            done(r)
         results.append(r)
         if log is not None:
             log(
@@ -462,48 +468,36 @@ def run_worst_case(
     return results
 
 
-def npz_path(out: Path, i: int) -> Path:
-    """The path of cell ``i``'s arrays in output folder ``out``."""
-    return Path(out) / f"worst_cell{i:03d}.npz"
+def npz_name(i: int) -> str:
+    """The name of cell ``i``'s arrays in a worst-case run folder."""
+    return f"worst_cell{i:03d}.npz"
 
 
-def write_cell(out: Path, result: CellResult) -> Path:
-    """Write ``worst_cellNNN.npz`` (:meth:`CellResult.arrays`) atomically; returns its path."""
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **result.arrays())
-    path = npz_path(out, result.cell)
-    atomic_write_bytes(path, buf.getvalue())
-    return path
+def worstcase_run(path: str | Path) -> Run:
+    """The worst-case run folder ``path`` read back (:func:`~hovercraft_jax.study.run_folder.load_run`);
+    :class:`RunFolderError` in one line for a folder of another kind or none."""
+    run = load_run(path)
+    if run.kind != "worst-case":
+        raise RunFolderError(
+            f"{path}: a {run.kind} run folder; allowed is the --out folder of hovercraft-mc worst-case"
+        )
+    return run
 
 
-def csv_text(rows: list[dict[str, Any]]) -> str:
-    """CSV of ``rows`` (the first row's keys are the columns; floats as ``repr``)."""
-    buf = io.StringIO()
-    if rows:
-        w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
-    return buf.getvalue()
-
-
-def write_tables(out: Path, results: Sequence[CellResult]) -> list[Path]:
-    """Write ``worstcase.csv`` (one row per cell) and ``history.csv`` (one row per cell and
-    generation) into ``out``, and with a method comparison ``runs.csv`` (one row per cell,
-    method and seed) and ``curves.csv`` (best so far against the budget); returns their paths."""
-    out = Path(out)
-    paths = [out / "worstcase.csv", out / "history.csv"]
-    atomic_write_text(paths[0], csv_text([r.row() for r in results]))
-    atomic_write_text(paths[1], csv_text([h for r in results for h in r.history_rows()]))
-    runs = [row for r in results for row in r.run_rows()]
-    if runs:
-        paths += [out / "runs.csv", out / "curves.csv"]
-        atomic_write_text(paths[2], csv_text(runs))
-        atomic_write_text(paths[3], csv_text([row for r in results for row in r.curve_rows()]))
-    return paths
+def stored_study(run: Run) -> tuple[Study, WorstCaseOptions]:
+    """The study and the resolved ``[worstcase]`` options a worst-case run folder's ``study.toml`` holds."""
+    if STUDY_FILE not in run.files:
+        raise RunFolderError(
+            f"{run.path / STUDY_FILE}: no such file; allowed is the --out folder of hovercraft-mc worst-case"
+        )
+    # the folder's own resolved file: its [worstcase] table is the search's, nothing else to check
+    path = str(run.path / STUDY_FILE)
+    data = read_toml(run.path / STUDY_FILE)
+    return parse_study(data, path), worstcase_options(path, data.get("worstcase", {}), quick=False)
 
 
 def read_worstcase_rows(out: str | Path) -> list[dict[str, str]]:
     """The rows of ``out/worstcase.csv`` as this module writes them (column -> text); a missing or
-    unreadable file raises ``ValueError`` in one line."""
-    return read_csv_rows(Path(out) / "worstcase.csv", "a worst-case run folder")
+    unreadable file, or a folder of another kind, raises ``ValueError``
+    (:class:`RunFolderError`) in one line."""
+    return worstcase_run(out).table("worstcase.csv")

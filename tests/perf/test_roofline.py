@@ -7,8 +7,8 @@ import jax
 import jax.numpy as jnp
 import pytest
 
-from hovercraft_jax.analyses.hlo_cost import Cost, hlo_op_counts, loop_cost, op_summary, step_counts
-from hovercraft_jax.analyses.roofline import BOUND_THRESHOLD, roofline_fractions, roofline_rows
+from hovercraft_jax.perf.hlo_cost import Cost, hlo_op_counts, loop_cost, op_summary, step_counts
+from hovercraft_jax.perf.roofline import BOUND_THRESHOLD, roofline_fractions, roofline_rows
 
 N, K, T, M = 64, 3, 7, 5  # elements, multiply-adds per element, outer and inner trip counts
 

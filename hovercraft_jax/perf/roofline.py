@@ -1,12 +1,12 @@
 """Roofline of the Monte Carlo engine: what one vehicle-control-step costs and how close
 the benchmark's rate comes to what this machine can do.
 
-**Counting** (:func:`~hovercraft_jax.analyses.hlo_cost.step_counts`).  The chunk function
+**Counting** (:func:`~hovercraft_jax.perf.hlo_cost.step_counts`).  The chunk function
 the benchmark times (:func:`~hovercraft_jax.mc.compile_chunk` of
-:func:`~hovercraft_jax.analyses.bench.bench_cell`, the same devices) is compiled; XLA's cost
+:func:`~hovercraft_jax.perf.bench.bench_cell`, the same devices) is compiled; XLA's cost
 model gives FLOPs, transcendentals and bytes with every while loop (the scan over the control
 samples, threefry's rolled loops) at its trip count
-(:func:`~hovercraft_jax.analyses.hlo_cost.loop_cost`), and a count of the HLO text's
+(:func:`~hovercraft_jax.perf.hlo_cost.loop_cost`), and a count of the HLO text's
 elementwise operations cross-checks and splits the FLOPs.  Per step: divided by the vehicles
 per device times the samples (a sharded program is the per-device program).
 
@@ -40,7 +40,7 @@ import numpy as np
 from jax.sharding import PartitionSpec as P
 
 from ..mc import compile_chunk
-from .bench import bench_cell, machine_info, vector_label
+from .bench import bench_cell, machine_info
 from .hlo_cost import Cost, loop_cost, step_counts
 
 __all__ = [
@@ -53,7 +53,6 @@ __all__ = [
     "roofline_fractions",
     "measure",
     "roofline_rows",
-    "roofline_markdown",
 ]
 
 #: pre-registered: a resource is "the bound" when the engine reaches this fraction of its peak
@@ -276,94 +275,6 @@ def measure(cfg: dict[str, Any]) -> dict[str, Any]:
         "peaks_s": time.perf_counter() - t1,
         "machine": machine_info(),
     }
-
-
-# ----------------------------------------------------------------------------- report
-
-
-def _si(x: float) -> str:
-    for k, p in ((1e9, "G"), (1e6, "M"), (1e3, "k")):
-        if abs(x) >= k:
-            return f"{x / k:.3g} {p}"
-    return f"{x:.3g} "
-
-
-def roofline_markdown(report: Mapping[str, Any]) -> str:
-    """The roofline section of a benchmark report (its ``roofline`` entry and float32 rows)."""
-    roof = report["roofline"]
-    ps, rep, ops, share = roof["per_step"], roof["as_reported_per_step"], roof["hlo_ops_per_step"], roof["scan_share"]
-    peaks = roof["peaks"]
-    sh = (lambda f: f"{100 * share[f]:.1f} %") if share else (lambda f: "-")
-    lines = [
-        f"### Roofline (N = {roof['vehicles']}, chunk {roof['chunk']}, {roof['devices']} device(s), "
-        f"{roof['horizon_s']:g} s = {roof['samples']} samples)",
-        "",
-        "Per vehicle-control-step, counted from the compiled chunk program (one device's program, "
-        f"{roof['vehicles_per_device']} vehicles x {roof['samples']} samples). Used below: XLA's cost analysis "
-        "with every while loop (the scan over the samples, threefry's rolled loops) counted at its trip count; "
-        "`cost_analysis()` as returned counts each loop body once. The HLO op count (each elementwise op of "
-        "the optimised HLO x how often its computation runs) is the cross-check and the break-down (no bytes).",
-        "",
-        "| per step | XLA cost_analysis, loops x trip count (used below) | XLA cost_analysis as returned "
-        "(while bodies once) | HLO op count | in the scan body |",
-        "|---|---|---|---|---|",
-        f"| FLOPs | {ps['flops']:.1f} | {rep['flops']:.2f} | {ops['flops']:.1f} | {sh('flops')} |",
-        f"| transcendentals | {ps['transcendentals']:.2f} | {rep['transcendentals']:.3f} | "
-        f"{ops['transcendentals']:.2f} | {sh('transcendentals')} |",
-        f"| bytes accessed | {ps['bytes']:.0f} | {rep['bytes']:.1f} | - | {sh('bytes')} |",
-        "",
-        "HLO op count per step: "
-        + ", ".join(
-            f"{k} {ops[k]:.1f}" for k in ("float_arith", "int_bitwise", "compare_select", "convert") if k in ops
-        )
-        + "; "
-        + ", ".join(f"{k} {v:.2f}" for k, v in ops["by_opcode"].items()),
-        "",
-        f"| peak (float32) | one device | its cores busy | per core (per CPU-second) | "
-        f"process ({roof['devices']} devices) | its cores busy |",
-        "|---|---|---|---|---|---|",
-    ]
-    for name, label in (
-        ("fma", "FMA chain x*a+b [FLOP/s]"),
-        ("sin", "jnp.sin [calls/s]"),
-        ("memory", "a*y+b, main memory [bytes/s]"),
-        ("memory_cache", "a*y+b, L3 [bytes/s]"),
-    ):
-        p = peaks[name]
-        size = p["array_bytes"]
-        size_s = f"{size / 2**20:g} MiB" if size >= 2**20 else f"{size / 2**10:g} KiB"
-        lines.append(
-            f"| {label}, {size_s} per device | {_si(p['one_device'])} | {p['one_device_cores']:.2f} | "
-            f"{_si(p['per_core'])} | {_si(p['process'])} | {p['process_cores']:.2f} |"
-        )
-    lines += [
-        "",
-        "| impl | devices | XLA vectors [bits] | vehicles | steps/s (wall) | FLOP/s (of peak) | "
-        "transcendentals/s (of peak) | bytes/s (of main memory / of L3 peak) | bound: main memory / L3 peak | "
-        "per CPU-second: FLOPs / "
-        "transc. / bytes (memory, L3) of the per-core peaks | bound (CPU): main memory / L3 |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for x in roofline_rows(report):
-        r, a, f, c = x.row, x.wall.achieved, x.wall.fraction, x.cpu.fraction
-        lines.append(
-            f"| {r['impl']} | {r['devices']} | {vector_label(r)} | {r['vehicles']} | {_si(r['steps_per_s'])} | "
-            f"{_si(a.flops)} ({100 * f.flops:.1f} %) | {_si(a.transcendentals)} ({100 * f.transcendentals:.1f} %) | "
-            f"{_si(a.bytes)} ({100 * f.bytes:.1f} % / {100 * x.wall_cache.fraction.bytes:.1f} %) | "
-            f"{x.wall.bound} / {x.wall_cache.bound} | {100 * c.flops:.1f} % / {100 * c.transcendentals:.1f} % / "
-            f"{100 * c.bytes:.1f} %, {100 * x.cpu_cache.fraction.bytes:.1f} % | {x.cpu.bound} / {x.cpu_cache.bound} |"
-        )
-    lines += [
-        "",
-        f"Bound: the resource with the largest fraction of its peak if that is at least {BOUND_THRESHOLD:g}, "
-        "else `overhead`; with the bytes against main-memory bandwidth, then against L3 bandwidth (the engine's "
-        "per-device arrays, about 2-3 MB, live in L3). FLOPs in XLA's convention (every non-transcendental "
-        "elementwise operation of any dtype, threefry's integer operations included; a multiply-add = 2); the "
-        "FMA peak is counted the same way. Bytes: operands + results of each kernel (fusion), not the traffic "
-        "inside it. Cores busy: process CPU time / wall time during the peak's run (below 1: other jobs held "
-        "the cores); per core = the one-device rate per CPU-second.",
-    ]
-    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":  # child process of the benchmark: one configuration, one JSON line

@@ -1,4 +1,5 @@
-"""``hovercraft-mc bench --quick``: the report's structure (not its speed)."""
+"""``hovercraft-mc bench --quick``: the report's structure (not its speed), the configurations and
+the children's environments."""
 
 import importlib.util
 import json
@@ -6,17 +7,22 @@ import math
 
 import pytest
 
-import hovercraft_jax.analyses.bench as bench
-from hovercraft_jax.analyses.roofline import roofline_rows
+import hovercraft_jax.cli.bench as cli_bench
+import hovercraft_jax.perf.bench as bench
+import hovercraft_jax.perf.report as report_md
 from hovercraft_jax.cli import main
+from hovercraft_jax.perf.roofline import roofline_rows
+from hovercraft_jax.study.run_folder import load_run
 from hovercraft_jax.util.xla_flags import DEVICE_FLAG, VECTOR_FLAG
 
 
+@pytest.mark.slow  # a child process per row (each compiles): about a minute
 def test_bench_quick_json_structure(tmp_path, capsys, monkeypatch):
     # the children share a persistent compilation cache (the roofline child counts the chunk
     # program the jax-f32 child compiled: one compilation less); the parent's JAX is set up already
     monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(tmp_path / "jax-cache"))
-    assert main(["bench", "--quick", "--json", "--out", str(tmp_path)]) == 0
+    out = tmp_path / "bench"
+    assert main(["bench", "--quick", "--json", "--out", str(out)]) == 0
     report = json.loads(capsys.readouterr().out)
     assert set(report) >= {"machine", "results"}
     m = report["machine"]
@@ -35,9 +41,11 @@ def test_bench_quick_json_structure(tmp_path, capsys, monkeypatch):
             assert r["dtype"] == ("float64" if r["impl"].endswith("f64") else "float32")
         if r["impl"].startswith("numba"):
             assert r["threads"] >= 1 and r["samples_timed"] == round(r["horizon_s"] / 0.04)
-    # the files hold the same report and the table
-    assert json.loads((tmp_path / "benchmarks.json").read_text())["results"] == rows
-    md = (tmp_path / "benchmarks.md").read_text()
+    # the run folder holds the same report and the table
+    run = load_run(out)
+    assert run.kind == "bench" and run.meta.complete and run.files == ("benchmarks.json", "benchmarks.md")
+    assert run.json("benchmarks.json")["results"] == rows
+    md = run.text("benchmarks.md")
     assert "hovercraft-mc bench --quick" in md and "| jax-f32 |" in md and "| numpy |" in md
     # the roofline: per-step counts of the compiled chunk, the peaks, the fractions of the f32 rows
     roof = report["roofline"]
@@ -76,8 +84,8 @@ def test_bench_writes_nothing_without_out(tmp_path, capsys, monkeypatch):
         "numpy": "n",
         "load_average": 0,
     }
-    monkeypatch.setattr(bench, "run_benchmark", lambda **kw: {"machine": machine, "results": [], "wall_s": 0.0})
-    monkeypatch.setattr(bench, "markdown_table", lambda report: "table\n")
+    monkeypatch.setattr(cli_bench, "run_benchmark", lambda **kw: {"machine": machine, "results": [], "wall_s": 0.0})
+    monkeypatch.setattr(report_md, "markdown_table", lambda report: "table\n")
     monkeypatch.chdir(tmp_path)
     (tmp_path / "results").mkdir()
     assert main(["bench"]) == 0
@@ -94,7 +102,7 @@ def test_bench_without_numba_reports_skipped_rows(monkeypatch):
     rows = report["results"]
     assert [r["impl"] for r in rows] == [c["impl"] for c in numba_rows] == ["numba-f32"]
     assert all("numba is not installed" in r["skipped"] and math.isnan(r["steps_per_s"]) for r in rows)
-    assert "| numba-f32 |" in bench.markdown_table(report)  # the table still renders
+    assert "| numba-f32 |" in report_md.markdown_table(report)  # the table still renders
 
 
 def test_rows_with_xla_default_vectors_only_where_the_run_asks_for_512(monkeypatch):
@@ -107,9 +115,9 @@ def test_rows_with_xla_default_vectors_only_where_the_run_asks_for_512(monkeypat
     assert not any(c.get("vector_width") for c in bench.configurations(bench.QUICK, 2))
     monkeypatch.setenv("XLA_FLAGS", f"{DEVICE_FLAG}=2")
     assert not any(c.get("vector_width") for c in bench.configurations(bench.FULL, 2))
-    assert bench.vector_label({"impl": "jax-f32", "vector_width": 256}) == "256"
-    assert bench.vector_label({"impl": "jax-f64", "vector_width": None}) == "default"
-    assert bench.vector_label({"impl": "numba-f32"}) == "-"
+    assert report_md.vector_label({"impl": "jax-f32", "vector_width": 256}) == "256"
+    assert report_md.vector_label({"impl": "jax-f64", "vector_width": None}) == "default"
+    assert report_md.vector_label({"impl": "numba-f32"}) == "-"
 
 
 def test_child_env_puts_the_rows_device_count_and_vector_width_in_place_of_the_runs():

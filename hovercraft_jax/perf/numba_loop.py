@@ -11,12 +11,18 @@ vehicle frozen from then on).  The flat reference (8)-(9) depends on no vehicle,
 evaluated once per sample for all vehicles before the loop, by the oracle's closed form
 (:func:`hovercraft_jax.oracle.np_flat_reference`), as the JAX step computes it once per sample
 for the whole batch.  The equations mirror :mod:`hovercraft_jax.oracle` operation for
-operation (the oracle test of ``tests/analyses/test_numba_loop.py``).
+operation (the oracle test of ``tests/perf/test_numba_loop.py``).
 
-Noise: a counter-based hash (splitmix64's finaliser) of (seed, vehicle, sample, component)
+Noise: a counter-based hash (splitmix64's finaliser ``mix``) of (seed, vehicle, sample, component)
 gives a uniform in ``[0, 1)`` (24 bits in float32, 53 in float64), ``nu = amp (2 f - 1)``; it
-is not JAX's threefry stream (the numbers differ, the distribution is the same).  The start
-and the constant disturbance of each vehicle come from the same hash (counters 0-4), as in
+is not JAX's threefry stream (the numbers differ, the distribution is the same).  In uint64
+arithmetic (mod 2^64, ``G = 0x9E3779B97F4A7C15``): vehicle ``i``'s key
+``k = mix(mix(seed + G) + G (i + 1))``, counter ``j``'s bits ``b = mix(k + G (j + 1))``,
+``f = (b >> 11) 2^-53`` (float64) or ``(b >> 40) 2^-24`` (float32); the noise of sample ``s``,
+component ``c`` is counter ``8 (s + 1) + c``.  The start
+and the constant disturbance of each vehicle come from the same hash (counters 0-4: start
+radius, angle, heading ``theta_r(0) + init_heading (2 f - 1)``; disturbance angle, yaw
+``level (2 f - 1)``), as in
 :func:`~hovercraft_jax.mc.draws.vehicle_from_uniforms`.  Alternatively the noise nu
 (n_samples, n, 6), the starts and the disturbances are inputs (the oracle's convention).
 
@@ -27,8 +33,8 @@ float64 loop bit-identical to the oracle's).
 Scope: the bench cell's features only -- the paper's law with measured-state velocities,
 ideal fans, a constant disturbance, no spreads of the vehicle or gains; anything else raises.
 
-Run as a benchmark child: ``python -m hovercraft_jax.analyses.numba_loop CONFIG-JSON`` prints
-one JSON line with the keys of :func:`hovercraft_jax.analyses.bench.measure`.
+Run as a benchmark child: ``python -m hovercraft_jax.perf.numba_loop CONFIG-JSON`` prints
+one JSON line with the keys of :func:`hovercraft_jax.perf.bench.measure`.
 """
 
 from __future__ import annotations
@@ -50,7 +56,6 @@ from .bench import bench_cell, peak_rss_mb, rate_record, timed_calls
 __all__ = [
     "FASTMATH",
     "LoopResult",
-    "hash_noise",
     "draw_starts",
     "loop_reference",
     "run_loop",
@@ -61,8 +66,8 @@ __all__ = [
 #: the oracle's arithmetic).  A default must keep NaN/inf semantics (no ``nnan``/``ninf``, so
 #: not ``True``): the divergence test ``isfinite`` must not be folded away.
 #: ``contract`` (fused multiply-adds, as XLA:CPU forms them in the JAX path): about 10-15 % less CPU
-#: time per step than ``False`` in float32 and float64 (results/benchmarks.md), and float64 still
-#: matches the oracle to 1e-8 m (tests/analyses/test_numba_loop.py runs this default).
+#: time per step than ``False`` in float32 and float64 (results/bench/NOTES.md), and float64 still
+#: matches the oracle to 1e-8 m (tests/perf/test_numba_loop.py runs this default).
 FASTMATH: dict[str, Any] = {"numba-f32": {"contract"}, "numba-f64": {"contract"}}
 #: named flag sets a benchmark configuration may ask for (``"fastmath": NAME``)
 FASTMATH_SETS: dict[str, Any] = {
@@ -121,39 +126,12 @@ def _u01(dtype: Any) -> Any:
     return _u01_f32 if np.dtype(dtype) == np.float32 else _u01_f64
 
 
-@functools.cache
-def _noise_kernel(dtype_name: str) -> Any:
-    T, u01 = np.dtype(dtype_name).type, _u01(dtype_name)
-    one, two = T(1.0), T(2.0)
-
-    @numba.njit(cache=False)  # serial: a test and input helper, quick to compile
-    def noise(seed: Any, n: Any, n_samples: Any, amp: Any, out: Any) -> None:
-        for i in range(n):
-            vkey = _vehicle_key(seed, i)
-            for k in range(n_samples):
-                for c in range(6):
-                    out[k, i, c] = amp[c] * (two * u01(_bits(vkey, 8 * (k + 1) + c)) - one)
-
-    return noise
-
-
 def _array(a: Any, dt: np.dtype, shape: tuple[int, ...]) -> np.ndarray:
     """``a`` as a fresh writable C-ordered ``dt`` array of ``shape`` (broadcast or reshaped): one
     array type for Numba, so one compilation (a read-only view would be another type)."""
     a = np.asarray(a, dt)
     a = a.reshape(shape) if -1 in shape or a.size == math.prod(shape) else np.broadcast_to(a, shape)
     return np.array(a, dtype=dt, order="C", copy=True)
-
-
-def hash_noise(seed: int, vehicles: int, n_samples: int, amplitude: Any, dtype: Any = np.float64) -> np.ndarray:
-    """The noise nu (n_samples, vehicles, 6) [m, m, rad, m/s, m/s, rad/s] that :func:`run_loop`
-    draws in its loop for ``seed`` (uniform in ``[-amp, amp)`` per component, amplitude (6,)
-    or scalar); the loop given it as ``noise`` gives the drawn loop's numbers bit for bit."""
-    dt = np.dtype(dtype)
-    out = np.empty((int(n_samples), int(vehicles), 6), dt)
-    amp = _array(amplitude, dt, (6,))
-    _noise_kernel(dt.name)(np.uint64(seed), int(vehicles), int(n_samples), amp, out)
-    return out
 
 
 @functools.cache
@@ -502,7 +480,7 @@ def run_loop(
 def measure(cfg: dict[str, Any]) -> dict[str, Any]:
     """Measure one ``numba-f32`` / ``numba-f64`` benchmark configuration (``vehicles``,
     ``horizon_s``, ``reps``; optional ``fastmath`` (a name of :data:`FASTMATH_SETS`) and
-    ``threads``) in this process, with the keys of :func:`hovercraft_jax.analyses.bench.measure`.
+    ``threads``) in this process, with the keys of :func:`hovercraft_jax.perf.bench.measure`.
     ``compile_s``: the first call, on 2 vehicles (Numba compiles the loop and the draws then)."""
     impl = cfg["impl"]
     dt = np.dtype(np.float32 if impl == "numba-f32" else np.float64)

@@ -1,5 +1,7 @@
-"""The compiled Numba baseline of the benchmark (``hovercraft_jax.analyses.numba_loop``): the
-NumPy oracle's closed loop, the Monte Carlo's streaming metrics, and a uniform noise hash."""
+"""The compiled Numba baseline of the benchmark (``hovercraft_jax.perf.numba_loop``): the
+NumPy oracle's closed loop, the Monte Carlo's streaming metrics, and a uniform noise hash (the
+module docstring's definition, written again here in NumPy: the loop that draws its noise equals
+the loop given these numbers bit for bit).  A test that compiles the closed loop (10-20 s) is slow."""
 
 import dataclasses
 import math
@@ -9,9 +11,9 @@ import pytest
 
 pytest.importorskip("numba")
 
-from hovercraft_jax.analyses.bench import bench_cell
-from hovercraft_jax.analyses.numba_loop import draw_starts, hash_noise, loop_reference, run_loop
 from hovercraft_jax.oracle import np_wrap, oracle_rollout
+from hovercraft_jax.perf.bench import bench_cell
+from hovercraft_jax.perf.numba_loop import draw_starts, loop_reference, run_loop
 
 #: per-vehicle noise amplitudes of the oracle comparison: none to four times the bench's
 AMPS = np.array([0.0, 0.02, 0.05, 0.05, 0.1, 0.2])
@@ -32,6 +34,39 @@ def case():
     return cell, X0, dist, nu, ref
 
 
+_G = np.uint64(0x9E3779B97F4A7C15)
+
+
+def _mix(z):
+    """splitmix64's finaliser on a uint64 array (products mod 2^64)."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def hash_uniforms(seed, vehicles, counters, dtype=np.float64):
+    """The uniforms f in [0, 1) (vehicles, *counters.shape) of ``counters`` of each vehicle, by the
+    module docstring's definition: vehicle i's key k = mix(mix(seed + G) + G (i + 1)), counter j's
+    bits b = mix(k + G (j + 1)), f = (b >> 11) 2^-53 (float64) or (b >> 40) 2^-24 (float32)."""
+    j = np.asarray(counters, np.uint64)
+    with np.errstate(over="ignore"):
+        key = _mix(_mix(np.uint64(seed) + _G) + _G * np.arange(1, vehicles + 1, dtype=np.uint64))
+        bits = _mix(key.reshape((-1,) + (1,) * j.ndim) + _G * (j + np.uint64(1)))
+    if np.dtype(dtype) == np.float32:
+        return (bits >> np.uint64(40)).astype(np.int32).astype(np.float32) * np.float32(2.0**-24)
+    return (bits >> np.uint64(11)).astype(np.int64).astype(np.float64) * 2.0**-53
+
+
+def hash_noise(seed, vehicles, n_samples, amplitude, dtype=np.float64):
+    """The noise nu (n_samples, vehicles, 6) the loop draws for ``seed``: sample s, component c is
+    counter 8 (s + 1) + c of :func:`hash_uniforms`, nu = amp (2 f - 1)."""
+    dt = np.dtype(dtype)
+    counters = 8 * (np.arange(n_samples)[:, None] + 1) + np.arange(6)
+    f = hash_uniforms(seed, vehicles, counters, dt).transpose(1, 0, 2)
+    amp = np.broadcast_to(np.asarray(amplitude, dt), (6,))
+    return amp * (dt.type(2.0) * f - dt.type(1.0))
+
+
 def _flips(sign_u):
     """Sign changes of the held sign sig = -sign_u per sample (none at the first decision)."""
     sig = -sign_u
@@ -39,6 +74,7 @@ def _flips(sign_u):
     return (prev != 0) & (sig != prev)
 
 
+@pytest.mark.slow
 def test_loop_matches_the_oracle_over_the_bench_horizon(case):
     cell, X0, dist, nu, ref = case
     flips = _flips(ref["sign_u1"]) | _flips(ref["sign_u2"])
@@ -79,6 +115,7 @@ def _metrics_from_trajectory(ref, cell):
     }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cap", [50.0, 0.3])  # 0.3 m: the vehicles starting farther out diverge at once
 def test_streaming_metrics_equal_those_of_the_full_trajectory(case, cap):
     cell, X0, dist, nu, ref = case
@@ -116,6 +153,22 @@ def test_noise_hash_is_uniform_on_minus_amp_amp():
     assert d.min() >= 0 and d.max() < 2.0**-23 and np.mean(d == 0) < 0.01
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_start_heading_and_yaw_disturbance_are_the_hash_of_counters_2_and_4(dtype):
+    cell = bench_cell(2.0)
+    dt = np.dtype(dtype)
+    X0, dist = draw_starts(cell, seed=11, vehicles=5, dtype=dt)
+    f = hash_uniforms(11, 5, [2, 4], dt)
+    one, two = dt.type(1.0), dt.type(2.0)
+    theta_r0 = dt.type(loop_reference(cell, 1)[0][5])
+    heading = theta_r0 + dt.type(cell.draws.init_heading) * (two * f[:, 0] - one)
+    yaw = dt.type(cell.draws.dist_level[2]) * (two * f[:, 1] - one)
+    assert X0.dtype == dist.dtype == dt
+    np.testing.assert_array_equal(X0[:, 2], heading)
+    np.testing.assert_array_equal(dist[:, 2], yaw)
+
+
+@pytest.mark.slow
 def test_drawn_loop_is_the_loop_given_its_hash_draws():
     cell = bench_cell(2.0)
     ns = cell.run.n_samples()

@@ -6,7 +6,7 @@ constant disturbance of amplitude 0.05 on every component, starts within 0.5 m a
 (:func:`hovercraft_jax.mc.run_cell`, streaming metrics, no error trace).
 
 Every configuration is measured in its own child process (``python -m
-hovercraft_jax.analyses.bench CONFIG-JSON``), so that the float32/float64 switch of JAX (a
+hovercraft_jax.perf.bench CONFIG-JSON``), so that the float32/float64 switch of JAX (a
 global flag) and the device count (``XLA_FLAGS``, read once when JAX starts) can
 differ between configurations and each one's peak resident memory
 (``getrusage(RUSAGE_SELF).ru_maxrss``) is its own.  :func:`run_benchmark` starts the
@@ -63,9 +63,7 @@ __all__ = [
     "measure",
     "run_benchmark",
     "machine_info",
-    "markdown_table",
     "bench_cell",
-    "vector_label",
     "child_env",
     "rate_record",
     "timed_calls",
@@ -73,12 +71,12 @@ __all__ = [
 ]
 
 #: the module each child runs (``python -m CHILD_MODULE CONFIG-JSON``)
-CHILD_MODULE = "hovercraft_jax.analyses.bench"
+CHILD_MODULE = "hovercraft_jax.perf.bench"
 #: children of another module, by ``impl`` (the rest run :data:`CHILD_MODULE`)
 CHILD_MODULES = {
-    "roofline": "hovercraft_jax.analyses.roofline",
-    "numba-f32": "hovercraft_jax.analyses.numba_loop",
-    "numba-f64": "hovercraft_jax.analyses.numba_loop",
+    "roofline": "hovercraft_jax.perf.roofline",
+    "numba-f32": "hovercraft_jax.perf.numba_loop",
+    "numba-f64": "hovercraft_jax.perf.numba_loop",
 }
 
 #: the study text of the benchmark scenario (the radius study's defaults at R = 2 m)
@@ -127,7 +125,7 @@ QUICK = {
     "one_device": (),
     "narrow_vectors": (),
     # float32 only: a smoke test of every kind of child (the float64 paths are tested on their
-    # own: tests/analyses/test_numba_loop.py, tests/test_oracle.py), each child costs a compile
+    # own: tests/perf/test_numba_loop.py, tests/test_oracle.py), each child costs a compile
     "impls": ("jax-f32", "numpy", "numba-f32"),
 }
 
@@ -373,7 +371,7 @@ def run_benchmark(
 
     devices: JAX devices of the JAX children (CPU: forced host devices; default: the
     calling process's ``jax.device_count()``).  Returns ``{"machine": ..., "results": [...],
-    "roofline": ...}`` (the roofline child's counts and peaks, :mod:`hovercraft_jax.analyses.roofline`).
+    "roofline": ...}`` (the roofline child's counts and peaks, :mod:`hovercraft_jax.perf.roofline`).
     """
     spec = QUICK if quick else FULL
     nd = int(devices or jax.device_count())
@@ -389,7 +387,7 @@ def run_benchmark(
         if progress:
             progress(res)
     # the roofline child: per-step counts of the compiled float32 chunk and this machine's peaks
-    # (hovercraft_jax.analyses.roofline), at N = 8192 (the quick run: its size)
+    # (hovercraft_jax.perf.roofline), at N = 8192 (the quick run: its size)
     n_roof = 8192 if 8192 in spec["vehicles"] else spec["vehicles"][0]
     roof_cfg = {"impl": "roofline", "vehicles": n_roof, "horizon_s": float(spec["horizon_s"])}
     roof_cfg.update(chunk=min(spec["chunk"], n_roof), devices=nd, quick=quick)
@@ -408,52 +406,6 @@ def run_benchmark(
         "results": results,
         "roofline": roof,
     }
-
-
-def _fmt_rate(x: float) -> str:
-    return f"{x / 1e6:.3f} M"
-
-
-def vector_label(row: dict[str, Any]) -> str:
-    """The XLA vector-width cell of a row: the bits asked for, "default" (XLA's: 256 on x86),
-    "-" for a row that is not JAX."""
-    if not row["impl"].startswith("jax"):
-        return "-"
-    return str(row["vector_width"]) if row.get("vector_width") else "default"
-
-
-def markdown_table(report: dict[str, Any]) -> str:
-    """The results as a Markdown table, with the ratios to the NumPy oracle and to the
-    float32 Numba loop of the same size and horizon (wall and CPU time)."""
-    rows = report["results"]
-
-    def by_size(impl: str, key: str) -> dict[tuple[int, float], float]:
-        return {(r["vehicles"], r["horizon_s"]): r[key] for r in rows if r["impl"] == impl}
-
-    numpy_rate, numpy_cpu = by_size("numpy", "steps_per_s"), by_size("numpy", "cpu_us_per_step")
-    numba_rate, numba_cpu = by_size("numba-f32", "steps_per_s"), by_size("numba-f32", "cpu_us_per_step")
-    lines = [
-        "| impl | devices | XLA vectors [bits] | vehicles | horizon [s] | samples timed | steps/s (wall) | "
-        "× NumPy (wall) | × numba-f32 (wall) | CPU µs/step | × NumPy (CPU) | × numba-f32 (CPU) | "
-        "compile [s] wall / CPU | compilations | peak RSS [MB] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    nan = float("nan")
-    for r in rows:
-        n = (r["vehicles"], r["horizon_s"])
-        ratio = r["steps_per_s"] / numpy_rate[n] if n in numpy_rate else nan
-        cratio = numpy_cpu[n] / r["cpu_us_per_step"] if n in numpy_cpu else nan
-        nratio = r["steps_per_s"] / numba_rate[n] if n in numba_rate else nan
-        ncratio = numba_cpu[n] / r["cpu_us_per_step"] if n in numba_cpu else nan
-        lines.append(
-            f"| {r['impl']} | {r.get('devices', r.get('threads', '-'))} | {vector_label(r)} | {r['vehicles']} | "
-            f"{r['horizon_s']:g} | "
-            f"{r['samples_timed']} | {_fmt_rate(r['steps_per_s'])} | {ratio:.2f} | {nratio:.2f} | "
-            f"{r['cpu_us_per_step']:.3f} | {cratio:.2f} | {ncratio:.2f} | "
-            f"{r['compile_s']:.2f} / {r.get('compile_cpu_s', nan):.2f} | "
-            f"{r.get('compilations', '-')} | {r['peak_rss_mb']:.0f} |"
-        )
-    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":  # child process: one configuration, one JSON line on stdout
