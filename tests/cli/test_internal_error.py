@@ -26,7 +26,7 @@ def _crash(*args, **kwargs):
 @pytest.mark.parametrize("debug", ["", "1"])
 def test_a_crash_is_one_line_exit_1_and_force_accepts_the_folder(tmp_path, capsys, monkeypatch, debug):
     monkeypatch.setenv(DEBUG_VAR, debug)
-    monkeypatch.setattr(tail_command, "tail_cell", _crash)
+    monkeypatch.setattr(tail_command, "run_tail", _crash)
     study = tmp_path / "s.toml"
     study.write_text(STUDY)
     out = tmp_path / "out"
