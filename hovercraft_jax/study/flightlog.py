@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from ..util.io import atomic_write_text
+from .run_folder import csv_text
 from .schema import StudyError
 
 __all__ = [
@@ -198,11 +199,8 @@ def log_text(t: Any, pose: Any, commands: Any) -> str:
     t = np.asarray(t, float)
     pose = np.asarray(pose, float)
     cmd = np.asarray(commands)
-    lines = [",".join(COLUMNS)]
-    for i in range(t.shape[0]):
-        x, y, th = (repr(float(v)) for v in pose[i])
-        lines.append(f"{float(t[i])!r},{x},{y},{th},{int(cmd[i, 0])},{int(cmd[i, 1])}")
-    return "\n".join(lines) + "\n"
+    rows = ([float(t[i]), *(float(v) for v in pose[i]), int(cmd[i, 0]), int(cmd[i, 1])] for i in range(t.shape[0]))
+    return csv_text(COLUMNS, rows)
 
 
 def write_log(path: str | Path, t: Any, pose: Any, commands: Any) -> None:
