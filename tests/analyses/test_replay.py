@@ -139,6 +139,7 @@ def write_flight(path, mass_factor, seed):
     return path
 
 
+@pytest.mark.slow
 def test_own_model_logs_lie_in_the_band_and_a_heavier_crafts_outside(tmp_path):
     study = tiny_study()
     lo, hi = TYPICAL_RANGE

@@ -109,6 +109,7 @@ def _short_radius_study():
     return parse_study(doc, "radius.toml")
 
 
+@pytest.mark.slow
 def test_subset_matches_crude_monte_carlo_on_a_project_cell_at_p_1e_3():
     from hovercraft_jax.analyses.tail.run import tail_cell
     from hovercraft_jax.mc import run_cell

@@ -295,6 +295,7 @@ def test_cli_rejects_bad_input(tmp_path, capsys):
     assert err.count("\n") == 4 and "--force" in err and "--seed = -1" in err
 
 
+@pytest.mark.slow
 def test_quick_path_end_to_end_on_the_small_tables(tmp_path):
     """The sequential quick path (looks, spending, per-claim decisions, report, figures) on the
     studies' [quick] tables: a smoke test of the machinery, not of the verdicts."""

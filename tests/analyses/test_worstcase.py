@@ -65,6 +65,7 @@ def _dense_deltas(space, z, level, duration, Ts=0.04, sub=7):
     return np.asarray(deltas(jnp.asarray(z), jnp.asarray(level)))  # (P, samples, sub, 3)
 
 
+@pytest.mark.slow
 def test_search_never_proposes_beyond_the_bound():
     pb, _ = _problem(duration=3.0, transient=1.0, noise=0.01)
     level = np.asarray(pb.level)
@@ -222,6 +223,7 @@ grad_steps = 1
 """
 
 
+@pytest.mark.slow
 def test_noise_search_stores_an_admissible_worst_case_that_replays_exactly(tmp_path):
     path = tmp_path / "wc.toml"
     path.write_text(STUDY.format(duration=1.2, transient=0.6, noise=0.02) + NOISE_SEARCH)

@@ -4,6 +4,7 @@ vector itself at every sample."""
 
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from hovercraft_jax.analyses.worstcase.problem import make_problem, trace_of
 from hovercraft_jax.core.disturbances import parametric_disturbance
@@ -25,6 +26,7 @@ def _zero_search(level):
     )
 
 
+@pytest.mark.slow
 def test_the_search_sees_the_pinned_vector(tmp_path):
     pinned = _problem(tmp_path, VECTOR)
     a = trace_of(pinned, _zero_search(pinned.level))

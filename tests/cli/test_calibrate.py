@@ -137,6 +137,7 @@ def test_a_log_with_its_heading_in_degrees_exits_2_with_one_line(tmp_path, log, 
     assert "bad.csv: theta = a median heading rate of" in err and "allowed is a heading in radians" in err
 
 
+@pytest.mark.slow
 def test_fit_lag_in_a_fresh_process_in_float32_finds_no_lag_and_writes_the_actuator(tmp_path, log):
     out = tmp_path / "lag"
     env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"}

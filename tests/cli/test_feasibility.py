@@ -47,6 +47,7 @@ def _figure_eight_peak(ax: float, ay: float, wx: float, wy: float) -> float:
     return float(np.max(np.hypot(ax * wx * np.cos(wx * t), ay * wy * np.cos(wy * t))))
 
 
+@pytest.mark.slow
 def test_feasibility_prints_the_mean_and_peak_speed_in_float32(tmp_path):
     # (the text form's line: tests/study/test_plausibility.py, whose fresh process prints it)
     study = tmp_path / "eight.toml"

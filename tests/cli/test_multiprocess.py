@@ -52,6 +52,7 @@ def _env(**extra: str) -> dict[str, str]:
     return {**env, "JAX_PLATFORMS": "cpu", "HOVERCRAFT_CPU_DEVICES": "1", "PYTHONUNBUFFERED": "1", **extra}
 
 
+@pytest.mark.slow
 def test_two_processes_write_what_one_process_writes(tmp_path):
     study = tmp_path / "tiny.toml"
     study.write_text(TINY)

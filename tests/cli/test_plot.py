@@ -65,6 +65,7 @@ def test_plot_bad_input_exits_2(tmp_path, capsys, argv):
     assert not (tmp_path / "o.png").exists()
 
 
+@pytest.mark.slow
 def test_plot_general_writes_the_figure_set(tmp_path):
     out = tmp_path / "general"
     assert main(["plot", "general", str(out), "--duration", "2"]) == 0

@@ -28,6 +28,7 @@ def _rows(path):
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow
 def test_replay_quick_in_float32_writes_its_files_and_the_variants(tmp_path):
     # as a user runs it: a fresh process in the default float32 mode, --quick (16 vehicles)
     study = study_file(tmp_path)

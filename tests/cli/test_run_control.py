@@ -52,6 +52,7 @@ def _catches_sigterm(pid):
     return bool(mask & (1 << (signal.SIGTERM - 1)))
 
 
+@pytest.mark.slow
 def test_second_sigint_stops_at_once_with_130_in_5_of_5_tries(small, tmp_path):
     """Five tiny sweeps; each gets SIGINT twice as soon as its handlers are in place (mostly while
     it compiles the reference checks: the main thread is inside XLA), try 0 once it is compiling

@@ -9,8 +9,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hovercraft_jax.cli import main
 from hovercraft_jax.analyses.trajectory import COLUMNS
+from hovercraft_jax.cli import main
 from hovercraft_jax.core.params import RunSettings, VehicleParams
 from hovercraft_jax.core.reference import Circle
 from hovercraft_jax.core.simulate import single_run

@@ -60,6 +60,7 @@ def test_non_empty_output_folder_is_refused(tmp_path, capsys):
     assert [p.name for p in out.iterdir()] == ["x"]
 
 
+@pytest.mark.slow
 def test_dry_run_in_the_default_mode_prints_the_estimate_and_writes_nothing(tmp_path):
     """As a user runs it: a fresh process, float32 (the CLI's default); the probes of a subset level
     and of the coverage check (no crude Monte Carlo: its probe is the sweep's, tested there)."""

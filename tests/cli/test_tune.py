@@ -150,6 +150,7 @@ def test_bad_tune_table_exits_2_with_one_line(tmp_path, edit, needle, capsys):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_bad_budget_option_exits_2_in_a_fresh_process(tmp_path, study):
     proc = subprocess.run(
         [sys.executable, "-m", "hovercraft_jax.cli", "tune", str(study), "--budget", "0", "--out", str(tmp_path / "o")],

@@ -25,6 +25,8 @@ from pathlib import Path
 
 import pytest
 
+from hovercraft_jax.study import load_run
+
 pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -140,16 +142,16 @@ def journey(tmp_path_factory) -> tuple[Path, dict[str, Step]]:
 #: each step's files (relative to the journey's folder)
 FILES = {
     "make logs": ["log1.csv", "log2.csv"],
-    "calibrate --fit-lag": ["cal/vehicle.toml", "cal/calibration.json", "cal/pose_log1.png"],
+    "calibrate --fit-lag": ["cal/vehicle.toml", "cal/calibration.json", "cal/pose_log1.png", "cal/meta.json"],
     "sweep": ["sw/summary.csv", "sw/samples.npz", "sw/study.toml", "sw/meta.json"],
     "verify": [],
-    "tune": ["tn/tuned.toml", "tn/candidates.csv", "tn/validation.csv"],
-    "worst-case": ["wc/worstcase.csv", "wc/history.csv"],
-    "tail": ["tl/tail.csv", "tl/crude.csv", "tl/tail.json", "tl/tail.png"],
-    "replay": ["rp/replay.json", "rp/replay.csv", "rp/replay_error.png"],
-    "calibrate": ["cal2/vehicle.toml", "cal2/calibration.json"],
-    "simulate": ["sim/trajectory.csv", "sim/path.png", "sim/fans.png"],
-    "simulate --study": ["sim2/trajectory.csv"],
+    "tune": ["tn/tuned.toml", "tn/candidates.csv", "tn/validation.csv", "tn/meta.json"],
+    "worst-case": ["wc/worstcase.csv", "wc/history.csv", "wc/meta.json"],
+    "tail": ["tl/tail.csv", "tl/crude.csv", "tl/tail.json", "tl/tail.png", "tl/meta.json"],
+    "replay": ["rp/replay.json", "rp/replay.csv", "rp/replay_error.png", "rp/meta.json"],
+    "calibrate": ["cal2/vehicle.toml", "cal2/calibration.json", "cal2/meta.json"],
+    "simulate": ["sim/trajectory.csv", "sim/path.png", "sim/fans.png", "sim/meta.json"],
+    "simulate --study": ["sim2/trajectory.csv", "sim2/meta.json"],
     "feasibility": [],
     "feasibility --study": [],
     "plot compare": ["cmp.png"],
@@ -196,3 +198,28 @@ def test_the_held_back_log_is_judged_with_and_without_the_fitted_lag(journey):
     report = json.loads((d / "rp" / "replay.json").read_text())
     assert sorted(v["lag"] for v in report["variants"]) == ["fitted", "off"]
     assert "correction" in report and report["explanation"]
+
+
+#: the run folder each step writes, and its kind
+FOLDERS = {
+    "calibrate --fit-lag": ("cal", "calibrate"),
+    "calibrate": ("cal2", "calibrate"),
+    "simulate": ("sim", "simulate"),
+    "simulate --study": ("sim2", "simulate"),
+    "sweep": ("sw", "sweep"),
+    "tune": ("tn", "tune"),
+    "worst-case": ("wc", "worst-case"),
+    "tail": ("tl", "tail"),
+    "replay": ("rp", "replay"),
+}
+
+
+@pytest.mark.parametrize("name", list(FOLDERS))
+def test_every_run_folder_says_its_kind_the_command_as_typed_and_complete(journey, name):
+    d, steps = journey
+    folder, kind = FOLDERS[name]
+    run = load_run(d / folder)
+    meta = run.meta
+    assert (run.kind, meta.complete, meta.command) == (kind, True, ("hovercraft-mc", *steps[name].argv))
+    assert meta.x64 is False and meta.started <= meta.finished and meta.finished.endswith("Z")
+    assert meta.cpu and set(meta.figures) <= set(run.files)

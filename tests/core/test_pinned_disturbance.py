@@ -27,6 +27,7 @@ def test_the_offset_adds_to_each_models_signal(model):
         np.testing.assert_allclose(b - a, VECTOR, rtol=0, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_a_study_pins_every_vehicles_disturbance(tmp_path):
     base = {"study": {"vehicles": 4, "duration": 1.0, "transient": 0.5}, "scenario": {}}
     pinned = {**base, "scenario": {"disturbance.vector": VECTOR}}

@@ -8,11 +8,13 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 CHILD = r"""
 import json, sys
 import numpy as np
 import jax
+
 from hovercraft_jax.perf.bench import bench_cell
 from hovercraft_jax.mc import run_cell, trace_count
 
@@ -50,6 +52,7 @@ def _result(proc, path):
         return info, {k: z[k] for k in z.files}
 
 
+@pytest.mark.slow
 def test_two_devices_bit_identical_to_one(tmp_path):
     # the two children are independent processes: they run at the same time
     # (one child per process: both the device count and the vector width are read when JAX starts)

@@ -28,6 +28,7 @@ import hypothesis.strategies as st
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 from hypothesis import given, note, settings
 
 from hovercraft_jax import (
@@ -122,6 +123,7 @@ def chunkings(draw, n: int = N) -> list[int]:
     return sizes
 
 
+@pytest.mark.slow
 @settings(max_examples=10, suppress_health_check=BATCH_HEALTH)
 @given(
     vs=st.lists(keyed_vehicles(), min_size=N, max_size=N),

@@ -42,6 +42,7 @@ import hypothesis.strategies as st
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 from hypothesis import given, note, settings
 
 from hovercraft_jax import VehicleParams
@@ -187,6 +188,7 @@ def _run(cases):
     return np.asarray(Xi), np.asarray(Xr)
 
 
+@pytest.mark.slow
 @settings(max_examples=25, suppress_health_check=BATCH_HEALTH)
 @given(st.lists(bound_cases(), min_size=N_DRAWN, max_size=N_DRAWN))
 def test_velocities_stay_within_lemma1_bound(drawn):

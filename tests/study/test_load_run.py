@@ -61,3 +61,21 @@ def test_verify_refuses_a_folder_of_another_kind_in_one_line(capsys) -> None:
         f"hovercraft-mc verify: error: {folder}: holds a worst-case run, not a sweep; allowed is the output "
         "folder of a sweep"
     ), err
+
+
+#: committed folders without a meta.json: the benchmark, measured on the AVX-512 machine its numbers
+#: (and README) describe, before run folders existed; regenerating it elsewhere would change them
+UNRECORDED = {RESULTS / "bench"}
+
+
+def test_every_committed_run_folder_has_its_meta_json_but_the_benchmark() -> None:
+    marked = {p.parent for name in MARKERS for p in RESULTS.rglob(name)}
+    assert {f for f in marked if not (f / "meta.json").is_file()} == UNRECORDED
+
+
+def test_the_benchmark_folder_without_meta_json_is_refused_in_one_line() -> None:
+    with pytest.raises(ValueError) as info:
+        load_run(RESULTS / "bench")
+    assert str(info.value) == (
+        f"{RESULTS / 'bench' / 'meta.json'}: no such file; allowed is the --out folder of a hovercraft-mc command"
+    )

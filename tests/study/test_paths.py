@@ -116,6 +116,7 @@ def test_csv_smoothing_recovers_a_circle_from_noisy_samples(tmp_path):
     assert pos < sigma and vel < 0.02  # measured 0.0052 m, 0.0075 m/s
 
 
+@pytest.mark.slow
 def test_python_ellipse_study_matches_its_lissajous_twin():
     """Pre-registered: same seed, 64 vehicles, 20 s ([quick] of studies/ellipse.toml); each
     study's p50 and p90 of the ultimate bound inside the other's 95 % order-statistic interval."""

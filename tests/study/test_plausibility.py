@@ -36,6 +36,7 @@ def _parse(scenario: str, sweep: str = "", path: str = "s.toml"):
     return parse_study(tomllib.loads(_study_text(scenario, sweep)), path)
 
 
+@pytest.mark.slow
 def test_metres_of_noise_on_a_2_m_circle_warn_in_one_line_in_a_fresh_float32_process(tmp_path):
     (tmp_path / "x.toml").write_text(_study_text(CIRCLE + "noise.level = 5\ndisturbance.level = 0.6"))
     (tmp_path / "ok.toml").write_text(_study_text(CIRCLE + "noise.level = 0.05\ndisturbance.level = 0.05"))

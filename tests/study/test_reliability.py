@@ -289,6 +289,7 @@ def test_unwritable_out_folder_exits_2(work, tmp_path, capsys, monkeypatch):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_bad_input_in_a_subprocess_is_one_line_without_traceback(work, background):
     for name, (_, needle) in SUBPROCESS_BAD.items():
         p = background[name]
@@ -348,6 +349,7 @@ def _assert_valid(out):
     return len(rows) - 1
 
 
+@pytest.mark.slow
 def test_sigterm_and_sigkill_then_resume_gives_identical_summary(work, f32_ref, env):
     out = work / "killed"
     argv = _cli("sweep", work / "study.toml", "--out", out, "--no-figures")

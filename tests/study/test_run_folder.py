@@ -148,6 +148,7 @@ def test_no_traceback_for_any_content_of_a_run_folder(ref, tmp_path, capsys, cas
             assert len(cap.err.strip().splitlines()) == 1, cap.err
 
 
+@pytest.mark.slow
 def test_second_writer_is_refused_until_the_first_dies(ref, tmp_path, capsys):
     out = _copy(ref, tmp_path)
     holder = (

@@ -42,6 +42,7 @@ def _study(**settings):
     return parse_study(data, "t.toml")
 
 
+@pytest.mark.slow
 def test_summary_is_bit_identical_for_chunk_sizes(tmp_path):
     a = run_study(_study(chunk=300), tmp_path / "a")
     b = run_study(_study(chunk=128), tmp_path / "b")

@@ -70,6 +70,7 @@ def test_study_and_run_settings_accept_the_same_durations(duration):
     assert api_ok == study_ok
 
 
+@pytest.mark.slow
 def test_sweep_quick_without_quick_table_exits_2_and_writes_nothing(tmp_path):
     study = tmp_path / "v.toml"
     study.write_text(BASE.format(duration=0.8, trace_dt=0.0))
