@@ -276,6 +276,7 @@ RUNS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(RUNS))
 def test_whole_runs_agree(name):
     """Eight vehicles (one from the origin at rest, seven from random starts) for

@@ -80,6 +80,21 @@ def test_simulate_start_option(tmp_path):
     assert (float(row["x"]), float(row["y"]), float(row["theta"])) == (1.0, 2.0, 0.5)
 
 
+@pytest.mark.parametrize("argv", [*BAD_ARGV, NOT_A_MULTIPLE])
+def test_bad_arguments_exit_2_with_one_line_in_process(tmp_path, capsys, argv):
+    """The edit loop's check of the fresh-process tests below: the same arguments, the same answer."""
+    out = tmp_path / "o"
+    try:
+        code = main([*argv, "--out", str(out)])
+    except SystemExit as exc:  # argparse's own errors exit, the command's return
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("argv", BAD_ARGV)
 def test_bad_arguments_exit_2_with_one_line(fresh, argv):
     returncode, err, out = _finished(fresh, argv)
@@ -89,6 +104,7 @@ def test_bad_arguments_exit_2_with_one_line(fresh, argv):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_duration_not_a_multiple_of_ts_exits_2_with_one_line(fresh):
     returncode, err, out = _finished(fresh, NOT_A_MULTIPLE)
     assert returncode == 2, err

@@ -198,6 +198,7 @@ def test_plain_functions_and_tuple_returns_are_trajectories():
         as_trajectory(3.0)
 
 
+@pytest.mark.slow
 def test_single_run_of_a_plain_function_circle_is_bit_identical_to_circle():
     run = RunSettings(duration=1.0)
     X0 = [2.1, 0.0, 1.6, 0.0, 0.5, 0.0]

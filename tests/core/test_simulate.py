@@ -48,6 +48,7 @@ def test_output_columns_are_consistent(nominal):
     np.testing.assert_allclose(np.diff(nominal["t"]), 0.04, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_remark7_large_k_loses_far_starts():
     """k = 4 fails from many starts 2 m from the reference that k = 1 handles."""
     n = 32

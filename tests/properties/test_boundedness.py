@@ -26,6 +26,7 @@ import math
 
 import jax
 import numpy as np
+import pytest
 from hypothesis import assume, given, note, settings
 from hypothesis import strategies as st
 
@@ -34,6 +35,9 @@ from hovercraft_jax.core.feasibility import d_feasibility_margin, reference_inpu
 
 from .strategies import d_feasible_circles, lissajous_candidates, near_cases
 from .support import BATCH_HEALTH, FULL_AXES, Transformed, build_batch
+
+#: a hypothesis suite: in the whole run (CI), not the edit loop (`-m "not slow"`)
+pytestmark = pytest.mark.slow
 
 N = 16
 RUN = RunSettings(duration=40.0)

@@ -46,6 +46,9 @@ from hovercraft_jax.core.keys import stream, vehicle_key
 from .strategies import unit
 from .support import BATCH_HEALTH, FULL_AXES, stack_trees
 
+#: a hypothesis suite: in the whole run (CI), not the edit loop (`-m "not slow"`)
+pytestmark = pytest.mark.slow
+
 N = 16
 N_SAMPLES = 1000
 RUN = RunSettings(duration=40.0)
@@ -123,7 +126,6 @@ def chunkings(draw, n: int = N) -> list[int]:
     return sizes
 
 
-@pytest.mark.slow
 @settings(max_examples=10, suppress_health_check=BATCH_HEALTH)
 @given(
     vs=st.lists(keyed_vehicles(), min_size=N, max_size=N),

@@ -21,6 +21,7 @@ import math
 import hypothesis.strategies as st
 import jax
 import numpy as np
+import pytest
 from hypothesis import given, note, settings
 
 from hovercraft_jax import Circle, FlatReference, Gains, RunSettings, VehicleParams, simulate_batch
@@ -28,6 +29,9 @@ from hovercraft_jax.core.controller import cascade_control, hysteresis_sign
 
 from .strategies import unit, vehicles
 from .support import BATCH_HEALTH, FULL_AXES, Case, build_batch, controller_trace
+
+#: a hypothesis suite: in the whole run (CI), not the edit loop (`-m "not slow"`)
+pytestmark = pytest.mark.slow
 
 N = 16
 RUN = RunSettings(duration=40.0)

@@ -24,6 +24,7 @@ import math
 import hypothesis.strategies as st
 import jax
 import numpy as np
+import pytest
 from hypothesis import given, note, settings
 
 from hovercraft_jax import Circle, VehicleParams
@@ -31,6 +32,9 @@ from hovercraft_jax.core.feasibility import d_feasibility_margin, feasibility_ma
 
 from .strategies import lissajous_candidates, unit, vehicles
 from .support import BATCH_HEALTH, stack_trees
+
+#: a hypothesis suite: in the whole run (CI), not the edit loop (`-m "not slow"`)
+pytestmark = pytest.mark.slow
 
 M = 24  # references per example
 HORIZON = 60.0

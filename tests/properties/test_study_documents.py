@@ -20,10 +20,14 @@ from typing import Any
 from unittest import mock
 
 import hypothesis.strategies as st
+import pytest
 from hypothesis import example, given
 
 from hovercraft_jax.study import Study, StudyError, parse_study
 from hovercraft_jax.study.schema import FIGURE_KEYS, PARAMETERS, STUDY_KEYS, TOP_KEYS
+
+#: a hypothesis suite: in the whole run (CI), not the edit loop (`-m "not slow"`)
+pytestmark = pytest.mark.slow
 
 SKELETON: dict[str, Any] = {
     "study": {"name": "h", "vehicles": 4, "duration": 0.8, "transient": 0.4, "trace_dt": 0.04},

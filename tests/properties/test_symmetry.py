@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import hypothesis.strategies as st
 import numpy as np
+import pytest
 from hypothesis import given, note, settings
 
 from hovercraft_jax import Circle, Gains, RunSettings, simulate_batch
@@ -48,6 +49,9 @@ from hovercraft_jax.core.reference import wrap
 
 from .strategies import lissajous_candidates, unit, vehicles
 from .support import BATCH_HEALTH, FULL_AXES, Case, Transformed, build_batch, controller_trace
+
+#: a hypothesis suite: in the whole run (CI), not the edit loop (`-m "not slow"`)
+pytestmark = pytest.mark.slow
 
 N_PAIRS = 8
 N = 2 * N_PAIRS  # runs A (first half) and their images B

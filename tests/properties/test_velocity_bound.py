@@ -51,6 +51,9 @@ from hovercraft_jax.core.plant import dynamics, integrate, normalised_inputs, rk
 from .strategies import unit, vehicles
 from .support import BATCH_HEALTH, stack_trees
 
+#: a hypothesis suite: in the whole run (CI), not the edit loop (`-m "not slow"`)
+pytestmark = pytest.mark.slow
+
 N_DRAWN = 8  # cases drawn per example, each run with every hold of HOLDS
 P = 400  # periods per run
 HOLDS = (1, 10, 50, P)
@@ -188,7 +191,6 @@ def _run(cases):
     return np.asarray(Xi), np.asarray(Xr)
 
 
-@pytest.mark.slow
 @settings(max_examples=25, suppress_health_check=BATCH_HEALTH)
 @given(st.lists(bound_cases(), min_size=N_DRAWN, max_size=N_DRAWN))
 def test_velocities_stay_within_lemma1_bound(drawn):

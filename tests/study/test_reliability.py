@@ -124,7 +124,7 @@ def f32_ref(work, background):
 
 
 @pytest.fixture(scope="module")
-def ref(work, background):
+def ref(work):
     """An uninterrupted float64 run (in-process, strict promotion from conftest)."""
     out = work / "ref"
     assert main(["sweep", str(work / "study.toml"), "--out", str(out), "--x64", "--no-figures"]) == 0
@@ -469,6 +469,7 @@ def test_verify_reports_a_tampered_column(ref, tmp_path, capsys):
     assert "ultimate_p50" not in text and "MISMATCH in cell(s) 0" in text
 
 
+@pytest.mark.slow
 def test_float32_agrees_with_float64(f32_ref, ref):
     assert json.loads((f32_ref / "meta.json").read_text())["x64"] is False
     f32 = list(csv.DictReader((f32_ref / "summary.csv").read_text().splitlines()))

@@ -181,6 +181,7 @@ def test_lock_is_reentrant_in_one_process_and_records_the_pid(tmp_path):
     assert os.listdir(tmp_path / "d") == []  # released and removed
 
 
+@pytest.mark.slow
 def test_resume_with_another_chunk_gives_identical_files(ref, tmp_path, capsys):
     out = _copy(ref, tmp_path)
     (out / "cells" / "00001.npz").unlink()
