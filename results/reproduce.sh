@@ -30,6 +30,9 @@ run hovercraft-mc tail studies/radius.toml --threshold 0.15 0.155 0.16 0.165 0.1
 run hovercraft-mc tune studies/experiment.toml --out results/tune/experiment --force
 run hovercraft-mc tune studies/radius.toml --out results/tune/radius --force
 run hovercraft-mc tune studies/tune_pareto.toml --pareto --out results/tune/pareto --force
+run hovercraft-mc sensitivity studies/sensitivity.toml --out results/sensitivity --force
+run hovercraft-mc sensitivity studies/sensitivity_fan_lag.toml --out results/sensitivity/fan_lag --force
+run hovercraft-mc sensitivity studies/sensitivity_grouped.toml --out results/sensitivity/grouped --force
 run hovercraft-mc check-theorem6 --out results/theorem6 --worst-case results/worstcase --tail results/tail --force
 for d in results/radius results/noise; do run hovercraft-mc verify "$d"; done
 run hovercraft-mc bench --out results/bench --force  # one folder per machine: another machine, another --out

@@ -19,6 +19,7 @@ from ..study.adaptive import AdaptiveRule
 from ..study.build import cell_warning, reference_note
 from ..study.estimate import extrapolate, probe, with_costs
 from ..study.run_folder import RunFolder
+from ..study.schema import ANALYSIS_TABLES
 from ..study.store import check_resumable
 from ..util.io import DiskFullError
 from .common import (
@@ -40,8 +41,6 @@ ORDER = 30
 #: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
 COMMAND = "sweep"
 HELP = "run a study (TOML) and write summary.csv, samples.npz, figures"
-#: the command that reads each analysis table of a study file
-_ANALYSIS_COMMANDS = {"worstcase": "hovercraft-mc worst-case", "tune": "hovercraft-mc tune"}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -150,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
     RunFolder(args.out, "sweep").check(resume=args.resume, force=args.force, resumable=True)
     if study.analysis_tables:
         tables = ", ".join(f"[{t}]" for t in study.analysis_tables)
-        users = ", ".join(_ANALYSIS_COMMANDS[t] for t in study.analysis_tables)
+        users = ", ".join(f"hovercraft-mc {ANALYSIS_TABLES[t]}" for t in study.analysis_tables)
         print(f"note: {args.study}: sweep checks {tables} but runs no analysis (read by {users})", file=sys.stderr)
     if args.resume:
         check_resumable(args.out, study, args.x64)

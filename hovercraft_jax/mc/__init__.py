@@ -25,12 +25,23 @@ from .engine import (
     run_cell,
     run_chunk,
     run_inputs,
+    run_mixed,
     simulate_vehicles,
     trace_count,
     vehicle_mesh,
     with_trajectory,
 )
-from .inputs import VehicleInputs, input_dim, inputs_from_normal
+from .inputs import (
+    INPUT_COLUMNS,
+    NOISE_COLUMN,
+    PIECE_COLUMN,
+    VehicleInputs,
+    input_dim,
+    inputs_from_normal,
+    key_inputs,
+    mixed_inputs,
+    uniform_columns,
+)
 from .metrics import Metrics, init_metrics, update_metrics
 from .paired import PairedDifference, paired_quantile_diff
 from .summary import (
@@ -62,6 +73,12 @@ __all__ = [
     "VehicleInputs",
     "input_dim",
     "inputs_from_normal",
+    "INPUT_COLUMNS",
+    "NOISE_COLUMN",
+    "PIECE_COLUMN",
+    "key_inputs",
+    "mixed_inputs",
+    "uniform_columns",
     "VEHICLE_AXIS",
     "compile_chunk",
     "run_candidates",
@@ -69,6 +86,7 @@ __all__ = [
     "run_chunk",
     "with_trajectory",
     "run_inputs",
+    "run_mixed",
     "simulate_vehicles",
     "trace_count",
     "vehicle_mesh",

@@ -22,18 +22,19 @@ from jax.sharding import NamedSharding
 from jax.sharding import PartitionSpec as P
 
 from ..core.disturbances import sample_noise_words
-from ..core.keys import vehicle_key
+from ..core.keys import stream, vehicle_key
 from ..core.reference import as_trajectory, wrap
 from ..core.simulate import Scenario, SimState, StepOutput, initial_state, scenario_axes, simulate_batch, step
 from ..core.threefry import key_words
-from .draws import GAIN_FIELDS, VEHICLE_FIELDS, Cell, cell_scenario, uniforms_scenario
-from .inputs import VehicleInputs
+from .draws import GAIN_FIELDS, VEHICLE_FIELDS, Cell, cell_scenario, uniforms_scenario, vehicle_uniforms
+from .inputs import NOISE_COLUMN, VehicleInputs, mixed_uniforms
 from .metrics import Metrics, init_metrics, last_exceed_update, update_metrics
 
 __all__ = [
     "run_chunk",
     "run_cell",
     "run_inputs",
+    "run_mixed",
     "run_candidates",
     "compile_chunk",
     "vehicle_mesh",
@@ -219,22 +220,6 @@ def _scenario_metrics(
     return out
 
 
-@partial(jax.jit, static_argnames=("n_samples",))
-def run_inputs(cell: Cell, inputs: VehicleInputs, *, n_samples: int, level: Any = None) -> dict[str, Any]:
-    """The closed loops of vehicles given by their random inputs (a batched
-    :class:`~hovercraft_jax.mc.inputs.VehicleInputs`, leading axis vehicle: uniforms and
-    unit noise (n, n_samples, 6)) with the Monte Carlo's metrics; the inputs a vehicle
-    key draws (its :func:`~hovercraft_jax.mc.draws.vehicle_uniforms` and the
-    :func:`~hovercraft_jax.core.disturbances.noise_sequence` of its ``noise`` stream) give
-    that vehicle's :func:`run_chunk` numbers bit for bit.  ``level`` (n,) [m]: also
-    ``first_exceed``, the first sample index of the metric window with ||e|| above it (-1: none)."""
-    dtype = jnp.result_type(float)
-    sc, X0 = uniforms_scenario(inputs.uniforms, cell)
-    noise = jnp.swapaxes(jnp.asarray(inputs.noise, dtype), 0, 1)
-    lv = None if level is None else jnp.asarray(level, dtype)
-    return _scenario_metrics(cell, sc, X0, None, noise, n_samples=n_samples, level=lv)
-
-
 VEHICLE_AXIS = "vehicles"
 
 
@@ -353,7 +338,16 @@ def run_cell(
     chunk, launch, _ = _chunk_launcher(
         cell, seed=seed, cell_index=cell_index, chunk=chunk, trace_every=trace_every, devices=devices, start=int(start)
     )
-    n_chunks = math.ceil(vehicles / chunk)
+    return _stream(launch, math.ceil(vehicles / chunk), chunk, int(vehicles), on_chunk=on_chunk, stop=stop)
+
+
+def _stream(
+    launch: Any, n_chunks: int, chunk: int, total: int, *, on_chunk: Any = None, stop: Any = None
+) -> dict[str, np.ndarray] | None:
+    """Run chunks ``0 .. n_chunks - 1`` (``launch(c)`` queues chunk ``c`` of ``chunk`` rows) with
+    chunk ``c + 1`` queued before chunk ``c`` is copied to the host; the first ``total`` rows of
+    their results as NumPy arrays (``None``: ``stop()`` became true between chunks).
+    ``on_chunk(done, n_chunks, chunk)`` as in :func:`run_cell`."""
     parts: list[dict[str, Any]] = []
     pending = None
     for c in range(n_chunks):
@@ -370,7 +364,148 @@ def run_cell(
     parts.append(_fetch(pending))
     if on_chunk is not None:
         on_chunk(len(parts), n_chunks, chunk)
-    return {k: np.concatenate([np.asarray(p[k]) for p in parts])[:vehicles] for k in parts[0]}
+    return {k: np.concatenate([np.asarray(p[k]) for p in parts])[:total] for k in parts[0]}
+
+
+def _inputs_body(cell: Cell, rows: tuple[VehicleInputs, Any], *, n_samples: int) -> dict[str, Any]:
+    """The closed loops of the vehicles ``rows = (inputs, level)`` (:func:`run_inputs`)."""
+    inputs, level = rows
+    dtype = jnp.result_type(float)
+    sc, X0 = uniforms_scenario(inputs.uniforms, cell)
+    noise = jnp.swapaxes(jnp.asarray(inputs.noise, dtype), 0, 1)
+    lv = None if level is None else jnp.asarray(level, dtype)
+    return _scenario_metrics(cell, sc, X0, None, noise, n_samples=n_samples, level=lv)
+
+
+def _mixed_body(cell: Cell, seed: Any, cell_index: Any, rows: tuple[Any, Any, Any], *, n_samples: int) -> Any:
+    """The closed loops of the mixed vehicles ``rows = (a, b, from_b)`` (:func:`run_mixed`): the
+    uniforms of both keys derived on the device and picked per column, and the noise drawn in
+    the loop from the picked key (no noise array: the sweep's own path)."""
+    a, b, from_b = rows
+    dtype = jnp.result_type(float)
+    ka = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(a)
+    kb = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(b)
+    ua = jax.vmap(lambda k: vehicle_uniforms(k, dtype))(ka)
+    ub = jax.vmap(lambda k: vehicle_uniforms(k, dtype))(kb)
+    sc, X0 = uniforms_scenario(jax.vmap(mixed_uniforms)(ua, ub, from_b), cell)
+    na = jax.random.key_data(jax.vmap(lambda k: stream(k, "noise"))(ka))
+    nb = jax.random.key_data(jax.vmap(lambda k: stream(k, "noise"))(kb))
+    noise_keys = jax.random.wrap_key_data(jnp.where(from_b[:, NOISE_COLUMN, None], nb, na))
+    return _scenario_metrics(cell, sc, X0, noise_keys, None, n_samples=n_samples)
+
+
+#: the per-row bodies :func:`_run_rows` runs, by name (a static argument: one compilation each)
+_ROW_BODIES = {"inputs": _inputs_body, "mixed": _mixed_body}
+
+
+@partial(jax.jit, static_argnames=("body", "n_samples", "mesh"))
+def _run_rows(shared: tuple[Any, ...], rows: Any, *, body: str, n_samples: int, mesh: Any) -> dict[str, Any]:
+    """``_ROW_BODIES[body](*shared, rows)`` on one chunk of rows (every leaf of ``rows`` has the
+    leading row axis), the rows split over ``mesh`` when given (``shard_map``, as
+    :func:`_run_chunk_sharded`: no communication, each row's numbers those of one device)."""
+    fn = partial(_ROW_BODIES[body], n_samples=n_samples)
+    if mesh is None:
+        return fn(*shared, rows)
+    return jax.shard_map(
+        lambda sh, r: fn(*sh, r), mesh=mesh, in_specs=(P(), P(VEHICLE_AXIS)), out_specs=P(VEHICLE_AXIS), check_vma=False
+    )(shared, rows)
+
+
+def _stream_rows(
+    body: str, shared: tuple[Any, ...], rows: Any, *, n_samples: int, chunk: int, devices: Any, on_chunk: Any, stop: Any
+) -> dict[str, np.ndarray] | None:
+    """Stream the host rows ``rows`` (NumPy leaves, leading row axis) through ``body`` in chunks
+    of ``chunk`` rows (at least 2 per device, a multiple of the device count; the last chunk
+    padded with copies of the last row, so one compiled shape serves every chunk)."""
+    rows = jax.tree.map(np.asarray, rows)
+    total = int(jax.tree.leaves(rows)[0].shape[0])
+    devs = list(jax.devices() if devices is None else devices)
+    nd = len(devs)
+    chunk = -(-max(2 * nd, min(int(chunk), total)) // nd) * nd
+    n_chunks = math.ceil(total / chunk)
+    pad = n_chunks * chunk - total
+    rows = jax.tree.map(lambda a: np.concatenate([a, np.repeat(a[-1:], pad, axis=0)]) if pad else a, rows)
+    mesh = vehicle_mesh(devs) if nd > 1 else None
+
+    def put(a: np.ndarray) -> jax.Array:
+        if mesh is None:
+            return jax.device_put(a, devs[0])
+        return jax.make_array_from_callback(a.shape, NamedSharding(mesh, P(VEHICLE_AXIS)), lambda i: a[i])
+
+    def launch(c: int) -> Any:
+        part = jax.tree.map(lambda a: put(a[c * chunk : (c + 1) * chunk]), rows)
+        return _run_rows(shared, part, body=body, n_samples=n_samples, mesh=mesh)
+
+    return _stream(launch, n_chunks, chunk, total, on_chunk=on_chunk, stop=stop)
+
+
+def run_inputs(
+    cell: Cell,
+    inputs: VehicleInputs,
+    *,
+    n_samples: int,
+    level: Any = None,
+    chunk: int | None = None,
+    devices: Any = None,
+    on_chunk: Any = None,
+) -> dict[str, Any]:
+    """The closed loops of vehicles given by their random inputs (a batched
+    :class:`~hovercraft_jax.mc.inputs.VehicleInputs`, leading axis vehicle: uniforms and
+    unit noise (n, n_samples, 6)) with the Monte Carlo's metrics; the inputs a vehicle
+    key draws (:func:`~hovercraft_jax.mc.inputs.key_inputs`: its draws' uniforms and the unit
+    noise of its ``noise`` stream) give that vehicle's :func:`run_chunk` numbers bit for bit.
+    ``level`` (n,) [m]: also ``first_exceed``, the first sample index of the metric window
+    with ||e|| above it (-1: none).
+
+    ``chunk = None``: one batch, traceable (callable inside ``jax.jit``; ``cell.reference`` a
+    pytree there, :func:`with_trajectory`), JAX arrays out.  ``chunk`` given: host inputs in
+    chunks of ``chunk`` vehicles split over ``devices`` (default ``jax.devices()``) and streamed
+    as :func:`run_cell` does (``on_chunk`` likewise), NumPy arrays out; a vehicle's numbers do
+    not depend on the chunk size or the device count (bit for bit)."""
+    if chunk is None:
+        return _run_rows((cell,), (inputs, level), body="inputs", n_samples=n_samples, mesh=None)
+    out = _stream_rows(
+        "inputs",
+        (with_trajectory(cell),),
+        (inputs, level),
+        n_samples=n_samples,
+        chunk=chunk,
+        devices=devices,
+        on_chunk=on_chunk,
+        stop=None,
+    )
+    assert out is not None
+    return out
+
+
+def run_mixed(
+    cell: Cell,
+    *,
+    seed: int,
+    cell_index: int,
+    a: Any,
+    b: Any,
+    from_b: Any,
+    chunk: int,
+    devices: Any = None,
+    on_chunk: Any = None,
+    stop: Any = None,
+) -> dict[str, np.ndarray] | None:
+    """Run vehicles made of two vehicle keys' inputs each: row ``r`` has the inputs of vehicle
+    key ``(seed, cell_index, a[r])`` except the input columns where ``from_b[r]``
+    (:data:`~hovercraft_jax.mc.inputs.INPUT_COLUMNS`,) bool is true, which are those of
+    ``(seed, cell_index, b[r])``: the :func:`run_inputs` numbers of
+    :func:`~hovercraft_jax.mc.inputs.mixed_inputs`, bit for bit, built on the device from the
+    two indices and the mask (no host noise arrays).  ``a``, ``b`` (n,) int; chunked, sharded
+    and streamed as :func:`run_cell` (``chunk``, ``devices``, ``on_chunk``, ``stop``); a row's
+    numbers do not depend on the chunk size or the device count.  NumPy arrays out, leading
+    row axis (``None`` if ``stop()`` became true)."""
+    rows = (np.asarray(a, np.int32), np.asarray(b, np.int32), np.asarray(from_b, bool))
+    shared = (with_trajectory(cell), seed, cell_index)
+    n_samples = cell.run.n_samples()
+    return _stream_rows(
+        "mixed", shared, rows, n_samples=n_samples, chunk=chunk, devices=devices, on_chunk=on_chunk, stop=stop
+    )
 
 
 def _candidates(cell: Cell, gains: Any, seed: Any, cell_index: Any, idx: jax.Array, *, n_samples: int) -> Any:

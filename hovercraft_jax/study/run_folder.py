@@ -68,7 +68,7 @@ __all__ = [
 ]
 
 #: the kinds of run folder, one per command that writes one
-KINDS = ("sweep", "theorem6", "worst-case", "tail", "tune", "replay", "calibrate", "simulate", "bench")
+KINDS = ("sweep", "theorem6", "worst-case", "tail", "tune", "replay", "calibrate", "simulate", "bench", "sensitivity")
 META_FILE = "meta.json"
 STUDY_FILE = "study.toml"
 #: names that may be in a folder without making it "not empty"
@@ -83,6 +83,7 @@ _SIGNATURE = (
     ("calibration.json", "calibrate"),
     ("trajectory.csv", "simulate"),
     ("benchmarks.json", "bench"),
+    ("sensitivity.csv", "sensitivity"),
     ("summary.csv", "sweep"),
 )
 

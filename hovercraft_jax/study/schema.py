@@ -488,7 +488,7 @@ WHEN_SET_KEYS = ("target_ci", "round_vehicles", "paired")
 #: the [figures] table: key -> (default, validator)
 FIGURE_KEYS = _keys(FigureSettings)
 TOP_KEYS = ("study", "scenario", "sweep", "figures", "quick")
-#: tables an analysis command reads (``worst-case``: ``[worstcase]``, ``tune``: ``[tune]``); the
-#: study layer checks that they are tables and leaves their keys to their analysis, whose
-#: validator checks them for every command that reads the file (``sweep`` says it ignores them)
-ANALYSIS_TABLES = ("worstcase", "tune")
+#: the tables an analysis command reads, each with that command's name; the study layer checks
+#: that they are tables and leaves their keys to their analysis, whose validator checks them for
+#: every command that reads the file (``sweep`` says it ignores them)
+ANALYSIS_TABLES = {"worstcase": "worst-case", "tune": "tune", "sensitivity": "sensitivity"}

@@ -4,8 +4,8 @@ mode, and an own-craft journey from flight logs to the tail.
 The journey: two logs of a hidden craft with fan lag (tau = 0.12 s; the example-log script's
 craft, flown on other seeds) -> ``calibrate --fit-lag`` on one -> a study that reads the
 calibrated vehicle, fan lag, camera noise and fitted disturbance from ``vehicle.toml`` ->
-``sweep`` -> ``verify`` -> ``tune`` -> ``worst-case`` -> ``tail`` -> ``replay`` of the held-back
-log; beside it the commands the journey does not need (``simulate``, ``feasibility``, ``calibrate``
+``sweep`` -> ``verify`` -> ``tune`` -> ``worst-case`` -> ``tail`` -> ``sensitivity`` -> ``replay`` of the
+held-back log; beside it the commands the journey does not need (``simulate``, ``feasibility``, ``calibrate``
 without ``--fit-lag``, ``plot``, every ``--help``, ``check-theorem6 --dry-run``).  Each step must
 exit 0, write its files and print no traceback and no ``RuntimeWarning``.  Tiny settings: what is
 checked is that the path joins, not the numbers (the other tests check those).  ``bench --quick``
@@ -118,6 +118,7 @@ def _stages() -> list[dict[str, tuple[str, ...]]]:
             "simulate --study": ("simulate", "--study", "own.toml", "--cell", "1", "--out", "sim2"),
             "feasibility --study": ("feasibility", "--study", "own.toml", "--json"),
             "plot compare": ("plot", "compare", "cmp.png", "reference.speed", "sw=own"),
+            "sensitivity": ("sensitivity", "own.toml", "--samples", "8", "--out", "sn"),
         },
         {"plot worstcase": ("plot", "worstcase", "wc")},
     ]
@@ -155,6 +156,7 @@ FILES = {
     "feasibility": [],
     "feasibility --study": [],
     "plot compare": ["cmp.png"],
+    "sensitivity": ["sn/sensitivity.csv", "sn/sensitivity.json", "sn/sensitivity_heatmap.png", "sn/meta.json"],
     "plot worstcase": [],
     "check-theorem6 --dry-run": [],
     "--help": [],
@@ -211,6 +213,7 @@ FOLDERS = {
     "worst-case": ("wc", "worst-case"),
     "tail": ("tl", "tail"),
     "replay": ("rp", "replay"),
+    "sensitivity": ("sn", "sensitivity"),
 }
 
 

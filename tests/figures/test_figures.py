@@ -12,7 +12,7 @@ import pytest
 from matplotlib.patches import Polygon, Rectangle
 
 from hovercraft_jax.analyses.worstcase.figure_data import MethodsPanelData, SearchPanelData, WorstCaseFigureData
-from hovercraft_jax.figures import common, compare, general, runs, theorem6, worstcase
+from hovercraft_jax.figures import common, compare, general, runs, sensitivity, theorem6, worstcase
 from hovercraft_jax.figures import sweep as sweep_figures
 from hovercraft_jax.study import UltimateSeries
 
@@ -198,3 +198,49 @@ def test_tail_figure_with_no_exceedance_at_any_threshold_is_drawn(tmp_path):
                       zero[:1], zero[:1], crude_vehicles=8)  # fmt: skip
     out = tail_figure([curve], tmp_path / "tail.png")
     assert out.stat().st_size > 1000
+
+
+def test_sensitivity_bars_and_heat_map_draw_intervals_labels_and_nan_outputs(drawn, tmp_path):
+    from hovercraft_jax.analyses.sensitivity.output import BarSeries, HeatSeries
+
+    first = np.array([[0.6, 0.1, 0.0], [np.nan] * 3])
+    total = np.array([[0.8, 0.2, 0.0], [np.nan] * 3])
+    bars = BarSeries(
+        groups=("mass m", "measurement noise (whole sequence)", "dummy (read by nothing)"),
+        outputs=("ultimate bound (window-max ||e|| [m])", "converged"),
+        first=first,
+        first_low=first - 0.05,
+        first_high=first + 0.05,
+        total=total,
+        total_low=total - 0.1,
+        total_high=total + 0.1,
+        confidence=0.95,
+        title="cell 0",
+    )
+    path = sensitivity.bar_figure(bars, tmp_path / "bars.png")
+    assert path.stat().st_size > 0
+    fig = drawn[-1]
+    left, right = fig.axes[:2]
+    assert left.get_title() == bars.outputs[0] and left.get_ylabel() == "input group"
+    assert "95 % bootstrap intervals" in left.get_xlabel()
+    assert [t.get_text() for t in left.get_yticklabels()] == list(bars.groups)
+    assert len(left.containers) >= 2  # S1 and S_T bars, each with its error bars
+    assert any("zero variance" in t.get_text() for t in right.texts)
+    heat = HeatSeries(
+        x=np.array([0.8, 1.0, 2.0]),
+        xlabel="reference.radius [m]",
+        groups=bars.groups,
+        outputs=bars.outputs,
+        total=np.stack([total.T, total.T * 0.5], axis=-1)[..., [0, 1, 1]].transpose(1, 0, 2),
+        title="S_T",
+    )
+    sensitivity.heat_figure(heat, tmp_path / "heat.png")
+    fig = drawn[-1]
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "reference.radius [m]" and [t.get_text() for t in ax.get_xticklabels()] == [
+        "0.8",
+        "1",
+        "2",
+    ]
+    assert "0.80" in {t.get_text() for t in ax.texts}
+    assert any("total Sobol' index" in a.get_ylabel() for a in fig.axes)  # the colour bar

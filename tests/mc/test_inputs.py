@@ -11,7 +11,19 @@ from scipy import stats
 from hovercraft_jax.core import vehicle_key
 from hovercraft_jax.core.disturbances import noise_sequence
 from hovercraft_jax.core.keys import stream
-from hovercraft_jax.mc import VehicleInputs, input_dim, inputs_from_normal, run_chunk, run_inputs
+from hovercraft_jax.mc import (
+    INPUT_COLUMNS,
+    NOISE_COLUMN,
+    VehicleInputs,
+    input_dim,
+    inputs_from_normal,
+    key_inputs,
+    mixed_inputs,
+    run_chunk,
+    run_inputs,
+    run_mixed,
+    uniform_columns,
+)
 from hovercraft_jax.mc.draws import vehicle_uniforms
 from hovercraft_jax.study import parse_study
 from hovercraft_jax.study.build import build_cell
@@ -73,3 +85,47 @@ def test_normal_map_gives_uniform_inputs_and_admissible_noise():
         assert stats.kstest(f, "uniform").pvalue > 1e-3
     # the noise's first column is z's first column mapped
     np.testing.assert_allclose(noise[:, 0, 0], 2 * stats.norm.cdf(np.asarray(z[:, 0])) - 1, atol=2e-6)
+
+
+def _mask(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Random per-row input-column masks with the noise column set in half the rows."""
+    m = rng.random((n, INPUT_COLUMNS)) < 0.5
+    m[:, NOISE_COLUMN] = np.arange(n) % 2 == 0
+    return m
+
+
+@partial(jax.jit, static_argnames=("n_samples",))
+def mixed_from_indices(seed: int, a: jax.Array, b: jax.Array, from_b: jax.Array, n_samples: int) -> VehicleInputs:
+    """:func:`mixed_inputs` of rows ``(seed, 2, a[r])`` / ``(seed, 2, b[r])``, batched."""
+    dtype = jnp.result_type(float)
+    ka = jax.vmap(lambda i: vehicle_key(seed, 2, i))(a)
+    kb = jax.vmap(lambda i: vehicle_key(seed, 2, i))(b)
+    return jax.vmap(lambda x, y, m: mixed_inputs(x, y, m, n_samples, dtype))(ka, kb, from_b)
+
+
+def test_mixed_rows_equal_the_inputs_definition_bit_for_bit():
+    # 8 rows: the batch shapes of the test above (one compilation of each in this process)
+    study, cell = _cell()
+    seed, n_samples = study.settings.seed, cell.run.n_samples()
+    a, b = np.arange(8), np.arange(100, 108)
+    from_b = _mask(np.random.default_rng(3), 8)
+    from_b[0], from_b[1] = False, True  # row 0 is vehicle a[0]'s own run, row 1 vehicle b[1]'s
+    defined = mixed_from_indices(seed, jnp.asarray(a), jnp.asarray(b), jnp.asarray(from_b), n_samples)
+    # the definition, column by column: row 2's gain uniforms and whole noise sequence
+    dtype = jnp.result_type(float)
+    own_a, own_b = (key_inputs(vehicle_key(seed, 2, int(v[2])), n_samples, dtype) for v in (a, b))
+    cols = uniform_columns()["gains"]
+    want = np.where(from_b[2, cols.start : cols.stop], own_b.uniforms.gains, own_a.uniforms.gains)
+    np.testing.assert_array_equal(np.asarray(defined.uniforms.gains[2]), want)
+    np.testing.assert_array_equal(np.asarray(defined.noise[2]), np.asarray(own_b.noise))  # row 2: noise from b
+    np.testing.assert_array_equal(
+        np.asarray(defined.noise[3]), np.asarray(key_inputs(vehicle_key(seed, 2, 3), n_samples, dtype).noise)
+    )
+    batch = run_inputs(cell, defined, n_samples=n_samples)
+    mixed = run_mixed(cell, seed=seed, cell_index=2, a=a, b=b, from_b=from_b, chunk=8)
+    mc = run_chunk(cell, seed, 2, jnp.asarray(np.r_[a[:1], b[1:2], a[2:]]), n_samples=n_samples)
+    assert set(mixed) == set(batch)
+    for name in batch:
+        np.testing.assert_array_equal(mixed[name], np.asarray(batch[name]), err_msg=name)
+        np.testing.assert_array_equal(mixed[name][:2], np.asarray(mc[name])[:2], err_msg=name)
+    assert len(np.unique(mixed["ult"])) == 8

@@ -28,8 +28,24 @@ for c, vehicles in enumerate([100, 37]):  # padded last chunks, odd sizes, one c
 # a later round of cell 0: vehicles 40 .. 76 on their own (the way adaptive sweeps extend a cell)
 res = run_cell(cell, seed=5, cell_index=0, vehicles=37, chunk=32, trace_every=5, start=40)
 arrays.update({f"round:{k}": v for k, v in res.items()})
+compiled = trace_count() - t0
+# the design rows of a sensitivity analysis: rows 0 .. 9 vehicles 0 .. 9 on their own, then
+# vehicles 0 .. 26 with random input columns from vehicles 100 .. 126; and the given-inputs path
+from hovercraft_jax.mc import INPUT_COLUMNS, key_inputs, run_inputs, run_mixed
+from hovercraft_jax.core import vehicle_key
+mask = np.random.default_rng(0).random((37, INPUT_COLUMNS)) < 0.5
+mask[:10] = False
+a = np.r_[np.arange(10), np.arange(27)]
+b = np.r_[np.arange(10), np.arange(100, 127)]
+res = run_mixed(cell, seed=5, cell_index=0, a=a, b=b, from_b=mask, chunk=16)
+arrays.update({f"mixed:{k}": v for k, v in res.items()})
+n_samples = cell.run.n_samples()
+keys = jax.vmap(lambda i: vehicle_key(5, 1, i))(jax.numpy.arange(10))
+inputs = jax.tree.map(np.asarray, jax.jit(jax.vmap(lambda k: key_inputs(k, n_samples, jax.numpy.float32)))(keys))
+res = run_inputs(cell, inputs, n_samples=n_samples, chunk=4)
+arrays.update({f"inputs:{k}": v for k, v in res.items()})
 np.savez(out, **arrays)
-print(json.dumps({"devices": jax.device_count(), "compilations": trace_count() - t0}))
+print(json.dumps({"devices": jax.device_count(), "compilations": compiled}))
 """
 
 
@@ -73,6 +89,12 @@ def test_two_devices_bit_identical_to_one(tmp_path):
     for k in one:
         assert one[k].dtype == two[k].dtype and np.array_equal(one[k], two[k], equal_nan=True), k
     assert one["0:ult"].shape == (100,) and one["1:ult"].shape == (37,)
+    # the design rows of vehicles on their own are the sweep's vehicles, and so are the given inputs
+    for k in [k for k in one if k.startswith("inputs:")]:
+        name = k.split(":", 1)[1]
+        assert np.array_equal(one[k], one[f"1:{name}"][:10], equal_nan=True), k
+        assert np.array_equal(one[f"mixed:{name}"][:10], one[f"0:{name}"][:10], equal_nan=True), k
+    assert len(np.unique(one["mixed:ult"])) == 37
     # vehicles 40 .. 76 run as a round starting at 40 equal the same vehicles of the whole cell
     for k in [k for k in one if k.startswith("round:")]:
         whole = one["0:" + k.split(":", 1)[1]][40:77]

@@ -23,6 +23,7 @@ MARKERS = {
     "calibration.json": "calibrate",
     "trajectory.csv": "simulate",
     "benchmarks.json": "bench",
+    "sensitivity.csv": "sensitivity",
     "summary.csv": "sweep",
 }
 FOLDERS = sorted(p.parent for p in RESULTS.rglob("meta.json"))
