@@ -51,10 +51,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "the cell's random Monte Carlo. The measurement noise is searched too (the same design on the six "
         "components, |nu_i| <= amplitude_i) by default, since Theorem 6 bounds the error for every admissible "
         "noise and disturbance; in a cell with noise.level = 0, or with search = disturbance, the disturbance "
-        "alone. With seeds > 0 the methods random, "
-        "CEM and gradient (smoothed surrogate) + CEM are compared at equal simulation budgets against the "
-        "requirement ||e|| <= 1.5 x the random maximum (falsification rate, simulations to the first "
-        "violation; DIR/runs.csv, DIR/curves.csv). Search options come from the study's [worstcase] table (keys: "
+        "alone. The receding-horizon adversary (method rollout) instead plays every sample: among the sign "
+        "pairs admissible noise can make the law choose, and a set of admissible pushes, the one whose look-ahead "
+        "rollout of the true loop ends in the largest error (a per-sample realisation, replayed exactly). With "
+        "seeds > 0 the methods random, CEM and gradient (smoothed surrogate) + CEM (at equal simulation "
+        "budgets) and rollout are compared against the requirement ||e|| <= 1.5 x the random maximum "
+        "(falsification rate, simulations to the first violation, best at equal simulations and at equal wall "
+        "time; DIR/runs.csv, DIR/curves.csv). Search options come from the study's [worstcase] table (keys: "
         + ", ".join(WORSTCASE_KEYS)
         + "); the options below override it. Writes DIR/worstcase.csv, "
         "DIR/history.csv, DIR/worst_cellNNN.npz, DIR/study.toml, DIR/meta.json and figures.",
@@ -77,7 +80,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--seeds",
         type=int,
         default=None,
-        help="search seeds of the method comparison (random, CEM, gradient + CEM); 0: one CEM search",
+        help="search seeds of the method comparison (random, CEM, gradient + CEM, rollout); 0: one search (--method)",
+    )
+    p.add_argument(
+        "--method",
+        choices=("cem", "rollout"),
+        default=None,
+        help="the one search's method with seeds = 0: cem (default) or rollout (the receding-horizon adversary)",
+    )
+    p.add_argument(
+        "--methods",
+        type=str,
+        default=None,
+        metavar="M,M,...",
+        help="the methods the comparison runs (seeds > 0; default: random,cem,grad_cem,rollout)",
     )
     p.add_argument("--cells", type=str, default=None, metavar="I,J,...", help="cell indices (default: all)")
     p.add_argument("--vehicles", type=int, default=None, metavar="N", help="vehicles of the random Monte Carlo")
@@ -154,7 +170,9 @@ def run(args: argparse.Namespace) -> int:
     given = {}
     if args.search is not None:
         args.search = tuple(args.search.split(","))
-    for name in ("population", "generations", "pieces", "sinusoids", "bound", "search", "seeds"):
+    if args.methods is not None:
+        args.methods = tuple(args.methods.split(","))
+    for name in ("population", "generations", "pieces", "sinusoids", "bound", "search", "seeds", "method", "methods"):
         v = getattr(args, name)
         if v is not None:
             msg = option_error(name, v)
@@ -194,7 +212,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"dry run: nothing written to {out}")
         return 0
 
-    bar = _GenerationBar(len(chosen), "search run" if opts.seeds else "generation")
+    unit = "search run" if opts.seeds else ("simulated second" if opts.method == "rollout" else "generation")
+    bar = _GenerationBar(len(chosen), unit)
     with StopOnSignal("stopping (the cells' npz files written so far are kept) ...", interrupt=True):
         written = write_worst_case(
             folder,

@@ -20,8 +20,14 @@ A :class:`Disturbance` is one vehicle's *realisation* of the input disturbance
   (``j(t) = floor(t_sample / hold)``, clipped to the last piece: K pieces of ``hold``
   seconds, held over each control period), then ``delta_i = level_i clip(r_i, -1, 1)``;
   with ``bound = "disk"`` the planar part is further scaled into the disk
-  ``||(dx/level_x, dy/level_y)|| <= 1`` (the set the ``constant`` model draws from the
+  ``||(dx/level_x, dy/level_y)|| <= 1 - 8 eps`` (eps: the precision's; the set the ``constant`` model draws from the
   edge of).  So ``|delta_i(t)| <= level_i`` at every t, whatever the parameters.
+- ``held``: explicit per-sample values (not drawn; the receding-horizon adversary of
+  :mod:`hovercraft_jax.analyses.worstcase` and its replay): ``samples`` (n, 3), the value
+  of control period ``k`` is ``samples[k]`` (clipped to the last row), held over the
+  period.  It is indexed by the sample index, not by ``t_sample / Ts`` (which, rounded in
+  float32, picks the neighbouring row at some samples).  Nothing clips it: an admissible
+  realisation is one whose rows satisfy the bound (checked where it is built).
 
 Any model's signal may be shifted by a pinned ``offset`` (3,) (a study's
 ``disturbance.vector``: e.g. the constant disturbance a calibration fitted), the same for
@@ -58,11 +64,17 @@ __all__ = [
     "draw_disturbance",
     "disturbance_fn",
     "parametric_disturbance",
+    "held_disturbance",
 ]
 
 DISTURBANCE_MODELS = ("none", "constant", "piecewise", "sinusoid")
-#: models with explicit parameters (built by :func:`parametric_disturbance`, not drawn)
-PARAMETRIC_MODELS = ("parametric",)
+#: the disk's radius below 1, in units of the precision's epsilon, of the ``parametric`` model's
+#: planar part and of the adversary's planar pushes: so that ``||delta_xy|| <= level`` holds once
+#: rounded in float32 as in float64
+DISK_ULPS = 8
+#: models with explicit parameters (built by :func:`parametric_disturbance` and
+#: :func:`held_disturbance`, not drawn)
+PARAMETRIC_MODELS = ("parametric", "held")
 
 
 def uniform_from_unit(f: Any, lo: Any, hi: Any, dtype: Any) -> jax.Array:
@@ -126,7 +138,8 @@ class Disturbance:
     phase (3,) [rad]; key: key data for ``piecewise``; hold [s].  ``parametric``
     only: value (3,) the raw constant, freq/phase/amp (3, M) the sinusoids, pieces
     (3, K) the raw piecewise values, hold the piece length [s], bound ``"box"`` or
-    ``"disk"`` (static).  offset (3,) [m/s^2, m/s^2, rad/s^2]: a pinned value added to the
+    ``"disk"`` (static).  ``held`` only: samples (n, 3) the value of each control period
+    [m/s^2, m/s^2, rad/s^2].  offset (3,) [m/s^2, m/s^2, rad/s^2]: a pinned value added to the
     model's signal (None: none).
     """
 
@@ -141,6 +154,7 @@ class Disturbance:
     pieces: Any = None
     bound: str = field(default="box", metadata={"static": True})
     offset: Any = None
+    samples: Any = None
 
 
 #: the counter paths (:func:`~hovercraft_jax.core.threefry.derive_words`) of the disturbance
@@ -227,17 +241,25 @@ def draw_disturbance(
     )
 
 
-def disturbance_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:
-    """The disturbance over the control period that starts at ``t_sample`` [s], as a
-    function of time (evaluated at the RK4 stages): the model's signal plus ``d.offset``."""
-    fn = _model_fn(d, t_sample)
+def disturbance_fn(d: Disturbance, t_sample: Any, k: Any = None) -> Callable[[Any], jax.Array]:
+    """The disturbance over the control period ``k`` that starts at ``t_sample`` [s], as a
+    function of time (evaluated at the RK4 stages): the model's signal plus ``d.offset``.
+    The sample index ``k`` is read by the ``held`` model only (it must be given there);
+    every other model is a function of time alone."""
+    fn = _model_fn(d, t_sample, k)
     if d.offset is None:
         return fn
     offset = d.offset
     return lambda t: fn(t) + offset
 
 
-def _model_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:
+def _model_fn(d: Disturbance, t_sample: Any, k: Any) -> Callable[[Any], jax.Array]:
+    if d.model == "held":
+        if k is None:
+            raise ValueError("disturbance_fn: the held model needs the sample index k")
+        row = jnp.clip(jnp.asarray(k, jnp.int32), 0, d.samples.shape[-2] - 1)
+        value = d.samples[row]
+        return lambda t: value
     if d.model == "none":
         zero = jnp.zeros_like(d.value)
         return lambda t: zero
@@ -301,9 +323,36 @@ def _parametric_fn(d: Disturbance, t_sample: Any) -> Callable[[Any], jax.Array]:
         raw = base + jnp.sum(d.amp * trig.sin(two_pi * d.freq * t + d.phase), axis=-1)
         u = jnp.clip(raw, -1.0, 1.0)
         if d.bound == "disk":
+            # into the disk of radius 1 - 8 ulp: the norm of level * u, rounded in the run's
+            # precision, then stays within the level (1 / max(r, 1) left it an ulp outside)
             r = jnp.sqrt(u[0] ** 2 + u[1] ** 2)
-            scale = 1.0 / jnp.maximum(r, 1.0)
+            edge = jnp.asarray(1.0 - DISK_ULPS * jnp.finfo(dtype).eps, dtype)
+            scale = jnp.where(r > edge, edge / jnp.where(r > edge, r, 1.0), 1.0)
             u = jnp.stack([u[0] * scale, u[1] * scale, u[2]])
         return d.level * u
 
     return fn
+
+
+def held_disturbance(level: Any, samples: Any, *, offset: Any = None, dtype: Any = None) -> Disturbance:
+    """A ``held`` disturbance (module docstring): ``samples`` (n, 3) the value of each control
+    period [m/s^2, m/s^2, rad/s^2] (about the pinned ``offset`` (3,), when given); ``level`` (3,)
+    (or a scalar) the bound it was built under (kept for the record: the model does not clip).
+    Leading axes of ``samples`` (..., n, 3) make a batch of them (one level per member)."""
+    dtype = dtype or jnp.result_type(float)
+    samples = jnp.asarray(samples, dtype)
+    if samples.ndim < 2 or samples.shape[-1] != 3:
+        raise ValueError(f"held_disturbance: samples has shape {samples.shape}: allowed is (samples, 3)")
+    level = jnp.broadcast_to(jnp.asarray(level, dtype), samples.shape[:-2] + (3,))  # (3,) per member
+    zero = jnp.zeros(samples.shape[:-2] + (3,), dtype)
+    return Disturbance(
+        level=level,
+        value=zero,
+        freq=zero,
+        phase=zero,
+        key=jnp.zeros(samples.shape[:-2] + (2,), jnp.uint32),
+        hold=jnp.zeros(samples.shape[:-2], dtype),
+        model="held",
+        offset=None if offset is None else jnp.asarray(offset, dtype),
+        samples=samples,
+    )

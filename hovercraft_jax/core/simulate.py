@@ -186,7 +186,7 @@ def step(
     if act is not None:
         Fs, Fp = Fs * act.gain_s, Fp * act.gain_p
     F_cmd = jnp.stack([Fs, Fp])
-    dist_fn = disturbance_fn(sc.disturbance, t)
+    dist_fn = disturbance_fn(sc.disturbance, t, k)
     if act is not None and act.lag:
         # each fan: F' = (F_cmd - F)/tau, solved exactly over the hold period
         F0 = state.force

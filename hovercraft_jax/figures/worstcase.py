@@ -146,7 +146,7 @@ def methods_figure(panels: Sequence[MethodsPanel], out: str | Path, *, name: str
     n = len(panels)
     fig, axs = plt.subplots(2, n, figsize=(4.6 * n, 6.4), squeeze=False, sharex="col")
     fig.subplots_adjust(wspace=0.35, hspace=0.12)
-    colours = {"random": "C0", "cem": "C1", "grad_cem": "C3"}
+    colours = {"random": "C0", "cem": "C1", "grad_cem": "C3", "rollout": "C4"}
     for j, d in enumerate(panels):
         ax = axs[0][j]
         for m, runs in d.curves.items():

@@ -52,7 +52,7 @@ def _refused(path, **kwargs):
         (
             "[worstcase]\nzzz = 1\n",
             "worstcase.zzz = 1: unknown key; allowed keys: bound, cells, elite_frac, f_max, f_min, generations, "
-            "grad_lr, grad_starts, grad_steps, noise_f_max, ...",
+            "grad_lr, grad_starts, grad_steps, method, ...",
         ),
         (
             "[tune]\nbudget = 5\n[tune.quick]\nbugdet = 2\n",

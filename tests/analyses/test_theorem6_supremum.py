@@ -22,6 +22,14 @@ WC = (
     "0,1.0,0.30,1000,0.15,0.20,0.25,0.22,0.30,0.29\n"
     "1,2.0,0.50,1000,0.12,0.16,0.40,0.30,0.45,0.50\n"
 )
+#: a comparison with the rollout adversary: per method its budget, wall time and bests at equal budgets
+WC_EQUAL = (
+    "cell,reference.radius,worst_found,mc_vehicles,mc_p99,mc_max,bias_best,equal_sims,equal_wall_s,"
+    + ",".join(
+        f"{m}_{c}" for m in ("cem", "rollout") for c in ("worst", "budget", "wall_s", "at_equal_sims", "at_equal_wall")
+    )
+    + "\n0,1.0,0.40,1000,0.15,0.20,0.25,700,2.5,0.30,768,2.5,0.29,0.30,0.40,700,9.0,0.40,nan\n"
+)
 
 
 def _tail(deep_r2: float) -> str:
@@ -93,3 +101,20 @@ def test_check_theorem6_refuses_section_folders_in_one_line(tmp_path, monkeypatc
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_the_section_reports_each_method_at_equal_simulations_and_equal_wall_time(folders) -> None:
+    wc, _ = folders
+    study = {**STUDY, "sweep": {"reference.radius": [1.0]}}
+    with RunFolder(wc, "worst-case").open(command=["worst-case"], clear=["worstcase.csv", "study.toml"]) as run:
+        run.write_study(parse_study(study, "wc.toml"))
+        run.write_text("worstcase.csv", WC_EQUAL)
+        run.finish()
+    (c,) = load_supremum(wc).cells
+    assert c.methods == {"cem": 0.30, "rollout": 0.40} and (c.equal_sims, c.equal_wall_s) == (700.0, 2.5)
+    assert c.at_sims == {"cem": 0.29, "rollout": 0.40} and c.budget == {"cem": 768.0, "rollout": 700.0}
+    text = "\n".join(supremum_markdown(load_supremum(wc)))
+    assert "**0.4** (cross-entropy 0.3; receding-horizon rollout 0.4)" in text
+    assert "| reference.radius = 1 | cross-entropy | 768 | 2.5 | 0.3 | 0.29 (at 700) | 0.3 (at 2.5 s) |" in text
+    # the rollout's run takes 9 s: at the cross-entropy's 2.5 s it has no window value yet
+    assert "| reference.radius = 1 | receding-horizon rollout | 700 | 9 | 0.4 | 0.4 (at 700) | — (at 2.5 s) |" in text

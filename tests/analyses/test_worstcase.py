@@ -220,6 +220,9 @@ noise_sinusoids = 1
 seeds = 1
 grad_starts = 1
 grad_steps = 1
+rollout_horizon = 2
+rollout_interior = 1
+rollout_directions = 2
 """
 
 
@@ -277,7 +280,11 @@ def test_noise_search_stores_an_admissible_worst_case_that_replays_exactly(tmp_p
             np.testing.assert_array_equal(mp.first[(x.method, q)], [v])
     assert np.all(np.abs(tr.delta) <= np.asarray(r.level) * (1 + 1e-12))
     sims = {x.method: x.sims for x in r.comparison.runs}
-    assert sims == {"random": 192, "cem": 192, "grad_cem": 1 * (wc.GRAD_COST + 1) + 1 + 96}  # equal budgets
+    rollout = 66 + 4 * 6 * 2 + 1  # per sample: 66 noise candidates, 4 pairs x 6 pushes x 2 samples, the advance
+    assert sims == {"random": 192, "cem": 192, "grad_cem": 1 * (wc.GRAD_COST + 1) + 1 + 96, "rollout": rollout}
+    a = run.arrays(wc.npz_name(0))
+    assert str(a["rollout.model"]) == "held" and a["rollout.held"].shape == (30, 3)
+    assert float(row["rollout_search_worst"]) == float(row["rollout_worst"])  # the replay is the run it advanced
     assert r.comparison.b[0] == wc.REQUIREMENT_FACTOR * r.mc.max and r.comparison.b[1] == r.comparison.bias_best
     # the gradient is the surrogate's: a small ascent step raises the smoothed objective
     space = opts.joint(1.2)
@@ -330,7 +337,9 @@ def test_search_costs_count_every_batch_of_the_method_comparison(tmp_path):
     study, opts = _read_wc(path)
     given = {"population": 16, "generations": 4, "seeds": 2, "grad_starts": 2, "grad_steps": 1, "random_fixed": 10}
     opts = dataclasses.replace(opts, **given)
-    sp = wc.SearchProbe(16, 0.01, 10, 0.01, 2, 0.3, 4.0, 20.0, draws_s=0.02, trace_s=0.005, trace_compile_s=2.5)
+    sp = wc.SearchProbe(
+        16, 0.01, 10, 0.01, 2, 0.3, 4.0, 20.0, draws_s=0.02, trace_s=0.005, trace_compile_s=2.5, block_s=0.05
+    )
     # a batch above the population costs in proportion (the two sizes probed give no slope), below it the same
     assert [sp.batch_s(p) for p in (1, 16, 96)] == pytest.approx([0.01, 0.01, 0.06])
     line = wc.SearchProbe(10, 0.02, 110, 0.12, 2, math.nan, 0.0, 0.0)
@@ -342,7 +351,14 @@ def test_search_costs_count_every_batch_of_the_method_comparison(tmp_path):
     assert batches.calls == 17 + 2 * 2 * 4 + 2 * (1 + 1 + 1)
     assert batches.call_s * batches.calls == pytest.approx(17 * 0.06 + 22 * 0.01)
     assert batches.compilations == 3  # batches of 96, 2 and 1 (the population's and the draws' were probed)
-    assert (costs["traces"].calls, costs["traces"].compilations) == (5, 1)  # the searched noise's trace
+    # 2 + one per method; compiled: the searched noise's trace and the rollout's (the held model)
+    assert (costs["traces"].calls, costs["traces"].compilations) == (6, 2)
+    # the rollout: per seed one block per simulated second of the 4 s run, its compilation probed
+    assert (costs["rollout blocks"].calls, costs["rollout blocks"].call_s, costs["rollout blocks"].compilations) == (
+        2 * 4,
+        0.05,
+        0,
+    )
     assert (costs["gradients"].calls, costs["gradients"].compilations) == (2, 0)
     assert costs["random constant draws"].calls == 1 and costs["random constant draws"].call_s == pytest.approx(0.03)
 

@@ -8,7 +8,10 @@ folder (``hovercraft-mc worst-case``, search over noise and disturbance):
 
 - the random-draw maximum (the cell's Monte Carlo vehicles);
 - the worst found, an adversarial *lower bound on the supremum*: the true loop's value
-  of a stored admissible realisation;
+  of a stored admissible realisation, the best of all the methods the worst-case run compared
+  (random, cross-entropy, gradient + cross-entropy over parametrised realisations, and the
+  receding-horizon adversary that plays every sample), and per method its best at its full
+  budget, at equal simulations and at equal wall time;
 - where a tail run folder (``hovercraft-mc tail``) covers the same swept values, the
   probability that a random vehicle's window-max error exceeds a level (subset simulation).
 
@@ -19,7 +22,7 @@ evidence beside the claims; no verdict depends on them.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +33,12 @@ from ..worstcase.run import read_worstcase_rows
 __all__ = ["TailPoint", "SupremumCell", "Supremum", "load_supremum", "supremum_markdown"]
 
 #: methods of a worst-case comparison, as worstcase.csv names them, and their labels
-METHOD_LABELS = {"random": "random", "cem": "cross-entropy", "grad_cem": "gradient + cross-entropy"}
+METHOD_LABELS = {
+    "random": "random",
+    "cem": "cross-entropy",
+    "grad_cem": "gradient + cross-entropy",
+    "rollout": "receding-horizon rollout",
+}
 
 
 @dataclass(frozen=True)
@@ -50,7 +58,10 @@ class SupremumCell:
     """One worst-case cell: swept values; the Monte Carlo's vehicles, p99 and max [m]; the best
     constant-bias adversary [m] (NaN without the noise search); the worst found [m] and the
     method per method's best [m]; the escape level init.offset + radius [m] of claim 1; the tail
-    points of the same swept values (empty without a tail folder)."""
+    points of the same swept values (empty without a tail folder); per method its budget
+    [simulations] and median run wall time [s], and its best [m] at the equal simulations
+    ``equal_sims`` and the equal wall time ``equal_wall_s`` [s] of the comparison (empty / NaN:
+    a folder without them)."""
 
     values: dict[str, Any]
     mc_vehicles: int
@@ -61,6 +72,12 @@ class SupremumCell:
     methods: dict[str, float]
     escape: float
     tail: tuple[TailPoint, ...]
+    budget: dict[str, float] = field(default_factory=dict)
+    wall_s: dict[str, float] = field(default_factory=dict)
+    at_sims: dict[str, float] = field(default_factory=dict)
+    at_wall: dict[str, float] = field(default_factory=dict)
+    equal_sims: float = math.nan
+    equal_wall_s: float = math.nan
 
     def tail_above(self, level: float) -> TailPoint | None:
         """The tail point of the smallest threshold >= ``level`` (None beyond the tail grid)."""
@@ -97,6 +114,12 @@ class Supremum:
                     "methods": c.methods,
                     "escape": c.escape,
                     "tail": [vars(p) for p in c.tail],
+                    "budget": c.budget,
+                    "wall_s": c.wall_s,
+                    "equal_sims": c.equal_sims,
+                    "equal_wall_s": c.equal_wall_s,
+                    "at_equal_sims": c.at_sims,
+                    "at_equal_wall": c.at_wall,
                 }
                 for c in self.cells
             ],
@@ -133,6 +156,7 @@ def load_supremum(worstcase_dir: str | Path, tail_dir: str | Path | None = None)
         )
         cfg = cfgs[i]
         size = float(cfg.reference.radius) if cfg.reference.kind == "circle" else math.nan
+        present = [m for m in METHOD_LABELS if f"{m}_worst" in row]
         cells.append(
             SupremumCell(
                 values=values,
@@ -141,14 +165,61 @@ def load_supremum(worstcase_dir: str | Path, tail_dir: str | Path | None = None)
                 mc_max=_float(row, "mc_max"),
                 bias_best=_float(row, "bias_best"),
                 worst_found=_float(row, "worst_found"),
-                methods={m: _float(row, f"{m}_worst") for m in METHOD_LABELS if f"{m}_worst" in row},
+                methods={m: _float(row, f"{m}_worst") for m in present},
                 escape=float(cfg.init.offset) + size,
                 tail=tail,
+                **_equal_budgets(row, present),
             )
         )
     return Supremum(
         worstcase_dir=str(worstcase_dir), tail_dir=None if tail_dir is None else str(tail_dir), cells=tuple(cells)
     )
+
+
+def _equal_budgets(row: dict[str, str], methods: list[str]) -> dict[str, Any]:
+    """The per-method budget, wall time and bests at equal budgets of a worstcase.csv row (the
+    fields of :class:`SupremumCell`; none where the row has no such columns)."""
+    if "equal_sims" not in row:
+        return {}
+    return {
+        "budget": {m: _float(row, f"{m}_budget") for m in methods},
+        "wall_s": {m: _float(row, f"{m}_wall_s") for m in methods},
+        "at_sims": {m: _float(row, f"{m}_at_equal_sims") for m in methods},
+        "at_wall": {m: _float(row, f"{m}_at_equal_wall") for m in methods},
+        "equal_sims": _float(row, "equal_sims"),
+        "equal_wall_s": _float(row, "equal_wall_s"),
+    }
+
+
+def _g(v: float) -> str:
+    return f"{v:.3g}" if math.isfinite(v) else "—"
+
+
+def _budget_lines(sup: Supremum) -> list[str]:
+    """The lines of the per-method table at equal budgets (none where the folder has no comparison)."""
+    cells = [c for c in sup.cells if c.at_sims]
+    if not cells:
+        return []
+    L = [
+        "",
+        "Per method (each run one search seed; best over the seeds): the best at its full budget, at equal "
+        "simulations (the smallest of the methods' median run budgets, in true-loop simulations of the run's "
+        "length) and at equal wall time (the smallest of the methods' median run wall times, each run timed as "
+        "it ran on the worst-case run's machine: a method's first run in a cell also compiles); — : the method "
+        "had no value in the window by then.",
+        "",
+        "| cell | method | budget [simulations] | wall per run [s] | best [m] | at equal simulations [m] | "
+        "at equal wall time [m] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c in cells:
+        label = ", ".join(f"{k} = {v:g}" for k, v in c.values.items())
+        for m, v in c.methods.items():
+            L.append(
+                f"| {label} | {METHOD_LABELS[m]} | {c.budget[m]:.0f} | {c.wall_s[m]:.3g} | {_g(v)} | "
+                f"{_g(c.at_sims[m])} (at {c.equal_sims:.0f}) | {_g(c.at_wall[m])} (at {c.equal_wall_s:.3g} s) |"
+            )
+    return L
 
 
 def _p(point: TailPoint | None) -> str:
@@ -167,8 +238,9 @@ def supremum_markdown(sup: Supremum) -> list[str]:
         "The bound b of this report and claim 1's count of lost vehicles measure random noise and "
         "disturbance; Theorem 6 bounds the error for every admissible realisation. Per cell of the worst-case "
         f"run `{sup.worstcase_dir}` (`hovercraft-mc worst-case`): the random-draw maximum of the cell's Monte "
-        "Carlo; the worst found, a lower bound on the supremum (the true loop's window-max ‖e‖ for a stored "
-        "admissible realisation of noise and disturbance, which `analyses.worstcase.replay` reproduces); "
+        "Carlo; the worst found, a lower bound on the supremum (the best of the methods the run compared: the "
+        "true loop's window-max ‖e‖ for a stored admissible realisation of noise and disturbance, which "
+        "`analyses.worstcase.replay` reproduces); "
         + (
             f"and, from the tail run `{sup.tail_dir}` (`hovercraft-mc tail`, subset simulation, 95 % interval), "
             "the probability that a random vehicle's window-max ‖e‖ exceeds a level B."
@@ -194,6 +266,7 @@ def supremum_markdown(sup: Supremum) -> list[str]:
             + (_p(c.deepest()) if c.tail else "—")
             + " |"
         )
+    L += _budget_lines(sup)
     worst = max((c.worst_found / c.escape for c in sup.cells), default=math.nan)
     L += [
         "",

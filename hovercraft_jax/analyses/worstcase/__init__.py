@@ -7,11 +7,13 @@ disturbance it decodes to; :class:`NoiseSpace`, :class:`JointSpace`: the noise t
 falsification statistics), ``replay`` (re-simulate a stored worst case), ``problem``
 (:func:`make_problem`: one vehicle's fixed draws;
 :func:`evaluate`: the batched objective), ``cem`` (the cross-entropy optimiser),
-``options`` (the study file's ``[worstcase]`` table), ``run`` (the ``worst-case``
-command's work, and its run folder read back), ``save`` (the run folder written),
+``adversary`` (the receding-horizon adversary that plays every sample), ``realisation`` (a
+stored realisation and its admissibility), ``options`` (the study file's ``[worstcase]``
+table), ``run`` (the ``worst-case`` command's work, and its run folder read back), ``save`` (the run folder written),
 ``figure_data`` (a worst-case run folder read into the figures' data).
 """
 
+from .adversary import AdversaryRun, AdversarySettings, admissibility_errors, adversary
 from .cem import CEMResult, Generation, cem, stalled
 from .compare import (
     GRAD_COST,
@@ -42,12 +44,12 @@ from .options import (
     resolve_search,
 )
 from .problem import Problem, Trace, evaluate, make_problem, smooth_objective, trace_of, worst_trace
-from .replay import replay
+from .realisation import Realisation, realisation_of
+from .replay import oracle_replay, replay
 from .run import (
     TABLES,
     CellResult,
     Quantiles,
-    Realisation,
     cell_label,
     cell_search,
     npz_name,
@@ -61,6 +63,12 @@ from .save import WorstCaseOutput, resolved_toml, stale_outputs, write_cell, wri
 from .space import JointSpace, NoiseSpace, SearchSpace, bias_params, constant_params, frequency_error
 
 __all__ = [
+    "AdversarySettings",
+    "AdversaryRun",
+    "admissibility_errors",
+    "adversary",
+    "realisation_of",
+    "oracle_replay",
     "CEMResult",
     "SearchProbe",
     "probe_search",

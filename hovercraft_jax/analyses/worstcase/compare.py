@@ -1,11 +1,14 @@
-"""Falsification methods at equal simulation budgets (does a search find what random sampling
-misses?): random search, the cross-entropy method, and projected gradient ascent on the
-smoothed surrogate loop refined by the cross-entropy method on the true loop; ARCH-COMP-style
-statistics.
+"""Falsification methods (does a search find what random sampling misses?): random search, the
+cross-entropy method, projected gradient ascent on the smoothed surrogate loop refined by the
+cross-entropy method on the true loop (these three at equal simulation budgets, over the
+parametrised realisations of :mod:`.space`), and the receding-horizon adversary of
+:mod:`.adversary` (a per-sample realisation; its budget is its own, counted in the same units);
+ARCH-COMP-style statistics, and every run's best so far against the budget and the wall time.
 
 Budget: every true-loop simulation of one member counts 1; one surrogate gradient of one
 member counts :data:`GRAD_COST` (measured: a gradient through the 80 s scan cost 18.1x a
-true-loop simulation on the 2-core CPU, 154 ms vs 8.5 ms per member).
+true-loop simulation on the 2-core CPU, 154 ms vs 8.5 ms per member); the adversary's every
+simulated sample of every candidate counts ``1 / samples``.
 
 Requirements (fixed in code before the full searches ran): ``||e(t)|| <= b`` for every
 window sample ``t >= transient``, with ``b`` = ``b_mc``: ``REQUIREMENT_FACTOR x`` the cell's
@@ -19,6 +22,7 @@ simulation.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
@@ -29,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ...mc.stats import bootstrap_median_ci, rng_from_seed
+from .adversary import AdversarySettings, adversary
 from .cem import Generation, cem
 from .problem import Problem, evaluate, smooth_objective
 from .space import JointSpace, bias_params, decode_joint
@@ -51,10 +56,13 @@ __all__ = [
     "bias_baseline",
     "Comparison",
     "compare_methods",
+    "best_at",
 ]
 
 #: the compared methods, in report order
-METHODS = ("random", "cem", "grad_cem")
+METHODS = ("random", "cem", "grad_cem", "rollout")
+#: the methods that search a parametrised space (a search vector z); ``rollout`` plays per sample
+VECTOR_METHODS = ("random", "cem", "grad_cem")
 #: simulations charged for one surrogate gradient of one member (measured, module docstring)
 GRAD_COST = 18
 #: the requirement b_mc = REQUIREMENT_FACTOR x the random Monte Carlo max (pre-registered)
@@ -84,17 +92,24 @@ class SearchRun:
     """One method's run with one seed: ``best`` [m] its best true-loop score and ``best_z`` its
     vector; ``sims`` the budget it spent; ``first_violation`` per requirement the budget spent
     up to the first simulation above its ``b`` (NaN: none); ``curve_sims``, ``curve_best``:
-    best so far vs budget; ``history``: its CEM generations (if any)."""
+    best so far vs budget; ``history``: its CEM generations (if any); ``wall_s`` [s] the run's
+    wall time and ``curve_wall_s`` [s] the wall time at each curve point; ``noise_unit``
+    (samples, 6), ``held`` (samples, 3): the per-sample realisation of a ``rollout`` run
+    (``best_z`` is then empty)."""
 
     method: str
     seed: int
     best: float
     best_z: np.ndarray
-    sims: int
+    sims: float
     first_violation: tuple[float, ...]
     curve_sims: np.ndarray
     curve_best: np.ndarray
     history: tuple[Generation, ...] = ()
+    wall_s: float = math.nan
+    curve_wall_s: np.ndarray | None = None
+    noise_unit: np.ndarray | None = None
+    held: np.ndarray | None = None
 
     def falsified(self, k: int = 0) -> bool:
         """Whether the run found a violation of requirement ``k``."""
@@ -113,6 +128,8 @@ class Budget:
         self.best = -math.inf
         self.best_z: np.ndarray | None = None
         self.curve: list[tuple[int, float]] = []
+        self.walls: list[float] = []
+        self.t0 = time.perf_counter()
 
     def charge(self, sims: int) -> None:
         """Add ``sims`` to the budget spent (the surrogate gradients)."""
@@ -130,6 +147,7 @@ class Budget:
             self.best, self.best_z = float(s[j]), z[j].copy()
         self.sims += len(z)
         self.curve.append((self.sims, self.best))
+        self.walls.append(time.perf_counter() - self.t0)
         return s
 
     def run(self, method: str, seed: int, history: tuple[Generation, ...] = ()) -> SearchRun:
@@ -146,6 +164,8 @@ class Budget:
             curve_sims=c[:, 0].astype(int),
             curve_best=c[:, 1],
             history=history,
+            wall_s=time.perf_counter() - self.t0,
+            curve_wall_s=np.asarray(self.walls, float),
         )
 
 
@@ -240,17 +260,22 @@ def run_method(
     sigma0: float,
     elite_frac: float,
     gs: GradientSettings,
+    adv: AdversarySettings | None = None,
 ) -> SearchRun:
-    """One run of ``method`` (:data:`METHODS`) with budget ``population x generations``:
+    """One run of ``method`` (:data:`METHODS`) with budget ``population x generations``
+    (``rollout``: the adversary with settings ``adv``, its own budget, :func:`rollout_run`):
     ``random``: that many vectors ~ N(0, sigma0^2) (the CEM's first distribution), in batches
     of ``population``; ``cem``: the cross-entropy method; ``grad_cem``: ``gs.starts`` random
     starts, ``gs.steps`` projected gradient steps on the surrogate (each iterate scored on the
     true loop), then the CEM on the true loop seeded with the best iterate (mean = it, std
     ``gs.refine_sigma0``) for the generations the remaining budget pays."""
+    if method == "rollout":
+        return rollout_run(pb, adv or AdversarySettings(), b=b, seed=seed, bound=space.dist.bound)
     total = population * generations
     bud = Budget(true_objective(pb, space), b)
     rng = np.random.default_rng(seed)
     history: tuple[Generation, ...] = ()
+    assert method in VECTOR_METHODS or method not in METHODS
     if method == "random":
         for _ in range(generations):
             bud.score(sigma0 * rng.standard_normal((population, space.dim)))
@@ -289,13 +314,71 @@ def run_method(
     return bud.run(method, seed, history)
 
 
+def rollout_run(
+    pb: Problem,
+    adv: AdversarySettings,
+    *,
+    b: Any,
+    seed: int,
+    bound: str,
+    progress: Callable[[float, float, float], None] | None = None,
+) -> SearchRun:
+    """One run of the receding-horizon adversary (:func:`~.adversary.adversary`) as a
+    :class:`SearchRun`: its best is the window max of ``||e||`` of the loop it advanced; the
+    budget at sample ``k`` is :meth:`~.adversary.AdversarySettings.sims_at`, so the first
+    violation of a level counts the budget up to the first window sample above it, and the curve
+    has one point per compiled block from the first that reaches the window (``progress``: the
+    adversary's, per simulated second)."""
+    r = adversary(pb, adv, seed=seed, bound=bound, progress=progress)
+    n = len(r.t)
+    win = r.t >= float(pb.cell.transient)
+    e_win = np.where(win, r.e, -np.inf)
+    first = []
+    for level in np.atleast_1d(b):
+        over = np.flatnonzero(e_win > float(level))
+        first.append(float(adv.sims_at(over[0], n)) if over.size else math.nan)
+    ends = r.block_end
+    keep = np.asarray([bool(win[:m].any()) for m in ends])
+    best_so_far = np.asarray([e_win[:m].max() for m in ends[keep]])
+    return SearchRun(
+        method="rollout",
+        seed=seed,
+        best=r.worst,
+        best_z=np.zeros(0),
+        sims=r.sims,
+        first_violation=tuple(first),
+        curve_sims=np.asarray(adv.sims_at(ends[keep] - 1, n), float),
+        curve_best=best_so_far,
+        wall_s=r.wall_s,
+        curve_wall_s=r.block_wall_s[keep],
+        noise_unit=r.noise_unit,
+        held=r.held,
+    )
+
+
+def best_at(runs: list[SearchRun], *, sims: float | None = None, wall_s: float | None = None) -> float:
+    """The best [m] over ``runs`` of each run's best so far once it had spent ``sims`` simulations
+    or ``wall_s`` seconds (NaN: no run had a point by then)."""
+    vals = []
+    for r in runs:
+        x = r.curve_sims if sims is not None else r.curve_wall_s
+        if x is None:
+            continue
+        limit = sims if sims is not None else wall_s
+        ok = np.asarray(x, float) <= float(limit) * (1 + 1e-9)
+        if ok.any():
+            vals.append(float(np.asarray(r.curve_best)[ok].max()))
+    return max(vals) if vals else math.nan
+
+
 @dataclass(frozen=True)
 class MethodSummary:
     """One method's runs over the seeds of one cell against one requirement (``b`` [m]):
     ``best`` [m] the best over the seeds, ``median_best`` [m] the median of the runs' bests;
     ``falsified`` of ``runs`` found a violation of ``b``; ``sims_median``: the median over the
     falsified runs of the budget to the first violation with its 95 % percentile-bootstrap CI
-    (``sims_ci_low``, ``sims_ci_high``; NaN: none)."""
+    (``sims_ci_low``, ``sims_ci_high``; NaN: none); ``budget`` the largest run's budget
+    [simulations] and ``wall_s`` [s] the median run's wall time."""
 
     method: str
     requirement: str
@@ -308,6 +391,7 @@ class MethodSummary:
     sims_ci_low: float
     sims_ci_high: float
     budget: int
+    wall_s: float = math.nan
 
     @property
     def rate(self) -> float:
@@ -334,7 +418,8 @@ def summarise(runs: list[SearchRun], *, seed: int, cell: int, k: int = 0, b: flo
         sims_median=float(med),
         sims_ci_low=float(lo),
         sims_ci_high=float(hi),
-        budget=max(r.sims for r in runs),
+        budget=int(math.ceil(max(r.sims for r in runs))),
+        wall_s=float(np.median([r.wall_s for r in runs])),
     )
 
 
@@ -389,6 +474,26 @@ class Comparison:
         pool = [r for r in self.runs if method is None or r.method == method]
         return max(pool, key=lambda r: r.best)
 
+    def methods(self) -> tuple[str, ...]:
+        """The methods compared, in :data:`METHODS` order."""
+        seen = {r.method for r in self.runs}
+        return tuple(m for m in METHODS if m in seen)
+
+    def equal_budgets(self) -> dict[str, Any]:
+        """Each method's best over its seeds at equal simulations and at equal wall time: at the
+        smallest of the methods' median run budgets ``sims`` and median run wall times ``wall_s``
+        [s] (the methods' runs are sequential, each seed a run of its own)."""
+        ms = self.methods()
+        per = {m: [r for r in self.runs if r.method == m] for m in ms}
+        sims = min(float(np.median([r.sims for r in rs])) for rs in per.values())
+        wall = min(float(np.median([r.wall_s for r in rs])) for rs in per.values())
+        return {
+            "sims": sims,
+            "wall_s": wall,
+            "at_sims": {m: best_at(rs, sims=sims) for m, rs in per.items()},
+            "at_wall": {m: best_at(rs, wall_s=wall) for m, rs in per.items()},
+        }
+
 
 def compare_methods(
     pb: Problem,
@@ -405,8 +510,11 @@ def compare_methods(
     gs: GradientSettings,
     own: np.ndarray,
     progress: Callable[[int, int, float], None] | None = None,
+    adv: AdversarySettings | None = None,
+    methods: tuple[str, ...] = METHODS,
 ) -> Comparison:
-    """Every method of :data:`METHODS` with ``seeds`` seeds (run ``j`` of method ``m`` has the
+    """Every method of ``methods`` (:data:`METHODS`; ``adv``: the adversary's settings) with
+    ``seeds`` seeds (run ``j`` of method ``m`` has the
     seed ``base_seed + 100000 (m + 1) + 1000 cell + j``) at the budget
     ``population x generations``, and first the constant-bias baseline (noise searched; ``own``:
     the vehicle's own disturbance draw, unit (3,)), whose error is the level of ``b_bias``
@@ -414,8 +522,10 @@ def compare_methods(
     bias_best, bias_z = bias_baseline(pb, space, own) if space.noise is not None else (math.nan, None)
     b = (float(b_mc), float(bias_best))
     runs: list[SearchRun] = []
-    n = len(METHODS) * seeds
+    n = len(methods) * seeds
     for mi, method in enumerate(METHODS):
+        if method not in methods:
+            continue
         for j in range(seeds):
             r = run_method(
                 method,
@@ -428,6 +538,7 @@ def compare_methods(
                 sigma0=sigma0,
                 elite_frac=elite_frac,
                 gs=gs,
+                adv=adv,
             )
             runs.append(r)
             if progress is not None:
@@ -436,5 +547,6 @@ def compare_methods(
         summarise([r for r in runs if r.method == m], seed=base_seed, cell=cell, k=k, b=b[k])
         for k in range(len(REQUIREMENTS))
         for m in METHODS
+        if m in methods
     )
     return Comparison(b=b, bias_best=bias_best, bias_z=bias_z, runs=tuple(runs), summaries=summaries)

@@ -8,7 +8,9 @@ random constant draws, at theirs, both at the cell's whole horizon; the first ca
 the next ones are the steady state); the random constant draws themselves
 (:func:`~hovercraft_jax.mc.draw_vehicles` of that many vehicles); the *gradients* of the method
 comparison (:func:`~.compare.surrogate_gradient` at the gradient starts' batch size); the
-*traces* (the full run of one realisation, :func:`~.problem.worst_trace`).  A batch of another
+*traces* (the full run of one realisation, :func:`~.problem.worst_trace`); the receding-horizon
+adversary's *blocks* (one compiled call of :mod:`.adversary` per simulated second: timed on
+the cell, its first call compiling).  A batch of another
 size ``P`` costs ``a + b P``, the line through the two measured batch sizes (one measured:
 proportional to ``P`` above it, the measured time below it, since a batch costs at least its
 loop's overhead); every distinct batch size compiles once per distinct cell structure, at the
@@ -23,17 +25,20 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import partial
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ...core.keys import vehicle_key
+from ...core.simulate import initial_state
 from ...mc import draw_vehicles
 from ...study.build import build_cell
 from ...study.estimate import Cost, compile_key, time_calls
 from ...study.parse import Study
-from .compare import GRAD_COST, METHODS, surrogate_gradient, true_objective
+from .adversary import adversary_block
+from .compare import GRAD_COST, surrogate_gradient, true_objective
 from .options import WorstCaseOptions, resolve_search
 from .problem import evaluate, make_problem, worst_trace
 from .space import constant_params
@@ -52,7 +57,8 @@ class SearchProbe:
     (``starts`` members; NaN: none), the compile times [s] of a search batch and of a
     gradient (each the first call's time less the steady call's), ``draws_s`` [s] drawing the
     random constant draws (steady), ``trace_s`` [s] one trace and ``trace_compile_s`` [s] its
-    compilation."""
+    compilation; ``block_s`` [s] one block of the adversary and ``block_compile_s`` [s] its
+    compilation (NaN: the run has no adversary)."""
 
     population: int
     pop_s: float
@@ -65,6 +71,8 @@ class SearchProbe:
     draws_s: float = 0.0
     trace_s: float = 0.0
     trace_compile_s: float = 0.0
+    block_s: float = math.nan
+    block_compile_s: float = 0.0
 
     def batch_s(self, members: int) -> float:
         """Seconds [s] of a search batch of ``members`` (module docstring)."""
@@ -109,9 +117,50 @@ def probe_search(study: Study, opts: WorstCaseOptions, i: int) -> SearchProbe:
             lambda: surrogate_gradient(pb, joint, zg, width=g.width0, temperature=g.temperature)[1]
         )
         grad_compile = max(first - grad_s, 0.0)
+    block_s, block_compile = _probe_adversary(pb, opts, joint.dist.bound) if _adversary_runs(opts) else (math.nan, 0.0)
     return SearchProbe(
-        pop, pop_s, n_fixed, fixed_s, starts, grad_s, compile_s, grad_compile, draws_s, trace_s, trace_compile
+        pop,
+        pop_s,
+        n_fixed,
+        fixed_s,
+        starts,
+        grad_s,
+        compile_s,
+        grad_compile,
+        draws_s,
+        trace_s,
+        trace_compile,
+        block_s,
+        block_compile,
     )
+
+
+def _adversary_runs(opts: WorstCaseOptions) -> int:
+    """How many adversary runs one cell makes: the comparison's seeds where it compares the
+    rollout method, one where the single search is the adversary's."""
+    if int(opts.seeds):
+        return int(opts.seeds) if "rollout" in tuple(opts.methods) else 0
+    return 1 if opts.method == "rollout" else 0
+
+
+def _blocks(pb: Any, opts: WorstCaseOptions) -> tuple[int, int]:
+    """The adversary's block length [samples] and blocks per run of the problem ``pb``."""
+    n = pb.cell.run.n_samples()
+    block = int(opts.adversary().block) or max(int(round(1.0 / float(pb.cell.run.Ts))), 1)
+    return block, -(-n // block)
+
+
+def _probe_adversary(pb: Any, opts: WorstCaseOptions, bound: str) -> tuple[float, float]:
+    """(steady seconds, compile seconds) of one adversary block of ``pb``."""
+    dtype = jnp.result_type(float)
+    st = opts.adversary()
+    block, _ = _blocks(pb, opts)
+    n = pb.cell.run.n_samples()
+    state = initial_state(pb.X0, dtype)
+    key = jax.random.key(0)
+    ks = jnp.arange(block)
+    first, steady = time_calls(lambda: adversary_block(pb, state, ks, key, st, bound, n)[1][0], repeat_s=0.0)
+    return steady, max(first - steady, 0.0)
 
 
 def _cell_work(opts: WorstCaseOptions, noise: bool) -> tuple[dict[int, int], int, set[tuple[object, ...]]]:
@@ -136,17 +185,21 @@ def _cell_work(opts: WorstCaseOptions, noise: bool) -> tuple[dict[int, int], int
             add(int(opts.random_fixed), 1)
         add(pop, gens)
     else:
+        methods = tuple(opts.methods)
         if noise:
             add(BIAS_BATCH, BIAS_BATCHES)
-        add(pop, 2 * seeds * gens)  # random and CEM
-        starts, steps = int(opts.grad_starts), int(opts.grad_steps)
-        grads = seeds * steps
-        shapes.add(("grad",))
-        add(starts, seeds * steps)  # each gradient iterate scored on the true loop
-        left = (pop * gens - steps * starts * (GRAD_COST + 1) - 1) // pop
-        if left >= 1:
-            add(1, seeds)
-            add(pop, seeds * left)
+        add(pop, sum(m in methods for m in ("random", "cem")) * seeds * gens)
+        if "grad_cem" in methods:
+            starts, steps = int(opts.grad_starts), int(opts.grad_steps)
+            grads = seeds * steps
+            shapes.add(("grad",))
+            add(starts, seeds * steps)  # each gradient iterate scored on the true loop
+            left = (pop * gens - steps * starts * (GRAD_COST + 1) - 1) // pop
+            if left >= 1:
+                add(1, seeds)
+                add(pop, seeds * left)
+    if _adversary_runs(opts):
+        shapes |= {("block",), ("trace", "held")}
     return calls, grads, shapes
 
 
@@ -155,7 +208,7 @@ def search_costs(study: Study, opts: WorstCaseOptions, chosen: Sequence[int], sp
     the compilations of the probe (made on the first cell; a run in the same process reuses them)."""
     s = study.settings
     batches: dict[int, int] = {}
-    grads = fixed = traces = 0
+    grads = fixed = traces = blocks = 0
     shapes: set[tuple[object, ...]] = set()
     probed: set[tuple[object, ...]] = set()
     for i in chosen:
@@ -167,22 +220,27 @@ def search_costs(study: Study, opts: WorstCaseOptions, chosen: Sequence[int], sp
             batches[size] = batches.get(size, 0) + k
         grads += g
         fixed += 1 if int(opts.random_fixed) else 0
-        traces += 2 + (len(METHODS) if int(opts.seeds) else 0)
+        traces += 2 + (len(tuple(opts.methods)) if int(opts.seeds) else 0)
+        if _adversary_runs(opts):
+            pb = make_problem(cell, seed=s.seed, cell_index=i, vehicle=int(opts.vehicle))
+            blocks += _adversary_runs(opts) * _blocks(pb, opts)[1]
         shapes |= {(structure, *x) for x in sh}
         if not probed:
             v = "noise" if noise else "key"
             probed = {(structure, "eval", v, int(opts.population)), (structure, "eval", "key", int(opts.random_fixed))}
             probed |= {(structure, "trace", "key")} | ({(structure, "grad")} if math.isfinite(sp.grad_s) else set())
+            probed |= {(structure, "block")} if math.isfinite(sp.block_s) else set()
     fresh = shapes - probed
     n_grad = sum(1 for x in fresh if x[1] == "grad")
     n_trace = sum(1 for x in fresh if x[1] == "trace")
+    n_block = sum(1 for x in fresh if x[1] == "block")
     calls = sum(batches.values())
     costs = [
         Cost(
             "search batches",
             calls,
             sum(k * sp.batch_s(size) for size, k in batches.items()) / max(calls, 1),
-            len(fresh) - n_grad - n_trace,
+            len(fresh) - n_grad - n_trace - n_block,
             sp.eval_compile_s,
         ),
         Cost("traces", traces, sp.trace_s, n_trace, sp.trace_compile_s),
@@ -191,4 +249,6 @@ def search_costs(study: Study, opts: WorstCaseOptions, chosen: Sequence[int], sp
         costs.append(Cost("random constant draws", fixed, sp.fixed_s + sp.draws_s))
     if grads:
         costs.append(Cost("gradients", grads, sp.grad_s, n_grad, sp.grad_compile_s))
+    if blocks:
+        costs.append(Cost("rollout blocks", blocks, sp.block_s, n_block, sp.block_compile_s))
     return tuple(costs)

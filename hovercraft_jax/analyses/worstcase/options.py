@@ -11,11 +11,12 @@ from typing import Any
 
 import numpy as np
 
-from ...core.checks import Interval, Predicate, field_check, param
+from ...core.checks import Choice, Interval, Predicate, field_check, param
 from ...core.params import POSITIVE
 from ...study.reading import layered_options, read_layer
 from ...study.schema import BOOL, FigureSettings, StudyError, defaults_of
-from .compare import GradientSettings
+from .adversary import CONTINUATIONS, AdversarySettings
+from .compare import METHODS, GradientSettings
 from .space import JointSpace, NoiseSpace, SearchSpace, frequency_error
 
 __all__ = [
@@ -34,6 +35,13 @@ _CELLS = field_check(FigureSettings, "bands")
 _SPACE = defaults_of(SearchSpace)
 _NOISE = defaults_of(NoiseSpace)
 _GRAD = GradientSettings()
+_ADV = AdversarySettings()
+#: the single search's methods (seeds = 0)
+SINGLE_METHODS = ("cem", "rollout")
+_METHODS = Predicate(
+    lambda v: isinstance(v, (list, tuple)) and len(v) > 0 and all(m in METHODS for m in v) and len(set(v)) == len(v),
+    "a non-empty list of distinct methods from " + ", ".join(repr(m) for m in METHODS),
+)
 _RATE = Interval(0, low_open=True)
 #: the allowed ``search`` lists: what the worst-case search varies
 SEARCH_CHOICES = (("disturbance",), ("disturbance", "noise"))
@@ -104,6 +112,16 @@ class WorstCaseOptions:
     width_min: float = param(_GRAD.width_min, _RATE, doc="surrogate width at the last step")
     temperature: float = param(_GRAD.temperature, _RATE, doc="log-sum-exp temperature [m]")
     refine_sigma0: float = param(_GRAD.refine_sigma0, _RATE, doc="CEM std after the gradient")
+    method: str = param("cem", Choice(SINGLE_METHODS), doc="the single search's method (seeds = 0)")
+    methods: tuple[str, ...] = param(METHODS, _METHODS, doc="the methods the comparison runs (seeds > 0)")
+    rollout_horizon: int = param(
+        _ADV.horizon, Interval(1, low_open=False, integer=True), doc="rollout: look-ahead [samples]"
+    )
+    rollout_interior: int = param(_ADV.interior, _COUNT, doc="rollout: random interior noise candidates per sample")
+    rollout_directions: int = param(_ADV.directions, _COUNT, doc="rollout: planar disturbance directions")
+    rollout_continuation: str = param(
+        _ADV.continuation, Choice(CONTINUATIONS), doc="rollout: the look-ahead's policy after the candidate"
+    )
 
     def space(self, span: float) -> SearchSpace:
         """The search space of these options over ``span`` seconds (the run's duration)."""
@@ -140,6 +158,15 @@ class WorstCaseOptions:
             width_min=float(self.width_min),
             temperature=float(self.temperature),
             refine_sigma0=float(self.refine_sigma0),
+        )
+
+    def adversary(self) -> AdversarySettings:
+        """The receding-horizon adversary's settings."""
+        return AdversarySettings(
+            horizon=int(self.rollout_horizon),
+            interior=int(self.rollout_interior),
+            directions=int(self.rollout_directions),
+            continuation=self.rollout_continuation,
         )
 
     def as_dict(self) -> dict[str, Any]:

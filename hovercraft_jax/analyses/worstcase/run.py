@@ -29,10 +29,19 @@ from ...study.run_folder import STUDY_FILE, Run, RunFolderError, load_run
 from ...study.sweep import run_cell_config
 from .cem import Generation, cem
 from .cem import stalled as search_stalled
-from .compare import METHODS, REQUIREMENT_FACTOR, REQUIREMENTS, Comparison, compare_methods, true_objective
+from .compare import (
+    REQUIREMENT_FACTOR,
+    REQUIREMENTS,
+    Comparison,
+    SearchRun,
+    compare_methods,
+    rollout_run,
+    true_objective,
+)
 from .options import WorstCaseOptions, resolve_search, worstcase_options
 from .problem import Trace, evaluate, make_problem, trace_of, worst_trace
-from .space import constant_params, decode_joint
+from .realisation import Realisation, check_admissible, disturbance_arrays, realisation_of
+from .space import constant_params
 
 __all__ = [
     "Quantiles",
@@ -48,8 +57,6 @@ __all__ = [
     "read_worstcase_rows",
 ]
 
-#: the stored parameters of a parametric disturbance
-_PARAMS = ("pieces", "value", "amp", "freq", "phase", "hold")
 #: the tables of a worst-case run folder (the last two only with a method comparison)
 TABLES = ("worstcase.csv", "history.csv", "runs.csv", "curves.csv")
 
@@ -70,18 +77,6 @@ class Quantiles:
 
 
 @dataclass(frozen=True)
-class Realisation:
-    """A stored admissible realisation: search vector ``z``, its decoded (unbatched)
-    ``disturbance``, its unit noise (samples, 6) (``None``: the vehicle's key noise) and
-    ``worst`` [m], the window max of ||e|| of its replay (:func:`replay`)."""
-
-    z: np.ndarray
-    disturbance: Disturbance
-    noise: np.ndarray | None
-    worst: float
-
-
-@dataclass(frozen=True)
 class CellResult:
     """One cell's search and its comparisons.
 
@@ -97,7 +92,8 @@ class CellResult:
     vehicle's key noise); comparison: the method comparison (``None``: one CEM search, then
     worst_found is the search's score, else the replayed window max of z); methods: each
     method's best realisation; draws: the vehicle's fixed draws (name -> array); search: what
-    was searched (``("disturbance",)`` or ``("disturbance", "noise")``).
+    was searched (``("disturbance",)`` or ``("disturbance", "noise")``); worst_search [m]: the
+    search's own value of the stored worst (worst_found is its replay's, where it is replayed).
     """
 
     cell: int
@@ -125,6 +121,7 @@ class CellResult:
     methods: dict[str, Realisation] = dataclasses.field(default_factory=dict)
     draws: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
     search: tuple[str, ...] = ("disturbance",)
+    worst_search: float = math.nan
 
     @property
     def start_best(self) -> float:
@@ -168,17 +165,24 @@ class CellResult:
         if c is None:
             return {}
         mc_max = self.mc.max
+        eq = c.equal_budgets()
         cols: dict[str, Any] = {
+            "worst_search": self.worst_search,
             "b_mc": c.b[0],
             "b_bias": c.b[1],
             "bias_best": c.bias_best,
             "ratio_bias": float(self.worst_found / c.bias_best) if c.bias_best > 0 else math.nan,
+            "equal_sims": eq["sims"],
+            "equal_wall_s": eq["wall_s"],
         }
-        for m in METHODS:
+        for m in c.methods():
             worst = self.methods[m].worst
             cols[f"{m}_worst"] = worst
+            cols[f"{m}_search_worst"] = self.methods[m].search_worst
             cols[f"{m}_ratio_mc_max"] = float(worst / mc_max) if mc_max > 0 else math.nan
             cols[f"{m}_ratio_bias"] = float(worst / c.bias_best) if c.bias_best > 0 else math.nan
+            cols[f"{m}_at_equal_sims"] = eq["at_sims"][m]
+            cols[f"{m}_at_equal_wall"] = eq["at_wall"][m]
         for sm in c.summaries:
             p = f"{sm.method}_{sm.requirement}"
             cols.update(
@@ -186,6 +190,7 @@ class CellResult:
                     f"{sm.method}_median_best": sm.median_best,
                     f"{sm.method}_runs": sm.runs,
                     f"{sm.method}_budget": sm.budget,
+                    f"{sm.method}_wall_s": sm.wall_s,
                     f"{p}_falsified": sm.falsified,
                     f"{p}_rate": sm.rate,
                     f"{p}_sims_median": sm.sims_median,
@@ -206,6 +211,7 @@ class CellResult:
                 "seed": r.seed,
                 "best": r.best,
                 "sims": r.sims,
+                "wall_s": r.wall_s,
                 **{f"first_violation_{q}": v for q, v in zip(REQUIREMENTS, r.first_violation, strict=True)},
             }
             for r in self.comparison.runs
@@ -216,9 +222,16 @@ class CellResult:
         if self.comparison is None:
             return []
         return [
-            {"cell": self.cell, "method": r.method, "seed": r.seed, "sims": int(n), "best": float(v)}
+            {
+                "cell": self.cell,
+                "method": r.method,
+                "seed": r.seed,
+                "sims": float(n),
+                "best": float(v),
+                "wall_s": float(w),
+            }
             for r in self.comparison.runs
-            for n, v in zip(r.curve_sims, r.curve_best, strict=True)
+            for n, v, w in zip(r.curve_sims, r.curve_best, _walls(r), strict=True)
         ]
 
     def history_rows(self) -> list[dict[str, Any]]:
@@ -227,7 +240,6 @@ class CellResult:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The content of ``worst_cellNNN.npz``."""
-        d = self.disturbance
         return {
             "z": self.z,
             "t": self.trace.t,
@@ -237,13 +249,8 @@ class CellResult:
             "p_ref": self.trace.p_ref,
             "e_random_vehicle": self.trace0.e,
             "delta_random_vehicle": self.trace0.delta,
-            "pieces": np.asarray(d.pieces),
-            "value": np.asarray(d.value),
-            "amp": np.asarray(d.amp),
-            "freq": np.asarray(d.freq),
-            "phase": np.asarray(d.phase),
+            **disturbance_arrays(self.disturbance),
             "level": self.level,
-            "hold": np.asarray(d.hold),
             "bound": np.asarray(self.bound),
             "mc_ult": self.mc_ult,
             **self._realisation_arrays(),
@@ -257,9 +264,10 @@ class CellResult:
         if self.noise is not None:
             out["noise_unit"] = self.noise
         for m, r in self.methods.items():
-            d = r.disturbance
             out.update({f"{m}.z": r.z, f"{m}.worst": np.asarray(r.worst)})
-            out.update({f"{m}.{k}": np.asarray(getattr(d, k)) for k in _PARAMS})
+            if math.isfinite(r.search_worst):
+                out[f"{m}.search_worst"] = np.asarray(r.search_worst)
+            out.update({f"{m}.{k}": v for k, v in disturbance_arrays(r.disturbance).items()})
             if r.noise is not None:
                 out[f"{m}.noise_unit"] = r.noise
         if self.comparison is not None:
@@ -268,6 +276,11 @@ class CellResult:
                 out["bias_z"] = self.comparison.bias_z
                 out["bias_best"] = np.asarray(self.comparison.bias_best)
         return out
+
+
+def _walls(r: SearchRun) -> np.ndarray:
+    """A run's wall time at each curve point [s] (NaN where it was not recorded)."""
+    return np.full(len(r.curve_sims), math.nan) if r.curve_wall_s is None else r.curve_wall_s
 
 
 def _unit(value: np.ndarray, level: np.ndarray) -> np.ndarray:
@@ -308,18 +321,26 @@ def search_cell(
     joint = opts.joint(s.duration, noise_amp)
     own = np.asarray(draw_vehicles(vehicle_key(s.seed, i, int(opts.vehicle))[None], cell)[2].value[0], float)
     own_unit = _unit(own, level)
-    best_z, best_score, history, comp = _search(pb, joint, opts, i, z_fixed, own_unit, mcq, progress)
-    tr = worst_trace(pb, joint, best_z)
+    best, history, comp = _search(pb, joint, opts, i, z_fixed, own_unit, mcq, progress)
+    dist, noise = realisation_of(pb, joint, best)
+    tr = trace_of(pb, dist, None if noise is None else noise[0])
     tr0 = worst_trace(pb, space, constant_params(space, own_unit[None])[0])  # its own Monte Carlo draw
-    n, Ts = cell.run.n_samples(), cell.run.Ts
-    dist, noise = decode_joint(joint, jnp.asarray(best_z[None], dtype), pb.level, n, Ts)
     win = tr.t >= float(s.transient)
     methods = {} if comp is None else _method_realisations(pb, joint, comp, win)
+    top = Realisation(
+        z=best.best_z,
+        disturbance=jax.tree.map(lambda a: np.asarray(a[0]), dist),
+        noise=None if noise is None else np.asarray(noise[0]),
+        worst=float(tr.e[win].max()),
+        search_worst=float(best.best),
+    )
+    check_admissible(pb, space.bound, {"worst": top, **methods})
+    replayed = comp is not None or best.held is not None
     return CellResult(
         cell=i,
         values=dict(values),
         label=cell_label(values, i),
-        worst_found=float(tr.e[win].max()) if comp is not None else best_score,
+        worst_found=top.worst if replayed else float(best.best),
         worst_trace_max=float(tr.e[win].max()),
         mc_vehicles=int(mc_ok.size),
         mc_diverged=int((~mc_ok).sum()),
@@ -330,13 +351,14 @@ def search_cell(
         evals=int(opts.population) * int(opts.generations),
         wall_s=time.perf_counter() - t0,
         history=history,
-        z=best_z,
-        disturbance=jax.tree.map(lambda a: np.asarray(a[0]), dist),
+        z=best.best_z,
+        disturbance=top.disturbance,
         level=level,
         bound=space.bound,
         trace=tr,
         trace0=tr0,
-        noise=None if noise is None else np.asarray(noise[0]),
+        noise=top.noise,
+        worst_search=top.search_worst,
         comparison=comp,
         methods=methods,
         draws=_draws(pb),
@@ -353,10 +375,15 @@ def _search(
     own_unit: np.ndarray,
     mcq: Quantiles,
     progress: Callable[[int, int, float], None] | None,
-) -> tuple[np.ndarray, float, tuple[Generation, ...], Comparison | None]:
-    """Cell ``i``'s search over ``joint``: one CEM search (seeds = 0; seeded with the random
-    constant draws ``z_fixed``, zero noise) or the method comparison; returns (best z, its score
-    [m], the CEM history, the comparison or ``None``)."""
+) -> tuple[SearchRun, tuple[Generation, ...], Comparison | None]:
+    """Cell ``i``'s search over ``joint``: one search of ``opts.method`` (seeds = 0; the CEM seeded
+    with the random constant draws ``z_fixed``, zero noise) or the method comparison; returns (the
+    best run, the CEM history, the comparison or ``None``)."""
+    seed = int(opts.search_seed) + 1000 * i
+    if int(opts.seeds) == 0 and opts.method == "rollout":
+        b = (REQUIREMENT_FACTOR * mcq.max,)
+        r = rollout_run(pb, opts.adversary(), b=b, seed=seed, bound=joint.dist.bound, progress=_second_bar(progress))
+        return r, (), None
     if int(opts.seeds) == 0:  # one CEM search (the noise part of the seeding draws is zero noise)
         init = None
         if opts.seeded and z_fixed is not None:
@@ -368,11 +395,12 @@ def _search(
             generations=int(opts.generations),
             elite_frac=float(opts.elite_frac),
             sigma0=float(opts.sigma0),
-            seed=int(opts.search_seed) + 1000 * i,
+            seed=seed,
             init_population=init,
             callback=None if progress is None else _progress_callback(progress, int(opts.generations)),
         )
-        return res.best_z, float(res.best_score), res.history, None
+        one = SearchRun("cem", seed, float(res.best_score), res.best_z, 0, (), np.zeros(0), np.zeros(0))
+        return one, res.history, None
     comp = compare_methods(
         pb,
         joint,
@@ -387,28 +415,36 @@ def _search(
         gs=opts.gradient(),
         own=own_unit,
         progress=progress,
+        adv=opts.adversary(),
+        methods=tuple(opts.methods),
     )
-    best = comp.best_run()
-    history = next(r.history for r in comp.runs if r.method == "cem")
-    return best.best_z, float(best.best), history, comp
+    history = next((r.history for r in comp.runs if r.method == "cem"), ())
+    return comp.best_run(), history, comp
 
 
 def _method_realisations(pb: Any, joint: Any, comp: Comparison, win: np.ndarray) -> dict[str, Realisation]:
     """Each method's best over the seeds, replayed on the true loop (``win``: the window samples)."""
-    dtype = jnp.result_type(float)
-    n, Ts = pb.cell.run.n_samples(), pb.cell.run.Ts
     methods = {}
-    for m in METHODS:
-        zm = comp.best_run(m).best_z
-        dm, nm = decode_joint(joint, jnp.asarray(zm[None], dtype), pb.level, n, Ts)
+    for m in comp.methods():
+        best = comp.best_run(m)
+        dm, nm = realisation_of(pb, joint, best)
         trm = trace_of(pb, dm, None if nm is None else nm[0])
         methods[m] = Realisation(
-            z=zm,
+            z=best.best_z,
             disturbance=jax.tree.map(lambda a: np.asarray(a[0]), dm),
             noise=None if nm is None else np.asarray(nm[0]),
             worst=float(trm.e[win].max()),
+            search_worst=float(best.best),
         )
     return methods
+
+
+def _second_bar(progress: Callable[[int, int, float], None] | None) -> Callable[[float, float, float], None] | None:
+    """The adversary's progress (simulated seconds) as the search's ``progress(step, steps, best)``."""
+    if progress is None:
+        return None
+    # before the window there is no worst yet: NaN, not -inf
+    return lambda t, T, best: progress(int(round(t)), int(round(T)), best if math.isfinite(best) else math.nan)
 
 
 def cell_search(study: Study, opts: WorstCaseOptions, i: int) -> tuple[str, ...]:
