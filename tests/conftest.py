@@ -22,7 +22,9 @@ except ModuleNotFoundError as exc:  # the tests run in a Python without the proj
 #: under pytest's cache folder: a fresh clone starts empty, an edit loop reuses what it compiled
 COMPILATION_CACHE = Path(__file__).resolve().parents[1] / ".pytest_cache" / "jax-compilation-cache"
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(COMPILATION_CACHE))  # inherited by subprocesses
-os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.2")
+# every program, however quick to compile: a fresh process (the subprocess tests, the journey) then
+# loads what another compiled, the small op-by-op programs included, instead of compiling it anew
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
 jax.config.update("jax_compilation_cache_dir", os.environ["JAX_COMPILATION_CACHE_DIR"])
 jax.config.update(
     "jax_persistent_cache_min_compile_time_secs", float(os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"])

@@ -9,6 +9,7 @@ depend on the chunk it runs in.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,7 +29,7 @@ from ..core.disturbances import (
 from ..core.keys import STREAMS, stream
 from ..core.params import Gains, RunSettings, VehicleParams
 from ..core.plant import Actuator
-from ..core.reference import flat_reference
+from ..core.reference import as_trajectory, flat_reference
 from ..core.simulate import Scenario
 from ..core.threefry import derive_words, key_words, words_to_uniform
 
@@ -224,11 +225,26 @@ def vehicle_from_uniforms(f: VehicleUniforms, cell: Cell) -> tuple[VehicleParams
     return veh, gains, dist, X0
 
 
-def draw_vehicles(keys: jax.Array, cell: Cell) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
-    """Draw vehicles, gains, disturbances and initial states for ``keys`` (one per vehicle; the
-    plants about ``cell.plant``, or ``cell.vehicle`` without one)."""
+def with_trajectory(cell: Cell) -> Cell:
+    """``cell`` with its reference as a trajectory pytree (:func:`~hovercraft_jax.core.reference.as_trajectory`):
+    a plain function ``t -> (x, y)`` or one returning a tuple works as ``Cell.reference`` (and
+    the cell can then be an argument of a compiled function)."""
+    ref = as_trajectory(cell.reference)
+    return cell if ref is cell.reference else dataclasses.replace(cell, reference=ref)
+
+
+@jax.jit
+def _draw_vehicles(keys: jax.Array, cell: Cell) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
     dtype = jnp.result_type(float)
     return jax.vmap(lambda key: vehicle_from_uniforms(vehicle_uniforms(key, dtype), cell))(keys)
+
+
+def draw_vehicles(keys: jax.Array, cell: Cell) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
+    """Draw vehicles, gains, disturbances and initial states for ``keys`` (one per vehicle; the
+    plants about ``cell.plant``, or ``cell.vehicle`` without one).  One compiled program, as
+    inside the Monte Carlo's chunk (op by op, the sinusoid frequencies' last bit could differ from
+    the chunk's, and every new batch size would compile each operation anew)."""
+    return _draw_vehicles(keys, with_trajectory(cell))
 
 
 def actuator_from_uniforms(f_fans: Any, cell: Cell) -> Actuator | None:
@@ -248,12 +264,18 @@ def actuator_from_uniforms(f_fans: Any, cell: Cell) -> Actuator | None:
     )
 
 
-def draw_actuators(keys: jax.Array, cell: Cell) -> Actuator | None:
-    """Per-vehicle fan time constants and thrust-magnitude errors (``None`` if ideal)."""
-    if cell.actuator is None:
-        return None
+@jax.jit
+def _draw_actuators(keys: jax.Array, cell: Cell) -> Actuator:
     dtype = jnp.result_type(float)
     return jax.vmap(lambda key: actuator_from_uniforms(vehicle_uniforms(key, dtype).fans, cell))(keys)
+
+
+def draw_actuators(keys: jax.Array, cell: Cell) -> Actuator | None:
+    """Per-vehicle fan time constants and thrust-magnitude errors (``None`` if ideal); one
+    compiled program, as :func:`draw_vehicles`."""
+    if cell.actuator is None:
+        return None
+    return _draw_actuators(keys, with_trajectory(cell))
 
 
 def uniforms_scenario(f: VehicleUniforms, cell: Cell) -> tuple[Scenario, jax.Array]:

@@ -23,10 +23,18 @@ from jax.sharding import PartitionSpec as P
 
 from ..core.disturbances import sample_noise_words
 from ..core.keys import stream, vehicle_key
-from ..core.reference import as_trajectory, wrap
+from ..core.reference import wrap
 from ..core.simulate import Scenario, SimState, StepOutput, initial_state, scenario_axes, simulate_batch, step
 from ..core.threefry import key_words
-from .draws import GAIN_FIELDS, VEHICLE_FIELDS, Cell, cell_scenario, uniforms_scenario, vehicle_uniforms
+from .draws import (
+    GAIN_FIELDS,
+    VEHICLE_FIELDS,
+    Cell,
+    cell_scenario,
+    uniforms_scenario,
+    vehicle_uniforms,
+    with_trajectory,
+)
 from .inputs import NOISE_COLUMN, VehicleInputs, mixed_uniforms
 from .metrics import Metrics, init_metrics, last_exceed_update, update_metrics
 
@@ -55,13 +63,6 @@ GRID_BLOCK = 25
 #: the vehicle axis last, so every component is one contiguous vector
 _STATE_AXES = SimState(X=1, held1=0, held2=0, prev_pose=1, pending=1, force=1)
 _OUT_AXES = StepOutput(t=None, X=1, p_ref=None, theta_r=None, theta_d=0, theta_err=0, Fs=0, Fp=0, sign_u1=0, sign_u2=0)
-
-
-def with_trajectory(cell: Cell) -> Cell:
-    """``cell`` with its reference as a trajectory pytree (:func:`~hovercraft_jax.core.reference.as_trajectory`):
-    a plain function ``t -> (x, y)`` or one returning a tuple works as ``Cell.reference``."""
-    ref = as_trajectory(cell.reference)
-    return cell if ref is cell.reference else dataclasses.replace(cell, reference=ref)
 
 
 def trace_count() -> int:

@@ -78,9 +78,12 @@ class Step:
     wall_s: float
 
 
-def _env(cache: Path) -> dict[str, str]:
+def _env() -> dict[str, str]:
+    """A user's environment (no JAX_* or HOVERCRAFT_* setting) but for the tests' compilation cache:
+    the steps share compiled programs (every one: no minimum compile time), never results."""
     env = {k: v for k, v in os.environ.items() if not k.startswith(("JAX_", "HOVERCRAFT_"))}
-    env["JAX_COMPILATION_CACHE_DIR"] = str(cache)  # the steps share compiled programs, not results
+    env["JAX_COMPILATION_CACHE_DIR"] = os.environ["JAX_COMPILATION_CACHE_DIR"]
+    env["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0"
     return env
 
 
@@ -129,7 +132,7 @@ def journey(tmp_path_factory) -> tuple[Path, dict[str, Step]]:
     """Run every stage, its steps two at a time (the machine's two cores: each step is mostly
     one compiling thread), and return the folder and each step's result."""
     d = tmp_path_factory.mktemp("user")
-    env = _env(d / "jax-cache")
+    env = _env()
     steps: dict[str, Step] = {}
     for i, stage in enumerate(_stages()):
         if i == 2:

@@ -87,3 +87,30 @@ def test_a_spread_draw_from_its_uniform_is_the_jax_random_draw(dtype, x64):
             )(keys)
             assert got.dtype == want.dtype == dtype
             np.testing.assert_array_equal(np.asarray(got).view(np.uint8), np.asarray(want).view(np.uint8))
+
+
+def test_draw_vehicles_gives_the_monte_carlo_chunk_s_draws_bit_for_bit():
+    """The radius study's R = 0.8 m cell, whose start evaluated op by op differs from the chunk's in
+    the last bit (as the worst-case search once drew its vehicle): one compiled draw equals the
+    chunk's, leaf by leaf, for the start, plant, gains and disturbance the chunk reports."""
+    import dataclasses
+    from pathlib import Path
+
+    from hovercraft_jax.analyses.study_file import load_study_file
+    from hovercraft_jax.analyses.worstcase import make_problem
+    from hovercraft_jax.mc import draw_vehicles, run_cell
+    from hovercraft_jax.study.build import build_cell
+
+    study = load_study_file(Path(__file__).resolve().parents[2] / "studies" / "radius.toml")
+    s = study.settings
+    cell = build_cell(study.cells()[0], s)
+    cell = dataclasses.replace(cell, run=dataclasses.replace(cell.run, duration=4 * cell.run.Ts))
+    res = run_cell(cell, seed=s.seed, cell_index=0, vehicles=4, chunk=4)
+    keys = jax.vmap(lambda i: vehicle_key(s.seed, 0, i))(jnp.arange(4))
+    veh, gains, dist, X0 = draw_vehicles(keys, cell)
+    np.testing.assert_array_equal(np.asarray(X0), res["X0"])
+    np.testing.assert_array_equal(np.asarray(dist.value), res["disturbance"])
+    np.testing.assert_array_equal(np.asarray(dist.freq), res["dist_freq"])
+    np.testing.assert_array_equal(np.asarray(veh.m), res["vehicle.m"])
+    np.testing.assert_array_equal(np.asarray(gains.lam), res["gains.lam"])
+    np.testing.assert_array_equal(np.asarray(make_problem(cell, seed=s.seed, cell_index=0).X0), res["X0"][0])
