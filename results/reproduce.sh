@@ -33,6 +33,13 @@ run hovercraft-mc tune studies/tune_pareto.toml --pareto --out results/tune/pare
 run hovercraft-mc sensitivity studies/sensitivity.toml --out results/sensitivity --force
 run hovercraft-mc sensitivity studies/sensitivity_fan_lag.toml --out results/sensitivity/fan_lag --force
 run hovercraft-mc sensitivity studies/sensitivity_grouped.toml --out results/sensitivity/grouped --force
+run hovercraft-mc sweep studies/sigma_delta.toml --out results/controllers/radius --force
+run hovercraft-mc sweep studies/sigma_delta_fan_lag.toml --out results/controllers/fan_lag --force
+run hovercraft-mc tune studies/sigma_delta_tune.toml --out results/controllers/tune --force
 run hovercraft-mc check-theorem6 --out results/theorem6 --worst-case results/worstcase --tail results/tail --force
+mkdir -p results/reports
+run hovercraft-mc report results/radius --out results/reports/radius.html --force
+run hovercraft-mc report results/theorem6 --out results/reports/theorem6.html --force
+run hovercraft-mc report results/tune/experiment --out results/reports/tune_experiment.html --force
 for d in results/radius results/noise; do run hovercraft-mc verify "$d"; done
 run hovercraft-mc bench --out results/bench --force  # one folder per machine: another machine, another --out

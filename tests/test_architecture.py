@@ -3,8 +3,10 @@
 Read from the source with ``ast`` (nothing is imported), counting imports inside functions.
 Layers, lowest first: ``util`` < ``core`` < ``mc`` < ``study`` < ``analyses`` < ``perf`` (the
 measurement tooling: only ``cli`` imports it); ``figures``
-sees only ``util`` (data in, PNG out); ``cli`` and the package's ``__init__`` may import
-anything; ``oracle`` imports nothing from the package (its independence is its purpose).
+sees only ``util`` (data in, PNG out); ``report`` reads run folders through ``study`` (and
+``util``) only: it renders what a run wrote and never simulates; ``cli`` and the package's
+``__init__`` may import anything; ``oracle`` imports nothing from the package (its independence
+is its purpose).
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ ALLOWED = {
     "analyses": {"util", "core", "mc", "study", "oracle"},
     "perf": {"util", "core", "mc", "study", "analyses", "oracle"},
     "figures": {"util"},
-    "cli": {"util", "core", "mc", "study", "analyses", "perf", "figures", "oracle", "__init__"},
+    "report": {"util", "study"},
+    "cli": {"util", "core", "mc", "study", "analyses", "perf", "figures", "report", "oracle", "__init__"},
     "oracle": set(),
     "__init__": {"util", "core", "mc", "study", "analyses"},
 }
@@ -289,3 +292,21 @@ def test_the_issue_number_pattern_finds_what_it_should() -> None:
     misses = ["Table 2 (19)", "claim 3 of Theorem 6", "color #1f77b4", "x[#] = 5", "Remark 7 front"]
     assert all(_ISSUE.search(h) for h in hits), [h for h in hits if not _ISSUE.search(h)]
     assert not any(_ISSUE.search(m) for m in misses), [m for m in misses if _ISSUE.search(m)]
+
+
+#: the study modules a report may read through: the run-folder API and its readers (never the
+#: modules that build cells or run them)
+REPORT_READS = {"hovercraft_jax.study.run_folder", "hovercraft_jax.study.reading", "hovercraft_jax.study.folder_lock"}
+
+
+def test_report_reads_run_folders_only() -> None:
+    """The report renders what a run wrote: from the study layer it imports the run-folder API only."""
+    bad = [
+        f"{p.relative_to(ROOT)}:{line}: {target}"
+        for m, p in MODULES.items()
+        if _layer(m) == "report"
+        for target, _, line in _imports(p)
+        if target != "<external>" and _layer(_resolve(target)) == "study" and _resolve(target) not in REPORT_READS
+    ]
+    assert not bad, "the report imports more of the study layer than the run-folder API:\n" + "\n".join(bad)
+    assert any(_layer(m) == "report" for m in MODULES)

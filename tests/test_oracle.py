@@ -126,7 +126,7 @@ def _jax_step(keys, state, ks, sc):
         prev = jnp.where(k == 0, meas[:3], st.prev_pose)
         vel = velocity_estimate(meas, prev, Ts, s.run.velocity)
         ref = flat_reference(s.reference, t, s.model, s.run.family)
-        return cascade_control(meas[:3], vel, ref, s.gains, s.model, st.held1, st.held2)
+        return cascade_control(meas[:3], vel, ref, s.gains, s.model, *st.memory)  # the paper law's (held1, held2)
 
     new, rec = jax.vmap(step, in_axes=(0, 0, 0, _AXES))(keys, state, ks, sc)
     return new, rec, jax.vmap(control, in_axes=(0, 0, 0, _AXES))(keys, state, ks, sc)
@@ -174,8 +174,7 @@ def test_step_matches_jax(kind, velocity, dist_model):
         )
         jstate = dataclasses.replace(
             jax.vmap(initial_state)(jnp.asarray(X)),
-            held1=jnp.asarray(held1),
-            held2=jnp.asarray(held2),
+            memory=(jnp.asarray(held1), jnp.asarray(held2)),
             prev_pose=jnp.asarray(prev),
         )
         jnew, jrec, jout = _tree_np(_jax_step(keys, jstate, jnp.asarray(ks), sc))
@@ -193,8 +192,8 @@ def test_step_matches_jax(kind, velocity, dist_model):
             disturbance=dist,
         )
         np.testing.assert_allclose(onew.X, jnew.X, rtol=0, atol=ATOL_STEP)
-        np.testing.assert_array_equal(onew.held1, jnew.held1)
-        np.testing.assert_array_equal(onew.held2, jnew.held2)
+        np.testing.assert_array_equal(onew.held1, jnew.memory[0])
+        np.testing.assert_array_equal(onew.held2, jnew.memory[1])
         np.testing.assert_allclose(onew.prev_pose, jnew.prev_pose, rtol=0, atol=ATOL_STEP)
         for name in ("Fs", "Fp", "sign_u1", "sign_u2"):
             np.testing.assert_array_equal(orec[name], getattr(jrec, name), err_msg=name)

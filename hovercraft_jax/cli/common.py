@@ -38,6 +38,8 @@ __all__ = [
     "command_seconds",
     "human_bytes",
     "human_seconds",
+    "add_cluster_options",
+    "cluster_options",
 ]
 
 
@@ -328,3 +330,65 @@ def positive_count(name: str, value: int | None) -> None:
     """Refuse ``--name`` < 1 (None: not given)."""
     if value is not None and value < 1:
         raise UsageError(f"--{name} = {value}: allowed is an integer >= 1")
+
+
+def add_cluster_options(p: argparse.ArgumentParser) -> None:
+    """``--scheduler ADDRESS`` / ``--workers N`` (one of them) and ``--block B``: the cells' blocks
+    run as tasks on a Dask cluster (the ``cluster`` extra; docs/how-to/cluster.md), this process
+    alone writing the output folder."""
+    g = p.add_argument_group('cluster (pip install "hovercraft-jax[cluster]"; docs/how-to/cluster.md)')
+    g.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run the cells as tasks on the Dask scheduler at ADDRESS (tcp://host:8786; started with "
+        "`dask scheduler` and `dask worker`, dask-jobqueue, ...); this process writes every file",
+    )
+    g.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run the cells as tasks on a local Dask cluster of N worker processes (one thread each, each "
+        "with its share of the CPU devices)",
+    )
+    g.add_argument(
+        "--block",
+        type=int,
+        default=None,
+        metavar="B",
+        help="with --scheduler/--workers: the most vehicles per task (default: the chunk); a larger cell "
+        "is split into blocks that run in parallel (the results are the same, bit for bit)",
+    )
+
+
+def cluster_options(args: argparse.Namespace, *, group: bool = False) -> Any:
+    """The :class:`~hovercraft_jax.study.cluster.ClusterOptions` of :func:`add_cluster_options`
+    (None: neither option given); :class:`UsageError` for both, a count < 1, ``--block`` alone, an
+    address that is not ``[PROTOCOL://]HOST:PORT``, or with ``group`` (a ``jax.distributed`` process
+    group is set up: one or the other)."""
+    from ..study.cluster import ClusterOptions  # the study layer loads JAX: only when asked
+
+    positive_count("workers", args.workers)
+    positive_count("block", args.block)
+    if args.scheduler is not None and args.workers is not None:
+        raise UsageError(
+            f"--scheduler = {args.scheduler!r} with --workers = {args.workers}: allowed is one of them "
+            "(an existing scheduler, or a local cluster of N workers)"
+        )
+    if args.scheduler is None and args.workers is None:
+        if args.block is not None:
+            raise UsageError(f"--block = {args.block}: allowed only with --scheduler or --workers")
+        return None
+    if args.scheduler is not None:
+        _, _, port = args.scheduler.rpartition("://")[2].rpartition(":")
+        if not (port.isdigit() and 1 <= int(port) <= 65535):
+            raise UsageError(
+                f"--scheduler = {args.scheduler!r}: allowed is [PROTOCOL://]HOST:PORT, e.g. tcp://host:8786"
+            )
+    if group:
+        raise UsageError(
+            "--scheduler/--workers with a multi-process run (HOVERCRAFT_NUM_PROCESSES set): allowed is one "
+            "of them (Dask tasks, or one jax.distributed program)"
+        )
+    return ClusterOptions(scheduler=args.scheduler, workers=args.workers, block=args.block)

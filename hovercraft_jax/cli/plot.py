@@ -1,23 +1,29 @@
 """``hovercraft-mc plot``: figures that are not part of one run: the general trajectory's,
-the comparison of several sweeps, and a worst-case folder's redrawn."""
+the comparison of several sweeps, and a sweep's or a worst-case folder's redrawn from its files."""
 
 from __future__ import annotations
 
 import argparse
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..analyses.general import compare_series, general_data
 from ..analyses.worstcase.figure_data import figure_data
 from ..analyses.worstcase.run import worstcase_run
-from ..study.build import axis_label
-from .common import UsageError, figure_module, positive_float
+from ..mc.summary import SUMMARY_COLUMNS, CellSummary
+from ..study import store
+from ..study import sweep_figures as sweep_data
+from ..study.run_folder import RunFolderError, load_run
+from ..study.schema import axis_label
+from .common import UsageError, enable_x64, figure_module, positive_float
 
 ORDER = 70
 #: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
 COMMAND = "plot"
-HELP = "draw the general-trajectory figures, compare sweeps, redraw a worst-case folder"
+HELP = "draw the general-trajectory figures, compare sweeps, redraw a sweep's or worst-case folder's figures"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -27,7 +33,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Figures outside one run. 'general DIR': Figs. 3/11 and 12 of the figure-eight "
         "(DIR/general_inputs.png, DIR/general_error.png, DIR/tracking/*.png). 'compare OUT.png X DIR=LABEL ...': "
         "the ultimate bound against column X of several sweep folders' summary.csv. 'worstcase DIR': redraw a "
-        "worst-case output folder's figures from its files.",
+        "worst-case output folder's figures from its files. 'sweep DIR': redraw a sweep folder's figures from its "
+        "summary.csv and samples.npz (the sample paths simulated again from the study's keys, as the sweep drew "
+        "them; nothing else is computed and only the PNG files are rewritten).",
     )
     what = p.add_subparsers(dest="what", metavar="WHAT", parser_class=type(p))
     what.required = True
@@ -46,6 +54,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     w = what.add_parser("worstcase", help="redraw a worst-case output folder's figures")
     w.add_argument("folder", type=Path, metavar="DIR", help="a worst-case output folder")
     w.set_defaults(run=run_worstcase)
+    s = what.add_parser("sweep", help="redraw a sweep folder's figures from its files")
+    s.add_argument("folder", type=Path, metavar="DIR", help="a sweep output folder")
+    s.add_argument(
+        "--into", type=Path, default=None, metavar="OUT", help="draw into folder OUT instead of DIR (made if missing)"
+    )
+    s.set_defaults(run=run_sweep)
 
 
 def _pair(text: str, what: str) -> tuple[str, str]:
@@ -86,5 +100,40 @@ def run_compare(args: argparse.Namespace) -> int:
 def run_worstcase(args: argparse.Namespace) -> int:
     data = figure_data(worstcase_run(args.folder))
     for path in figure_module("worstcase").worstcase_figures(data, args.folder):
+        print(f"wrote {path}")
+    return 0
+
+
+def stored_sweep_figure_data(folder: Path) -> sweep_data.SweepFigureData:
+    """A finished sweep folder's figure data from its files: the bound series of ``summary.csv``,
+    the error traces of ``samples.npz`` and the sample paths simulated from the study's keys
+    (exactly the vehicles the sweep drew); :class:`RunFolderError` in one line for another kind."""
+    run = load_run(folder)
+    if run.kind != "sweep":
+        raise RunFolderError(f"{folder}: a {run.kind} folder; allowed is a sweep's output folder")
+    study = run.study()
+    enable_x64(bool(run.meta.x64))
+    n_axes = len(study.axes)
+    rows = {
+        i: CellSummary.from_mapping(
+            {c: int(v) if c == "vehicles" else float(v) for c, v in zip(SUMMARY_COLUMNS, f[n_axes:], strict=True)}
+        )
+        for i, f in store.read_summary(folder, study).items()
+    }
+    no_bands = replace(study, settings=study.settings, figures=replace(study.figures, bands=()))
+    data = sweep_data.figure_data(no_bands, folder, rows)
+    samples = run.arrays("samples.npz") if study.figures.bands else {}
+    values = study.cell_values()
+    traces = {
+        sweep_data.values_label(values[int(i)]) or f"cell {int(i)}": samples["trace"][k]
+        for k, i in enumerate(samples.get("trace_cells", ()))
+    }
+    trace_t = np.arange(next(iter(traces.values())).shape[1]) * study.settings.trace_dt if traces else None
+    return replace(data, traces=traces, trace_t=trace_t)
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    data = stored_sweep_figure_data(args.folder)
+    for path in figure_module("sweep").study_figures(data, args.into or args.folder):
         print(f"wrote {path}")
     return 0

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from ..analyses.study_file import load_study_file
 from ..study import (
@@ -17,7 +20,8 @@ from ..study import (
 )
 from ..study.adaptive import AdaptiveRule
 from ..study.build import cell_warning, reference_note
-from ..study.estimate import extrapolate, probe, with_costs
+from ..study.cluster import ClusterError, DaskExecutor, cluster_size, tasks_of
+from ..study.estimate import extrapolate, on_workers, probe, with_costs
 from ..study.run_folder import RunFolder
 from ..study.schema import ANALYSIS_TABLES
 from ..study.store import check_resumable
@@ -25,8 +29,10 @@ from ..util.io import DiskFullError
 from .common import (
     StopOnSignal,
     UsageError,
+    add_cluster_options,
     add_dry_run,
     add_output_options,
+    cluster_options,
     command_seconds,
     enable_x64,
     eprint,
@@ -36,6 +42,7 @@ from .common import (
     positive_count,
     positive_float,
 )
+from .processes import process_group
 
 ORDER = 30
 #: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
@@ -71,6 +78,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides the study)")
     add_output_options(p, resume=True, quick="apply the study's [quick] table (small, for CI)")
     add_dry_run(p)
+    add_cluster_options(p)
     p.set_defaults(run=run, multiprocess=True)  # may run as one process of a group (cli/processes.py)
 
 
@@ -143,6 +151,7 @@ def run(args: argparse.Namespace) -> int:
     positive_count("chunk", args.chunk)
     if args.seed is not None and args.seed < 0:
         raise UsageError(f"--seed = {args.seed}: allowed is an integer >= 0")
+    cluster = cluster_options(args, group=process_group(os.environ) is not None)
     overrides = {"vehicles": args.vehicles, "chunk": args.chunk, "seed": args.seed, "target_ci": args.target_ci}
     study = load_study_file(args.study, quick=args.quick, overrides=overrides)
     rule = AdaptiveRule.of(study.settings)
@@ -160,16 +169,31 @@ def run(args: argparse.Namespace) -> int:
         if args.dry_run:
             setup = command_seconds()  # the run repeats the start and the checks, not the probe
             est = with_costs(extrapolate(study, probe(study, chunk=args.chunk), chunk=args.chunk), setup_s=setup)
+            if cluster is not None:
+                est = _on_cluster(est, study, cluster, args.chunk)
             if rule is not None:
                 print(f"{args.study}: adaptive: {rule.describe()}; the estimate is for the most")
             print("\n".join(estimate_lines(est, what=f"{args.study}: ")))
             print(f"dry run: nothing written to {args.out}")
             return 0
-        return _sweep(args, study, stopper)
+        return _sweep(args, study, stopper, cluster)
 
 
-def _sweep(args: argparse.Namespace, study: Study, stopper: StopOnSignal) -> int:
-    """The run itself (its figure stage included: the folder stays locked) and its report."""
+def _on_cluster(est: Any, study: Study, cluster: Any, chunk: int | None) -> Any:
+    """The dry run's estimate on the cluster: its worker count (a scheduler's, counted now) and devices."""
+    workers, devices = cluster_size(cluster)
+    block = int(cluster.block or chunk or study.settings.chunk)
+    tasks = tasks_of(study, block)
+    print(
+        f"{study.path}: on {workers} worker(s) of {devices} device(s) each, {tasks} task(s) of at most "
+        f"{block} vehicles (an estimate: workers as fast as this machine's devices)"
+    )
+    return on_workers(est, workers=workers, worker_devices=devices, tasks=tasks)
+
+
+def _sweep(args: argparse.Namespace, study: Study, stopper: StopOnSignal, cluster: Any = None) -> int:
+    """The run itself (its figure stage included: the folder stays locked; with ``cluster``, its
+    cells as tasks of a :class:`~hovercraft_jax.study.cluster.DaskExecutor`) and its report."""
     n_cells = len(study.cells())
     bar = _Bar()
 
@@ -179,17 +203,25 @@ def _sweep(args: argparse.Namespace, study: Study, stopper: StopOnSignal) -> int
 
     t_start = time.perf_counter()
     try:
-        res = run_study(
-            study,
-            args.out,
-            resume=args.resume,
-            chunk=args.chunk,
-            progress=bar,
-            stop=stopper,
-            log=bar.note,
-            draw=None if args.no_figures else draw,
-            command=args.command_line,
+        with DaskExecutor(cluster, log=bar.note) if cluster is not None else contextlib.nullcontext() as ex:
+            res = run_study(
+                study,
+                args.out,
+                resume=args.resume,
+                chunk=args.chunk,
+                progress=bar,
+                stop=stopper,
+                log=bar.note,
+                draw=None if args.no_figures else draw,
+                command=args.command_line,
+                executor=ex,
+            )
+    except ClusterError as exc:
+        bar.end()
+        eprint(
+            f"hovercraft-mc sweep: error: {exc}; finished cells are kept in {args.out / 'cells'}; rerun with --resume"
         )
+        return 1
     except OSError as exc:
         bar.end()
         full = isinstance(exc, DiskFullError)
@@ -207,6 +239,11 @@ def _sweep(args: argparse.Namespace, study: Study, stopper: StopOnSignal) -> int
                 f"warning: {study.cell_label(i)}: {h.diverged}/{h.vehicles} vehicles diverged (non-finite "
                 f"state or ||e|| > cap = {study.settings.cap:g} m); {h.nonfinite_metrics} with non-finite "
                 "metrics"
+            )
+        if h.bad_commands:
+            eprint(
+                f"warning: {study.cell_label(i)}: {h.bad_commands}/{h.vehicles} vehicles got a fan command outside "
+                f"the law's declared set ({study.cells()[i].controller.partition('@')[0]}) at some sample"
             )
     if not res.finished:
         eprint(f"interrupted: {len(res.rows)}/{n_cells} cells kept in {args.out}; rerun with --resume")

@@ -3,28 +3,35 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import math
+import os
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from ..analyses.theorem6 import CLAIMS, QUICK_PLAN, Theorem6Options, check_theorem6, load_sub_studies
 from ..study.build import check_references
-from ..study.estimate import Estimate, Rates, combine, extrapolate, probe, with_costs
+from ..study.cluster import ClusterError, DaskExecutor, cluster_size, tasks_of
+from ..study.estimate import Estimate, Rates, combine, extrapolate, on_workers, probe, with_costs
 from ..study.parse import Study
 from ..study.run_folder import RunFolder
 from .common import (
     StopOnSignal,
     UsageError,
+    add_cluster_options,
     add_dry_run,
     add_output_options,
+    cluster_options,
     command_seconds,
     enable_x64,
     estimate_lines,
     figure_module,
     positive_count,
 )
+from .processes import process_group
 
 ORDER = 40
 #: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
@@ -74,6 +81,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="a tail run folder (hovercraft-mc tail) for the same section (needs --worst-case)",
     )
     add_dry_run(p)
+    add_cluster_options(p)
     p.set_defaults(run=run)
 
 
@@ -102,11 +110,21 @@ def _quick_estimate(studies: dict[str, Study], rates: Rates, looks: int) -> Esti
     return combine(parts)
 
 
-def _estimate_lines(quick: bool, vehicles: int | None) -> list[str]:
+def _on_cluster(est: Estimate, studies: dict[str, Study], cluster: Any) -> Estimate:
+    """``est`` of the full run's sub-sweeps priced on ``cluster``'s workers (None: as it is)."""
+    if cluster is None:
+        return est
+    workers, devices = cluster_size(cluster)
+    tasks = sum(tasks_of(st, int(cluster.block or st.settings.chunk)) for st in studies.values())
+    return on_workers(est, workers=workers, worker_devices=devices, tasks=tasks)
+
+
+def _estimate_lines(quick: bool, vehicles: int | None, cluster: Any = None) -> list[str]:
     """The estimate of the sub-sweeps: one probe of the largest sub-study, its rates for all.
     The full run repeats the probe (it prints this estimate at its start), so its compilation
     and time are the run's too; ``--quick`` (which does not probe) is estimated for its first
-    look and for all of them (it stops once every claim is decided)."""
+    look and for all of them (it stops once every claim is decided); with ``cluster``, the full
+    run priced on its workers."""
     studies = _checked_studies(vehicles)
     work = {n: len(st.cells()) * st.settings.vehicles * st.settings.duration for n, st in studies.items()}
     biggest = max(work, key=work.__getitem__)
@@ -114,8 +132,9 @@ def _estimate_lines(quick: bool, vehicles: int | None) -> list[str]:
     rates = probe(studies[biggest])
     if not quick:
         est = combine([extrapolate(st, rates, compiled={rates.key}) for st in studies.values()])
-        est = with_costs(est, setup_s=command_seconds())
-        return estimate_lines(est, what=f"{len(studies)} sub-studies: ")
+        est = _on_cluster(with_costs(est, setup_s=command_seconds()), studies, cluster)
+        where = "" if cluster is None else f" on {'/'.join(map(str, cluster_size(cluster)))} workers/devices"
+        return estimate_lines(est, what=f"{len(studies)} sub-studies{where}: ")
     full = combine([extrapolate(st, rates, compiled={rates.key}) for st in studies.values()])
     full = estimate_lines(with_costs(full, setup_s=command_seconds()))  # the full run repeats the probe
     lines = [f"{len(studies)} sub-studies, full run: {full[0]}", f"full run: {full[1]}"]
@@ -151,6 +170,7 @@ def run(args: argparse.Namespace) -> int:
     positive_count("vehicles", args.vehicles)
     if args.seed is not None and not 0 <= args.seed < 2**31:
         raise UsageError(f"--seed = {args.seed}: allowed is an integer in [0, 2**31)")
+    cluster = cluster_options(args, group=process_group(os.environ) is not None)
     _check_section_folders(args.worst_case, args.tail)
     out: Path = args.out
     RunFolder(out, "theorem6").check(force=args.force or args.reuse, keep=(".gitignore",))
@@ -158,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
     if args.quick and not args.dry_run:  # the probe would cost the quick check a compilation; --dry-run estimates
         lines = _quick_plan_line(args.vehicles)
     else:
-        lines = "\n".join(_estimate_lines(args.quick, args.vehicles))
+        lines = "\n".join(_estimate_lines(args.quick, args.vehicles, cluster))
     if args.dry_run:
         print(f"{lines}\ndry run: nothing written to {out}")
         return 0
@@ -174,14 +194,28 @@ def run(args: argparse.Namespace) -> int:
         tail=args.tail,
     )
     t0 = time.perf_counter()
-    with StopOnSignal("stopping (finished sub-sweeps are kept; rerun with --reuse) ...", interrupt=True):
-        report = check_theorem6(
-            out,
-            options,
-            command=args.command_line,
-            log=lambda m: print(m, file=sys.stderr, flush=True),
-            draw=lambda plot, folder: figures.theorem6_figures(plot, folder, names),
+
+    def log(m: str) -> None:
+        print(m, file=sys.stderr, flush=True)
+
+    try:
+        with (
+            StopOnSignal("stopping (finished sub-sweeps are kept; rerun with --reuse) ...", interrupt=True),
+            DaskExecutor(cluster, log=log) if cluster is not None else contextlib.nullcontext() as ex,
+        ):
+            report = check_theorem6(
+                out,
+                options,
+                command=args.command_line,
+                log=log,
+                draw=lambda plot, folder: figures.theorem6_figures(plot, folder, names),
+                executor=ex,
+            )
+    except ClusterError as exc:
+        print(
+            f"hovercraft-mc {COMMAND}: error: {exc}; finished sub-sweeps are kept: rerun with --reuse", file=sys.stderr
         )
+        return 1
     for r in report.results:
         fragile = f" [fragile: {', '.join(r.fragile)}]" if r.fragile else ""
         print(f"claim {r.claim.number} ({r.claim.title}): {r.verdict.label}{fragile} -- {r.outcome.key}")

@@ -3,7 +3,8 @@
 ``checks`` (validators), ``params`` (vehicle, gains, run settings), ``reference``
 (trajectories and the flat map (8)-(9)), ``feasibility`` (margins of (10)), ``plant``
 (ODE (1)-(6), Table 2, RK4), ``controller`` (the cascade law (11)-(30)), ``baselines``
-(continuous / nearest-action controllers), ``disturbances`` (noise and input
+(continuous / nearest-action controllers), ``control_law`` (the controller interface: the paper's
+law, the baselines and plugins), ``law_check`` (a plugin's validation run), ``disturbances`` (noise and input
 disturbances), ``keys`` (random streams), ``simulate`` (the sampled-data closed loop).
 Imports only :mod:`hovercraft_jax.util`.
 """
@@ -17,6 +18,17 @@ from .baselines import (
     nearest_action,
 )
 from .checks import Choice, Interval, Predicate, Vector, field_check, is_concrete, param, validate_fields
+from .control_law import (
+    BUILT_IN,
+    ControlLaw,
+    Measurement,
+    commands_allowed,
+    has_smoothed,
+    law_of,
+    own_gains,
+    register_law,
+    switch_signals,
+)
 from .controller import ControlOutput, cascade_control, hysteresis_sign, velocity_estimate
 from .disturbances import (
     DISTURBANCE_MODELS,
@@ -38,6 +50,7 @@ from .feasibility import (
     reference_inputs,
 )
 from .keys import STREAMS, stream, vehicle_key
+from .law_check import interface_problem, validation_problem
 from .params import CONTROLLERS, NONNEGATIVE, POSITIVE, REAL, VELOCITY_MODES, Gains, RunSettings, VehicleParams
 from .plant import (
     Actuator,
@@ -127,6 +140,17 @@ __all__ = [
     "nearest_action",
     "ideal_commands",
     "baseline_commands",
+    "BUILT_IN",
+    "ControlLaw",
+    "Measurement",
+    "commands_allowed",
+    "has_smoothed",
+    "law_of",
+    "own_gains",
+    "register_law",
+    "switch_signals",
+    "interface_problem",
+    "validation_problem",
     "DISTURBANCE_MODELS",
     "Disturbance",
     "draw_noise",

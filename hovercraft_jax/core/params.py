@@ -14,13 +14,14 @@ and arrays; ``RunSettings`` also asks for a duration that is a whole multiple of
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Any
 
 import jax
 import numpy as np
 
-from .checks import Choice, Interval, is_concrete, param, validate_fields
+from .checks import Choice, Interval, Predicate, is_concrete, param, validate_fields
 
 __all__ = [
     "VehicleParams",
@@ -31,6 +32,8 @@ __all__ = [
     "REAL",
     "VELOCITY_MODES",
     "CONTROLLERS",
+    "PLUGIN_SPEC",
+    "CONTROLLER_CHECK",
     "MULTIPLE_RTOL",
     "is_multiple",
 ]
@@ -55,7 +58,16 @@ def is_multiple(x: float, step: float) -> bool:
 
 
 VELOCITY_MODES = ("state", "fd")
+#: the built-in control laws (:mod:`~hovercraft_jax.core.control_law`)
 CONTROLLERS = ("paper", "nearest", "continuous")
+#: a plugin law: ``module:attr`` (dotted names), optionally ``@/absolute/study.toml`` (the study
+#: whose folder holds the module)
+PLUGIN_SPEC = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*(\.[A-Za-z_]\w*)*(@/.+)?$")
+#: a controller name: a built-in law or a plugin spec
+CONTROLLER_CHECK = Predicate(
+    lambda v: isinstance(v, str) and (v in CONTROLLERS or bool(PLUGIN_SPEC.match(v))),
+    f"one of {', '.join(repr(c) for c in CONTROLLERS)} or a plugin 'module:attr'",
+)
 
 
 @jax.tree_util.register_dataclass
@@ -146,7 +158,8 @@ class RunSettings:
     duration: simulated time [s]; velocity: ``"state"`` (velocities from the measured
     state) or ``"fd"`` (finite differences of measured position and angle), static;
     family: +1 forward, -1 backward reference family (8); controller: the control
-    law (static): ``"paper"`` is (19)/(30) with Table 2.
+    law (static): ``"paper"`` is (19)/(30) with Table 2, ``"nearest"`` and ``"continuous"`` the
+    baselines, ``"module:attr@STUDY"`` a plugin (:func:`~.control_law.law_of`).
     """
 
     Ts: Any = param(0.04, POSITIVE, doc="control (camera) period [s]")
@@ -154,7 +167,7 @@ class RunSettings:
     substeps: int = param(4, Interval(0, 1000, integer=True), static=True, doc="RK4 steps per control period")
     velocity: str = param("state", Choice(VELOCITY_MODES), static=True, doc="velocity estimate")
     family: Any = param(1.0, Choice((1, -1)), doc="reference family: +1 forward, -1 backward (8)")
-    controller: str = param("paper", Choice(CONTROLLERS), static=True, doc="control law")
+    controller: str = param("paper", CONTROLLER_CHECK, static=True, doc="control law")
 
     def __post_init__(self) -> None:
         validate_fields(self, "run")

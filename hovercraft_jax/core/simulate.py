@@ -8,7 +8,8 @@ At each control sample ``k`` (time ``t_k = k Ts``) the step
    :func:`~hovercraft_jax.core.disturbances.noise_sequence`, gives bit for bit the key path),
 2. estimates the velocity (measured state, or finite differences),
 3. evaluates the flat reference (8)-(9) on the controller's *model* of the vehicle
-   and the cascade law (11)-(30), updating the hysteresis memory,
+   and the control law ``run.controller`` (:mod:`~hovercraft_jax.core.control_law`: the
+   paper's cascade (11)-(30), a baseline or a plugin), updating its memory,
 4. picks the fans from Table 2 and integrates the true plant (1)-(6) over one
    zero-order-hold period with ``substeps`` RK4 steps.
 
@@ -28,21 +29,19 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import threefry
-from .baselines import baseline_commands
-from .controller import cascade_control, velocity_estimate
+from .control_law import Measurement, commands_allowed, has_smoothed, law_of, switch_signals
+from .controller import velocity_estimate
 from .disturbances import Disturbance, disturbance_fn, draw_disturbance, unit_noise
 from .keys import stream, vehicle_key
 from .params import NONNEGATIVE, Gains, RunSettings, VehicleParams
 from .plant import (
     Actuator,
-    fan_commands,
     fan_forces,
     integrate_inputs,
     lagged_force,
     normalised_inputs,
-    smooth_fan_commands,
 )
-from .reference import as_trajectory, flat_reference
+from .reference import as_trajectory, flat_reference, wrap
 
 __all__ = [
     "Scenario",
@@ -64,7 +63,9 @@ class Scenario:
     """Everything one vehicle's run depends on, except its key and initial state.
 
     vehicle: the true plant; model: the controller's (nominal) vehicle model, used
-    for the flat map and (17); gains; reference: a trajectory pytree ``t -> p_r``;
+    for the flat map and (17); gains: the gains of the law ``run.controller``
+    (:class:`~.params.Gains` for the built-in laws, a plugin's own ``gains_type``);
+    reference: a trajectory pytree ``t -> p_r``;
     run: sampling settings; noise: (6,) amplitudes of ``nu`` [m, m, rad, m/s, m/s, rad/s];
     disturbance: this vehicle's disturbance realisation; actuator: fan lag, thrust
     error and command delay (``None``: ideal fans).
@@ -107,24 +108,28 @@ def scenario_axes(
 @jax.tree_util.register_dataclass
 @dataclass(frozen=True)
 class SimState:
-    """Carried per-vehicle state: true plant state X (6,), hysteresis memory of
-    (19) and (30) (``0`` before the first decision), the previous measured pose
-    (3,) for finite-difference velocities, the fan command waiting out a command
-    delay (2,), and the fans' actual forces (2,) [N] (for the fan lag)."""
+    """Carried per-vehicle state: true plant state X (6,), the law's memory (the paper law's:
+    the held signs of (19) and (30), ``0`` before the first decision), the previous measured
+    pose (3,) for finite-difference velocities, the fan command waiting out a command
+    delay (2,), the fans' actual forces (2,) [N] (for the fan lag) and the previous sample's
+    switch signals (2,) (:func:`~.control_law.switch_signals`)."""
 
     X: jax.Array
-    held1: jax.Array
-    held2: jax.Array
+    memory: Any
     prev_pose: jax.Array
     pending: jax.Array
     force: jax.Array
+    signs: jax.Array
 
 
 @jax.tree_util.register_dataclass
 @dataclass(frozen=True)
 class StepOutput:
     """What one sample produces: the state and reference *at* ``t_k`` and the command
-    applied over ``[t_k, t_k + Ts)``."""
+    applied over ``[t_k, t_k + Ts)``; ``sign_u1``, ``sign_u2``: the law's switch signals;
+    ``theta_d``, ``theta_err``: its desired heading and heading error (without them in its
+    signals: theta_r and theta - theta_r); ``cmd_ok``: whether both commands were in the law's
+    declared set."""
 
     t: jax.Array
     X: jax.Array
@@ -136,19 +141,20 @@ class StepOutput:
     Fp: jax.Array
     sign_u1: jax.Array
     sign_u2: jax.Array
+    cmd_ok: jax.Array
 
 
-def initial_state(X0: Any, dtype: Any = None) -> SimState:
-    """Start state from ``X0 = (x, y, theta, vx, vy, omega)``; no hysteresis decision yet."""
+def initial_state(X0: Any, dtype: Any = None, controller: str = "paper") -> SimState:
+    """Start state from ``X0 = (x, y, theta, vx, vy, omega)`` for the law named ``controller``
+    (:func:`~.control_law.law_of`): its initial memory (the paper's: no hysteresis decision yet)."""
     X0 = jnp.asarray(X0, dtype or jnp.result_type(float))
-    zero = jnp.zeros((), X0.dtype)
     return SimState(
         X=X0,
-        held1=zero,
-        held2=zero,
+        memory=law_of(controller).init_memory(X0.dtype),
         prev_pose=X0[:3],
         pending=jnp.zeros((2,), X0.dtype),
         force=jnp.zeros((2,), X0.dtype),
+        signs=jnp.zeros((2,), X0.dtype),
     )
 
 
@@ -159,10 +165,10 @@ def step(
     vehicle's noise key; ``k`` the sample index; ``noise``: this sample's unit noise (6,),
     each component in [-1, 1] for an admissible realisation (``None``: drawn from the key).
     ``width`` (``None``: the true loop): the smoothed surrogate of the worst-case search's
-    gradients (paper controller only), every hysteresis sign a ``tanh`` of that width
-    (:func:`~hovercraft_jax.core.controller.smooth_hysteresis_sign`) and Table 2 its
-    interpolation (:func:`~hovercraft_jax.core.plant.smooth_fan_commands`); ``width -> 0``
-    recovers the true loop."""
+    gradients, the law's ``smooth_control`` (the paper's: every hysteresis sign a ``tanh`` of
+    that width, :func:`~hovercraft_jax.core.controller.smooth_hysteresis_sign`, and Table 2 its
+    interpolation, :func:`~hovercraft_jax.core.plant.smooth_fan_commands`); ``width -> 0``
+    recovers the true loop; a law without one raises ``ValueError``."""
     dtype = state.X.dtype
     Ts = jnp.asarray(sc.run.Ts, dtype)
     t = jnp.asarray(k, dtype) * Ts
@@ -171,15 +177,21 @@ def step(
     prev = jnp.where(k == 0, meas[:3], state.prev_pose)
     vel = velocity_estimate(meas, prev, Ts, sc.run.velocity)
     ref = flat_reference(sc.reference, t, sc.model, sc.run.family)
-    out = cascade_control(meas[:3], vel, ref, sc.gains, sc.model, state.held1, state.held2, width)
-    if width is not None:
-        if sc.run.controller != "paper":
-            raise ValueError(f"step(width=...): allowed is the paper controller, not {sc.run.controller!r}")
-        cmd = jnp.stack(smooth_fan_commands(out.sign_u1, out.sign_u2))  # Table 2, interpolated
-    elif sc.run.controller == "paper":
-        cmd = jnp.stack(fan_commands(out.sign_u1, out.sign_u2))  # Table 2
+    law = law_of(sc.run.controller)
+    m = Measurement(pose=meas[:3], vel=vel, t=t, Ts=Ts)
+    if width is None:
+        cmd, memory, signals = law.control(m, ref, sc.gains, sc.model, state.memory)
+    elif has_smoothed(law):
+        cmd, memory, signals = law.smooth_control(m, ref, sc.gains, sc.model, state.memory, width)
     else:
-        cmd = jnp.stack(baseline_commands(out, ref, sc.gains, sc.model, sc.run.controller, Ts=Ts))
+        raise ValueError(
+            f"step(width=...): controller {sc.run.controller!r} gives no smoothed variant (smooth_control); "
+            "allowed is a law that has one"
+        )
+    cmd = jnp.asarray(cmd).astype(dtype)
+    theta_d = jnp.asarray(signals["theta_d"], dtype) if "theta_d" in signals else ref.theta_r
+    theta_err = jnp.asarray(signals["theta_err"], dtype) if "theta_err" in signals else wrap(meas[2] - theta_d)
+    signs = switch_signals(signals, cmd)
     act = sc.actuator
     applied = state.pending if (act is not None and act.delay) else cmd
     Fs, Fp = fan_forces(applied[0], applied[1], sc.vehicle)
@@ -205,18 +217,19 @@ def step(
 
         force = F_cmd
     X_next = integrate_inputs(state.X, u_fn, dist_fn, sc.vehicle, t, Ts, sc.run.substeps)
-    new = SimState(X=X_next, held1=out.sig1, held2=out.sig2, prev_pose=meas[:3], pending=cmd, force=force)
+    new = SimState(X=X_next, memory=memory, prev_pose=meas[:3], pending=cmd, force=force, signs=signs)
     rec = StepOutput(
         t=t,
         X=state.X,
         p_ref=ref.p,
         theta_r=ref.theta_r,
-        theta_d=out.theta_d,
-        theta_err=out.theta_err,
+        theta_d=theta_d,
+        theta_err=theta_err,
         Fs=Fs,
         Fp=Fp,
-        sign_u1=out.sign_u1,
-        sign_u2=out.sign_u2,
+        sign_u1=signs[0],
+        sign_u2=signs[1],
+        cmd_ok=jnp.all(commands_allowed(law, cmd)),
     )
     return new, rec
 
@@ -251,7 +264,7 @@ def rollout(
 def _simulate_batch(
     keys: jax.Array, X0: jax.Array, sc: Scenario, n_samples: int, axes: Any, noise: jax.Array | None = None
 ) -> StepOutput:
-    states = jax.vmap(initial_state)(X0)
+    states = jax.vmap(lambda x: initial_state(x, controller=sc.run.controller))(X0)
     seq = None if noise is None else jnp.swapaxes(noise, 0, 1)
     _, rec = rollout(keys, states, sc, n_samples, axes.tree, seq)
     return jax.tree.map(lambda a: jnp.swapaxes(a, 0, 1), rec)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import plt, save
+from .common import plain_ticks, plt, save
 
 __all__ = ["bound_vs_axis_by_family", "compare_figure"]
 
@@ -26,7 +26,7 @@ def bound_vs_axis_by_family(
 ) -> Path:
     """Ultimate bound p50 (solid, band p50-max shaded) against ``x`` for several families
     (a family's own ``"x"`` entry, if any, replaces ``x``)."""
-    fig, ax = plt.subplots(figsize=(7.0, 4.5))
+    fig, ax = plt.subplots(figsize=(7.0, 4.5), layout="constrained")
     for j, (label, q) in enumerate(series.items()):
         xq = q.get("x", x)
         ax.plot(xq, q["p50"], "-o", color=f"C{j}", ms=3, lw=1.6, label=f"{label}: p50 (band to max)")
@@ -36,8 +36,10 @@ def bound_vs_axis_by_family(
             ax.plot(xq, q["p90"], "--", color=f"C{j}", lw=1.0, label=f"{label}: p90")
     if log_y:
         ax.set_yscale("log")
+        plain_ticks(ax, "y")
     if log_x:
         ax.set_xscale("log")
+        plain_ticks(ax, "x")
     ax.set_xlabel(xlabel)
     ax.set_ylabel("ultimate error bound [m]")
     ax.grid(alpha=0.3)

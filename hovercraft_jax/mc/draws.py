@@ -17,6 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..core import threefry
+from ..core.control_law import gain_names, law_of, own_gains
 from ..core.disturbances import (
     DISTURBANCE_PATHS,
     DISTURBANCE_UNIFORMS,
@@ -49,11 +51,17 @@ __all__ = [
     "draw_actuators",
     "cell_scenario",
     "uniforms_scenario",
+    "LAW_GAINS_STREAM",
+    "law_gain_count",
 ]
 
 VEHICLE_FIELDS = ("m", "J", "l", "b_lin", "b_rot", "F_fwd", "F_rev")
 #: gains that are drawn with a spread (theta_max is a structural limit, kept fixed)
 GAIN_FIELDS = ("lam", "k", "lam_theta", "eps", "eps_theta")
+
+#: the tag of a plugin law's gain stream under a vehicle key: beyond :data:`~..core.keys.STREAMS`,
+#: so the built-in laws' draws (and every committed result) are untouched by it
+LAW_GAINS_STREAM = 0x4C415700
 
 #: error thresholds [m] for the last-exceedance times (log grid, ratio ~1.12)
 DEFAULT_THRESHOLDS = tuple(float(x) for x in np.geomspace(1e-3, 20.0, 88))
@@ -74,7 +82,9 @@ class DrawSpec:
     :data:`VEHICLE_FIELDS`; rev_ratio: relative spread of F_rev/F_fwd on top;
     fan_tau: relative spread of the fan time constant; fan_gain: per-fan thrust
     magnitude error (each fan's force scaled by 1 + fan_gain u, u uniform in [-1, 1]);
-    dist_offset (3,): the pinned disturbance added to every vehicle's (None: none).
+    dist_offset (3,): the pinned disturbance added to every vehicle's (None: none);
+    law_gains: relative spreads of a plugin law's gains, in its ``gains_type`` field order
+    (None: a built-in law, whose gains ``gains`` spreads).
     """
 
     noise: Any
@@ -91,6 +101,7 @@ class DrawSpec:
     fan_tau: Any = 0.0
     fan_gain: Any = 0.0
     dist_offset: Any = None
+    law_gains: Any = None
     dist_model: str = field(default="constant", metadata={"static": True})
     gains_log: bool = field(default=False, metadata={"static": True})
 
@@ -130,7 +141,9 @@ class VehicleUniforms:
     of :data:`GAIN_FIELDS`; disturbance (8,): see
     :func:`~hovercraft_jax.core.disturbances.disturbance_uniforms`; init (6,): start
     (radius, angle, heading, 2 velocities, unused); fans (3,): fan time constant and the
-    two thrust-magnitude errors; piece_key: key data of the ``piecewise`` disturbance."""
+    two thrust-magnitude errors; piece_key: key data of the ``piecewise`` disturbance;
+    law_gains: a plugin law's gain uniforms, from their own stream :data:`LAW_GAINS_STREAM`
+    (None: a built-in law, or inputs given without them: the plugin's nominal gains)."""
 
     vehicle: Any
     gains: Any
@@ -138,6 +151,7 @@ class VehicleUniforms:
     init: Any
     fans: Any
     piece_key: Any
+    law_gains: Any = None
 
 
 def _pm1(f: Any, dtype: Any) -> jax.Array:
@@ -167,7 +181,13 @@ def _uniform_paths() -> list[tuple[int, ...]]:
     return paths + [(STREAMS["disturbance"],) + p for p in DISTURBANCE_PATHS + (PIECE_PATH,)]
 
 
-def vehicle_uniforms(key: jax.Array, dtype: Any) -> VehicleUniforms:
+def law_gain_count(run: RunSettings) -> int:
+    """How many gain uniforms a vehicle of a cell run by ``run.controller`` draws on the law's own
+    stream: the number of a plugin's own gains (0 for a law on :class:`~..core.params.Gains`)."""
+    return len(gain_names(law_of(run.controller))) if own_gains(run.controller) else 0
+
+
+def vehicle_uniforms(key: jax.Array, dtype: Any, law_gains: int = 0) -> VehicleUniforms:
     """The uniforms vehicle key ``key`` draws (one vehicle; its streams of :mod:`hovercraft_jax.core.keys`):
     ``jax.random.uniform(stream(key, "vehicle"), (8,))`` and so on, bit for bit, derived as one
     key tree (one hash per depth; ``jax.random``'s calls would be a dozen rolled loops, each
@@ -177,9 +197,11 @@ def vehicle_uniforms(key: jax.Array, dtype: Any) -> VehicleUniforms:
     n = sum(sizes)
     groups = jnp.split(words_to_uniform(y1[:n], y2[:n], dtype), np.cumsum(sizes)[:-1])
     f_dist, piece_key = disturbance_uniforms_from_words(y1[n:], y2[n:], dtype)
+    law = jax.random.uniform(threefry.fold_in(key, LAW_GAINS_STREAM), (law_gains,), dtype) if law_gains else None
     return VehicleUniforms(
         disturbance=f_dist,
         piece_key=piece_key,
+        law_gains=law,
         **{name: g for (name, _), g in zip(_STREAM_GROUPS, groups, strict=True)},
     )
 
@@ -198,13 +220,7 @@ def vehicle_from_uniforms(f: VehicleUniforms, cell: Cell) -> tuple[VehicleParams
     }
     vals["F_rev"] = vals["F_rev"] * (1 + jnp.asarray(d.rev_ratio, dtype) * u[7])
     veh = VehicleParams(**vals)
-    ug = _pm1(f.gains, dtype)
-    gs = jnp.asarray(d.gains, dtype)
-    gvals = {
-        n: _spread(jnp.asarray(getattr(cell.gains, n), dtype), gs[i], ug[i], d.gains_log)
-        for i, n in enumerate(GAIN_FIELDS)
-    }
-    gains = Gains(theta_max=jnp.asarray(cell.gains.theta_max, dtype), **gvals)
+    gains = _drawn_gains(f, cell, dtype)
     dist = disturbance_from_uniforms(
         f.disturbance,
         f.piece_key,
@@ -225,6 +241,28 @@ def vehicle_from_uniforms(f: VehicleUniforms, cell: Cell) -> tuple[VehicleParams
     return veh, gains, dist, X0
 
 
+def _drawn_gains(f: VehicleUniforms, cell: Cell, dtype: Any) -> Any:
+    """One vehicle's gains: :data:`GAIN_FIELDS` of :class:`~..core.params.Gains` spread by
+    ``draws.gains`` on the ``gains`` uniforms; a plugin's own gains each spread by ``draws.law_gains``
+    on their own uniforms (its nominal gains where the uniforms are not given)."""
+    d = cell.draws
+    if not own_gains(cell.run.controller):
+        ug = _pm1(f.gains, dtype)
+        gs = jnp.asarray(d.gains, dtype)
+        gvals = {
+            n: _spread(jnp.asarray(getattr(cell.gains, n), dtype), gs[i], ug[i], d.gains_log)
+            for i, n in enumerate(GAIN_FIELDS)
+        }
+        return Gains(theta_max=jnp.asarray(cell.gains.theta_max, dtype), **gvals)
+    names = gain_names(law_of(cell.run.controller))
+    nominal = {n: jnp.asarray(getattr(cell.gains, n), dtype) for n in names}
+    if f.law_gains is None or d.law_gains is None:
+        return type(cell.gains)(**nominal)
+    ug = _pm1(f.law_gains, dtype)
+    gs = jnp.asarray(d.law_gains, dtype)
+    return type(cell.gains)(**{n: _spread(nominal[n], gs[i], ug[i], d.gains_log) for i, n in enumerate(names)})
+
+
 def with_trajectory(cell: Cell) -> Cell:
     """``cell`` with its reference as a trajectory pytree (:func:`~hovercraft_jax.core.reference.as_trajectory`):
     a plain function ``t -> (x, y)`` or one returning a tuple works as ``Cell.reference`` (and
@@ -236,7 +274,8 @@ def with_trajectory(cell: Cell) -> Cell:
 @jax.jit
 def _draw_vehicles(keys: jax.Array, cell: Cell) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
     dtype = jnp.result_type(float)
-    return jax.vmap(lambda key: vehicle_from_uniforms(vehicle_uniforms(key, dtype), cell))(keys)
+    n_law = law_gain_count(cell.run)
+    return jax.vmap(lambda key: vehicle_from_uniforms(vehicle_uniforms(key, dtype, n_law), cell))(keys)
 
 
 def draw_vehicles(keys: jax.Array, cell: Cell) -> tuple[VehicleParams, Gains, Disturbance, jax.Array]:
@@ -299,5 +338,6 @@ def uniforms_scenario(f: VehicleUniforms, cell: Cell) -> tuple[Scenario, jax.Arr
 def cell_scenario(keys: jax.Array, cell: Cell) -> tuple[Scenario, jax.Array, jax.Array]:
     """The batched Scenario, initial states and noise keys of vehicles ``keys``."""
     dtype = jnp.result_type(float)
-    sc, X0 = uniforms_scenario(jax.vmap(lambda k: vehicle_uniforms(k, dtype))(keys), cell)
+    n_law = law_gain_count(cell.run)
+    sc, X0 = uniforms_scenario(jax.vmap(lambda k: vehicle_uniforms(k, dtype, n_law))(keys), cell)
     return sc, X0, jax.vmap(lambda k: stream(k, "noise"))(keys)

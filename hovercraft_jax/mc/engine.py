@@ -21,13 +21,13 @@ from jax.experimental import multihost_utils
 from jax.sharding import NamedSharding
 from jax.sharding import PartitionSpec as P
 
+from ..core.control_law import is_built_in
 from ..core.disturbances import sample_noise_words
 from ..core.keys import stream, vehicle_key
 from ..core.reference import wrap
 from ..core.simulate import Scenario, SimState, StepOutput, initial_state, scenario_axes, simulate_batch, step
 from ..core.threefry import key_words
 from .draws import (
-    GAIN_FIELDS,
     VEHICLE_FIELDS,
     Cell,
     cell_scenario,
@@ -36,7 +36,7 @@ from .draws import (
     with_trajectory,
 )
 from .inputs import NOISE_COLUMN, VehicleInputs, mixed_uniforms
-from .metrics import Metrics, init_metrics, last_exceed_update, update_metrics
+from .metrics import BAD_COMMANDS, Metrics, gain_columns, init_metrics, last_exceed_update, update_metrics
 
 __all__ = [
     "run_chunk",
@@ -61,8 +61,15 @@ GRID_BLOCK = 25
 
 #: vmap axes of the carried state and of the per-sample output in :func:`run_chunk`:
 #: the vehicle axis last, so every component is one contiguous vector
-_STATE_AXES = SimState(X=1, held1=0, held2=0, prev_pose=1, pending=1, force=1)
-_OUT_AXES = StepOutput(t=None, X=1, p_ref=None, theta_r=None, theta_d=0, theta_err=0, Fs=0, Fp=0, sign_u1=0, sign_u2=0)
+_STATE_AXES = SimState(X=1, memory=0, prev_pose=1, pending=1, force=1, signs=1)
+_OUT_AXES = StepOutput(
+    t=None, X=1, p_ref=None, theta_r=None, theta_d=0, theta_err=0, Fs=0, Fp=0, sign_u1=0, sign_u2=0, cmd_ok=0
+)
+
+
+def replace_memory(state: SimState, memory: Any) -> SimState:
+    """``state`` with the law's memory ``memory``."""
+    return dataclasses.replace(state, memory=memory)
 
 
 def trace_count() -> int:
@@ -128,8 +135,8 @@ def _scenario_metrics(
 
     Ts = jnp.asarray(cell.run.Ts, dtype)
 
-    def body(carry: tuple[SimState, Metrics, Any, Any], xs: Any) -> tuple[tuple[SimState, Metrics, Any, Any], Any]:
-        state, m, first, u_next = carry
+    def body(carry: tuple[SimState, Metrics, Any, Any, Any], xs: Any) -> tuple[tuple[Any, ...], Any]:
+        state, m, first, u_next, bad = carry
         k, u = xs
         if words is not None:
             u, u_next = u_next, sample_noise_words(*words, k + 1, dtype)
@@ -140,24 +147,33 @@ def _scenario_metrics(
             crossed = (first < 0) & ~m.diverged & (t >= transient) & (e > level)
             first = jnp.where(crossed, k.astype(jnp.int32), first)
         th = jnp.abs(wrap(out.X[2] - out.theta_d))
-        flip1 = (state.held1 != 0) & (new.held1 != state.held1)
-        flip2 = (state.held2 != 0) & (new.held2 != state.held2)
+        # a change of the law's switch signals after the first sample (the paper's held signs
+        # are never 0 after it, so this is its hysteresis flip count)
+        flips = ((k > 0) & (new.signs != state.signs)).T
+        if bad is not None:  # a plugin's commands outside its declared set, while the vehicle is live
+            bad = bad + (~out.cmd_ok & ~m.diverged).astype(jnp.int32)
         m = update_metrics(  # the threshold grids per block, below
             m,
             t=t,
             e=e,
             th=th,
             state_ok=jnp.all(jnp.isfinite(new.X), axis=0),
-            flips=jnp.stack([flip1, flip2], axis=-1),
+            flips=flips,
             thresholds=None,
             angle_thresholds=None,
             transient=transient,
             cap=cap,
         )
         live = ~m.diverged  # live at this sample (not diverged before, nor now); a diverged vehicle is frozen
-        state = jax.tree.map(lambda a, b: jnp.where(live, a, b), new, state)  # (n,) broadcasts on the last axis
+        # (n,) broadcasts on the last axis of the component-major state; the law's memory has the
+        # vehicle axis first (its leaves may have shapes of their own)
+        memory = jax.tree.map(
+            lambda a, b: jnp.where(live.reshape(live.shape + (1,) * (a.ndim - 1)), a, b), new.memory, state.memory
+        )
+        rest = jax.tree.map(lambda a, b: jnp.where(live, a, b), replace_memory(new, ()), replace_memory(state, ()))
+        state = replace_memory(rest, memory)
         rec = jnp.where(live, e, jnp.nan) if trace_every else None
-        return (state, m, first, u_next), (t, e, th, live, rec)
+        return (state, m, first, u_next, bad), (t, e, th, live, rec)
 
     def run_block(c: Any, ks: jax.Array, us: Any) -> tuple[Any, Any]:
         """The samples ``ks`` (B,), then the last-exceedance grids folded in once for the block."""
@@ -167,12 +183,14 @@ def _scenario_metrics(
             last_exceed=last_exceed_update(c[1].last_exceed, t, E, LIVE, thr),
             last_exceed_theta=last_exceed_update(c[1].last_exceed_theta, t, TH, LIVE, athr),
         )
-        return (c[0], m, c[2], c[3]), rec
+        return (c[0], m, c[2], c[3], c[4]), rec
 
-    states = jax.vmap(lambda x: initial_state(x, dtype), out_axes=_STATE_AXES)(X0)
+    controller = cell.run.controller
+    states = jax.vmap(lambda x: initial_state(x, dtype, controller), out_axes=_STATE_AXES)(X0)
     first0 = None if level is None else jnp.full((n,), -1, jnp.int32)
     u0 = None if words is None else sample_noise_words(*words, 0, dtype)
-    carry = (states, init_metrics(n, thr.shape[0], athr.shape[0], dtype), first0, u0)
+    bad0 = None if is_built_in(controller) else jnp.zeros((n,), jnp.int32)
+    carry = (states, init_metrics(n, thr.shape[0], athr.shape[0], dtype), first0, u0, bad0)
     if trace_every and noise_keys is None:
         raise ValueError("trace_every: allowed is 0 with given noise")
     # outer scan over blocks (with a trace: its decimation blocks), inner over a block's samples
@@ -192,7 +210,7 @@ def _scenario_metrics(
     if rest:
         carry, _ = run_block(carry, ks[n_blocks * B :], None if noise is None else noise[n_blocks * B :])
     trace = trace.T if trace_every else None
-    _, m, first, _ = carry
+    _, m, first, _, bad = carry
     out = {
         "ult": m.ult,
         "sum_e": m.sum_e,
@@ -210,8 +228,10 @@ def _scenario_metrics(
     }
     for name in VEHICLE_FIELDS:
         out[f"vehicle.{name}"] = getattr(veh, name)
-    for name in GAIN_FIELDS:
-        out[f"gains.{name}"] = getattr(gains, name)
+    for column, name in gain_columns(controller):
+        out[column] = getattr(gains, name)
+    if bad is not None:
+        out[BAD_COMMANDS] = bad
     if sc.actuator is not None:
         out["fan.tau"], out["fan.gain_s"], out["fan.gain_p"] = sc.actuator.tau, sc.actuator.gain_s, sc.actuator.gain_p
     if trace is not None:
@@ -339,7 +359,11 @@ def run_cell(
     chunk, launch, _ = _chunk_launcher(
         cell, seed=seed, cell_index=cell_index, chunk=chunk, trace_every=trace_every, devices=devices, start=int(start)
     )
-    return _stream(launch, math.ceil(vehicles / chunk), chunk, int(vehicles), on_chunk=on_chunk, stop=stop)
+    out = _stream(launch, math.ceil(vehicles / chunk), chunk, int(vehicles), on_chunk=on_chunk, stop=stop)
+    if out is not None and BAD_COMMANDS in out and not out[BAD_COMMANDS].any():
+        # a plugin whose commands all stayed in its declared set stores what a built-in law stores
+        del out[BAD_COMMANDS]
+    return out
 
 
 def _stream(

@@ -12,8 +12,20 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-__all__ = ["Metrics", "init_metrics", "update_metrics", "last_exceed_update"]
+from ..core.control_law import gain_names, law_of, own_gains
+from .draws import GAIN_FIELDS
+
+__all__ = [
+    "Metrics",
+    "init_metrics",
+    "update_metrics",
+    "last_exceed_update",
+    "BAD_COMMANDS",
+    "fill_missing",
+    "gain_columns",
+]
 
 
 @jax.tree_util.register_dataclass
@@ -87,7 +99,9 @@ def update_metrics(
     """The metrics after one sample at time ``t`` [s].
 
     e (n,): ||e|| [m] and th (n,): |wrap(theta - theta_d)| [rad] at ``t``; state_ok (n,):
-    the next state is finite; flips (n, 2): the held signs of (19)/(30) changed;
+    the next state is finite; flips (n, 2): the law's switch signals changed (the signals
+    ``sign_u1``/``sign_u2`` when it gives them, the paper's: the held signs of (19)/(30); else
+    its fan commands, :func:`~hovercraft_jax.core.control_law.switch_signals`);
     thresholds (T,) [m], angle_thresholds (A,) [rad] (``None``: the grids are left as they
     are, for a caller that updates them per block with :func:`last_exceed_update`); the
     window is ``t >= transient``; ``e > cap`` [m] or a non-finite state marks the vehicle
@@ -114,3 +128,35 @@ def update_metrics(
         diverged=~live,  # = diverged before, or at this sample
         t_diverged=jnp.where(newly, t, m.t_diverged),
     )
+
+
+#: the per-vehicle count of samples whose commands left a plugin law's declared set
+BAD_COMMANDS = "bad_commands"
+
+
+def fill_missing(results: list[dict[str, np.ndarray]]) -> list[dict[str, np.ndarray]]:
+    """Cells' per-vehicle results with the keys of every one: a key a cell lacks (a plugin law's own
+    gains beside a built-in law's ``gains.*``, :data:`BAD_COMMANDS` of a plugin that kept to its
+    set) is filled for its vehicles with NaN (floats), 0 (integers) or False (bools), shaped as in
+    the first cell that has it.  Cells that share their keys come back as they are."""
+    keys = list(dict.fromkeys(k for r in results for k in r))
+    out = []
+    for r in results:
+        n = len(next(iter(r.values())))
+        full = dict(r)
+        for k in keys:
+            if k not in r:
+                like = next(o[k] for o in results if k in o)
+                fill = np.nan if np.issubdtype(like.dtype, np.inexact) else (False if like.dtype == bool else 0)
+                full[k] = np.full((n, *like.shape[1:]), fill, like.dtype)
+        out.append(full)
+    return out
+
+
+def gain_columns(controller: str) -> tuple[tuple[str, str], ...]:
+    """``(result column, gain field)`` of the drawn gains a cell's results hold: ``gains.NAME``
+    of :data:`~.draws.GAIN_FIELDS` for a law on :class:`~..core.params.Gains` (the built-in ones),
+    ``controller_gains.NAME`` of every gain of a plugin with gains of its own."""
+    if not own_gains(controller):
+        return tuple((f"gains.{n}", n) for n in GAIN_FIELDS)
+    return tuple((f"controller_gains.{n}", n) for n in gain_names(law_of(controller)))

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from .metrics import BAD_COMMANDS
 from .stats import clopper_pearson_interval, quantile_order_ci
 
 __all__ = [
@@ -89,16 +90,22 @@ class CellSummary:
 
 @dataclass(frozen=True)
 class CellHealth:
-    """Counts of one cell's vehicles: all, diverged (non-finite state or ``||e|| > cap``), and
-    with a non-finite stored metric (should be 0)."""
+    """Counts of one cell's vehicles: all, diverged (non-finite state or ``||e|| > cap``), with a
+    non-finite stored metric (should be 0), and whose plugin law gave a command outside its declared
+    set at some sample (``bad_commands``; 0 for the built-in laws)."""
 
     vehicles: int
     diverged: int
     nonfinite_metrics: int
+    bad_commands: int = 0
 
     def as_dict(self) -> dict[str, int]:
-        """JSON-ready, in field order (as ``meta.json`` stores it)."""
-        return dataclasses.asdict(self)
+        """JSON-ready, in field order (as ``meta.json`` stores it; ``bad_commands`` only when > 0,
+        so a run of a law that keeps to its set records what a built-in law's run records)."""
+        out = dataclasses.asdict(self)
+        if not self.bad_commands:
+            del out["bad_commands"]
+        return out
 
 
 def converged_mask(diverged: Any, ult: Any, bound: float) -> np.ndarray:
@@ -198,7 +205,8 @@ def _in_dtype(v: Any, dtype: Any) -> Any:
 
 def cell_health(res: dict[str, np.ndarray]) -> CellHealth:
     """Counts of one cell's vehicles: all, diverged (non-finite state or ||e|| > cap,
-    frozen from then on), and with a non-finite stored metric (should be 0)."""
+    frozen from then on), with a non-finite stored metric (should be 0), and with a command
+    outside the law's declared set (:data:`~.metrics.BAD_COMMANDS` > 0)."""
     div = np.asarray(res["diverged"], dtype=bool)
     bad = np.zeros(div.shape, bool)
     for k, v in res.items():
@@ -206,4 +214,10 @@ def cell_health(res: dict[str, np.ndarray]) -> CellHealth:
             continue  # the trace holds NaN after a divergence by design
         a = np.asarray(v)
         bad |= ~np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1)
-    return CellHealth(vehicles=int(div.size), diverged=int(div.sum()), nonfinite_metrics=int(bad.sum()))
+    off_set = np.asarray(res.get(BAD_COMMANDS, np.zeros(div.shape)))
+    return CellHealth(
+        vehicles=int(div.size),
+        diverged=int(div.sum()),
+        nonfinite_metrics=int(bad.sum()),
+        bad_commands=int((off_set > 0).sum()),
+    )

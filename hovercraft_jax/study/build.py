@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import re
 import warnings
 from pathlib import Path
 from typing import Any
@@ -14,8 +13,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..core.control_law import is_built_in, law_of
 from ..core.feasibility import d_feasibility_margin, feasibility_margin, reference_inputs
-from ..core.params import Gains, RunSettings, VehicleParams
+from ..core.law_check import validation_problem
+from ..core.params import RunSettings, VehicleParams
 from ..core.plant import Actuator
 from ..core.reference import (
     Circle,
@@ -37,9 +38,10 @@ from ..mc import (
     DrawSpec,
     summarise_cell,
 )
+from .laws import law_gains, law_study
 from .parse import Study
 from .paths import at_mean_speed, csv_path, largest_feasible_speed, load_function, waypoint_path
-from .schema import PARAMETERS, SECTIONS, CellConfig, StudyError, StudySettings
+from .schema import PARAMETERS, CellConfig, StudyError, StudySettings
 
 __all__ = [
     "FR_TOL",
@@ -65,7 +67,7 @@ __all__ = [
     "plausibility_warnings",
     "cell_speeds",
     "cell_summary",
-    "axis_label",
+    "check_law",
 ]
 
 #: smallest ||f_r|| [m/s^2] accepted on the horizon grid (theta_r is undefined where it vanishes)
@@ -152,10 +154,34 @@ def reference_from(cfg: CellConfig) -> Any:
     return curve if ref.speed is None else lissajous_at_mean_speed(curve, float(ref.speed))
 
 
+_CHECKED: dict[tuple[str, Any], None] = {}
+
+
+def check_law(cfg: CellConfig, settings: StudySettings) -> None:
+    """A plugin law's validation run (:func:`~hovercraft_jax.core.law_check.validation_problem`: the
+    nominal vehicle from the reference's start, noise free) before any Monte Carlo work; a problem is
+    one :class:`StudyError` line naming the module.  Built-in laws pass; a law passes once per process."""
+    if is_built_in(cfg.controller):
+        return
+    gains, _ = law_gains(cfg)
+    key = (cfg.controller, id(law_of(cfg.controller)), gains, jax.config.read("jax_enable_x64"))
+    if key in _CHECKED:
+        return
+    cell = build_cell(cfg, settings)
+    problem = validation_problem(
+        law_of(cfg.controller), gains, cell.vehicle, cell.reference, cell.run, reference_start(cell)
+    )
+    if problem is not None:
+        spec = cfg.controller.partition("@")[0]
+        raise StudyError(f"{law_study(cfg)}: controller = {spec!r}: {problem}")
+    _CHECKED[key] = None
+
+
 def build_cell(cfg: CellConfig, settings: StudySettings) -> Cell:
-    """The :class:`Cell` pytree of one resolved cell config."""
+    """The :class:`Cell` pytree of one resolved cell config (a plugin law imported and registered,
+    :func:`law_gains`)."""
     vehicle = vehicle_of(cfg)
-    gains = Gains(**{n: float(getattr(cfg.gains, n)) for n in (*GAIN_FIELDS, "theta_max")})
+    gains, law_spread = law_gains(cfg)
     run = RunSettings(
         Ts=float(cfg.run.Ts),
         duration=float(settings.duration),
@@ -185,6 +211,7 @@ def build_cell(cfg: CellConfig, settings: StudySettings) -> Cell:
         fan_tau=float(cfg.spread.fan_tau),
         fan_gain=float(cfg.spread.fan_gain),
         dist_offset=None if cfg.disturbance.vector is None else np.asarray(cfg.disturbance.vector, float),
+        law_gains=law_spread,
         dist_model=cfg.disturbance.model,
         gains_log=cfg.spread.gains_distribution == "loguniform",
     )
@@ -274,13 +301,16 @@ def cell_warning(study: Study, i: int) -> str | None:
 
 
 def check_references(study: Study) -> list[float]:
-    """The smallest ``||f_r||`` [m/s^2] of each cell's reference on the horizon grid
+    """A plugin law's validation run (:func:`check_law`), then the smallest ``||f_r||`` [m/s^2] of
+    each cell's reference on the horizon grid
     (that of the D-feasibility margin: 20 points per second, 201 to 4001 points over
     ``[0, duration]``); raises :class:`StudyError` where it falls
     below :data:`FR_TOL` (theta_r, eq. 8, is undefined there).  Then warns
     (:class:`StudyWarning`, one line each) of what :func:`plausibility_warnings` finds: the one
     check every command that runs a study makes.  Uses JAX, so call it after the precision
     (x64) has been chosen."""
+    for cfg in study.cells():  # a plugin law's validation run: first, before any Monte Carlo work
+        check_law(cfg, study.settings)
     ref_keys = sorted(k for k in PARAMETERS if k.startswith("reference."))
     cache: dict[tuple[Any, ...], tuple[float, float]] = {}
     out = []
@@ -494,26 +524,6 @@ def cell_speeds(cfg: CellConfig, settings: StudySettings) -> PathSpeeds:
     """The mean and peak speed [m/s] of the cell's reference over one period, or over
     ``[0, study.duration]`` when it has none (:func:`~hovercraft_jax.core.reference.path_speeds`)."""
     return path_speeds(reference_from(cfg), horizon=float(settings.duration))
-
-
-def axis_label(name: str) -> str:
-    """A figure's axis label for swept name ``name``: the dotted name with the unit of its field
-    (``reference.radius [m]``, from the field's doc), ``(relative)`` for a spread, and the
-    mixed SI units of a level spelled out; other names (e.g. a summary.csv column) as they are."""
-    if name == "level":
-        return "level a (noise amplitude = disturbance level, SI units)"
-    prefix, _, key = name.partition(".")
-    fields = {f.name: f for f in dataclasses.fields(SECTIONS[prefix])} if prefix in SECTIONS else {}
-    if key not in fields:
-        return name
-    if prefix == "spread":
-        return f"{name} (relative)"
-    unit = re.search(r"\[[^\]]+\]", fields[key].metadata.get("doc", ""))
-    if unit:
-        return f"{name} {unit.group()}"
-    if key == "level":
-        return f"{name} [m, rad, m/s, rad/s]" if prefix == "noise" else f"{name} [m/s², rad/s²]"
-    return name
 
 
 def cell_summary(res: dict[str, np.ndarray], settings: StudySettings, margin: float) -> CellSummary:

@@ -54,6 +54,9 @@ __all__ = [
     "compile_key",
     "time_calls",
     "SweepClock",
+    "on_workers",
+    "TASK_OVERHEAD_S",
+    "CLUSTER_START_S",
     "PROBE_VEHICLE_SAMPLES",
 ]
 
@@ -475,3 +478,39 @@ class SweepClock:
             basis="the run's first chunks",
         )
         return extrapolate(self.study, rates, chunk=self.chunk, cells=self.todo)
+
+
+#: the fixed cost of one task on a Dask cluster [s] (submitting it, shipping its block's arrays
+#: back, merging; measured with a local cluster of 2 workers on the project's 2-core machine,
+#: docs/how-to/cluster.md): what a block adds to its vehicles' compute
+TASK_OVERHEAD_S = 0.05
+#: starting a local cluster of worker processes and their first imports [s] (measured there)
+CLUSTER_START_S = 8.0
+
+
+def on_workers(
+    est: Estimate,
+    *,
+    workers: int,
+    worker_devices: int,
+    tasks: int,
+    task_s: float = TASK_OVERHEAD_S,
+    start_s: float = CLUSTER_START_S,
+) -> Estimate:
+    """``est`` (a run on this process's devices) run as ``tasks`` tasks on ``workers`` Dask workers
+    of ``worker_devices`` devices each, every device as fast as one of this process's: the Monte
+    Carlo time scaled by this process's devices over the cluster's, each worker compiling once
+    (in parallel: the compile time is one worker's), ``task_s`` [s] per task spread over the
+    workers and ``start_s`` [s] to start or join the cluster.  An estimate: it does not know the
+    workers' own speed or network."""
+    speedup = max(1, int(workers)) * max(1, int(worker_devices)) / max(1, jax.device_count())
+    mc_s = est.monte_carlo_s / speedup
+    overhead = Cost("tasks", calls=int(tasks) / max(1, int(workers)), call_s=float(task_s))
+    others = sum(c.wall_s for c in est.costs)
+    return dataclasses.replace(
+        est,
+        monte_carlo_s=mc_s,
+        setup_s=est.setup_s + float(start_s),
+        costs=(*est.costs, overhead),
+        wall_s=est.setup_s + float(start_s) + est.compile_s + mc_s + others + overhead.wall_s,
+    )

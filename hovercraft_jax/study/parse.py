@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -34,6 +35,7 @@ from .schema import (
     FigureSettings,
     StudyError,
     StudySettings,
+    law_key_check,
 )
 from .vehicle_file import from_vehicle_file, with_vehicle_file
 
@@ -63,6 +65,14 @@ def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def _as_written(key: str, value: Any) -> Any:
+    """A swept value as a study file writes it: a module spec (``controller``, ``reference.function``)
+    without the ``@STUDY`` suffix of a run folder's study.toml."""
+    if key in ("controller", "reference.function") and isinstance(value, str):
+        return value.partition("@")[0]
+    return value
+
+
 @dataclass(frozen=True)
 class Study:
     """A validated study: settings, base scenario (the dotted values the file sets), axes;
@@ -80,7 +90,13 @@ class Study:
     inputs: tuple[tuple[str, str], ...] = ()
 
     def cell_values(self) -> list[dict[str, Any]]:
-        """The swept values of each cell (dotted name -> value), in sweep order."""
+        """The swept values of each cell (dotted name -> value), in sweep order, as the study file
+        writes them: a plugin controller or a Python reference without the ``@STUDY`` a run folder's
+        study.toml adds (so its summary.csv, labels and pairs read the same from either file)."""
+        return [{k: _as_written(k, v) for k, v in values.items()} for values in self._values()]
+
+    def _values(self) -> list[dict[str, Any]]:
+        """The swept values of each cell as parsed (a module spec with its ``@STUDY``, if given)."""
         names = list(self.axes)
         if not names:
             return [{}]
@@ -93,10 +109,15 @@ class Study:
     def cells(self) -> list[CellConfig]:
         """The resolved config of each cell, in sweep order (a reference's file names made
         absolute, :func:`~.paths.resolve_files`)."""
-        return [
-            resolve_files(CellConfig.from_values({**self.scenario, **values}), self.path)
-            for values in self.cell_values()
-        ]
+        return list(self._cells)
+
+    @functools.cached_property
+    def _cells(self) -> tuple[CellConfig, ...]:
+        # validated once per study: callers ask for one cell of many (a 1000-cell study's per-cell
+        # lines would otherwise validate 10^6 cells)
+        return tuple(
+            resolve_files(CellConfig.from_values({**self.scenario, **values}), self.path) for values in self._values()
+        )
 
     def _grid(self) -> list[tuple[int, ...]]:
         """Each cell's value index on every axis (grid mode, sweep order)."""
@@ -221,6 +242,9 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
 
     scenario = _flatten(data.get("scenario", {}))
     for k, v in scenario.items():
+        if law_key_check(k) is not None:
+            check_value(path, f"scenario.{k}", v, law_key_check(k))
+            continue
         if k not in PARAMETERS:
             raise unknown_key(path, "scenario", k, v, list(PARAMETERS))
         if from_vehicle_file(k, v):
@@ -240,16 +264,17 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
         sweep_name, sweep_table = "sweep", data.get("sweep", {})
     axes = {}
     for k, values in _flatten(sweep_table).items():
-        if k not in PARAMETERS:
+        if k not in PARAMETERS and law_key_check(k) is None:
             raise unknown_key(path, sweep_name, k, values, list(PARAMETERS))
+        check = PARAMETERS[k][1] if k in PARAMETERS else law_key_check(k)
         key = f"{sweep_name}.{k}"
         if not isinstance(values, list) or not values:
             raise StudyError(
                 f"{path}: {key} = {show(values)}: allowed is a non-empty list of values, each "
-                f"{getattr(PARAMETERS[k][1], 'allowed', 'valid')}"
+                f"{getattr(check, 'allowed', 'valid')}"
             )
         for v in values:
-            msg = PARAMETERS[k][1](v)
+            msg = check(v)
             if msg is not None:
                 finite = isinstance(v, float) and not math.isfinite(v)
                 raise StudyError(
@@ -377,10 +402,11 @@ def _values(study: Study, key: str) -> list[Any]:
 def input_files(study: Study) -> dict[str, Path]:
     """Every file the study reads (label -> file): the values of :data:`~.schema.FILE_KEYS` in its
     scenario and its sweep axes and those read at parse time (``vehicle.file``), each labelled by
-    the path as written (relative to the study file)."""
+    the path as written (relative to the study file), and the module files of its Python
+    reference and plugin controllers (``module:attr``, found without running them)."""
     values = [v for _, v in study.inputs] + [v for k in FILE_KEYS for v in _values(study, k)]
     out = {str(v): input_path(study.path, v) for v in values}
-    for v in _values(study, "reference.function"):
+    for v in _values(study, "reference.function") + [c for c in _values(study, "controller") if ":" in str(c)]:
         spec, _, where = str(v).partition("@")
         src = module_file(spec, Path(where).parent if where else Path(study.path).parent)
         if src is not None:
@@ -455,11 +481,13 @@ def _items(settings: Any) -> list[tuple[str, Any]]:
 
 def _portable(study: Study, key: str, value: Any) -> Any:
     """``value`` of ``key`` as a run folder's study.toml records it: a file-valued key's path
-    absolute, a Python reference with the study file it is found from (``module:attr@STUDY``),
+    absolute, a Python reference or a plugin controller with the study file it is found from
+    (``module:attr@STUDY``),
     so the stored study reads the same files from any folder."""
     if key in FILE_KEYS and isinstance(value, str):
         return str(input_path(study.path, value))
-    if key == "reference.function" and isinstance(value, str) and "@" not in value:
+    plugin = key == "controller" and isinstance(value, str) and ":" in value
+    if (key == "reference.function" or plugin) and isinstance(value, str) and "@" not in value:
         return f"{value}@{Path(study.path).resolve()}"
     return value
 

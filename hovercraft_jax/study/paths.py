@@ -46,6 +46,7 @@ __all__ = [
     "parse_function_spec",
     "module_file",
     "load_function",
+    "load_law",
     "path_speed_margin",
     "largest_feasible_speed",
     "resolve_files",
@@ -289,6 +290,26 @@ def load_function(function_spec: str, base_dir: str | Path, *, where: str) -> An
         ) from None
 
 
+def load_law(controller: str, *, where: str) -> Any:
+    """Import the plugin law of ``controller = "module:attr@STUDY"`` (the study's folder searched
+    first, as :func:`load_function`); the same module file gives the same object.  An import
+    failure is one :class:`StudyError` line starting with ``where``; what the object is checked
+    for is :func:`~hovercraft_jax.core.law_check.validation_problem`'s."""
+    spec, _, study = controller.partition("@")
+    parsed = parse_function_spec(spec)
+    if parsed is None:
+        raise StudyError(f"{where} = {controller!r}: allowed is 'module:attr'")
+    base = Path(study).parent if study else Path.cwd()
+    src = module_file(spec, base)
+    mtime = src.stat().st_mtime if src is not None else 0.0
+    try:
+        return _load(parsed[0], parsed[1], str(base.resolve()), mtime)
+    except Exception as exc:  # noqa: BLE001 - any failure of user code is one line
+        raise StudyError(
+            f"{where} = {spec!r}: cannot import: {type(exc).__name__}: {' '.join(str(exc).split())}"
+        ) from None
+
+
 def _lap_margins(path: Spline, vehicle: VehicleParams, speeds: Any, family: Any, n_points: int) -> jax.Array:
     length = path.breaks[-1] - path.breaks[0]
 
@@ -344,9 +365,11 @@ def resolve_files(cfg: CellConfig, study_path: str | Path) -> CellConfig:
     """``cfg`` with its reference's file names made absolute for the study file ``study_path``:
     ``reference.file`` relative to its folder, and ``reference.function`` suffixed with
     ``@STUDY_PATH`` (absolute; its folder is searched first when the module is imported, and
-    errors name the file).  Other kinds unchanged."""
-    ref = cfg.reference
+    errors name the file), and so is a plugin ``controller``.  Other kinds unchanged."""
     study = Path(study_path).resolve()
+    if ":" in cfg.controller and "@" not in cfg.controller:
+        cfg = dataclasses.replace(cfg, controller=f"{cfg.controller}@{study}")
+    ref = cfg.reference
     if ref.kind == "csv" and ref.file:
         return dataclasses.replace(cfg, reference=dataclasses.replace(ref, file=str(study.parent / ref.file)))
     if ref.kind == "python" and ref.function and "@" not in ref.function:

@@ -10,6 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from .folder_lock import RunFolderError
 from .schema import StudyError
 
 __all__ = [
@@ -22,6 +23,7 @@ __all__ = [
     "layered_options",
     "read_toml",
     "input_path",
+    "run_file_bytes",
 ]
 
 
@@ -128,3 +130,16 @@ def input_path(study_path: str | Path, value: str) -> Path:
     """The file a file-valued key (:data:`~.schema.FILE_KEYS`) names: ``value`` relative to the
     folder of the study file ``study_path`` (an absolute ``value`` as it is)."""
     return Path(study_path).parent / Path(value).expanduser()
+
+
+def run_file_bytes(run: Any, name: str) -> bytes:
+    """The bytes of file ``name`` of a run folder read back (a :class:`~.run_folder.Run`: typed
+    loosely, as the run folder's module reads study files through this one); a
+    :class:`~.folder_lock.RunFolderError` in one line when the run has no such file or it is
+    unreadable.  For a file shown as it is (a figure embedded in a report)."""
+    if name not in run.files:
+        raise RunFolderError(f"{run.path / name}: no such file; allowed is one of {', '.join(run.files)}")
+    try:
+        return (Path(run.path) / name).read_bytes()
+    except OSError as exc:
+        raise RunFolderError(f"{run.path / name}: unreadable ({exc.strerror or exc})") from None

@@ -18,7 +18,7 @@ from typing import Any
 
 from ..core.checks import Choice, Interval, Predicate, Vector, field_check, param
 from ..core.disturbances import DISTURBANCE_MODELS
-from ..core.params import NONNEGATIVE, POSITIVE, Gains, RunSettings, VehicleParams
+from ..core.params import NONNEGATIVE, PLUGIN_SPEC, POSITIVE, Gains, RunSettings, VehicleParams
 from ..core.reference import Circle, Lissajous
 from ..mc.draws import GAIN_FIELDS, VEHICLE_FIELDS, DrawSpec
 
@@ -51,6 +51,9 @@ __all__ = [
     "SECTIONS",
     "VEHICLE_FILE",
     "FROM_VEHICLE_FILE",
+    "LAW_GAIN_PREFIX",
+    "LAW_SPREAD_PREFIX",
+    "law_key_check",
     "defaults_of",
 ]
 
@@ -85,10 +88,9 @@ def _finite_triple(v: Any) -> bool:
 
 #: the reference kinds: closed forms, then the paths of :mod:`.paths`
 REFERENCE_KINDS = ("circle", "lissajous", "waypoints", "csv", "python")
-_DOTTED = r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*"
 #: ``module:attr``, optionally ``@/absolute/study.toml`` (the study whose folder holds the module:
-#: what a run folder's study.toml records)
-FUNCTION_SPEC = re.compile(rf"^{_DOTTED}:{_DOTTED}(@/.+)?$")
+#: what a run folder's study.toml records); the one rule of Python references and plugin controllers
+FUNCTION_SPEC = PLUGIN_SPEC
 
 
 def _points(v: Any) -> bool:
@@ -323,6 +325,27 @@ FROM_VEHICLE_FILE = {"noise.level": "file", "disturbance.vector": "file:"}
 #: keys whose value is a path relative to the study file (their SHA-256 goes into ``meta.json``)
 FILE_KEYS: tuple[str, ...] = (VEHICLE_FILE, "reference.file")
 _CONTROLLER_CHECK = field_check(RunSettings, "controller")
+#: a plugin law's gains (``controller_gains.NAME``: the value of gain NAME of its ``gains_type``,
+#: checked against the law's own validator once it is imported) and their relative spreads
+#: (``controller_spread.NAME``; unset: ``spread.gains``); drawn from a stream of their own
+LAW_GAIN_PREFIX = "controller_gains."
+LAW_SPREAD_PREFIX = "controller_spread."
+_LAW_GAIN_CHECK = Predicate(
+    lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v),
+    "a finite number (the plugin's own validator checks it when the law is imported)",
+)
+_IDENT = re.compile(r"^[A-Za-z_]\w*$")
+
+
+def law_key_check(name: str) -> Any:
+    """The validator of a plugin-gain key ``controller_gains.NAME`` or ``controller_spread.NAME``
+    (NAME an identifier), or None when ``name`` is not one."""
+    for prefix, check in ((LAW_GAIN_PREFIX, _LAW_GAIN_CHECK), (LAW_SPREAD_PREFIX, SPREAD)):
+        if name.startswith(prefix) and _IDENT.match(name[len(prefix) :]):
+            return check
+    return None
+
+
 _LEVEL_CHECK = NONNEGATIVE
 _PATH_CHECK = Predicate(lambda v: isinstance(v, str) and bool(v.strip()), "a file path (relative to the study file)")
 
@@ -360,6 +383,9 @@ class CellConfig:
     stderr: StderrSpec = StderrSpec()
     controller: str = _default(RunSettings, "controller")
     level: Any = None
+    #: a plugin law's ``controller_gains.NAME`` and ``controller_spread.NAME`` values, ``(NAME, value)``
+    controller_gains: tuple[tuple[str, Any], ...] = ()
+    controller_spread: tuple[tuple[str, Any], ...] = ()
 
     @classmethod
     def from_values(cls, values: dict[str, Any]) -> CellConfig:
@@ -370,13 +396,23 @@ class CellConfig:
         if level is not None:
             values["noise.level"] = values["disturbance.level"] = level
         controller = values.pop("controller", _default(RunSettings, "controller"))
+        law = {
+            prefix: tuple(sorted((k[len(prefix) :], values.pop(k)) for k in list(values) if k.startswith(prefix)))
+            for prefix in (LAW_GAIN_PREFIX, LAW_SPREAD_PREFIX)
+        }
         sections: dict[str, dict[str, Any]] = {p: {} for p in SECTIONS}
         for name, v in values.items():
             prefix, key = name.split(".", 1)
             sections[prefix][key] = tuple(v) if isinstance(v, list) else v
         built = {p: SECTIONS[p](**kw) for p, kw in sections.items()}
         built["spread"] = built["spread"].resolved(built["vehicle"], built["stderr"])
-        return cls(**built, controller=controller, level=level)
+        return cls(
+            **built,
+            controller=controller,
+            level=level,
+            controller_gains=law[LAW_GAIN_PREFIX],
+            controller_spread=law[LAW_SPREAD_PREFIX],
+        )
 
     def get(self, name: str) -> Any:
         """The value of dotted name ``name`` (``level`` reads ``noise.level``); lists as lists."""
@@ -384,21 +420,81 @@ class CellConfig:
             return self.controller
         if name == "level":
             return self.noise.level
+        for prefix, pairs in ((LAW_GAIN_PREFIX, self.controller_gains), (LAW_SPREAD_PREFIX, self.controller_spread)):
+            if name.startswith(prefix):
+                return dict(pairs).get(name[len(prefix) :])
         prefix, key = name.split(".", 1)
         v = getattr(getattr(self, prefix), key)
         return list(v) if isinstance(v, tuple) else v
 
 
-def axis_label(name: str) -> str:
-    """A figure-axis label for dotted name ``name``: the name and the unit its field documents
-    (``reference.radius [m]``); ``level`` is the common noise/disturbance level."""
-    if name == "level":
-        return "level a (noise and disturbance)"
+#: the human name (with its symbol) and the unit of each name a study sweeps or a figure shows, the
+#: one table of the figures' axis labels and legends; a name not here is labelled from its field's doc
+LABELS: dict[str, tuple[str, str]] = {
+    "level": ("level a (noise amplitude = disturbance level, SI units)", ""),
+    "reference.radius": ("radius R", "m"),
+    "reference.speed": ("speed v", "m/s"),
+    "reference.wx": ("x rate ω_x", "rad/s"),
+    "reference.wy": ("y rate ω_y", "rad/s"),
+    "vehicle.m": ("mass m", "kg"),
+    "vehicle.J": ("yaw inertia J", "kg m²"),
+    "vehicle.l": ("lever arm l", "m"),
+    "vehicle.b_lin": ("linear drag b", "kg/s"),
+    "vehicle.b_rot": ("yaw drag b_θ", "kg m²/s"),
+    "vehicle.F_fwd": ("forward thrust F_fwd", "N"),
+    "vehicle.F_rev": ("reverse thrust F_rev", "N"),
+    "gains.lam": ("position gain λ", "1/s"),
+    "gains.k": ("orientation-reference gain k", "s/m"),
+    "gains.lam_theta": ("orientation gain λ_θ", "1/s"),
+    "gains.eps": ("hysteresis ε", "m/s"),
+    "gains.eps_theta": ("hysteresis ε_θ", "rad/s"),
+    "gains.theta_max": ("saturation θ_max", "rad"),
+    "run.Ts": ("control period T_s", "s"),
+    "noise.level": ("noise level", "m, rad, m/s, rad/s"),
+    "disturbance.level": ("disturbance level", "m/s², rad/s²"),
+    "actuator.tau": ("fan time constant τ", "s"),
+    "controller": ("control law", ""),
+    "d_margin": ("D-feasibility margin", "relative"),
+    "ultimate_p50": ("ultimate bound, median", "m"),
+    "ultimate_p90": ("ultimate bound, 90th percentile", "m"),
+    "ultimate_max": ("ultimate bound, largest", "m"),
+}
+
+
+def _field_label(name: str) -> tuple[str, str] | None:
+    """(name, unit) of dotted name ``name`` from its field's doc (``"mass [kg]"`` -> ``("mass", "kg")``;
+    a spread is relative); None for a name that is no field."""
     prefix, _, key = name.partition(".")
     cls = SECTIONS.get(prefix)
-    doc = {f.name: f.metadata.get("doc", "") for f in dataclasses.fields(cls)}.get(key, "") if cls else ""
-    unit = doc[doc.index("[") : doc.index("]") + 1] if "[" in doc and "]" in doc else ""
-    return f"{name} {unit}".strip()
+    doc = {f.name: f.metadata.get("doc", "") for f in dataclasses.fields(cls)}.get(key) if cls else None
+    if doc is None:
+        return None
+    head = doc.split("[", 1)[0].split(" (", 1)[0].strip() or name
+    unit = doc[doc.index("[") + 1 : doc.index("]")] if "[" in doc and "]" in doc else ""
+    return head, "relative" if prefix == "spread" and not unit and "relative" not in head else unit
+
+
+def axis_label(name: str) -> str:
+    """A figure's axis label for ``name`` (a swept dotted name, ``level`` or a ``summary.csv``
+    column): its human name and unit from :data:`LABELS` (``radius R [m]``), else from its field's
+    doc (``true plant mass [kg]``), else the name as it is."""
+    found = LABELS.get(name) or _field_label(name)
+    if found is None:
+        return name
+    head, unit = found
+    return f"{head} [{unit}]" if unit else head
+
+
+def value_label(name: str, value: object) -> str:
+    """A legend's or panel's text for ``name = value``: the human name without its unit's
+    brackets and the value with it (``radius R = 1 m``); a name not labelled as it is."""
+    found = LABELS.get(name) or _field_label(name)
+    text = f"{value:g}" if isinstance(value, float) else str(value)
+    if found is None:
+        return f"{name} = {text}"
+    head, unit = found
+    tail = f" {unit}" if unit and unit != "relative" and "," not in unit else ""
+    return f"{head} = {text}{tail}"
 
 
 def defaults_of(cls: Any) -> dict[str, Any]:

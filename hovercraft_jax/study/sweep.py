@@ -12,10 +12,10 @@ draws it, inside the run (an interrupted figure stage leaves ``complete = false`
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import jax.numpy as jnp
 import numpy as np
@@ -23,13 +23,10 @@ import numpy as np
 from ..mc import (
     DEFAULT_ANGLE_THRESHOLDS,
     DEFAULT_THRESHOLDS,
-    SUMMARY_CONF,
     CellHealth,
     CellSummary,
-    breakdown_level,
     cell_health,
     run_cell,
-    simulate_vehicles,
     trace_count,
 )
 from . import store
@@ -39,10 +36,12 @@ from .estimate import Estimate, SweepClock
 from .pairing import paired_rows
 from .parse import Study, input_files
 from .run_folder import RunFolder
-from .schema import CellConfig, StudyError, axis_label
+from .schema import CellConfig, StudyError
+from .sweep_figures import DrawFigures, SweepFigureData, UltimateSeries, figure_data
 
 __all__ = [
     "Progress",
+    "CellExecutor",
     "SweepResult",
     "UltimateSeries",
     "SweepFigureData",
@@ -215,6 +214,7 @@ def run_study(
     log: Callable[[str], None] | None = None,
     draw: DrawFigures | None = None,
     command: Sequence[str] = (),
+    executor: CellExecutor | None = None,
 ) -> SweepResult:
     """Run (or resume) ``study`` into folder ``out``: a :class:`~.run_folder.RunFolder` of kind
     ``"sweep"`` whose ``meta.json`` records ``command`` (the argv that asked for the run; empty:
@@ -226,7 +226,10 @@ def run_study(
     earlier run's results (:data:`.store.RESULT_NAMES`).  ``progress`` is called after each chunk.
     ``draw(data, folder)``: the figures, drawn from :func:`figure_data` once every cell is
     finished (unless ``stop()``), returning the files written; a resumed run whose cells are all
-    reused redraws only when a recorded figure is missing."""
+    reused redraws only when a recorded figure is missing.  ``executor``: the cells' blocks run as
+    tasks there (a :class:`CellExecutor`, e.g. :class:`~.cluster.DaskExecutor`) while this process
+    alone writes the folder (``meta.json`` then records ``cluster``); the files are those of an
+    in-process run, byte for byte."""
     out = Path(out)
     with store.FolderLock(out):  # the earlier run's meta.json is read under the lock, before it is rewritten
         old_figures = _previous_figures(study, out) if resume else None
@@ -242,7 +245,7 @@ def run_study(
             figures=None,
         ) as run:
             run.write_study(study)
-            return _run(study, run, _Hooks(chunk, progress, stop, log, draw), old_figures)
+            return _run(study, run, _Hooks(chunk, progress, stop, log, draw, executor), old_figures)
 
 
 def _previous_figures(study: Study, out: Path) -> list[str] | None:
@@ -261,6 +264,30 @@ def _previous_figures(study: Study, out: Path) -> list[str] | None:
     return names if isinstance(names, list) else None
 
 
+class CellExecutor(Protocol):
+    """Where a sweep's cells run besides this process (:class:`~.cluster.DaskExecutor`): ``setup``
+    packs the study and the run's ``meta.json`` ``inputs`` for the workers; ``run_cells`` yields
+    ``(cell, arrays, stopping, wall_s)`` as cells finish (arrays: exactly
+    :func:`run_cell_rounds`'); ``record`` is ``meta.json``'s ``cluster`` (its task counts those
+    since ``counts()`` gave ``since``: one run's, on an executor that serves several)."""
+
+    def setup(self, study: Study, inputs: Mapping[str, Mapping[str, Any]]) -> Any: ...
+
+    def run_cells(
+        self,
+        setup: Any,
+        todo: Sequence[int],
+        *,
+        chunk: int | None = None,
+        stop: Callable[[], bool] | None = None,
+        on_block: Callable[[Any], None] | None = None,
+    ) -> Iterator[tuple[int, dict[str, np.ndarray], Stopping | None, float]]: ...
+
+    def counts(self) -> dict[str, int]: ...
+
+    def record(self, study: Study, chunk: int | None, *, since: Mapping[str, int] | None = None) -> dict[str, Any]: ...
+
+
 @dataclass(frozen=True)
 class _Hooks:
     """What the caller of :func:`run_study` passed besides the study and the folder."""
@@ -270,6 +297,7 @@ class _Hooks:
     stop: Callable[[], bool] | None
     log: Callable[[str], None] | None
     draw: DrawFigures | None
+    executor: CellExecutor | None = None
 
     def stopped(self) -> bool:
         return self.stop is not None and self.stop()
@@ -336,42 +364,30 @@ def _run(study: Study, run: RunFolder, hooks: _Hooks, old_figures: list[str] | N
     rows: dict[int, CellSummary] = {i: cell_summary(results[i], s, margins[i]) for i in results}
     cell_times: dict[int, float] = {}
     count = _Counter(study, results, hooks.chunk)
-    clock, progress = count.clock, hooks.progress
-    complete = True
-    for i, cfg in enumerate(cells):
-        if i in results:
-            continue
-        clock.start_cell()
-        if progress is not None and clock.steady_vehicles == 0:
-            start = count.report(i, clock.done_vehicles, count.t0)
-            progress(replace(start, compile_s=0.0, rate=None, eta=None, compiling=True))
-        tc = time.perf_counter()
-        on_part = count.on_part(progress, i, int(round(float(s.duration) / float(cfg.run.Ts))))
-        got = run_cell_rounds(study, i, cfg, chunk=hooks.chunk, stop=hooks.stop, on_part=on_part)
-        if got is None:
-            complete = False
-            break
-        res, stopping = got
-        cell_times[i] = time.perf_counter() - tc
+
+    def keep(i: int, res: dict[str, np.ndarray], stopping: Stopping | None, wall: float) -> Estimate | None:
+        """A finished cell: its file, its row, ``summary.csv`` rewritten (each cell as it finishes)."""
+        cell_times[i] = wall
         store.write_cell(run.path, i, res, index)
         results[i] = res
         if stopping is not None:
             stops[i] = stopping
         rows[i] = cell_summary(res, s, margins[i])
         store.write_summary(run, study, rows)
-        clock.done_vehicles += len(res["ult"])
-        est = clock.estimate(res)
-        if progress is not None:
-            progress(count.report(i, clock.done_vehicles, time.perf_counter(), est))
-        if hooks.stopped():
-            complete = len(results) == len(cells)
-            break
+        count.clock.done_vehicles += len(res["ult"])
+        return count.clock.estimate(res)
+
+    since = None if hooks.executor is None else hooks.executor.counts()
+    if hooks.executor is None:
+        complete = _in_process(study, count, hooks, keep)
+    else:
+        complete = _on_executor(study, run, count, hooks, keep)
     store.write_summary(run, study, rows)
     health = {i: cell_health(results[i]) for i in sorted(results)}
     cells_complete = complete and len(results) == len(cells)
     fields = {
         "wall_s": time.perf_counter() - count.t0,
-        "compile_s": clock.compile_s,
+        "compile_s": count.clock.compile_s,
         "compilations": trace_count() - compiles0,
         "cells_done": len(results),
         "cells_computed_this_run": sorted(cell_times),
@@ -381,6 +397,8 @@ def _run(study: Study, run: RunFolder, hooks: _Hooks, old_figures: list[str] | N
         "cells_complete": cells_complete,
         "health": {str(i): h.as_dict() for i, h in health.items()},
     }
+    if hooks.executor is not None:
+        fields["cluster"] = hooks.executor.record(study, hooks.chunk, since=since)
     if cells_complete:
         store.write_samples(run, _stack_samples(study, results))
         if s.paired:
@@ -396,6 +414,75 @@ def _run(study: Study, run: RunFolder, hooks: _Hooks, old_figures: list[str] | N
     )
     # figures: those of an earlier run stay recorded when no cell changed; otherwise they are due
     return _figure_stage(study, run, hooks, res, old_figures if not cell_times else None, fields)
+
+
+#: ``keep(cell, arrays, stopping, wall_s)``: store a finished cell (returns the run's estimate, once)
+_Keep = Callable[[int, dict[str, np.ndarray], "Stopping | None", float], "Estimate | None"]
+
+
+def _in_process(study: Study, count: _Counter, hooks: _Hooks, keep: _Keep) -> bool:
+    """The cells not yet finished, one after another in this process; whether all finished."""
+    s, clock, progress = study.settings, count.clock, hooks.progress
+    for i, cfg in enumerate(study.cells()):
+        if i in count.results:
+            continue
+        clock.start_cell()
+        if progress is not None and clock.steady_vehicles == 0:
+            start = count.report(i, clock.done_vehicles, count.t0)
+            progress(replace(start, compile_s=0.0, rate=None, eta=None, compiling=True))
+        tc = time.perf_counter()
+        on_part = count.on_part(progress, i, int(round(float(s.duration) / float(cfg.run.Ts))))
+        got = run_cell_rounds(study, i, cfg, chunk=hooks.chunk, stop=hooks.stop, on_part=on_part)
+        if got is None:
+            return False
+        est = keep(i, got[0], got[1], time.perf_counter() - tc)
+        if progress is not None:
+            progress(count.report(i, clock.done_vehicles, time.perf_counter(), est))
+        if hooks.stopped():
+            break
+    return len(count.results) == count.n_cells
+
+
+def _on_executor(study: Study, run: RunFolder, count: _Counter, hooks: _Hooks, keep: _Keep) -> bool:
+    """The cells not yet finished as tasks of ``hooks.executor`` (kept as they finish, in any order);
+    progress after each block, its rate from the blocks after the first (the compilations apart)."""
+    assert hooks.executor is not None
+    todo = [i for i in range(count.n_cells) if i not in count.results]
+    setup = hooks.executor.setup(study, run.meta.get("inputs") or {})
+    done = [count.clock.done_vehicles, 0]  # vehicles of finished blocks, of those after the first
+    first: list[float] = []
+
+    def on_block(b: Any) -> None:
+        now = time.perf_counter()
+        done[0] += b.vehicles
+        if first:
+            done[1] += b.vehicles
+        else:
+            first.append(now)
+        rate = done[1] / (now - first[0]) if done[1] and now > first[0] else None
+        total = count.total()
+        if hooks.progress is not None:
+            eta = (total - done[0]) / rate if rate else None
+            hooks.progress(
+                Progress(
+                    len(count.results),
+                    count.n_cells,
+                    done[0],
+                    total,
+                    now - count.t0,
+                    b.cell,
+                    0.0,
+                    rate,
+                    eta,
+                    upto=count.upto,
+                )
+            )
+
+    for i, res, stopping, wall in hooks.executor.run_cells(
+        setup, todo, chunk=hooks.chunk, stop=hooks.stop, on_block=on_block
+    ):
+        keep(i, res, stopping, wall)
+    return len(count.results) == count.n_cells
 
 
 def _figure_stage(
@@ -442,132 +529,3 @@ def _stack_samples(study: Study, results: dict[int, dict[str, np.ndarray]]) -> d
     arrays["thresholds"] = np.asarray(DEFAULT_THRESHOLDS)
     arrays["angle_thresholds"] = np.asarray(DEFAULT_ANGLE_THRESHOLDS)
     return arrays
-
-
-# ----------------------------------------------------------------------------- figure data
-
-
-@dataclass(frozen=True)
-class UltimateSeries:
-    """The ultimate-bound figure's data: one series per group of cells that differ only in the
-    x axis (label: the other swept values).  ``x``: the swept values of the last group;
-    ``xs``: each group's; ``series``: label -> ``{"p50", "p90", "max"}`` ultimate bound [m];
-    ``margin``: label -> D-feasibility margins (None: not shown); ``diverged``: label ->
-    diverged fractions; ``breakdown``: label -> the series' breakdown level (smallest x at which
-    fewer than 90 % of the vehicles converge, :func:`hovercraft_jax.mc.breakdown_level`, the
-    definition of the Theorem 6 claim 4; NaN: none), None: not marked; ``ci``: label ->
-    ``{"p50", "p90"}`` -> (low, high) [m], the ``summary.csv`` intervals of those quantiles
-    (confidence ``ci_conf``; NaN ends: too few vehicles), None: not shown."""
-
-    x: np.ndarray
-    xlabel: str
-    xs: dict[str, np.ndarray]
-    series: dict[str, dict[str, np.ndarray]]
-    margin: dict[str, np.ndarray] | None
-    diverged: dict[str, np.ndarray]
-    log_x: bool
-    log_y: bool
-    breakdown: dict[str, float] | None
-    ci: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] | None = None
-    ci_conf: float = SUMMARY_CONF
-
-
-@dataclass(frozen=True)
-class SweepFigureData:
-    """Everything a sweep's figures show (drawn by :func:`hovercraft_jax.figures.sweep.study_figures`).
-
-    ``name``: the study's name (the files' prefix); ``vehicles``: per cell; ``ultimate``: the
-    bound-vs-swept-value figure (None without a numeric axis); ``trace_t`` [s] and ``traces``
-    (label -> ``||e(t)||`` [m], vehicles x samples) for the band figure (empty: none);
-    ``paths``: label -> (X (vehicles, samples, 2) [m], p_ref (samples, 2) [m]) for the
-    sample-path figure (empty: none)."""
-
-    name: str
-    vehicles: int
-    ultimate: UltimateSeries | None
-    trace_t: np.ndarray | None
-    traces: dict[str, np.ndarray]
-    paths: dict[str, tuple[np.ndarray, np.ndarray]]
-
-
-#: ``draw(data, folder)``: draws a sweep's figures into ``folder``, returns the files written
-DrawFigures = Callable[[SweepFigureData, Path], Sequence[Path]]
-
-
-def _label(values: dict[str, Any], skip: str) -> str:
-    return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in values.items() if k != skip)
-
-
-def _ultimate_series(study: Study, rows: dict[int, CellSummary]) -> UltimateSeries | None:
-    values = study.cell_values()
-    numeric = [a for a in study.axes if all(isinstance(v, (int, float)) for v in study.axes[a])]
-    x_axis = study.figures.x or (numeric[0] if numeric else None)
-    if x_axis is None:
-        return None
-    groups: dict[str, list[int]] = {}
-    for i, v in enumerate(values):
-        groups.setdefault(_label(v, x_axis), []).append(i)
-    series, margin, diverged, xs_of, ci, brk = {}, {}, {}, {}, {}, {}
-    xs = None
-    for label, idx in groups.items():
-        idx = sorted(idx, key=lambda i: values[i][x_axis])
-        xs = np.asarray([values[i][x_axis] for i in idx], float)
-        xs_of[label] = xs
-        series[label] = {q: np.asarray([getattr(rows[i], f"ultimate_{q}") for i in idx]) for q in ("p50", "p90", "max")}
-        ci[label] = {
-            q: tuple(np.asarray([getattr(rows[i], f"ultimate_{q}_ci_{end}") for i in idx]) for end in ("low", "high"))
-            for q in ("p50", "p90")
-        }
-        margin[label] = np.asarray([rows[i].d_margin for i in idx])
-        diverged[label] = np.asarray([rows[i].diverged_frac for i in idx])
-        n = [int(rows[i].vehicles) for i in idx]
-        conv = [int(round(float(rows[i].converged_frac) * m)) if m else 0 for i, m in zip(idx, n, strict=True)]
-        a_star = breakdown_level(xs, conv, n).a_star
-        brk[label] = float("nan") if a_star is None else a_star
-    show_margin = x_axis.startswith("reference.") or x_axis.startswith("vehicle.")
-    return UltimateSeries(
-        x=xs,
-        xlabel=axis_label(x_axis),
-        xs=xs_of,
-        series=series,
-        margin=margin if show_margin else None,
-        diverged=diverged,
-        log_x=study.figures.log_x,
-        log_y=study.figures.log_y,
-        breakdown=brk if study.figures.breakdown else None,
-        ci=ci,
-    )
-
-
-def figure_data(study: Study, out: str | Path, rows: dict[int, CellSummary]) -> SweepFigureData:
-    """The data of the figures of a finished sweep in ``out`` (``rows``: every cell's summary,
-    e.g. :attr:`SweepResult.rows`).  The error traces come from the cell files; the sample
-    paths are simulated here (:func:`~hovercraft_jax.mc.simulate_vehicles`, the first
-    ``figures.paths_vehicles`` vehicles with exactly their Monte Carlo draws)."""
-    values = study.cell_values()
-    traces: dict[str, np.ndarray] = {}
-    for i in study.figures.bands:
-        cell = store.load_cell(out, i)
-        if "trace" in cell:
-            traces[_label(values[i], "") or f"cell {i}"] = cell["trace"]
-    trace_t = np.arange(next(iter(traces.values())).shape[1]) * study.settings.trace_dt if traces else None
-    paths: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    if study.figures.paths and study.figures.paths_vehicles:
-        cells = study.cells()
-        for i in study.figures.paths:
-            cell = build_cell(cells[i], study.settings)
-            rec = simulate_vehicles(
-                cell,
-                seed=study.settings.seed,
-                cell_index=study.key_index(i),
-                idx=np.arange(study.figures.paths_vehicles),
-            )
-            paths[_label(values[i], "") or f"cell {i}"] = (np.asarray(rec.X[..., :2]), np.asarray(rec.p_ref[0]))
-    return SweepFigureData(
-        name=study.settings.name,
-        vehicles=study.settings.vehicles,
-        ultimate=_ultimate_series(study, rows),
-        trace_t=trace_t,
-        traces=traces,
-        paths=paths,
-    )

@@ -66,6 +66,7 @@ population = 4
 generations = 1
 pieces = 2
 sinusoids = 1
+random_fixed = 8
 """
 
 

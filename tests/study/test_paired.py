@@ -66,10 +66,12 @@ def test_key_index_on_a_2x3_grid_is_the_index_in_the_grid_without_the_paired_axe
 
 def test_without_paired_the_keys_are_unchanged():
     for f in sorted(glob.glob(str(Path(__file__).resolve().parents[2] / "studies" / "*.toml"))):
-        st = load_study(f)  # the committed studies keep their draws unless they opt in (the baselines)
+        # the committed studies keep their draws unless they opt in (the baselines, and the
+        # sigma-delta law against the cascade law)
+        st = load_study(f)
         n = len(st.cell_values())
         if st.settings.paired:
-            assert Path(f).name.startswith("baseline_") and st.key_indices() != list(range(n)), f
+            assert Path(f).name.startswith(("baseline_", "sigma_delta")) and st.key_indices() != list(range(n)), f
         else:
             assert st.key_indices() == list(range(n)), f
     st = _study(paired=[])

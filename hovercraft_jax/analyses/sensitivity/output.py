@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from ...study.build import axis_label
 from ...study.parse import Study
 from ...study.run_folder import RunFolder
+from ...study.schema import axis_label, value_label
 from .groups import group_label
 from .options import SensitivityOptions
 from .run import CellSensitivity
@@ -124,7 +124,7 @@ def output_names(study: Study) -> tuple[str, ...]:
 
 
 def _cell_title(study: Study, r: CellSensitivity) -> str:
-    vals = ", ".join(f"{axis_label(k)} = {v}" for k, v in r.values.items())
+    vals = ", ".join(value_label(k, v) for k, v in r.values.items())
     return (
         f"{study.settings.name}, cell {r.index}"
         + (f" ({vals})" if vals else "")

@@ -16,7 +16,7 @@ from ...study import store
 from ...study.build import cell_feasibility_margin, cell_margin
 from ...study.parse import Study
 from ...study.schema import CellConfig
-from ...study.sweep import run_study
+from ...study.sweep import CellExecutor, run_study
 from ..study_file import load_study_file
 from .definitions import DEFAULT, STUDY_NAMES, Thresholds, escape_level, grid_ratio, lost_mask
 
@@ -237,12 +237,14 @@ def run_sweeps(
     keep_cells: bool = False,
     reuse: bool = False,
     command: Sequence[str] = (),
+    executor: CellExecutor | None = None,
 ) -> dict[str, SweepData]:
     """Run every sub-study into ``out/sweeps/NAME`` with :func:`hovercraft_jax.study.sweep.run_study`
     (each a sweep run folder whose ``meta.json`` records ``command``, the argv of the check) and
     load its per-vehicle results; the ``cells/`` folders are deleted afterwards (``samples.npz``
     holds the same data) unless ``keep_cells``.  ``reuse``: keep a finished sub-sweep whose
-    ``study.toml`` matches the study exactly (:func:`~hovercraft_jax.study.store.holds_finished`)."""
+    ``study.toml`` matches the study exactly (:func:`~hovercraft_jax.study.store.holds_finished`);
+    ``executor``: every sub-sweep's cells run as its tasks (:func:`~hovercraft_jax.study.sweep.run_study`)."""
     out = Path(out)
     data: dict[str, SweepData] = {}
     for name, study in studies.items():
@@ -253,7 +255,7 @@ def run_sweeps(
         d_margin = None
         reused = reuse and store.holds_finished(folder, study)
         if not reused:  # a fresh sweep removes an earlier run's results from the folder
-            res = run_study(study, folder, command=command)
+            res = run_study(study, folder, command=command, executor=executor)
             if not res.complete:
                 raise RuntimeError(f"sweep {name} did not complete")
             d_margin = np.array([res.rows[i].d_margin for i in range(len(cfgs))])

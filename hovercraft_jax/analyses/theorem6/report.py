@@ -232,8 +232,10 @@ def _evidence(
     opts: Theorem6Options,
     log: Callable[[str], None] | None,
     command: Sequence[str],
+    executor: Any = None,
 ) -> Theorem6Report:
-    """The evaluated claims, with the sizes and timings of their data in ``meta``."""
+    """The evaluated claims, with the sizes and timings of their data in ``meta`` (``executor``:
+    the sub-studies' cells run as its tasks)."""
     meta: dict[str, Any] = {
         "quick": opts.quick,
         "seed": opts.seed,
@@ -241,7 +243,7 @@ def _evidence(
         "small": opts.small,
     }
     if opts.quick:
-        seq = run_sequential(studies, log=log)
+        seq = run_sequential(studies, log=log, executor=executor)
         data = seq.data
         report = Theorem6Report(results=tuple(seq.results[n] for n in sorted(seq.results)))
         meta |= {
@@ -253,7 +255,7 @@ def _evidence(
             "reused_sweeps": [],
         }
     else:
-        data = run_sweeps(out, studies, log=log, reuse=opts.reuse, command=command)
+        data = run_sweeps(out, studies, log=log, reuse=opts.reuse, command=command, executor=executor)
         report = evaluate(data)
         meta |= {
             "runs_used": sum(d.runs for d in data.values()),
@@ -275,6 +277,7 @@ def check_theorem6(
     command: Sequence[str] = (),
     log: Callable[[str], None] | None = None,
     draw: Callable[[Mapping[int, Any], Path], Sequence[Path]] | None = None,
+    executor: Any = None,
 ) -> Theorem6Report:
     """Run the sweeps, evaluate the claims with their sensitivity variants and write
     ``theorem6.json`` and ``theorem6.md`` into the run folder ``out`` (kind ``"theorem6"``; its
@@ -285,14 +288,17 @@ def check_theorem6(
     Full run: every sub-study into ``out/sweeps/NAME`` (:func:`~.data.run_sweeps`); what else is
     checked: ``options`` (:class:`Theorem6Options`).  The report's ``meta`` holds the wall times
     [s], sizes and the provenance of ``meta.json``.  ``draw(plot, folder)``: draws the figures
-    into the folder and returns their files (recorded in ``meta.json``); None: no figure."""
+    into the folder and returns their files (recorded in ``meta.json``); None: no figure.
+    ``executor`` (e.g. :class:`~hovercraft_jax.study.cluster.DaskExecutor`): the sub-studies' cells
+    run as its tasks, this process writing every file (``meta.json`` records ``cluster``); the
+    report's numbers are those of an in-process check."""
     t0 = time.perf_counter()
     opts = options
     studies = load_sub_studies(small=opts.small, vehicles=opts.vehicles, seed=opts.seed, studies_dir=opts.studies_dir)
     folder = RunFolder(out, "theorem6")
     with folder.open(command=command, inputs=_inputs(studies, opts), clear=(REPORT_JSON, REPORT_MD)) as run:
         provenance = dict(run.provenance)  # as open() recorded it in meta.json
-        report = _evidence(run.path, studies, opts, log, command)
+        report = _evidence(run.path, studies, opts, log, command, executor)
         report = report.with_meta(
             sweeps_s=time.perf_counter() - t0,
             **provenance,
@@ -303,5 +309,6 @@ def check_theorem6(
         report = report.with_meta(wall_s=time.perf_counter() - t0)
         write_report(report, run)
         figures = draw(report.plot, run.path) if draw is not None else ()
-        run.finish(figures=figures, **{k: v for k, v in report.meta.items() if k not in provenance})
+        cluster = {} if executor is None else {"cluster": executor.record(next(iter(studies.values())), None)}
+        run.finish(figures=figures, **{k: v for k, v in report.meta.items() if k not in provenance}, **cluster)
     return report

@@ -17,11 +17,13 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
 from ...study.build import cell_margin
-from ...study.parse import Study
+from ...study.parse import Study, input_files
+from ...study.run_folder import input_hashes
 from ...study.sweep import run_cell_config
 from .claim import Claim
 from .claims import CLAIMS, ClaimResult, evaluate_claim
@@ -55,6 +57,23 @@ def _round_chunk(plan: SequentialPlan, full: int) -> int:
     return math.gcd(*[b - a for a, b in zip([0, *sizes[:-1]], sizes, strict=True) if b > a])
 
 
+def _look(study: Study, chunk: int, have: int, target: int, executor: Any) -> list[dict[str, np.ndarray]]:
+    """Vehicles ``have .. target - 1`` of every cell of ``study``: here, one cell after another, or
+    with ``executor`` as its tasks, all cells at once (its workers get the study's input files,
+    checked against their SHA-256)."""
+    if executor is not None:
+        setup = executor.setup(study, input_hashes(input_files(study)))
+        parts = [(i, have, target - have) for i in range(len(study.cells()))]
+        return executor.run_blocks(setup, parts, chunk=chunk)
+    out = []
+    for i, cfg in enumerate(study.cells()):
+        res = run_cell_config(study, i, cfg, chunk=chunk, vehicles=target - have, start=have)
+        if res is None:  # pragma: no cover - no stop() is passed
+            raise RuntimeError(f"sweep {study.settings.name} did not complete")
+        out.append(res)
+    return out
+
+
 def run_sequential(
     studies: Mapping[str, Study],
     *,
@@ -62,9 +81,12 @@ def run_sequential(
     claims: tuple[Claim, ...] = CLAIMS,
     base: Thresholds = DEFAULT,
     log: Callable[[str], None] | None = None,
+    executor: Any = None,
 ) -> SequentialRun:
     """Run the sub-studies in the looks of ``plan`` until every claim of ``claims`` is decided or the
-    last look is reached (see the module docstring); returns the :class:`SequentialRun`."""
+    last look is reached (see the module docstring); returns the :class:`SequentialRun`.
+    ``executor``: each look's cells of a sub-study run as its tasks, all at once
+    (:meth:`~hovercraft_jax.study.cluster.DaskExecutor.run_blocks`: the same vehicles, bit for bit)."""
     cells: dict[str, list[dict[str, np.ndarray] | None]] = {n: [None] * len(s.cells()) for n, s in studies.items()}
     have = dict.fromkeys(studies, 0)
     margins = {n: np.array([cell_margin(c, s.settings) for c in s.cells()]) for n, s in studies.items()}
@@ -82,10 +104,7 @@ def run_sequential(
                 continue
             t0 = time.perf_counter()
             chunk = _round_chunk(plan, full)  # one chunk shape per sub-study: one compilation
-            for i, cfg in enumerate(st.cells()):
-                res = run_cell_config(st, i, cfg, chunk=chunk, vehicles=target - have[name], start=have[name])
-                if res is None:  # pragma: no cover - no stop() is passed
-                    raise RuntimeError(f"sweep {name} did not complete")
+            for i, res in enumerate(_look(st, chunk, have[name], target, executor)):
                 cells[name][i] = _append(cells[name][i], {k: v for k, v in res.items() if k != "trace"})
             wall[name] += time.perf_counter() - t0
             have[name] = target

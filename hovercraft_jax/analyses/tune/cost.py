@@ -40,9 +40,9 @@ class TuneProbe:
     structures: int
 
 
-def _population(opts: TuneOptions) -> int:
-    """The candidates per generation (pycma's default for the gains' dimension, as :func:`~.run.tune`)."""
-    return int(opts.population or 4 + int(3 * np.log(len(opts.gains))))
+def _population(opts: TuneOptions, dim: int) -> int:
+    """The candidates per generation (pycma's default for the ``dim`` tuned gains, as :func:`~.run.tune`)."""
+    return int(opts.population or 4 + int(3 * np.log(dim)))
 
 
 def probe_tune(study: Study, opts: TuneOptions) -> TuneProbe:
@@ -56,7 +56,7 @@ def probe_tune(study: Study, opts: TuneOptions) -> TuneProbe:
         nominal=pb.nominal[:1],
         margins=pb.margins[:1],
     )
-    pop = _population(opts)
+    pop = _population(opts, pb.space.dim)
     gains = np.repeat(np.asarray(pb.space.nominal, float)[None], pop, axis=0)
     first, steady = time_calls(lambda: evaluate(one, gains, pad_to=pop).objective)
     structures = len({compile_key(c, c.run.n_samples(), 0, 0) for c in pb.cells})

@@ -12,6 +12,7 @@ from functools import partial
 from typing import Any
 
 from ...core.checks import Choice, Interval, Predicate, field_check, param
+from ...core.params import CONTROLLERS
 from ...mc import GAIN_FIELDS
 from ...study.parse import Study
 from ...study.reading import check_value, key_text, layered_options, read_layer, show
@@ -45,8 +46,14 @@ BOUND_FACTOR = 4.0
 _COUNT = Interval(0, low_open=False, integer=True)
 
 
+def _gain_name(g: Any) -> bool:
+    """A gain name: an identifier (a built-in law's are :data:`GAIN_FIELDS`, checked with the study;
+    a plugin's own are checked once it is imported, :func:`~.problem.make_problem`)."""
+    return isinstance(g, str) and g.isidentifier()
+
+
 def _gain_list(v: Any) -> bool:
-    return isinstance(v, list) and len(v) > 0 and len(set(v)) == len(v) and all(g in GAIN_FIELDS for g in v)
+    return isinstance(v, list) and len(v) > 0 and len(set(v)) == len(v) and all(_gain_name(g) for g in v)
 
 
 def _pair(v: Any) -> bool:
@@ -64,7 +71,8 @@ def _increasing_offsets(v: Any) -> bool:
     return ok and all(b > a for a, b in zip(v, v[1:], strict=False))
 
 
-_GAINS_RULE = Predicate(_gain_list, "a non-empty list of distinct gains from " + ", ".join(map(repr, GAIN_FIELDS)))
+_GAINS_ALLOWED = "a non-empty list of distinct gains from " + ", ".join(map(repr, GAIN_FIELDS))
+_GAINS_RULE = Predicate(_gain_list, _GAINS_ALLOWED + " (or a plugin controller's own gain names)")
 #: the rule of one ``bounds.NAME`` entry
 BOUND_RULE = Predicate(_pair, "a list [low, high] of two finite numbers with 0 < low < high")
 
@@ -84,7 +92,9 @@ class TuneOptions:
     pareto_r0: start-disk radii [m] of ``--pareto``.
     """
 
-    gains: tuple[str, ...] = param(GAIN_FIELDS, _GAINS_RULE, doc="the tuned gains.* names")
+    gains: tuple[str, ...] = param(
+        GAIN_FIELDS, _GAINS_RULE, doc="the tuned gains.* names (left at this default with a plugin controller: its own)"
+    )
     bounds: tuple[tuple[str, float, float], ...] = param((), BOUND_RULE, doc="per gain [low, high]")
     objective: str = param("ultimate_p90", Choice(OBJECTIVES), doc="summary.csv column, worst over cells")
     min_converged: float = param(0.99, Interval(0.0, 1.0, low_open=False), doc="converged fraction per cell")
@@ -137,7 +147,7 @@ def _bounds(path: str, key: str, table: Any) -> dict[str, tuple[float, float]]:
         raise StudyError(f"{path}: {key} = {show(table)}: allowed is a table of gain = [low, high]")
     out = {}
     for g, pair in table.items():
-        if g not in GAIN_FIELDS:
+        if g not in GAIN_FIELDS:  # a plugin's own gains take the default bounds
             raise StudyError(
                 f"{path}: {key}.{key_text(g)} = {show(pair)}: unknown gain; allowed is one of "
                 + ", ".join(map(repr, GAIN_FIELDS))
@@ -162,8 +172,9 @@ def _options(path: str, values: dict[str, Any], quick_layer: dict[str, Any]) -> 
     bounds = values.pop("bounds", {})
     opts = TuneOptions(**values, bounds=tuple((g, lo, hi) for g, (lo, hi) in bounds.items()))
     gains_at = "tune.quick" if "gains" in quick_layer else "tune"
+    plugin_names = any(g not in GAIN_FIELDS for g in opts.gains)  # checked with the study (check_tune_study)
     for g, lo, hi in opts.bounds:
-        if g not in opts.gains:
+        if g not in opts.gains and not plugin_names:
             bound_at = "tune.quick" if g in quick_layer.get("bounds", {}) else "tune"
             raise StudyError(
                 f"{path}: {bound_at}.bounds.{g} = {[lo, hi]!r}: allowed is a bound on a tuned gain "
@@ -182,8 +193,29 @@ def tune_options(path: str, table: Any, *, quick: bool = False) -> TuneOptions:
 
 
 def check_tune_study(path: str, study: Study, opts: TuneOptions) -> None:
-    """Refuse a tuned gain that ``study`` sweeps (:class:`StudyError`): tuning sets it."""
-    swept = [g for g in opts.gains if f"gains.{g}" in study.axes]
+    """Refuse a tuned gain that ``study`` sweeps (:class:`StudyError`): tuning sets it; and, with
+    built-in laws only, a gain that is not one of :data:`GAIN_FIELDS`.  A plugin law (imported
+    only when cells are built) must be the one controller of every cell; its gain names are
+    checked when the tuning problem is made (``bounds`` are for :data:`GAIN_FIELDS` only: a plugin's
+    gains take the default bounds about their nominal values)."""
+    controllers = {cfg.controller for cfg in study.cells()}
+    if controllers <= set(CONTROLLERS):
+        if any(g not in GAIN_FIELDS for g in opts.gains):
+            raise StudyError(f"{path}: tune.gains = {list(opts.gains)!r}: allowed is {_GAINS_ALLOWED}")
+    elif opts.bounds:
+        g, lo, hi = opts.bounds[0]
+        raise StudyError(
+            f"{path}: tune.bounds.{g} = {[lo, hi]!r}: allowed only for the gains.* of a built-in controller "
+            "(a plugin's gains take the default bounds about their nominal values)"
+        )
+    if len(controllers) > 1 and not controllers <= set(CONTROLLERS):
+        shown = sorted(c.partition("@")[0] for c in controllers)
+        raise StudyError(
+            f"{path}: controller = {shown!r}: tune with a plugin controller allowed only when every cell has that "
+            "one controller (tune it in a study of its own)"
+        )
+    prefix = "gains." if controllers <= set(CONTROLLERS) else "controller_gains."
+    swept = [g for g in opts.gains if f"gains.{g}" in study.axes or f"{prefix}{g}" in study.axes]
     if swept:
         raise StudyError(
             f"{path}: tune.gains = {list(opts.gains)!r}: {', '.join(repr('gains.' + g) for g in swept)} "

@@ -21,10 +21,11 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
-from ...core.params import Gains
+from ...core.control_law import gain_names, law_of, own_gains
 from ...mc import DEFAULT_THRESHOLDS, GAIN_FIELDS, Cell, run_candidates, settling_times
 from ...study.build import build_cell, cell_margin
 from ...study.parse import Study
+from ...study.schema import StudyError
 from ...study.sweep import cell_summary
 from .options import TuneOptions, gain_bounds
 from .search import GainSpace, Scores
@@ -60,6 +61,9 @@ class TuneProblem:
     ceiling: float
     seed: int
     vehicles: int
+    #: the study keys of the tuned gains: ``gains.`` (a law on the paper's gains) or
+    #: ``controller_gains.`` (a plugin's own)
+    prefix: str = "gains."
 
 
 @dataclass(frozen=True)
@@ -90,7 +94,18 @@ def make_problem(study: Study, opts: TuneOptions, *, seed: int | None = None) ->
     is the seed of every candidate's draws."""
     s = study.settings
     cfgs = study.cells()
-    nominal = tuple({g: float(getattr(cfg.gains, g)) for g in (*GAIN_FIELDS, "theta_max")} for cfg in cfgs)
+    cells = tuple(build_cell(cfg, s) for cfg in cfgs)  # a plugin law imported here
+    own = own_gains(cfgs[0].controller)
+    names = gain_names(law_of(cfgs[0].controller)) if own else (*GAIN_FIELDS, "theta_max")
+    nominal = tuple({g: float(getattr(cell.gains, g)) for g in names} for cell in cells)
+    if own and tuple(opts.gains) == GAIN_FIELDS:  # tune.gains left at its default: the plugin's own
+        opts = dataclasses.replace(opts, gains=tuple(names))
+    unknown = [g for g in opts.gains if g not in names]
+    if unknown:
+        raise StudyError(
+            f"{study.path}: tune.gains = {list(opts.gains)!r}: {unknown[0]!r} is not a gain of controller "
+            f"{cfgs[0].controller.partition('@')[0]!r}; allowed is gains from {list(names)}"
+        )
     bounds = gain_bounds(opts, nominal[0])
     space = GainSpace(
         names=tuple(opts.gains),
@@ -100,7 +115,7 @@ def make_problem(study: Study, opts: TuneOptions, *, seed: int | None = None) ->
     )
     return TuneProblem(
         study=study,
-        cells=tuple(build_cell(cfg, s) for cfg in cfgs),
+        cells=cells,
         labels=tuple(study.cell_label(i) for i in range(len(cfgs))),
         values=tuple(study.cell_values()),
         nominal=nominal,
@@ -112,16 +127,18 @@ def make_problem(study: Study, opts: TuneOptions, *, seed: int | None = None) ->
         ceiling=_ceiling(opts.objective, study),
         seed=int(s.seed if seed is None else seed),
         vehicles=int(opts.vehicles or s.vehicles),
+        prefix="controller_gains." if own else "gains.",
     )
 
 
-def _gains_batch(pb: TuneProblem, c: int, gains: np.ndarray) -> Gains:
+def _gains_batch(pb: TuneProblem, c: int, gains: np.ndarray) -> Any:
+    """The candidates' gains (a leading candidate axis) of cell ``c``'s law: its gains type."""
     dtype = jnp.result_type(float)
     n = gains.shape[0]
     cols = {g: np.full(n, v) for g, v in pb.nominal[c].items()}
     for j, g in enumerate(pb.space.names):
         cols[g] = gains[:, j]
-    return Gains(**{g: jnp.asarray(v, dtype) for g, v in cols.items()})
+    return type(pb.cells[c].gains)(**{g: jnp.asarray(v, dtype) for g, v in cols.items()})
 
 
 def vehicle_values(res: dict[str, np.ndarray], objective: str, window: float) -> np.ndarray:

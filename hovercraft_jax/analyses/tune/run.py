@@ -163,7 +163,7 @@ def candidate_rows(result: TuneResult, extra: dict[str, Any] | None = None) -> l
     for i in range(result.evaluations):
         row: dict[str, Any] = dict(extra or {})
         row.update({"candidate": i, "generation": int(s.generation[i])})
-        row.update(_gain_cols(names, result.gains[i]))
+        row.update(_gain_cols(names, result.gains[i], result.problem.prefix))
         row.update({f"objective_cell{c}": float(v) for c, v in enumerate(result.objective[i])})
         row.update({f"converged_cell{c}": float(v) for c, v in enumerate(result.converged[i])})
         row.update(
@@ -191,7 +191,7 @@ def validation_rows(result: TuneResult) -> list[dict[str, Any]]:
                 "gains": r.which,
                 "cell": r.cell,
                 **r.values,
-                **{f"gains.{g}": x for g, x in v.gains[r.which].items()},
+                **{f"{result.problem.prefix}{g}": x for g, x in v.gains[r.which].items()},
                 "vehicles": r.vehicles,
                 "objective": v.objective,
                 "value": r.objective,
@@ -241,7 +241,8 @@ def tuned_toml(study: Study, result: TuneResult) -> str:
     """The study (resolved) with the tuned gains in ``[scenario]`` and no ``[tune]`` table:
     ``hovercraft-mc sweep tuned.toml`` runs it as it is."""
     scenario = dict(study.scenario)
-    scenario.update({f"gains.{g}": float(v) for g, v in zip(result.problem.space.names, result.tuned, strict=True)})
+    names, prefix = result.problem.space.names, result.problem.prefix
+    scenario.update({f"{prefix}{g}": float(v) for g, v in zip(names, result.tuned, strict=True)})
     text = to_toml(dataclasses.replace(study, scenario=scenario, analysis_tables=()))
     head = (
         f"# {study.path} with gains tuned by hovercraft-mc tune (objective {result.problem.objective}, "

@@ -268,7 +268,7 @@ def adversary(
     Ts = float(pb.cell.run.Ts)
     block = int(st.block) or max(int(round(1.0 / Ts)), 1)
     key = jax.random.key(int(seed))
-    state = initial_state(pb.X0, dtype)
+    state = initial_state(pb.X0, dtype, pb.cell.run.controller)
     transient = float(pb.cell.transient)
     parts: list[tuple[np.ndarray, ...]] = []
     t0 = time.perf_counter()

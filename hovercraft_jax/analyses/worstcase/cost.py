@@ -156,7 +156,7 @@ def _probe_adversary(pb: Any, opts: WorstCaseOptions, bound: str) -> tuple[float
     st = opts.adversary()
     block, _ = _blocks(pb, opts)
     n = pb.cell.run.n_samples()
-    state = initial_state(pb.X0, dtype)
+    state = initial_state(pb.X0, dtype, pb.cell.run.controller)
     key = jax.random.key(0)
     ks = jnp.arange(block)
     first, steady = time_calls(lambda: adversary_block(pb, state, ks, key, st, bound, n)[1][0], repeat_s=0.0)

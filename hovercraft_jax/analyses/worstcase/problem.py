@@ -131,7 +131,7 @@ def _evaluate(
     Ts = jnp.asarray(pb.cell.run.Ts, dtype)
     transient = jnp.asarray(pb.cell.transient, dtype)
     cap = jnp.asarray(pb.cell.cap, dtype)
-    states = jax.vmap(lambda _: initial_state(pb.X0, dtype))(jnp.arange(n))
+    states = jax.vmap(lambda _: initial_state(pb.X0, dtype, pb.cell.run.controller))(jnp.arange(n))
     # only ult and diverged are read: no exceedance grids, no orientation error or switches
     no_thresholds = jnp.zeros((0,), dtype)
     no_th = jnp.zeros((n,), dtype)
@@ -194,7 +194,7 @@ def smooth_objective(
     )
     Ts = jnp.asarray(pb.cell.run.Ts, dtype)
     transient = jnp.asarray(pb.cell.transient, dtype)
-    states = jax.vmap(lambda _: initial_state(pb.X0, dtype))(jnp.arange(n))
+    states = jax.vmap(lambda _: initial_state(pb.X0, dtype, pb.cell.run.controller))(jnp.arange(n))
 
     def body(carry: Any, xk: Any) -> tuple[Any, None]:
         state, lse = carry

@@ -1,0 +1,1 @@
+"""Control-law plugins for studies (``controller = "controllers.MODULE:ATTR"``)."""
