@@ -75,6 +75,8 @@ def shade_not_d_feasible(
     legend entry when ``legend``); returns the number of shaded cells."""
     x, margin = np.asarray(x, float), np.asarray(margin, float)
     lo, hi = _cell_spans(x, log_x)
+    if x.size > 1:  # within the data: a span past the last cell would widen the axis beyond it
+        lo, hi = np.maximum(lo, x.min()), np.minimum(hi, x.max())
     bad = np.flatnonzero(margin <= 0)
     for ax in np.atleast_1d(axs):
         for n, i in enumerate(bad):
@@ -164,8 +166,22 @@ def ultimate_vs_axis(
         _family(ax, x_of[label], q, label, j, ci=None if ci is None else ci.get(label), ci_conf=ci_conf)
         if diverged is not None:
             _mark_diverged(ax, x_of[label], q, np.asarray(diverged[label]))
-    for xi, yi, text in zip(x_of.get("", ()), series.get("", {}).get("max", ()), point_labels, strict=False):
-        ax.annotate(text, (xi, yi), textcoords="offset points", xytext=(0, 7), ha="center", fontsize=7, color="0.25")
+    # above the largest curve, on a white ground: a segment of the family may run behind the text
+    xs_joined = list(x_of.get("", ()))
+    for k, (xi, yi, text) in enumerate(zip(xs_joined, series.get("", {}).get("max", ()), point_labels, strict=False)):
+        ax.annotate(
+            text,
+            (xi, yi),
+            textcoords="offset points",
+            xytext=(0, 7),
+            # the end points' text inside the axes
+            ha="left" if k == 0 else ("right" if k == len(xs_joined) - 1 else "center"),
+            fontsize=7,
+            color="0.25",
+            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85},
+        )
+    if point_labels:
+        ax.margins(y=0.12)  # room for the top point's text inside the axes
     for label, xb in (breakdown or {}).items():
         if np.isfinite(xb):
             ax.axvline(
