@@ -21,6 +21,7 @@ from ..analyses.worstcase.run import cell_search
 from ..analyses.worstcase.save import write_worst_case
 from ..study.build import check_references
 from ..study.estimate import Estimate, extrapolate, probe, with_costs
+from ..study.laws import require_paper_law, require_smoothed
 from ..study.parse import Study
 from ..study.run_folder import Run, RunFolder
 from .common import (
@@ -193,6 +194,10 @@ def run(args: argparse.Namespace) -> int:
     if opts.vehicle >= max(1, study.settings.vehicles):
         raise UsageError(f"worstcase.vehicle = {opts.vehicle}: allowed is < study.vehicles = {study.settings.vehicles}")
     check_references(study)
+    if int(opts.seeds) and "grad_cem" in opts.methods:
+        require_smoothed(study, "the method comparison's grad_cem")
+    if ("rollout" in opts.methods) if int(opts.seeds) else (opts.method == "rollout"):
+        require_paper_law(study, "the rollout adversary", "plays the paper law's sign pairs")
     searches = {i: cell_search(study, opts, i) for i in chosen}
     no_noise = [i for i, sr in searches.items() if "noise" not in sr]
     if int(opts.seeds) and no_noise:

@@ -98,6 +98,12 @@ def _paper_signals(out: Any) -> dict[str, jax.Array]:
     }
 
 
+def _no_decision(dtype: Any) -> tuple[jax.Array, jax.Array]:
+    """The cascade's held signs of (19) and (30) before the first sample: both 0."""
+    zero = jnp.zeros((), dtype)
+    return (zero, zero)
+
+
 @dataclass(frozen=True)
 class PaperLaw(ControlLaw):
     """The paper's cascade law (11)-(30): the hysteresis signs of (19)/(30) (memory: the held
@@ -108,8 +114,7 @@ class PaperLaw(ControlLaw):
 
     def init_memory(self, dtype: Any) -> tuple[jax.Array, jax.Array]:
         """No decision yet: both held signs 0."""
-        zero = jnp.zeros((), dtype)
-        return (zero, zero)
+        return _no_decision(dtype)
 
     def control(
         self, measurement: Measurement, reference: FlatReference, gains: Gains, model: VehicleParams, memory: Any
@@ -151,9 +156,8 @@ class BaselineLaw(ControlLaw):
         return self.mode == "nearest"
 
     def init_memory(self, dtype: Any) -> tuple[jax.Array, jax.Array]:
-        """No decision yet: both held signs 0."""
-        zero = jnp.zeros((), dtype)
-        return (zero, zero)
+        """The cascade's: no decision yet."""
+        return _no_decision(dtype)
 
     def control(
         self, measurement: Measurement, reference: FlatReference, gains: Gains, model: VehicleParams, memory: Any

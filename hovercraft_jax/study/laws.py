@@ -70,15 +70,18 @@ def law_gains(cfg: CellConfig) -> tuple[Any, Any]:
     return gains, np.asarray([float(spread.get(n, cfg.spread.gains)) for n in names], float)
 
 
-def require_paper_law(study: Study, command: str) -> None:
-    """``command`` checks claims about the paper's law (Theorem 6): every cell's ``controller`` must
-    be ``"paper"`` (a :class:`StudyError` line naming the first cell that is not)."""
+def require_paper_law(
+    study: Study, command: str, why: str = "checks the claims of Theorem 6, which are about the paper's law"
+) -> None:
+    """``command`` works only for the paper's law (it checks claims about it: Theorem 6; or, ``why``,
+    it needs the law's structure): every cell's ``controller`` must be ``"paper"`` (a
+    :class:`StudyError` line naming the first cell that is not)."""
     for i, cfg in enumerate(study.cells()):
         if cfg.controller != "paper":
             cell = f" in {study.cell_label(i)}" if study.axes else ""
             raise StudyError(
                 f"{study.path}: controller = {cfg.controller.partition('@')[0]!r}{cell}: allowed is 'paper' "
-                f"({command} checks the claims of Theorem 6, which are about the paper's law)"
+                f"({command} {why})"
             )
 
 

@@ -13,11 +13,13 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from hovercraft_jax.analyses.theorem6 import load_sub_studies
+from hovercraft_jax.cli import main
 from hovercraft_jax.core.keys import vehicle_key
 from hovercraft_jax.core.threefry import fold_in
 from hovercraft_jax.mc.draws import LAW_GAINS_STREAM, draw_vehicles
 from hovercraft_jax.study.build import build_cell, check_references
-from hovercraft_jax.study.laws import require_paper_law
+from hovercraft_jax.study.laws import require_paper_law, require_smoothed
 from hovercraft_jax.study.parse import input_files, load_study, to_toml
 from hovercraft_jax.study.schema import StudyError
 from hovercraft_jax.study.sweep import run_study
@@ -174,6 +176,31 @@ def test_check_theorem6_refuses_a_study_of_another_law(tmp_path):
     with pytest.raises(StudyError, match=r"controller = 'controllers.sigma_delta:law': allowed is 'paper'"):
         require_paper_law(study, "check-theorem6")
     require_paper_law(load_study(_study(tmp_path, "paper")), "check-theorem6")  # the paper's law passes
+    with pytest.raises(StudyError, match=r"controller = 'controllers.sigma_delta:law'.*allowed is 'paper'"):
+        load_sub_studies(
+            studies_dir=_study(tmp_path, "controllers.sigma_delta:law", name="sd.toml").parent, names=["sd"]
+        )
+
+
+def test_the_gradient_method_needs_a_smoothed_variant_of_the_law(tmp_path):
+    with pytest.raises(StudyError, match=r"'controllers.sigma_delta:law': gives no smoothed variant.*grad_cem needs"):
+        require_smoothed(load_study(_study(tmp_path, "controllers.sigma_delta:law")), "grad_cem")
+    require_smoothed(load_study(_study(tmp_path, "paper")), "grad_cem")  # the paper's law has one
+
+
+@pytest.mark.parametrize(
+    ("options", "expected"),
+    [
+        (["--method", "rollout"], "allowed is 'paper' (the rollout adversary plays the paper law's sign pairs)"),
+        (["--seeds", "1"], "gives no smoothed variant (smooth_control); the method comparison's grad_cem needs one"),
+    ],
+)
+def test_worst_case_methods_needing_the_paper_law_refuse_a_plugin_before_any_work(tmp_path, capsys, options, expected):
+    study = _study(tmp_path, "controllers.sigma_delta:law")
+    assert main(["worst-case", str(study), "--out", str(tmp_path / "wc"), *options]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err, err
+    assert not (tmp_path / "wc").exists()
 
 
 LATE_LAW = """

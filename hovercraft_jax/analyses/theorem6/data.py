@@ -14,6 +14,7 @@ import numpy as np
 from ...mc import DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, converged_mask, settling_times
 from ...study import store
 from ...study.build import cell_feasibility_margin, cell_margin
+from ...study.laws import require_paper_law
 from ...study.parse import Study
 from ...study.schema import CellConfig
 from ...study.sweep import CellExecutor, run_study
@@ -214,6 +215,7 @@ def load_sub_studies(
         if seed is not None:
             own = int(st.settings.seed)
             st = load_study_file(path, quick=small, overrides={"vehicles": vehicles, "seed": derive_seed(seed, own)})
+        require_paper_law(st, "check-theorem6")
         out[name] = st
     return out
 
