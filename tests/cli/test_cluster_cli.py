@@ -1,6 +1,6 @@
 """The cluster options of ``sweep`` and ``check-theorem6`` (``--scheduler``/``--workers``/``--block``):
 bad combinations are one line with exit status 2 before any work; ``sweep --workers 2`` in a fresh
-process, in its default mode (float32), writes the bytes of the in-process ``sweep``."""
+process, in its default mode (float32), writes the bytes of a one-process float32 run of the study."""
 
 import hashlib
 import json
@@ -9,10 +9,13 @@ import re
 import subprocess
 import sys
 
+import jax
 import numpy as np
 import pytest
 
 from hovercraft_jax.cli import main
+from hovercraft_jax.study import run_study
+from hovercraft_jax.study.parse import load_study
 
 STUDY = """
 [study]
@@ -72,14 +75,15 @@ def test_sweep_on_two_local_workers_in_a_fresh_process_writes_the_in_process_byt
     study.write_text(STUDY)
     exe = [sys.executable, "-m", "hovercraft_jax.cli"]
     env = {k: v for k, v in os.environ.items() if not k.startswith("HOVERCRAFT_")}
-    one = subprocess.run([*exe, "sweep", str(study), "--out", str(tmp_path / "one"), "--no-figures"], env=env)
+    with jax.enable_x64(False):  # the one-process run, here in float32 (the CLI's default) too
+        assert run_study(load_study(study), tmp_path / "one").finished
     cl = subprocess.run(
         [*exe, "sweep", str(study), "--out", str(tmp_path / "cl"), "--no-figures", "--workers", "2", "--block", "16"],
         env=env,
         capture_output=True,
         text=True,
     )
-    assert one.returncode == 0 and cl.returncode == 0, cl.stderr
+    assert cl.returncode == 0, cl.stderr
     assert re.search(
         r"cluster: local cluster, 2 worker process\(es\) at tcp://\S+ \(2 worker\(s\) connected\)", cl.stderr
     )
