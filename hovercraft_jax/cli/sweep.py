@@ -261,9 +261,11 @@ def _sweep(args: argparse.Namespace, study: Study, stopper: StopOnSignal, cluste
     else:
         used = sum(r.vehicles for r in res.rows.values())
         size = f"up to {study.settings.vehicles} vehicles ({used} in all, adaptive)"
+    # on a cluster the workers compile; this process's count would read as none
+    compiled = "compiled on the workers" if cluster is not None else f"{res.compilations} compilation(s)"
     print(
         f"{n_cells} cells x {size}: {len(res.computed)} cells computed{reused} in "
-        f"{wall:.1f} s ({res.compilations} compilation(s)), {n_div} diverged vehicle(s){figs}; wrote "
+        f"{wall:.1f} s ({compiled}), {n_div} diverged vehicle(s){figs}; wrote "
         f"{args.out / 'summary.csv'}"
     )
     return stopper.status if stopper() else 0
