@@ -77,7 +77,7 @@ pd.read_csv("runs/worstcase/worstcase.csv")[["worst_found", "mc_p99", "mc_max", 
 # understate the supremum by a factor of 2.3 to 2.7: the receding-horizon adversary, which
 # plays every sample, reaches 0.41–0.44 m where the Monte Carlo maximum of 1000 vehicles is
 # 0.16–0.19 m. Every reported worst case is stored and replays exactly
-# (`hovercraft_jax.analyses.worstcase.replay(DIR, cell)`).
+# (`hovercraft_jax.analyses.worstcase.rerun_stored(DIR, cell)`).
 
 # %%
 from IPython.display import Image

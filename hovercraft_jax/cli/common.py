@@ -291,7 +291,7 @@ def _per_call(t: float) -> str:
 
 
 def wall_parts(est: Any) -> str:
-    """What an :class:`~hovercraft_jax.study.estimate.Estimate`'s wall time is made of, as text:
+    """What an :class:`~hovercraft_jax.study.run_cost.Estimate`'s wall time is made of, as text:
     the setup (start, validation, probes), the compilations, the Monte Carlo chunks and each
     other kind of work (calls x seconds per call)."""
     r = est.rates
@@ -311,7 +311,7 @@ def wall_parts(est: Any) -> str:
 
 
 def estimate_lines(est: Any, *, what: str = "", head: str | None = None) -> list[str]:
-    """The text of an :class:`~hovercraft_jax.study.estimate.Estimate` (two lines; ``head``
+    """The text of an :class:`~hovercraft_jax.study.run_cost.Estimate` (two lines; ``head``
     replaces the first, the work counted in cells and vehicles)."""
     r = est.rates
     first = head or (

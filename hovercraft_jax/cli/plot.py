@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..analyses.general import compare_series, general_data
-from ..analyses.worstcase.figure_data import figure_data
+from ..analyses.worstcase.figure_data import worstcase_figure_data
 from ..analyses.worstcase.run import worstcase_run
 from ..mc.summary import SUMMARY_COLUMNS, CellSummary
 from ..study import store
@@ -98,7 +98,7 @@ def run_compare(args: argparse.Namespace) -> int:
 
 
 def run_worstcase(args: argparse.Namespace) -> int:
-    data = figure_data(worstcase_run(args.folder))
+    data = worstcase_figure_data(worstcase_run(args.folder))
     for path in figure_module("worstcase").worstcase_figures(data, args.folder):
         print(f"wrote {path}")
     return 0
@@ -121,7 +121,7 @@ def stored_sweep_figure_data(folder: Path) -> sweep_data.SweepFigureData:
         for i, f in store.read_summary(folder, study).items()
     }
     no_bands = replace(study, settings=study.settings, figures=replace(study.figures, bands=()))
-    data = sweep_data.figure_data(no_bands, folder, rows)
+    data = sweep_data.sweep_figure_data(no_bands, folder, rows)
     samples = run.arrays("samples.npz") if study.figures.bands else {}
     values = study.cell_values()
     traces = {

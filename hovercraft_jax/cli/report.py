@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..report import render_report, write_report
+from ..report import render_report, write_html_report
 
 ORDER = 80
 #: the command name and its line in ``hovercraft-mc --help`` (read without importing this module)
@@ -31,6 +31,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     html = render_report(args.folders)
-    path = write_report(args.out, html, force=args.force)
+    path = write_html_report(args.out, html, force=args.force)
     print(f"wrote {path} ({len(html.encode('utf-8')) / 1e6:.2f} MB, {len(args.folders)} run folder(s))")
     return 0

@@ -21,7 +21,7 @@ from ..study import (
 from ..study.adaptive import AdaptiveRule
 from ..study.build import cell_warning, reference_note
 from ..study.cluster import ClusterError, DaskExecutor, cluster_size, tasks_of
-from ..study.estimate import extrapolate, on_workers, probe, with_costs
+from ..study.run_cost import extrapolate, on_workers, probe, with_costs
 from ..study.run_folder import RunFolder
 from ..study.schema import ANALYSIS_TABLES
 from ..study.store import check_resumable

@@ -24,16 +24,16 @@ from ..analyses.tail.run import (
     save_tail,
 )
 from ..study.build import build_cell, check_references
-from ..study.estimate import (
-    Cost,
+from ..study.parse import input_files
+from ..study.run_cost import (
     Estimate,
+    WorkCost,
     compile_key,
     extrapolate,
     probe,
     with_costs,
     work_estimate,
 )
-from ..study.parse import input_files
 from ..study.run_folder import META_FILE, RunFolder
 from .common import (
     StopOnSignal,
@@ -144,9 +144,9 @@ def _estimate(plan: TailPlan, tp: TailProbe, crude: Estimate | None) -> Estimate
     cells = plan.study.cells()
     shapes = {compile_key(c, c.run.n_samples(), 0, 0) for c in (build_cell(cells[i], s) for i in plan.cells)}
     n_runs = len(plan.cells) * plan.replicates
-    costs = [Cost("subset levels", n_runs * tp.levels, tp.level_s, len(shapes), tp.compile_s)]
+    costs = [WorkCost("subset levels", n_runs * tp.levels, tp.level_s, len(shapes), tp.compile_s)]
     if plan.coverage_reps:
-        costs.append(Cost("coverage repetitions", plan.coverage_reps, tp.coverage_s, 1, tp.coverage_compile_s))
+        costs.append(WorkCost("coverage repetitions", plan.coverage_reps, tp.coverage_s, 1, tp.coverage_compile_s))
     base = crude or work_estimate("probes: a subset level, coverage repetitions", cells=len(plan.cells))
     return with_costs(dataclasses.replace(base, disk_bytes=0.0), costs, disk_bytes=600.0 * n_runs)
 

@@ -15,8 +15,8 @@ from typing import Any
 from ..analyses.theorem6 import CLAIMS, QUICK_PLAN, Theorem6Options, check_theorem6, load_sub_studies
 from ..study.build import check_references
 from ..study.cluster import ClusterError, DaskExecutor, cluster_size, tasks_of
-from ..study.estimate import Estimate, Rates, combine, extrapolate, on_workers, probe, with_costs
 from ..study.parse import Study
+from ..study.run_cost import Estimate, Rates, combine_estimates, extrapolate, on_workers, probe, with_costs
 from ..study.run_folder import RunFolder
 from .common import (
     StopOnSignal,
@@ -107,7 +107,7 @@ def _quick_estimate(studies: dict[str, Study], rates: Rates, looks: int) -> Esti
             if d > 0:
                 look = dataclasses.replace(st, settings=dataclasses.replace(st.settings, vehicles=d, chunk=chunk))
                 parts.append(extrapolate(look, rates, traces=False))
-    return combine(parts)
+    return combine_estimates(parts)
 
 
 def _on_cluster(est: Estimate, studies: dict[str, Study], cluster: Any) -> Estimate:
@@ -131,11 +131,11 @@ def _estimate_lines(quick: bool, vehicles: int | None, cluster: Any = None) -> l
     before = command_seconds()
     rates = probe(studies[biggest])
     if not quick:
-        est = combine([extrapolate(st, rates, compiled={rates.key}) for st in studies.values()])
+        est = combine_estimates([extrapolate(st, rates, compiled={rates.key}) for st in studies.values()])
         est = _on_cluster(with_costs(est, setup_s=command_seconds()), studies, cluster)
         where = "" if cluster is None else f" on {'/'.join(map(str, cluster_size(cluster)))} workers/devices"
         return estimate_lines(est, what=f"{len(studies)} sub-studies{where}: ")
-    full = combine([extrapolate(st, rates, compiled={rates.key}) for st in studies.values()])
+    full = combine_estimates([extrapolate(st, rates, compiled={rates.key}) for st in studies.values()])
     full = estimate_lines(with_costs(full, setup_s=command_seconds()))  # the full run repeats the probe
     lines = [f"{len(studies)} sub-studies, full run: {full[0]}", f"full run: {full[1]}"]
     for looks, what in ((1, "if every claim is decided at the first look"), (len(QUICK_PLAN.fractions), "at most")):

@@ -12,8 +12,8 @@ from typing import Any
 from ..analyses.study_file import read_study_file
 from ..analyses.tune import (
     TUNE_KEYS,
-    Generation,
     ParetoPoint,
+    TuneGeneration,
     TuneResult,
     figure_names,
     open_fields,
@@ -32,8 +32,8 @@ from ..analyses.tune import (
 )
 from ..analyses.tune.cost import probe_tune, tune_costs
 from ..study.build import check_references
-from ..study.estimate import with_costs, work_estimate
 from ..study.parse import Study, input_files
+from ..study.run_cost import with_costs, work_estimate
 from ..study.run_folder import META_FILE, RunFolder
 from .common import (
     UsageError,
@@ -75,7 +75,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _progress(prefix: str) -> Any:
-    def show(g: Generation) -> None:
+    def show(g: TuneGeneration) -> None:
         state = "feasible" if g.best_feasible else "infeasible"
         print(
             f"{prefix}generation {g.generation}: best {g.best:.4g} ({state}), {100 * g.feasible_frac:.0f} % of the "

@@ -16,13 +16,13 @@ from ..analyses.worstcase import (
     option_error,
 )
 from ..analyses.worstcase.cost import probe_search, search_costs
-from ..analyses.worstcase.figure_data import figure_data
+from ..analyses.worstcase.figure_data import worstcase_figure_data
 from ..analyses.worstcase.run import cell_search
 from ..analyses.worstcase.save import write_worst_case
 from ..study.build import check_references
-from ..study.estimate import Estimate, extrapolate, probe, with_costs
 from ..study.laws import require_paper_law, require_smoothed
 from ..study.parse import Study
+from ..study.run_cost import Estimate, extrapolate, probe, with_costs
 from ..study.run_folder import Run, RunFolder
 from .common import (
     StopOnSignal,
@@ -130,7 +130,7 @@ class _GenerationBar:
 
 def _draw(run: Run) -> list[Path]:
     """The figures of the worst-case run folder ``run`` (matplotlib is imported only here)."""
-    return figure_module("worstcase").worstcase_figures(figure_data(run), run.path)
+    return figure_module("worstcase").worstcase_figures(worstcase_figure_data(run), run.path)
 
 
 def stalled_text(r: CellResult, opts: WorstCaseOptions) -> str:

@@ -309,6 +309,8 @@ def _measure_numpy(cfg: dict[str, Any]) -> dict[str, Any]:
     return {**rate_record(cfg, ns, timed, 0.0, 0.0), "dtype": "float64"}
 
 
+# a shared name by design: every benchmark child module runs as ``python -m MODULE CFG`` and
+# prints ``measure(cfg)``, so the benchmark driver treats them alike
 def measure(cfg: dict[str, Any]) -> dict[str, Any]:
     """Measure one configuration in this process (call it in a fresh process: the JAX
     precision and device count are fixed at start)."""

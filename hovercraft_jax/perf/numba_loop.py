@@ -477,6 +477,8 @@ def run_loop(
     )
 
 
+# a shared name by design: every benchmark child module runs as ``python -m MODULE CFG`` and
+# prints ``measure(cfg)``, so the benchmark driver treats them alike
 def measure(cfg: dict[str, Any]) -> dict[str, Any]:
     """Measure one ``numba-f32`` / ``numba-f64`` benchmark configuration (``vehicles``,
     ``horizon_s``, ``reps``; optional ``fastmath`` (a name of :data:`FASTMATH_SETS`) and

@@ -249,6 +249,8 @@ def roofline_rows(report: Mapping[str, Any]) -> list[RooflineRow]:
     return out
 
 
+# a shared name by design: every benchmark child module runs as ``python -m MODULE CFG`` and
+# prints ``measure(cfg)``, so the benchmark driver treats them alike
 def measure(cfg: dict[str, Any]) -> dict[str, Any]:
     """The roofline child: count the compiled chunk of ``cfg["vehicles"]`` vehicles (chunk
     ``cfg["chunk"]``, ``cfg["devices"]`` devices, horizon ``cfg["horizon_s"]`` s) and measure the

@@ -4,14 +4,15 @@ through the run-folder API only; :func:`write_report` writes it."""
 
 from __future__ import annotations
 
-from .render import ReportError, render_report, report_title, write_report
+from ..util.moved import renamed_names
+from .render import ReportError, render_report, report_title, write_html_report
 from .sections import COMMAND_OF_KIND, Figure, RunSection, run_section
 from .tables import Table, csv_table, facts_table, interval_columns, number_text
-from .verdicts import NO_VERDICT, Verdict, verdicts
+from .verdicts import NO_VERDICT, VerdictRow, verdicts
 
 __all__ = [
     "render_report",
-    "write_report",
+    "write_html_report",
     "report_title",
     "ReportError",
     "RunSection",
@@ -23,7 +24,10 @@ __all__ = [
     "facts_table",
     "interval_columns",
     "number_text",
-    "Verdict",
+    "VerdictRow",
     "verdicts",
     "NO_VERDICT",
 ]
+
+#: names renamed for what they are: the old ones still import, with a warning
+__getattr__ = renamed_names(__name__, {"write_report": "write_html_report", "Verdict": "VerdictRow"}, globals())

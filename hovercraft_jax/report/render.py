@@ -15,7 +15,7 @@ from ..util.io import atomic_write_text
 from ..util.provenance import package_version
 from .sections import RunSection, run_section
 
-__all__ = ["render_report", "write_report", "report_title", "ReportError"]
+__all__ = ["render_report", "write_html_report", "report_title", "ReportError"]
 
 TEMPLATE = "report.html.j2"
 
@@ -55,7 +55,7 @@ def render_report(runs: Sequence[Run | str | os.PathLike[str]]) -> str:
     return template.render(title=report_title(sections), sections=sections, version=package_version())
 
 
-def write_report(path: str | os.PathLike[str], html: str, *, force: bool = False) -> Path:
+def write_html_report(path: str | os.PathLike[str], html: str, *, force: bool = False) -> Path:
     """Write report ``html`` to ``path`` (atomically); an existing file is refused without
     ``force`` (:class:`ReportError`, one line), as is a folder or a missing parent folder."""
     path = Path(path)

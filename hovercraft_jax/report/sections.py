@@ -15,7 +15,7 @@ from typing import Any
 from ..study.reading import run_file_bytes
 from ..study.run_folder import STUDY_FILE, Run, RunFolderError
 from .tables import Table, csv_table, facts_table
-from .verdicts import Verdict, verdicts
+from .verdicts import VerdictRow, verdicts
 
 __all__ = ["Figure", "RunSection", "run_section", "COMMAND_OF_KIND"]
 
@@ -75,7 +75,7 @@ class RunSection:
     complete: bool
     facts: tuple[tuple[str, str], ...]
     study_text: str | None
-    verdicts: tuple[Verdict, ...]
+    verdicts: tuple[VerdictRow, ...]
     no_verdict: str
     tables: tuple[Table, ...]
     texts: tuple[tuple[str, str], ...]

@@ -14,7 +14,7 @@ from typing import Any
 from ..study.run_folder import Run
 from .tables import number_text
 
-__all__ = ["Verdict", "verdicts", "NO_VERDICT"]
+__all__ = ["VerdictRow", "verdicts", "NO_VERDICT"]
 
 #: what the verdict table says of a kind that judges nothing
 NO_VERDICT = {
@@ -28,7 +28,7 @@ NO_VERDICT = {
 
 
 @dataclass(frozen=True)
-class Verdict:
+class VerdictRow:
     """One verdict: ``name`` (what is judged), ``verdict`` (its label), ``key`` (the number it
     rests on, or empty), ``rule`` (how the label follows from the evidence), ``sensitivity``
     (``robust``/``fragile (variants)`` or empty) and ``variants`` (variant: label, why)."""
@@ -41,7 +41,7 @@ class Verdict:
     variants: tuple[str, ...] = ()
 
 
-def _theorem6(run: Run) -> list[Verdict]:
+def _theorem6(run: Run) -> list[VerdictRow]:
     claims = run.json("theorem6.json").get("claims", {})
     out = []
     for num, c in claims.items():
@@ -49,7 +49,7 @@ def _theorem6(run: Run) -> list[Verdict]:
         fragile = c.get("fragile") or []
         label = f"fragile ({', '.join(fragile)})" if fragile else (f"robust ({len(sens)} variants)" if sens else "")
         out.append(
-            Verdict(
+            VerdictRow(
                 name=f"{num}. {c.get('title', '')}",
                 verdict=str(c.get("label", "")),
                 key=str(c.get("key", "")),
@@ -61,21 +61,23 @@ def _theorem6(run: Run) -> list[Verdict]:
     return out
 
 
-def _calibrate(run: Run) -> list[Verdict]:
+def _calibrate(run: Run) -> list[VerdictRow]:
     q = run.json("calibration.json").get("quality", {})
     reasons = "; ".join(str(r) for r in q.get("reasons") or ())
-    return [Verdict(name="fit quality", verdict=str(q.get("verdict", "")), key=reasons, rule=str(q.get("rule", "")))]
+    return [VerdictRow(name="fit quality", verdict=str(q.get("verdict", "")), key=reasons, rule=str(q.get("rule", "")))]
 
 
-def _replay(run: Run) -> list[Verdict]:
+def _replay(run: Run) -> list[VerdictRow]:
     v = run.json("replay.json").get("verdict", {})
     shown = ("error_percentile", "switching_percentile", "inside_fraction")
     key = ", ".join(f"{k} = {v[k]:.4g}" for k in shown if k in v)
     label = "typical" if v.get("typical") else "atypical"
-    return [Verdict(name="the flown log against the model's runs", verdict=label, key=key, rule=str(v.get("rule", "")))]
+    return [
+        VerdictRow(name="the flown log against the model's runs", verdict=label, key=key, rule=str(v.get("rule", "")))
+    ]
 
 
-def _tune(run: Run) -> list[Verdict]:
+def _tune(run: Run) -> list[VerdictRow]:
     if "validation.csv" not in run.files:
         return []
     text = run.study_text()
@@ -91,7 +93,7 @@ def _tune(run: Run) -> list[Verdict]:
         key = f"{r.get('objective', '')} = {number_text(r.get('value', ''))} [{low}, {high}]"
         key += f"; converged {number_text(r.get('converged', ''))}"
         out.append(
-            Verdict(
+            VerdictRow(
                 name=f"{r.get('gains', '')} gains, cell {r.get('cell', '')} ({cell})",
                 verdict="feasible" if r.get("feasible") == "True" else "not feasible",
                 key=key,
@@ -101,7 +103,7 @@ def _tune(run: Run) -> list[Verdict]:
     return out
 
 
-_READERS: dict[str, Callable[[Run], list[Verdict]]] = {
+_READERS: dict[str, Callable[[Run], list[VerdictRow]]] = {
     "theorem6": _theorem6,
     "calibrate": _calibrate,
     "replay": _replay,
@@ -109,8 +111,8 @@ _READERS: dict[str, Callable[[Run], list[Verdict]]] = {
 }
 
 
-def verdicts(run: Run) -> tuple[list[Verdict], str]:
+def verdicts(run: Run) -> tuple[list[VerdictRow], str]:
     """The verdicts ``run`` states, and the sentence shown instead where it states none."""
-    reader: Callable[[Run], list[Verdict]] | None = _READERS.get(run.kind)
+    reader: Callable[[Run], list[VerdictRow]] | None = _READERS.get(run.kind)
     found: list[Any] = reader(run) if reader is not None else []
     return found, "" if found else NO_VERDICT.get(run.kind, f"this {run.kind} run states no verdict")

@@ -10,6 +10,7 @@ reads any of them back), ``store`` (a sweep's layout in its folder: cells, summa
 :mod:`hovercraft_jax.util`, :mod:`hovercraft_jax.core` and :mod:`hovercraft_jax.mc`.
 """
 
+from ..util.moved import renamed_names
 from .build import build_cell, cell_feasibility_margin, cell_margin, check_references, reference_from
 from .dataset import load_sweep
 from .parse import Study, load_study, parse_study, read_toml, to_toml
@@ -31,9 +32,9 @@ from .sweep import (
     SweepResult,
     UltimateSeries,
     cell_summary,
-    figure_data,
     run_cell_config,
     run_study,
+    sweep_figure_data,
 )
 from .verify import CellCheck, VerifyReport, select_cells, verify_output
 
@@ -72,10 +73,13 @@ __all__ = [
     "cell_summary",
     "run_cell_config",
     "run_study",
-    "figure_data",
+    "sweep_figure_data",
     "CellCheck",
     "VerifyReport",
     "select_cells",
     "verify_output",
     "load_sweep",
 ]
+
+#: names renamed for what they are: the old ones still import, with a warning
+__getattr__ = renamed_names(__name__, {"figure_data": "sweep_figure_data"}, globals())

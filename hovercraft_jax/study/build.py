@@ -40,8 +40,8 @@ from ..mc import (
 )
 from .laws import law_gains, law_study
 from .parse import Study
-from .paths import at_mean_speed, csv_path, largest_feasible_speed, load_function, waypoint_path
 from .schema import PARAMETERS, CellConfig, StudyError, StudySettings
+from .trajectories import at_mean_speed, csv_path, largest_feasible_speed, load_function, waypoint_path
 
 __all__ = [
     "FR_TOL",
@@ -104,7 +104,7 @@ def _points(cfg: CellConfig) -> tuple[tuple[float, float], ...]:
 
 def fitted_speed(cfg: CellConfig) -> float:
     """The largest speed ``v`` [m/s] with every speed in ``(0, v]`` D-feasible for the cell's
-    waypoint path and nominal vehicle (:func:`~.paths.largest_feasible_speed`, one lap)."""
+    waypoint path and nominal vehicle (:func:`~.trajectories.largest_feasible_speed`, one lap)."""
     return _fitted_speed(_points(cfg), bool(cfg.reference.closed), vehicle_of(cfg), float(cfg.run.family))
 
 
@@ -114,7 +114,7 @@ def reference_from(cfg: CellConfig) -> Any:
     samples, or the user's function (imported now; a failure is one :class:`StudyError` line).
     A set ``reference.speed`` is the mean speed over a period of a Lissajous (``wx`` and ``wy``
     scaled by one factor, :func:`~hovercraft_jax.core.reference.lissajous_at_mean_speed`) and of
-    a closed CSV path (its time axis scaled, :func:`~.paths.at_mean_speed`); unset, they keep
+    a closed CSV path (its time axis scaled, :func:`~.trajectories.at_mean_speed`); unset, they keep
     their own timing (the same pytree as without the key)."""
     ref = cfg.reference
     if ref.kind == "waypoints":

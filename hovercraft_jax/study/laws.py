@@ -13,8 +13,8 @@ from ..core.law_check import interface_problem
 from ..core.params import Gains
 from ..mc import GAIN_FIELDS
 from .parse import Study
-from .paths import load_law
 from .schema import LAW_GAIN_PREFIX, LAW_SPREAD_PREFIX, CellConfig, StudyError
+from .trajectories import load_law
 
 __all__ = ["law_study", "law_gains", "require_paper_law", "require_smoothed"]
 

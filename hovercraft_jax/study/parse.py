@@ -20,7 +20,6 @@ from typing import Any
 
 from ..core.params import is_multiple
 from ..mc.draws import VEHICLE_FIELDS
-from .paths import check_reference, module_file, resolve_files
 from .reading import analysis_table, check_value, input_path, key_text, read_toml, show, unknown_key
 from .schema import (
     ANALYSIS_TABLES,
@@ -37,6 +36,7 @@ from .schema import (
     StudySettings,
     law_key_check,
 )
+from .trajectories import check_reference, module_file, resolve_files
 from .vehicle_file import from_vehicle_file, with_vehicle_file
 
 __all__ = [
@@ -108,7 +108,7 @@ class Study:
 
     def cells(self) -> list[CellConfig]:
         """The resolved config of each cell, in sweep order (a reference's file names made
-        absolute, :func:`~.paths.resolve_files`)."""
+        absolute, :func:`~.trajectories.resolve_files`)."""
         return list(self._cells)
 
     @functools.cached_property

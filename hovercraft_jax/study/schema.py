@@ -86,7 +86,7 @@ def _finite_triple(v: Any) -> bool:
     )
 
 
-#: the reference kinds: closed forms, then the paths of :mod:`.paths`
+#: the reference kinds: closed forms, then the paths of :mod:`.trajectories`
 REFERENCE_KINDS = ("circle", "lissajous", "waypoints", "csv", "python")
 #: ``module:attr``, optionally ``@/absolute/study.toml`` (the study whose folder holds the module:
 #: what a run folder's study.toml records); the one rule of Python references and plugin controllers
@@ -109,7 +109,7 @@ class ReferenceSpec:
     and the waypoint path's speed (the circle's default when unset), a Lissajous's (``wx`` and
     ``wy`` scaled by one factor) and a closed CSV path's (its time axis scaled); unset (None)
     for those two, their own ``wx, wy`` or times are kept.  An open CSV path or a function has
-    no period: a study may not set it for them (:func:`~.paths.check_reference`)."""
+    no period: a study may not set it for them (:func:`~.trajectories.check_reference`)."""
 
     kind: str = param("circle", Choice(REFERENCE_KINDS), doc="reference family")
     radius: Any = _same(Circle, "radius")

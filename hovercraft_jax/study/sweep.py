@@ -32,12 +32,12 @@ from ..mc import (
 from . import store
 from .adaptive import AdaptiveRule, Stopping, run_rounds, stack_padded, stopping_point
 from .build import build_cell, cell_margin, cell_summary
-from .estimate import Estimate, SweepClock
 from .pairing import paired_rows
 from .parse import Study, input_files
+from .run_cost import Estimate, SweepClock
 from .run_folder import RunFolder
 from .schema import CellConfig, StudyError
-from .sweep_figures import DrawFigures, SweepFigureData, UltimateSeries, figure_data
+from .sweep_figures import DrawFigures, SweepFigureData, UltimateSeries, sweep_figure_data
 
 __all__ = [
     "Progress",
@@ -50,7 +50,7 @@ __all__ = [
     "run_cell_config",
     "run_cell_rounds",
     "run_study",
-    "figure_data",
+    "sweep_figure_data",
 ]
 
 
@@ -500,7 +500,7 @@ def _figure_stage(
     drew = None
     if res.complete and hooks.draw is not None and figures is None and not hooks.stopped():
         run.record(**fields, figures=None, outputs=run.outputs)  # an interrupted figure stage is redone by --resume
-        drew = tuple(Path(p).name for p in hooks.draw(figure_data(study, run.path, res.rows), run.path))
+        drew = tuple(Path(p).name for p in hooks.draw(sweep_figure_data(study, run.path, res.rows), run.path))
         figures = list(drew)
     finished = res.complete and (hooks.draw is None or figures is not None)
     if finished:

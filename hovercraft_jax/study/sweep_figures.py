@@ -17,7 +17,7 @@ from .build import build_cell
 from .parse import Study
 from .schema import axis_label, value_label
 
-__all__ = ["UltimateSeries", "SweepFigureData", "DrawFigures", "figure_data", "values_label"]
+__all__ = ["UltimateSeries", "SweepFigureData", "DrawFigures", "sweep_figure_data", "values_label"]
 
 
 @dataclass(frozen=True)
@@ -114,7 +114,7 @@ def _ultimate_series(study: Study, rows: dict[int, CellSummary]) -> UltimateSeri
     )
 
 
-def figure_data(study: Study, out: str | Path, rows: dict[int, CellSummary]) -> SweepFigureData:
+def sweep_figure_data(study: Study, out: str | Path, rows: dict[int, CellSummary]) -> SweepFigureData:
     """The data of the figures of a finished sweep in ``out`` (``rows``: every cell's summary,
     e.g. :attr:`SweepResult.rows`).  The error traces come from the cell files; the sample
     paths are simulated here (:func:`~hovercraft_jax.mc.simulate_vehicles`, the first

@@ -32,7 +32,7 @@ from hovercraft_jax.analyses.calibrate import (
     levenberg_marquardt,
     make_windows,
     not_excited,
-    replay,
+    open_loop_rollout,
 )
 from hovercraft_jax.analyses.calibrate.files import calibration_record, log_files, save_calibration, vehicle_toml
 from hovercraft_jax.core.disturbances import draw_disturbance
@@ -80,7 +80,7 @@ def closed_loop_log(path, reference, *, seed, level, X0):
     return np.asarray(drawn.value, float)
 
 
-_replay = jax.jit(replay, static_argnums=5)
+_replay = jax.jit(open_loop_rollout, static_argnums=5)
 #: the fans of the lag test: first-order lag [s] and command delay [samples]
 TAU, DELAY = 0.1, 1
 

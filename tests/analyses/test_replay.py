@@ -27,8 +27,8 @@ from hovercraft_jax.analyses.replay import (
     MIN_INSIDE,
     START_FIT_ROWS,
     TYPICAL_RANGE,
+    ModelVariant,
     ReplayOptions,
-    Variant,
     command_changes,
     corrected_range,
     explain,
@@ -322,7 +322,7 @@ def test_a_log_of_a_lagged_craft_is_typical_with_the_lag_and_contradicts_ideal_f
     ]
     assert all(v.corrected.typical_range == (1.25, 98.75) for v in r.variants)  # [5, 95] for 4 variants
     # the log's own assumptions (the study's: lag 0.15 s, its disturbance, fd): typical
-    assert r.own.variant == Variant(velocity="fd", lag="fitted", disturbance="fitted", tau=LAG_TAU, own=True)
+    assert r.own.variant == ModelVariant(velocity="fd", lag="fitted", disturbance="fitted", tau=LAG_TAU, own=True)
     assert r.own.corrected.typical, r.own.corrected
     for v in r.variants:
         if v.variant.lag == "off":
@@ -374,7 +374,7 @@ def test_variants_are_the_distinct_cross_product_and_change_only_their_settings(
     assert variants_of(lagged, ())[0] == (vs[-1],)  # fd / fitted / fitted: the study's own alone
     with pytest.raises(ValueError, match="--vary = lag,fans: allowed is a comma-separated subset"):
         variants_of(lagged, ("lag", "fans"))
-    off = variant_config(lagged, Variant(velocity="state", lag="off", disturbance="zero", tau=0.0, own=False))
+    off = variant_config(lagged, ModelVariant(velocity="state", lag="off", disturbance="zero", tau=0.0, own=False))
     assert off.run.velocity == "state" and off.actuator.tau == 0.0 and off.disturbance.level == 0.0
     assert off.disturbance.vector is None
     assert off.vehicle == lagged.vehicle and off.noise == lagged.noise and off.spread == lagged.spread
@@ -392,7 +392,7 @@ def test_variants_are_the_distinct_cross_product_and_change_only_their_settings(
 
 def test_explain_names_the_level_no_typical_variant_has():
     vs = [
-        Variant(velocity="fd", lag=lag, disturbance=d, tau=0.12 if lag == "fitted" else 0.0, own=False)
+        ModelVariant(velocity="fd", lag=lag, disturbance=d, tau=0.12 if lag == "fitted" else 0.0, own=False)
         for lag in ("off", "fitted")
         for d in ("zero", "fitted")
     ]

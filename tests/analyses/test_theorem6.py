@@ -17,7 +17,7 @@ from hovercraft_jax.analyses.theorem6 import (
     SequentialPlan,
     Thresholds,
     Verdict,
-    combine,
+    combine_verdicts,
     derive_seed,
     floor_envelope,
     region_of_attraction,
@@ -37,10 +37,10 @@ def _rng(i=0):
 
 
 def test_combine():
-    assert combine(["supported", "supported"]) == "supported"
-    assert combine(["supported", "inconclusive"]) == "inconclusive"
-    assert combine(["supported", "violated", "inconclusive"]) == "violated"
-    assert combine([]) == "inconclusive"
+    assert combine_verdicts(["supported", "supported"]) == "supported"
+    assert combine_verdicts(["supported", "inconclusive"]) == "inconclusive"
+    assert combine_verdicts(["supported", "violated", "inconclusive"]) == "violated"
+    assert combine_verdicts([]) == "inconclusive"
 
 
 def test_verdict_is_typed_and_serialises():

@@ -66,13 +66,13 @@ def test_gain_space_round_trips_and_rounding():
 
 def _problem(opts=None):
     study = parse_study(tomllib.loads(STUDY), "tiny.toml")
-    return tn.make_problem(study, opts or tn.TuneOptions(gains=("lam", "lam_theta")))
+    return tn.make_tune_problem(study, opts or tn.TuneOptions(gains=("lam", "lam_theta")))
 
 
 def test_common_random_numbers_identical_candidates_score_bit_for_bit():
     pb = _problem()
     g = np.array([[1.0, 6.0], [1.0, 6.0], [2.0, 4.0]])
-    ev = tn.evaluate(pb, g)
+    ev = tn.evaluate_gains(pb, g)
     assert np.array_equal(ev.objective[0], ev.objective[1]) and np.array_equal(ev.converged[0], ev.converged[1])
     assert not np.array_equal(ev.objective[0], ev.objective[2])
     # the same draws for every candidate: starts, disturbances, plant; the gains' spread is relative
@@ -93,11 +93,11 @@ def test_common_random_numbers_identical_candidates_score_bit_for_bit():
 
 def test_penalty_ranks_every_infeasible_candidate_last():
     assert _problem().ceiling == 50.0  # study.cap for an ultimate_* column
-    strict = tn.make_problem(
+    strict = tn.make_tune_problem(
         parse_study(tomllib.loads(STUDY.replace("transient = 1.0", "transient = 1.0\nconverge_bound = 1e-6")), "t"),
         tn.TuneOptions(gains=("lam", "lam_theta")),
     )
-    ev = tn.evaluate(strict, np.array([[1.0, 6.0], [1.0, 6.0], [2.0, 4.0]]))
+    ev = tn.evaluate_gains(strict, np.array([[1.0, 6.0], [1.0, 6.0], [2.0, 4.0]]))
     assert not ev.scores.feasible.any() and np.all(ev.scores.penalised >= 50.0 * (1 + 0.99 - 1e-12))
 
 

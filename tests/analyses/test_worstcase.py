@@ -46,11 +46,11 @@ init.heading = 0.0
 def _problem(duration=4.0, transient=2.0, noise=0.0):
     st = parse_study(tomllib.loads(STUDY.format(duration=duration, transient=transient, noise=noise)), "wc.toml")
     cell = build_cell(st.cells()[0], st.settings)
-    return wc.make_problem(cell, seed=st.settings.seed, cell_index=0), st
+    return wc.make_worstcase_problem(cell, seed=st.settings.seed, cell_index=0), st
 
 
 def _score(pb, space):
-    return lambda z: wc.evaluate(pb, space.decode(jnp.asarray(z), pb.level))[0]
+    return lambda z: wc.evaluate_candidates(pb, space.decode(jnp.asarray(z), pb.level))[0]
 
 
 def _dense_deltas(space, z, level, duration, Ts=0.04, sub=7):
@@ -98,13 +98,13 @@ def test_objective_is_the_trace_maximum_and_a_diverged_run_scores_the_cap():
     space = wc.SearchSpace(pieces=5, sinusoids=2, span=3.0, f_min=0.0, f_max=2.0, bound="disk")
     z = np.random.default_rng(4).normal(0, 1, (12, space.dim))  # the batch size of the test above: no new compile
     dist = space.decode(jnp.asarray(z), pb.level)
-    ult, div = wc.evaluate(pb, dist)
+    ult, div = wc.evaluate_candidates(pb, dist)
     assert not div.any()
     tr = wc.worst_trace(pb, space, z[3])
     assert ult[3] == pytest.approx(tr.e[tr.t >= 1.0].max(), rel=1e-9)
     cap = 0.5 * float(ult.min())
     low = dataclasses.replace(pb, cell=dataclasses.replace(pb.cell, cap=jnp.asarray(cap)))
-    ult_c, div_c = wc.evaluate(low, dist)
+    ult_c, div_c = wc.evaluate_candidates(low, dist)
     assert div_c.all() and np.all(ult_c == cap)
 
 
@@ -252,10 +252,10 @@ def test_noise_search_stores_an_admissible_worst_case_that_replays_exactly(tmp_p
     assert run.meta.figures == ("wc_generations.png",) and meta["finished"] >= meta["started"]
     assert run.study_text() == to_toml(study) + opts.toml()  # the resolved study and [worstcase] table
     (row,) = wc.read_worstcase_rows(out)
-    got, tr = wc.replay(out, 0)
+    got, tr = wc.rerun(out, 0)
     assert got == r.worst_found == float(row["worst_found"])  # exactly: the stored realisation's true loop
     for m in wc.METHODS:
-        assert wc.replay(out, 0, method=m)[0] == float(row[f"{m}_worst"]) == r.methods[m].worst
+        assert wc.rerun(out, 0, method=m)[0] == float(row[f"{m}_worst"]) == r.methods[m].worst
     assert r.worst_found in {r.methods[m].worst for m in wc.METHODS}
     u = run.arrays(wc.npz_name(0))["noise_unit"]
     assert u.shape == (30, 6) and np.abs(u).max() <= 1.0
@@ -288,7 +288,7 @@ def test_noise_search_stores_an_admissible_worst_case_that_replays_exactly(tmp_p
     assert r.comparison.b[0] == wc.REQUIREMENT_FACTOR * r.mc.max and r.comparison.b[1] == r.comparison.bias_best
     # the gradient is the surrogate's: a small ascent step raises the smoothed objective
     space = opts.joint(1.2)
-    pb = wc.make_problem(build_cell(study.cells()[0], study.settings), seed=study.settings.seed, cell_index=0)
+    pb = wc.make_worstcase_problem(build_cell(study.cells()[0], study.settings), seed=study.settings.seed, cell_index=0)
     z0 = r.methods["grad_cem"].z[None]
     v0, g = wc.surrogate_gradient(pb, space, z0, width=0.5, temperature=0.005)
     v1, _ = wc.surrogate_gradient(pb, space, z0 + 1e-4 * g / np.abs(g).max(), width=0.5, temperature=0.005)
@@ -315,7 +315,7 @@ def test_default_search_is_noise_and_disturbance_and_the_disturbance_alone_witho
 
 
 def _history(bests):
-    return tuple(wc.Generation(g, b, b, b, b, 1.0, 10 * (g + 1)) for g, b in enumerate(bests))
+    return tuple(wc.CemGeneration(g, b, b, b, b, 1.0, 10 * (g + 1)) for g, b in enumerate(bests))
 
 
 def test_a_search_that_never_beat_its_start_is_reported_stalled():

@@ -26,7 +26,7 @@ from hovercraft_jax.analyses.worstcase.adversary import (
     noise_candidates,
 )
 from hovercraft_jax.analyses.worstcase.options import worstcase_options
-from hovercraft_jax.analyses.worstcase.replay import oracle_value
+from hovercraft_jax.analyses.worstcase.rerun import oracle_value
 from hovercraft_jax.core.disturbances import held_disturbance
 from hovercraft_jax.study.build import build_cell
 from hovercraft_jax.study.parse import parse_study
@@ -59,7 +59,7 @@ SMALL = AdversarySettings(horizon=3, interior=2, directions=2)
 def _problem(duration=2.0, transient=1.0):
     st = parse_study(tomllib.loads(STUDY.format(duration=duration, transient=transient)), "adv.toml")
     cell = build_cell(st.cells()[0], st.settings)
-    return wc.make_problem(cell, seed=st.settings.seed, cell_index=0)
+    return wc.make_worstcase_problem(cell, seed=st.settings.seed, cell_index=0)
 
 
 def test_candidates_are_the_box_corners_zero_and_interior_points_and_full_pushes():
@@ -112,7 +112,7 @@ def test_a_short_adversary_run_is_admissible_replays_exactly_and_beats_random_re
     ang = rng.uniform(0, 2 * np.pi, (32, n))
     lv = np.asarray(pb.level)
     rand = np.stack([lv[0] * np.cos(ang), lv[1] * np.sin(ang), lv[2] * rng.uniform(-1, 1, (32, n))], -1) * (1 - 1e-9)
-    ult, _ = wc.evaluate(pb, held_disturbance(pb.level, rand), rng.uniform(-1, 1, (32, n, 6)))
+    ult, _ = wc.evaluate_candidates(pb, held_disturbance(pb.level, rand), rng.uniform(-1, 1, (32, n, 6)))
     assert r.worst > ult.max() > 0
     again = adversary(pb, SMALL, seed=3)
     np.testing.assert_array_equal(again.noise_unit, r.noise_unit)  # the seed fixes the run
@@ -140,7 +140,7 @@ def test_rollout_options_are_validated_and_give_the_adversarys_settings():
 FRESH = """
 import json, sys
 from hovercraft_jax.analyses.worstcase.adversary import admissibility_errors
-from hovercraft_jax.analyses.worstcase.replay import replay
+from hovercraft_jax.analyses.worstcase.rerun import rerun_stored
 from hovercraft_jax.analyses.worstcase.run import npz_name, read_worstcase_rows, worstcase_run
 from hovercraft_jax.cli import main
 
@@ -154,7 +154,7 @@ def check(folder):
         for pre in ["", *sorted({k[: -len("held")] for k in a if k.endswith(".held")})]:
             if pre + "held" in a:
                 errs += admissibility_errors(a[pre + "noise_unit"], a[pre + "held"], a["level"], str(a["bound"]))
-        v, _ = replay(folder, c)
+        v, _ = rerun_stored(folder, c)
         out[c] = {"replay": v, "reported": float(row["worst_found"]), "errors": errs,
                   "dtype": str(a["noise_unit"].dtype), "rollout": float(a["rollout.worst"]),
                   "search": float(row["worst_search"])}

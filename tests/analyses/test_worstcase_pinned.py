@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hovercraft_jax.analyses.worstcase.problem import make_problem, trace_of
+from hovercraft_jax.analyses.worstcase.problem import make_worstcase_problem, trace_of
 from hovercraft_jax.core.disturbances import parametric_disturbance
 from hovercraft_jax.study import build_cell, parse_study
 
@@ -16,7 +16,7 @@ VECTOR = [0.03, -0.02, 0.1]
 def _problem(tmp_path, vector):
     scenario = {"disturbance.level": 0.0, "run.substeps": 1} | ({"disturbance.vector": vector} if vector else {})
     study = parse_study({"study": {"vehicles": 2, "duration": 1.0, "transient": 0.5}, "scenario": scenario}, "s.toml")
-    return make_problem(build_cell(study.cells()[0], study.settings), seed=1, cell_index=0)
+    return make_worstcase_problem(build_cell(study.cells()[0], study.settings), seed=1, cell_index=0)
 
 
 def _zero_search(level):

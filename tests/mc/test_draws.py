@@ -97,7 +97,7 @@ def test_draw_vehicles_gives_the_monte_carlo_chunk_s_draws_bit_for_bit():
     from pathlib import Path
 
     from hovercraft_jax.analyses.study_file import load_study_file
-    from hovercraft_jax.analyses.worstcase import make_problem
+    from hovercraft_jax.analyses.worstcase import make_worstcase_problem
     from hovercraft_jax.mc import draw_vehicles, run_cell
     from hovercraft_jax.study.build import build_cell
 
@@ -113,4 +113,4 @@ def test_draw_vehicles_gives_the_monte_carlo_chunk_s_draws_bit_for_bit():
     np.testing.assert_array_equal(np.asarray(dist.freq), res["dist_freq"])
     np.testing.assert_array_equal(np.asarray(veh.m), res["vehicle.m"])
     np.testing.assert_array_equal(np.asarray(gains.lam), res["gains.lam"])
-    np.testing.assert_array_equal(np.asarray(make_problem(cell, seed=s.seed, cell_index=0).X0), res["X0"][0])
+    np.testing.assert_array_equal(np.asarray(make_worstcase_problem(cell, seed=s.seed, cell_index=0).X0), res["X0"][0])

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from hovercraft_jax.report import render_report, report_title, run_section, write_report
+from hovercraft_jax.report import render_report, report_title, run_section, write_html_report
 from hovercraft_jax.study.run_folder import load_run
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -137,7 +137,7 @@ def test_report_in_a_browser(browser: Any, name: str, tmp_path_factory: pytest.T
         rows = len((ROOT / folder / "validation.csv").read_text(encoding="utf-8").strip().splitlines()) - 1
     run = load_run(ROOT / folder)
     out = tmp_path_factory.mktemp("reports") / f"{name}.html"
-    write_report(out, render_report([run]))
+    write_html_report(out, render_report([run]))
     shots = Path(os.environ.get("HOVERCRAFT_SCREENSHOTS", tmp_path_factory.mktemp("shots")))
     page = _open(browser, out, shots / f"report_{name}.png")
     assert page["errors"] == []

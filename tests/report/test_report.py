@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from hovercraft_jax.report import ReportError, render_report, write_report
+from hovercraft_jax.report import ReportError, render_report, write_html_report
 from hovercraft_jax.study.run_folder import KINDS, RunFolder, RunFolderError, load_run
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -215,10 +215,10 @@ def test_bad_inputs_are_one_line(tmp_path: Path) -> None:
     with pytest.raises(RunFolderError, match="meta.json: no such file"):
         render_report([tmp_path / "empty"])
     out = tmp_path / "r.html"
-    write_report(out, "<html></html>")
+    write_html_report(out, "<html></html>")
     with pytest.raises(ReportError, match=r"exists; allowed is a new file, or --force"):
-        write_report(out, "<html>2</html>")
-    write_report(out, "<html>2</html>", force=True)
+        write_html_report(out, "<html>2</html>")
+    write_html_report(out, "<html>2</html>", force=True)
     assert out.read_text(encoding="utf-8") == "<html>2</html>"
     with pytest.raises(ReportError, match="is a folder"):
-        write_report(tmp_path, "x")
+        write_html_report(tmp_path, "x")

@@ -32,7 +32,7 @@ from hovercraft_jax.study.cluster import (
     version_mismatch,
     worker_setup,
 )
-from hovercraft_jax.study.estimate import on_workers, work_estimate
+from hovercraft_jax.study.run_cost import on_workers, work_estimate
 
 #: 8 cells, adaptive rounds of 48 up to 96 vehicles (two cells stop after one round, the others
 #: run two), paired on disturbance.hold (which the constant

@@ -17,7 +17,7 @@ from hovercraft_jax.mc import run_cell
 from hovercraft_jax.mc.stats import quantile_order_ci
 from hovercraft_jax.study import StudyError, load_study, parse_study, reference_from, run_cell_config
 from hovercraft_jax.study.build import build_cell, cell_margin, check_references, fitted_speed, reference_note
-from hovercraft_jax.study.paths import (
+from hovercraft_jax.study.trajectories import (
     as_ppoly,
     csv_path,
     module_file,

@@ -21,7 +21,7 @@ from hovercraft_jax.study.build import (
     plausibility_warnings,
     reference_extent,
 )
-from hovercraft_jax.study.paths import as_ppoly, waypoint_path
+from hovercraft_jax.study.trajectories import as_ppoly, waypoint_path
 
 STUDIES = Path(__file__).resolve().parents[2] / "studies"
 CIRCLE = 'reference.kind = "circle"\nreference.radius = 2.0\n'

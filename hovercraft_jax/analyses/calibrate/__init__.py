@@ -9,6 +9,7 @@ covariance), ``options`` (what is fitted or held; the identifiability thresholds
 (``vehicle.toml`` and ``calibration.json``, written through the run folder).
 """
 
+from ...util.moved import renamed_names
 from .fit import FitResult, Layout, Normal, covariance, layout, levenberg_marquardt, normal_equations
 from .options import (
     CORRELATION_LIMIT,
@@ -30,10 +31,10 @@ from .problem import (
     applied_commands,
     check_logs,
     make_windows,
-    replay,
+    open_loop_rollout,
     settled_force,
     shared_period,
-    vehicle_of,
+    vehicle_from_fit,
     window_jacobians,
     window_terms,
 )
@@ -65,9 +66,9 @@ __all__ = [
     "applied_commands",
     "settled_force",
     "make_windows",
-    "replay",
+    "open_loop_rollout",
     "shared_period",
-    "vehicle_of",
+    "vehicle_from_fit",
     "window_jacobians",
     "window_terms",
     "QUALITY_RULE",
@@ -87,3 +88,6 @@ __all__ = [
     "check_logs",
     "not_excited",
 ]
+
+#: names renamed for what they are: the old ones still import, with a warning
+__getattr__ = renamed_names(__name__, {"replay": "open_loop_rollout", "vehicle_of": "vehicle_from_fit"}, globals())

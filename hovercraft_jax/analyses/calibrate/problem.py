@@ -51,8 +51,8 @@ __all__ = [
     "shared_period",
     "check_logs",
     "make_windows",
-    "vehicle_of",
-    "replay",
+    "vehicle_from_fit",
+    "open_loop_rollout",
     "settled_force",
     "window_jacobians",
     "window_terms",
@@ -214,14 +214,14 @@ def make_windows(logs: tuple[FlightLog, ...], *, window_s: float, delay: int = 0
     )
 
 
-def vehicle_of(q: Any, m: Any, l: Any) -> VehicleParams:
+def vehicle_from_fit(q: Any, m: Any, l: Any) -> VehicleParams:
     """The vehicle of the log-parameters ``q = ln(J, b_lin, b_rot, F_fwd, F_rev)`` with the
     user's mass ``m`` [kg] and lever arm ``l`` [m] (traceable)."""
     p = jnp.exp(q)
     return VehicleParams(m=m, J=p[0], l=l, b_lin=p[1], b_rot=p[2], F_fwd=p[3], F_rev=p[4])
 
 
-def replay(
+def open_loop_rollout(
     X0: Any,
     commands: Any,
     vehicle: VehicleParams,
@@ -291,10 +291,10 @@ def _residual(
 ) -> jax.Array:
     """Weighted residuals (W*3,) of one window; ``z = (X0, q, ln tau, d)``; ``lag``: 1 for the
     fan lag, 0 for ideal fans (then ``ln tau`` has no effect)."""
-    vehicle = vehicle_of(z[6:11], m, l)
+    vehicle = vehicle_from_fit(z[6:11], m, l)
     tau = jnp.exp(z[11])
     F0 = settled_force(pre, vehicle, tau, Ts)
-    X = replay(z[:6], cmd, vehicle, z[12:15], Ts, substeps, lag=(tau, F0), lag_on=lag > 0)
+    X = open_loop_rollout(z[:6], cmd, vehicle, z[12:15], Ts, substeps, lag=(tau, F0), lag_on=lag > 0)
     e = jnp.stack([X[:, 0] - pose[:, 0], X[:, 1] - pose[:, 1], wrap(X[:, 2] - pose[:, 2])], axis=1)
     return (e / sigma[None, :] * mask[:, None]).reshape(-1)
 

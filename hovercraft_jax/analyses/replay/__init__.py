@@ -8,17 +8,18 @@ the vehicles' measured errors and command changes), ``compare`` (bands, percenti
 pre-registered verdict), ``run`` (the command's work and its files).
 """
 
+from ...util.moved import renamed_names
 from .compare import (
     CORRECTION,
     MIN_INSIDE,
     QUANTILES,
     SWITCH_WINDOW,
     TYPICAL_RANGE,
-    Comparison,
-    Verdict,
+    LogComparison,
+    LogVerdict,
     compare,
     corrected_range,
-    error_bands,
+    error_quantiles,
     percentile_of,
     verdict,
     window_rates,
@@ -45,7 +46,7 @@ from .simulate import (
     simulate_runs,
     start_state,
 )
-from .variants import AXES, AXIS_NAMES, VELOCITIES, Variant, explain, own_variant, variant_config, variants_of
+from .variants import AXES, AXIS_NAMES, VELOCITIES, ModelVariant, explain, own_variant, variant_config, variants_of
 
 __all__ = [
     "CORRECTION",
@@ -54,10 +55,10 @@ __all__ = [
     "QUANTILES",
     "SWITCH_WINDOW",
     "TYPICAL_RANGE",
-    "Comparison",
-    "Verdict",
+    "LogComparison",
+    "LogVerdict",
     "compare",
-    "error_bands",
+    "error_quantiles",
     "percentile_of",
     "verdict",
     "window_rates",
@@ -82,9 +83,21 @@ __all__ = [
     "AXES",
     "AXIS_NAMES",
     "VELOCITIES",
-    "Variant",
+    "ModelVariant",
     "explain",
     "own_variant",
     "variant_config",
     "variants_of",
 ]
+
+#: names renamed for what they are: the old ones still import, with a warning
+__getattr__ = renamed_names(
+    __name__,
+    {
+        "Comparison": "LogComparison",
+        "Verdict": "LogVerdict",
+        "error_bands": "error_quantiles",
+        "Variant": "ModelVariant",
+    },
+    globals(),
+)

@@ -31,11 +31,11 @@ __all__ = [
     "CORRECTION",
     "corrected_range",
     "percentile_of",
-    "error_bands",
+    "error_quantiles",
     "window_rates",
-    "Verdict",
+    "LogVerdict",
     "verdict",
-    "Comparison",
+    "LogComparison",
     "compare",
 ]
 
@@ -65,7 +65,7 @@ def percentile_of(x: float, sample: np.ndarray) -> float:
     return float(100.0 * (np.sum(s < x) + 0.5 * np.sum(s == x)) / s.size)
 
 
-def error_bands(errors: np.ndarray) -> np.ndarray:
+def error_quantiles(errors: np.ndarray) -> np.ndarray:
     """The :data:`QUANTILES` (5, n) over runs of ``errors`` (runs, n) [m], per sample."""
     return np.percentile(np.asarray(errors, float), QUANTILES, axis=0)
 
@@ -95,7 +95,7 @@ def corrected_range(comparisons: int, typical_range: tuple[float, float] = TYPIC
 
 
 @dataclass(frozen=True)
-class Verdict:
+class LogVerdict:
     """The judgement of a log: ``error_percentile`` and ``switching_percentile`` [%] of its
     judged mean error and switching rate among the simulated runs, ``inside_fraction`` of its
     judged samples inside the 5-95 % band, and ``typical`` by the rule of :func:`verdict` with
@@ -112,7 +112,7 @@ class Verdict:
 
 def verdict(
     error_percentile: float, switching_percentile: float, inside_fraction: float, *, comparisons: int = 1
-) -> Verdict:
+) -> LogVerdict:
     """The pre-registered rule: typical iff both percentiles lie in :data:`TYPICAL_RANGE` (for
     one of ``comparisons`` judged together, its :func:`corrected_range`) and
     ``inside_fraction >= MIN_INSIDE``."""
@@ -125,7 +125,7 @@ def verdict(
         f"typical iff the mean-error and switching-rate percentiles lie in {band} and at least "
         f"{MIN_INSIDE:.0%} of the judged samples lie inside the {QUANTILES[0]:g}-{QUANTILES[-1]:g} % band"
     )
-    return Verdict(
+    return LogVerdict(
         error_percentile=float(error_percentile),
         switching_percentile=float(switching_percentile),
         inside_fraction=float(inside_fraction),
@@ -137,7 +137,7 @@ def verdict(
 
 
 @dataclass(frozen=True)
-class Comparison:
+class LogComparison:
     """A log against its simulated runs.
 
     t (n,) [s] from the replayed row; log_error (n,) [m]; bands (5, n) [m] (:data:`QUANTILES`);
@@ -163,7 +163,7 @@ class Comparison:
     sim_mean_error: np.ndarray
     sim_switching_rate: np.ndarray
     sim_inside: np.ndarray
-    verdict: Verdict
+    verdict: LogVerdict
 
 
 def compare(
@@ -175,12 +175,12 @@ def compare(
     *,
     Ts: float,
     transient: float,
-) -> Comparison:
+) -> LogComparison:
     """Compare a log (error (n,) [m], command changes (n,)) with the runs (N, n) of each; the
     scalars are taken over ``t >= transient`` [s] (``t`` from the replayed row)."""
     t = np.asarray(t, float)
     log_error = np.asarray(log_error, float)
-    bands = error_bands(sim_error)
+    bands = error_quantiles(sim_error)
     judged = t >= transient - 1e-9 * Ts
     if not judged.any():
         raise ValueError(f"transient = {transient:g} s: allowed is less than the replayed {t[-1]:g} s")
@@ -194,7 +194,7 @@ def compare(
     window_t, log_rates = window_rates(log_changes, Ts)
     _, sim_rates = window_rates(sim_changes, Ts)
     v = verdict(percentile_of(mean_error, sim_mean), percentile_of(rate, sim_rate), float(inside[judged].mean()))
-    return Comparison(
+    return LogComparison(
         t=t,
         log_error=log_error,
         bands=bands,

@@ -37,14 +37,14 @@ from .compare import (
     QUANTILES,
     SWITCH_WINDOW,
     TYPICAL_RANGE,
-    Comparison,
-    Verdict,
+    LogComparison,
+    LogVerdict,
     compare,
     corrected_range,
     verdict,
 )
 from .simulate import check_period, command_changes, replay_cell, simulate_runs, start_state
-from .variants import AXIS_NAMES, Variant, explain, variants_of
+from .variants import AXIS_NAMES, ModelVariant, explain, variants_of
 
 __all__ = [
     "ReplayOptions",
@@ -86,9 +86,9 @@ class VariantReplay:
     verdict (one of the replay's K comparisons, :data:`~.compare.CORRECTION`) and ``diverged``:
     its simulated runs that diverged."""
 
-    variant: Variant
-    comparison: Comparison
-    corrected: Verdict
+    variant: ModelVariant
+    comparison: LogComparison
+    corrected: LogVerdict
     diverged: int
 
 
@@ -116,7 +116,7 @@ class Replay:
     X0: np.ndarray
     start_velocity: str
     diverged: int
-    comparison: Comparison
+    comparison: LogComparison
     variants: tuple[VariantReplay, ...]
     notes: tuple[str, ...]
     vary: tuple[str, ...] = AXIS_NAMES
@@ -154,7 +154,7 @@ def _judge(
     log: FlightLog,
     study: Study,
     options: ReplayOptions,
-    variant: Variant,
+    variant: ModelVariant,
     *,
     X0: np.ndarray,
     rows: tuple[int, int],
@@ -226,7 +226,7 @@ class ReplayPlan:
     vehicles: int
     X0: np.ndarray
     start_velocity: str
-    variants: tuple[Variant, ...]
+    variants: tuple[ModelVariant, ...]
     notes: tuple[str, ...]
 
 

@@ -28,7 +28,7 @@ from ...study.build import build_cell
 from ...study.flightlog import PERIOD_TOLERANCE, FlightLog, LogError, commands_of_forces
 from ...study.parse import Study
 from ...study.schema import StudyError
-from .variants import Variant, variant_config
+from .variants import ModelVariant, variant_config
 
 __all__ = [
     "START_FIT_ROWS",
@@ -46,7 +46,7 @@ __all__ = [
 START_FIT_ROWS = 9
 
 
-def replay_cell(study: Study, cell: int, *, start: float, variant: Variant | None = None) -> Cell:
+def replay_cell(study: Study, cell: int, *, start: float, variant: ModelVariant | None = None) -> Cell:
     """Cell ``cell`` of ``study`` (under the assumptions of ``variant``, :func:`.variants.variant_config`;
     None: the cell's own) with its reference read ``start`` [s] later (``t = 0`` of the replay is
     the reference's ``start``).  A bad index raises :class:`StudyError`."""

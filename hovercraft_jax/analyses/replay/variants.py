@@ -19,7 +19,16 @@ from dataclasses import dataclass
 
 from ...study.schema import CellConfig
 
-__all__ = ["AXES", "AXIS_NAMES", "VELOCITIES", "Variant", "own_variant", "variants_of", "variant_config", "explain"]
+__all__ = [
+    "AXES",
+    "AXIS_NAMES",
+    "VELOCITIES",
+    "ModelVariant",
+    "own_variant",
+    "variants_of",
+    "variant_config",
+    "explain",
+]
 
 #: the velocity estimates a replay runs (``run.velocity``)
 VELOCITIES = ("state", "fd")
@@ -30,7 +39,7 @@ AXIS_NAMES = tuple(name for name, _ in AXES)
 
 
 @dataclass(frozen=True)
-class Variant:
+class ModelVariant:
     """One set of assumptions: ``velocity`` (``run.velocity``), ``lag`` (``"off"``: tau = 0,
     ``"fitted"``: the cell's ``tau`` [s]), ``disturbance`` (``"zero"`` or ``"fitted"``, the
     cell's), and ``own``: these are the study cell's own settings."""
@@ -55,10 +64,10 @@ def _has_disturbance(cfg: CellConfig) -> bool:
     return drawn or (d.vector is not None and any(float(x) != 0 for x in d.vector))
 
 
-def own_variant(cfg: CellConfig) -> Variant:
+def own_variant(cfg: CellConfig) -> ModelVariant:
     """The cell's own assumptions as a :class:`Variant`."""
     tau = float(cfg.actuator.tau)
-    return Variant(
+    return ModelVariant(
         velocity=str(cfg.run.velocity),
         lag="fitted" if tau > 0 else "off",
         disturbance="fitted" if _has_disturbance(cfg) else "zero",
@@ -67,7 +76,7 @@ def own_variant(cfg: CellConfig) -> Variant:
     )
 
 
-def variants_of(cfg: CellConfig, vary: Sequence[str] = AXIS_NAMES) -> tuple[tuple[Variant, ...], tuple[str, ...]]:
+def variants_of(cfg: CellConfig, vary: Sequence[str] = AXIS_NAMES) -> tuple[tuple[ModelVariant, ...], tuple[str, ...]]:
     """The distinct variants of cell ``cfg`` (the cross product of the :data:`AXES` named in
     ``vary``, in table order; an axis not named keeps the cell's level; the cell's own variant
     marked ``own``) and one note per varied axis whose two levels coincide in this cell (that
@@ -90,11 +99,11 @@ def variants_of(cfg: CellConfig, vary: Sequence[str] = AXIS_NAMES) -> tuple[tupl
     for velocity, lag, dist in itertools.product(velocities, lags, dists):
         is_own = (velocity, lag, dist) == (own.velocity, own.lag, own.disturbance)
         tau = own.tau if lag == "fitted" else 0.0
-        out.append(Variant(velocity=velocity, lag=lag, disturbance=dist, tau=tau, own=is_own))
+        out.append(ModelVariant(velocity=velocity, lag=lag, disturbance=dist, tau=tau, own=is_own))
     return tuple(out), tuple(notes)
 
 
-def variant_config(cfg: CellConfig, variant: Variant) -> CellConfig:
+def variant_config(cfg: CellConfig, variant: ModelVariant) -> CellConfig:
     """Cell ``cfg`` under ``variant``: its ``run.velocity``, ``actuator.tau`` (0 when the lag is
     off; delay, fan gains and their spreads stay the cell's) and, for a zero disturbance,
     ``disturbance.level = 0`` and no pinned vector.  The cell's own variant is ``cfg`` itself."""
@@ -120,7 +129,7 @@ def _level_text(axis: str, level: str, tau: float) -> tuple[str, str]:
     }[axis, level]
 
 
-def explain(variants: Sequence[Variant], typical: Sequence[bool]) -> str:
+def explain(variants: Sequence[ModelVariant], typical: Sequence[bool]) -> str:
     """One sentence: under which variants the log is ``typical`` (one flag per variant) and, per
     axis run at two levels, the level it contradicts when only the other has a typical variant
     ("the log is typical with fan lag on and NOT typical without it: it contradicts ideal fans")."""

@@ -1,5 +1,5 @@
 """What a ``sensitivity`` run costs: its design chunks priced by the study's Monte Carlo probe
-(:func:`~hovercraft_jax.study.estimate.probe`: a design row is one closed loop of the cell, the
+(:func:`~hovercraft_jax.study.run_cost.probe`: a design row is one closed loop of the cell, the
 same work as a sweep's vehicle; the mixed rows only derive two keys' uniforms instead of one),
 one compilation of the design's chunk function per distinct cell structure, and each cell's
 bootstrap, timed on random outputs of the design's shape."""
@@ -13,8 +13,8 @@ import jax
 import numpy as np
 
 from ...study.build import build_cell
-from ...study.estimate import Cost, Estimate, Rates, compile_key, probe, with_costs, work_estimate
 from ...study.parse import Study
+from ...study.run_cost import Estimate, Rates, WorkCost, compile_key, probe, with_costs, work_estimate
 from .estimator import bootstrap_rng, sobol_groups
 from .options import SensitivityOptions
 
@@ -64,14 +64,14 @@ def sensitivity_estimate(
     )
     boot = bootstrap_seconds(samples, groups, len(opts.outputs), opts.resamples)
     costs = (
-        Cost(
+        WorkCost(
             "design chunks",
             float(sum(chunks)),
             work / max(sum(chunks), 1) * rates.s_per_vehicle_sample,
             structures,
             rates.compile_s,
         ),
-        Cost("bootstraps", float(len(cells)), boot),
+        WorkCost("bootstraps", float(len(cells)), boot),
     )
     rows = len(cells) * len(opts.outputs) * groups
     disk = 130.0 * rows + 400.0 * rows  # a csv row, and its entry in sensitivity.json

@@ -117,6 +117,8 @@ def bar_name(i: int) -> str:
     return f"sensitivity_cell{i}.png"
 
 
+# a shared name by design: every analysis that writes a run folder names the files it may write
+# (removed before a run with --force) by ``output_names(study)``
 def output_names(study: Study) -> tuple[str, ...]:
     """Every file a run may write besides ``study.toml`` and ``meta.json`` (an earlier run's,
     removed before a run with ``--force``)."""

@@ -3,7 +3,7 @@
 The kinds: a *subset-simulation level* (one call of the chains, ``N`` performance evaluations of
 the cell's closed loop over its whole horizon; timed on the first cell: replicate 0's levels 0
 and 1, the first call compiles), the crude Monte Carlo of the cell's own vehicles (sweep chunks,
-:func:`~hovercraft_jax.study.estimate.probe`) and a repetition of the coverage check (two
+:func:`~hovercraft_jax.study.run_cost.probe`) and a repetition of the coverage check (two
 repetitions, twice: the first compiles).
 
 Levels per run (the run stops once ``p0 N`` samples exceed the largest threshold, or at
@@ -27,8 +27,8 @@ import numpy as np
 from ...core.keys import analysis_key
 from ...mc import input_dim
 from ...study.build import build_cell
-from ...study.estimate import time_calls
 from ...study.parse import Study
+from ...study.run_cost import time_calls
 from .coverage import gaussian_coverage
 from .run import cell_performance
 from .subset import SubsetOptions, SubsetRun, subset_simulation

@@ -12,8 +12,9 @@ into evidence for the seven claims of MODEL.md §6 and a verdict for each.
   :class:`Theorem6Options`), which writes them into a run folder of kind ``"theorem6"``.
 """
 
+from ...util.moved import renamed_names
 from .claim import Claim, ClaimOutcome
-from .claims import CLAIMS, ClaimResult, Sensitivity, Theorem6Report, claim_by_number, evaluate, evaluate_claim
+from .claims import CLAIMS, ClaimResult, Sensitivity, Theorem6Report, claim_by_number, evaluate_claim, evaluate_theorem6
 from .data import SweepData, default_studies_dir, derive_seed, load_sub_studies, run_sweeps, sweep_data
 from .definitions import (
     CLAIM_STUDIES,
@@ -26,8 +27,8 @@ from .definitions import (
     Thresholds,
     Variant,
 )
-from .report import Theorem6Options, check_theorem6, render_markdown, write_report
-from .rules import Verdict, bound_ci, combine, rule_boundedness, rule_monotone, rule_transient
+from .report import Theorem6Options, check_theorem6, render_markdown, write_theorem6_report
+from .rules import Verdict, bound_ci, combine_verdicts, rule_boundedness, rule_monotone, rule_transient
 from .rules_bound import floor_envelope, rule_floor, rule_smallness
 from .rules_region import region_of_attraction, rule_dfeasibility, rule_tradeoff
 from .sequential import SequentialRun, run_sequential
@@ -55,10 +56,10 @@ __all__ = [
     "bound_ci",
     "check_theorem6",
     "claim_by_number",
-    "combine",
+    "combine_verdicts",
     "default_studies_dir",
     "derive_seed",
-    "evaluate",
+    "evaluate_theorem6",
     "evaluate_claim",
     "floor_envelope",
     "load_sub_studies",
@@ -74,5 +75,12 @@ __all__ = [
     "run_sequential",
     "run_sweeps",
     "sweep_data",
-    "write_report",
+    "write_theorem6_report",
 ]
+
+#: names renamed for what they are: the old ones still import, with a warning
+__getattr__ = renamed_names(
+    __name__,
+    {"evaluate": "evaluate_theorem6", "write_report": "write_theorem6_report", "combine": "combine_verdicts"},
+    globals(),
+)

@@ -15,7 +15,7 @@ from ...mc.stats import clopper_pearson_lower, zero_failure_certificate
 from .claim import Claim, ClaimOutcome
 from .data import SweepData
 from .definitions import Thresholds
-from .rules import Verdict, bound_ci, combine, json_float, rule_boundedness, rule_monotone
+from .rules import Verdict, bound_ci, combine_verdicts, json_float, rule_boundedness, rule_monotone
 from .rules_bound import rule_floor, rule_smallness
 from .text import ci_text, fmt, ratio_text, table
 
@@ -122,7 +122,7 @@ def _evaluate_level(data: Mapping[str, SweepData], th: Thresholds) -> ClaimOutco
         r = rule_monotone(lv, samples, th)
         subs[mode] = r.with_evidence(lost=[int(d.lost(i, th).sum()) for i in range(len(d.cfgs))])
     verdict = Verdict(
-        combine([s.verdict for s in subs.values()]),
+        combine_verdicts([s.verdict for s in subs.values()]),
         "per family (noise + disturbance, noise alone, disturbance alone): "
         + subs["both"].rule
         + "; overall: violated if any family is, supported if all are",
@@ -307,7 +307,7 @@ def _evaluate_smallness(data: Mapping[str, SweepData], th: Thresholds) -> ClaimO
         )
         subs.append(r.with_evidence(diverged_frac=[float(sm.diverged(i).mean()) for i in idx]))
     verdict = Verdict(
-        combine([s.verdict for s in subs]),
+        combine_verdicts([s.verdict for s in subs]),
         subs[0].rule + "; per radius, combined: violated if any, supported if all",
         {"per_radius": [s.evidence | {"verdict": s.verdict} for s in subs], "U1": U1},
     )

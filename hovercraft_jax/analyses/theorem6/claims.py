@@ -16,7 +16,15 @@ from .region_claims import DFEASIBILITY, TRADEOFF, TRANSIENT
 from .rules import Verdict
 from .supremum import Supremum
 
-__all__ = ["CLAIMS", "claim_by_number", "Sensitivity", "ClaimResult", "Theorem6Report", "evaluate", "evaluate_claim"]
+__all__ = [
+    "CLAIMS",
+    "claim_by_number",
+    "Sensitivity",
+    "ClaimResult",
+    "Theorem6Report",
+    "evaluate_theorem6",
+    "evaluate_claim",
+]
 
 #: the registry, in report order
 CLAIMS: tuple[Claim, ...] = (BOUNDEDNESS, LEVEL, FLOOR, SMALLNESS, TRADEOFF, DFEASIBILITY, TRANSIENT)
@@ -157,7 +165,7 @@ def evaluate_claim(
     return ClaimResult(claim=claim, outcome=outcome, note=claim.note(outcome.verdict.evidence), sensitivity=sens)
 
 
-def evaluate(
+def evaluate_theorem6(
     data: Mapping[str, SweepData],
     claims: tuple[Claim, ...] = CLAIMS,
     *,

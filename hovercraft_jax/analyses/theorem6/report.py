@@ -20,7 +20,7 @@ import numpy as np
 
 from ...study.parse import Study
 from ...study.run_folder import RunFolder
-from .claims import Theorem6Report, claim_by_number, evaluate
+from .claims import Theorem6Report, claim_by_number, evaluate_theorem6
 from .data import load_sub_studies, run_sweeps
 from .definitions import DEFAULT, QUICK_PLAN, VARIANTS, threshold_docs
 from .rules import json_float
@@ -33,7 +33,7 @@ __all__ = [
     "Theorem6Options",
     "json_clean",
     "render_markdown",
-    "write_report",
+    "write_theorem6_report",
     "check_theorem6",
 ]
 
@@ -189,7 +189,7 @@ def _cond_val(v: Any) -> str:
     return f"`{v}`" if isinstance(v, str) and "/" in v else str(v)
 
 
-def write_report(report: Theorem6Report, run: RunFolder) -> tuple[Path, Path]:
+def write_theorem6_report(report: Theorem6Report, run: RunFolder) -> tuple[Path, Path]:
     """Write ``theorem6.json`` (without the plot data) and ``theorem6.md`` into the open run folder ``run``."""
     pj = run.write_text(REPORT_JSON, json.dumps(json_clean(report.to_dict()), indent=1, ensure_ascii=False) + "\n")
     return pj, run.write_text(REPORT_MD, render_markdown(report))
@@ -256,7 +256,7 @@ def _evidence(
         }
     else:
         data = run_sweeps(out, studies, log=log, reuse=opts.reuse, command=command, executor=executor)
-        report = evaluate(data)
+        report = evaluate_theorem6(data)
         meta |= {
             "runs_used": sum(d.runs for d in data.values()),
             "sweep_wall_s": {n: d.wall_s for n, d in data.items()},
@@ -307,7 +307,7 @@ def check_theorem6(
         if opts.worstcase is not None:
             report = replace(report, supremum=load_supremum(opts.worstcase, opts.tail))
         report = report.with_meta(wall_s=time.perf_counter() - t0)
-        write_report(report, run)
+        write_theorem6_report(report, run)
         figures = draw(report.plot, run.path) if draw is not None else ()
         cluster = {} if executor is None else {"cluster": executor.record(next(iter(studies.values())), None)}
         run.finish(figures=figures, **{k: v for k, v in report.meta.items() if k not in provenance}, **cluster)

@@ -23,7 +23,7 @@ from .definitions import DEFAULT, VERDICTS, Thresholds
 
 __all__ = [
     "Verdict",
-    "combine",
+    "combine_verdicts",
     "json_float",
     "bound_ci",
     "significantly_below",
@@ -75,7 +75,7 @@ def json_float(x: Any) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def combine(verdicts: Sequence[str]) -> str:
+def combine_verdicts(verdicts: Sequence[str]) -> str:
     """Overall verdict of several sub-verdicts: any ``violated`` -> violated; all
     ``supported`` -> supported; otherwise inconclusive."""
     if any(v == "violated" for v in verdicts):

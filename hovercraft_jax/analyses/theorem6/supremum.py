@@ -240,7 +240,7 @@ def supremum_markdown(sup: Supremum) -> list[str]:
         f"run `{sup.worstcase_dir}` (`hovercraft-mc worst-case`): the random-draw maximum of the cell's Monte "
         "Carlo; the worst found, a lower bound on the supremum (the best of the methods the run compared: the "
         "true loop's window-max ‖e‖ for a stored admissible realisation of noise and disturbance, which "
-        "`analyses.worstcase.replay` reproduces); "
+        "`analyses.worstcase.rerun_stored` reproduces); "
         + (
             f"and, from the tail run `{sup.tail_dir}` (`hovercraft-mc tail`, subset simulation, 95 % interval), "
             "the probability that a random vehicle's window-max ‖e‖ exceeds a level B."

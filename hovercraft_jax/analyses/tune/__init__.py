@@ -8,6 +8,7 @@ on every cell under common random numbers; objective, constraint, penalty), ``va
 ``output`` (its files through a run folder, its ``meta.json`` fields and its figures' data).
 """
 
+from ...util.moved import renamed_names
 from .options import BOUND_FACTOR, OBJECTIVES, TUNE_KEYS, TuneOptions, gain_bounds, tune_option_error
 from .output import (
     ParetoSeries,
@@ -24,7 +25,15 @@ from .output import (
     tune_fields,
     validation_series,
 )
-from .problem import Evaluation, TuneProblem, evaluate, make_problem, objective_quantile, vehicle_values, with_offset
+from .problem import (
+    Evaluation,
+    TuneProblem,
+    evaluate_gains,
+    make_tune_problem,
+    objective_quantile,
+    vehicle_values,
+    with_offset,
+)
 from .run import (
     ParetoPoint,
     TuneResult,
@@ -36,7 +45,7 @@ from .run import (
     tuned_toml,
     validation_rows,
 )
-from .search import GainSpace, Generation, Scores, SearchResult, cmaes, round_gains
+from .search import GainSpace, Scores, SearchResult, TuneGeneration, cmaes, round_gains
 from .validate import CellValidation, Validation, objective_ci, validate, validation_seed
 
 __all__ = [
@@ -48,8 +57,8 @@ __all__ = [
     "tune_option_error",
     "Evaluation",
     "TuneProblem",
-    "evaluate",
-    "make_problem",
+    "evaluate_gains",
+    "make_tune_problem",
     "objective_quantile",
     "vehicle_values",
     "with_offset",
@@ -76,7 +85,7 @@ __all__ = [
     "tune_fields",
     "validation_series",
     "GainSpace",
-    "Generation",
+    "TuneGeneration",
     "Scores",
     "SearchResult",
     "cmaes",
@@ -87,3 +96,10 @@ __all__ = [
     "validate",
     "validation_seed",
 ]
+
+#: names renamed for what they are: the old ones still import, with a warning
+__getattr__ = renamed_names(
+    __name__,
+    {"evaluate": "evaluate_gains", "make_problem": "make_tune_problem", "Generation": "TuneGeneration"},
+    globals(),
+)

@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...study.estimate import Cost, compile_key, time_calls
 from ...study.parse import Study
+from ...study.run_cost import WorkCost, compile_key, time_calls
 from .options import TuneOptions
-from .problem import evaluate, make_problem
+from .problem import evaluate_gains, make_tune_problem
 
 __all__ = ["TuneProbe", "probe_tune", "tune_costs"]
 
@@ -47,7 +47,7 @@ def _population(opts: TuneOptions, dim: int) -> int:
 
 def probe_tune(study: Study, opts: TuneOptions) -> TuneProbe:
     """Time a candidate batch on the first cell (module docstring)."""
-    pb = make_problem(study, opts)
+    pb = make_tune_problem(study, opts)
     one = dataclasses.replace(
         pb,
         cells=pb.cells[:1],
@@ -58,12 +58,12 @@ def probe_tune(study: Study, opts: TuneOptions) -> TuneProbe:
     )
     pop = _population(opts, pb.space.dim)
     gains = np.repeat(np.asarray(pb.space.nominal, float)[None], pop, axis=0)
-    first, steady = time_calls(lambda: evaluate(one, gains, pad_to=pop).objective)
+    first, steady = time_calls(lambda: evaluate_gains(one, gains, pad_to=pop).objective)
     structures = len({compile_key(c, c.run.n_samples(), 0, 0) for c in pb.cells})
     return TuneProbe(pop, pb.vehicles, steady, max(first - steady, 0.0), len(pb.cells), structures)
 
 
-def tune_costs(opts: TuneOptions, tp: TuneProbe, *, pareto: bool = False) -> tuple[Cost, ...]:
+def tune_costs(opts: TuneOptions, tp: TuneProbe, *, pareto: bool = False) -> tuple[WorkCost, ...]:
     """The candidate batches and the validation of a tuning run (of the whole front with
     ``pareto``) at the probe ``tp``'s costs, less the probe's compilation (made on the first cell;
     the run repeats the probe, so it reuses it)."""
@@ -71,6 +71,6 @@ def tune_costs(opts: TuneOptions, tp: TuneProbe, *, pareto: bool = False) -> tup
     generations = math.ceil(int(opts.budget) / tp.population)
     val_s = tp.batch_s * int(opts.validation_vehicles) / max(tp.vehicles, 1)
     return (
-        Cost("candidate batches", runs * generations * tp.cells, tp.batch_s, tp.structures - 1, tp.compile_s),
-        Cost("validation batches", runs * tp.cells, val_s, tp.structures, tp.compile_s),
+        WorkCost("candidate batches", runs * generations * tp.cells, tp.batch_s, tp.structures - 1, tp.compile_s),
+        WorkCost("validation batches", runs * tp.cells, val_s, tp.structures, tp.compile_s),
     )

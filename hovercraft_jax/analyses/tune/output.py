@@ -45,6 +45,8 @@ def figure_names(study: Study) -> dict[str, str]:
     return {"search": f"{name}_tune_search.png", "validation": f"{name}_tune_validation.png", "pareto": "pareto.png"}
 
 
+# a shared name by design: every analysis that writes a run folder names the files it may write
+# (removed before a run with --force) by ``output_names(study)``
 def output_names(study: Study) -> tuple[str, ...]:
     """Every file a ``tune`` run of ``study`` may write besides ``study.toml`` and ``meta.json`` (an
     earlier run's, removed before a run with ``--force``)."""

@@ -33,8 +33,8 @@ from .search import GainSpace, Scores
 __all__ = [
     "TuneProblem",
     "Evaluation",
-    "make_problem",
-    "evaluate",
+    "make_tune_problem",
+    "evaluate_gains",
     "vehicle_values",
     "objective_quantile",
     "with_offset",
@@ -89,7 +89,7 @@ def _ceiling(objective: str, study: Study) -> float:
     return max(2.0 / float(c.run.Ts) for c in study.cells())
 
 
-def make_problem(study: Study, opts: TuneOptions, *, seed: int | None = None) -> TuneProblem:
+def make_tune_problem(study: Study, opts: TuneOptions, *, seed: int | None = None) -> TuneProblem:
     """The tuning problem of ``study`` with options ``opts``; ``seed`` (default the study's)
     is the seed of every candidate's draws."""
     s = study.settings
@@ -158,7 +158,7 @@ def objective_quantile(objective: str) -> float | None:
     return int(tail[1:]) / 100 if tail.startswith("p") and tail[1:].isdigit() else None
 
 
-def evaluate(
+def evaluate_gains(
     pb: TuneProblem,
     gains: np.ndarray,
     *,

@@ -14,8 +14,8 @@ import numpy as np
 
 from ...study.parse import Study, to_toml
 from .options import TuneOptions
-from .problem import TuneProblem, evaluate, make_problem, with_offset
-from .search import Generation, Scores, SearchResult, cmaes, round_gains
+from .problem import TuneProblem, evaluate_gains, make_tune_problem, with_offset
+from .search import Scores, SearchResult, TuneGeneration, cmaes, round_gains
 from .validate import Validation, validate, validation_seed
 
 __all__ = [
@@ -76,7 +76,7 @@ def tune(
     study: Study,
     opts: TuneOptions,
     *,
-    progress: Callable[[Generation], None] | None = None,
+    progress: Callable[[TuneGeneration], None] | None = None,
     inject: Sequence[np.ndarray] = (),
 ) -> TuneResult:
     """Tune the gains of ``study`` (draws from its seed, common to every candidate), then
@@ -84,14 +84,14 @@ def tune(
     :func:`~.validate.validation_seed` of the study's).  ``inject``: extra gain sets (D,)
     scored in the first generation besides the nominal gains."""
     t0 = time.perf_counter()
-    pb = make_problem(study, opts)
+    pb = make_tune_problem(study, opts)
     space = pb.space
     per_cell: list[tuple[np.ndarray, np.ndarray]] = []
     # pycma's default population, known before the first batch so that a short one is padded to it
     population = opts.population or 4 + int(3 * np.log(space.dim))
 
     def score(x: np.ndarray) -> Scores:
-        ev = evaluate(pb, space.decode(x), pad_to=population)
+        ev = evaluate_gains(pb, space.decode(x), pad_to=population)
         per_cell.append((ev.objective, ev.converged))
         return ev.scores
 
@@ -136,7 +136,7 @@ def pareto_front(
     study: Study,
     opts: TuneOptions,
     *,
-    progress: Callable[[float, Generation], None] | None = None,
+    progress: Callable[[float, TuneGeneration], None] | None = None,
 ) -> list[ParetoPoint]:
     """For each ``r0`` of ``opts.pareto_r0`` (increasing): the smallest objective the search
     reaches with every start drawn uniform in the disk of radius ``r0`` and at least

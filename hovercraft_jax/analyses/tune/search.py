@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import cma
 import numpy as np
 
-__all__ = ["GainSpace", "Scores", "Generation", "SearchResult", "cmaes", "round_gains"]
+__all__ = ["GainSpace", "Scores", "TuneGeneration", "SearchResult", "cmaes", "round_gains"]
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,7 @@ class Scores:
 
 
 @dataclass(frozen=True)
-class Generation:
+class TuneGeneration:
     """One generation: ``best`` (best penalised score so far) and whether that candidate is
     feasible, the generation's ``feasible_frac``, ``evals`` (candidates scored so far),
     ``budget``, ``sigma`` (CMA-ES step after it), ``elapsed`` [s] and ``eta`` [s] (to the end
@@ -91,7 +91,7 @@ class SearchResult:
     scores: Scores
     best_x: np.ndarray
     best: int
-    history: tuple[Generation, ...]
+    history: tuple[TuneGeneration, ...]
 
 
 def cmaes(
@@ -104,7 +104,7 @@ def cmaes(
     sigma0: float = 0.25,
     seed: int = 0,
     inject: Sequence[Sequence[float]] = (),
-    progress: Callable[[Generation], None] | None = None,
+    progress: Callable[[TuneGeneration], None] | None = None,
 ) -> SearchResult:
     """Minimise ``score``'s penalised value over the unit cube ``[0, 1]^dim`` by CMA-ES
     (pycma, bounds handled by its boundary transformation), with exactly ``budget`` scored
@@ -127,7 +127,7 @@ def cmaes(
     objective: list[np.ndarray] = []
     feasible: list[np.ndarray] = []
     penalised: list[np.ndarray] = []
-    history: list[Generation] = []
+    history: list[TuneGeneration] = []
     t0 = time.perf_counter()
     evals, g = 0, 0
     best_val, best_idx = math.inf, 0
@@ -149,7 +149,7 @@ def cmaes(
         evals += n
         elapsed = time.perf_counter() - t0
         history.append(
-            Generation(
+            TuneGeneration(
                 generation=g,
                 best=best_val,
                 best_feasible=bool(np.concatenate(feasible)[best_idx]),

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ...mc.stats import clopper_pearson_lower, quantile_order_ci, rng_from_seed
-from .problem import TuneProblem, evaluate, objective_quantile
+from .problem import TuneProblem, evaluate_gains, objective_quantile
 
 __all__ = ["CONF", "validation_seed", "CellValidation", "Validation", "objective_ci", "validate"]
 
@@ -98,7 +98,7 @@ def validate(
     """Re-run the ``default`` and ``tuned`` gains (D,) on ``vehicles`` fresh vehicles per cell
     drawn from ``seed`` (use :func:`validation_seed`), the same vehicles for both (a paired
     comparison), and summarise each cell (``pad_to``: as in :func:`~.problem.evaluate`)."""
-    ev = evaluate(pb, np.stack([default, tuned]), seed=seed, vehicles=vehicles, pad_to=pad_to, keep_values=True)
+    ev = evaluate_gains(pb, np.stack([default, tuned]), seed=seed, vehicles=vehicles, pad_to=pad_to, keep_values=True)
     assert ev.values is not None
     rows = []
     for p, which in enumerate(("default", "tuned")):

@@ -13,16 +13,17 @@ table), ``run`` (the ``worst-case`` command's work, and its run folder read back
 ``figure_data`` (a worst-case run folder read into the figures' data).
 """
 
+from ...util.moved import renamed_names
 from .adversary import AdversaryRun, AdversarySettings, admissibility_errors, adversary
-from .cem import CEMResult, Generation, cem, stalled
+from .cem import CemGeneration, CEMResult, cem, stalled
 from .compare import (
     GRAD_COST,
     METHODS,
     REQUIREMENT_FACTOR,
     REQUIREMENTS,
     Budget,
-    Comparison,
     GradientSettings,
+    MethodComparison,
     MethodSummary,
     SearchRun,
     bias_baseline,
@@ -35,7 +36,7 @@ from .compare import (
     true_objective,
 )
 from .cost import SearchProbe, probe_search, search_costs
-from .figure_data import MethodsPanelData, SearchPanelData, WorstCaseFigureData, figure_data
+from .figure_data import MethodsPanelData, SearchPanelData, WorstCaseFigureData, worstcase_figure_data
 from .options import (
     WORSTCASE_KEYS,
     WorstCaseOptions,
@@ -43,9 +44,17 @@ from .options import (
     option_error,
     resolve_search,
 )
-from .problem import Problem, Trace, evaluate, make_problem, smooth_objective, trace_of, worst_trace
+from .problem import (
+    Problem,
+    Trace,
+    evaluate_candidates,
+    make_worstcase_problem,
+    smooth_objective,
+    trace_of,
+    worst_trace,
+)
 from .realisation import Realisation, realisation_of
-from .replay import oracle_replay, replay
+from .rerun import oracle_rerun, rerun_stored
 from .run import (
     TABLES,
     CellResult,
@@ -59,7 +68,7 @@ from .run import (
     stored_study,
     worstcase_run,
 )
-from .save import WorstCaseOutput, resolved_toml, stale_outputs, write_cell, write_tables, write_worst_case
+from .save import WorstCaseOutput, resolved_toml, stale_outputs, write_tables, write_worst_case, write_worstcase_cell
 from .space import JointSpace, NoiseSpace, SearchSpace, bias_params, constant_params, frequency_error
 
 __all__ = [
@@ -68,7 +77,7 @@ __all__ = [
     "admissibility_errors",
     "adversary",
     "realisation_of",
-    "oracle_replay",
+    "oracle_rerun",
     "CEMResult",
     "SearchProbe",
     "probe_search",
@@ -78,7 +87,7 @@ __all__ = [
     "REQUIREMENT_FACTOR",
     "REQUIREMENTS",
     "Budget",
-    "Comparison",
+    "MethodComparison",
     "GradientSettings",
     "MethodSummary",
     "SearchRun",
@@ -92,12 +101,12 @@ __all__ = [
     "true_objective",
     "smooth_objective",
     "trace_of",
-    "replay",
+    "rerun_stored",
     "Realisation",
     "JointSpace",
     "NoiseSpace",
     "bias_params",
-    "Generation",
+    "CemGeneration",
     "cem",
     "stalled",
     "default_search",
@@ -108,8 +117,8 @@ __all__ = [
     "option_error",
     "Problem",
     "Trace",
-    "evaluate",
-    "make_problem",
+    "evaluate_candidates",
+    "make_worstcase_problem",
     "worst_trace",
     "CellResult",
     "Quantiles",
@@ -124,14 +133,30 @@ __all__ = [
     "stale_outputs",
     "stored_study",
     "worstcase_run",
-    "write_cell",
+    "write_worstcase_cell",
     "write_tables",
     "write_worst_case",
     "SearchPanelData",
     "MethodsPanelData",
     "WorstCaseFigureData",
-    "figure_data",
+    "worstcase_figure_data",
     "SearchSpace",
     "constant_params",
     "frequency_error",
 ]
+
+#: names renamed for what they are: the old ones still import, with a warning
+__getattr__ = renamed_names(
+    __name__,
+    {
+        "Generation": "CemGeneration",
+        "Comparison": "MethodComparison",
+        "figure_data": "worstcase_figure_data",
+        "evaluate": "evaluate_candidates",
+        "make_problem": "make_worstcase_problem",
+        "oracle_replay": "oracle_rerun",
+        "replay": "rerun_stored",
+        "write_cell": "write_worstcase_cell",
+    },
+    globals(),
+)

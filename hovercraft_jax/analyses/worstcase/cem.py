@@ -8,11 +8,11 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Generation", "CEMResult", "cem", "stalled"]
+__all__ = ["CemGeneration", "CEMResult", "cem", "stalled"]
 
 
 @dataclass(frozen=True)
-class Generation:
+class CemGeneration:
     """One generation of the search: ``best`` (best score so far), ``gen_max``, ``gen_p50``,
     ``gen_p99`` (of this generation's scores), ``sigma`` (mean search std after it),
     ``evals`` (scores computed so far)."""
@@ -32,11 +32,11 @@ class CEMResult:
 
     best_z: np.ndarray
     best_score: float
-    history: tuple[Generation, ...]
+    history: tuple[CemGeneration, ...]
 
 
-def _generation(g: int, best: float, s: np.ndarray, sigma: np.ndarray, evals: int) -> Generation:
-    return Generation(
+def _generation(g: int, best: float, s: np.ndarray, sigma: np.ndarray, evals: int) -> CemGeneration:
+    return CemGeneration(
         generation=g,
         best=best,
         gen_max=float(s.max()),
@@ -80,7 +80,7 @@ def cem(
     sigma = np.full(dim, float(sigma0))
     n_elite = max(2, int(round(elite_frac * population)))
     best_z, best = mean.copy(), -np.inf
-    history: list[Generation] = []
+    history: list[CemGeneration] = []
     g0 = 0
     if init_population is not None:
         z = np.asarray(init_population, float)
@@ -108,7 +108,7 @@ def cem(
     return CEMResult(best_z=best_z, best_score=best, history=tuple(history))
 
 
-def stalled(history: Sequence[Generation]) -> bool:
+def stalled(history: Sequence[CemGeneration]) -> bool:
     """Whether a search ended where it started: at least one generation followed the first
     (the starting point: the seeding draws, or the first sampled generation) and none raised the
     best score above the first's (the best is kept by elitism, so it never falls)."""

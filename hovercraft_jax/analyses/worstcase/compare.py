@@ -34,8 +34,8 @@ import numpy as np
 
 from ...mc.stats import bootstrap_median_ci, rng_from_seed
 from .adversary import AdversarySettings, adversary
-from .cem import Generation, cem
-from .problem import Problem, evaluate, smooth_objective
+from .cem import CemGeneration, cem
+from .problem import Problem, evaluate_candidates, smooth_objective
 from .space import JointSpace, bias_params, decode_joint
 
 __all__ = [
@@ -54,7 +54,7 @@ __all__ = [
     "true_objective",
     "bias_patterns",
     "bias_baseline",
-    "Comparison",
+    "MethodComparison",
     "compare_methods",
     "best_at",
 ]
@@ -105,7 +105,7 @@ class SearchRun:
     first_violation: tuple[float, ...]
     curve_sims: np.ndarray
     curve_best: np.ndarray
-    history: tuple[Generation, ...] = ()
+    history: tuple[CemGeneration, ...] = ()
     wall_s: float = math.nan
     curve_wall_s: np.ndarray | None = None
     noise_unit: np.ndarray | None = None
@@ -150,7 +150,7 @@ class Budget:
         self.walls.append(time.perf_counter() - self.t0)
         return s
 
-    def run(self, method: str, seed: int, history: tuple[Generation, ...] = ()) -> SearchRun:
+    def run(self, method: str, seed: int, history: tuple[CemGeneration, ...] = ()) -> SearchRun:
         """The record of this run."""
         assert self.best_z is not None
         c = np.asarray(self.curve, float).reshape(-1, 2)
@@ -243,7 +243,7 @@ def true_objective(pb: Problem, space: JointSpace) -> Callable[[np.ndarray], np.
 
     def score(z: np.ndarray) -> np.ndarray:
         dist, noise = decode_joint(space, jnp.asarray(z, dtype), pb.level, n, Ts)
-        return evaluate(pb, dist, noise)[0]
+        return evaluate_candidates(pb, dist, noise)[0]
 
     return score
 
@@ -274,7 +274,7 @@ def run_method(
     total = population * generations
     bud = Budget(true_objective(pb, space), b)
     rng = np.random.default_rng(seed)
-    history: tuple[Generation, ...] = ()
+    history: tuple[CemGeneration, ...] = ()
     assert method in VECTOR_METHODS or method not in METHODS
     if method == "random":
         for _ in range(generations):
@@ -457,7 +457,7 @@ def bias_baseline(
 
 
 @dataclass(frozen=True)
-class Comparison:
+class MethodComparison:
     """One cell's method comparison: requirement levels ``b`` (:data:`REQUIREMENTS` order) [m];
     ``bias_best`` [m] the best constant-bias adversary (NaN: the noise is not searched) and
     ``bias_z`` its vector; ``runs`` every method's run for every seed; ``summaries`` per
@@ -512,7 +512,7 @@ def compare_methods(
     progress: Callable[[int, int, float], None] | None = None,
     adv: AdversarySettings | None = None,
     methods: tuple[str, ...] = METHODS,
-) -> Comparison:
+) -> MethodComparison:
     """Every method of ``methods`` (:data:`METHODS`; ``adv``: the adversary's settings) with
     ``seeds`` seeds (run ``j`` of method ``m`` has the
     seed ``base_seed + 100000 (m + 1) + 1000 cell + j``) at the budget
@@ -549,4 +549,4 @@ def compare_methods(
         for m in METHODS
         if m in methods
     )
-    return Comparison(b=b, bias_best=bias_best, bias_z=bias_z, runs=tuple(runs), summaries=summaries)
+    return MethodComparison(b=b, bias_best=bias_best, bias_z=bias_z, runs=tuple(runs), summaries=summaries)

@@ -1,6 +1,6 @@
 """What a ``worst-case`` run costs, each kind of work priced by a probe of its own.
 
-The kinds: the cell's random Monte Carlo (sweep chunks: :func:`~hovercraft_jax.study.estimate.probe`
+The kinds: the cell's random Monte Carlo (sweep chunks: :func:`~hovercraft_jax.study.run_cost.probe`
 at the study's whole horizon and chunk, so a run in the same process reuses its compilation);
 the *search samples* (a batch of true-loop closed loops, :func:`~.problem.evaluate` through
 :func:`~.compare.true_objective`: timed at the population's batch size and, where there are
@@ -35,12 +35,12 @@ from ...core.keys import vehicle_key
 from ...core.simulate import initial_state
 from ...mc import draw_vehicles
 from ...study.build import build_cell
-from ...study.estimate import Cost, compile_key, time_calls
 from ...study.parse import Study
+from ...study.run_cost import WorkCost, compile_key, time_calls
 from .adversary import adversary_block
 from .compare import GRAD_COST, surrogate_gradient, true_objective
 from .options import WorstCaseOptions, resolve_search
-from .problem import evaluate, make_problem, worst_trace
+from .problem import evaluate_candidates, make_worstcase_problem, worst_trace
 from .space import constant_params
 
 __all__ = ["SearchProbe", "probe_search", "search_costs", "BIAS_BATCH", "BIAS_BATCHES"]
@@ -89,7 +89,7 @@ def probe_search(study: Study, opts: WorstCaseOptions, i: int) -> SearchProbe:
     """Time cell ``i``'s search batches and gradients (module docstring) at the study's horizon."""
     s = study.settings
     cell = build_cell(study.cells()[i], s)
-    pb = make_problem(cell, seed=s.seed, cell_index=i, vehicle=int(opts.vehicle))
+    pb = make_worstcase_problem(cell, seed=s.seed, cell_index=i, vehicle=int(opts.vehicle))
     joint = opts.joint(s.duration, np.asarray(cell.draws.noise, float))
     rng = np.random.default_rng(0)
     dtype = jnp.result_type(float)
@@ -105,7 +105,7 @@ def probe_search(study: Study, opts: WorstCaseOptions, i: int) -> SearchProbe:
         keys = jax.vmap(partial(vehicle_key, s.seed, i))(jnp.arange(n_fixed))
         _, draws_s = time_calls(lambda: draw_vehicles(keys, cell)[2].value, repeat_s=0.0)
         zf = jnp.asarray(constant_params(space, rng.uniform(-1, 1, (n_fixed, 3))), dtype)
-        _, fixed_s = time_calls(lambda: evaluate(pb, space.decode(zf, pb.level))[0])
+        _, fixed_s = time_calls(lambda: evaluate_candidates(pb, space.decode(zf, pb.level))[0])
     first, trace_s = time_calls(lambda: worst_trace(pb, joint.dist, np.zeros(joint.dist.dim)).e, repeat_s=0.0)
     trace_compile = max(first - trace_s, 0.0)
     grad_s = grad_compile = math.nan
@@ -203,7 +203,7 @@ def _cell_work(opts: WorstCaseOptions, noise: bool) -> tuple[dict[int, int], int
     return calls, grads, shapes
 
 
-def search_costs(study: Study, opts: WorstCaseOptions, chosen: Sequence[int], sp: SearchProbe) -> tuple[Cost, ...]:
+def search_costs(study: Study, opts: WorstCaseOptions, chosen: Sequence[int], sp: SearchProbe) -> tuple[WorkCost, ...]:
     """The search work of cells ``chosen`` at the probe ``sp``'s costs (module docstring), less
     the compilations of the probe (made on the first cell; a run in the same process reuses them)."""
     s = study.settings
@@ -222,7 +222,7 @@ def search_costs(study: Study, opts: WorstCaseOptions, chosen: Sequence[int], sp
         fixed += 1 if int(opts.random_fixed) else 0
         traces += 2 + (len(tuple(opts.methods)) if int(opts.seeds) else 0)
         if _adversary_runs(opts):
-            pb = make_problem(cell, seed=s.seed, cell_index=i, vehicle=int(opts.vehicle))
+            pb = make_worstcase_problem(cell, seed=s.seed, cell_index=i, vehicle=int(opts.vehicle))
             blocks += _adversary_runs(opts) * _blocks(pb, opts)[1]
         shapes |= {(structure, *x) for x in sh}
         if not probed:
@@ -236,19 +236,19 @@ def search_costs(study: Study, opts: WorstCaseOptions, chosen: Sequence[int], sp
     n_block = sum(1 for x in fresh if x[1] == "block")
     calls = sum(batches.values())
     costs = [
-        Cost(
+        WorkCost(
             "search batches",
             calls,
             sum(k * sp.batch_s(size) for size, k in batches.items()) / max(calls, 1),
             len(fresh) - n_grad - n_trace - n_block,
             sp.eval_compile_s,
         ),
-        Cost("traces", traces, sp.trace_s, n_trace, sp.trace_compile_s),
+        WorkCost("traces", traces, sp.trace_s, n_trace, sp.trace_compile_s),
     ]
     if fixed:
-        costs.append(Cost("random constant draws", fixed, sp.fixed_s + sp.draws_s))
+        costs.append(WorkCost("random constant draws", fixed, sp.fixed_s + sp.draws_s))
     if grads:
-        costs.append(Cost("gradients", grads, sp.grad_s, n_grad, sp.grad_compile_s))
+        costs.append(WorkCost("gradients", grads, sp.grad_s, n_grad, sp.grad_compile_s))
     if blocks:
-        costs.append(Cost("rollout blocks", blocks, sp.block_s, n_block, sp.block_compile_s))
+        costs.append(WorkCost("rollout blocks", blocks, sp.block_s, n_block, sp.block_compile_s))
     return tuple(costs)

@@ -16,7 +16,7 @@ from ...study.run_folder import Run
 from .compare import REQUIREMENTS
 from .run import cell_label, npz_name, stored_study
 
-__all__ = ["SearchPanelData", "MethodsPanelData", "WorstCaseFigureData", "figure_data"]
+__all__ = ["SearchPanelData", "MethodsPanelData", "WorstCaseFigureData", "worstcase_figure_data"]
 
 
 @dataclass(frozen=True)
@@ -120,7 +120,7 @@ def _methods_panel(
     )
 
 
-def figure_data(run: Run) -> WorstCaseFigureData:
+def worstcase_figure_data(run: Run) -> WorstCaseFigureData:
     """The figures' data of the worst-case run folder ``run`` (:func:`~.run.worstcase_run`): from
     its worstcase.csv, history.csv, worst_cellNNN.npz and study.toml (the cells' labels), and
     with a method comparison its runs.csv and curves.csv."""

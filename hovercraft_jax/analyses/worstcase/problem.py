@@ -39,8 +39,8 @@ from .space import JointSpace, SearchSpace, decode_joint
 __all__ = [
     "Problem",
     "Trace",
-    "make_problem",
-    "evaluate",
+    "make_worstcase_problem",
+    "evaluate_candidates",
     "smooth_objective",
     "worst_trace",
     "trace_of",
@@ -67,7 +67,7 @@ class Problem:
     noise: Any
 
 
-def make_problem(cell: Cell, *, seed: int, cell_index: int, vehicle: int = 0, noise: bool = True) -> Problem:
+def make_worstcase_problem(cell: Cell, *, seed: int, cell_index: int, vehicle: int = 0, noise: bool = True) -> Problem:
     """The problem of vehicle ``vehicle`` of cell ``cell_index`` (its Monte Carlo draws);
     ``noise=False`` sets the measurement noise to zero."""
     dtype = jnp.result_type(float)
@@ -164,7 +164,7 @@ def _evaluate(
     return jnp.where(m.diverged, cap, m.ult), m.diverged
 
 
-def evaluate(pb: Problem, dist: Disturbance, noise: Any = None) -> tuple[np.ndarray, np.ndarray]:
+def evaluate_candidates(pb: Problem, dist: Disturbance, noise: Any = None) -> tuple[np.ndarray, np.ndarray]:
     """Ultimate error (max ||e|| over ``[transient, duration)``) [m] and divergence flag of
     each member of a batch of disturbances; a diverged run scores the cell's cap.
     ``noise``: the members' unit noise (P, samples, 6) (``None``: the vehicle's own, from its key)."""

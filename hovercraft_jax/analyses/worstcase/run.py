@@ -27,19 +27,19 @@ from ...study.parse import Study, parse_study
 from ...study.reading import read_toml
 from ...study.run_folder import STUDY_FILE, Run, RunFolderError, load_run
 from ...study.sweep import run_cell_config
-from .cem import Generation, cem
+from .cem import CemGeneration, cem
 from .cem import stalled as search_stalled
 from .compare import (
     REQUIREMENT_FACTOR,
     REQUIREMENTS,
-    Comparison,
+    MethodComparison,
     SearchRun,
     compare_methods,
     rollout_run,
     true_objective,
 )
 from .options import WorstCaseOptions, resolve_search, worstcase_options
-from .problem import Trace, evaluate, make_problem, trace_of, worst_trace
+from .problem import Trace, evaluate_candidates, make_worstcase_problem, trace_of, worst_trace
 from .realisation import Realisation, check_admissible, disturbance_arrays, realisation_of
 from .space import constant_params
 
@@ -109,7 +109,7 @@ class CellResult:
     fixed: Quantiles
     evals: int
     wall_s: float
-    history: tuple[Generation, ...]
+    history: tuple[CemGeneration, ...]
     z: np.ndarray
     disturbance: Disturbance
     level: np.ndarray
@@ -117,7 +117,7 @@ class CellResult:
     trace: Trace
     trace0: Trace
     noise: np.ndarray | None = None
-    comparison: Comparison | None = None
+    comparison: MethodComparison | None = None
     methods: dict[str, Realisation] = dataclasses.field(default_factory=dict)
     draws: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
     search: tuple[str, ...] = ("disturbance",)
@@ -305,7 +305,7 @@ def search_cell(
     mc = run_cell_config(study, i, cfg)
     mc_ok = ~np.asarray(mc["diverged"], bool)
     mcq = Quantiles.of(np.asarray(mc["ult"])[mc_ok]) if mc_ok.any() else Quantiles()
-    pb = make_problem(cell, seed=s.seed, cell_index=i, vehicle=int(opts.vehicle))
+    pb = make_worstcase_problem(cell, seed=s.seed, cell_index=i, vehicle=int(opts.vehicle))
     space = opts.space(s.duration)
     level = np.asarray(pb.level, float)
     fixed = Quantiles()
@@ -316,7 +316,7 @@ def search_cell(
         keys = jax.vmap(partial(vehicle_key, s.seed, i))(jnp.arange(n_fixed))
         dval = np.asarray(draw_vehicles(keys, cell)[2].value, float)
         z_fixed = constant_params(space, _unit(dval, level))
-        ult_f, _ = evaluate(pb, space.decode(jnp.asarray(z_fixed, dtype), pb.level))
+        ult_f, _ = evaluate_candidates(pb, space.decode(jnp.asarray(z_fixed, dtype), pb.level))
         fixed = Quantiles.of(ult_f)
     joint = opts.joint(s.duration, noise_amp)
     own = np.asarray(draw_vehicles(vehicle_key(s.seed, i, int(opts.vehicle))[None], cell)[2].value[0], float)
@@ -375,7 +375,7 @@ def _search(
     own_unit: np.ndarray,
     mcq: Quantiles,
     progress: Callable[[int, int, float], None] | None,
-) -> tuple[SearchRun, tuple[Generation, ...], Comparison | None]:
+) -> tuple[SearchRun, tuple[CemGeneration, ...], MethodComparison | None]:
     """Cell ``i``'s search over ``joint``: one search of ``opts.method`` (seeds = 0; the CEM seeded
     with the random constant draws ``z_fixed``, zero noise) or the method comparison; returns (the
     best run, the CEM history, the comparison or ``None``)."""
@@ -422,7 +422,7 @@ def _search(
     return comp.best_run(), history, comp
 
 
-def _method_realisations(pb: Any, joint: Any, comp: Comparison, win: np.ndarray) -> dict[str, Realisation]:
+def _method_realisations(pb: Any, joint: Any, comp: MethodComparison, win: np.ndarray) -> dict[str, Realisation]:
     """Each method's best over the seeds, replayed on the true loop (``win``: the window samples)."""
     methods = {}
     for m in comp.methods():

@@ -19,7 +19,14 @@ from ...study.run_folder import Run, RunFolder
 from .options import WorstCaseOptions
 from .run import TABLES, CellResult, cell_search, npz_name, run_worst_case, worstcase_run
 
-__all__ = ["WorstCaseOutput", "stale_outputs", "write_worst_case", "resolved_toml", "write_cell", "write_tables"]
+__all__ = [
+    "WorstCaseOutput",
+    "stale_outputs",
+    "write_worst_case",
+    "resolved_toml",
+    "write_worstcase_cell",
+    "write_tables",
+]
 
 
 @dataclass(frozen=True)
@@ -77,7 +84,9 @@ def write_worst_case(
     with opened as run:
         t0 = time.perf_counter()
         paths = [run.write_study(study, resolved_toml(opts, searches))]
-        results = run_worst_case(study, opts, chosen, done=partial(write_cell, run), log=log, progress=progress)
+        results = run_worst_case(
+            study, opts, chosen, done=partial(write_worstcase_cell, run), log=log, progress=progress
+        )
         paths += [run.file(npz_name(r.cell)) for r in results]
         paths += write_tables(run, results)
         figures = draw(worstcase_run(run.path)) if draw is not None and results else []
@@ -98,7 +107,7 @@ def resolved_toml(opts: WorstCaseOptions, searches: Mapping[int, tuple[str, ...]
     return text
 
 
-def write_cell(run: RunFolder, result: CellResult) -> Path:
+def write_worstcase_cell(run: RunFolder, result: CellResult) -> Path:
     """Write ``worst_cellNNN.npz`` (:meth:`CellResult.arrays`); returns its path."""
     return run.write_npz(npz_name(result.cell), result.arrays())
 
