@@ -22,6 +22,7 @@ _CORE = (
     "Circle",
     "ControlOutput",
     "Disturbance",
+    "DisturbanceSettings",
     "FlatReference",
     "FunctionReference",
     "Gains",

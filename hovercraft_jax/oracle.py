@@ -526,7 +526,11 @@ def _step_components(
     dist: OracleDisturbance,
 ) -> tuple[tuple[Array, ...], dict[str, Array], tuple[Array, ...], tuple[Array, Array]]:
     """One control sample on component arrays; returns (X_next, control outputs,
-    measured pose, (Fs, Fp))."""
+    measured pose, (Fs, Fp)).
+
+    It takes more than ten parameters on purpose: the oracle spells out, as plain NumPy
+    arguments, every input of a step that the simulator bundles into pytrees, so that it
+    shares no structure (and no bug) with the code it checks."""
     meas = tuple(X) if nu is None else tuple(X[i] + nu[..., i] for i in range(6))  # X-hat = X + nu
     first = np.asarray(k) == 0
     prv = tuple(np.where(first, meas[i], prev[i]) for i in range(3))

@@ -4,7 +4,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hovercraft_jax import Gains, RunSettings, Scenario, VehicleParams, draw_disturbance, simulate_batch
+from hovercraft_jax import (
+    DisturbanceSettings,
+    Gains,
+    RunSettings,
+    Scenario,
+    VehicleParams,
+    draw_disturbance,
+    simulate_batch,
+)
 from hovercraft_jax.core import broadcast_tree
 
 
@@ -16,7 +24,7 @@ def batch_run(X0, *, reference, gains=None, vehicle=None, run=None, noise=0.0, l
     gains = gains or Gains()
     run = run or RunSettings()
     keys = jax.random.split(jax.random.key(seed), n)
-    dist = jax.vmap(lambda k: draw_disturbance(k, level, model=model))(keys)
+    dist = jax.vmap(lambda k: draw_disturbance(k, DisturbanceSettings(level=level, model=model)))(keys)
     sc = Scenario(
         vehicle=broadcast_tree(vehicle, n),
         model=vehicle,

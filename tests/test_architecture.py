@@ -310,3 +310,128 @@ def test_report_reads_run_folders_only() -> None:
     ]
     assert not bad, "the report imports more of the study layer than the run-folder API:\n" + "\n".join(bad)
     assert any(_layer(m) == "report" for m in MODULES)
+
+
+#: a function a reader can follow at once; the Numba kernel (one nopython closure whose nested
+#: functions Numba inlines and which takes flat scalars and arrays: no pytree reaches it) is exempt
+MAX_FUNCTION_LINES = 100
+MAX_PARAMETERS = 10
+#: functions with more than MAX_PARAMETERS parameters may number at most this, each saying why
+#: in its docstring with the words "more than ten parameters"
+MAX_WIDE_FUNCTIONS = 3
+NUMBA_KERNEL = ("hovercraft_jax.perf.numba_loop", "_loop_kernel")
+#: a public name defined at top level in more than one module (outside ``cli``, whose modules
+#: share a plug-in protocol, and the independent oracle) is a deliberate protocol, said in a
+#: comment above each definition with these words; at most MAX_SHARED_NAMES such names
+SHARED_NAME_MARK = "a shared name by design"
+MAX_SHARED_NAMES = 3
+
+
+def _parameter_count(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    """Positional, keyword-only, ``*args`` and ``**kwargs`` parameters, not ``self``/``cls``."""
+    a = fn.args
+    names = [x.arg for x in (*a.posonlyargs, *a.args)]
+    n = len(names) + len(a.kwonlyargs) + (a.vararg is not None) + (a.kwarg is not None)
+    return n - (bool(names) and names[0] in ("self", "cls"))
+
+
+def _functions(source: str, module: str) -> list[tuple[str, int, int, str]]:
+    """(qualified name, lines, parameters, docstring) of every function in ``source``; the Numba
+    kernel's functions are left out."""
+    out: list[tuple[str, int, int, str]] = []
+
+    def visit(node: ast.AST, prefix: str) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                name = f"{prefix}{child.name}"
+                if (module, name.split(".")[0]) == NUMBA_KERNEL:
+                    continue
+                lines = child.end_lineno - child.lineno + 1
+                out.append((name, lines, _parameter_count(child), ast.get_docstring(child) or ""))
+                visit(child, f"{name}.")
+            elif isinstance(child, ast.ClassDef):
+                visit(child, f"{prefix}{child.name}.")
+
+    visit(ast.parse(source), "")
+    return out
+
+
+def _all_functions() -> list[tuple[str, str, int, int, str]]:
+    return [(m, *f) for m, p in MODULES.items() for f in _functions(p.read_text(encoding="utf-8"), m)]
+
+
+def test_functions_are_short() -> None:
+    long = [f"{m}.{name}: {n} lines" for m, name, n, _, _ in _all_functions() if n > MAX_FUNCTION_LINES]
+    assert not long, f"functions over {MAX_FUNCTION_LINES} lines:\n" + "\n".join(long)
+
+
+def test_few_functions_take_many_parameters_and_each_says_why() -> None:
+    wide = [(f"{m}.{name}: {n} parameters", doc) for m, name, _, n, doc in _all_functions() if n > MAX_PARAMETERS]
+    assert len(wide) <= MAX_WIDE_FUNCTIONS, "functions with more than 10 parameters:\n" + "\n".join(w for w, _ in wide)
+    unexplained = [w for w, doc in wide if "more than ten parameters" not in " ".join(doc.split())]
+    assert not unexplained, "say in the docstring why it takes more than ten parameters:\n" + "\n".join(unexplained)
+
+
+def _shared_names(sources: dict[str, str]) -> dict[str, list[tuple[str, bool]]]:
+    """Public top-level function and class names defined in two or more of ``sources`` (module:
+    text), each with (module, whether a comment just above the definition says it is shared by
+    design)."""
+    where: dict[str, list[tuple[str, bool]]] = {}
+    for mod, text in sources.items():
+        lines = text.splitlines()
+        for node in ast.parse(text).body:
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) and not node.name.startswith(
+                "_"
+            ):
+                first = min([node.lineno, *(d.lineno for d in node.decorator_list)])
+                above = "\n".join(lines[max(0, first - 4) : first - 1])
+                where.setdefault(node.name, []).append((mod, SHARED_NAME_MARK in above))
+    return {k: v for k, v in where.items() if len(v) > 1}
+
+
+def test_one_name_one_concept() -> None:
+    sources = {
+        m: p.read_text(encoding="utf-8")
+        for m, p in MODULES.items()
+        if _layer(m) != "cli" and m != "hovercraft_jax.oracle"
+    }
+    shared = _shared_names(sources)
+    unmarked = {k: [m for m, ok in v if not ok] for k, v in shared.items() if not all(ok for _, ok in v)}
+    assert not unmarked, (
+        f"one name defined in several modules (rename, or mark a protocol {SHARED_NAME_MARK!r}): {unmarked}"
+    )
+    assert len(shared) <= MAX_SHARED_NAMES, f"more than {MAX_SHARED_NAMES} shared names: {sorted(shared)}"
+
+
+def _moved_modules() -> set[str]:
+    """The modules kept at an old path only to forward to the new one."""
+    return {
+        m
+        for m, p in MODULES.items()
+        if "moved_module(" in p.read_text(encoding="utf-8") and m != "hovercraft_jax.util.moved"
+    }
+
+
+def test_no_package_code_imports_a_moved_module() -> None:
+    moved = _moved_modules()
+    bad = [
+        f"{p.relative_to(ROOT)}:{line}: {target}"
+        for m, p in MODULES.items()
+        for target, _, line in _imports(p)
+        if _resolve(target) in moved and m not in moved
+    ]
+    assert not bad, "the package imports a moved module (import the new one):\n" + "\n".join(bad)
+    assert "hovercraft_jax.study.paths" in moved
+
+
+def test_the_size_rules_find_what_they_should() -> None:
+    body = "\n".join(f"    x{i} = {i}" for i in range(MAX_FUNCTION_LINES))
+    head = "def long(a, b, c, d, e, f, g, h, i, *, j, k):\n    '''Doc.'''\n"
+    src = f"{head}{body}\n\n\ndef short(self, a, *args, **kw):\n    pass\n"
+    found = {name: (n, p) for name, n, p, _ in _functions(src, "m")}
+    assert found["long"] == (MAX_FUNCTION_LINES + 2, 11) and found["short"] == (2, 3)
+    assert _functions("def _loop_kernel(a):\n    def inner(b):\n        pass\n", NUMBA_KERNEL[0]) == []
+    shared = _shared_names(
+        {"a": "def f():\n    pass\n", "b": f"# {SHARED_NAME_MARK}\ndef f():\n    pass\n", "c": "def g(): pass"}
+    )
+    assert shared == {"f": [("a", False), ("b", True)]}

@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 
 from ..analyses.general import compare_series, general_data
-from ..analyses.worstcase.figure_data import worstcase_figure_data
 from ..analyses.worstcase.run import worstcase_run
+from ..analyses.worstcase.run_figure_data import worstcase_figure_data
 from ..mc.summary import SUMMARY_COLUMNS, CellSummary
 from ..study import store
 from ..study import sweep_figures as sweep_data
@@ -76,8 +76,7 @@ def _shallow(obj: Any) -> dict[str, Any]:
 
 def run_general(args: argparse.Namespace) -> int:
     data = general_data(duration=args.duration)
-    kwargs = _shallow(data) | {"regions": _shallow(data.regions)}
-    for path in figure_module("general").general_figures(args.out, **kwargs):
+    for path in figure_module("general").general_figures(args.out, data):
         print(f"wrote {path}")
     return 0
 

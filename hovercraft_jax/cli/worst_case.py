@@ -16,9 +16,9 @@ from ..analyses.worstcase import (
     option_error,
 )
 from ..analyses.worstcase.cost import probe_search, search_costs
-from ..analyses.worstcase.figure_data import worstcase_figure_data
 from ..analyses.worstcase.run import cell_search
-from ..analyses.worstcase.save import write_worst_case
+from ..analyses.worstcase.run_figure_data import worstcase_figure_data
+from ..analyses.worstcase.save import WorstCaseOutput, write_worst_case
 from ..study.build import check_references
 from ..study.laws import require_paper_law, require_smoothed
 from ..study.parse import Study
@@ -160,20 +160,19 @@ def _estimate(study: Study, opts: WorstCaseOptions, chosen: list[int]) -> Estima
     )
 
 
-def run(args: argparse.Namespace) -> int:
-    enable_x64(args.x64)
-    out: Path = args.out
-    folder = RunFolder(out, "worst-case")
-    folder.check(force=args.force)
-    overrides = {"vehicles": args.vehicles, "seed": args.seed}
-    sf = read_study_file(args.study, quick=args.quick, overrides=overrides, analysis="worstcase")
-    study, opts = sf.study, sf.worstcase
-    given = {}
+#: the search options a flag of the same name overrides
+_FLAGS = ("population", "generations", "pieces", "sinusoids", "bound", "search", "seeds", "method", "methods")
+
+
+def _given_options(args: argparse.Namespace) -> dict[str, object]:
+    """The search options the command line gives (``--search`` and ``--methods`` split at their
+    commas, in ``args`` too), each checked: :class:`UsageError` names the flag and what it allows."""
+    given: dict[str, object] = {}
     if args.search is not None:
         args.search = tuple(args.search.split(","))
     if args.methods is not None:
         args.methods = tuple(args.methods.split(","))
-    for name in ("population", "generations", "pieces", "sinusoids", "bound", "search", "seeds", "method", "methods"):
+    for name in _FLAGS:
         v = getattr(args, name)
         if v is not None:
             msg = option_error(name, v)
@@ -185,7 +184,14 @@ def run(args: argparse.Namespace) -> int:
             given["cells"] = tuple(int(c) for c in args.cells.split(","))
         except ValueError:
             raise UsageError(f"--cells = {args.cells!r}: allowed is comma-separated cell indices") from None
-    opts = dataclasses.replace(opts, **given)
+    return given
+
+
+def _chosen_cells(study: Study, opts: WorstCaseOptions) -> list[int]:
+    """The cells searched, every refusal raised before any work (:class:`UsageError`, or the
+    plugin checks' one line): a cell or the fixed vehicle out of range, a reference the study
+    cannot build, a method the controller law does not support, a method comparison in a cell
+    whose noise is not searched (its gradient needs it)."""
     cells = study.cells()
     chosen = list(range(len(cells))) if opts.cells is None else list(opts.cells)
     bad = [i for i in chosen if not 0 <= i < len(cells)]
@@ -206,11 +212,45 @@ def run(args: argparse.Namespace) -> int:
             f"seeds = {opts.seeds}: allowed is 0 in cell {no_noise[0]} ({why}): the method comparison's gradient "
             "searches the noise"
         )
+    return chosen
+
+
+def _note_defaults(path: Path, study: Study, opts: WorstCaseOptions) -> None:
+    """The note on stderr of a study file without a ``[worstcase]`` table: the options it runs with."""
     if "worstcase" not in study.analysis_tables:
         defaults = ", ".join(f"{k}={v}" for k, v in opts.as_dict().items() if v is not None)
         if opts.search is None:
             defaults += ", search=noise and disturbance (the disturbance alone where noise.level = 0)"
-        eprint(f"note: {args.study}: no [worstcase] table: using the defaults {defaults} (with the options given here)")
+        eprint(f"note: {path}: no [worstcase] table: using the defaults {defaults} (with the options given here)")
+
+
+def _print_results(written: WorstCaseOutput, opts: WorstCaseOptions) -> None:
+    """Each cell's worst found against its random Monte Carlo (and a stalled search's line),
+    then the files written."""
+    for r in written.results:
+        row = r.row()
+        print(
+            f"cell {r.cell}: worst found {row['worst_found']:.4f} m, random MC max {row['mc_max']:.4f} m "
+            f"(ratio {row['ratio_mc_max']:.3f}), fixed-noise random max {row['fixed_random_max']:.4f} m "
+            f"(searched: {' and '.join(r.search)})"
+        )
+        if r.stalled:
+            print(f"cell {r.cell}: {stalled_text(r, opts)}")
+    for w in [*written.paths, *written.figures]:
+        print(f"wrote {w}")
+
+
+def run(args: argparse.Namespace) -> int:
+    enable_x64(args.x64)
+    out: Path = args.out
+    folder = RunFolder(out, "worst-case")
+    folder.check(force=args.force)
+    overrides = {"vehicles": args.vehicles, "seed": args.seed}
+    sf = read_study_file(args.study, quick=args.quick, overrides=overrides, analysis="worstcase")
+    study = sf.study
+    opts = dataclasses.replace(sf.worstcase, **_given_options(args))
+    chosen = _chosen_cells(study, opts)
+    _note_defaults(args.study, study, opts)
     est = _estimate(study, opts, chosen)
     print("\n".join(estimate_lines(est, what=f"{args.study}: ")), flush=True)
     if args.dry_run:
@@ -230,16 +270,5 @@ def run(args: argparse.Namespace) -> int:
             progress=bar,
             draw=None if args.no_figures else _draw,
         )
-    results = written.results
-    for r in results:
-        row = r.row()
-        print(
-            f"cell {r.cell}: worst found {row['worst_found']:.4f} m, random MC max {row['mc_max']:.4f} m "
-            f"(ratio {row['ratio_mc_max']:.3f}), fixed-noise random max {row['fixed_random_max']:.4f} m "
-            f"(searched: {' and '.join(r.search)})"
-        )
-        if r.stalled:
-            print(f"cell {r.cell}: {stalled_text(r, opts)}")
-    for w in [*written.paths, *written.figures]:
-        print(f"wrote {w}")
+    _print_results(written, opts)
     return 0

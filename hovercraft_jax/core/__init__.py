@@ -33,7 +33,9 @@ from .controller import ControlOutput, cascade_control, hysteresis_sign, velocit
 from .disturbances import (
     DISTURBANCE_MODELS,
     Disturbance,
+    DisturbanceSettings,
     disturbance_fn,
+    disturbance_settings,
     draw_constant,
     draw_disturbance,
     draw_noise,
@@ -153,6 +155,8 @@ __all__ = [
     "validation_problem",
     "DISTURBANCE_MODELS",
     "Disturbance",
+    "DisturbanceSettings",
+    "disturbance_settings",
     "draw_noise",
     "noise_sequence",
     "unit_noise",

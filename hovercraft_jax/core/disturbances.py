@@ -31,11 +31,13 @@ A :class:`Disturbance` is one vehicle's *realisation* of the input disturbance
 
 Any model's signal may be shifted by a pinned ``offset`` (3,) (a study's
 ``disturbance.vector``: e.g. the constant disturbance a calibration fitted), the same for
-every vehicle: then ``|delta_i - offset_i| <= level_i``.
+every vehicle: then ``|delta_i - offset_i| <= level_i``.  How a vehicle's realisation is
+drawn (level, model, its options and the offset) is one :class:`DisturbanceSettings`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -48,6 +50,8 @@ from . import threefry, trig
 __all__ = [
     "DISTURBANCE_MODELS",
     "Disturbance",
+    "DisturbanceSettings",
+    "disturbance_settings",
     "unit_noise",
     "uniform_from_unit",
     "noise_sequence",
@@ -186,27 +190,70 @@ def disturbance_uniforms_from_words(y1: Any, y2: Any, dtype: Any) -> tuple[jax.A
     return threefry.words_to_uniform(y1[:n], y2[:n], dtype), jnp.stack([y1[n], y2[n]], axis=-1)
 
 
+@jax.tree_util.register_dataclass
+@dataclass(frozen=True)
+class DisturbanceSettings:
+    """How a vehicle's disturbance is drawn (module docstring): what :func:`draw_disturbance`
+    and :func:`disturbance_from_uniforms` take besides the key or the uniforms.
+
+    level: the bound(s) ``|delta_i| <= level_i``, scalar or (3,) [m/s^2, m/s^2, rad/s^2];
+    model: one of :data:`DISTURBANCE_MODELS` (static: it picks the signal's code); hold: the
+    ``piecewise`` piece length [s]; f_min, f_max: the ``sinusoid`` frequency range [Hz];
+    offset: a pinned (3,) [m/s^2, m/s^2, rad/s^2] added to the model's signal (None: none).
+    A model outside :data:`DISTURBANCE_MODELS` raises ``ValueError`` here, before any draw.
+
+    >>> settings = DisturbanceSettings(level=0.1, model="sinusoid", f_min=0.2, f_max=0.9)
+    >>> settings.model, settings.hold, settings.offset
+    ('sinusoid', 2.0, None)
+    >>> DisturbanceSettings(level=0.1, model="sine")
+    Traceback (most recent call last):
+    ...
+    ValueError: disturbance.model: got 'sine'; allowed: none, constant, piecewise, sinusoid
+    """
+
+    level: Any = 0.0
+    model: str = field(default="constant", metadata={"static": True})
+    hold: Any = 2.0
+    f_min: Any = 0.05
+    f_max: Any = 0.5
+    offset: Any = None
+
+    def __post_init__(self) -> None:
+        if self.model not in DISTURBANCE_MODELS:
+            raise ValueError(f"disturbance.model: got {self.model!r}; allowed: {', '.join(DISTURBANCE_MODELS)}")
+
+
+def disturbance_settings(disturbance: Any, **options: Any) -> DisturbanceSettings:
+    """``disturbance`` as a :class:`DisturbanceSettings`: settings as they are; a plain level
+    (scalar or (3,)) with ``options``, the settings' other fields (none given: the ``constant``
+    model; the older keyword form of :func:`draw_disturbance` and :func:`disturbance_from_uniforms`).
+    An option that is no field, or options beside settings (they belong in them), raise ``TypeError``."""
+    allowed = [f.name for f in dataclasses.fields(DisturbanceSettings) if f.name != "level"]
+    unknown = [k for k in options if k not in allowed]
+    if unknown:
+        raise TypeError(f"unexpected keyword argument {unknown[0]!r}: allowed are {', '.join(allowed)}")
+    if not isinstance(disturbance, DisturbanceSettings):
+        return DisturbanceSettings(level=disturbance, **options)
+    if options:
+        given = ", ".join(f"{k}=..." for k in options)
+        raise TypeError(f"DisturbanceSettings(...) and {given} beside it: allowed is DisturbanceSettings(..., {given})")
+    return disturbance
+
+
 def disturbance_from_uniforms(
-    f: Any,
-    piece_key: Any,
-    level: Any,
-    *,
-    model: str = "constant",
-    hold: Any = 2.0,
-    f_min: Any = 0.05,
-    f_max: Any = 0.5,
-    offset: Any = None,
-    dtype: Any = None,
+    f: Any, piece_key: Any, disturbance: Any, *, dtype: Any = None, **options: Any
 ) -> Disturbance:
     """One vehicle's disturbance from its uniforms ``f`` (8,) in ``[0, 1)`` and the key data
-    ``piece_key`` of the ``piecewise`` pieces (see :func:`disturbance_uniforms`), shifted by
-    ``offset`` (3,) when given."""
-    if model not in DISTURBANCE_MODELS:
-        raise ValueError(f"disturbance.model: got {model!r}; allowed: {', '.join(DISTURBANCE_MODELS)}")
+    ``piece_key`` of the ``piecewise`` pieces (see :func:`disturbance_uniforms`), as
+    ``disturbance`` says (a :class:`DisturbanceSettings`, or a plain level: the ``constant`` model;
+    the older form, a level with the other settings as keywords, :func:`disturbance_settings`, gives
+    the same realisation), shifted by the settings' ``offset`` (3,) when given."""
+    settings = disturbance_settings(disturbance, **options)
     dtype = dtype or jnp.result_type(float)
     f = jnp.asarray(f, dtype)
-    level = jnp.broadcast_to(jnp.asarray(level, dtype), (3,))
+    level = jnp.broadcast_to(jnp.asarray(settings.level, dtype), (3,))
     value = constant_from_uniforms(f[0], f[1], level, dtype)
+    f_min, f_max = settings.f_min, settings.f_max
     freq = uniform_from_unit(f[2:5], 0.0, 1.0, dtype) * (jnp.asarray(f_max, dtype) - f_min) + jnp.asarray(f_min, dtype)
     phase = uniform_from_unit(f[5:8], 0.0, 2 * jnp.pi, dtype)
     return Disturbance(
@@ -215,30 +262,30 @@ def disturbance_from_uniforms(
         freq=freq,
         phase=phase,
         key=piece_key,
-        hold=jnp.asarray(hold, dtype),
-        model=model,
-        offset=None if offset is None else jnp.asarray(offset, dtype),
+        hold=jnp.asarray(settings.hold, dtype),
+        model=settings.model,
+        offset=None if settings.offset is None else jnp.asarray(settings.offset, dtype),
     )
 
 
-def draw_disturbance(
-    key: jax.Array,
-    level: Any,
-    *,
-    model: str = "constant",
-    hold: Any = 2.0,
-    f_min: Any = 0.05,
-    f_max: Any = 0.5,
-    offset: Any = None,
-    dtype: Any = None,
-) -> Disturbance:
-    """Draw one vehicle's disturbance realisation from ``key`` (shifted by ``offset``, see
-    :func:`disturbance_from_uniforms`)."""
+def draw_disturbance(key: jax.Array, disturbance: Any, *, dtype: Any = None, **options: Any) -> Disturbance:
+    """Draw one vehicle's disturbance realisation from ``key`` as ``disturbance`` says (a
+    :class:`DisturbanceSettings`, or a plain level: the ``constant`` model; the older keyword form
+    as in :func:`disturbance_from_uniforms`), shifted by the settings' ``offset``.
+
+    >>> import jax
+    >>> settings = DisturbanceSettings(level=0.1, model="sinusoid", f_min=0.2, f_max=0.9)
+    >>> d = draw_disturbance(jax.random.key(0), settings)
+    >>> d.model, d.level.shape, bool(jnp.all((d.freq >= 0.2) & (d.freq <= 0.9)))
+    ('sinusoid', (3,), True)
+    >>> c = draw_disturbance(jax.random.key(0), 0.1)  # a plain level: the constant model
+    >>> c.model, round(float(jnp.hypot(c.value[0], c.value[1])), 6)  # planar norm: the level
+    ('constant', 0.1)
+    """
+    settings = disturbance_settings(disturbance, **options)
     dtype = dtype or jnp.result_type(float)
-    f, piece_key = disturbance_uniforms(key, dtype)  # the model is checked there
-    return disturbance_from_uniforms(
-        f, piece_key, level, model=model, hold=hold, f_min=f_min, f_max=f_max, offset=offset, dtype=dtype
-    )
+    f, piece_key = disturbance_uniforms(key, dtype)
+    return disturbance_from_uniforms(f, piece_key, settings, dtype=dtype)
 
 
 def disturbance_fn(d: Disturbance, t_sample: Any, k: Any = None) -> Callable[[Any], jax.Array]:

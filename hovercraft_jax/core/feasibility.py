@@ -94,7 +94,15 @@ def d_feasibility_margin(
     n_points: int = 601,
     family: Any = 1.0,
 ) -> jax.Array:
-    """Smallest relative slack of D-feasibility (10) over ``[0, horizon]``; > 0 means D-feasible."""
+    """Smallest relative slack of D-feasibility (10) over ``[0, horizon]``; > 0 means D-feasible.
+
+    The radius study's circle (R = 2 m at 0.5 m/s) is D-feasible for the default vehicle, with
+    less slack than plain feasibility (:func:`feasibility_margin`) leaves:
+
+    >>> from hovercraft_jax import Circle, VehicleParams, d_feasibility_margin
+    >>> round(float(d_feasibility_margin(Circle(radius=2.0, speed=0.5), VehicleParams())), 3)
+    0.209
+    """
     return _smallest(d_feasibility_slack, traj, vehicle, horizon, n_points, family)
 
 
@@ -106,7 +114,12 @@ def feasibility_margin(
     n_points: int = 601,
     family: Any = 1.0,
 ) -> jax.Array:
-    """Smallest relative slack of feasibility over ``[0, horizon]``; > 0 means feasible."""
+    """Smallest relative slack of feasibility over ``[0, horizon]``; > 0 means feasible.
+
+    >>> from hovercraft_jax import Circle, VehicleParams, feasibility_margin
+    >>> round(float(feasibility_margin(Circle(radius=2.0, speed=0.5), VehicleParams())), 3)
+    0.586
+    """
     return _smallest(feasibility_slack, traj, vehicle, horizon, n_points, family)
 
 

@@ -22,7 +22,15 @@ ANALYSES = {"tail": 0xFFFF0001}
 
 
 def vehicle_key(seed: int, cell: Any, vehicle: Any) -> jax.Array:
-    """Key of vehicle ``vehicle`` of cell ``cell`` of a study seeded with ``seed``."""
+    """Key of vehicle ``vehicle`` of cell ``cell`` of a study seeded with ``seed``.
+
+    The same (seed, cell, vehicle) gives the same key in any batch, chunk or process:
+
+    >>> import jax
+    >>> from hovercraft_jax.core.keys import vehicle_key
+    >>> jax.random.key_data(vehicle_key(2013, 0, 5)).tolist()
+    [4110885121, 2630135713]
+    """
     return threefry.fold_in(threefry.fold_in(jax.random.key(seed), cell), vehicle)
 
 

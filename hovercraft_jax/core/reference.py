@@ -67,6 +67,12 @@ class Circle:
     """Counter-clockwise circle: ``c + R (cos(w t + phase), sin(w t + phase))``, ``w = v/R``.
 
     radius [m], speed [m/s], center (cx, cy) [m], phase [rad].
+
+    >>> import numpy as np
+    >>> from hovercraft_jax import Circle
+    >>> circle = Circle(radius=2.0, speed=0.5)  # one lap in 2 pi R / v = 8 pi s
+    >>> [(np.round(np.asarray(circle(t), float), 6) + 0.0).tolist() for t in (0.0, 2 * np.pi)]
+    [[2.0, 0.0], [0.0, 2.0]]
     """
 
     radius: Any = param(2.0, POSITIVE, doc="circle radius [m]")
@@ -269,6 +275,14 @@ def flat_reference(traj: Trajectory, t: Any, model: VehicleParams, family: Any =
 
     ``family`` = +1 gives the forward family (u1r > 0), -1 the backward one
     (u1r < 0, theta_r shifted by pi).  theta_r is undefined where ||f_r|| = 0.
+
+    On a circle the reference thrust ``u1r`` [N] is constant and the heading turns at the
+    circle's rate ``v / R`` [rad/s]:
+
+    >>> from hovercraft_jax import Circle, VehicleParams, flat_reference
+    >>> ref = flat_reference(Circle(radius=2.0, speed=0.5), 0.0, VehicleParams())
+    >>> round(float(ref.u1r), 4), round(float(ref.dtheta_r), 4)
+    (0.3953, 0.25)
     """
     beta, gamma = model.beta, model.gamma
     traj = as_trajectory(traj)

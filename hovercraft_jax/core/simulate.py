@@ -20,6 +20,8 @@ is computed once per sample for the whole batch.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -31,7 +33,7 @@ import numpy as np
 from . import threefry
 from .control_law import Measurement, commands_allowed, has_smoothed, law_of, switch_signals
 from .controller import velocity_estimate
-from .disturbances import Disturbance, disturbance_fn, draw_disturbance, unit_noise
+from .disturbances import Disturbance, disturbance_fn, disturbance_settings, draw_disturbance, unit_noise
 from .keys import stream, vehicle_key
 from .params import NONNEGATIVE, Gains, RunSettings, VehicleParams
 from .plant import (
@@ -335,71 +337,49 @@ def _reference_velocity(reference: Any, ts: jax.Array) -> jax.Array:
     return jax.vmap(jax.jacfwd(reference))(ts)
 
 
-def single_run(
-    *,
-    reference: Any,
-    X0: Any,
-    seed: int = 0,
-    vehicle: VehicleParams | None = None,
-    gains: Gains | None = None,
-    run: RunSettings | None = None,
-    noise: Any = 0.0,
-    disturbance: Any = 0.0,
-    disturbance_model: str = "constant",
-    model: VehicleParams | None = None,
-    disturbance_hold: Any = 2.0,
-    disturbance_f_min: Any = 0.05,
-    disturbance_f_max: Any = 0.5,
-    disturbance_offset: Any = None,
-    actuator: Actuator | None = None,
-) -> dict[str, Any]:
-    """One vehicle's full run as NumPy columns (the ``simulate`` command's CSV).
+#: the keywords :func:`single_run` took before :class:`~.disturbances.DisturbanceSettings`, each
+#: with the settings field that now says it
+_REMOVED_KEYWORDS = {
+    "disturbance_model": "model",
+    "disturbance_hold": "hold",
+    "disturbance_f_min": "f_min",
+    "disturbance_f_max": "f_max",
+    "disturbance_offset": "offset",
+}
 
-    vehicle: the true plant; model: the controller's model (default ``vehicle``).
-    reference: a trajectory ``t -> (x_r, y_r)`` [m]: a pytree (:class:`~.reference.Circle`, ...),
-    a plain function, or one returning a tuple (:func:`~.reference.as_trajectory`).
 
-    noise: amplitude(s) of nu, scalar or (6,); disturbance: level(s), scalar or (3,),
-    drawn from ``seed`` with the given model and its options (piecewise hold [s], sinusoid
-    frequency range [Hz]), shifted by the pinned ``disturbance_offset`` (3,) when given;
-    actuator: the fans (``None``: ideal).  Returns ``t, x, y, theta, vx, vy, omega,
-    x_ref, y_ref, theta_d, Fs, Fp`` and ``vx_ref, vy_ref, theta_r, theta_err``.
-    A negative or non-finite ``noise`` or ``disturbance`` raises ``ValueError`` naming it.
-    """
-    for name, value in (("noise", noise), ("disturbance", disturbance)):
+def _refusing_removed_keywords(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """``fn`` (:func:`single_run`), but a call with a keyword of :data:`_REMOVED_KEYWORDS` raises
+    one ``TypeError`` line that gives its new form (outside ``fn``, so ``fn``'s own parameters
+    stay the ones it reads)."""
+
+    @functools.wraps(fn)
+    def refusing(*args: Any, **kwargs: Any) -> Any:
+        removed = [k for k in kwargs if k in _REMOVED_KEYWORDS]
+        if removed:
+            old = ", ".join(f"{k}=..." for k in removed)
+            new = ", ".join(f"{_REMOVED_KEYWORDS[k]}=..." for k in removed)
+            raise TypeError(
+                f"{fn.__name__}({old}) is now {fn.__name__}(disturbance=DisturbanceSettings(level=..., {new}))"
+            )
+        return fn(*args, **kwargs)
+
+    return refusing
+
+
+def _check_amplitudes(noise: Any, level: Any) -> None:
+    """Raise ``ValueError`` naming ``noise`` or ``disturbance`` where a component of the noise
+    amplitude(s) or of the disturbance level(s) is negative or not finite."""
+    for name, value in (("noise", noise), ("disturbance", level)):
         try:  # a list is checked element by element; tracers pass unchecked
             NONNEGATIVE.check(name, np.asarray(value, float) if isinstance(value, (list, tuple)) else value)
         except ValueError:
             raise ValueError(f"{name} = {value!r}: allowed is {NONNEGATIVE.allowed} (each component)") from None
-    reference = as_trajectory(reference)
-    vehicle = vehicle or VehicleParams()
-    gains = gains or Gains()
-    run = run or RunSettings()
-    model = model or vehicle
-    dtype = jnp.result_type(float)
-    key = vehicle_key(seed, 0, 0)
-    dist = draw_disturbance(
-        stream(key, "disturbance"),
-        disturbance,
-        model=disturbance_model,
-        hold=disturbance_hold,
-        f_min=disturbance_f_min,
-        f_max=disturbance_f_max,
-        offset=disturbance_offset,
-        dtype=dtype,
-    )
-    sc = Scenario(
-        vehicle=broadcast_tree(vehicle, 1),
-        model=model,
-        gains=broadcast_tree(gains, 1),
-        reference=reference,
-        run=run,
-        noise=jnp.broadcast_to(jnp.asarray(noise, dtype), (6,)),
-        disturbance=broadcast_tree(dist, 1),
-        actuator=None if actuator is None else broadcast_tree(actuator, 1),
-    )
-    keys = stream(key, "noise")[None]
-    out = simulate_batch(keys, jnp.asarray(X0, dtype)[None], sc)
+
+
+def _columns(out: StepOutput, reference: Any) -> dict[str, Any]:
+    """The NumPy columns of a one-vehicle batch's outputs ``out`` (:func:`single_run`'s), with
+    the reference velocity ``dp_r/dt`` of the trajectory pytree ``reference`` at each sample."""
     X = np.asarray(out.X[0])
     pr = np.asarray(out.p_ref[0])
     t = np.asarray(out.t[0])
@@ -423,3 +403,64 @@ def single_run(
         "theta_r": np.asarray(out.theta_r[0]),
         "theta_err": np.asarray(out.theta_err[0]),
     }
+
+
+@_refusing_removed_keywords
+def single_run(
+    *,
+    reference: Any,
+    X0: Any,
+    seed: int = 0,
+    vehicle: VehicleParams | None = None,
+    gains: Gains | None = None,
+    run: RunSettings | None = None,
+    noise: Any = 0.0,
+    disturbance: Any = 0.0,
+    model: VehicleParams | None = None,
+    actuator: Actuator | None = None,
+) -> dict[str, Any]:
+    """One vehicle's full run as NumPy columns (the ``simulate`` command's CSV).
+
+    vehicle: the true plant; model: the controller's model (default ``vehicle``).
+    reference: a trajectory ``t -> (x_r, y_r)`` [m]: a pytree (:class:`~.reference.Circle`, ...),
+    a plain function, or one returning a tuple (:func:`~.reference.as_trajectory`).
+
+    noise: amplitude(s) of nu, scalar or (6,); disturbance: drawn from ``seed`` as a
+    :class:`~.disturbances.DisturbanceSettings` says (level(s), model and its options, pinned
+    offset), or a plain level, scalar or (3,), of the ``constant`` model;
+    actuator: the fans (``None``: ideal).  Returns ``t, x, y, theta, vx, vy, omega,
+    x_ref, y_ref, theta_d, Fs, Fp`` and ``vx_ref, vy_ref, theta_r, theta_err``.
+    A negative or non-finite ``noise`` or disturbance level raises ``ValueError`` naming it;
+    a keyword of the older form (``disturbance_model=...``, ...) a ``TypeError`` giving the new one.
+
+    >>> from hovercraft_jax import Circle, DisturbanceSettings, RunSettings
+    >>> settings = DisturbanceSettings(level=0.05, model="sinusoid", f_min=0.1, f_max=0.4)
+    >>> run = RunSettings(duration=0.4, substeps=1)  # one RK4 step per sample: quick to compile
+    >>> cols = single_run(reference=Circle(2.0, 0.5), X0=[2, 0, 1.6, 0, 0.5, 0], run=run, disturbance=settings)
+    >>> len(cols["t"]), [round(float(v), 2) for v in cols["t"][:3]], round(float(cols["x"][0]), 6)
+    (10, [0.0, 0.04, 0.08], 2.0)
+    >>> try:  # the older keywords name the new form
+    ...     single_run(reference=Circle(2.0, 0.5), X0=[2, 0, 1.6, 0, 0.5, 0], disturbance_model="sinusoid")
+    ... except TypeError as exc:
+    ...     print(exc)
+    single_run(disturbance_model=...) is now single_run(disturbance=DisturbanceSettings(level=..., model=...))
+    """
+    settings = disturbance_settings(disturbance)
+    _check_amplitudes(noise, settings.level)
+    reference = as_trajectory(reference)
+    vehicle = vehicle or VehicleParams()
+    dtype = jnp.result_type(float)
+    key = vehicle_key(seed, 0, 0)
+    dist = draw_disturbance(stream(key, "disturbance"), settings, dtype=dtype)
+    sc = Scenario(
+        vehicle=broadcast_tree(vehicle, 1),
+        model=model or vehicle,
+        gains=broadcast_tree(gains or Gains(), 1),
+        reference=reference,
+        run=run or RunSettings(),
+        noise=jnp.broadcast_to(jnp.asarray(noise, dtype), (6,)),
+        disturbance=broadcast_tree(dist, 1),
+        actuator=None if actuator is None else broadcast_tree(actuator, 1),
+    )
+    keys = stream(key, "noise")[None]
+    return _columns(simulate_batch(keys, jnp.asarray(X0, dtype)[None], sc), reference)

@@ -8,8 +8,9 @@ command line calls :func:`use_agg` before it draws."""
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -23,6 +24,8 @@ __all__ = [
     "save",
     "NOT_D_FEASIBLE",
     "shade_not_d_feasible",
+    "UltimateData",
+    "BoundCurves",
     "ultimate_vs_axis",
     "error_bands",
     "sample_paths",
@@ -122,36 +125,66 @@ def joined_families(
     return x, labels, joined
 
 
-def ultimate_vs_axis(
-    x: np.ndarray,
-    series: Mapping[str, Mapping[str, np.ndarray]],
-    out: str | Path,
-    *,
-    xlabel: str,
-    margin: Mapping[str, np.ndarray] | None = None,
-    diverged: Mapping[str, np.ndarray] | None = None,
-    log_x: bool = False,
-    log_y: bool = False,
-    title: str = "",
-    breakdown: Mapping[str, float] | None = None,
-    xs: Mapping[str, np.ndarray] | None = None,
-    ci: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]] | None = None,
-    ci_conf: float = 0.95,
-) -> Path:
-    """Ultimate-bound quantiles (p50 solid, p90 dashed, max dotted) against a swept value.
+class UltimateData(Protocol):
+    """The ultimate-bound figure's data (:class:`BoundCurves`, or the study layer's
+    ``UltimateSeries``, read by attribute)."""
 
-    ``series``: label -> {"p50", "p90", "max"} arrays [m] over ``x`` (or over ``xs[label]``: one
-    family per value of the other axes); ``margin``: label -> D-feasibility margin, drawn on
-    its own panel below (zero: the D-feasibility edge), and cells with margin <= 0 are shaded
-    on both panels; ``diverged``: label -> diverged fraction, cells with any divergence are
-    marked with a red cross and annotated; ``breakdown``: label -> x value of the breakdown,
-    drawn as a vertical dash-dot line; ``ci``: label -> {"p50", "p90"} -> (low, high) arrays
-    [m], confidence intervals (level ``ci_conf``) drawn as shaded bands in the series' colour
-    (p50 darker; a NaN end leaves a gap: too few vehicles for the interval).  A zipped sweep
-    (every family one point, :func:`joined_families`) is drawn as one curve against ``x`` with
-    each point annotated by its family's label (the other axes' values).
-    """
-    x_of = {label: np.asarray((xs or {}).get(label, x)) for label in series}
+    @property
+    def x(self) -> np.ndarray: ...
+    @property
+    def xlabel(self) -> str: ...
+    @property
+    def xs(self) -> Mapping[str, np.ndarray] | None: ...
+    @property
+    def series(self) -> Mapping[str, Mapping[str, np.ndarray]]: ...
+    @property
+    def margin(self) -> Mapping[str, np.ndarray] | None: ...
+    @property
+    def diverged(self) -> Mapping[str, np.ndarray] | None: ...
+    @property
+    def log_x(self) -> bool: ...
+    @property
+    def log_y(self) -> bool: ...
+    @property
+    def breakdown(self) -> Mapping[str, float] | None: ...
+    @property
+    def ci(self) -> Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]] | None: ...
+    @property
+    def ci_conf(self) -> float: ...
+
+
+@dataclass(frozen=True)
+class BoundCurves:
+    """The data of :func:`ultimate_vs_axis`: ``series``: label -> {"p50", "p90", "max"} arrays
+    [m] over ``x`` (or over ``xs[label]``: one family per value of the other axes), drawn against
+    an axis named ``xlabel``; ``margin``: label -> D-feasibility margin, drawn on its own panel
+    below (zero: the D-feasibility edge), and cells with margin <= 0 are shaded on both panels;
+    ``diverged``: label -> diverged fraction, cells with any divergence are marked with a red
+    cross and annotated; ``breakdown``: label -> x value of the breakdown, drawn as a vertical
+    dash-dot line; ``ci``: label -> {"p50", "p90"} -> (low, high) arrays [m], confidence
+    intervals (level ``ci_conf``) drawn as shaded bands in the series' colour (p50 darker; a NaN
+    end leaves a gap: too few vehicles for the interval); ``log_x``/``log_y``: log axes."""
+
+    x: np.ndarray
+    series: Mapping[str, Mapping[str, np.ndarray]]
+    xlabel: str
+    margin: Mapping[str, np.ndarray] | None = None
+    diverged: Mapping[str, np.ndarray] | None = None
+    log_x: bool = False
+    log_y: bool = False
+    breakdown: Mapping[str, float] | None = None
+    xs: Mapping[str, np.ndarray] | None = None
+    ci: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]] | None = None
+    ci_conf: float = 0.95
+
+
+def ultimate_vs_axis(data: UltimateData, out: str | Path, *, title: str = "") -> Path:
+    """Ultimate-bound quantiles (p50 solid, p90 dashed, max dotted) against a swept value, with
+    the overlays of ``data`` (:class:`BoundCurves`).  A zipped sweep (every family one point,
+    :func:`joined_families`) is drawn as one curve against ``x`` with each point annotated by
+    its family's label (the other axes' values)."""
+    series, margin, diverged, ci, breakdown = data.series, data.margin, data.diverged, data.ci, data.breakdown
+    x_of = {label: np.asarray((data.xs or {}).get(label, data.x)) for label in series}
     joined = joined_families(x_of, series, margin, diverged, ci)
     point_labels: list[str] = []
     if joined is not None:
@@ -163,47 +196,59 @@ def ultimate_vs_axis(
         fig, ax = plt.subplots(figsize=(8.5, 4.8), layout="constrained")
         axm = None
     for j, (label, q) in enumerate(series.items()):
-        _family(ax, x_of[label], q, label, j, ci=None if ci is None else ci.get(label), ci_conf=ci_conf)
+        _family(ax, x_of[label], q, label, j, ci=None if ci is None else ci.get(label), ci_conf=data.ci_conf)
         if diverged is not None:
             _mark_diverged(ax, x_of[label], q, np.asarray(diverged[label]))
-    # above the largest curve, on a white ground: a segment of the family may run behind the text
-    xs_joined = list(x_of.get("", ()))
-    for k, (xi, yi, text) in enumerate(zip(xs_joined, series.get("", {}).get("max", ()), point_labels, strict=False)):
+    _annotate_points(ax, list(x_of.get("", ())), series.get("", {}).get("max", ()), point_labels)
+    _mark_breakdowns(ax, breakdown or {}, list(series))
+    _log_axes(ax, log_x=data.log_x, log_y=data.log_y)
+    ax.set_ylabel("ultimate error bound ||e|| [m]")
+    ax.grid(alpha=0.3)
+    if axm is not None:
+        _margin_panel(ax, axm, x_of, series, margin, log_x=data.log_x)
+        axm.set_xlabel(data.xlabel)
+    else:
+        ax.set_xlabel(data.xlabel)
+    # outside the axes, so no curve is hidden
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
+    ax.set_title(title)
+    return save(fig, out)
+
+
+def _annotate_points(ax: Any, xs: list[float], ys: Any, labels: list[str]) -> None:
+    """Write a zipped sweep's family label above each of its points (``ys``: the max curve [m]),
+    on a white ground: a segment of the family may run behind the text."""
+    for k, (xi, yi, text) in enumerate(zip(xs, ys, labels, strict=False)):
         ax.annotate(
             text,
             (xi, yi),
             textcoords="offset points",
             xytext=(0, 7),
             # the end points' text inside the axes
-            ha="left" if k == 0 else ("right" if k == len(xs_joined) - 1 else "center"),
+            ha="left" if k == 0 else ("right" if k == len(xs) - 1 else "center"),
             fontsize=7,
             color="0.25",
             bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85},
         )
-    if point_labels:
+    if labels:
         ax.margins(y=0.12)  # room for the top point's text inside the axes
-    for label, xb in (breakdown or {}).items():
+
+
+def _mark_breakdowns(ax: Any, breakdown: Mapping[str, float], labels: list[str]) -> None:
+    """A vertical dash-dot line at each family's breakdown level, in the family's colour."""
+    for label, xb in breakdown.items():
         if np.isfinite(xb):
-            ax.axvline(
-                xb, color=f"C{list(series).index(label)}", ls="-.", lw=1.0, label=f"breakdown {label}: {xb:g}".strip()
-            )
+            ax.axvline(xb, color=f"C{labels.index(label)}", ls="-.", lw=1.0, label=f"breakdown {label}: {xb:g}".strip())
+
+
+def _log_axes(ax: Any, *, log_x: bool, log_y: bool) -> None:
+    """Log scales where asked, labelled in plain numbers (:func:`plain_ticks`)."""
     if log_x:
         ax.set_xscale("log")
         plain_ticks(ax, "x")
     if log_y:
         ax.set_yscale("log")
         plain_ticks(ax, "y")
-    ax.set_ylabel("ultimate error bound ||e|| [m]")
-    ax.grid(alpha=0.3)
-    if axm is not None:
-        _margin_panel(ax, axm, x_of, series, margin, log_x=log_x)
-        axm.set_xlabel(xlabel)
-    else:
-        ax.set_xlabel(xlabel)
-    # outside the axes, so no curve is hidden
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
-    ax.set_title(title)
-    return save(fig, out)
 
 
 def _family(

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -14,6 +14,8 @@ from .common import plt, save
 from .runs import single_run_figures
 
 __all__ = [
+    "GeneralFigureData",
+    "InputRegionsData",
     "general_figures",
     "feasible_regions",
     "reference_input_path",
@@ -58,20 +60,43 @@ def reference_input_path(
     return save(fig, out)
 
 
-def general_figures(
-    out: str | Path,
-    *,
-    eight_inputs: Polygon,
-    feasibility_margin: float,
-    d_feasibility_margin: float,
-    circle_inputs: Mapping[float, Polygon],
-    circle_speed: float,
-    regions: Mapping[str, Polygon],
-    tracking: Mapping[str, np.ndarray],
-    errors: Mapping[str, tuple[np.ndarray, np.ndarray]],
-    tail_max: Mapping[str, float],
-    duration: float,
-) -> list[Path]:
+class InputRegionsData(Protocol):
+    """The default vehicle's input regions (the analysis layer's ``InputRegions``)."""
+
+    @property
+    def feasible(self) -> Polygon: ...
+    @property
+    def d_feasible(self) -> Polygon: ...
+    @property
+    def actions(self) -> Polygon: ...
+
+
+class GeneralFigureData(Protocol):
+    """The figure-eight figures' data (the analysis layer's ``GeneralData``, read by attribute)."""
+
+    @property
+    def eight_inputs(self) -> Polygon: ...
+    @property
+    def feasibility_margin(self) -> float: ...
+    @property
+    def d_feasibility_margin(self) -> float: ...
+    @property
+    def circle_inputs(self) -> Mapping[float, Polygon]: ...
+    @property
+    def circle_speed(self) -> float: ...
+    @property
+    def regions(self) -> InputRegionsData: ...
+    @property
+    def tracking(self) -> Mapping[str, np.ndarray]: ...
+    @property
+    def errors(self) -> Mapping[str, tuple[np.ndarray, np.ndarray]]: ...
+    @property
+    def tail_max(self) -> Mapping[str, float]: ...
+    @property
+    def duration(self) -> float: ...
+
+
+def general_figures(out: str | Path, data: GeneralFigureData) -> list[Path]:
     """Figs. 3/11 and 12 for the figure-eight: ``general_inputs.png`` (its (u1r, u2r), with its
     feasibility and D-feasibility margins, and the circles' ``circle_inputs`` (radius [m] ->
     (u1r, u2r) at ``circle_speed`` [m/s]) over ``regions``, see :func:`feasible_regions`),
@@ -79,13 +104,15 @@ def general_figures(
     ``general_error.png`` (``errors``: controller -> (t [s], ||e(t)|| [m]), labelled with
     ``tail_max``: the max [m] over t >= ``duration``/2 [s])."""
     out = Path(out)
+    r = data.regions
+    regions = {"feasible": r.feasible, "d_feasible": r.d_feasible, "actions": r.actions}
     paths = {
-        f"figure-eight (feasibility margin {feasibility_margin:.2f}, D-margin {d_feasibility_margin:.2f})": (
-            eight_inputs
+        f"figure-eight (feasibility margin {data.feasibility_margin:.2f}, D-margin {data.d_feasibility_margin:.2f})": (
+            data.eight_inputs
         )
     }
-    for R, inputs in circle_inputs.items():
-        paths[f"circle R = {R:g} m, v = {circle_speed:g} m/s"] = inputs
+    for R, inputs in data.circle_inputs.items():
+        paths[f"circle R = {R:g} m, v = {data.circle_speed:g} m/s"] = inputs
     written = [
         reference_input_path(
             paths,
@@ -94,14 +121,14 @@ def general_figures(
             title="Reference inputs over the feasible / D-feasible sets (Figs. 3, 11)",
         )
     ]
-    written += single_run_figures(tracking, out / "tracking", title="(figure-eight, Fig. 12)")
+    written += single_run_figures(data.tracking, out / "tracking", title="(figure-eight, Fig. 12)")
     fig, ax = plt.subplots(figsize=(7, 3.8))
-    for c, (t, e) in errors.items():
+    for c, (t, e) in data.errors.items():
         ax.semilogy(
             t,
             np.maximum(e, 1e-6),
             lw=0.9,
-            label=f"{c}: max over t >= {duration / 2:g} s = {tail_max[c]:.3g} m",
+            label=f"{c}: max over t >= {data.duration / 2:g} s = {data.tail_max[c]:.3g} m",
         )
     ax.set_xlabel("t [s]")
     ax.set_ylabel("||e(t)|| [m]")

@@ -1,7 +1,7 @@
 """A sweep's figures: ultimate bound vs the swept value, error bands, sample paths.
 
 Data in, PNG out: :func:`study_figures` draws a sweep's figure data (built by
-:func:`hovercraft_jax.study.sweep.figure_data`; read here by attribute, so this module
+:func:`hovercraft_jax.study.sweep_figures.sweep_figure_data`; read here by attribute, so this module
 needs nothing from the study layer) and simulates nothing.
 """
 
@@ -14,35 +14,9 @@ from typing import Protocol
 import numpy as np
 
 from . import common as plots
+from .common import UltimateData
 
 __all__ = ["UltimateData", "SweepFigures", "study_figures"]
-
-
-class UltimateData(Protocol):
-    """The ultimate-bound figure's data (see ``hovercraft_jax.study.sweep.UltimateSeries``)."""
-
-    @property
-    def x(self) -> np.ndarray: ...
-    @property
-    def xlabel(self) -> str: ...
-    @property
-    def xs(self) -> Mapping[str, np.ndarray]: ...
-    @property
-    def series(self) -> Mapping[str, Mapping[str, np.ndarray]]: ...
-    @property
-    def margin(self) -> Mapping[str, np.ndarray] | None: ...
-    @property
-    def diverged(self) -> Mapping[str, np.ndarray]: ...
-    @property
-    def log_x(self) -> bool: ...
-    @property
-    def log_y(self) -> bool: ...
-    @property
-    def breakdown(self) -> Mapping[str, float] | None: ...
-    @property
-    def ci(self) -> Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]] | None: ...
-    @property
-    def ci_conf(self) -> float: ...
 
 
 class SweepFigures(Protocol):
@@ -72,19 +46,9 @@ def study_figures(data: SweepFigures, out: str | Path) -> list[Path]:
     if u is not None:
         written.append(
             plots.ultimate_vs_axis(
-                u.x,
-                u.series,
+                u,
                 out / f"{name}_ultimate.png",
-                xlabel=u.xlabel,
-                margin=u.margin,
-                diverged=u.diverged,
-                log_x=u.log_x,
-                log_y=u.log_y,
                 title=f"{name}: ultimate error bound ({data.vehicles} vehicles per cell)",
-                breakdown=u.breakdown,
-                xs=u.xs,
-                ci=u.ci,
-                ci_conf=u.ci_conf,
             )
         )
     if data.traces and data.trace_t is not None:

@@ -2,7 +2,7 @@
 comparison.
 
 Data in, PNG out: the figures draw a worst-case run folder's figure data (built by
-:func:`hovercraft_jax.analyses.worstcase.figure_data.figure_data`; read here by attribute, so this
+:func:`hovercraft_jax.analyses.worstcase.run_figure_data.worstcase_figure_data`; read here by attribute, so this
 module needs nothing from the analysis layer) and open no file.
 """
 
@@ -20,7 +20,7 @@ __all__ = ["SearchPanel", "MethodsPanel", "WorstCaseFigures", "worstcase_figures
 
 
 class SearchPanel(Protocol):
-    """One cell's search (see ``hovercraft_jax.analyses.worstcase.figure_data.SearchPanelData``):
+    """One cell's search (see ``hovercraft_jax.analyses.worstcase.run_figure_data.SearchPanelData``):
     the search by generation [m], the random Monte Carlo's p50/p99/max [m], the fixed-noise random
     max [m] (NaN: none), the worst trace (t [s], e [m], delta (samples, 3)) and the fixed vehicle's
     own random draw (t0 [s], e0 [m])."""
@@ -52,7 +52,7 @@ class SearchPanel(Protocol):
 
 
 class MethodsPanel(Protocol):
-    """One cell's method comparison (see ``hovercraft_jax.analyses.worstcase.figure_data.MethodsPanelData``):
+    """One cell's method comparison (see ``hovercraft_jax.analyses.worstcase.run_figure_data.MethodsPanelData``):
     curves: method -> one (simulations, best so far [m]) pair per seed; first: (method, requirement)
     -> simulations to the first violation of the seeds (NaN: none); mc_max, bias_best [m]; b:
     requirement -> level [m]."""
@@ -72,7 +72,8 @@ class MethodsPanel(Protocol):
 
 
 class WorstCaseFigures(Protocol):
-    """A worst-case run's figure data (see ``hovercraft_jax.analyses.worstcase.figure_data.WorstCaseFigureData``)."""
+    """A worst-case run's figure data (see
+    ``hovercraft_jax.analyses.worstcase.run_figure_data.WorstCaseFigureData``)."""
 
     @property
     def name(self) -> str: ...

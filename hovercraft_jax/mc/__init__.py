@@ -1,23 +1,16 @@
 """Monte Carlo layer: arrays in, arrays out.
 
-``draws`` (cells and per-vehicle draws), ``inputs`` (a vehicle's random inputs and their
-standard-normal representation), ``metrics`` (streaming per-vehicle summaries),
-``engine`` (chunked, sharded runs), ``summary`` (cell summaries), ``stats`` (intervals and
-fits), ``breakdown`` (the breakdown level of a series of levels).  Imports only :mod:`hovercraft_jax.core`.
+``cell`` (a cell: what its vehicles share), ``draws`` (per-vehicle draws), ``inputs`` (a
+vehicle's random inputs and their standard-normal representation), ``metrics`` (streaming
+per-vehicle summaries), ``closed_loop`` (one batch's closed loop and metrics), ``engine``
+(chunked, sharded runs), ``summary`` (cell summaries), ``stats`` (intervals and fits),
+``breakdown`` (the breakdown level of a series of levels).  Imports only
+:mod:`hovercraft_jax.core`.
 """
 
 from .breakdown import BREAK_CONVERGED, Breakdown, breakdown_level, level_state
-from .draws import (
-    DEFAULT_ANGLE_THRESHOLDS,
-    DEFAULT_THRESHOLDS,
-    GAIN_FIELDS,
-    VEHICLE_FIELDS,
-    Cell,
-    DrawSpec,
-    cell_scenario,
-    draw_actuators,
-    draw_vehicles,
-)
+from .cell import DEFAULT_ANGLE_THRESHOLDS, DEFAULT_THRESHOLDS, GAIN_FIELDS, VEHICLE_FIELDS, Cell, DrawSpec
+from .draws import cell_scenario, draw_actuators, draw_vehicles
 from .engine import (
     VEHICLE_AXIS,
     compile_chunk,

@@ -21,22 +21,18 @@ from jax.experimental import multihost_utils
 from jax.sharding import NamedSharding
 from jax.sharding import PartitionSpec as P
 
-from ..core.control_law import is_built_in
-from ..core.disturbances import sample_noise_words
 from ..core.keys import stream, vehicle_key
-from ..core.reference import wrap
-from ..core.simulate import Scenario, SimState, StepOutput, initial_state, scenario_axes, simulate_batch, step
-from ..core.threefry import key_words
+from ..core.simulate import simulate_batch
+from .cell import Cell
+from .closed_loop import scenario_metrics
 from .draws import (
-    VEHICLE_FIELDS,
-    Cell,
     cell_scenario,
     uniforms_scenario,
     vehicle_uniforms,
     with_trajectory,
 )
 from .inputs import NOISE_COLUMN, VehicleInputs, mixed_uniforms
-from .metrics import BAD_COMMANDS, Metrics, gain_columns, init_metrics, last_exceed_update, update_metrics
+from .metrics import BAD_COMMANDS
 
 __all__ = [
     "run_chunk",
@@ -53,23 +49,6 @@ __all__ = [
 ]
 
 _TRACES = {"run_chunk": 0}
-
-#: most samples per block of the last-exceedance grids (folded in once per block: the grid is
-#: read and written once per block instead of once per sample; results do not depend on it);
-#: the block is the largest divisor of the run's samples up to this
-GRID_BLOCK = 25
-
-#: vmap axes of the carried state and of the per-sample output in :func:`run_chunk`:
-#: the vehicle axis last, so every component is one contiguous vector
-_STATE_AXES = SimState(X=1, memory=0, prev_pose=1, pending=1, force=1, signs=1)
-_OUT_AXES = StepOutput(
-    t=None, X=1, p_ref=None, theta_r=None, theta_d=0, theta_err=0, Fs=0, Fp=0, sign_u1=0, sign_u2=0, cmd_ok=0
-)
-
-
-def replace_memory(state: SimState, memory: Any) -> SimState:
-    """``state`` with the law's memory ``memory``."""
-    return dataclasses.replace(state, memory=memory)
 
 
 def trace_count() -> int:
@@ -95,150 +74,7 @@ def _chunk(
     _TRACES["run_chunk"] += 1
     keys = jax.vmap(lambda i: vehicle_key(seed, cell_index, i))(idx)
     sc, X0, noise_keys = cell_scenario(keys, cell)
-    return _scenario_metrics(cell, sc, X0, noise_keys, None, n_samples=n_samples, trace_every=trace_every)
-
-
-def _scenario_metrics(
-    cell: Cell,
-    sc: Scenario,
-    X0: jax.Array,
-    noise_keys: Any,
-    noise: Any,
-    *,
-    n_samples: int,
-    trace_every: int = 0,
-    level: Any = None,
-) -> dict[str, Any]:
-    """The closed loops of a batch of drawn vehicles (``sc`` batched, ``X0`` (n, 6)) with the
-    streaming metrics: their noise from ``noise_keys`` (n,) or, where ``noise_keys`` is
-    ``None``, the unit noise ``noise`` (n_samples, n, 6) given (no trace then).  ``level``
-    (n,) [m], if given: also ``first_exceed``, the first sample index of the window at which
-    a live vehicle's ||e|| exceeds its level (-1: none)."""
-    dtype = jnp.result_type(float)
-    veh, gains, dist = sc.vehicle, sc.gains, sc.disturbance
-    axes = scenario_axes()
-    # component-major layout: X (6, n), prev_pose (3, n), ... so each state component
-    # is a contiguous vector (see results/benchmarks.md, "layout")
-    # the unit noise comes in through the step's noise door: given (n, 6) per sample, or drawn
-    # here for the whole batch from the keys' words, component first (6, n): the same bits
-    # as the step's own draw, but one vectorised kernel; drawn one sample ahead and carried,
-    # so it is stored once (XLA:CPU would otherwise copy the hash into every consumer kernel)
-    vstep = jax.vmap(
-        step, in_axes=(0, _STATE_AXES, None, axes, 0 if noise_keys is None else 1), out_axes=(_STATE_AXES, _OUT_AXES)
-    )
-    words = None if noise_keys is None else key_words(noise_keys)
-    thr = jnp.asarray(cell.thresholds, dtype)
-    athr = jnp.asarray(cell.angle_thresholds, dtype)
-    n = X0.shape[0]
-    transient = jnp.asarray(cell.transient, dtype)
-    cap = jnp.asarray(cell.cap, dtype)
-
-    Ts = jnp.asarray(cell.run.Ts, dtype)
-
-    def body(carry: tuple[SimState, Metrics, Any, Any, Any], xs: Any) -> tuple[tuple[Any, ...], Any]:
-        state, m, first, u_next, bad = carry
-        k, u = xs
-        if words is not None:
-            u, u_next = u_next, sample_noise_words(*words, k + 1, dtype)
-        new, out = vstep(noise_keys, state, k, sc, u)
-        t = k.astype(dtype) * Ts  # the same as out.t, unbatched
-        e = jnp.sqrt(jnp.sum((out.X[:2] - out.p_ref[:, None]) ** 2, axis=0))
-        if level is not None:
-            crossed = (first < 0) & ~m.diverged & (t >= transient) & (e > level)
-            first = jnp.where(crossed, k.astype(jnp.int32), first)
-        th = jnp.abs(wrap(out.X[2] - out.theta_d))
-        # a change of the law's switch signals after the first sample (the paper's held signs
-        # are never 0 after it, so this is its hysteresis flip count)
-        flips = ((k > 0) & (new.signs != state.signs)).T
-        if bad is not None:  # a plugin's commands outside its declared set, while the vehicle is live
-            bad = bad + (~out.cmd_ok & ~m.diverged).astype(jnp.int32)
-        m = update_metrics(  # the threshold grids per block, below
-            m,
-            t=t,
-            e=e,
-            th=th,
-            state_ok=jnp.all(jnp.isfinite(new.X), axis=0),
-            flips=flips,
-            thresholds=None,
-            angle_thresholds=None,
-            transient=transient,
-            cap=cap,
-        )
-        live = ~m.diverged  # live at this sample (not diverged before, nor now); a diverged vehicle is frozen
-        # (n,) broadcasts on the last axis of the component-major state; the law's memory has the
-        # vehicle axis first (its leaves may have shapes of their own)
-        memory = jax.tree.map(
-            lambda a, b: jnp.where(live.reshape(live.shape + (1,) * (a.ndim - 1)), a, b), new.memory, state.memory
-        )
-        rest = jax.tree.map(lambda a, b: jnp.where(live, a, b), replace_memory(new, ()), replace_memory(state, ()))
-        state = replace_memory(rest, memory)
-        rec = jnp.where(live, e, jnp.nan) if trace_every else None
-        return (state, m, first, u_next, bad), (t, e, th, live, rec)
-
-    def run_block(c: Any, ks: jax.Array, us: Any) -> tuple[Any, Any]:
-        """The samples ``ks`` (B,), then the last-exceedance grids folded in once for the block."""
-        c, (t, E, TH, LIVE, rec) = jax.lax.scan(body, c, (ks, us))
-        m = dataclasses.replace(
-            c[1],
-            last_exceed=last_exceed_update(c[1].last_exceed, t, E, LIVE, thr),
-            last_exceed_theta=last_exceed_update(c[1].last_exceed_theta, t, TH, LIVE, athr),
-        )
-        return (c[0], m, c[2], c[3], c[4]), rec
-
-    controller = cell.run.controller
-    states = jax.vmap(lambda x: initial_state(x, dtype, controller), out_axes=_STATE_AXES)(X0)
-    first0 = None if level is None else jnp.full((n,), -1, jnp.int32)
-    u0 = None if words is None else sample_noise_words(*words, 0, dtype)
-    bad0 = None if is_built_in(controller) else jnp.zeros((n,), jnp.int32)
-    carry = (states, init_metrics(n, thr.shape[0], athr.shape[0], dtype), first0, u0, bad0)
-    if trace_every and noise_keys is None:
-        raise ValueError("trace_every: allowed is 0 with given noise")
-    # outer scan over blocks (with a trace: its decimation blocks), inner over a block's samples
-    # without a trace the block divides the run (no second copy of the loop body to compile)
-    B = int(trace_every) if trace_every else max(d for d in range(1, GRID_BLOCK + 1) if n_samples % d == 0)
-    n_blocks, rest = divmod(n_samples, B)
-    ks = jnp.arange(n_samples)
-
-    def blocked(a: Any, lo: int, hi: int) -> Any:
-        return None if a is None else a[lo:hi].reshape((-1, B) + a.shape[1:])
-
-    def outer(c: Any, xs: Any) -> tuple[Any, Any]:
-        c, rec = run_block(c, *xs)
-        return c, (rec[0] if trace_every else None)
-
-    carry, trace = jax.lax.scan(outer, carry, (blocked(ks, 0, n_blocks * B), blocked(noise, 0, n_blocks * B)))
-    if rest:
-        carry, _ = run_block(carry, ks[n_blocks * B :], None if noise is None else noise[n_blocks * B :])
-    trace = trace.T if trace_every else None
-    _, m, first, _, bad = carry
-    out = {
-        "ult": m.ult,
-        "sum_e": m.sum_e,
-        "sum_e2": m.sum_e2,
-        "theta_max": m.theta_max,
-        "last_exceed": m.last_exceed,
-        "last_exceed_theta": m.last_exceed_theta,
-        "switches": m.switches,
-        "diverged": m.diverged,
-        "t_diverged": m.t_diverged,
-        "X0": X0,
-        "disturbance": dist.value,
-        "dist_freq": dist.freq,
-        "dist_phase": dist.phase,
-    }
-    for name in VEHICLE_FIELDS:
-        out[f"vehicle.{name}"] = getattr(veh, name)
-    for column, name in gain_columns(controller):
-        out[column] = getattr(gains, name)
-    if bad is not None:
-        out[BAD_COMMANDS] = bad
-    if sc.actuator is not None:
-        out["fan.tau"], out["fan.gain_s"], out["fan.gain_p"] = sc.actuator.tau, sc.actuator.gain_s, sc.actuator.gain_p
-    if trace is not None:
-        out["trace"] = trace
-    if first is not None:
-        out["first_exceed"] = first
-    return out
+    return scenario_metrics(cell, sc, X0, noise_keys, None, n_samples=n_samples, trace_every=trace_every)
 
 
 VEHICLE_AXIS = "vehicles"
@@ -399,7 +235,7 @@ def _inputs_body(cell: Cell, rows: tuple[VehicleInputs, Any], *, n_samples: int)
     sc, X0 = uniforms_scenario(inputs.uniforms, cell)
     noise = jnp.swapaxes(jnp.asarray(inputs.noise, dtype), 0, 1)
     lv = None if level is None else jnp.asarray(level, dtype)
-    return _scenario_metrics(cell, sc, X0, None, noise, n_samples=n_samples, level=lv)
+    return scenario_metrics(cell, sc, X0, None, noise, n_samples=n_samples, level=lv)
 
 
 def _mixed_body(cell: Cell, seed: Any, cell_index: Any, rows: tuple[Any, Any, Any], *, n_samples: int) -> Any:
@@ -416,7 +252,7 @@ def _mixed_body(cell: Cell, seed: Any, cell_index: Any, rows: tuple[Any, Any, An
     na = jax.random.key_data(jax.vmap(lambda k: stream(k, "noise"))(ka))
     nb = jax.random.key_data(jax.vmap(lambda k: stream(k, "noise"))(kb))
     noise_keys = jax.random.wrap_key_data(jnp.where(from_b[:, NOISE_COLUMN, None], nb, na))
-    return _scenario_metrics(cell, sc, X0, noise_keys, None, n_samples=n_samples)
+    return scenario_metrics(cell, sc, X0, noise_keys, None, n_samples=n_samples)
 
 
 #: the per-row bodies :func:`_run_rows` runs, by name (a static argument: one compilation each)

@@ -15,7 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..core.control_law import gain_names, law_of, own_gains
-from .draws import GAIN_FIELDS
+from .cell import GAIN_FIELDS
 
 __all__ = [
     "Metrics",

@@ -186,7 +186,15 @@ def quantile_order_ci(data: Any, q: float, *, conf: float = 0.95, axis: int | No
     (``l = F^{-1}((1-conf)/2)``, ``u = F^{-1}((1+conf)/2) + 1``).  An end beyond the sample
     is NaN (too few values for that confidence); ``(nan, nan)`` for empty data.  The ends are
     values of the data (units of ``data``).  ``axis`` None: over all values, two floats; an
-    axis: one interval per slice along it, two arrays (the data's shape without that axis)."""
+    axis: one interval per slice along it, two arrays (the data's shape without that axis).
+
+    The 90th percentile of 100 values is bracketed by their 84th and 96th smallest at 95 %:
+
+    >>> import numpy as np
+    >>> from hovercraft_jax.mc.stats import quantile_order_ci
+    >>> quantile_order_ci(np.arange(1, 101) / 100, 0.9)
+    (0.84, 0.96)
+    """
     if not 0.0 < q < 1.0:
         raise ValueError(f"q: got {q!r}; allowed (0, 1)")
     if not 0.0 < conf < 1.0:

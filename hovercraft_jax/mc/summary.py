@@ -111,7 +111,13 @@ class CellHealth:
 def converged_mask(diverged: Any, ult: Any, bound: float) -> np.ndarray:
     """Per vehicle: converged — not diverged and window-max ``||e||`` ``ult`` [m] below ``bound`` [m]
     (the study's ``converge_bound``; NaN never converges).  The one definition of sweeps, the
-    Theorem 6 checker and gain tuning."""
+    Theorem 6 checker and gain tuning.
+
+    >>> import numpy as np
+    >>> from hovercraft_jax.mc import converged_mask
+    >>> converged_mask([False, False, True, False], [0.1, 0.5, 0.1, np.nan], 0.3).tolist()
+    [True, False, False, False]
+    """
     return ~np.asarray(diverged, bool) & (np.asarray(ult, float) < float(bound))
 
 

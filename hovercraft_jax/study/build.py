@@ -14,6 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..core.control_law import is_built_in, law_of
+from ..core.disturbances import DisturbanceSettings
 from ..core.feasibility import d_feasibility_margin, feasibility_margin, reference_inputs
 from ..core.law_check import validation_problem
 from ..core.params import RunSettings, VehicleParams
@@ -254,12 +255,9 @@ def nominal_run(cfg: CellConfig, settings: StudySettings, *, seed: int, X0: Any 
         gains=cell.gains,
         run=cell.run,
         noise=d.noise,
-        disturbance=d.dist_level,
-        disturbance_model=d.dist_model,
-        disturbance_hold=d.dist_hold,
-        disturbance_f_min=d.f_min,
-        disturbance_f_max=d.f_max,
-        disturbance_offset=d.dist_offset,
+        disturbance=DisturbanceSettings(
+            level=d.dist_level, model=d.dist_model, hold=d.dist_hold, f_min=d.f_min, f_max=d.f_max, offset=d.dist_offset
+        ),
         actuator=cell.actuator,
     )
 

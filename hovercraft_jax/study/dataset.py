@@ -48,6 +48,15 @@ def load_sweep(out: str | Path) -> xr.Dataset:
     Raises :class:`~.store.RunFolderError` (one line) when ``out`` is not a run folder, a file
     is missing or malformed, or a cell of the study has no row yet (an unfinished sweep), and
     :class:`~.schema.StudyError` when its ``study.toml`` is invalid.
+
+    The committed radius sweep, one cell:
+
+    >>> from pathlib import Path
+    >>> import hovercraft_jax
+    >>> from hovercraft_jax import load_sweep
+    >>> ds = load_sweep(Path(hovercraft_jax.__file__).parents[1] / "results" / "radius")
+    >>> ds.sizes["reference.radius"], int(ds["vehicles"].sel({"reference.radius": 2.0}))
+    (11, 1000)
     """
     out = Path(out)
     if not out.is_dir():

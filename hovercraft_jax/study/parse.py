@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core.params import is_multiple
-from ..mc.draws import VEHICLE_FIELDS
+from ..mc.cell import VEHICLE_FIELDS
 from .reading import analysis_table, check_value, input_path, key_text, read_toml, show, unknown_key
 from .schema import (
     ANALYSIS_TABLES,
@@ -198,6 +198,44 @@ def parse_study(
 
 
 def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str, Any] | None) -> Study:
+    """One validation of ``data`` (:func:`parse_study`), with or without its ``[quick]`` table
+    applied: the tables one by one, the checks across them, then each cell; the first problem raises."""
+    _check_top_level(data, path)
+    quick_table = dict(data.get("quick", {}))
+    settings = _settings(data, path, quick=quick, quick_table=quick_table, overrides=overrides)
+    scenario = _scenario(data, path)
+    sweep_name, sweep_table = _sweep_table(data, path, quick=quick, quick_table=quick_table)
+    axes = _axes(path, sweep_name, sweep_table)
+    scenario, inputs = _read_vehicle_file(path, scenario, axes, sweep_name)
+    _check_levels(path, scenario, axes, sweep_name)
+    if settings.sweep_mode == "zip" and len({len(v) for v in axes.values()}) > 1:
+        lengths = {k: len(v) for k, v in axes.items()}
+        raise StudyError(
+            f"{path}: study.sweep_mode = 'zip': axis lengths {lengths}; allowed is every "
+            f"[{sweep_name}] axis of the same length (or sweep_mode = 'grid')"
+        )
+    _check_paired(path, settings, axes, sweep_name)
+    _check_adaptive(path, settings, overrides or {})
+    figures = _figures(
+        data, path, settings, axes, trace_dt_at="quick" if quick and "trace_dt" in quick_table else "study"
+    )
+    study = Study(
+        path=path,
+        settings=settings,
+        scenario=scenario,
+        axes=axes,
+        figures=figures,
+        quick=quick_table,
+        analysis_tables=tuple(k for k in ANALYSIS_TABLES if k in data),
+        inputs=inputs,
+    )
+    _check_cells(path, study)
+    return study
+
+
+def _check_top_level(data: dict[str, Any], path: str) -> None:
+    """Every top-level key a known table (an analysis table's keys left to its analysis), a
+    misplaced ``[study]`` key or scenario parameter named as such, and every table a table."""
     for k, v in data.items():
         if k in ANALYSIS_TABLES:
             analysis_table(path, k, v)  # its keys and values: its analysis' validator checks them
@@ -216,8 +254,15 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
     for k in TOP_KEYS:
         if k in data and not isinstance(data[k], dict):
             raise StudyError(f"{path}: {k} = {show(data[k])}: allowed is a table ([{k}])")
+
+
+def _settings(
+    data: dict[str, Any], path: str, *, quick: bool, quick_table: dict[str, Any], overrides: dict[str, Any] | None
+) -> StudySettings:
+    """The ``[study]`` settings: their defaults, the file's values, with ``quick`` those of its
+    ``[quick]`` table (but its sweep), then the ``overrides`` given (None: not given); the
+    transient must end before the run does."""
     sv = {k: v[0] for k, v in STUDY_KEYS.items()}
-    quick_table = dict(data.get("quick", {}))
     layers = [("study", data.get("study", {}))]
     if quick:
         layers.append(("quick", {k: v for k, v in quick_table.items() if k != "sweep"}))
@@ -239,7 +284,12 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
             f"{path}: {where}.transient = {settings.transient!r}: allowed is a number "
             f"< study.duration = {settings.duration!r}"
         )
+    return settings
 
+
+def _scenario(data: dict[str, Any], path: str) -> dict[str, Any]:
+    """The ``[scenario]`` values by dotted name, each checked (a plugin law's gain by its law's
+    check; a value naming a table of the calibrated vehicle file only beside ``vehicle.file``)."""
     scenario = _flatten(data.get("scenario", {}))
     for k, v in scenario.items():
         if law_key_check(k) is not None:
@@ -255,13 +305,25 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
                 )
             continue
         check_value(path, f"scenario.{k}", v, PARAMETERS[k][1])
+    return scenario
 
+
+def _sweep_table(
+    data: dict[str, Any], path: str, *, quick: bool, quick_table: dict[str, Any]
+) -> tuple[str, dict[str, Any]]:
+    """The sweep's table and its name in messages: ``[quick.sweep]`` when ``quick`` applies one,
+    else ``[sweep]`` (empty: none)."""
     if quick and "sweep" in quick_table:
         sweep_name, sweep_table = "quick.sweep", quick_table["sweep"]
         if not isinstance(sweep_table, dict):
             raise StudyError(f"{path}: quick.sweep = {show(sweep_table)}: allowed is a table of axes")
-    else:
-        sweep_name, sweep_table = "sweep", data.get("sweep", {})
+        return sweep_name, sweep_table
+    return "sweep", data.get("sweep", {})
+
+
+def _axes(path: str, sweep_name: str, sweep_table: dict[str, Any]) -> dict[str, list[Any]]:
+    """The sweep axes by dotted name: each a non-empty list of valid values, strictly monotone
+    where it is numeric (of more than one value), else without repeats."""
     axes = {}
     for k, values in _flatten(sweep_table).items():
         if k not in PARAMETERS and law_key_check(k) is None:
@@ -292,16 +354,28 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
         elif len({repr(v) for v in values}) < len(values):
             raise StudyError(f"{path}: {key} = {show(values)}: allowed is a list without repeated values")
         axes[k] = list(values)
-    inputs: tuple[tuple[str, str], ...] = ()
+    return axes
+
+
+def _read_vehicle_file(
+    path: str, scenario: dict[str, Any], axes: dict[str, list[Any]], sweep_name: str
+) -> tuple[dict[str, Any], tuple[tuple[str, str], ...]]:
+    """The scenario with ``scenario.vehicle.file`` read into its ``vehicle.*`` and ``stderr.*``
+    values (:func:`~.vehicle_file.with_vehicle_file`; never swept), and the file as written
+    (``Study.inputs``; none: ``()``)."""
     if VEHICLE_FILE in axes:
         raise StudyError(
             f"{path}: {sweep_name}.{VEHICLE_FILE} = {show(axes[VEHICLE_FILE])}: allowed is {VEHICLE_FILE} in "
             "[scenario] only (one calibrated vehicle per study; sweep vehicle.* values instead)"
         )
-    if VEHICLE_FILE in scenario:
-        value = scenario.pop(VEHICLE_FILE)
-        scenario = with_vehicle_file(path, value, scenario, axes)
-        inputs = ((VEHICLE_FILE, value),)
+    if VEHICLE_FILE not in scenario:
+        return scenario, ()
+    value = scenario.pop(VEHICLE_FILE)
+    return with_vehicle_file(path, value, scenario, axes), ((VEHICLE_FILE, value),)
+
+
+def _check_levels(path: str, scenario: dict[str, Any], axes: dict[str, list[Any]], sweep_name: str) -> None:
+    """``level`` (both levels at once) given, ``noise.level`` and ``disturbance.level`` are not."""
     level_at = "sweep" if "level" in axes else "scenario" if "level" in scenario else None
     for other in ("noise.level", "disturbance.level"):
         where_other = sweep_name if other in axes else "scenario" if other in scenario else None
@@ -312,16 +386,13 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
                 f"{level_at}.level (which sets noise.level and disturbance.level); allowed is "
                 "either 'level' or the separate levels, not both"
             )
-    if settings.sweep_mode == "zip" and len({len(v) for v in axes.values()}) > 1:
-        lengths = {k: len(v) for k, v in axes.items()}
-        raise StudyError(
-            f"{path}: study.sweep_mode = 'zip': axis lengths {lengths}; allowed is every "
-            f"[{sweep_name}] axis of the same length (or sweep_mode = 'grid')"
-        )
 
-    _check_paired(path, settings, axes, sweep_name)
-    _check_adaptive(path, settings, overrides or {})
 
+def _figures(
+    data: dict[str, Any], path: str, settings: StudySettings, axes: dict[str, list[Any]], *, trace_dt_at: str
+) -> FigureSettings:
+    """The ``[figures]`` settings: band figures only with error traces (``trace_dt_at``: the table
+    whose ``trace_dt`` applies, for the message), ``x`` one of the swept names."""
     fv = {k: v[0] for k, v in FIGURE_KEYS.items()}
     for k, v in data.get("figures", {}).items():
         if k not in FIGURE_KEYS:
@@ -330,26 +401,20 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
         fv[k] = v
     figures = FigureSettings(**fv)
     if figures.bands and not settings.trace_dt:
-        where = "quick" if quick and "trace_dt" in quick_table else "study"
         raise StudyError(
-            f"{path}: figures.bands = {show(figures.bands)}: allowed is [] when {where}.trace_dt = "
+            f"{path}: figures.bands = {show(figures.bands)}: allowed is [] when {trace_dt_at}.trace_dt = "
             f"{settings.trace_dt!r} (the band figure needs the error traces: set study.trace_dt > 0)"
         )
     if figures.x is not None and figures.x not in axes:
         raise StudyError(f"{path}: figures.x = {figures.x!r}: allowed is one of the swept names {list(axes)}")
+    return figures
 
-    study = Study(
-        path=path,
-        settings=settings,
-        scenario=scenario,
-        axes=axes,
-        figures=figures,
-        quick=quick_table,
-        analysis_tables=tuple(k for k in ANALYSIS_TABLES if k in data),
-        inputs=inputs,
-    )
+
+def _check_cells(path: str, study: Study) -> None:
+    """The figures' cell indices within the study's cells, then each cell (:func:`_check_cell`)."""
     cells = study.cells()
     n = len(cells)
+    figures = study.figures
     for k in ("bands", "paths"):
         bad = [i for i in getattr(figures, k) if i >= n]
         if bad:
@@ -358,8 +423,7 @@ def _parse(data: dict[str, Any], path: str, *, quick: bool, overrides: dict[str,
                 f"(the study has {n} cell{'s' if n != 1 else ''})"
             )
     for i, cfg in enumerate(cells):
-        _check_cell(path, study, i, cfg, settings)
-    return study
+        _check_cell(path, study, i, cfg, study.settings)
 
 
 def _check_paired(path: str, settings: StudySettings, axes: dict[str, list[Any]], sweep_name: str) -> None:
@@ -456,7 +520,17 @@ def _check_cell(path: str, study: Study, i: int, cfg: CellConfig, settings: Stud
 
 
 def load_study(path: str | Path, *, quick: bool = False, overrides: dict[str, Any] | None = None) -> Study:
-    """Read and validate a study file."""
+    """Read and validate a study file (:func:`parse_study`: a problem is one :class:`StudyError` line).
+
+    >>> from pathlib import Path
+    >>> import hovercraft_jax
+    >>> radius = Path(hovercraft_jax.__file__).parents[1] / "studies" / "radius.toml"
+    >>> study = load_study(radius)
+    >>> study.settings.vehicles, list(study.axes), len(study.cells())
+    (1000, ['reference.radius'], 11)
+    >>> load_study(radius, quick=True).settings.vehicles
+    64
+    """
     return parse_study(read_toml(path), str(path), quick=quick, overrides=overrides)
 
 

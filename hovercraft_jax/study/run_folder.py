@@ -524,7 +524,15 @@ def _own_files(path: Path, top: Path | None = None) -> Iterator[str]:
 def load_run(path: str | os.PathLike[str]) -> Run:
     """Read the run folder ``path`` (any kind): :class:`RunFolderError` in one line when it is no run
     folder or its ``meta.json`` is missing or malformed.  An older sweep's or search's ``meta.json``
-    without ``complete`` reads as complete when its figures were recorded."""
+    without ``complete`` reads as complete when its figures were recorded.
+
+    >>> from pathlib import Path
+    >>> import hovercraft_jax
+    >>> from hovercraft_jax.study import load_run
+    >>> run = load_run(Path(hovercraft_jax.__file__).parents[1] / "results" / "radius")
+    >>> run.kind, run.table("summary.csv")[0]["reference.radius"]
+    ('sweep', '0.8')
+    """
     path = Path(path)
     if not path.is_dir():
         raise RunFolderError(f"{path}: no such folder; allowed is the --out folder of a hovercraft-mc command")

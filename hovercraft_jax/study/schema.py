@@ -20,7 +20,7 @@ from ..core.checks import Choice, Interval, Predicate, Vector, field_check, para
 from ..core.disturbances import DISTURBANCE_MODELS
 from ..core.params import NONNEGATIVE, PLUGIN_SPEC, POSITIVE, Gains, RunSettings, VehicleParams
 from ..core.reference import Circle, Lissajous
-from ..mc.draws import GAIN_FIELDS, VEHICLE_FIELDS, DrawSpec
+from ..mc.cell import GAIN_FIELDS, VEHICLE_FIELDS, DrawSpec
 
 __all__ = [
     "StudyError",

@@ -4,7 +4,7 @@ The run folder is a :class:`~.run_folder.RunFolder` of kind ``"sweep"`` (the loc
 with ``complete = false`` until the run ends) laid out by :mod:`.store` (``study.toml``,
 ``cells/``, ``summary.csv``, ``samples.npz``, ``paired.csv``).  Each file is replaced
 atomically, so an interrupted run leaves every file valid and ``resume`` recomputes only the
-cells without an intact cell file.  Figures are not drawn here: :func:`figure_data` computes
+cells without an intact cell file.  Figures are not drawn here: :func:`~.sweep_figures.sweep_figure_data` computes
 what they show (the bound series, the error traces, the sample paths) and the caller's ``draw``
 draws it, inside the run (an interrupted figure stage leaves ``complete = false``).
 """
@@ -224,7 +224,7 @@ def run_study(
     run read unchanged; it reuses the cell files whose checksum matches ``cells/index.json`` and
     recomputes the others (``log`` gets one line for each damaged one); a fresh run removes an
     earlier run's results (:data:`.store.RESULT_NAMES`).  ``progress`` is called after each chunk.
-    ``draw(data, folder)``: the figures, drawn from :func:`figure_data` once every cell is
+    ``draw(data, folder)``: the figures, drawn from :func:`~.sweep_figures.sweep_figure_data` once every cell is
     finished (unless ``stop()``), returning the files written; a resumed run whose cells are all
     reused redraws only when a recorded figure is missing.  ``executor``: the cells' blocks run as
     tasks there (a :class:`CellExecutor`, e.g. :class:`~.cluster.DaskExecutor`) while this process

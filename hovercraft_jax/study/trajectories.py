@@ -122,7 +122,15 @@ def _waypoint_spline(points: tuple[tuple[float, float], ...], closed: bool) -> S
 def waypoint_path(points: Any, *, closed: bool) -> Spline:
     """The unit-speed C4 path through ``points`` (``[[x, y], ...]`` [m]): a :class:`Spline` in
     arc length [m] with ``rate = 1`` (set ``rate`` to the speed [m/s]; see the module text).
-    Its length is ``breaks[-1]`` [m]."""
+    Its length is ``breaks[-1]`` [m].
+
+    A closed path through the corners of a 2 m square rounds them, so it is longer than 8 m:
+
+    >>> from hovercraft_jax.study.trajectories import waypoint_path
+    >>> path = waypoint_path([[0, 0], [2, 0], [2, 2], [0, 2]], closed=True)
+    >>> round(float(path.breaks[-1]), 3), path.rate
+    (8.873, 1.0)
+    """
     return _waypoint_spline(tuple((float(x), float(y)) for x, y in points), bool(closed))
 
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..mc.draws import VEHICLE_FIELDS
+from ..mc.cell import VEHICLE_FIELDS
 from .reading import check_value, input_path, key_text, read_toml, show, unknown_key
 from .schema import FROM_VEHICLE_FILE, PARAMETERS, VEHICLE_FILE, StudyError
 

@@ -24,6 +24,7 @@ from hovercraft_jax.analyses.calibrate import (
     WHITENESS_LAGS,
     WHITENESS_P,
     CalibrationOptions,
+    ResidualSettings,
     calibrate,
     check_logs,
     covariance,
@@ -35,7 +36,7 @@ from hovercraft_jax.analyses.calibrate import (
     open_loop_rollout,
 )
 from hovercraft_jax.analyses.calibrate.files import calibration_record, log_files, save_calibration, vehicle_toml
-from hovercraft_jax.core.disturbances import draw_disturbance
+from hovercraft_jax.core.disturbances import DisturbanceSettings, draw_disturbance
 from hovercraft_jax.core.keys import stream, vehicle_key
 from hovercraft_jax.core.params import RunSettings, VehicleParams
 from hovercraft_jax.core.reference import Circle, Lissajous
@@ -76,7 +77,7 @@ def closed_loop_log(path, reference, *, seed, level, X0):
     )
     pose = np.stack([cols["x"], cols["y"], cols["theta"]], axis=1)
     write_log(path, cols["t"], camera(pose, seed), commands_of_forces(cols["Fs"], cols["Fp"]))
-    drawn = draw_disturbance(stream(vehicle_key(seed, 0, 0), "disturbance"), level, model="constant")
+    drawn = draw_disturbance(stream(vehicle_key(seed, 0, 0), "disturbance"), DisturbanceSettings(level=level))
     return np.asarray(drawn.value, float)
 
 
@@ -319,7 +320,7 @@ def test_covariance_is_the_global_block_of_the_dense_inverse(logs):
         theta[lay.initial(k)] = win.x0[k]
     free = np.ones(lay.size, bool)
     free[5] = False
-    fit = levenberg_marquardt(theta, free, win, lay, m=0.8, l=0.075, sigma=SIGMA, substeps=1)
+    fit = levenberg_marquardt(theta, free, win, lay, ResidualSettings(m=0.8, l=0.075, sigma=SIGMA, substeps=1))
     nrm = fit.normal
     G = lay.n_global
     A = np.zeros((lay.size, lay.size))

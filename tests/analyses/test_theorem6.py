@@ -2,11 +2,13 @@
 ``violated`` on data built to contradict it, claim 4 included), the sensitivity variants, and
 the ``check-theorem6 --quick`` path end to end on the studies' small tables."""
 
+import importlib
 import json
 
 import numpy as np
 import pytest
 
+from hovercraft_jax.analyses import theorem6
 from hovercraft_jax.analyses.theorem6 import (
     CLAIMS,
     DEFAULT,
@@ -73,6 +75,28 @@ def test_registry_variants_and_plan():
         SequentialPlan(fractions=(0.2, 0.1), spend=(0.5, 0.5))
     with pytest.raises(ValueError):
         SequentialPlan(fractions=(0.1, 0.2), spend=(0.5, 0.6))
+
+
+@pytest.mark.parametrize(
+    ("old", "name"),
+    [
+        ("data", "SweepData"),
+        ("rules", "Verdict"),
+        ("rules", "rule_boundedness"),
+        ("rules_bound", "rule_floor"),
+        ("rules_region", "rule_dfeasibility"),
+        ("bound_claims", "BOUNDEDNESS"),
+        ("region_claims", "TRANSIENT"),
+        ("definitions", "VARIANTS"),
+    ],
+)
+def test_the_earlier_module_paths_still_import_with_a_warning(old, name):
+    """A name imported from its module before the split by claim is the same object, with a
+    warning that names its new home."""
+    module = importlib.import_module(f"hovercraft_jax.analyses.theorem6.{old}")
+    with pytest.warns(DeprecationWarning, match=f"{old}.{name} is now "):
+        value = getattr(module, name)
+    assert value is getattr(theorem6, name)
 
 
 def test_derive_seed_is_deterministic_and_separates_studies():

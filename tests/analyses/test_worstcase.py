@@ -77,9 +77,7 @@ def test_search_never_proposes_beyond_the_bound():
             wc.cem(
                 _score(pb, space),
                 space.dim,
-                population=12,
-                generations=3,
-                sigma0=3.0,
+                wc.CemSettings(population=12, generations=3, sigma0=3.0),
                 seed=1,
                 init_population=init,
                 callback=lambda g, z, s, out=seen: out.append(np.array(z)),
@@ -117,11 +115,25 @@ def test_search_finds_the_worst_constant_push():
     units = np.asarray([[np.cos(a), np.sin(a), w] for w in (-1.0, 0.0, 1.0) for a in ang])  # 96 pushes, one batch
     known = float(np.max(_score(pb, space)(wc.constant_params(space, units))))
     assert known > 0.0
-    res = wc.cem(_score(pb, space), space.dim, population=96, generations=8, sigma0=1.0, seed=3)  # not seeded
+    search = wc.CemSettings(population=96, generations=8, sigma0=1.0)
+    res = wc.cem(_score(pb, space), space.dim, search, seed=3)  # not seeded
     assert res.best_score >= 0.9 * known
     assert res.history[-1].best == res.best_score
     assert all(a.best <= b.best for a, b in zip(res.history, res.history[1:], strict=False))
     assert [h.evals for h in res.history] == [96 * (g + 1) for g in range(8)]
+
+
+def test_the_searches_old_call_forms_keep_working_or_name_the_new_one():
+    def score(z):
+        return -np.sum((z - 0.5) ** 2, axis=1)
+
+    by_name = wc.cem(score, 3, population=8, generations=3, sigma0=0.5, seed=2)  # the settings one by one
+    bundled = wc.cem(score, 3, wc.CemSettings(population=8, generations=3, sigma0=0.5), seed=2)
+    assert by_name.best_score == bundled.best_score and by_name.history == bundled.history
+    np.testing.assert_array_equal(by_name.best_z, bundled.best_z)
+    old = dict(seeds=1, base_seed=0, population=8, generations=2, sigma0=1.0, elite_frac=0.1, gs=wc.GradientSettings())
+    with pytest.raises(TypeError, match=r"^compare_methods: .* call compare_methods\(pb, space, opts, b_mc=\.\.\., "):
+        wc.compare_methods(None, None, b_mc=0.1, cell=0, own=np.zeros(3), **old)  # refused before any work
 
 
 def _write(tmp_path, table):
@@ -239,7 +251,7 @@ def test_noise_search_stores_an_admissible_worst_case_that_replays_exactly(tmp_p
 
     def draw(run):  # the figures' data, read back from the folder before the run is finished
         assert load_run(out).meta.complete is False
-        drawn.append(wc.figure_data(run))
+        drawn.append(wc.worstcase_figure_data(run))
         return [run.path / "wc_generations.png"]
 
     (r,) = wc.write_worst_case(folder, study, opts, [0], command=argv, draw=draw).results
@@ -252,10 +264,10 @@ def test_noise_search_stores_an_admissible_worst_case_that_replays_exactly(tmp_p
     assert run.meta.figures == ("wc_generations.png",) and meta["finished"] >= meta["started"]
     assert run.study_text() == to_toml(study) + opts.toml()  # the resolved study and [worstcase] table
     (row,) = wc.read_worstcase_rows(out)
-    got, tr = wc.rerun(out, 0)
+    got, tr = wc.rerun_stored(out, 0)
     assert got == r.worst_found == float(row["worst_found"])  # exactly: the stored realisation's true loop
     for m in wc.METHODS:
-        assert wc.rerun(out, 0, method=m)[0] == float(row[f"{m}_worst"]) == r.methods[m].worst
+        assert wc.rerun_stored(out, 0, method=m)[0] == float(row[f"{m}_worst"]) == r.methods[m].worst
     assert r.worst_found in {r.methods[m].worst for m in wc.METHODS}
     u = run.arrays(wc.npz_name(0))["noise_unit"]
     assert u.shape == (30, 6) and np.abs(u).max() <= 1.0
@@ -374,7 +386,7 @@ def test_a_rerun_clears_the_earlier_tables_and_another_kind_of_folder_is_refused
     ):
         wc.read_worstcase_rows(tmp_path / "tail")
     with pytest.raises(RunFolderError, match="study.toml: no such file"):
-        wc.figure_data(load_run(tmp_path / "tail"))
+        wc.worstcase_figure_data(load_run(tmp_path / "tail"))
 
 
 def _read_wc(path, *, quick=False):

@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hovercraft_jax.core.disturbances import disturbance_fn, draw_disturbance, held_disturbance
+from hovercraft_jax.core.disturbances import DisturbanceSettings, disturbance_fn, draw_disturbance, held_disturbance
 from hovercraft_jax.core.params import Gains, RunSettings, VehicleParams
 from hovercraft_jax.core.reference import Circle
 from hovercraft_jax.core.simulate import Scenario, broadcast_tree, simulate_batch
@@ -60,7 +60,8 @@ def test_a_held_copy_of_a_models_samples_runs_the_loop_as_the_model_does():
     run = RunSettings(duration=3.0, substeps=1)
     n = run.n_samples()
     keys = jax.random.split(jax.random.key(5), 2)
-    drawn = jax.vmap(lambda kk: draw_disturbance(kk, LEVEL, model=model, hold=1.0, dtype=jnp.float64))(keys)
+    settings = DisturbanceSettings(level=LEVEL, model=model, hold=1.0)
+    drawn = jax.vmap(lambda kk: draw_disturbance(kk, settings, dtype=jnp.float64))(keys)
     t = jnp.arange(n).astype(jnp.float64) * jnp.asarray(run.Ts, jnp.float64)  # t_k as the step has it
     per_sample = jax.vmap(lambda d: jax.vmap(lambda tt: disturbance_fn(d, tt)(tt))(t))(drawn)  # (2, n, 3)
     held = jax.vmap(lambda s: held_disturbance(LEVEL, s, dtype=jnp.float64))(per_sample)

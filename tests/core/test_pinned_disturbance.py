@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hovercraft_jax.core.disturbances import disturbance_fn, draw_disturbance
+from hovercraft_jax.core.disturbances import DisturbanceSettings, disturbance_fn, draw_disturbance
 from hovercraft_jax.core.keys import vehicle_key
 from hovercraft_jax.mc.draws import draw_vehicles
 from hovercraft_jax.study import parse_study
@@ -19,8 +19,8 @@ VECTOR = [0.02, -0.01, 0.3]
 def test_the_offset_adds_to_each_models_signal(model):
     key = jax.random.key(3)
     level = jnp.asarray([0.05, 0.05, 0.1])
-    plain = draw_disturbance(key, level, model=model, dtype=jnp.float64)
-    pinned = draw_disturbance(key, level, model=model, offset=VECTOR, dtype=jnp.float64)
+    plain = draw_disturbance(key, DisturbanceSettings(level=level, model=model), dtype=jnp.float64)
+    pinned = draw_disturbance(key, DisturbanceSettings(level=level, model=model, offset=VECTOR), dtype=jnp.float64)
     for t in (0.0, 0.35, 7.1):
         a = np.asarray(disturbance_fn(plain, t)(t + 0.01))
         b = np.asarray(disturbance_fn(pinned, t)(t + 0.01))

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from matplotlib.patches import Polygon, Rectangle
 
-from hovercraft_jax.analyses.worstcase.figure_data import MethodsPanelData, SearchPanelData, WorstCaseFigureData
+from hovercraft_jax.analyses.worstcase.run_figure_data import MethodsPanelData, SearchPanelData, WorstCaseFigureData
 from hovercraft_jax.figures import common, compare, general, runs, sensitivity, theorem6, worstcase
 from hovercraft_jax.figures import sweep as sweep_figures
 from hovercraft_jax.study import UltimateSeries
@@ -64,7 +64,9 @@ def test_bound_plot_shades_non_d_feasible_cells_and_has_a_margin_panel(drawn, tm
     q = {"p50": np.asarray([0.3, 0.2, 0.15, 0.1]), "p90": np.asarray([0.4, 0.25, 0.2, 0.15])}
     q["max"] = q["p90"] + 0.05
     margin = {"": np.asarray([-0.1, 0.0, 0.05, 0.2])}
-    common.ultimate_vs_axis(x, {"": q}, tmp_path / "u.png", xlabel="reference.radius [m]", margin=margin)
+    common.ultimate_vs_axis(
+        common.BoundCurves(x, {"": q}, xlabel="reference.radius [m]", margin=margin), tmp_path / "u.png"
+    )
     (fig,) = drawn
     _assert_labelled(fig)
     assert len(fig.axes) == 2 and "margin" in fig.axes[1].get_ylabel()
@@ -74,7 +76,8 @@ def test_bound_plot_shades_non_d_feasible_cells_and_has_a_margin_panel(drawn, tm
     assert lo.x1 <= hi.x0 + 1 and fig.axes[0].get_legend() is not None
     # several families with different margins: each family's band is shaded
     common.ultimate_vs_axis(
-        x, {"a": q, "b": q}, tmp_path / "v.png", xlabel="x [m]", margin={"a": margin[""], "b": -margin[""]}
+        common.BoundCurves(x, {"a": q, "b": q}, xlabel="x [m]", margin={"a": margin[""], "b": -margin[""]}),
+        tmp_path / "v.png",
     )
     labels = [t.get_text() for t in drawn[-1].axes[0].get_legend().get_texts()]
     assert sum("not D-feasible" in t for t in labels) == 2
@@ -119,7 +122,7 @@ def test_sweep_bound_figure_draws_the_p50_and_p90_intervals(drawn, tmp_path):
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "p50 95 % CI (shaded)" in labels and "p90 95 % CI (shaded)" in labels
     # without intervals (e.g. an older UltimateSeries): no band
-    common.ultimate_vs_axis(x, {"": q}, tmp_path / "n.png", xlabel="x [m]")
+    common.ultimate_vs_axis(common.BoundCurves(x, {"": q}, xlabel="x [m]"), tmp_path / "n.png")
     assert _band_y(drawn[-1].axes[0]) == []
 
 

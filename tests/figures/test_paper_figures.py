@@ -93,7 +93,8 @@ def test_a_zipped_sweep_is_one_curve_with_its_other_axis_annotated(drawn, tmp_pa
     }
     margin = {"wy = 0.5": np.asarray([-0.2]), "wy = 0.4": np.asarray([0.1]), "wy = 0.6": np.asarray([-0.5])}
     common.ultimate_vs_axis(
-        np.asarray([0.3]), series, tmp_path / "z.png", xlabel="x rate ω_x [rad/s]", xs=xs, margin=margin
+        common.BoundCurves(np.asarray([0.3]), series, xlabel="x rate ω_x [rad/s]", xs=xs, margin=margin),
+        tmp_path / "z.png",
     )
     ax, axm = drawn[-1].axes
     line = next(l for l in ax.lines if l.get_label() == "p50")
@@ -137,7 +138,8 @@ def test_sample_paths_and_bound_figure_have_no_overlapping_text(drawn, tmp_path)
     x = np.asarray([0.8, 1.0, 2.0, 4.0])
     q = {"p50": x * 0 + 0.13, "p90": x * 0 + 0.15, "max": x * 0 + 0.17}
     common.ultimate_vs_axis(
-        x, {"": q}, tmp_path / "u.png", xlabel=axis_label("reference.radius"), margin={"": x - 0.9}, log_y=True
+        common.BoundCurves(x, {"": q}, xlabel=axis_label("reference.radius"), margin={"": x - 0.9}, log_y=True),
+        tmp_path / "u.png",
     )
     assert _overlapping_text(drawn[-1]) == []
     assert drawn[-1].axes[1].get_xlabel() == "radius R [m]"

@@ -20,12 +20,14 @@ are right).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from .problem import DISTURBANCE_KEYS, VEHICLE_KEYS, Windows, window_terms
+from .problem import DISTURBANCE_KEYS, VEHICLE_KEYS, ResidualSettings, Windows, window_terms
 
 __all__ = ["Layout", "Normal", "FitResult", "layout", "normal_equations", "levenberg_marquardt", "covariance"]
 
@@ -165,21 +167,24 @@ def levenberg_marquardt(
     free: np.ndarray,
     win: Windows,
     lay: Layout,
+    residual: ResidualSettings | None = None,
     *,
-    m: float,
-    l: float,
-    sigma: tuple[float, float],
-    substeps: int,
-    lag: bool = False,
     lower: np.ndarray | None = None,
     progress: Callable[[int, float], None] | None = None,
+    **fields: Any,
 ) -> FitResult:
-    """Minimise the weighted squared residuals over the ``free`` globals (every window's
-    initial state is free) from ``theta0``; ``lag``: fans with the lag ``tau`` (else ideal,
-    and ``ln tau`` must be held); ``lower`` (G,): lower bounds of the globals (``-inf``: none),
-    kept by projection: a global at its bound whose gradient points past it is held for that
-    step, any other step that would cross it stops at it."""
-    kw = dict(m=m, l=l, sigma=sigma, substeps=substeps, lag=lag)
+    """Minimise the weighted squared residuals of ``residual``'s settings (``residual.lag``: fans
+    with the lag ``tau``, else ideal, and ``ln tau`` must be held) over the ``free`` globals (every
+    window's initial state is free) from ``theta0``; ``lower`` (G,): lower bounds of the globals
+    (``-inf``: none), kept by projection: a global at its bound whose gradient points past it is
+    held for that step, any other step that would cross it stops at it.  ``fields``: the
+    settings by name (``m=..., l=..., sigma=..., substeps=...``, the call form before
+    :class:`~.problem.ResidualSettings`), applied over ``residual``."""
+    if residual is None:
+        residual = ResidualSettings(**fields)
+    elif fields:
+        residual = dataclasses.replace(residual, **fields)
+    kw = dataclasses.asdict(residual)  # the keywords of window_terms
     theta = np.asarray(theta0, float).copy()
     free = np.asarray(free, bool).copy()
     free[lay.n_global :] = True

@@ -28,7 +28,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import partial
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -48,6 +48,7 @@ __all__ = [
     "PRE_ROWS",
     "applied_commands",
     "Windows",
+    "ResidualSettings",
     "shared_period",
     "check_logs",
     "make_windows",
@@ -110,6 +111,20 @@ class Windows:
     def length(self) -> int:
         """Padded window length W [rows]."""
         return int(self.pose.shape[1])
+
+
+@dataclass(frozen=True)
+class ResidualSettings:
+    """What the windows' weighted residuals depend on besides their unknowns (the keywords of
+    :func:`window_terms`): the user's mass ``m`` [kg] and lever arm ``l`` [m], the camera-noise
+    levels ``sigma = (sigma_xy [m], sigma_theta [rad])`` that weight the channels, ``substeps``
+    RK4 steps per period and ``lag`` (fans with the lag ``tau``, else ideal: ``ln tau`` inert)."""
+
+    m: float
+    l: float
+    sigma: tuple[float, float]
+    substeps: int
+    lag: bool = False
 
 
 def _velocity_guess(t: np.ndarray, pose: np.ndarray) -> np.ndarray:
@@ -276,50 +291,54 @@ def settled_force(pre: Any, vehicle: VehicleParams, tau: Any, Ts: Any) -> jax.Ar
     return powers[0] * Fc[0] + jnp.sum(w[:, None] * Fc, axis=0)
 
 
-def _residual(
-    z: jax.Array,
-    pose: jax.Array,
-    cmd: jax.Array,
-    pre: jax.Array,
-    mask: jax.Array,
-    m: Any,
-    l: Any,
-    sigma: jax.Array,
-    Ts: Any,
-    substeps: int,
-    lag: jax.Array,
-) -> jax.Array:
-    """Weighted residuals (W*3,) of one window; ``z = (X0, q, ln tau, d)``; ``lag``: 1 for the
-    fan lag, 0 for ideal fans (then ``ln tau`` has no effect)."""
-    vehicle = vehicle_from_fit(z[6:11], m, l)
+class _ResidualInputs(NamedTuple):
+    """The traced inputs of the weighted residuals (a JAX pytree): a window's logged ``pose``
+    (W, 3) [m, m, rad], applied commands ``cmd`` (W, 2), the commands ``pre`` (PRE_ROWS, 2)
+    before it and its valid rows ``mask`` (W,) (a chunk's: a leading window axis), and the
+    shared mass ``m`` [kg], lever arm ``l`` [m], channel weights ``sigma`` (3,) [m, m, rad],
+    period ``Ts`` [s] and ``lag`` (1: the fan lag, 0: ideal fans)."""
+
+    pose: jax.Array
+    cmd: jax.Array
+    pre: jax.Array
+    mask: jax.Array
+    m: jax.Array
+    l: jax.Array
+    sigma: jax.Array
+    Ts: jax.Array
+    lag: jax.Array
+
+
+#: the vmapped axes of a chunk's :class:`_ResidualInputs`: the windows' arrays, not the shared ones
+_PER_WINDOW = _ResidualInputs(0, 0, 0, 0, None, None, None, None, None)
+
+
+def _residual(z: jax.Array, window: _ResidualInputs, substeps: int) -> jax.Array:
+    """Weighted residuals (W*3,) of one window, of inputs ``window``; ``z = (X0, q, ln tau, d)``;
+    ``window.lag`` 0 (ideal fans) leaves ``ln tau`` without effect."""
+    vehicle = vehicle_from_fit(z[6:11], window.m, window.l)
     tau = jnp.exp(z[11])
-    F0 = settled_force(pre, vehicle, tau, Ts)
-    X = open_loop_rollout(z[:6], cmd, vehicle, z[12:15], Ts, substeps, lag=(tau, F0), lag_on=lag > 0)
+    F0 = settled_force(window.pre, vehicle, tau, window.Ts)
+    X = open_loop_rollout(
+        z[:6], window.cmd, vehicle, z[12:15], window.Ts, substeps, lag=(tau, F0), lag_on=window.lag > 0
+    )
+    pose = window.pose
     e = jnp.stack([X[:, 0] - pose[:, 0], X[:, 1] - pose[:, 1], wrap(X[:, 2] - pose[:, 2])], axis=1)
-    return (e / sigma[None, :] * mask[:, None]).reshape(-1)
+    return (e / window.sigma[None, :] * window.mask[:, None]).reshape(-1)
 
 
 @partial(jax.jit, static_argnames=("substeps",))
-def _chunk_terms(
-    z: jax.Array,
-    pose: jax.Array,
-    cmd: jax.Array,
-    pre: jax.Array,
-    mask: jax.Array,
-    m: Any,
-    l: Any,
-    sigma: jax.Array,
-    Ts: Any,
-    substeps: int,
-    lag: jax.Array,
-) -> tuple[jax.Array, ...]:
-    def one(zk: jax.Array, pk: jax.Array, ck: jax.Array, bk: jax.Array, mk: jax.Array) -> tuple[jax.Array, ...]:
-        f = lambda zz: _residual(zz, pk, ck, bk, mk, m, l, sigma, Ts, substeps, lag)  # noqa: E731
+def _chunk_terms(z: jax.Array, inputs: _ResidualInputs, substeps: int) -> tuple[jax.Array, ...]:
+    """Per window of a chunk (``z`` (C, L), ``inputs`` a chunk's): its residuals, ``J^T J``,
+    ``J^T r`` and the Jacobian ``J`` (forward mode) with respect to its unknowns."""
+
+    def one(zk: jax.Array, window: _ResidualInputs) -> tuple[jax.Array, ...]:
+        f = lambda zz: _residual(zz, window, substeps)  # noqa: E731
         r = f(zk)
         Jk = jax.jacfwd(f)(zk)
         return r, Jk.T @ Jk, Jk.T @ r, Jk
 
-    return jax.vmap(one)(z, pose, cmd, pre, mask)
+    return jax.vmap(one, in_axes=(0, _PER_WINDOW))(z, inputs)
 
 
 def _chunks(
@@ -343,19 +362,19 @@ def _chunks(
     outs: list[list[np.ndarray]] = []
     for c in range(0, K + pad, CHUNK):
         sel = idx[c : c + CHUNK]
-        res = _chunk_terms(
-            jnp.asarray(z[sel], dtype),
-            jnp.asarray(win.pose[sel], dtype),
-            jnp.asarray(win.commands[sel], dtype),
-            jnp.asarray(win.pre[sel], dtype),
-            jnp.asarray(win.mask[sel], dtype),
-            jnp.asarray(m, dtype),
-            jnp.asarray(l, dtype),
-            sig,
-            jnp.asarray(win.Ts, dtype),
-            substeps,
-            jnp.asarray(1.0 if lag else 0.0, dtype),
+        zc = jnp.asarray(z[sel], dtype)
+        inputs = _ResidualInputs(
+            pose=jnp.asarray(win.pose[sel], dtype),
+            cmd=jnp.asarray(win.commands[sel], dtype),
+            pre=jnp.asarray(win.pre[sel], dtype),
+            mask=jnp.asarray(win.mask[sel], dtype),
+            m=jnp.asarray(m, dtype),
+            l=jnp.asarray(l, dtype),
+            sigma=sig,
+            Ts=jnp.asarray(win.Ts, dtype),
+            lag=jnp.asarray(1.0 if lag else 0.0, dtype),
         )
+        res = _chunk_terms(zc, inputs, substeps)
         outs.append([np.asarray(a, float) for a in res[keep]])
     return outs
 

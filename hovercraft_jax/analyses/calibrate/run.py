@@ -63,6 +63,7 @@ from .problem import (
     PRE_ROWS,
     TAU0,
     VEHICLE_KEYS,
+    ResidualSettings,
     Windows,
     check_logs,
     make_windows,
@@ -301,10 +302,10 @@ class _Model:
                 self.hold(i, v, reason + f"; held at its nominal {v:g}")
 
     @property
-    def kw(self) -> dict:
+    def residual(self) -> ResidualSettings:
         """The residual's settings (for :func:`levenberg_marquardt` and the Jacobians)."""
         o = self.options
-        return dict(m=o.m, l=o.l, substeps=o.substeps, lag=self.lag, sigma=self.sigma)
+        return ResidualSettings(m=o.m, l=o.l, sigma=self.sigma, substeps=o.substeps, lag=self.lag)
 
     def hold(self, i: int, value: float, reason: str) -> None:
         """Hold global unknown ``i`` at ``value`` [SI] and say why."""
@@ -320,9 +321,8 @@ class _Model:
         if own:
             self.say(f"{label}: {int(free.sum())} unknowns, {self.win.count} windows of up to {self.win.length} rows")
         progress = (lambda i, c: self.say(f"  iteration {i}: cost {c:.6g}")) if own else None
-        f = levenberg_marquardt(
-            self.theta if own else theta, free, self.win, self.lay, lower=self.lower, progress=progress, **self.kw
-        )
+        theta0 = self.theta if own else theta
+        f = levenberg_marquardt(theta0, free, self.win, self.lay, self.residual, lower=self.lower, progress=progress)
         if own:
             self.iterations.append(f.iterations)
             self.theta[:] = f.theta
@@ -438,7 +438,7 @@ class _Model:
 
     def quality(self, fit: FitResult, cal: Calibration) -> Quality:
         """The pre-registered verdict on the final ``fit`` (:mod:`.quality`)."""
-        jac = window_jacobians(fit.theta[self.lay.local], self.win, **self.kw)
+        jac = window_jacobians(fit.theta[self.lay.local], self.win, **dataclasses.asdict(self.residual))
         tests = whiteness(self.stats_fit(fit), self.lay, self.win, jac, [lg.stem for lg in self.logs])
         return judge(tests, cal.residual_rms, self.options.camera_noise)
 

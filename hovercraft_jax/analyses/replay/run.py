@@ -154,28 +154,24 @@ def _judge(
     log: FlightLog,
     study: Study,
     options: ReplayOptions,
+    plan: ReplayPlan,
     variant: ModelVariant,
     *,
-    X0: np.ndarray,
-    rows: tuple[int, int],
-    start: float,
-    transient: float,
-    vehicles: int,
-    comparisons: int,
     progress: Callable[[int, int], None] | None,
 ) -> VariantReplay:
-    """The log's rows ``rows`` against the cell's vehicles under ``variant``, from ``X0``."""
-    a, b = rows
+    """The log's rows ``plan.rows`` against the cell's ``plan.vehicles`` vehicles under
+    ``variant``, from ``plan.X0``, its verdict corrected for the plan's variants."""
+    a, b = plan.rows
     n = b - a
     settings = study.settings
-    cell = replay_cell(study, options.cell, start=start, variant=None if variant.own else variant)
+    cell = replay_cell(study, options.cell, start=plan.start, variant=None if variant.own else variant)
     Ts = float(cell.run.Ts)
     runs = simulate_runs(
         cell,
-        X0,
+        plan.X0,
         seed=int(settings.seed),
         cell_index=options.cell,
-        vehicles=vehicles,
+        vehicles=plan.vehicles,
         n_samples=n,
         chunk=int(settings.chunk if options.chunk is None else options.chunk),
         cap=float(settings.cap),
@@ -191,10 +187,10 @@ def _judge(
         runs.error,
         runs.changes,
         Ts=Ts,
-        transient=transient,
+        transient=plan.transient,
     )
     v = c.verdict
-    corrected = verdict(v.error_percentile, v.switching_percentile, v.inside_fraction, comparisons=comparisons)
+    corrected = verdict(v.error_percentile, v.switching_percentile, v.inside_fraction, comparisons=len(plan.variants))
     return VariantReplay(variant=variant, comparison=c, corrected=corrected, diverged=int(runs.diverged.sum()))
 
 
@@ -277,19 +273,7 @@ def replay(
     p = plan_replay(log, study, options) if plan is None else plan
     k = len(p.variants)
     judged = tuple(
-        _judge(
-            log,
-            study,
-            options,
-            v,
-            X0=p.X0,
-            rows=p.rows,
-            start=p.start,
-            transient=p.transient,
-            vehicles=p.vehicles,
-            comparisons=k,
-            progress=_offset_progress(progress, i, k * p.vehicles),
-        )
+        _judge(log, study, options, p, v, progress=_offset_progress(progress, i, k * p.vehicles))
         for i, v in enumerate(p.variants)
     )
     own = next(j for j in judged if j.variant.own)

@@ -202,10 +202,22 @@ def tail_estimate(run: SubsetRun, threshold: float) -> TailEstimate:
     return TailEstimate(b, p_hat, cov, cov_bound, lo, min(hi, 1.0), j + 1, sims)
 
 
-@partial(jax.jit, static_argnames=("perf", "refresh", "length", "cuts"))
+@dataclass(frozen=True)
+class _ChainMoves:
+    """What every step of the chains does (hashable: compiled into their loop as a static
+    argument): the performance ``perf(params, z, b) -> (g, aux)``, the optional block move
+    ``refresh(params, z, cut, xi) -> z'``, ``length`` states per chain (the seed included) and
+    the random cuts' range ``-1 .. cuts - 1``."""
+
+    perf: Callable[..., Any]
+    refresh: Callable[..., Any] | None
+    length: int
+    cuts: int = 0
+
+
+@partial(jax.jit, static_argnames=("moves",))
 def _chains(
-    perf: Callable[..., Any],
-    refresh: Callable[..., Any] | None,
+    moves: _ChainMoves,
     params: Any,
     key: jax.Array,
     z0: jax.Array,
@@ -213,9 +225,6 @@ def _chains(
     b: Any,
     beta: Any,
     first: Any,
-    *,
-    length: int,
-    cuts: int = 0,
 ) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
     """All chains at once: state 0 is ``(z0, g0)``; steps ``first .. length - 1`` each move
     every chain from its previous state (state 0 for step 0; row ``c`` of the normals
@@ -224,10 +233,12 @@ def _chains(
     docstring) or, where ``refresh`` is given, on steps ``1, 4, 7, ...`` ``refresh(params, z,
     aux, xi)`` (aux: the state's own cut, e.g. its first crossing) and on steps ``2, 5, 8,
     ...`` ``refresh(params, z, s, xi)`` with a cut ``s`` uniform on ``-1 .. cuts - 1``
-    drawn independently of the state (so the block proposal is symmetric).
+    drawn independently of the state (so the block proposal is symmetric); ``perf``,
+    ``refresh``, ``length`` and ``cuts`` are ``moves``'.
     Returns the states (length, chains, dim), performances and acceptances (length,
     chains) and the last beta.  With ``beta = 1``, ``b = -inf`` and ``first = 0`` the states
     are ``length`` batches of fresh independent samples (level 0)."""
+    perf, refresh, length, cuts = moves.perf, moves.refresh, moves.length, moves.cuts
     nc, dim = z0.shape
     zs = jnp.broadcast_to(z0, (length, nc, dim))
     gs = jnp.broadcast_to(g0, (length, nc))
@@ -275,6 +286,25 @@ def _chains(
     return zs, gs, accs, beta
 
 
+def _performance_dtype(perf: Callable[..., Any], params: Any, nc: int, dim: int, dtype: Any) -> Any:
+    """The dtype of the performances ``perf`` gives a batch of ``nc`` vectors (traced, not run)."""
+    z, b = jax.ShapeDtypeStruct((nc, dim), dtype), jax.ShapeDtypeStruct((nc,), dtype)
+    return jax.eval_shape(perf, params, z, b)[0].dtype
+
+
+def _intermediate_threshold(g: np.ndarray, nc: int) -> tuple[np.ndarray, Any] | None:
+    """The order of a level's performances ``g`` (largest first, stable: its ``nc`` seeds
+    first) and the next intermediate threshold ``b_j`` (module docstring: the midpoint of the
+    ``nc``-th largest value and the next smaller distinct one, in g's dtype so the host and
+    device compare alike); ``None`` where no smaller value is left."""
+    order = np.argsort(-g, kind="stable")
+    top, rest = g[order[nc - 1]], g[order[nc:]]
+    lower = rest[rest < top]  # ties (repeated chain states): the next distinct value below
+    if lower.size == 0:
+        return None
+    return order, (top + lower.max()) / 2
+
+
 def subset_simulation(
     perf: Callable[..., Any],
     params: Any,
@@ -301,10 +331,8 @@ def subset_simulation(
     o = options or SubsetOptions()
     nc, L = o.chains, o.length
     dtype = jnp.result_type(float)
-    g_dtype = jax.eval_shape(perf, params, jax.ShapeDtypeStruct((nc, dim), dtype), jax.ShapeDtypeStruct((nc,), dtype))[
-        0
-    ].dtype
-    run = partial(_chains, perf, refresh, params, length=L, cuts=cuts)
+    g_dtype = _performance_dtype(perf, params, nc, dim, dtype)
+    run = partial(_chains, _ChainMoves(perf, refresh, length=L, cuts=cuts), params)
     zs, gs, _, _ = run(
         jax.random.fold_in(key, 0),
         jnp.zeros((nc, dim), dtype),
@@ -321,12 +349,10 @@ def subset_simulation(
         progress(0, -math.inf, math.nan, math.nan)
     while len(levels) < o.max_levels and np.count_nonzero(g > target) < nc:
         j = len(levels)
-        order = np.argsort(-g, kind="stable")
-        top, rest = g[order[nc - 1]], g[order[nc:]]
-        lower = rest[rest < top]  # ties (repeated chain states): the next distinct value below
-        if lower.size == 0:
+        step = _intermediate_threshold(g, nc)
+        if step is None:
             break
-        b = (top + lower.max()) / 2  # in g's dtype: the host and device compare alike
+        order, b = step
         seeds = jnp.asarray(order[:nc])
         zs, gs, acc, beta_end = run(
             jax.random.fold_in(key, j),

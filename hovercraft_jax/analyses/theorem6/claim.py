@@ -7,9 +7,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .data import SweepData
 from .definitions import Thresholds
-from .rules import Verdict
+from .sweeps import SweepData
+from .verdict import Verdict
 
 __all__ = ["Claim", "ClaimOutcome"]
 

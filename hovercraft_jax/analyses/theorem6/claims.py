@@ -1,6 +1,8 @@
-"""Theorem 6 checker: the registry of the seven claims of MODEL.md §6 (one
-:class:`~.claim.Claim` entry each; adding a claim adds one entry) and :func:`evaluate`,
-which applies every claim to the sweeps' data and gives a typed :class:`Theorem6Report`."""
+"""Theorem 6 checker: the registry of the seven claims of MODEL.md §6, assembled from the
+claims' modules (``claim1_boundedness`` ... ``claim7_transient``: each gives one
+:class:`~.claim.Claim` entry and its sensitivity variants; adding a claim adds one module and
+one line here) and :func:`evaluate_theorem6`, which applies every claim to the sweeps' data
+and gives a typed :class:`Theorem6Report`."""
 
 from __future__ import annotations
 
@@ -8,16 +10,22 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from .bound_claims import BOUNDEDNESS, FLOOR, LEVEL, SMALLNESS
 from .claim import Claim, ClaimOutcome
-from .data import SweepData
-from .definitions import DEFAULT, VARIANTS, Thresholds
-from .region_claims import DFEASIBILITY, TRADEOFF, TRANSIENT
-from .rules import Verdict
+from .claim1_boundedness import BOUNDEDNESS, BOUNDEDNESS_VARIANTS
+from .claim2_level import LEVEL, LEVEL_VARIANTS
+from .claim3_floor import FLOOR, FLOOR_VARIANTS
+from .claim4_smallness import SMALLNESS, SMALLNESS_VARIANTS
+from .claim5_tradeoff import TRADEOFF, TRADEOFF_VARIANTS
+from .claim6_dfeasibility import DFEASIBILITY, DFEASIBILITY_VARIANTS
+from .claim7_transient import TRANSIENT, TRANSIENT_VARIANTS
+from .definitions import DEFAULT, Thresholds, Variant
 from .supremum import Supremum
+from .sweeps import SweepData
+from .verdict import Verdict
 
 __all__ = [
     "CLAIMS",
+    "VARIANTS",
     "claim_by_number",
     "Sensitivity",
     "ClaimResult",
@@ -26,8 +34,23 @@ __all__ = [
     "evaluate_claim",
 ]
 
+#: each claim with its sensitivity variants, in report order
+_ENTRIES: tuple[tuple[Claim, tuple[Variant, ...]], ...] = (
+    (BOUNDEDNESS, BOUNDEDNESS_VARIANTS),
+    (LEVEL, LEVEL_VARIANTS),
+    (FLOOR, FLOOR_VARIANTS),
+    (SMALLNESS, SMALLNESS_VARIANTS),
+    (TRADEOFF, TRADEOFF_VARIANTS),
+    (DFEASIBILITY, DFEASIBILITY_VARIANTS),
+    (TRANSIENT, TRANSIENT_VARIANTS),
+)
+
 #: the registry, in report order
-CLAIMS: tuple[Claim, ...] = (BOUNDEDNESS, LEVEL, FLOOR, SMALLNESS, TRADEOFF, DFEASIBILITY, TRANSIENT)
+CLAIMS: tuple[Claim, ...] = tuple(c for c, _ in _ENTRIES)
+
+#: the sensitivity variants of each claim by its number (at least 3 each): a claim whose verdict
+#: changes under one of them is labelled *fragile* with the variant that flips it
+VARIANTS: dict[int, tuple[Variant, ...]] = {c.number: v for c, v in _ENTRIES}
 
 if len({c.number for c in CLAIMS}) != len(CLAIMS) or len({c.figure for c in CLAIMS}) != len(CLAIMS):
     raise RuntimeError("theorem6 registry: claim numbers and figure names must be unique")
@@ -43,8 +66,8 @@ def claim_by_number(number: int) -> Claim:
 
 @dataclass(frozen=True)
 class Sensitivity:
-    """A claim's verdict under one sensitivity variant (:data:`~.definitions.VARIANTS`): its name,
-    what it changes, the verdict and its label (with the domain, :attr:`~.rules.Verdict.label`)."""
+    """A claim's verdict under one sensitivity variant (:data:`VARIANTS`): its name,
+    what it changes, the verdict and its label (with the domain, :attr:`~.verdict.Verdict.label`)."""
 
     variant: str
     why: str
@@ -154,7 +177,7 @@ def evaluate_claim(
     sensitivity: bool = True,
 ) -> ClaimResult:
     """Evaluate ``claim`` at the thresholds ``base.spent(spend)`` and, with ``sensitivity``, under each
-    of its :data:`~.definitions.VARIANTS` (``base`` with the variant's changes, spent alike)."""
+    of its :data:`VARIANTS` (``base`` with the variant's changes, spent alike)."""
     outcome = claim.evaluate(data, base.spent(spend))
     sens = ()
     if sensitivity:

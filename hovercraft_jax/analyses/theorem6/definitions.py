@@ -1,8 +1,9 @@
 """Theorem 6 checker: the pre-registered rules — every threshold and constant of every claim,
-the per-vehicle definitions, the committed domains of the conditional verdicts, the
-sensitivity variants and the sequential plan of ``--quick``.
+the per-vehicle definitions, the committed domains of the conditional verdicts, what a
+sensitivity :class:`Variant` is and the sequential plan of ``--quick``.  Each claim's variants
+are in its claim's module, next to its rule (collected in :data:`.claims.VARIANTS`).
 
-This file is the one home of the numbers the verdicts are computed with; the report states
+This file is the one home of the thresholds the verdicts are computed with; the report states
 them (section "Pre-registered rules") before the evidence.  They were fixed in this file
 before the run that the committed report judges (they were chosen after the earlier run's
 data and its review had been seen; the report says so).
@@ -30,6 +31,8 @@ Per-vehicle definitions used throughout (units: m, s, rad):
 from __future__ import annotations
 
 import dataclasses
+import importlib
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -44,7 +47,6 @@ __all__ = [
     "Thresholds",
     "DEFAULT",
     "Variant",
-    "VARIANTS",
     "SequentialPlan",
     "QUICK_PLAN",
     "escape_level",
@@ -164,54 +166,6 @@ class Variant:
     why: str = ""
 
 
-#: the sensitivity variants of each claim (at least 3 each): a claim whose verdict changes under
-#: one of them is labelled *fragile* with the variant that flips it
-VARIANTS: dict[int, tuple[Variant, ...]] = {
-    1: (
-        Variant("cp_conf=0.95", {"cp_conf": 0.95}, "a lower confidence for the bound"),
-        Variant("bounded_tol=1e-4", {"bounded_tol": 1e-4}, "a ten times smaller tolerated lost fraction"),
-        Variant("escape_size=0.5", {"escape_size": 0.5}, "lost already at init.offset + R/2"),
-    ),
-    2: (
-        Variant("material=0", {"material": 0.0}, "any significant decrease counts"),
-        Variant("q_bound=0.5", {"q_bound": 0.5}, "the median instead of the p90"),
-        Variant("conf=0.9", {"conf": 0.9}, "90 % intervals"),
-        Variant("q_bound=0.99", {"q_bound": 0.99}, "the p99"),
-    ),
-    3: (
-        Variant("floor_k=0.5", {"floor_k": 0.5}, "a floor envelope half as high"),
-        Variant("approach_rho=0.25", {"approach_rho": 0.25}, "the excess must shrink 4× instead of 2×"),
-        Variant(
-            "levels from 0.002", {"min_level": 0.002}, "the level grid starting at 0.002 (review: was inconclusive)"
-        ),
-        Variant("nominal_level=0.1", {"nominal_level": 0.1}, "the excess measured from level 0.1"),
-    ),
-    4: (
-        Variant("breakdown by escape", {"breakdown_by": "lost"}, "breakdown = lost fraction ≥ 1 % (previous rule)"),
-        Variant("break_converged=0.5", {"break_converged": 0.5}, "broken when fewer than half converge"),
-        Variant("c_lo=0.3", {"c_lo": 0.3}, "the bound must hold up to 0.3 U1"),
-        Variant("c_lo=0.1", {"c_lo": 0.1}, "the bound must hold up to 0.1 U1"),
-    ),
-    5: (
-        Variant("domain λ ≤ 2", {"tradeoff_domain_lam": 2.0}, "every slice in the domain"),
-        Variant("domain λ ≤ 0.5", {"tradeoff_domain_lam": 0.5}, "a smaller domain"),
-        Variant("q_bound=0.5", {"q_bound": 0.5}, "the median bound"),
-        Variant("roa_prob=0.95", {"roa_prob": 0.95}, "ROA at 95 % convergence"),
-    ),
-    6: (
-        Variant("edge_zone=0.1", {"edge_zone": 0.1}, "a narrower edge zone"),
-        Variant("edge_zone=0.3", {"edge_zone": 0.3}, "a wider edge zone"),
-        Variant("edge_zone=1", {"edge_zone": 1.0}, "every D-feasible radius (every speed scored)"),
-        Variant("q_bound=0.5", {"q_bound": 0.5}, "the median bound"),
-    ),
-    7: (
-        Variant("settle_factor=1.5", {"settle_factor": 1.5}, "settling at 1.5 × the own bound"),
-        Variant("settle_factor=2", {"settle_factor": 2.0}, "settling at 2 × the own bound"),
-        Variant("transient_q=0.25", {"transient_q": 0.25}, "the lower quartile of t_e − t_θ must be > 0"),
-    ),
-}
-
-
 @dataclass(frozen=True)
 class SequentialPlan:
     """The looks of the sequential ``check-theorem6 --quick``: at look j every cell holds
@@ -255,3 +209,14 @@ def grid_ratio(thresholds: Any) -> float:
     """Largest ratio of consecutive levels of a threshold grid (1 for a single level)."""
     t = np.asarray(thresholds, float)
     return float(np.max(t[1:] / t[:-1])) if t.size > 1 else 1.0
+
+
+def __getattr__(name: str) -> Any:
+    """``VARIANTS`` is assembled from the claims' modules in :mod:`.claims` (which imports this
+    module, so it is looked up there only when asked for); it still imports from here, with a
+    warning naming its home."""
+    if name != "VARIANTS":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    new = f"{__package__}.claims"
+    warnings.warn(f"{__name__}.{name} is now {new}.{name}", DeprecationWarning, stacklevel=2)
+    return getattr(importlib.import_module(new), name)

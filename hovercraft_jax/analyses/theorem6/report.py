@@ -20,12 +20,12 @@ import numpy as np
 
 from ...study.parse import Study
 from ...study.run_folder import RunFolder
-from .claims import Theorem6Report, claim_by_number, evaluate_theorem6
-from .data import load_sub_studies, run_sweeps
-from .definitions import DEFAULT, QUICK_PLAN, VARIANTS, threshold_docs
-from .rules import json_float
+from .claims import VARIANTS, Theorem6Report, claim_by_number, evaluate_theorem6
+from .definitions import DEFAULT, QUICK_PLAN, threshold_docs
 from .sequential import run_sequential
 from .supremum import load_supremum, supremum_markdown
+from .sweeps import load_sub_studies, run_sweeps
+from .verdict import json_float
 
 __all__ = [
     "REPORT_JSON",

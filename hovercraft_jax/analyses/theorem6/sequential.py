@@ -27,8 +27,8 @@ from ...study.run_folder import input_hashes
 from ...study.sweep import run_cell_config
 from .claim import Claim
 from .claims import CLAIMS, ClaimResult, evaluate_claim
-from .data import SweepData, sweep_data
 from .definitions import CLAIM_STUDIES, DEFAULT, QUICK_PLAN, SequentialPlan, Thresholds
+from .sweeps import SweepData, sweep_data
 
 __all__ = ["SequentialRun", "run_sequential"]
 
@@ -102,11 +102,7 @@ def run_sequential(
             target = min(full, plan.vehicles(j, full))
             if target <= have[name]:
                 continue
-            t0 = time.perf_counter()
-            chunk = _round_chunk(plan, full)  # one chunk shape per sub-study: one compilation
-            for i, res in enumerate(_look(st, chunk, have[name], target, executor)):
-                cells[name][i] = _append(cells[name][i], {k: v for k, v in res.items() if k != "trace"})
-            wall[name] += time.perf_counter() - t0
+            wall[name] += _grow(st, cells[name], have[name], target, plan, executor)
             have[name] = target
             if log:
                 log(f"look {j + 1}/{len(plan.fractions)}: {name} at {target} of {full} vehicles per cell")
@@ -115,37 +111,11 @@ def run_sequential(
             for n in studies
             if have[n]
         }
-        last = j == len(plan.fractions) - 1
         for c in list(undecided):
-            r = evaluate_claim(c, data, base=base, spend=plan.spend[j])
-            if r.outcome.verdict.verdict == "inconclusive" and not last:
-                continue
-            runs = sum(data[n].runs for n in CLAIM_STUDIES[c.number])
-            full_runs = sum(
-                len(studies[n].cells()) * int(studies[n].settings.vehicles) for n in CLAIM_STUDIES[c.number]
-            )
-            spent = base.spent(plan.spend[j])
-            decided = r.outcome.verdict.verdict != "inconclusive"
-            why = (
-                f"decided at look {j + 1} of {len(plan.fractions)} ({plan.fractions[j]:.0%} of the vehicles; "
-                f"intervals at {spent.conf:.4g}, Clopper–Pearson bound at {spent.cp_conf:.4g})"
-                if decided
-                else f"budget reached: still inconclusive at the last look ({plan.fractions[j]:.0%} of the vehicles)"
-            )
-            results[c.number] = replace(
-                r,
-                sequential={
-                    "look": j + 1,
-                    "looks": len(plan.fractions),
-                    "fraction": plan.fractions[j],
-                    "spend": plan.spend[j],
-                    "runs": runs,
-                    "runs_full": full_runs,
-                    "decided": decided,
-                    "why": why,
-                },
-            )
-            undecided.remove(c)
+            r = _decide(c, data, studies, plan, j, base)
+            if r is not None:
+                results[c.number] = r
+                undecided.remove(c)
         if not undecided:
             break
     used = sum(have[n] * len(studies[n].cells()) for n in studies)
@@ -156,4 +126,63 @@ def run_sequential(
         runs_used=used,
         runs_full=full_total,
         sweep_wall_s=wall,
+    )
+
+
+def _grow(
+    study: Study,
+    cells: list[dict[str, np.ndarray] | None],
+    have: int,
+    target: int,
+    plan: SequentialPlan,
+    executor: Any,
+) -> float:
+    """One look's growth of a sub-study: vehicles ``have .. target - 1`` of every cell appended to
+    ``cells`` (in place; the trace is not kept); returns the wall time [s] it took."""
+    t0 = time.perf_counter()
+    chunk = _round_chunk(plan, int(study.settings.vehicles))  # one chunk shape per sub-study: one compilation
+    for i, res in enumerate(_look(study, chunk, have, target, executor)):
+        cells[i] = _append(cells[i], {k: v for k, v in res.items() if k != "trace"})
+    return time.perf_counter() - t0
+
+
+def _decide(
+    claim: Claim,
+    data: Mapping[str, SweepData],
+    studies: Mapping[str, Study],
+    plan: SequentialPlan,
+    j: int,
+    base: Thresholds,
+) -> ClaimResult | None:
+    """``claim`` at look ``j`` (thresholds spent by ``plan.spend[j]``): its result with
+    ``sequential`` set (the look, the vehicle-runs its sub-studies used and would use in the
+    full run, why it stopped) once decided or at the last look; None while it stays
+    inconclusive before the last look."""
+    r = evaluate_claim(claim, data, base=base, spend=plan.spend[j])
+    last = j == len(plan.fractions) - 1
+    if r.outcome.verdict.verdict == "inconclusive" and not last:
+        return None
+    names = CLAIM_STUDIES[claim.number]
+    runs = sum(data[n].runs for n in names)
+    full_runs = sum(len(studies[n].cells()) * int(studies[n].settings.vehicles) for n in names)
+    spent = base.spent(plan.spend[j])
+    decided = r.outcome.verdict.verdict != "inconclusive"
+    why = (
+        f"decided at look {j + 1} of {len(plan.fractions)} ({plan.fractions[j]:.0%} of the vehicles; "
+        f"intervals at {spent.conf:.4g}, Clopper–Pearson bound at {spent.cp_conf:.4g})"
+        if decided
+        else f"budget reached: still inconclusive at the last look ({plan.fractions[j]:.0%} of the vehicles)"
+    )
+    return replace(
+        r,
+        sequential={
+            "look": j + 1,
+            "looks": len(plan.fractions),
+            "fraction": plan.fractions[j],
+            "spend": plan.spend[j],
+            "runs": runs,
+            "runs_full": full_runs,
+            "decided": decided,
+            "why": why,
+        },
     )

@@ -10,19 +10,17 @@ falsification statistics), ``replay`` (re-simulate a stored worst case), ``probl
 ``adversary`` (the receding-horizon adversary that plays every sample), ``realisation`` (a
 stored realisation and its admissibility), ``options`` (the study file's ``[worstcase]``
 table), ``run`` (the ``worst-case`` command's work, and its run folder read back), ``save`` (the run folder written),
-``figure_data`` (a worst-case run folder read into the figures' data).
+``run_figure_data`` (a worst-case run folder read into the figures' data).
 """
 
 from ...util.moved import renamed_names
 from .adversary import AdversaryRun, AdversarySettings, admissibility_errors, adversary
-from .cem import CemGeneration, CEMResult, cem, stalled
+from .cem import CemGeneration, CEMResult, CemSettings, cem, stalled
 from .compare import (
     GRAD_COST,
-    METHODS,
     REQUIREMENT_FACTOR,
     REQUIREMENTS,
     Budget,
-    GradientSettings,
     MethodComparison,
     MethodSummary,
     SearchRun,
@@ -36,7 +34,7 @@ from .compare import (
     true_objective,
 )
 from .cost import SearchProbe, probe_search, search_costs
-from .figure_data import MethodsPanelData, SearchPanelData, WorstCaseFigureData, worstcase_figure_data
+from .methods import METHODS, GradientSettings
 from .options import (
     WORSTCASE_KEYS,
     WorstCaseOptions,
@@ -68,6 +66,7 @@ from .run import (
     stored_study,
     worstcase_run,
 )
+from .run_figure_data import MethodsPanelData, SearchPanelData, WorstCaseFigureData, worstcase_figure_data
 from .save import WorstCaseOutput, resolved_toml, stale_outputs, write_tables, write_worst_case, write_worstcase_cell
 from .space import JointSpace, NoiseSpace, SearchSpace, bias_params, constant_params, frequency_error
 
@@ -107,6 +106,7 @@ __all__ = [
     "NoiseSpace",
     "bias_params",
     "CemGeneration",
+    "CemSettings",
     "cem",
     "stalled",
     "default_search",

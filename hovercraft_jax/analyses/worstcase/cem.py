@@ -2,13 +2,29 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["CemGeneration", "CEMResult", "cem", "stalled"]
+__all__ = ["CemSettings", "CemGeneration", "CEMResult", "cem", "stalled"]
+
+
+@dataclass(frozen=True)
+class CemSettings:
+    """The search's budget and its distribution's rule: ``population`` vectors per generation,
+    ``generations`` sampled generations, the top ``elite_frac`` of each its elite, the initial
+    std ``sigma0`` (in units of z), the step ``smoothing`` of the mean and std toward the
+    elite's (1: all the way) and the std's floor ``sigma_min``."""
+
+    population: int = 128
+    generations: int = 20
+    elite_frac: float = 0.1
+    sigma0: float = 1.0
+    smoothing: float = 0.7
+    sigma_min: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -50,19 +66,15 @@ def _generation(g: int, best: float, s: np.ndarray, sigma: np.ndarray, evals: in
 def cem(
     score: Callable[[np.ndarray], np.ndarray],
     dim: int,
+    settings: CemSettings = CemSettings(),
     *,
-    population: int = 128,
-    generations: int = 20,
-    elite_frac: float = 0.1,
-    sigma0: float = 1.0,
-    smoothing: float = 0.7,
-    sigma_min: float = 0.05,
     seed: int = 0,
     mean0: Any = None,
     init_population: Any = None,
     callback: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+    **fields: Any,
 ) -> CEMResult:
-    """Cross-entropy maximisation of ``score`` (a batch (P, D) -> (P,) function).
+    """Cross-entropy maximisation of ``score`` (a batch (P, D) -> (P,) function) with ``settings``.
 
     Each generation samples ``population`` vectors from a diagonal Gaussian (the best
     vector so far replaces member 0 from the second generation on: elitism), scores
@@ -72,13 +84,16 @@ def cem(
     Monte Carlo's random draws): its best member seeds the elitism only (the search
     distribution still starts at ``mean0``, ``sigma0``), so the result is never worse
     than that random sampling.  ``callback(generation, z, scores)`` sees every population.
+    ``fields``: settings by name (``population=...``, the call form before
+    :class:`CemSettings`), applied over ``settings``.
     """
-    if population < 2 or generations < 1:
+    o = dataclasses.replace(settings, **fields) if fields else settings
+    if o.population < 2 or o.generations < 1:
         raise ValueError("cem: allowed is population >= 2 and generations >= 1")
     rng = np.random.default_rng(seed)
     mean = np.zeros(dim) if mean0 is None else np.asarray(mean0, float).copy()
-    sigma = np.full(dim, float(sigma0))
-    n_elite = max(2, int(round(elite_frac * population)))
+    sigma = np.full(dim, float(o.sigma0))
+    n_elite = max(2, int(round(o.elite_frac * o.population)))
     best_z, best = mean.copy(), -np.inf
     history: list[CemGeneration] = []
     g0 = 0
@@ -91,8 +106,8 @@ def cem(
         best, best_z = float(s[j]), z[j].copy()
         history.append(_generation(0, best, s, sigma, len(z)))
         g0 = 1
-    for g in range(g0, g0 + generations):
-        z = mean + sigma * rng.standard_normal((population, dim))
+    for g in range(g0, g0 + o.generations):
+        z = mean + sigma * rng.standard_normal((o.population, dim))
         if g > 0:
             z[0] = best_z
         s = np.asarray(score(z), float)
@@ -102,9 +117,9 @@ def cem(
         if s[order[0]] > best:
             best, best_z = float(s[order[0]]), z[order[0]].copy()
         elite = z[order[:n_elite]]
-        mean = smoothing * elite.mean(axis=0) + (1 - smoothing) * mean
-        sigma = np.maximum(smoothing * elite.std(axis=0) + (1 - smoothing) * sigma, sigma_min)
-        history.append(_generation(g, best, s, sigma, (history[-1].evals if history else 0) + population))
+        mean = o.smoothing * elite.mean(axis=0) + (1 - o.smoothing) * mean
+        sigma = np.maximum(o.smoothing * elite.std(axis=0) + (1 - o.smoothing) * sigma, o.sigma_min)
+        history.append(_generation(g, best, s, sigma, (history[-1].evals if history else 0) + o.population))
     return CEMResult(best_z=best_z, best_score=best, history=tuple(history))
 
 

@@ -21,6 +21,7 @@ simulation.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -34,7 +35,9 @@ import numpy as np
 
 from ...mc.stats import bootstrap_median_ci, rng_from_seed
 from .adversary import AdversarySettings, adversary
-from .cem import CemGeneration, cem
+from .cem import CemGeneration, CemSettings, cem
+from .methods import METHODS, VECTOR_METHODS, GradientSettings
+from .options import WorstCaseOptions
 from .problem import Problem, evaluate_candidates, smooth_objective
 from .space import JointSpace, bias_params, decode_joint
 
@@ -59,32 +62,12 @@ __all__ = [
     "best_at",
 ]
 
-#: the compared methods, in report order
-METHODS = ("random", "cem", "grad_cem", "rollout")
-#: the methods that search a parametrised space (a search vector z); ``rollout`` plays per sample
-VECTOR_METHODS = ("random", "cem", "grad_cem")
 #: simulations charged for one surrogate gradient of one member (measured, module docstring)
 GRAD_COST = 18
 #: the requirement b_mc = REQUIREMENT_FACTOR x the random Monte Carlo max (pre-registered)
 REQUIREMENT_FACTOR = 1.5
 #: the requirements, in report order (module docstring)
 REQUIREMENTS = ("b_mc", "b_bias")
-
-
-@dataclass(frozen=True)
-class GradientSettings:
-    """Projected gradient ascent on the surrogate: ``starts`` random starting vectors, ``steps``
-    Adam steps of rate ``lr`` (in units of z), the width annealed geometrically from
-    ``width0`` to ``width_min`` over the steps, log-sum-exp temperature ``temperature`` [m];
-    then the CEM on the true loop from the best iterate with std ``refine_sigma0``."""
-
-    starts: int = 2
-    steps: int = 6
-    lr: float = 0.25
-    width0: float = 0.5
-    width_min: float = 0.1
-    temperature: float = 0.005
-    refine_sigma0: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -255,60 +238,42 @@ def run_method(
     *,
     b: Any,
     seed: int,
-    population: int,
-    generations: int,
-    sigma0: float,
-    elite_frac: float,
     gs: GradientSettings,
+    search: CemSettings | None = None,
     adv: AdversarySettings | None = None,
+    **fields: Any,
 ) -> SearchRun:
-    """One run of ``method`` (:data:`METHODS`) with budget ``population x generations``
-    (``rollout``: the adversary with settings ``adv``, its own budget, :func:`rollout_run`):
-    ``random``: that many vectors ~ N(0, sigma0^2) (the CEM's first distribution), in batches
-    of ``population``; ``cem``: the cross-entropy method; ``grad_cem``: ``gs.starts`` random
-    starts, ``gs.steps`` projected gradient steps on the surrogate (each iterate scored on the
-    true loop), then the CEM on the true loop seeded with the best iterate (mean = it, std
-    ``gs.refine_sigma0``) for the generations the remaining budget pays."""
+    """One run of ``method`` (:data:`METHODS`) with budget ``population x generations`` of
+    ``search`` (``None``: :class:`~.cem.CemSettings`' defaults; ``rollout``: the adversary with
+    settings ``adv``, its own budget, :func:`rollout_run`): ``random``: that many vectors
+    ~ N(0, sigma0^2) (the CEM's first distribution), in batches of ``population``; ``cem``: the
+    cross-entropy method; ``grad_cem``: ``gs.starts`` random starts, ``gs.steps`` projected
+    gradient steps on the surrogate (each iterate scored on the true loop), then the CEM on the
+    true loop seeded with the best iterate (mean = it, std ``gs.refine_sigma0``) for the
+    generations the remaining budget pays.  ``fields``: settings of ``search`` by name
+    (``population=...``, the call form before :class:`~.cem.CemSettings`)."""
     if method == "rollout":
         return rollout_run(pb, adv or AdversarySettings(), b=b, seed=seed, bound=space.dist.bound)
-    total = population * generations
+    s = dataclasses.replace(search or CemSettings(), **fields)
+    total = s.population * s.generations
     bud = Budget(true_objective(pb, space), b)
     rng = np.random.default_rng(seed)
     history: tuple[CemGeneration, ...] = ()
     assert method in VECTOR_METHODS or method not in METHODS
     if method == "random":
-        for _ in range(generations):
-            bud.score(sigma0 * rng.standard_normal((population, space.dim)))
+        for _ in range(s.generations):
+            bud.score(s.sigma0 * rng.standard_normal((s.population, space.dim)))
     elif method == "cem":
-        res = cem(
-            bud.score,
-            space.dim,
-            population=population,
-            generations=generations,
-            elite_frac=elite_frac,
-            sigma0=sigma0,
-            seed=seed,
-        )
-        history = res.history
+        history = cem(bud.score, space.dim, s, seed=seed).history
     elif method == "grad_cem":
-        z0 = sigma0 * rng.standard_normal((gs.starts, space.dim))
+        z0 = s.sigma0 * rng.standard_normal((gs.starts, space.dim))
         gradient_ascent(pb, space, z0, gs, on_iterate=bud.score, on_gradient=lambda n: bud.charge(n * GRAD_COST))
         assert bud.best_z is not None
         start = bud.best_z.copy()
-        left = (total - bud.sims - 1) // population
+        left = (total - bud.sims - 1) // s.population
         if left >= 1:
-            res = cem(
-                bud.score,
-                space.dim,
-                population=population,
-                generations=left,
-                elite_frac=elite_frac,
-                sigma0=gs.refine_sigma0,
-                seed=seed,
-                mean0=start,
-                init_population=start[None],
-            )
-            history = res.history
+            refine = dataclasses.replace(s, generations=left, sigma0=gs.refine_sigma0)
+            history = cem(bud.score, space.dim, refine, seed=seed, mean0=start, init_population=start[None]).history
     else:
         raise ValueError(f"method: got {method!r}; allowed: {', '.join(METHODS)}")
     return bud.run(method, seed, history)
@@ -498,27 +463,30 @@ class MethodComparison:
 def compare_methods(
     pb: Problem,
     space: JointSpace,
+    opts: WorstCaseOptions | None = None,
     *,
     b_mc: float,
-    seeds: int,
-    base_seed: int,
     cell: int,
-    population: int,
-    generations: int,
-    sigma0: float,
-    elite_frac: float,
-    gs: GradientSettings,
     own: np.ndarray,
     progress: Callable[[int, int, float], None] | None = None,
-    adv: AdversarySettings | None = None,
-    methods: tuple[str, ...] = METHODS,
+    **old: Any,
 ) -> MethodComparison:
-    """Every method of ``methods`` (:data:`METHODS`; ``adv``: the adversary's settings) with
-    ``seeds`` seeds (run ``j`` of method ``m`` has the
-    seed ``base_seed + 100000 (m + 1) + 1000 cell + j``) at the budget
-    ``population x generations``, and first the constant-bias baseline (noise searched; ``own``:
-    the vehicle's own disturbance draw, unit (3,)), whose error is the level of ``b_bias``
-    (NaN: never falsified).  ``progress(run, runs, best)`` after each run."""
+    """Every method of ``opts.methods`` (:data:`METHODS`; the adversary with ``opts.adversary()``)
+    with ``opts.seeds`` seeds (run ``j`` of method ``m`` has the seed
+    ``opts.search_seed + 100000 (m + 1) + 1000 cell + j``) at the budget
+    ``population x generations`` (:meth:`~.options.WorstCaseOptions.cem`), and first the
+    constant-bias baseline (noise searched; ``own``: the vehicle's own disturbance draw, unit
+    (3,)), whose error is the level of ``b_bias`` (NaN: never falsified).  ``progress(run, runs,
+    best)`` after each run.  The search's options one by one (``seeds=``, ``population=``, ...,
+    the call form before ``opts``) raise a one-line ``TypeError`` that gives the call with ``opts``."""
+    if opts is None or old:
+        given = f" (got {', '.join(sorted(old))})" if old else ""
+        raise TypeError(
+            "compare_methods: the search's options are one WorstCaseOptions: call "
+            f"compare_methods(pb, space, opts, b_mc=..., cell=..., own=...){given}"
+        )
+    seeds, base_seed, methods = int(opts.seeds), int(opts.search_seed), tuple(opts.methods)
+    search, gs, adv = opts.cem(), opts.gradient(), opts.adversary()
     bias_best, bias_z = bias_baseline(pb, space, own) if space.noise is not None else (math.nan, None)
     b = (float(b_mc), float(bias_best))
     runs: list[SearchRun] = []
@@ -527,20 +495,8 @@ def compare_methods(
         if method not in methods:
             continue
         for j in range(seeds):
-            r = run_method(
-                method,
-                pb,
-                space,
-                b=b,
-                seed=base_seed + 100_000 * (mi + 1) + 1000 * cell + j,
-                population=population,
-                generations=generations,
-                sigma0=sigma0,
-                elite_frac=elite_frac,
-                gs=gs,
-                adv=adv,
-            )
-            runs.append(r)
+            seed = base_seed + 100_000 * (mi + 1) + 1000 * cell + j
+            runs.append(run_method(method, pb, space, b=b, seed=seed, gs=gs, search=search, adv=adv))
             if progress is not None:
                 progress(len(runs), n, max(x.best for x in runs))
     summaries = tuple(

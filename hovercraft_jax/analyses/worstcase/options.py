@@ -16,7 +16,8 @@ from ...core.params import POSITIVE
 from ...study.reading import layered_options, read_layer
 from ...study.schema import BOOL, FigureSettings, StudyError, defaults_of
 from .adversary import CONTINUATIONS, AdversarySettings
-from .compare import METHODS, GradientSettings
+from .cem import CemSettings
+from .methods import METHODS, GradientSettings
 from .space import JointSpace, NoiseSpace, SearchSpace, frequency_error
 
 __all__ = [
@@ -147,6 +148,16 @@ class WorstCaseOptions:
                 f_max=float(self.noise_f_max),
             )
         return JointSpace(self.space(span), noise)
+
+    def cem(self) -> CemSettings:
+        """The cross-entropy method's settings, and every method's budget ``population x
+        generations`` (the mean's smoothing and the std's floor: :class:`~.cem.CemSettings`'s)."""
+        return CemSettings(
+            population=int(self.population),
+            generations=int(self.generations),
+            elite_frac=float(self.elite_frac),
+            sigma0=float(self.sigma0),
+        )
 
     def gradient(self) -> GradientSettings:
         """The gradient search's settings."""

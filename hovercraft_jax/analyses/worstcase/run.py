@@ -388,36 +388,12 @@ def _search(
         init = None
         if opts.seeded and z_fixed is not None:
             init = np.concatenate([z_fixed, np.zeros((len(z_fixed), joint.dim - joint.dist.dim))], axis=1)
-        res = cem(
-            true_objective(pb, joint),
-            joint.dim,
-            population=int(opts.population),
-            generations=int(opts.generations),
-            elite_frac=float(opts.elite_frac),
-            sigma0=float(opts.sigma0),
-            seed=seed,
-            init_population=init,
-            callback=None if progress is None else _progress_callback(progress, int(opts.generations)),
-        )
+        callback = None if progress is None else _progress_callback(progress, int(opts.generations))
+        res = cem(true_objective(pb, joint), joint.dim, opts.cem(), seed=seed, init_population=init, callback=callback)
         one = SearchRun("cem", seed, float(res.best_score), res.best_z, 0, (), np.zeros(0), np.zeros(0))
         return one, res.history, None
-    comp = compare_methods(
-        pb,
-        joint,
-        b_mc=REQUIREMENT_FACTOR * mcq.max,  # pre-registered requirement, fixed before the searches
-        seeds=int(opts.seeds),
-        base_seed=int(opts.search_seed),
-        cell=i,
-        population=int(opts.population),
-        generations=int(opts.generations),
-        sigma0=float(opts.sigma0),
-        elite_frac=float(opts.elite_frac),
-        gs=opts.gradient(),
-        own=own_unit,
-        progress=progress,
-        adv=opts.adversary(),
-        methods=tuple(opts.methods),
-    )
+    b_mc = REQUIREMENT_FACTOR * mcq.max  # pre-registered requirement, fixed before the searches
+    comp = compare_methods(pb, joint, opts, b_mc=b_mc, cell=i, own=own_unit, progress=progress)
     history = next((r.history for r in comp.runs if r.method == "cem"), ())
     return comp.best_run(), history, comp
 
