@@ -12,6 +12,7 @@ is its purpose).
 from __future__ import annotations
 
 import ast
+import functools
 import re
 from pathlib import Path
 
@@ -356,6 +357,7 @@ def _functions(source: str, module: str) -> list[tuple[str, int, int, str]]:
     return out
 
 
+@functools.cache
 def _all_functions() -> list[tuple[str, str, int, int, str]]:
     return [(m, *f) for m, p in MODULES.items() for f in _functions(p.read_text(encoding="utf-8"), m)]
 

@@ -38,11 +38,14 @@ def hysteresis_sign(s: Any, eps: Any, held: Any) -> jax.Array:
 
     Outside the band ``|s| <= eps`` the sign of ``s``; inside it the held sign:
 
+    ```pycon
     >>> import jax.numpy as jnp
     >>> from hovercraft_jax import hysteresis_sign
     >>> s = jnp.asarray([0.3, 0.05, -0.05, -0.3])
     >>> hysteresis_sign(s, 0.1, jnp.ones_like(s)).tolist(), hysteresis_sign(s, 0.1, -jnp.ones_like(s)).tolist()
     ([1.0, 1.0, 1.0, -1.0], [1.0, -1.0, -1.0, -1.0])
+
+    ```
     """
     one = jnp.ones_like(s)
     inside = jnp.where(held == 0, jnp.where(s >= 0, one, -one), held)

@@ -202,6 +202,7 @@ class DisturbanceSettings:
     offset: a pinned (3,) [m/s^2, m/s^2, rad/s^2] added to the model's signal (None: none).
     A model outside :data:`DISTURBANCE_MODELS` raises ``ValueError`` here, before any draw.
 
+    ```pycon
     >>> settings = DisturbanceSettings(level=0.1, model="sinusoid", f_min=0.2, f_max=0.9)
     >>> settings.model, settings.hold, settings.offset
     ('sinusoid', 2.0, None)
@@ -209,6 +210,8 @@ class DisturbanceSettings:
     Traceback (most recent call last):
     ...
     ValueError: disturbance.model: got 'sine'; allowed: none, constant, piecewise, sinusoid
+
+    ```
     """
 
     level: Any = 0.0
@@ -273,6 +276,7 @@ def draw_disturbance(key: jax.Array, disturbance: Any, *, dtype: Any = None, **o
     :class:`DisturbanceSettings`, or a plain level: the ``constant`` model; the older keyword form
     as in :func:`disturbance_from_uniforms`), shifted by the settings' ``offset``.
 
+    ```pycon
     >>> import jax
     >>> settings = DisturbanceSettings(level=0.1, model="sinusoid", f_min=0.2, f_max=0.9)
     >>> d = draw_disturbance(jax.random.key(0), settings)
@@ -281,6 +285,8 @@ def draw_disturbance(key: jax.Array, disturbance: Any, *, dtype: Any = None, **o
     >>> c = draw_disturbance(jax.random.key(0), 0.1)  # a plain level: the constant model
     >>> c.model, round(float(jnp.hypot(c.value[0], c.value[1])), 6)  # planar norm: the level
     ('constant', 0.1)
+
+    ```
     """
     settings = disturbance_settings(disturbance, **options)
     dtype = dtype or jnp.result_type(float)

@@ -99,9 +99,12 @@ def d_feasibility_margin(
     The radius study's circle (R = 2 m at 0.5 m/s) is D-feasible for the default vehicle, with
     less slack than plain feasibility (:func:`feasibility_margin`) leaves:
 
+    ```pycon
     >>> from hovercraft_jax import Circle, VehicleParams, d_feasibility_margin
     >>> round(float(d_feasibility_margin(Circle(radius=2.0, speed=0.5), VehicleParams())), 3)
     0.209
+
+    ```
     """
     return _smallest(d_feasibility_slack, traj, vehicle, horizon, n_points, family)
 
@@ -116,9 +119,12 @@ def feasibility_margin(
 ) -> jax.Array:
     """Smallest relative slack of feasibility over ``[0, horizon]``; > 0 means feasible.
 
+    ```pycon
     >>> from hovercraft_jax import Circle, VehicleParams, feasibility_margin
     >>> round(float(feasibility_margin(Circle(radius=2.0, speed=0.5), VehicleParams())), 3)
     0.586
+
+    ```
     """
     return _smallest(feasibility_slack, traj, vehicle, horizon, n_points, family)
 

@@ -26,10 +26,13 @@ def vehicle_key(seed: int, cell: Any, vehicle: Any) -> jax.Array:
 
     The same (seed, cell, vehicle) gives the same key in any batch, chunk or process:
 
+    ```pycon
     >>> import jax
     >>> from hovercraft_jax.core.keys import vehicle_key
     >>> jax.random.key_data(vehicle_key(2013, 0, 5)).tolist()
     [4110885121, 2630135713]
+
+    ```
     """
     return threefry.fold_in(threefry.fold_in(jax.random.key(seed), cell), vehicle)
 

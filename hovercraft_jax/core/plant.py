@@ -69,9 +69,12 @@ def table2(sign_u1: Any, sign_u2: Any, vehicle: VehicleParams) -> tuple[jax.Arra
     Both signs positive: the starboard fan forward at full thrust ``F_fwd``; thrust positive and
     turning negative: the port fan instead; both negative: the starboard fan in reverse:
 
+    ```pycon
     >>> from hovercraft_jax import VehicleParams, table2
     >>> [[round(float(f), 3) for f in table2(s1, s2, VehicleParams())] for s1, s2 in [(1, 1), (1, -1), (-1, -1)]]
     [[0.4, 0.0], [0.0, 0.4], [-0.4, 0.0]]
+
+    ```
     """
     return fan_forces(*fan_commands(sign_u1, sign_u2), vehicle)
 

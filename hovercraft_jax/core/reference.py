@@ -68,11 +68,14 @@ class Circle:
 
     radius [m], speed [m/s], center (cx, cy) [m], phase [rad].
 
+    ```pycon
     >>> import numpy as np
     >>> from hovercraft_jax import Circle
     >>> circle = Circle(radius=2.0, speed=0.5)  # one lap in 2 pi R / v = 8 pi s
     >>> [(np.round(np.asarray(circle(t), float), 6) + 0.0).tolist() for t in (0.0, 2 * np.pi)]
     [[2.0, 0.0], [0.0, 2.0]]
+
+    ```
     """
 
     radius: Any = param(2.0, POSITIVE, doc="circle radius [m]")
@@ -279,10 +282,13 @@ def flat_reference(traj: Trajectory, t: Any, model: VehicleParams, family: Any =
     On a circle the reference thrust ``u1r`` [N] is constant and the heading turns at the
     circle's rate ``v / R`` [rad/s]:
 
+    ```pycon
     >>> from hovercraft_jax import Circle, VehicleParams, flat_reference
     >>> ref = flat_reference(Circle(radius=2.0, speed=0.5), 0.0, VehicleParams())
     >>> round(float(ref.u1r), 4), round(float(ref.dtheta_r), 4)
     (0.3953, 0.25)
+
+    ```
     """
     beta, gamma = model.beta, model.gamma
     traj = as_trajectory(traj)

@@ -433,6 +433,7 @@ def single_run(
     A negative or non-finite ``noise`` or disturbance level raises ``ValueError`` naming it;
     a keyword of the older form (``disturbance_model=...``, ...) a ``TypeError`` giving the new one.
 
+    ```pycon
     >>> from hovercraft_jax import Circle, DisturbanceSettings, RunSettings
     >>> settings = DisturbanceSettings(level=0.05, model="sinusoid", f_min=0.1, f_max=0.4)
     >>> run = RunSettings(duration=0.4, substeps=1)  # one RK4 step per sample: quick to compile
@@ -444,6 +445,8 @@ def single_run(
     ... except TypeError as exc:
     ...     print(exc)
     single_run(disturbance_model=...) is now single_run(disturbance=DisturbanceSettings(level=..., model=...))
+
+    ```
     """
     settings = disturbance_settings(disturbance)
     _check_amplitudes(noise, settings.level)

@@ -64,10 +64,13 @@ def breakdown_level(
     With 100 vehicles per level, 99 converged is intact and 80 is broken (fewer than 90 %
     converge, by the Clopper-Pearson interval of :func:`level_state`):
 
+    ```pycon
     >>> from hovercraft_jax.mc import breakdown_level
     >>> b = breakdown_level([0.0, 0.1, 0.2, 0.3], [100, 99, 80, 20], [100] * 4)
     >>> b.a_star, b.last_intact, b.states
     (0.2, 0.1, ('intact', 'intact', 'broken', 'broken'))
+
+    ```
     """
     lv = np.asarray(levels, float)
     order = np.argsort(lv)

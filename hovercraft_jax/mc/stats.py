@@ -190,10 +190,13 @@ def quantile_order_ci(data: Any, q: float, *, conf: float = 0.95, axis: int | No
 
     The 90th percentile of 100 values is bracketed by their 84th and 96th smallest at 95 %:
 
+    ```pycon
     >>> import numpy as np
     >>> from hovercraft_jax.mc.stats import quantile_order_ci
     >>> quantile_order_ci(np.arange(1, 101) / 100, 0.9)
     (0.84, 0.96)
+
+    ```
     """
     if not 0.0 < q < 1.0:
         raise ValueError(f"q: got {q!r}; allowed (0, 1)")

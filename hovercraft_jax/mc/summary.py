@@ -113,10 +113,13 @@ def converged_mask(diverged: Any, ult: Any, bound: float) -> np.ndarray:
     (the study's ``converge_bound``; NaN never converges).  The one definition of sweeps, the
     Theorem 6 checker and gain tuning.
 
+    ```pycon
     >>> import numpy as np
     >>> from hovercraft_jax.mc import converged_mask
     >>> converged_mask([False, False, True, False], [0.1, 0.5, 0.1, np.nan], 0.3).tolist()
     [True, False, False, False]
+
+    ```
     """
     return ~np.asarray(diverged, bool) & (np.asarray(ult, float) < float(bound))
 

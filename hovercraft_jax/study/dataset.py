@@ -51,12 +51,15 @@ def load_sweep(out: str | Path) -> xr.Dataset:
 
     The committed radius sweep, one cell:
 
+    ```pycon
     >>> from pathlib import Path
     >>> import hovercraft_jax
     >>> from hovercraft_jax import load_sweep
     >>> ds = load_sweep(Path(hovercraft_jax.__file__).parents[1] / "results" / "radius")
     >>> ds.sizes["reference.radius"], int(ds["vehicles"].sel({"reference.radius": 2.0}))
     (11, 1000)
+
+    ```
     """
     out = Path(out)
     if not out.is_dir():

@@ -522,21 +522,19 @@ def _check_cell(path: str, study: Study, i: int, cfg: CellConfig, settings: Stud
 def load_study(path: str | Path, *, quick: bool = False, overrides: dict[str, Any] | None = None) -> Study:
     """Read and validate a study file (:func:`parse_study`: a problem is one :class:`StudyError` line).
 
-    >>> from pathlib import Path
-    >>> import hovercraft_jax
-    >>> radius = Path(hovercraft_jax.__file__).parents[1] / "studies" / "radius.toml"
+    ```pycon
+    >>> import hovercraft_jax, pathlib
+    >>> radius = pathlib.Path(hovercraft_jax.__file__).parents[1] / "studies" / "radius.toml"
     >>> study = load_study(radius)
-    >>> study.settings.vehicles, list(study.axes), len(study.cells())
-    (1000, ['reference.radius'], 11)
-    >>> load_study(radius, quick=True).settings.vehicles
-    64
+    >>> study.settings.vehicles, list(study.axes), len(study.cells()), load_study(radius, quick=True).settings.vehicles
+    (1000, ['reference.radius'], 11, 64)
+
+    ```
     """
     return parse_study(read_toml(path), str(path), quick=quick, overrides=overrides)
 
 
 # ----------------------------------------------------------------------------- writing
-
-
 def _toml_value(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"

@@ -526,12 +526,15 @@ def load_run(path: str | os.PathLike[str]) -> Run:
     folder or its ``meta.json`` is missing or malformed.  An older sweep's or search's ``meta.json``
     without ``complete`` reads as complete when its figures were recorded.
 
+    ```pycon
     >>> from pathlib import Path
     >>> import hovercraft_jax
     >>> from hovercraft_jax.study import load_run
     >>> run = load_run(Path(hovercraft_jax.__file__).parents[1] / "results" / "radius")
     >>> run.kind, run.table("summary.csv")[0]["reference.radius"]
     ('sweep', '0.8')
+
+    ```
     """
     path = Path(path)
     if not path.is_dir():

@@ -126,10 +126,13 @@ def waypoint_path(points: Any, *, closed: bool) -> Spline:
 
     A closed path through the corners of a 2 m square rounds them, so it is longer than 8 m:
 
+    ```pycon
     >>> from hovercraft_jax.study.trajectories import waypoint_path
     >>> path = waypoint_path([[0, 0], [2, 0], [2, 2], [0, 2]], closed=True)
     >>> round(float(path.breaks[-1]), 3), path.rate
     (8.873, 1.0)
+
+    ```
     """
     return _waypoint_spline(tuple((float(x), float(y)) for x, y in points), bool(closed))
 

@@ -20,6 +20,7 @@ def renamed_names(module: str, renamed: Mapping[str, str], namespace: Mapping[st
     """A module ``__getattr__`` (PEP 562) for ``module``: an old name of ``renamed`` (old: new)
     gives the object now called ``namespace[new]``, with a warning naming it.
 
+    ```pycon
     >>> import warnings
     >>> getattr_ = renamed_names("pkg", {"old": "new"}, {"new": 42})
     >>> with warnings.catch_warnings(record=True) as caught:
@@ -27,6 +28,8 @@ def renamed_names(module: str, renamed: Mapping[str, str], namespace: Mapping[st
     ...     value = getattr_("old")
     >>> value, str(caught[0].message)
     (42, 'pkg.old is now pkg.new')
+
+    ```
     """
 
     def __getattr__(name: str) -> Any:
