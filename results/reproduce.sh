@@ -36,6 +36,8 @@ run hovercraft-mc sensitivity studies/sensitivity_grouped.toml --out results/sen
 run hovercraft-mc sweep studies/sigma_delta.toml --out results/controllers/radius --force
 run hovercraft-mc sweep studies/sigma_delta_fan_lag.toml --out results/controllers/fan_lag --force
 run hovercraft-mc tune studies/sigma_delta_tune.toml --out results/controllers/tune --force
+mkdir -p results/certify  # the certificate's interval primitives against mpmath.iv on 10^6 boxes (the test extra)
+run python -m tests.analyses.certify_enclosure 1000000 2026 > results/certify/interval_enclosure.txt
 run hovercraft-mc check-theorem6 --out results/theorem6 --worst-case results/worstcase --tail results/tail --force
 mkdir -p results/reports
 run hovercraft-mc report results/radius --out results/reports/radius.html --force
