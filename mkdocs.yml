@@ -74,6 +74,7 @@ nav:
       - A Dask cluster: how-to/cluster.md
       - Reading results from Python: how-to/python-results.md
       - Write your own controller: how-to/own-controller.md
+      - A certified ultimate bound: how-to/certify.md
   - Reference:
       - Commands: reference/cli.md
       - Study file keys: reference/study-file.md

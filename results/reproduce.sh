@@ -38,6 +38,10 @@ run hovercraft-mc sweep studies/sigma_delta_fan_lag.toml --out results/controlle
 run hovercraft-mc tune studies/sigma_delta_tune.toml --out results/controllers/tune --force
 mkdir -p results/certify  # the certificate's interval primitives against mpmath.iv on 10^6 boxes (the test extra)
 run python -m tests.analyses.certify_enclosure 1000000 2026 > results/certify/interval_enclosure.txt
+run hovercraft-mc certify studies/certify.toml --out results/certify/run --force  # the gate: 0.05, then 0.025 and 0.01
+for level in 0.05 0.025 0.01; do  # the independent re-checker (mpmath.iv) on 3000 random cells of each exported set
+  run python -m tests.analyses.certify_recheck results/certify/run/certificates/cell0-level$level --cells 3000 --seed 0 > results/certify/recheck_$level.txt
+done
 run hovercraft-mc check-theorem6 --out results/theorem6 --worst-case results/worstcase --tail results/tail --force
 mkdir -p results/reports
 run hovercraft-mc report results/radius --out results/reports/radius.html --force

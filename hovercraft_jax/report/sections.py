@@ -31,9 +31,10 @@ COMMAND_OF_KIND = {
     "simulate": "simulate",
     "bench": "bench",
     "sensitivity": "sensitivity",
+    "certify": "certify",
 }
 #: kinds whose command takes the study file first and ``--out DIR`` (a command can be rebuilt)
-_STUDY_FIRST = ("sweep", "tune", "sensitivity")
+_STUDY_FIRST = ("sweep", "tune", "sensitivity", "certify")
 #: provenance fields shown, in order (meta.json name -> shown name)
 _VERSIONS = (
     ("package", "hovercraft-jax"),

@@ -1,7 +1,8 @@
 """The verdicts a run folder states, with their rules and sensitivity labels, read from the
 files the run wrote: the Theorem 6 claims (``theorem6.json``), a calibration's quality
-(``calibration.json``), a replay's typicality (``replay.json``) and a tuning's validation
-(``validation.csv``: feasible or not per gains and cell).  A kind that judges nothing states
+(``calibration.json``), a replay's typicality (``replay.json``), a tuning's validation
+(``validation.csv``: feasible or not per gains and cell) and a certificate's check
+(``certify.json``: certified or not per cell and level).  A kind that judges nothing states
 no verdict, and the report says so."""
 
 from __future__ import annotations
@@ -103,7 +104,35 @@ def _tune(run: Run) -> list[VerdictRow]:
     return out
 
 
+def _certify(run: Run) -> list[VerdictRow]:
+    if "certify.json" not in run.files:
+        return []
+    rule = (
+        "certified iff every cell of the set maps into the set, under the exact flow and the RK4 map, "
+        "for every command the law may give from it (branch and bound to the run's depth); "
+        "not certified: a cell still fails (the table below and failing_cells.csv)"
+    )
+    out = []
+    for cell in run.json("certify.json").get("cells", []):
+        for lv in cell.get("levels", []):
+            if lv.get("certified"):
+                key = f"U = {number_text(lv.get('U'))} m"
+            else:
+                left = lv.get("failing_exits")
+                key = f"{lv.get('failing_cells')} failing cells ({left} left by simulated trajectories)"
+            out.append(
+                VerdictRow(
+                    name=f"{cell.get('label', '')}, noise and disturbance level {number_text(lv.get('level'))}",
+                    verdict="certified" if lv.get("certified") else "not certified",
+                    key=key,
+                    rule=rule,
+                )
+            )
+    return out
+
+
 _READERS: dict[str, Callable[[Run], list[VerdictRow]]] = {
+    "certify": _certify,
     "theorem6": _theorem6,
     "calibrate": _calibrate,
     "replay": _replay,

@@ -68,7 +68,19 @@ __all__ = [
 ]
 
 #: the kinds of run folder, one per command that writes one
-KINDS = ("sweep", "theorem6", "worst-case", "tail", "tune", "replay", "calibrate", "simulate", "bench", "sensitivity")
+KINDS = (
+    "sweep",
+    "theorem6",
+    "worst-case",
+    "tail",
+    "tune",
+    "replay",
+    "calibrate",
+    "simulate",
+    "bench",
+    "sensitivity",
+    "certify",
+)
 META_FILE = "meta.json"
 STUDY_FILE = "study.toml"
 #: names that may be in a folder without making it "not empty"
@@ -84,6 +96,7 @@ _SIGNATURE = (
     ("trajectory.csv", "simulate"),
     ("benchmarks.json", "bench"),
     ("sensitivity.csv", "sensitivity"),
+    ("certify.json", "certify"),
     ("summary.csv", "sweep"),
 )
 

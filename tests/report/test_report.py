@@ -29,6 +29,7 @@ COMMITTED = {
     "replay": "results/replay",
     "calibrate": "results/calibrate",
     "sensitivity": "results/sensitivity",
+    "certify": "results/certify/run",
 }
 
 

@@ -24,6 +24,7 @@ MARKERS = {
     "trajectory.csv": "simulate",
     "benchmarks.json": "bench",
     "sensitivity.csv": "sensitivity",
+    "certify.json": "certify",
     "summary.csv": "sweep",
 }
 FOLDERS = sorted(p.parent for p in RESULTS.rglob("meta.json"))
