@@ -200,15 +200,16 @@ def rk4_map(rc: ReducedCell, z: tuple[Any, ...], command: int, deltas: Any) -> t
     return sx - gx, sy - gy, th - turn, om
 
 
-def _integrals(rc: ReducedCell, tau: FloatInterval, command: int) -> dict[str, FloatInterval]:
-    """The closed forms of the yaw loop at time(s) ``tau`` after the sample: ``e = (1 - e^{-gamma
-    tau}) / gamma`` and ``q = (tau - e) / gamma`` and the disturbance's reach through them."""
+def _integrals(rc: ReducedCell, tau: FloatInterval) -> dict[str, FloatInterval]:
+    """The closed forms of the yaw loop at time(s) ``tau`` after the sample: ``decay = e^{-gamma
+    tau}``, ``e = (1 - decay) / gamma`` and ``q = (tau - e) / gamma``."""
     gamma = FloatInterval.point(rc.gamma)
-    e = (1.0 - iexp(-(gamma * tau))) / gamma
+    decay = iexp(-(gamma * tau))
+    e = (1.0 - decay) / gamma
     e = FloatInterval(np.maximum(e.lo, 0.0), np.minimum(e.hi, tau.hi))  # 0 <= e <= tau
     q = (tau - e) / gamma
     q = FloatInterval(np.maximum(q.lo, 0.0), q.hi)  # tau >= e
-    return {"e": e, "q": q}
+    return {"decay": decay, "e": e, "q": q}
 
 
 def exact_flow(
@@ -231,9 +232,8 @@ def exact_flow(
     u1, u2 = command_inputs(rc, command, True)
     dx, _, dth = disturbance_box(rc)
     sx0, sy0, psi0, om0 = z
-    gamma = FloatInterval.point(rc.gamma)
-    c = _integrals(rc, tau, command)
-    decay = iexp(-(gamma * tau))  # omega_0 once: omega_0 - gamma omega_0 e = omega_0 e^{-gamma t}
+    c = _integrals(rc, tau)
+    decay = c["decay"]  # omega_0 once: omega_0 - gamma omega_0 e = omega_0 e^{-gamma t}
     om = om0 * decay + u2 * c["e"] + dth * c["e"]
     psi = psi0 - w * tau + om0 * c["e"] + u2 * c["q"] + dth * c["q"]  # t - gamma q = e
     span = FloatInterval(np.zeros_like(c["e"].lo), c["e"].hi)  # e(r) for r in [0, t]
